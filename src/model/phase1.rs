@@ -1,0 +1,193 @@
+//! Phase I: deployment, bag strip and snatch (MODEL.md section 3; paper eqs 4-8).
+
+use super::{ModelError, Outputs};
+use crate::params::Params;
+use crate::units::G0;
+use nalgebra::SVector;
+
+/// State vector length.
+pub const N: usize = 8;
+/// State vector of phase I.
+pub type Y = SVector<f64, N>;
+pub const SF: usize = 0;
+pub const VF: usize = 1;
+pub const SB: usize = 2;
+pub const VB: usize = 3;
+pub const L: usize = 4;
+pub const GAM: usize = 5;
+pub const H: usize = 6;
+pub const R: usize = 7;
+/// Names of the state components, for error messages.
+pub const STATE_NAMES: [&str; N] = [
+    "forebody position s_f",
+    "forebody velocity v_f",
+    "bag position s_b",
+    "bag velocity v_b",
+    "deployed length l",
+    "flight path angle gamma",
+    "altitude h",
+    "downrange r",
+];
+
+/// Guard indices (event functions) of phase I.
+pub const G_STRIP_FORCE: usize = 0;
+pub const G_STRIP_DV: usize = 1;
+pub const G_STATION: usize = 2;
+
+/// How material leaves the bag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strip {
+    /// Line force below the bag's internal force (or bag not slower than the forebody):
+    /// dl/dt = 0.
+    Idle,
+    /// dl/dt = (T - F_bag) / (rho_l (v_f - v_b)).
+    Active,
+    /// At line stretch before the canopy is released: the packed canopy and bag act as
+    /// one concentrated mass on the stretched lines.
+    Locked,
+}
+
+/// Discrete mode of phase I.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mode {
+    pub strip: Strip,
+    /// Station (sigma, m) whose crossing by `l` is the next event.
+    pub next_station_m: f64,
+}
+
+/// Right-hand side of phase I at `(t, y)` in `mode`.
+pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
+    let l = y[L];
+    if l.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return Err(ModelError::Domain {
+            quantity: "deployed length l",
+            value: l,
+            why: "must stay positive",
+        });
+    }
+    let g = p.gravity_m_s2;
+    let (sin_g, cos_g) = y[GAM].sin_cos();
+    let air = p.atmosphere.at(y[H]);
+    let rho = air.density_kg_m3;
+    let (vf, vb) = (y[VF], y[VB]);
+    let dv = vf - vb;
+
+    // Column strain and line tension (eqs 6-7).
+    let sep = y[SF] - y[SB];
+    let eps = sep / l - 1.0;
+    let rho_l = p.deploy_mass.rho(l);
+    let m_dep = p.deploy_mass.mass_to(l);
+
+    // Strip rate (eq 8). The division uses max(v_f - v_b, floor): as the bag catches up
+    // with the forebody the rate would otherwise blow up while T - F_bag is still
+    // positive; the floor (an input, default 0.1 m/s) bounds it, and the strip stops
+    // anyway when v_f - v_b falls through zero (a located event).
+    let dv_div = dv.max(p.strip_velocity_floor_m_s);
+    let lines = &p.lines;
+    let (p_eps, over) = lines.curve.load(eps);
+    let c = lines.count * lines.damping_n_s;
+    // Line force before any strip: elastic plus damping on eps_dot = dv / l.
+    let a = if eps <= 0.0 { 0.0 } else { lines.count * p_eps + c * dv / l };
+    let (tension, l_dot) = if eps <= 0.0 {
+        (0.0, 0.0)
+    } else if mode.strip == Strip::Active {
+        // With stripping, eps_dot = (dv - (1 + eps) l_dot) / l, so T = a - b l_dot; solved
+        // together with l_dot = (T - F_bag) / (rho_l dv), which is linear in l_dot.
+        let b = c * (1.0 + eps) / l;
+        let l_dot = (a - p.bag_internal_force_n) / (rho_l * dv_div + b);
+        ((a - b * l_dot).max(0.0), l_dot)
+    } else {
+        (a.max(0.0), 0.0)
+    };
+    let strip_flux = rho_l * l_dot * dv;
+
+    // Equations of motion (eqs 4-5).
+    let m1 = p.forebody_mass_kg + m_dep;
+    let m2 = p.bag_mass_kg() - m_dep;
+    let drag_f = 0.5 * rho * vf * vf.abs() * p.forebody_drag_area_m2;
+    let drag_p = 0.5 * rho * vb * vb.abs() * p.pilot_drag_area_m2;
+    let grav_f = m1 * g * sin_g;
+    let grav_b = m2 * g * sin_g;
+    let af = (grav_f - drag_f - tension) / m1;
+    let ab = (grav_b - drag_p + tension - strip_flux) / m2;
+    let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
+
+    let mut dy = Y::zeros();
+    dy[SF] = vf;
+    dy[VF] = af;
+    dy[SB] = vb;
+    dy[VB] = ab;
+    dy[L] = l_dot;
+    dy[GAM] = gamma_dot;
+    dy[H] = -vf * sin_g;
+    dy[R] = vf * cos_g;
+
+    let mut o = Outputs::default();
+    o.stamp(t);
+    let s = &mut o.state;
+    s.phase = 1;
+    s.forebody_position_m = y[SF];
+    s.forebody_velocity_m_s = vf;
+    s.flight_path_angle_rad = y[GAM];
+    s.altitude_m = y[H];
+    s.downrange_m = y[R];
+    s.bag_position_m = y[SB];
+    s.bag_velocity_m_s = vb;
+    s.deployed_length_m = l;
+
+    let f = &mut o.forces;
+    f.forebody_gravity_n = grav_f;
+    f.forebody_drag_n = -drag_f;
+    f.forebody_line_n = -tension;
+    f.path_gravity_n = (m1 + m2) * g * cos_g;
+    f.bag_gravity_n = grav_b;
+    f.bag_pilot_drag_n = -drag_p;
+    f.bag_line_n = tension;
+    f.bag_strip_flux_n = -strip_flux;
+    f.line_tension_n = tension;
+
+    let k = &mut o.coef;
+    k.strip_rate_m_s = l_dot;
+    k.strip_mass_flux_kg_s = rho_l * l_dot;
+    k.linear_density_kg_m = rho_l;
+    k.forebody_mass_kg = m1;
+    k.bag_mass_kg = m2;
+
+    let ge = &mut o.geom;
+    ge.line_strain = eps;
+    ge.separation_m = sep;
+    ge.line_length_m = sep;
+
+    let d = &mut o.derived;
+    d.accel_g = (af - g * sin_g) / G0;
+    d.parachute_load_n = tension;
+    d.dynamic_pressure_pa = 0.5 * rho * vf * vf;
+    d.mach = vf / air.speed_of_sound_m_s;
+    d.drag_area_m2 = p.pilot_drag_area_m2;
+    d.air_density_kg_m3 = rho;
+    d.axial_momentum_kg_m_s = m1 * vf + m2 * vb;
+    d.total_mass_kg = m1 + m2;
+
+    o.over_range = over as u8;
+    o.guards = [f64::NAN; super::N_GUARDS];
+    if mode.strip != Strip::Locked {
+        o.guards[G_STRIP_FORCE] = a - p.bag_internal_force_n;
+        o.guards[G_STRIP_DV] = dv;
+    }
+    o.guards[G_STATION] = l - mode.next_station_m;
+    Ok((dy, o))
+}
+
+/// State at first motion (MODEL.md section 3, initial state).
+pub fn initial_state(p: &Params) -> Y {
+    let mut y = Y::zeros();
+    y[SF] = 0.0;
+    y[VF] = p.deployment_velocity_m_s;
+    y[SB] = -p.initial_length_m;
+    y[VB] = p.deployment_velocity_m_s;
+    y[L] = p.initial_length_m;
+    y[GAM] = p.flight_path_angle_rad;
+    y[H] = p.deployment_altitude_m;
+    y[R] = 0.0;
+    y
+}

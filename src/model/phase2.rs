@@ -1,0 +1,572 @@
+//! Phase II: inflation with two lumped canopy masses (MODEL.md section 4; paper eqs
+//! 9-14), reefing, and the unilateral shape constraints.
+
+use super::{crown, ModelError, Outputs};
+use crate::params::Params;
+use crate::units::G0;
+use nalgebra::{Matrix3, SVector, Vector3};
+use std::f64::consts::PI;
+
+/// State vector length.
+pub const N: usize = 13;
+/// State vector of phase II.
+pub type Y = SVector<f64, N>;
+pub const SF: usize = 0;
+pub const VF: usize = 1;
+pub const SS: usize = 2;
+pub const VS: usize = 3;
+pub const RS: usize = 4;
+pub const US: usize = 5;
+pub const SC: usize = 6;
+pub const VC: usize = 7;
+pub const RC: usize = 8;
+pub const UC: usize = 9;
+pub const GAM: usize = 10;
+pub const H: usize = 11;
+pub const R: usize = 12;
+/// Names of the state components, for error messages.
+pub const STATE_NAMES: [&str; N] = [
+    "forebody position s_f",
+    "forebody velocity v_f",
+    "skirt position s_s",
+    "skirt velocity v_s",
+    "skirt radius R_s",
+    "skirt radial velocity u_s",
+    "canopy position s_c",
+    "canopy velocity v_c",
+    "canopy radius R_c",
+    "canopy radial velocity u_c",
+    "flight path angle gamma",
+    "altitude h",
+    "downrange r",
+];
+
+/// Unilateral constraints: over-inflation, skirt floor, crown limit.
+pub const C_OVER: usize = 0;
+pub const C_FLOOR: usize = 1;
+pub const C_CROWN: usize = 2;
+/// Names of the constraints, as recorded in `constraint_engaged` events.
+pub const CONSTRAINT_NAMES: [&str; 3] = ["over-inflation", "skirt floor", "crown limit"];
+
+/// Guard indices (event functions) of phase II.
+pub const G_LINE: usize = 0;
+pub const G_CANOPY: usize = 1;
+pub const G_REEF: usize = 2;
+pub const G_FULL_OPEN: usize = 3;
+/// `G_FUNCTION + i`: `g_i + slack_i` of constraint `i` while it is inactive.
+pub const G_FUNCTION: usize = 4;
+/// `G_MULTIPLIER + i`: the multiplier of constraint `i` while active; while inactive and
+/// violated, the multiplier it would have if active.
+pub const G_MULTIPLIER: usize = 7;
+
+/// An inactive constraint engages when its function falls to `-slack`, not 0: a
+/// constraint just released sits at g = 0 to rounding, and must not re-engage at once
+/// (rad for over-inflation, m for the other two). The engagement point is then pulled
+/// back to g = 0 by the stabilisation.
+pub const ENGAGE_SLACK: [f64; 3] = [1e-6, 1e-7, 1e-7];
+
+/// Discrete mode of phase II.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mode {
+    /// Reefing stage in force, 0-based; `stages.len()` is full open.
+    pub stage: usize,
+    pub active: [bool; 3],
+    /// Watch for the first maximum of R_c (after the last disreef).
+    pub watch_full_open: bool,
+}
+
+/// Right-hand side of phase II at `(t, y)` in `mode`.
+pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
+    let g = p.gravity_m_s2;
+    let (sf, vf, ss, vs, rs, us) = (y[SF], y[VF], y[SS], y[VS], y[RS], y[US]);
+    let (sc, vc, rc, uc) = (y[SC], y[VC], y[RC], y[UC]);
+    let (sin_g, cos_g) = y[GAM].sin_cos();
+    let r0 = p.nominal_radius_m();
+    let rv = p.vent_radius_m;
+    if !(rc > rv) {
+        return Err(ModelError::Domain {
+            quantity: "canopy radius R_c",
+            value: rc,
+            why: "must stay above the vent radius",
+        });
+    }
+    let dl = sf - ss;
+    if !(dl > 0.0) {
+        return Err(ModelError::Domain {
+            quantity: "forebody-to-skirt distance s_f - s_s",
+            value: dl,
+            why: "the skirt may not pass the forebody",
+        });
+    }
+
+    let air = p.atmosphere.at(y[H]);
+    let rho = air.density_kg_m3;
+    let h_dot = -vf * sin_g;
+    let rho_dot = air.density_gradient_kg_m4 * h_dot;
+
+    // Suspension lines, forebody to skirt.
+    let ell_l = dl.hypot(rs);
+    let (sin_l, cos_l) = (rs / ell_l, dl / ell_l);
+    let eps_l = ell_l / p.line_length_m - 1.0;
+    let ell_l_dot = (dl * (vf - vs) + rs * us) / ell_l;
+    let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot / p.line_length_m);
+    let theta_l = rs.atan2(dl);
+
+    // Crown and frustum.
+    let arc = crown::arc(p.crown_eccentricity, rv, rc);
+    let l_i = arc.length_m;
+    let l_u = p.gore_length_m - l_i;
+    if !(l_u > 0.0) {
+        return Err(ModelError::Domain {
+            quantity: "uninflated canopy length L_u",
+            value: l_u,
+            why: "the crown took up the whole gore",
+        });
+    }
+    let dc = ss - sc;
+    let d_r = rc - rs;
+    let ell_c = dc.hypot(d_r);
+    if !(ell_c > 0.0) {
+        return Err(ModelError::Domain {
+            quantity: "frustum length ell_c",
+            value: ell_c,
+            why: "the skirt met the maximum-radius point",
+        });
+    }
+    let (sin_c, cos_c) = (d_r / ell_c, dc / ell_c);
+    let theta_c = d_r.atan2(dc);
+    let eps_c = ell_c / l_u - 1.0;
+    let ell_c_dot = (dc * (vs - vc) + d_r * (uc - us)) / ell_c;
+    let l_u_dot = -arc.d_length * uc;
+    let eps_c_dot = (ell_c_dot * l_u - ell_c * l_u_dot) / (l_u * l_u);
+    let (t_c, over_c) = p.radials.force(eps_c, eps_c_dot);
+    let theta_c_dot = (dc * (uc - us) - d_r * (vs - vc)) / (ell_c * ell_c);
+
+    // Reefing line.
+    let reef = p.stages.get(mode.stage);
+    let (eps_r, t_r, over_r) = match reef {
+        Some(st) => {
+            let eps_r = 2.0 * PI * rs / st.line_length_m - 1.0;
+            let (t_r, over) = st.line.force(eps_r, 2.0 * PI * us / st.line_length_m);
+            (eps_r, t_r, over)
+        }
+        None => (f64::NAN, 0.0, false),
+    };
+    let t_rl = 2.0 * PI * t_r;
+
+    // Porosity and coefficients (strain-corrected porosity, Figs 14, 15, 17).
+    let lam_g = p.stage_porosity(mode.stage);
+    let e_pos = eps_c.max(0.0);
+    let lam = (lam_g + e_pos) / (1.0 + e_pos);
+    let c_d = p.cd_line.at(lam);
+    let k_r = p.kr_line.at(lam);
+    let c_r = c_d * k_r;
+    let theta_r_raw = p.theta_r_line.at(lam);
+    let theta_r = theta_r_raw.max(0.0);
+
+    // Masses and the skirt-canopy mass exchange.
+    let m_half_lines = 0.5 * p.line_mass_kg;
+    let m_f = p.forebody_mass_kg + m_half_lines;
+    let uninflated = p.canopy_mass.mass_to(l_u);
+    let m_bag = if p.attach_bag { p.bag_empty_mass_kg } else { 0.0 };
+    let m_c = p.canopy_mass.total() - uninflated + m_bag;
+    let m_s = m_half_lines + p.skirt_hardware_kg + uninflated;
+    let mu = p.canopy_mass.rho(l_u);
+    let m_c_dot = mu * arc.d_length * uc;
+    let m_s_dot = -m_c_dot;
+    let m_p = m_s + m_c;
+
+    // Apparent masses and their rates (chain rule, with d(rho)/dt).
+    let four_thirds_pi = 4.0 / 3.0 * PI;
+    let m_xc = p.b_xc * rho * four_thirds_pi * rc.powi(3);
+    let m_xc_dot = p.b_xc * four_thirds_pi * (rho_dot * rc.powi(3) + 3.0 * rho * rc * rc * uc);
+    let m_rs = p.b_rs * rho * PI * rs * rs * l_u * cos_c;
+    let m_rs_dot = p.b_rs
+        * PI
+        * (rho_dot * rs * rs * l_u * cos_c
+            + rho * 2.0 * rs * us * l_u * cos_c
+            + rho * rs * rs * l_u_dot * cos_c
+            - rho * rs * rs * l_u * sin_c * theta_c_dot);
+    let shape = 4.0 / 3.0 * p.crown_eccentricity + sin_c * cos_c;
+    let m_rc = p.b_rc * rho * PI * rc.powi(3) * shape;
+    let m_rc_dot = p.b_rc
+        * PI
+        * (rho_dot * rc.powi(3) * shape
+            + 3.0 * rho * rc * rc * uc * shape
+            + rho * rc.powi(3) * (2.0 * theta_c).cos() * theta_c_dot);
+
+    // Aerodynamic forces.
+    let s_c = PI * rc * rc;
+    let q_c = 0.5 * rho * vc * vc.abs();
+    let drag_c = q_c * c_d * s_c + if p.attach_bag { q_c * p.pilot_drag_area_m2 } else { 0.0 };
+    let f_r = q_c * c_r * (2.0 * s_c * sin_c) * cos_c;
+    let drag_f = 0.5 * rho * vf * vf.abs() * p.forebody_drag_area_m2;
+
+    // Equations of motion without the constraint forces.
+    let fb_grav = m_f * g * sin_g;
+    let fb_line = -t_l * cos_l;
+    let a_f = (fb_grav + fb_line - drag_f) / m_f;
+    let gamma_dot = if g == 0.0 {
+        0.0
+    } else {
+        (m_f + m_p) * g * cos_g / ((m_f + m_p + m_xc) * vf)
+    };
+
+    let sk_canopy = -t_c * cos_c;
+    let sk_line = t_l * cos_l;
+    let sk_grav = m_s * g * sin_g;
+    let sk_flux = m_s_dot * (vc - vs);
+    let a_s = (sk_canopy + sk_line + sk_grav + sk_flux) / m_s;
+
+    let skr_canopy = t_c * sin_c;
+    let skr_line = -t_l * sin_l;
+    let skr_reef = -t_rl;
+    let skr_flux = m_s_dot * (uc - us);
+    let skr_added = -m_rs_dot * us;
+    let m_rad_s = m_s + m_rs;
+    let f_rs = skr_canopy + skr_line + skr_reef + skr_flux + skr_added;
+
+    let c_tension = t_c * cos_c;
+    let c_grav = m_c * g * sin_g;
+    let c_added = -m_xc_dot * vc;
+    let a_c = (c_tension - drag_c + c_grav + c_added) / (m_c + m_xc);
+
+    let cr_tension = -t_c * sin_c;
+    let cr_added = -m_rc_dot * uc;
+    let m_rad_c = m_c + m_rc;
+    let f_rc = cr_tension + cr_added + f_r;
+
+    // Unilateral constraints, exact (multipliers) with Baumgarte stabilisation. Each
+    // constraint g_i >= 0 acts on the two radial coordinates only, with force
+    // lambda_i * dg_i/dR; the multipliers make g_i'' + 2 w g_i' + w^2 g_i = 0 for every
+    // active constraint. g_i'' is affine in the radial accelerations with the gradient
+    // as coefficients, so it is evaluated once with the unconstrained accelerations.
+    // theta_r depends on the state through the canopy strain (strain-corrected
+    // porosity), and that dependence is kept in the gradient and both derivatives: it
+    // is of the same size as that of theta_c itself.
+    let a_rs0 = f_rs / m_rad_s;
+    let a_rc0 = f_rc / m_rad_c;
+    let theta_l_dot = (dl * us - rs * (vf - vs)) / (ell_l * ell_l);
+    let (k_thr, k_thr_dot) = if theta_r_raw > 0.0 && eps_c > 0.0 {
+        let k = p.theta_r_line.slope * (1.0 - lam_g) / ((1.0 + eps_c) * (1.0 + eps_c));
+        (k, -2.0 * k * eps_c_dot / (1.0 + eps_c))
+    } else {
+        (0.0, 0.0)
+    };
+    let theta_r_dot = k_thr * eps_c_dot;
+    let g_over = theta_c - theta_l - theta_r;
+    let g_floor = rs - p.min_skirt_radius_m;
+    let g_crown = l_u - p.min_uninflated_length_m;
+    let mut lambda = [0.0; 3];
+    let (mut con_rs, mut con_rc) = (0.0, 0.0);
+    let omega = p.constraint_omega_rad_s;
+    let g_val = [g_over, g_floor, g_crown];
+    let g_dot = [theta_c_dot - theta_l_dot - theta_r_dot, us, -arc.d_length * uc];
+    let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
+    let need = (0..3).any(|i| mode.active[i] || violated(i));
+    let mut lambda_cand = [f64::NAN; 3];
+    let mut grad = [(0.0, 0.0); 3];
+    if need {
+        // d(eps_c)/dR_s, d(eps_c)/dR_c.
+        let de_drs = -sin_c / l_u;
+        let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
+        // Gradients (dg/dR_s, dg/dR_c), first derivatives and unconstrained second ones.
+        grad = [
+            (
+                -dc / (ell_c * ell_c) - dl / (ell_l * ell_l) - k_thr * de_drs,
+                dc / (ell_c * ell_c) - k_thr * de_drc,
+            ),
+            (1.0, 0.0),
+            (0.0, -arc.d_length),
+        ];
+        let theta_dd = |x: f64, y: f64, xd: f64, yd: f64, xdd: f64, ydd: f64| {
+            let r2 = x * x + y * y;
+            (x * ydd - y * xdd) / r2 - 2.0 * (x * yd - y * xd) * (x * xd + y * yd) / (r2 * r2)
+        };
+        // eps_c'' with the unconstrained accelerations.
+        let (dcd, drd) = (vs - vc, uc - us);
+        let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
+        let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c - ell_c_dot * ell_c_dot / ell_c;
+        let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
+        let eps_dd = ell_dd / l_u - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u) - ell_c * l_u_dd / (l_u * l_u)
+            + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
+        let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
+        let g_dd0 = [
+            theta_dd(dc, d_r, dcd, drd, dcdd, drdd) - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0) - theta_r_dd,
+            a_rs0,
+            l_u_dd,
+        ];
+        let b_all: [f64; 3] =
+            std::array::from_fn(|i| -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i]));
+        // Multipliers of the constraints in `set` (the others 0).
+        let solve = |set: [bool; 3]| -> Vector3<f64> {
+            let mut a = Matrix3::<f64>::identity();
+            let mut b = Vector3::<f64>::zeros();
+            for i in (0..3).filter(|&i| set[i]) {
+                for j in (0..3).filter(|&j| set[j]) {
+                    a[(i, j)] = grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c;
+                }
+                b[i] = b_all[i];
+            }
+            a.lu()
+                .solve(&b)
+                .filter(|s| s.iter().all(|v| v.is_finite()))
+                .unwrap_or_else(|| {
+                    // Three constraints on two coordinates: least squares.
+                    a.svd(true, true).solve(&b, 1e-12).unwrap_or_else(|_| Vector3::zeros())
+                })
+        };
+        if mode.active.iter().any(|&a| a) {
+            let sol = solve(mode.active);
+            for i in (0..3).filter(|&i| mode.active[i]) {
+                lambda[i] = sol[i];
+                con_rs += sol[i] * grad[i].0;
+                con_rc += sol[i] * grad[i].1;
+            }
+        }
+        // What the multiplier of a violated, inactive constraint would be if it were
+        // active: it engages when this rises through zero.
+        for i in (0..3).filter(|&i| violated(i)) {
+            let mut set = mode.active;
+            set[i] = true;
+            lambda_cand[i] = solve(set)[i];
+        }
+    }
+    let a_rs = (f_rs + con_rs) / m_rad_s;
+    let a_rc = (f_rc + con_rc) / m_rad_c;
+
+    let mut dy = Y::zeros();
+    dy[SF] = vf;
+    dy[VF] = a_f;
+    dy[SS] = vs;
+    dy[VS] = a_s;
+    dy[RS] = us;
+    dy[US] = a_rs;
+    dy[SC] = vc;
+    dy[VC] = a_c;
+    dy[RC] = uc;
+    dy[UC] = a_rc;
+    dy[GAM] = gamma_dot;
+    dy[H] = h_dot;
+    dy[R] = vf * cos_g;
+
+    let mut o = Outputs::default();
+    o.stamp(t);
+    let s = &mut o.state;
+    s.phase = 2;
+    s.reef_stage = mode.stage as u32 + 1;
+    s.forebody_position_m = sf;
+    s.forebody_velocity_m_s = vf;
+    s.flight_path_angle_rad = y[GAM];
+    s.altitude_m = y[H];
+    s.downrange_m = y[R];
+    s.skirt_position_m = ss;
+    s.skirt_velocity_m_s = vs;
+    s.skirt_radius_m = rs;
+    s.skirt_radial_velocity_m_s = us;
+    s.canopy_position_m = sc;
+    s.canopy_velocity_m_s = vc;
+    s.canopy_radius_m = rc;
+    s.canopy_radial_velocity_m_s = uc;
+
+    let f = &mut o.forces;
+    f.forebody_gravity_n = fb_grav;
+    f.forebody_drag_n = -drag_f;
+    f.forebody_line_n = fb_line;
+    f.path_gravity_n = (m_f + m_p) * g * cos_g;
+    f.skirt_canopy_n = sk_canopy;
+    f.skirt_line_n = sk_line;
+    f.skirt_gravity_n = sk_grav;
+    f.skirt_mass_flux_n = sk_flux;
+    f.skirt_radial_canopy_n = skr_canopy;
+    f.skirt_radial_line_n = skr_line;
+    f.skirt_radial_reef_n = skr_reef;
+    f.skirt_radial_mass_flux_n = skr_flux;
+    f.skirt_radial_added_mass_rate_n = skr_added;
+    f.skirt_radial_constraint_n = con_rs;
+    f.canopy_tension_n = c_tension;
+    f.canopy_drag_n = -drag_c;
+    f.canopy_gravity_n = c_grav;
+    f.canopy_added_mass_rate_n = c_added;
+    f.canopy_radial_tension_n = cr_tension;
+    f.canopy_radial_added_mass_rate_n = cr_added;
+    f.canopy_radial_aero_n = f_r;
+    f.canopy_radial_constraint_n = con_rc;
+    f.line_tension_n = t_l;
+    f.radial_tension_n = t_c;
+    f.reef_hoop_tension_n = t_r;
+    f.reef_radial_n = t_rl;
+    f.overinflation_multiplier = lambda[C_OVER];
+    f.skirt_floor_multiplier = lambda[C_FLOOR];
+    f.crown_limit_multiplier = lambda[C_CROWN];
+
+    let k = &mut o.coef;
+    k.drag_coefficient = c_d;
+    k.radial_force_coefficient = c_r;
+    k.radial_ratio = k_r;
+    k.porosity = lam;
+    k.overinflation_angle_rad = theta_r;
+    k.added_mass_axial_kg = m_xc;
+    k.added_mass_skirt_radial_kg = m_rs;
+    k.added_mass_canopy_radial_kg = m_rc;
+    k.added_mass_axial_rate_kg_s = m_xc_dot;
+    k.added_mass_skirt_radial_rate_kg_s = m_rs_dot;
+    k.added_mass_canopy_radial_rate_kg_s = m_rc_dot;
+    k.canopy_mass_flux_kg_s = m_c_dot;
+    k.forebody_mass_kg = m_f;
+    k.skirt_mass_kg = m_s;
+    k.canopy_mass_kg = m_c;
+
+    let ge = &mut o.geom;
+    ge.line_angle_rad = theta_l;
+    ge.canopy_angle_rad = theta_c;
+    ge.line_length_m = ell_l;
+    ge.canopy_length_m = ell_c;
+    ge.inflated_arc_m = l_i;
+    ge.uninflated_arc_m = l_u;
+    ge.line_strain = eps_l;
+    ge.canopy_strain = eps_c;
+    ge.reef_strain = if eps_r.is_nan() { 0.0 } else { eps_r };
+    ge.skirt_radius_ratio = rs / r0;
+    ge.canopy_radius_ratio = rc / r0;
+    ge.overinflation_margin_rad = g_over;
+
+    let d = &mut o.derived;
+    d.accel_g = (a_f - g * sin_g) / G0;
+    d.parachute_load_n = t_l * cos_l;
+    d.dynamic_pressure_pa = 0.5 * rho * vf * vf;
+    d.mach = vf / air.speed_of_sound_m_s;
+    d.drag_area_m2 = c_d * s_c;
+    d.air_density_kg_m3 = rho;
+    d.axial_momentum_kg_m_s = m_f * vf + m_s * vs + m_c * vc;
+    d.total_mass_kg = m_f + m_p;
+
+    o.over_range = over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2;
+    let gd = &mut o.guards;
+    *gd = [f64::NAN; super::N_GUARDS];
+    gd[G_LINE] = eps_l;
+    gd[G_CANOPY] = eps_c;
+    gd[G_REEF] = eps_r;
+    for i in 0..3 {
+        // Inactive: g + slack (engage when it falls through 0). Active: the multiplier
+        // (release when it falls through 0). Inactive and violated beyond the slack
+        // (just released while lagging): the multiplier it would have (engage when it
+        // rises through 0).
+        if mode.active[i] {
+            gd[G_MULTIPLIER + i] = lambda[i];
+        } else {
+            gd[G_FUNCTION + i] = g_val[i] + ENGAGE_SLACK[i];
+            gd[G_MULTIPLIER + i] = lambda_cand[i];
+        }
+    }
+    o.constraint_g = g_val;
+    o.constraint_g_dot = g_dot;
+    o.constraint_lambda = lambda;
+    o.constraint_lambda_candidate = lambda_cand;
+    o.constraint_grad = grad;
+    o.radial_masses = (m_rad_s, m_rad_c);
+    if mode.watch_full_open {
+        gd[G_FULL_OPEN] = uc;
+    }
+    Ok((dy, o))
+}
+
+/// Phase II state at full extension: velocities equal the forebody's, radii the initial
+/// ones, and the skirt and canopy points placed so that line and canopy strains equal
+/// the phase I column strain `eps` (continuous load).
+pub fn initial_state(p: &Params, y1: &super::phase1::Y, eps: f64) -> Result<Y, ModelError> {
+    use super::phase1 as p1;
+    let rs = p.initial_skirt_radius_m;
+    let rc = p.initial_canopy_radius_m;
+    let ell_l = p.line_length_m * (1.0 + eps);
+    let dl2 = ell_l * ell_l - rs * rs;
+    if !(dl2 > 0.0) {
+        return Err(ModelError::Domain {
+            quantity: "initial skirt radius R_s0",
+            value: rs,
+            why: "longer than the stretched suspension lines",
+        });
+    }
+    let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
+    let ell_c = l_u * (1.0 + eps);
+    let dc2 = ell_c * ell_c - (rc - rs) * (rc - rs);
+    if !(dc2 > 0.0) {
+        return Err(ModelError::Domain {
+            quantity: "initial canopy radius R_c0",
+            value: rc,
+            why: "R_c0 - R_s0 exceeds the stretched uninflated canopy length",
+        });
+    }
+    let mut y = Y::zeros();
+    y[SF] = y1[p1::SF];
+    y[VF] = y1[p1::VF];
+    y[SS] = y[SF] - dl2.sqrt();
+    y[VS] = y[VF];
+    y[RS] = rs;
+    y[SC] = y[SS] - dc2.sqrt();
+    y[VC] = y[VF];
+    y[RC] = rc;
+    y[GAM] = y1[p1::GAM];
+    y[H] = y1[p1::H];
+    y[R] = y1[p1::R];
+    Ok(y)
+}
+
+/// Settles the active set of the constraints at `(t, y)` (after an event): drops a
+/// constraint whose multiplier would pull (lambda < 0) and adds one that is violated
+/// beyond its slack and would push if active. A constraint dropped here is not added
+/// back in the same call.
+pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
+    let mut m = *mode;
+    let mut dropped = [false; 3];
+    for _ in 0..6 {
+        let (_, o) = eval(p, t, y, &m)?;
+        let worst = (0..3)
+            .filter(|&i| m.active[i] && o.constraint_lambda[i] < 0.0)
+            .min_by(|&a, &b| o.constraint_lambda[a].total_cmp(&o.constraint_lambda[b]));
+        if let Some(i) = worst {
+            m.active[i] = false;
+            dropped[i] = true;
+            continue;
+        }
+        let add = (0..3).find(|&i| !m.active[i] && !dropped[i] && o.constraint_lambda_candidate[i] > 0.0);
+        match add {
+            Some(i) => m.active[i] = true,
+            None => break,
+        }
+    }
+    Ok(m)
+}
+
+/// Inelastic contact at engagement: the radial velocities jump (mass-weighted, along
+/// the constraint gradients) so that no active constraint is still closing (g' < 0).
+/// Baumgarte stabilisation alone would let a constraint met at speed overshoot by about
+/// g'/(e w), which at disreef (skirt opening at tens of m/s) is of the order of a degree.
+pub fn impact(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
+    let (_, o) = eval(p, t, y, mode)?;
+    let set: [bool; 3] = std::array::from_fn(|i| mode.active[i] && o.constraint_g_dot[i] < 0.0);
+    if !set.iter().any(|&s| s) {
+        return Ok(*y);
+    }
+    let (ms, mc) = o.radial_masses;
+    let g = o.constraint_grad;
+    let mut a = Matrix3::<f64>::identity();
+    let mut b = Vector3::<f64>::zeros();
+    for i in (0..3).filter(|&i| set[i]) {
+        for j in (0..3).filter(|&j| set[j]) {
+            a[(i, j)] = g[i].0 * g[j].0 / ms + g[i].1 * g[j].1 / mc;
+        }
+        b[i] = -o.constraint_g_dot[i];
+    }
+    let mu = a
+        .lu()
+        .solve(&b)
+        .filter(|s| s.iter().all(|v| v.is_finite()))
+        .unwrap_or_else(|| a.svd(true, true).solve(&b, 1e-12).unwrap_or_else(|_| Vector3::zeros()));
+    let mut out = *y;
+    for i in (0..3).filter(|&i| set[i]) {
+        out[US] += mu[i] * g[i].0 / ms;
+        out[UC] += mu[i] * g[i].1 / mc;
+    }
+    Ok(out)
+}

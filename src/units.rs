@@ -1,0 +1,297 @@
+//! Quantities with units, as written in input files: `"23.75 ft"`, `"9000 lbf"`,
+//! `"2500 psf"`, `"41 slug"`, `"0.35 slug/ft^3"`. A bare number is SI.
+//!
+//! Hand-written on purpose: the unit crates on crates.io (`uom`, `dimensioned`) type
+//! quantities at compile time but do not parse unit *strings* with the aerospace units
+//! this field writes (psf, slug, lbf, kt), and none reports "expected force, got mass"
+//! in the words an input file needs. The table below is the whole unit system.
+
+use std::fmt;
+
+/// Physical dimension as exponents of (length, mass, time, angle).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dim {
+    pub l: i8,
+    pub m: i8,
+    pub t: i8,
+    pub a: i8,
+}
+
+impl Dim {
+    pub const NONE: Dim = Dim::new(0, 0, 0, 0);
+    pub const LENGTH: Dim = Dim::new(1, 0, 0, 0);
+    pub const MASS: Dim = Dim::new(0, 1, 0, 0);
+    pub const TIME: Dim = Dim::new(0, 0, 1, 0);
+    pub const ANGLE: Dim = Dim::new(0, 0, 0, 1);
+    pub const VELOCITY: Dim = Dim::new(1, 0, -1, 0);
+    pub const ACCEL: Dim = Dim::new(1, 0, -2, 0);
+    pub const FORCE: Dim = Dim::new(1, 1, -2, 0);
+    pub const PRESSURE: Dim = Dim::new(-1, 1, -2, 0);
+    pub const DENSITY: Dim = Dim::new(-3, 1, 0, 0);
+    pub const AREA: Dim = Dim::new(2, 0, 0, 0);
+    pub const LINEAR_DENSITY: Dim = Dim::new(-1, 1, 0, 0);
+    /// Damping coefficient of a member: force per unit strain rate (N s).
+    pub const FORCE_TIME: Dim = Dim::new(1, 1, -1, 0);
+    pub const ANGULAR_RATE: Dim = Dim::new(0, 0, -1, 1);
+    pub const RATE: Dim = Dim::new(0, 0, -1, 0);
+
+    pub const fn new(l: i8, m: i8, t: i8, a: i8) -> Dim {
+        Dim { l, m, t, a }
+    }
+
+    fn mul(self, o: Dim, sign: i8) -> Dim {
+        Dim::new(
+            self.l + sign * o.l,
+            self.m + sign * o.m,
+            self.t + sign * o.t,
+            self.a + sign * o.a,
+        )
+    }
+
+    fn pow(self, n: i8) -> Dim {
+        Dim::new(self.l * n, self.m * n, self.t * n, self.a * n)
+    }
+
+    /// Whether a value of dimension `self` may stand where `want` is expected. Angles are
+    /// dimensionless in SI, so a bare number is accepted for an angle (radians) and an
+    /// angle unit is refused where a plain ratio is expected only if the exponents differ
+    /// in length, mass or time.
+    pub fn fits(self, want: Dim) -> bool {
+        self.l == want.l && self.m == want.m && self.t == want.t && (self.a == want.a || self.a == 0)
+    }
+
+    /// Human name of a dimension, for error messages.
+    pub fn name(self) -> String {
+        let named = [
+            (Dim::NONE, "a plain number"),
+            (Dim::LENGTH, "a length"),
+            (Dim::MASS, "a mass"),
+            (Dim::TIME, "a time"),
+            (Dim::ANGLE, "an angle"),
+            (Dim::VELOCITY, "a velocity"),
+            (Dim::ACCEL, "an acceleration"),
+            (Dim::FORCE, "a force"),
+            (Dim::PRESSURE, "a pressure"),
+            (Dim::DENSITY, "a density"),
+            (Dim::AREA, "an area"),
+            (Dim::LINEAR_DENSITY, "a mass per length"),
+            (Dim::FORCE_TIME, "a force times time (N s)"),
+            (Dim::ANGULAR_RATE, "an angular rate"),
+            (Dim::RATE, "a rate (1/s)"),
+        ];
+        for (d, n) in named {
+            if d == self {
+                return n.to_string();
+            }
+        }
+        format!("m^{} kg^{} s^{} rad^{}", self.l, self.m, self.t, self.a)
+    }
+}
+
+/// A value converted to SI with the dimension its unit carried.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quantity {
+    pub si: f64,
+    pub dim: Dim,
+    /// False for a bare number (SI by convention, dimension taken from the field).
+    pub has_unit: bool,
+}
+
+/// Why a quantity string could not be read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum UnitError {
+    Number(String),
+    UnknownUnit(String),
+    Syntax(String),
+}
+
+impl fmt::Display for UnitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            UnitError::Number(s) => write!(f, "'{s}' does not start with a number"),
+            UnitError::UnknownUnit(u) => write!(
+                f,
+                "unknown unit '{u}' (known: {})",
+                UNITS.iter().map(|u| u.0).collect::<Vec<_>>().join(" ")
+            ),
+            UnitError::Syntax(s) => write!(f, "cannot read unit expression '{s}'"),
+        }
+    }
+}
+
+const FT: f64 = 0.3048;
+const LBM: f64 = 0.453_592_37;
+/// Standard gravity, m/s^2 (exact by definition).
+pub const G0: f64 = 9.80665;
+const LBF: f64 = LBM * G0;
+
+/// (symbol, factor to SI, dimension).
+const UNITS: &[(&str, f64, Dim)] = &[
+    ("m", 1.0, Dim::LENGTH),
+    ("km", 1000.0, Dim::LENGTH),
+    ("cm", 0.01, Dim::LENGTH),
+    ("mm", 0.001, Dim::LENGTH),
+    ("ft", FT, Dim::LENGTH),
+    ("in", 0.0254, Dim::LENGTH),
+    ("kg", 1.0, Dim::MASS),
+    ("g", 0.001, Dim::MASS),
+    ("lb", LBM, Dim::MASS),
+    ("lbm", LBM, Dim::MASS),
+    ("oz", LBM / 16.0, Dim::MASS),
+    ("slug", LBF / FT, Dim::MASS),
+    ("s", 1.0, Dim::TIME),
+    ("ms", 1e-3, Dim::TIME),
+    ("us", 1e-6, Dim::TIME),
+    ("min", 60.0, Dim::TIME),
+    ("N", 1.0, Dim::FORCE),
+    ("kN", 1000.0, Dim::FORCE),
+    ("lbf", LBF, Dim::FORCE),
+    ("kgf", G0, Dim::FORCE),
+    ("Pa", 1.0, Dim::PRESSURE),
+    ("kPa", 1000.0, Dim::PRESSURE),
+    ("psf", LBF / (FT * FT), Dim::PRESSURE),
+    ("psi", LBF / (0.0254 * 0.0254), Dim::PRESSURE),
+    ("kt", 1852.0 / 3600.0, Dim::VELOCITY),
+    ("rad", 1.0, Dim::ANGLE),
+    ("deg", std::f64::consts::PI / 180.0, Dim::ANGLE),
+    ("%", 0.01, Dim::NONE),
+];
+
+fn base_unit(sym: &str) -> Result<(f64, Dim), UnitError> {
+    if sym == "1" {
+        return Ok((1.0, Dim::NONE));
+    }
+    UNITS
+        .iter()
+        .find(|u| u.0 == sym)
+        .map(|u| (u.1, u.2))
+        .ok_or_else(|| UnitError::UnknownUnit(sym.to_string()))
+}
+
+/// Parses a unit expression such as `lbf`, `slug/ft^3`, `N*s`, `m/s^2`.
+pub fn parse_unit(expr: &str) -> Result<(f64, Dim), UnitError> {
+    let expr = expr.trim();
+    if expr.is_empty() {
+        return Ok((1.0, Dim::NONE));
+    }
+    let mut factor = 1.0;
+    let mut dim = Dim::NONE;
+    let mut sign: i8 = 1;
+    let mut rest = expr;
+    loop {
+        let end = rest.find(['*', '/']).unwrap_or(rest.len());
+        let term = rest[..end].trim();
+        if term.is_empty() {
+            return Err(UnitError::Syntax(expr.to_string()));
+        }
+        let (sym, pow) = match term.split_once('^') {
+            Some((s, p)) => {
+                let p: i8 = p
+                    .trim()
+                    .parse()
+                    .map_err(|_| UnitError::Syntax(expr.to_string()))?;
+                (s.trim(), p)
+            }
+            None => {
+                // `ft2`, `m3` style exponents
+                let digits = term.trim_start_matches(|c: char| !c.is_ascii_digit());
+                if !digits.is_empty() && term.len() > digits.len() && digits.len() == 1 {
+                    (&term[..term.len() - 1], digits.parse().unwrap_or(1))
+                } else {
+                    (term, 1)
+                }
+            }
+        };
+        let (f, d) = base_unit(sym)?;
+        factor *= f.powi((sign * pow) as i32);
+        dim = dim.mul(d.pow(pow), sign);
+        if end == rest.len() {
+            break;
+        }
+        sign = if rest.as_bytes()[end] == b'/' { -1 } else { 1 };
+        rest = &rest[end + 1..];
+    }
+    Ok((factor, dim))
+}
+
+/// Parses `"<number> <unit>"` (the space is optional: `"23%"`, `"11ms"`).
+pub fn parse_quantity(text: &str) -> Result<Quantity, UnitError> {
+    let t = text.trim();
+    let num_end = t
+        .char_indices()
+        .find(|&(i, c)| {
+            !(c.is_ascii_digit()
+                || c == '.'
+                || c == '_'
+                || ((c == '-' || c == '+')
+                    && (i == 0 || matches!(t.as_bytes()[i - 1], b'e' | b'E')))
+                || ((c == 'e' || c == 'E') && i > 0))
+        })
+        .map(|(i, _)| i)
+        .unwrap_or(t.len());
+    // A unit may itself start with 'e'... none in the table does, so the greedy scan is safe.
+    let num: f64 = t[..num_end]
+        .replace('_', "")
+        .parse()
+        .map_err(|_| UnitError::Number(t.to_string()))?;
+    let unit = t[num_end..].trim();
+    let (factor, dim) = parse_unit(unit)?;
+    Ok(Quantity {
+        si: num * factor,
+        dim,
+        has_unit: !unit.is_empty(),
+    })
+}
+
+/// Newtons to pounds-force, for reports.
+pub fn n_to_lbf(n: f64) -> f64 {
+    n / LBF
+}
+
+/// Pascals to pounds per square foot, for reports.
+pub fn pa_to_psf(pa: f64) -> f64 {
+    pa / (LBF / (FT * FT))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+    }
+
+    #[test]
+    fn conversions_match_exact_definitions() {
+        // NIST SP 811 exact factors.
+        assert!(close(parse_quantity("1 ft").unwrap().si, 0.3048));
+        assert!(close(parse_quantity("1 lbf").unwrap().si, 4.448_221_615_260_5));
+        assert!(close(parse_quantity("1 slug").unwrap().si, 14.593_902_937_206_4));
+        assert!(close(parse_quantity("1 psf").unwrap().si, 47.880_258_980_335_8));
+        assert!(close(parse_quantity("23 %").unwrap().si, 0.23));
+        assert!(close(parse_quantity("11ms").unwrap().si, 0.011));
+        assert!(close(parse_quantity("180 deg").unwrap().si, std::f64::consts::PI));
+    }
+
+    #[test]
+    fn compound_units_carry_dimensions() {
+        let q = parse_quantity("0.002 slug/ft^3").unwrap();
+        assert_eq!(q.dim, Dim::DENSITY);
+        assert!(close(q.si, 0.002 * 14.593_902_937_206_4 / 0.3048f64.powi(3)));
+        assert_eq!(parse_quantity("3 lb/ft").unwrap().dim, Dim::LINEAR_DENSITY);
+        assert_eq!(parse_quantity("3 ft2").unwrap().dim, Dim::AREA);
+        assert_eq!(parse_quantity("1 m/s^2").unwrap().dim, Dim::ACCEL);
+        assert_eq!(parse_quantity("1 N*s").unwrap().dim, Dim::FORCE_TIME);
+        assert_eq!(parse_quantity("-1.5e-3 s").unwrap().si, -1.5e-3);
+    }
+
+    #[test]
+    fn bad_units_are_named() {
+        assert_eq!(
+            parse_quantity("3 furlong"),
+            Err(UnitError::UnknownUnit("furlong".into()))
+        );
+        assert!(matches!(parse_quantity("ft"), Err(UnitError::Number(_))));
+        assert!(matches!(parse_quantity("1 ft/"), Err(UnitError::Syntax(_))));
+    }
+}
