@@ -104,6 +104,16 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 eprintln!("warning: {w}");
             }
             println!("{}: ok ({})", input.config.display(), p.name);
+            if let Some(f) = chutesim::check::full_open_shape(&p) {
+                println!(
+                    "full-open equilibrium (unstrained): D_p/D_0 = {:.3}, theta_c = {:.1} deg, theta_l = {:.1} deg, R_s/R_0 = {:.3}, L_u = {:.3} m",
+                    f.dp_d0,
+                    f.theta_c_rad.to_degrees(),
+                    f.theta_l_rad.to_degrees(),
+                    f.skirt_radius_m / p.nominal_radius_m(),
+                    f.uninflated_length_m
+                );
+            }
             Ok(())
         }
         Cmd::Calibrate { input, json } => {

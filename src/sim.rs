@@ -616,7 +616,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         if restart {
             // Strip mode follows from the state after the event.
             if mode.strip != phase1::Strip::Locked {
-                let o = &out_end;
+                // Guards as seen outside the lock (they are not watched while locked).
+                let idle = phase1::Mode { strip: phase1::Strip::Idle, ..mode };
+                let o = &eval1(t_end, &y_end, &idle)
+                    .map_err(|e| SimError::Model { source: e, t_s: t_end, phase: PHASE1 })?
+                    .1;
                 let active = o.guards[phase1::G_STRIP_FORCE] > 0.0 && o.guards[phase1::G_STRIP_DV] > 0.0;
                 mode.strip = if active { phase1::Strip::Active } else { phase1::Strip::Idle };
                 if active && !strip_started {
@@ -663,11 +667,9 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     // Constraints violated at the start engage at once.
     {
         let (_, o) = eval2(t_ext, &y2, &m2).map_err(|e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 })?;
-        m2 = phase2::settle_constraints(p, t_ext, &y2, &m2)
-            .map_err(|e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 })?;
-        if m2.active.iter().any(|&a| a) {
-            y2 = phase2::impact(p, t_ext, &y2, &m2).map_err(|e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 })?;
-        }
+        let model_err = |e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 };
+        y2 = phase2::impact(p, t_ext, &y2, &m2).map_err(model_err)?;
+        m2 = phase2::settle_constraints(p, t_ext, &y2, &m2).map_err(model_err)?;
         for i in 0..3 {
             if m2.active[i] {
                 engage_event(r, i, t_ext, &o)?;
@@ -690,6 +692,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     };
     let disreef_times: Vec<f64> = p.stages.iter().map(|s| t_ref + s.cut_time_s).collect();
     let mut end_at = p.end_time_s;
+    let mut full_open_arm_m = p.initial_canopy_radius_m + 0.1 * p.nominal_radius_m();
     let mut reef_taut_reported = vec![false; n_reef];
     let mut steady_since: Option<f64> = None;
     let mut stage_peak = PeakTracker::<{ phase2::N }, phase2::Mode>::new();
@@ -776,7 +779,10 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                         m2.active[i] = true;
                     }
                 }
-                phase2::G_FULL_OPEN if prev > 0.0 && now <= 0.0 => {
+                // A maximum of R_c counts as full open once R_c has grown by a tenth of
+                // R_0 past its value at the last disreef: ringing of the reefed shape
+                // around the disreef is not the full-open maximum.
+                phase2::G_FULL_OPEN if prev > 0.0 && now <= 0.0 && out_end.state.canopy_radius_m >= full_open_arm_m => {
                     m2.watch_full_open = false;
                     let ratio = out_end.geom.canopy_radius_ratio;
                     r.s.full_open_t_s = Some(t_end);
@@ -800,6 +806,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             m2.stage += 1;
             if m2.stage == n_reef {
                 m2.watch_full_open = true;
+                full_open_arm_m = out_end.state.canopy_radius_m + 0.1 * p.nominal_radius_m();
             }
             r.emit(
                 Event::new("disreef", t_end)
@@ -832,11 +839,10 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         }
         if restart {
             let model_err = |e| SimError::Model { source: e, t_s: t_end, phase: PHASE2 };
+            // Velocity level first (a constraint met while closing stops closing), then
+            // the active set of the multipliers.
+            y_end = phase2::impact(p, t_end, &y_end, &m2).map_err(model_err)?;
             m2 = phase2::settle_constraints(p, t_end, &y_end, &m2).map_err(model_err)?;
-            if m2.active != mode_before.active {
-                y_end = phase2::impact(p, t_end, &y_end, &m2).map_err(model_err)?;
-                m2 = phase2::settle_constraints(p, t_end, &y_end, &m2).map_err(model_err)?;
-            }
             for i in 0..3 {
                 if m2.active[i] && !mode_before.active[i] {
                     engage_event(r, i, t_end, &out_end)?;

@@ -32,6 +32,8 @@ pub struct Outputs {
     pub constraint_lambda_candidate: [f64; 3],
     /// Gradients (dg/dR_s, dg/dR_c) of the constraints, where computed.
     pub constraint_grad: [(f64, f64); 3],
+    /// Right sides -(g'' + 2 w g' + w^2 g) of the constraints with no constraint force.
+    pub constraint_b: [f64; 3],
     /// Radial inertias (m_s + m'_Rs, m_c + m'_Rc).
     pub radial_masses: (f64, f64),
 }

@@ -263,10 +263,10 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let g_val = [g_over, g_floor, g_crown];
     let g_dot = [theta_c_dot - theta_l_dot - theta_r_dot, us, -arc.d_length * uc];
     let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
-    let need = (0..3).any(|i| mode.active[i] || violated(i));
     let mut lambda_cand = [f64::NAN; 3];
     let mut grad = [(0.0, 0.0); 3];
-    if need {
+    let mut b_out = [0.0; 3];
+    {
         // d(eps_c)/dR_s, d(eps_c)/dR_c.
         let de_drs = -sin_c / l_u;
         let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
@@ -298,6 +298,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
         ];
         let b_all: [f64; 3] =
             std::array::from_fn(|i| -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i]));
+        b_out = b_all;
         // Multipliers of the constraints in `set` (the others 0).
         let solve = |set: [bool; 3]| -> Vector3<f64> {
             let mut a = Matrix3::<f64>::identity();
@@ -464,6 +465,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     o.constraint_lambda = lambda;
     o.constraint_lambda_candidate = lambda_cand;
     o.constraint_grad = grad;
+    o.constraint_b = b_out;
     o.radial_masses = (m_rad_s, m_rad_c);
     if mode.watch_full_open {
         gd[G_FULL_OPEN] = uc;
@@ -512,28 +514,63 @@ pub fn initial_state(p: &Params, y1: &super::phase1::Y, eps: f64) -> Result<Y, M
     Ok(y)
 }
 
-/// Settles the active set of the constraints at `(t, y)` (after an event): drops a
-/// constraint whose multiplier would pull (lambda < 0) and adds one that is violated
-/// beyond its slack and would push if active. A constraint dropped here is not added
-/// back in the same call.
-pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
-    let mut m = *mode;
-    let mut dropped = [false; 3];
-    for _ in 0..6 {
-        let (_, o) = eval(p, t, y, &m)?;
-        let worst = (0..3)
-            .filter(|&i| m.active[i] && o.constraint_lambda[i] < 0.0)
-            .min_by(|&a, &b| o.constraint_lambda[a].total_cmp(&o.constraint_lambda[b]));
-        if let Some(i) = worst {
-            m.active[i] = false;
-            dropped[i] = true;
+/// Solves the small linear complementarity problem `w = A x + q >= 0`, `x >= 0`,
+/// `x . w = 0` over the constraints in `cand` by enumerating their subsets (at most 8;
+/// `A` = G M^-1 G^T is positive definite for independent gradients, so the solution is
+/// unique). Returns the set with `x > 0` allowed, or `None` when no subset fits
+/// (degenerate gradients).
+fn lcp(a: &Matrix3<f64>, q: &Vector3<f64>, cand: [bool; 3]) -> Option<([bool; 3], Vector3<f64>)> {
+    let idx: Vec<usize> = (0..3).filter(|&i| cand[i]).collect();
+    for bits in 0..(1u32 << idx.len()) {
+        let mut set = [false; 3];
+        for (k, &i) in idx.iter().enumerate() {
+            set[i] = bits & (1 << k) != 0;
+        }
+        let mut m = Matrix3::<f64>::identity();
+        let mut rhs = Vector3::<f64>::zeros();
+        for i in (0..3).filter(|&i| set[i]) {
+            for j in (0..3).filter(|&j| set[j]) {
+                m[(i, j)] = a[(i, j)];
+            }
+            rhs[i] = -q[i];
+        }
+        let Some(x) = m.lu().solve(&rhs).filter(|x| x.iter().all(|v| v.is_finite())) else {
             continue;
+        };
+        let w = a * x + q;
+        let ok = (0..3).all(|i| {
+            if set[i] {
+                x[i] >= -1e-12 * (1.0 + q[i].abs())
+            } else if cand[i] {
+                w[i] >= -1e-12 * (1.0 + q[i].abs())
+            } else {
+                true
+            }
+        });
+        if ok {
+            return Some((set, x));
         }
-        let add = (0..3).find(|&i| !m.active[i] && !dropped[i] && o.constraint_lambda_candidate[i] > 0.0);
-        match add {
-            Some(i) => m.active[i] = true,
-            None => break,
-        }
+    }
+    None
+}
+
+fn constraint_matrix(o: &Outputs) -> Matrix3<f64> {
+    let (ms, mc) = o.radial_masses;
+    let g = o.constraint_grad;
+    Matrix3::from_fn(|i, j| g[i].0 * g[j].0 / ms + g[i].1 * g[j].1 / mc)
+}
+
+/// Settles the active set of the constraints at `(t, y)` (after an event): the set that
+/// solves the complementarity problem of the multipliers (every active multiplier
+/// pushes, every inactive candidate would not be violated further by the
+/// stabilisation law) among the active constraints and those at or past their bound.
+pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
+    let (_, o) = eval(p, t, y, mode)?;
+    let cand: [bool; 3] = std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
+    let q = -Vector3::from(o.constraint_b);
+    let mut m = *mode;
+    if let Some((set, _)) = lcp(&constraint_matrix(&o), &q, cand) {
+        m.active = set;
     }
     Ok(m)
 }
@@ -542,27 +579,21 @@ pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode
 /// the constraint gradients) so that no active constraint is still closing (g' < 0).
 /// Baumgarte stabilisation alone would let a constraint met at speed overshoot by about
 /// g'/(e w), which at disreef (skirt opening at tens of m/s) is of the order of a degree.
+/// The constraints are coupled (the canopy strain enters theta_r), so the impulses are
+/// found together, as a complementarity problem: each pushes, and each constraint left
+/// without one ends up opening, not closing.
 pub fn impact(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
     let (_, o) = eval(p, t, y, mode)?;
-    let set: [bool; 3] = std::array::from_fn(|i| mode.active[i] && o.constraint_g_dot[i] < 0.0);
-    if !set.iter().any(|&s| s) {
+    let cand: [bool; 3] = std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
+    if !(0..3).any(|i| cand[i] && o.constraint_g_dot[i] < 0.0) {
         return Ok(*y);
     }
+    let q = Vector3::from(o.constraint_g_dot);
+    let Some((set, mu)) = lcp(&constraint_matrix(&o), &q, cand) else {
+        return Ok(*y);
+    };
     let (ms, mc) = o.radial_masses;
     let g = o.constraint_grad;
-    let mut a = Matrix3::<f64>::identity();
-    let mut b = Vector3::<f64>::zeros();
-    for i in (0..3).filter(|&i| set[i]) {
-        for j in (0..3).filter(|&j| set[j]) {
-            a[(i, j)] = g[i].0 * g[j].0 / ms + g[i].1 * g[j].1 / mc;
-        }
-        b[i] = -o.constraint_g_dot[i];
-    }
-    let mu = a
-        .lu()
-        .solve(&b)
-        .filter(|s| s.iter().all(|v| v.is_finite()))
-        .unwrap_or_else(|| a.svd(true, true).solve(&b, 1e-12).unwrap_or_else(|_| Vector3::zeros()));
     let mut out = *y;
     for i in (0..3).filter(|&i| set[i]) {
         out[US] += mu[i] * g[i].0 / ms;
