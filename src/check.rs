@@ -5,11 +5,16 @@
 use crate::model::crown;
 use crate::params::Params;
 
-/// Steady full-open shape implied by the inputs, unstrained: the canopy angle from
-/// radial equilibrium `cos^2 theta_c = 1/(2 k_R)`, the line angle from the active
-/// over-inflation constraint `theta_l = theta_c - theta_r` (a steady skirt with no
-/// reefing line would otherwise put lines and canopy in one line), and the radii from
-/// the line length, the gore length and the crown arc.
+/// Steady full-open shape implied by the inputs, with the members taken as unstrained.
+///
+/// At full open (no reefing line) a steady skirt would put lines and canopy in one line,
+/// so the over-inflation constraint is active: `theta_c = theta_l + theta_r`. Its
+/// multiplier acts on both radii (force `lambda dg/dR`), and eliminating it from the
+/// two radial balances with the axial ones (`T_l cos theta_l = T_c cos theta_c = D_c`)
+/// leaves `(tan theta_l - tan theta_c) / g_Rs = (tan theta_c - 2 k_R sin theta_c cos
+/// theta_c) / g_Rc`, with `g_R` the constraint gradient. `cos^2 theta_c = 1/(2 k_R)`
+/// holds when the frustum is long; with the short frustum of a full-open canopy the
+/// multiplier shares out about equally and the two conditions are solved together.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FullOpenShape {
     pub theta_c_rad: f64,
@@ -19,45 +24,114 @@ pub struct FullOpenShape {
     pub uninflated_length_m: f64,
     /// D_p / D_0 = R_c / R_0.
     pub dp_d0: f64,
+    /// True when no interior equilibrium exists and the shape sits on the crown limit.
+    pub on_crown_limit: bool,
 }
 
-/// The full-open equilibrium shape, or `None` when `k_R < 0.5` leaves no equilibrium.
+struct Shape {
+    rs: f64,
+    theta_c: f64,
+    theta_l: f64,
+    l_u: f64,
+    residual: f64,
+}
+
+fn shape_at(p: &Params, rc: f64, theta_r: f64, k_r: f64) -> Option<Shape> {
+    let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
+    if l_u <= 0.0 {
+        return None;
+    }
+    let ll = p.line_length_m;
+    // g(R_s) = theta_c - theta_l - theta_r falls as R_s grows: bisection.
+    let g = |rs: f64| -> Option<(f64, f64, f64)> {
+        let dr = rc - rs;
+        if dr.abs() >= l_u || rs >= ll {
+            return None;
+        }
+        let theta_c = dr.atan2((l_u * l_u - dr * dr).sqrt());
+        let theta_l = rs.atan2((ll * ll - rs * rs).sqrt());
+        Some((theta_c - theta_l - theta_r, theta_c, theta_l))
+    };
+    let (mut lo, mut hi) = ((rc - l_u).max(0.0) + 1e-9, rc.min(ll) - 1e-9);
+    let g_lo = g(lo)?.0;
+    let g_hi = g(hi)?.0;
+    if g_lo < 0.0 || g_hi > 0.0 {
+        return None;
+    }
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid)?.0 > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let rs = 0.5 * (lo + hi);
+    let (_, theta_c, theta_l) = g(rs)?;
+    let dc = l_u * theta_c.cos();
+    let dl = ll * theta_l.cos();
+    let g_rs = -dc / (l_u * l_u) - dl / (ll * ll);
+    let g_rc = dc / (l_u * l_u);
+    let lhs = (theta_l.tan() - theta_c.tan()) / g_rs;
+    let rhs = (theta_c.tan() - 2.0 * k_r * theta_c.sin() * theta_c.cos()) / g_rc;
+    Some(Shape {
+        rs,
+        theta_c,
+        theta_l,
+        l_u,
+        residual: lhs - rhs,
+    })
+}
+
+/// The full-open equilibrium shape, or `None` when the inputs admit none.
 pub fn full_open_shape(p: &Params) -> Option<FullOpenShape> {
     let lam = p.porosity;
     let k_r = p.kr_line.at(lam);
-    if k_r < 0.5 {
-        return None;
-    }
-    let theta_c = (1.0 / (2.0 * k_r)).sqrt().acos();
-    let theta_l = (theta_c - p.theta_r_line.at(lam).max(0.0)).max(0.0);
-    let r_s = p.line_length_m * theta_l.sin();
-    // R_c = R_s + L_u(R_c) sin(theta_c): the right side falls as R_c grows (the crown
-    // takes more of the gore), so bisection on [R_v, R_s + L_gore].
-    let f = |rc: f64| {
-        let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-        rc - r_s - l_u.max(p.min_uninflated_length_m) * theta_c.sin()
-    };
-    let (mut lo, mut hi) = (p.vent_radius_m.max(r_s) + 1e-9, r_s + p.gore_length_m);
-    if f(lo) > 0.0 {
-        return None;
-    }
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            hi = mid;
-        } else {
-            lo = mid;
+    let theta_r = p.theta_r_line.at(lam).max(0.0);
+    // R_c at the crown limit.
+    let rc_max = crown::radius_for_arc(
+        p.crown_eccentricity,
+        p.vent_radius_m,
+        p.gore_length_m - p.min_uninflated_length_m,
+    );
+    let n = 400;
+    let mut prev: Option<(f64, Shape)> = None;
+    let mut found = None;
+    for i in 1..=n {
+        let rc = p.vent_radius_m + (rc_max - p.vent_radius_m) * i as f64 / n as f64;
+        let Some(sh) = shape_at(p, rc, theta_r, k_r) else {
+            continue;
+        };
+        if let Some((rc0, s0)) = &prev {
+            if (s0.residual > 0.0) != (sh.residual > 0.0) {
+                // Refine the sign change by bisection.
+                let (mut a, mut b, ra) = (*rc0, rc, s0.residual);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    match shape_at(p, m, theta_r, k_r) {
+                        Some(sm) if (sm.residual > 0.0) == (ra > 0.0) => a = m,
+                        Some(_) => b = m,
+                        None => break,
+                    }
+                }
+                found = Some(0.5 * (a + b));
+            }
         }
+        prev = Some((rc, sh));
     }
-    let rc = 0.5 * (lo + hi);
-    let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
+    let (rc, on_crown_limit) = match found {
+        Some(rc) => (rc, false),
+        None => (rc_max, true),
+    };
+    let sh = shape_at(p, rc, theta_r, k_r)?;
     Some(FullOpenShape {
-        theta_c_rad: theta_c,
-        theta_l_rad: theta_l,
-        skirt_radius_m: r_s,
+        theta_c_rad: sh.theta_c,
+        theta_l_rad: sh.theta_l,
+        skirt_radius_m: sh.rs,
         canopy_radius_m: rc,
-        uninflated_length_m: l_u,
+        uninflated_length_m: sh.l_u,
         dp_d0: rc / p.nominal_radius_m(),
+        on_crown_limit,
     })
 }
 
@@ -95,7 +169,7 @@ pub fn warnings(p: &Params) -> Vec<String> {
                     s.dp_d0
                 ));
             }
-            if s.uninflated_length_m <= p.min_uninflated_length_m * 1.0001 {
+            if s.on_crown_limit {
                 w.push("the full-open equilibrium sits on the crown limit (canopy.min_uninflated_length)".into());
             }
         }

@@ -102,19 +102,58 @@ impl Source {
             Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
             Err(_) => toml::Value::String(raw.to_string()),
         };
-        let keys: Vec<&str> = path.split('.').map(str::trim).collect();
-        let mut t = &mut self.table;
-        for k in &keys[..keys.len() - 1] {
-            let entry = t
-                .entry(k.to_string())
+        // Segments: table keys, with `key[i]` (or a bare number) indexing an array.
+        let mut segs: Vec<Seg> = vec![];
+        for k in path.split('.').map(str::trim) {
+            match k.split_once('[') {
+                Some((name, rest)) => {
+                    let i = rest
+                        .strip_suffix(']')
+                        .and_then(|x| x.parse::<usize>().ok())
+                        .ok_or_else(|| err(format!("bad index in '{k}' (expected name[N])")))?;
+                    segs.push(Seg::Key(name.to_string()));
+                    segs.push(Seg::Index(i));
+                }
+                None => match k.parse::<usize>() {
+                    Ok(i) => segs.push(Seg::Index(i)),
+                    Err(_) => segs.push(Seg::Key(k.to_string())),
+                },
+            }
+        }
+        let Some(Seg::Key(last)) = segs.pop() else {
+            return Err(err("the path must end with a key name".into()));
+        };
+        let mut cur = &mut self.table;
+        let mut i = 0;
+        while i < segs.len() {
+            let Seg::Key(k) = &segs[i] else {
+                return Err(err("an index must follow an array name".into()));
+            };
+            let entry = cur
+                .entry(k.clone())
                 .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            t = match entry {
+            let mut v = entry;
+            while let Some(Seg::Index(n)) = segs.get(i + 1) {
+                let len = v.as_array().map(|a| a.len());
+                v = match v {
+                    toml::Value::Array(a) if *n < a.len() => &mut a[*n],
+                    _ => {
+                        return Err(err(format!(
+                            "'{k}' has no element {n} (it has {})",
+                            len.map_or("no elements: it is not a list".to_string(), |l| format!("{l}"))
+                        )))
+                    }
+                };
+                i += 1;
+            }
+            cur = match v {
                 toml::Value::Table(tt) => tt,
                 _ => return Err(err(format!("'{k}' is not a table in the input"))),
             };
+            i += 1;
         }
-        t.insert(keys[keys.len() - 1].to_string(), value);
-        self.overridden.insert(keys.join("."));
+        cur.insert(last, value);
+        self.overridden.insert(path.replace(' ', ""));
         self.overrides.push(format!("{path}={raw}"));
         Ok(())
     }
@@ -163,6 +202,11 @@ impl Source {
 
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+enum Seg {
+    Key(String),
+    Index(usize),
 }
 
 /// Reads values out of a `Source` by dotted path, remembering which keys were read.
@@ -418,23 +462,22 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
     if gravity_m_s2 < 0.0 {
         return Err(r.err("environment.gravity", "must not be negative"));
     }
+    // `atmosphere.density` overrides the model (0 is a vacuum).
+    let model = r.string("atmosphere.model")?.unwrap_or("us1976");
+    if model != "us1976" {
+        return Err(r.err(
+            "atmosphere.model",
+            format!("unknown model '{model}' (expected \"us1976\", or give atmosphere.density)"),
+        ));
+    }
     let (atmosphere, atmosphere_description) = match r.qty_opt("atmosphere.density", Dim::DENSITY)? {
         Some(d) if d < 0.0 => return Err(r.err("atmosphere.density", "must not be negative")),
         Some(d) => (
             Atmosphere::Constant { density_kg_m3: d },
             format!("constant density {d} kg/m^3"),
         ),
-        None => match r.string("atmosphere.model")?.unwrap_or("us1976") {
-            "us1976" => (Atmosphere::Standard1976(Us76::new()), "US Standard Atmosphere 1976".into()),
-            other => {
-                return Err(r.err(
-                    "atmosphere.model",
-                    format!("unknown model '{other}' (expected \"us1976\", or give atmosphere.density)"),
-                ))
-            }
-        },
+        None => (Atmosphere::Standard1976(Us76::new()), "US Standard Atmosphere 1976".into()),
     };
-
     let deployment_altitude_m = r.qty("deployment.altitude", Dim::LENGTH)?;
     let flight_path_angle_rad = r.qty("deployment.flight_path_angle", Dim::ANGLE)?;
     if flight_path_angle_rad.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
