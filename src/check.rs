@@ -7,14 +7,16 @@ use crate::params::Params;
 
 /// Steady full-open shape implied by the inputs, with the members taken as unstrained.
 ///
-/// At full open (no reefing line) a steady skirt would put lines and canopy in one line,
-/// so the over-inflation constraint is active: `theta_c = theta_l + theta_r`. Its
-/// multiplier acts on both radii (force `lambda dg/dR`), and eliminating it from the
-/// two radial balances with the axial ones (`T_l cos theta_l = T_c cos theta_c = D_c`)
-/// leaves `(tan theta_l - tan theta_c) / g_Rs = (tan theta_c - 2 k_R sin theta_c cos
-/// theta_c) / g_Rc`, with `g_R` the constraint gradient. `cos^2 theta_c = 1/(2 k_R)`
-/// holds when the frustum is long; with the short frustum of a full-open canopy the
-/// multiplier shares out about equally and the two conditions are solved together.
+/// Steady descent at full open: drag carries the weight, the over-inflation constraint
+/// is active (`theta_c = theta_l + theta_r`: with no reefing line a steady skirt would
+/// otherwise put lines and canopy in one line), and its multiplier, which acts on both
+/// radii with force `lambda dg/dR`, must be the same from the skirt's radial balance and
+/// from the canopy's. The axial balances give the tensions: the canopy's weight comes
+/// off its radials and the skirt's off the lines, so `T_c cos theta_c` is less than the
+/// drag by a few per cent. The shape is very sensitive to that (and so to a run's
+/// deceleration): near `k_R = 0.5` a per cent in the force ratio moves `theta_c` by
+/// about a degree. `cos^2 theta_c = 1/(2 k_R)` is the limit of a long frustum and a
+/// massless canopy.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FullOpenShape {
     pub theta_c_rad: f64,
@@ -72,8 +74,18 @@ fn shape_at(p: &Params, rc: f64, theta_r: f64, k_r: f64) -> Option<Shape> {
     let dl = ll * theta_l.cos();
     let g_rs = -dc / (l_u * l_u) - dl / (ll * ll);
     let g_rc = dc / (l_u * l_u);
-    let lhs = (theta_l.tan() - theta_c.tan()) / g_rs;
-    let rhs = (theta_c.tan() - 2.0 * k_r * theta_c.sin() * theta_c.cos()) / g_rc;
+    // Steady descent, in units of g: drag carries the whole weight; the canopy's own
+    // weight comes off its radials, the skirt's off the lines.
+    let m_f = p.forebody_mass_kg + 0.5 * p.line_mass_kg;
+    let m_c = p.canopy_mass.total() - p.canopy_mass.mass_to(l_u);
+    let m_s = 0.5 * p.line_mass_kg + p.skirt_hardware_kg + p.canopy_mass.mass_to(l_u);
+    let drag = m_f + m_s + m_c;
+    let t_c = (m_f + m_s) / theta_c.cos();
+    let t_l = m_f / theta_l.cos();
+    let f_r = 2.0 * k_r * drag * theta_c.sin() * theta_c.cos();
+    // lambda from the skirt's radial balance and from the canopy's must agree.
+    let lhs = (t_l * theta_l.sin() - t_c * theta_c.sin()) / g_rs;
+    let rhs = (t_c * theta_c.sin() - f_r) / g_rc;
     Some(Shape {
         rs,
         theta_c,
