@@ -89,6 +89,10 @@ pub struct Summary {
     pub full_open_t_s: Option<f64>,
     /// Projected diameter over nominal at full open, D_p/D_0 = R_c/R_0.
     pub full_open_dp_d0: Option<f64>,
+    /// D_p/D_0 at the end of the run (the settling full-open shape).
+    pub end_dp_d0: Option<f64>,
+    /// Time from line stretch to the snatch peak, s.
+    pub snatch_rise_s: Option<f64>,
     pub final_velocity_m_s: f64,
     pub final_altitude_m: f64,
     pub steps: u64,
@@ -577,6 +581,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                         if let Some(pk) = snatch.close(&mut load1, xtol) {
                             let (tp, load) = (pk.t, pk.value);
                             let accel = eval1(tp, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
+                            r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
                             r.s.snatch = Some(Peak {
                                 peak_load_n: load,
                                 peak_load_lbf: n_to_lbf(load),
@@ -735,6 +740,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         r.s.end_t_s = t_end;
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
+        r.s.end_dp_d0 = Some(out_end.geom.canopy_radius_ratio);
         stage_peak.push(&acc.dense, t_end, &y_end, out_end.derived.parachute_load_n, m2, &mut load2, xtol);
 
         let mut restart = false;
