@@ -5,7 +5,12 @@ use std::path::Path;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let sets: Vec<String> = args.iter().skip(1).filter(|a| a.contains('=')).cloned().collect();
+    let sets: Vec<String> = args
+        .iter()
+        .skip(1)
+        .filter(|a| a.contains('='))
+        .cloned()
+        .collect();
     let (_, p) = config::load(Path::new(&args[0]), &sets).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)

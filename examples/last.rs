@@ -12,6 +12,9 @@ fn main() {
     let mut rec = MemoryRecorder::default();
     let out = sim::run(&p, &mut rec, None);
     let o = rec.steps.last().expect("a step");
-    println!("{:#?}\n{:#?}\n{:#?}\n{:#?}\n{:#?}", o.state, o.forces, o.coef, o.geom, o.derived);
+    println!(
+        "{:#?}\n{:#?}\n{:#?}\n{:#?}\n{:#?}",
+        o.state, o.forces, o.coef, o.geom, o.derived
+    );
     eprintln!("{}", out.summary.end_reason);
 }

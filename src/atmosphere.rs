@@ -21,7 +21,9 @@ pub struct Air {
 pub enum Atmosphere {
     Standard1976(Us76),
     /// Constant density (0 is a vacuum); temperature and speed of sound of sea level.
-    Constant { density_kg_m3: f64 },
+    Constant {
+        density_kg_m3: f64,
+    },
 }
 
 impl Atmosphere {
@@ -141,9 +143,21 @@ mod tests {
         ];
         for (h, t, p, rho) in cases {
             let air = a.at(h);
-            assert!((air.temperature_k - t).abs() < 0.01, "T at {h}: {}", air.temperature_k);
-            assert!((air.pressure_pa / p - 1.0).abs() < 2e-4, "p at {h}: {}", air.pressure_pa);
-            assert!((air.density_kg_m3 / rho - 1.0).abs() < 3e-4, "rho at {h}: {}", air.density_kg_m3);
+            assert!(
+                (air.temperature_k - t).abs() < 0.01,
+                "T at {h}: {}",
+                air.temperature_k
+            );
+            assert!(
+                (air.pressure_pa / p - 1.0).abs() < 2e-4,
+                "p at {h}: {}",
+                air.pressure_pa
+            );
+            assert!(
+                (air.density_kg_m3 / rho - 1.0).abs() < 3e-4,
+                "rho at {h}: {}",
+                air.density_kg_m3
+            );
         }
         assert!((a.at(0.0).speed_of_sound_m_s - 340.294).abs() < 0.01);
     }

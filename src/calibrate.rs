@@ -33,22 +33,36 @@ fn anchor_err(src: &Source, i: usize, msg: impl Into<String>) -> ConfigError {
     }
 }
 
-fn strings(src: &Source, i: usize, v: Option<&toml::Value>, key: &str) -> Result<Vec<String>, ConfigError> {
+fn strings(
+    src: &Source,
+    i: usize,
+    v: Option<&toml::Value>,
+    key: &str,
+) -> Result<Vec<String>, ConfigError> {
     match v {
         None => Ok(vec![]),
         Some(toml::Value::Array(a)) => a
             .iter()
             .map(|x| {
-                x.as_str()
-                    .map(str::to_string)
-                    .ok_or_else(|| anchor_err(src, i, format!("{key}: expected strings PATH=VALUE")))
+                x.as_str().map(str::to_string).ok_or_else(|| {
+                    anchor_err(src, i, format!("{key}: expected strings PATH=VALUE"))
+                })
             })
             .collect(),
-        Some(_) => Err(anchor_err(src, i, format!("{key}: expected a list of PATH=VALUE strings"))),
+        Some(_) => Err(anchor_err(
+            src,
+            i,
+            format!("{key}: expected a list of PATH=VALUE strings"),
+        )),
     }
 }
 
-fn quantity_of(src: &Source, sets: &[String], quantity: &str, i: usize) -> Result<f64, ConfigError> {
+fn quantity_of(
+    src: &Source,
+    sets: &[String],
+    quantity: &str,
+    i: usize,
+) -> Result<f64, ConfigError> {
     let mut s = src.clone();
     for a in sets {
         s.set(a)?;
@@ -86,27 +100,58 @@ pub fn run(src: &Source) -> Result<Vec<AnchorResult>, ConfigError> {
     };
     let mut rows = vec![];
     for (i, a) in anchors.iter().enumerate() {
-        let t = a.as_table().ok_or_else(|| anchor_err(src, i, "expected a table"))?;
-        let name = t.get("name").and_then(|v| v.as_str()).unwrap_or("unnamed").to_string();
-        let source = t.get("source").and_then(|v| v.as_str()).unwrap_or("").to_string();
+        let t = a
+            .as_table()
+            .ok_or_else(|| anchor_err(src, i, "expected a table"))?;
+        let name = t
+            .get("name")
+            .and_then(|v| v.as_str())
+            .unwrap_or("unnamed")
+            .to_string();
+        let source = t
+            .get("source")
+            .and_then(|v| v.as_str())
+            .unwrap_or("")
+            .to_string();
         let quantity = t
             .get("quantity")
             .and_then(|v| v.as_str())
-            .ok_or_else(|| anchor_err(src, i, "missing 'quantity' (a summary path such as snatch.accel_g)"))?
+            .ok_or_else(|| {
+                anchor_err(
+                    src,
+                    i,
+                    "missing 'quantity' (a summary path such as snatch.accel_g)",
+                )
+            })?
             .to_string();
         let sets = strings(src, i, t.get("set"), "set")?;
         let rel = strings(src, i, t.get("relative_to"), "relative_to")?;
-        let num = |k: &str| t.get(k).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)));
+        let num = |k: &str| {
+            t.get(k)
+                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+        };
         let (lo, hi) = match (num("target"), num("tolerance"), t.get("range")) {
             (Some(x), Some(tol), None) => (x * (1.0 - tol), x * (1.0 + tol)),
             (None, None, Some(toml::Value::Array(r))) if r.len() == 2 => {
                 let f = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
                 match (f(&r[0]), f(&r[1])) {
                     (Some(a), Some(b)) if a <= b => (a, b),
-                    _ => return Err(anchor_err(src, i, "range must be [lo, hi] numbers with lo <= hi")),
+                    _ => {
+                        return Err(anchor_err(
+                            src,
+                            i,
+                            "range must be [lo, hi] numbers with lo <= hi",
+                        ))
+                    }
                 }
             }
-            _ => return Err(anchor_err(src, i, "give either target and tolerance, or range = [lo, hi]")),
+            _ => {
+                return Err(anchor_err(
+                    src,
+                    i,
+                    "give either target and tolerance, or range = [lo, hi]",
+                ))
+            }
         };
         let mut model = quantity_of(src, &sets, &quantity, i)?;
         if t.contains_key("relative_to") {
@@ -128,7 +173,11 @@ pub fn run(src: &Source) -> Result<Vec<AnchorResult>, ConfigError> {
 /// The anchors as a text table.
 pub fn table(rows: &[AnchorResult]) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "{:<52} {:>10} {:>10} {:>10}  result", "anchor", "low", "high", "model");
+    let _ = writeln!(
+        o,
+        "{:<52} {:>10} {:>10} {:>10}  result",
+        "anchor", "low", "high", "model"
+    );
     for r in rows {
         let _ = writeln!(
             o,

@@ -7,7 +7,7 @@
 use crate::atmosphere::{Atmosphere, Us76};
 use crate::model::crown;
 use crate::params::*;
-use crate::table::{LoadStrain, Line, Table1};
+use crate::table::{Line, LoadStrain, Table1};
 use crate::units::{parse_quantity, Dim, G0};
 use std::collections::BTreeSet;
 use std::fmt;
@@ -95,7 +95,9 @@ impl Source {
             .ok_or_else(|| err("expected PATH=VALUE".into()))?;
         let path = path.trim();
         if path.is_empty() || path.split('.').any(|k| k.trim().is_empty()) {
-            return Err(err("the path must be dotted keys, e.g. bag.response_time".into()));
+            return Err(err(
+                "the path must be dotted keys, e.g. bag.response_time".into()
+            ));
         }
         let raw = raw.trim();
         let value = match format!("v = {raw}").parse::<toml::Table>() {
@@ -140,7 +142,9 @@ impl Source {
                     _ => {
                         return Err(err(format!(
                             "'{k}' has no element {n} (it has {})",
-                            len.map_or("no elements: it is not a list".to_string(), |l| format!("{l}"))
+                            len.map_or("no elements: it is not a list".to_string(), |l| format!(
+                                "{l}"
+                            ))
                         )))
                     }
                 };
@@ -151,6 +155,14 @@ impl Source {
                 _ => return Err(err(format!("'{k}' is not a table in the input"))),
             };
             i += 1;
+        }
+        // V_0 is given one way or the other: overriding one replaces the other.
+        if let Some(other) = match path {
+            "deployment.velocity" => Some("dynamic_pressure"),
+            "deployment.dynamic_pressure" => Some("velocity"),
+            _ => None,
+        } {
+            cur.remove(other);
         }
         cur.insert(last, value);
         self.overridden.insert(path.replace(' ', ""));
@@ -440,7 +452,10 @@ impl<'a> Reader<'a> {
         walk("", &self.src.table, &mut all);
         for p in all {
             if !self.used.contains(&p) {
-                return Err(self.err(&p, "unknown field (check its spelling against configs/README.md)"));
+                return Err(self.err(
+                    &p,
+                    "unknown field (check its spelling against configs/README.md)",
+                ));
             }
         }
         Ok(())
@@ -470,14 +485,18 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
             format!("unknown model '{model}' (expected \"us1976\", or give atmosphere.density)"),
         ));
     }
-    let (atmosphere, atmosphere_description) = match r.qty_opt("atmosphere.density", Dim::DENSITY)? {
-        Some(d) if d < 0.0 => return Err(r.err("atmosphere.density", "must not be negative")),
-        Some(d) => (
-            Atmosphere::Constant { density_kg_m3: d },
-            format!("constant density {d} kg/m^3"),
-        ),
-        None => (Atmosphere::Standard1976(Us76::new()), "US Standard Atmosphere 1976".into()),
-    };
+    let (atmosphere, atmosphere_description) =
+        match r.qty_opt("atmosphere.density", Dim::DENSITY)? {
+            Some(d) if d < 0.0 => return Err(r.err("atmosphere.density", "must not be negative")),
+            Some(d) => (
+                Atmosphere::Constant { density_kg_m3: d },
+                format!("constant density {d} kg/m^3"),
+            ),
+            None => (
+                Atmosphere::Standard1976(Us76::new()),
+                "US Standard Atmosphere 1976".into(),
+            ),
+        };
     let deployment_altitude_m = r.qty("deployment.altitude", Dim::LENGTH)?;
     let flight_path_angle_rad = r.qty("deployment.flight_path_angle", Dim::ANGLE)?;
     if flight_path_angle_rad.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
@@ -515,6 +534,14 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         }
     };
     let initial_length_m = r.positive("deployment.initial_length", Dim::LENGTH)?;
+    let bag_ejection_velocity_m_s =
+        r.qty_or("deployment.bag_ejection_velocity", Dim::VELOCITY, 0.0)?;
+    if bag_ejection_velocity_m_s < 0.0 || bag_ejection_velocity_m_s >= deployment_velocity_m_s {
+        return Err(r.err(
+            "deployment.bag_ejection_velocity",
+            "must be at least 0 and below the deployment velocity",
+        ));
+    }
 
     let forebody_mass_kg = r.positive("forebody.mass", Dim::MASS)?;
     let forebody_drag_area_m2 = r.non_negative("forebody.drag_area", Dim::AREA)?;
@@ -597,7 +624,14 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         rho_from_kg_m: rho_lines,
         rho_to_kg_m: rho_lines,
     }];
-    let canopy_segments = canopy_distribution(r, gore_length_m, cloth_kg, radial_kg, skirt_hardware_kg, taper)?;
+    let canopy_segments = canopy_distribution(
+        r,
+        gore_length_m,
+        cloth_kg,
+        radial_kg,
+        skirt_hardware_kg,
+        taper,
+    )?;
     for s in &canopy_segments {
         seg.push(Segment {
             from_m: s.from_m + line_length_m,
@@ -624,12 +658,12 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         "line_stretch" => CutReference::LineStretch,
         "first_motion" => CutReference::FirstMotion,
         "full_extension" => CutReference::FullExtension,
-        other => {
-            return Err(r.err(
-                "reefing.reference",
-                format!("unknown event '{other}' (expected line_stretch, first_motion or full_extension)"),
-            ))
-        }
+        other => return Err(r.err(
+            "reefing.reference",
+            format!(
+                "unknown event '{other}' (expected line_stretch, first_motion or full_extension)"
+            ),
+        )),
     };
     let mut stages = vec![];
     let stage_list = match r.get("reefing.stage") {
@@ -698,7 +732,10 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
     let steady_descent_g = r.qty_opt("simulation.steady_descent", Dim::NONE)?;
     if let Some(s) = steady_descent_g {
         if s <= 0.0 {
-            return Err(r.err("simulation.steady_descent", "must be positive (an acceleration in g)"));
+            return Err(r.err(
+                "simulation.steady_descent",
+                "must be positive (an acceleration in g)",
+            ));
         }
     }
     let steady_hold_s = r.qty_or("simulation.steady_hold", Dim::TIME, 0.5)?;
@@ -748,6 +785,7 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         stages,
         constraint_omega_rad_s,
         deployment_velocity_m_s,
+        bag_ejection_velocity_m_s,
         deployment_altitude_m,
         flight_path_angle_rad,
         rtol,
@@ -899,7 +937,10 @@ fn canopy_distribution(
             ))
         }
     };
-    if segs.iter().any(|s| s.rho_from_kg_m <= 0.0 || s.rho_to_kg_m <= 0.0) {
+    if segs
+        .iter()
+        .any(|s| s.rho_from_kg_m <= 0.0 || s.rho_to_kg_m <= 0.0)
+    {
         return Err(r.err(
             "canopy.mass_distribution",
             "the mass per length must stay positive along the whole canopy (the strip rate divides by it)",
@@ -927,7 +968,12 @@ fn reef_stage(
     }
     let count = match need(r, "count")? {
         toml::Value::Integer(i) if i > 0 => i as f64,
-        other => return Err(r.err(&sub("count"), format!("expected a positive whole number, got {other}"))),
+        other => {
+            return Err(r.err(
+                &sub("count"),
+                format!("expected a positive whole number, got {other}"),
+            ))
+        }
     };
     let v = need(r, "cut_time")?;
     let cut_time_s = r.value_quantity(&sub("cut_time"), &v, Dim::TIME)?;
@@ -945,9 +991,12 @@ fn reef_stage(
         None => canopy_porosity,
     };
     let ls = need(r, "load_strain")?;
-    let arr = ls
-        .as_array()
-        .ok_or_else(|| r.err(&sub("load_strain"), "expected a list of [strain, load] pairs"))?;
+    let arr = ls.as_array().ok_or_else(|| {
+        r.err(
+            &sub("load_strain"),
+            "expected a list of [strain, load] pairs",
+        )
+    })?;
     let mut pts = vec![];
     for (i, pt) in arr.iter().enumerate() {
         let ip = format!("{}[{i}]", sub("load_strain"));
@@ -960,13 +1009,23 @@ fn reef_stage(
             r.value_quantity(&ip, &pair[1], Dim::FORCE)?,
         ));
     }
-    let curve = LoadStrain::new(pts).map_err(|m| r.err(&sub("load_strain"), format!("load-strain table {m}")))?;
+    let curve = LoadStrain::new(pts)
+        .map_err(|m| r.err(&sub("load_strain"), format!("load-strain table {m}")))?;
     let damping_n_s = match get(r, "damping") {
         Some(v) => r.value_quantity(&sub("damping"), &v, Dim::FORCE_TIME)?,
         None => 0.0,
     };
     for k in t.keys() {
-        if !["line_length", "count", "cut_time", "porosity", "load_strain", "damping"].contains(&k.as_str()) {
+        if ![
+            "line_length",
+            "count",
+            "cut_time",
+            "porosity",
+            "load_strain",
+            "damping",
+        ]
+        .contains(&k.as_str())
+        {
             return Err(r.err(&sub(k), "unknown field of a reefing stage"));
         }
     }
@@ -988,17 +1047,26 @@ fn check_geometry(r: &mut Reader, p: &Params) -> Result<(), ConfigError> {
     if rc <= p.vent_radius_m {
         return Err(r.err(
             "canopy.initial_canopy_radius",
-            format!("R_c0 = {rc:.4} m must exceed the vent radius {:.4} m", p.vent_radius_m),
+            format!(
+                "R_c0 = {rc:.4} m must exceed the vent radius {:.4} m",
+                p.vent_radius_m
+            ),
         ));
     }
     if rs < p.min_skirt_radius_m {
         return Err(r.err(
             "canopy.initial_skirt_radius",
-            format!("R_s0 = {rs:.4} m is below canopy.min_skirt_radius ({:.4} m)", p.min_skirt_radius_m),
+            format!(
+                "R_s0 = {rs:.4} m is below canopy.min_skirt_radius ({:.4} m)",
+                p.min_skirt_radius_m
+            ),
         ));
     }
     if p.min_uninflated_length_m >= p.gore_length_m {
-        return Err(r.err("canopy.min_uninflated_length", "must be shorter than the gore"));
+        return Err(r.err(
+            "canopy.min_uninflated_length",
+            "must be shorter than the gore",
+        ));
     }
     let l_u0 = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
     if l_u0 < p.min_uninflated_length_m {
@@ -1011,7 +1079,10 @@ fn check_geometry(r: &mut Reader, p: &Params) -> Result<(), ConfigError> {
         ));
     }
     if rs >= p.line_length_m {
-        return Err(r.err("canopy.initial_skirt_radius", "must be shorter than the suspension lines"));
+        return Err(r.err(
+            "canopy.initial_skirt_radius",
+            "must be shorter than the suspension lines",
+        ));
     }
     let margin = |rc: f64| -> Option<f64> {
         let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;

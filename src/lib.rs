@@ -21,4 +21,5 @@ pub mod pb {
 }
 
 /// The compiled FileDescriptorSet of `schemas/`, for MCAP Schema records.
-pub const DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/chutesim_descriptor.bin"));
+pub const DESCRIPTOR_SET: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/chutesim_descriptor.bin"));

@@ -12,7 +12,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "chutesim", version, about = "Deployment and inflation of reefed ribbon parachutes (McVey & Wolf 1974)")]
+#[command(
+    name = "chutesim",
+    version,
+    about = "Deployment and inflation of reefed ribbon parachutes (McVey & Wolf 1974)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -63,7 +67,10 @@ struct Failure {
 
 impl From<ConfigError> for Failure {
     fn from(e: ConfigError) -> Self {
-        Failure { code: 2, err: e.into() }
+        Failure {
+            code: 2,
+            err: e.into(),
+        }
     }
 }
 
@@ -80,7 +87,11 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.cmd {
-        Cmd::Simulate { input, json, no_record } => {
+        Cmd::Simulate {
+            input,
+            json,
+            no_record,
+        } => {
             let (_src, p) = config::load(&input.config, &input.sets)?;
             let _ = no_record;
             let mut rec = NullRecorder;
@@ -88,14 +99,19 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if json {
                 println!(
                     "{}",
-                    serde_json::to_string_pretty(&out.summary).context("serialise summary").map_err(fail1)?
+                    serde_json::to_string_pretty(&out.summary)
+                        .context("serialise summary")
+                        .map_err(fail1)?
                 );
             } else {
                 print!("{}", report::text(&out.summary));
             }
             match out.error {
                 None => Ok(()),
-                Some(e) => Err(Failure { code: 1, err: e.into() }),
+                Some(e) => Err(Failure {
+                    code: 1,
+                    err: e.into(),
+                }),
             }
         }
         Cmd::Check { input } => {
@@ -120,7 +136,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let (src, _p) = config::load(&input.config, &input.sets)?;
             let rows = calibrate::run(&src)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&rows).context("serialise").map_err(fail1)?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&rows)
+                        .context("serialise")
+                        .map_err(fail1)?
+                );
             } else {
                 print!("{}", calibrate::table(&rows));
             }
@@ -129,7 +150,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             } else {
                 Err(Failure {
                     code: 3,
-                    err: anyhow::anyhow!("{} calibration anchor(s) outside tolerance", rows.iter().filter(|r| !r.pass).count()),
+                    err: anyhow::anyhow!(
+                        "{} calibration anchor(s) outside tolerance",
+                        rows.iter().filter(|r| !r.pass).count()
+                    ),
                 })
             }
         }

@@ -2,7 +2,7 @@
 //! never re-checks its input.
 
 use crate::atmosphere::Atmosphere;
-use crate::table::{LoadStrain, Line, Table1};
+use crate::table::{Line, LoadStrain, Table1};
 use serde::Serialize;
 
 /// An elastic, tension-only member kind: `count` identical members with one load-strain
@@ -25,7 +25,10 @@ impl Member {
             return (0.0, false);
         }
         let (p, over) = self.curve.load(eps);
-        ((self.count * (p + self.damping_n_s * eps_dot)).max(0.0), over)
+        (
+            (self.count * (p + self.damping_n_s * eps_dot)).max(0.0),
+            over,
+        )
     }
 }
 
@@ -203,6 +206,9 @@ pub struct Params {
     pub constraint_omega_rad_s: f64,
 
     pub deployment_velocity_m_s: f64,
+    /// Bag speed rearward relative to the forebody at first motion (mortar or
+    /// ejector deployments), m/s. Zero by default.
+    pub bag_ejection_velocity_m_s: f64,
     pub deployment_altitude_m: f64,
     pub flight_path_angle_rad: f64,
 
@@ -244,6 +250,9 @@ impl Params {
 
     /// Porosity in force in reefing stage `k` (0-based; `k == stages.len()` is full open).
     pub fn stage_porosity(&self, k: usize) -> f64 {
-        self.stages.get(k).map(|s| s.porosity).unwrap_or(self.porosity)
+        self.stages
+            .get(k)
+            .map(|s| s.porosity)
+            .unwrap_or(self.porosity)
     }
 }

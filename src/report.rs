@@ -27,7 +27,11 @@ pub fn text(s: &Summary) -> String {
         let _ = writeln!(o, "{:<20} {:>11.6}  {}", e.name, e.t_s, d);
     }
     let _ = writeln!(o);
-    let _ = writeln!(o, "{:<20} {:>11} {:>13} {:>13} {:>9}", "peak", "t (s)", "load (N)", "load (lbf)", "accel (g)");
+    let _ = writeln!(
+        o,
+        "{:<20} {:>11} {:>13} {:>13} {:>9}",
+        "peak", "t (s)", "load (N)", "load (lbf)", "accel (g)"
+    );
     if let Some(p) = &s.snatch {
         let _ = writeln!(
             o,
@@ -48,16 +52,28 @@ pub fn text(s: &Summary) -> String {
     }
     let _ = writeln!(o);
     if let Some(q) = s.q_line_stretch_pa {
-        let _ = writeln!(o, "dynamic pressure at line stretch: {:.0} Pa ({:.0} psf)", q, pa_to_psf(q));
+        let _ = writeln!(
+            o,
+            "dynamic pressure at line stretch: {:.0} Pa ({:.0} psf)",
+            q,
+            pa_to_psf(q)
+        );
     }
     if let Some(c) = s.cut_delay_s {
         let _ = writeln!(o, "cut delay: {c:.5} s");
     }
     if let (Some(b), Some(m)) = (s.bag_response_time_s, s.concentrated_interval_s) {
-        let _ = writeln!(o, "bag response time: {b:.5} s (concentrated interval {m:.5} s)");
+        let _ = writeln!(
+            o,
+            "bag response time: {b:.5} s (concentrated interval {m:.5} s)"
+        );
     }
     if let Some(dp) = s.full_open_dp_d0 {
-        let _ = writeln!(o, "full open: D_p/D_0 = {dp:.3} at t = {:.4} s", s.full_open_t_s.unwrap_or(f64::NAN));
+        let _ = writeln!(
+            o,
+            "full open: D_p/D_0 = {dp:.3} at t = {:.4} s",
+            s.full_open_t_s.unwrap_or(f64::NAN)
+        );
     }
     let _ = writeln!(
         o,

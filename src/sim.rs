@@ -114,9 +114,9 @@ pub enum SimError {
         t_s: f64,
         phase: &'static str,
     },
-    #[error("{source} at t = {t_s:.6} s in phase {phase}")]
+    #[error("{error} at t = {t_s:.6} s in phase {phase}")]
     Model {
-        source: ModelError,
+        error: ModelError,
         t_s: f64,
         phase: &'static str,
     },
@@ -217,7 +217,11 @@ impl<const N: usize, M: Copy> PeakTracker<N, M> {
     }
 
     /// Closes the window and returns its refined peak.
-    fn close(&mut self, load: &mut impl FnMut(f64, &SVector<f64, N>, &M) -> f64, tol: f64) -> Option<PeakAt<N, M>> {
+    fn close(
+        &mut self,
+        load: &mut impl FnMut(f64, &SVector<f64, N>, &M) -> f64,
+        tol: f64,
+    ) -> Option<PeakAt<N, M>> {
         if self.pending {
             if let Some(mut c) = self.best {
                 let (d0, te0, m0) = (c.dense, c.t_end, c.mode);
@@ -270,7 +274,13 @@ impl<'a> Run<'a> {
 
     /// Books an accepted step (integrator counters, constraint statistics, over-range
     /// events) and hands it to the recorder.
-    fn record<const N: usize, O>(&mut self, integ: &Dopri5<N, O>, out: &Outputs, h: f64, err: f64) -> Result<(), SimError> {
+    fn record<const N: usize, O>(
+        &mut self,
+        integ: &Dopri5<N, O>,
+        out: &Outputs,
+        h: f64,
+        err: f64,
+    ) -> Result<(), SimError> {
         self.diag = pb::Diagnostics {
             t_s: out.state.t_s,
             step_size_s: h,
@@ -279,11 +289,16 @@ impl<'a> Run<'a> {
             rhs_evals: self.evals_before + integ.rhs_evals,
             accepted_steps: self.steps_before + integ.accepted,
         };
-        self.rec.step(StepView { out, diag: &self.diag })?;
+        self.rec.step(StepView {
+            out,
+            diag: &self.diag,
+        })?;
         if out.state.phase == 2 {
             let g = &out.geom;
-            self.s.max_overinflation_violation_deg =
-                self.s.max_overinflation_violation_deg.max(-g.overinflation_margin_rad.to_degrees());
+            self.s.max_overinflation_violation_deg = self
+                .s
+                .max_overinflation_violation_deg
+                .max(-g.overinflation_margin_rad.to_degrees());
             self.s.max_skirt_floor_violation_m = self
                 .s
                 .max_skirt_floor_violation_m
@@ -340,7 +355,11 @@ fn earliest_crossing<const N: usize>(
             dense.t0,
             a,
             t1,
-            if b == 0.0 { -a.signum() * f64::MIN_POSITIVE } else { b },
+            if b == 0.0 {
+                -a.signum() * f64::MIN_POSITIVE
+            } else {
+                b
+            },
             xtol,
         );
         if hi <= hi_limit || best.is_none() {
@@ -350,19 +369,30 @@ fn earliest_crossing<const N: usize>(
     best
 }
 
-fn step_failure<E: Into<ModelError>>(f: StepFailure<E>, names: &[&str], phase: &'static str) -> SimError {
+fn step_failure<E: Into<ModelError>>(
+    f: StepFailure<E>,
+    names: &[&str],
+    phase: &'static str,
+) -> SimError {
     match f {
         StepFailure::Model(e) => SimError::Model {
-            source: e.into(),
+            error: e.into(),
             t_s: f64::NAN,
             phase,
         },
         StepFailure::NonFinite { t, index } => SimError::NonFinite {
-            quantity: format!("rate of change of {}", names.get(index).copied().unwrap_or("state")),
+            quantity: format!(
+                "rate of change of {}",
+                names.get(index).copied().unwrap_or("state")
+            ),
             t_s: t,
             phase,
         },
-        StepFailure::StepTooSmall { t, h } => SimError::StepTooSmall { t_s: t, h_s: h, phase },
+        StepFailure::StepTooSmall { t, h } => SimError::StepTooSmall {
+            t_s: t,
+            h_s: h,
+            phase,
+        },
     }
 }
 
@@ -416,7 +446,10 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
         error.get_or_insert(SimError::Record(e));
         r.s.status = "error".into();
     }
-    Outcome { summary: r.s, error }
+    Outcome {
+        summary: r.s,
+        error,
+    }
 }
 
 /// Stations along sigma where `l` crossing is an event: density breakpoints, cutter,
@@ -464,7 +497,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     };
     {
         let (_, o) = eval1(0.0, &y0, &mode).map_err(|e| SimError::Model {
-            source: e,
+            error: e,
             t_s: 0.0,
             phase: PHASE1,
         })?;
@@ -490,7 +523,10 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         if r.cancelled() {
             return Ok(Stop::Interrupted);
         }
-        let t_time = release_at.filter(|_| !released).unwrap_or(f64::INFINITY).min(p.end_time_s);
+        let t_time = release_at
+            .filter(|_| !released)
+            .unwrap_or(f64::INFINITY)
+            .min(p.end_time_s);
         let g_prev = integ.out.guards;
         let t0 = integ.t;
         let acc: Accepted<{ phase1::N }, Outputs> = integ
@@ -510,7 +546,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             Some((_, _, hi)) if hi < t1 => {
                 let y = acc.dense.at(hi);
                 let o = eval1(hi, &y, &mode)
-                    .map_err(|e| SimError::Model { source: e, t_s: hi, phase: PHASE1 })?
+                    .map_err(|e| SimError::Model {
+                        error: e,
+                        t_s: hi,
+                        phase: PHASE1,
+                    })?
                     .1;
                 (hi, y, o)
             }
@@ -520,7 +560,15 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         r.s.end_t_s = t_end;
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
-        snatch.push(&acc.dense, t_end, &y_end, out_end.derived.parachute_load_n, mode, &mut load1, xtol);
+        snatch.push(
+            &acc.dense,
+            t_end,
+            &y_end,
+            out_end.derived.parachute_load_n,
+            mode,
+            &mut load1,
+            xtol,
+        );
 
         let mut restart = false;
         if let Some((gi, _, _)) = crossing {
@@ -580,7 +628,8 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                         )?;
                         if let Some(pk) = snatch.close(&mut load1, xtol) {
                             let (tp, load) = (pk.t, pk.value);
-                            let accel = eval1(tp, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
+                            let accel = eval1(tp, &pk.y, &pk.mode)
+                                .map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
                             r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
                             r.s.snatch = Some(Peak {
                                 peak_load_n: load,
@@ -602,13 +651,17 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 }
                 _ => {}
             }
-        } else if release_at.is_some() && !released && (t_end - release_at.unwrap()).abs() <= 1e-12 {
+        } else if release_at.is_some() && !released && (t_end - release_at.unwrap()).abs() <= 1e-12
+        {
             restart = true;
             released = true;
             let dt_m = r.s.concentrated_interval_s.unwrap_or(0.0);
             r.emit(
                 Event::new("canopy_release", t_end)
-                    .with("bag_response_time_s", r.s.bag_response_time_s.unwrap_or(0.0))
+                    .with(
+                        "bag_response_time_s",
+                        r.s.bag_response_time_s.unwrap_or(0.0),
+                    )
                     .with("concentrated_interval_s", dt_m),
             )?;
             mode.strip = phase1::Strip::Idle;
@@ -622,12 +675,24 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             // Strip mode follows from the state after the event.
             if mode.strip != phase1::Strip::Locked {
                 // Guards as seen outside the lock (they are not watched while locked).
-                let idle = phase1::Mode { strip: phase1::Strip::Idle, ..mode };
+                let idle = phase1::Mode {
+                    strip: phase1::Strip::Idle,
+                    ..mode
+                };
                 let o = &eval1(t_end, &y_end, &idle)
-                    .map_err(|e| SimError::Model { source: e, t_s: t_end, phase: PHASE1 })?
+                    .map_err(|e| SimError::Model {
+                        error: e,
+                        t_s: t_end,
+                        phase: PHASE1,
+                    })?
                     .1;
-                let active = o.guards[phase1::G_STRIP_FORCE] > 0.0 && o.guards[phase1::G_STRIP_DV] > 0.0;
-                mode.strip = if active { phase1::Strip::Active } else { phase1::Strip::Idle };
+                let active =
+                    o.guards[phase1::G_STRIP_FORCE] > 0.0 && o.guards[phase1::G_STRIP_DV] > 0.0;
+                mode.strip = if active {
+                    phase1::Strip::Active
+                } else {
+                    phase1::Strip::Idle
+                };
                 if active && !strip_started {
                     strip_started = true;
                     r.emit(
@@ -654,7 +719,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
 
     // Phase II.
     let mut y2 = phase2::initial_state(p, &y_ext, eps_ext).map_err(|e| SimError::Model {
-        source: e,
+        error: e,
         t_s: t_ext,
         phase: PHASE2,
     })?;
@@ -671,8 +736,16 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     let mut canopy_taut = false;
     // Constraints violated at the start engage at once.
     {
-        let (_, o) = eval2(t_ext, &y2, &m2).map_err(|e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 })?;
-        let model_err = |e| SimError::Model { source: e, t_s: t_ext, phase: PHASE2 };
+        let (_, o) = eval2(t_ext, &y2, &m2).map_err(|e| SimError::Model {
+            error: e,
+            t_s: t_ext,
+            phase: PHASE2,
+        })?;
+        let model_err = |e| SimError::Model {
+            error: e,
+            t_s: t_ext,
+            phase: PHASE2,
+        };
         y2 = phase2::impact(p, t_ext, &y2, &m2).map_err(model_err)?;
         m2 = phase2::settle_constraints(p, t_ext, &y2, &m2).map_err(model_err)?;
         for i in 0..3 {
@@ -709,7 +782,10 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             close_stage(r, &mut stage_peak, m2.stage)?;
             return Ok(Stop::Interrupted);
         }
-        let t_disreef = disreef_times.get(m2.stage).copied().unwrap_or(f64::INFINITY);
+        let t_disreef = disreef_times
+            .get(m2.stage)
+            .copied()
+            .unwrap_or(f64::INFINITY);
         let t_time = t_disreef.min(end_at);
         let g_prev = integ.out.guards;
         let t0 = integ.t;
@@ -730,7 +806,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             Some((_, _, hi)) if hi < t1 => {
                 let y = acc.dense.at(hi);
                 let o = eval2(hi, &y, &m2)
-                    .map_err(|e| SimError::Model { source: e, t_s: hi, phase: PHASE2 })?
+                    .map_err(|e| SimError::Model {
+                        error: e,
+                        t_s: hi,
+                        phase: PHASE2,
+                    })?
                     .1;
                 (hi, y, o)
             }
@@ -741,7 +821,15 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
         r.s.end_dp_d0 = Some(out_end.geom.canopy_radius_ratio);
-        stage_peak.push(&acc.dense, t_end, &y_end, out_end.derived.parachute_load_n, m2, &mut load2, xtol);
+        stage_peak.push(
+            &acc.dense,
+            t_end,
+            &y_end,
+            out_end.derived.parachute_load_n,
+            m2,
+            &mut load2,
+            xtol,
+        );
 
         let mut restart = false;
         let mode_before = m2;
@@ -788,7 +876,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 // A maximum of R_c counts as full open once R_c has grown by a tenth of
                 // R_0 past its value at the last disreef: ringing of the reefed shape
                 // around the disreef is not the full-open maximum.
-                phase2::G_FULL_OPEN if prev > 0.0 && now <= 0.0 && out_end.state.canopy_radius_m >= full_open_arm_m => {
+                phase2::G_FULL_OPEN
+                    if prev > 0.0
+                        && now <= 0.0
+                        && out_end.state.canopy_radius_m >= full_open_arm_m =>
+                {
                     m2.watch_full_open = false;
                     let ratio = out_end.geom.canopy_radius_ratio;
                     r.s.full_open_t_s = Some(t_end);
@@ -844,7 +936,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             }
         }
         if restart {
-            let model_err = |e| SimError::Model { source: e, t_s: t_end, phase: PHASE2 };
+            let model_err = |e| SimError::Model {
+                error: e,
+                t_s: t_end,
+                phase: PHASE2,
+            };
             // Velocity level first (a constraint met while closing stops closing), then
             // the active set of the multipliers.
             y_end = phase2::impact(p, t_end, &y_end, &m2).map_err(model_err)?;
@@ -870,7 +966,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
 }
 
 /// Ends a stage's window: emits its peak load (`stage` 0-based; `stages.len()` is full open).
-fn close_stage(r: &mut Run, tracker: &mut PeakTracker<{ phase2::N }, phase2::Mode>, stage: usize) -> Result<(), SimError> {
+fn close_stage(
+    r: &mut Run,
+    tracker: &mut PeakTracker<{ phase2::N }, phase2::Mode>,
+    stage: usize,
+) -> Result<(), SimError> {
     let p = r.p;
     let mut load = |t: f64, y: &phase2::Y, m: &phase2::Mode| {
         phase2::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1.derived.parachute_load_n)
@@ -878,7 +978,8 @@ fn close_stage(r: &mut Run, tracker: &mut PeakTracker<{ phase2::N }, phase2::Mod
     let Some(pk) = tracker.close(&mut load, p.event_tolerance_s) else {
         return Ok(());
     };
-    let accel = phase2::eval(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
+    let accel =
+        phase2::eval(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
     let label = if stage < p.stages.len() {
         format!("reefed stage {}", stage + 1)
     } else {
@@ -918,7 +1019,11 @@ fn engage_event(r: &mut Run, i: usize, t: f64, o: &Outputs) -> Result<(), SimErr
 
 fn with_time(e: SimError, t: f64) -> SimError {
     match e {
-        SimError::Model { source, t_s, phase } if t_s.is_nan() => SimError::Model { source, t_s: t, phase },
+        SimError::Model { error, t_s, phase } if t_s.is_nan() => SimError::Model {
+            error,
+            t_s: t,
+            phase,
+        },
         other => other,
     }
 }

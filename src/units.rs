@@ -57,7 +57,10 @@ impl Dim {
     /// angle unit is refused where a plain ratio is expected only if the exponents differ
     /// in length, mass or time.
     pub fn fits(self, want: Dim) -> bool {
-        self.l == want.l && self.m == want.m && self.t == want.t && (self.a == want.a || self.a == 0)
+        self.l == want.l
+            && self.m == want.m
+            && self.t == want.t
+            && (self.a == want.a || self.a == 0)
     }
 
     /// Human name of a dimension, for error messages.
@@ -265,19 +268,34 @@ mod tests {
     fn conversions_match_exact_definitions() {
         // NIST SP 811 exact factors.
         assert!(close(parse_quantity("1 ft").unwrap().si, 0.3048));
-        assert!(close(parse_quantity("1 lbf").unwrap().si, 4.448_221_615_260_5));
-        assert!(close(parse_quantity("1 slug").unwrap().si, 14.593_902_937_206_4));
-        assert!(close(parse_quantity("1 psf").unwrap().si, 47.880_258_980_335_8));
+        assert!(close(
+            parse_quantity("1 lbf").unwrap().si,
+            4.448_221_615_260_5
+        ));
+        assert!(close(
+            parse_quantity("1 slug").unwrap().si,
+            14.593_902_937_206_4
+        ));
+        assert!(close(
+            parse_quantity("1 psf").unwrap().si,
+            47.880_258_980_335_8
+        ));
         assert!(close(parse_quantity("23 %").unwrap().si, 0.23));
         assert!(close(parse_quantity("11ms").unwrap().si, 0.011));
-        assert!(close(parse_quantity("180 deg").unwrap().si, std::f64::consts::PI));
+        assert!(close(
+            parse_quantity("180 deg").unwrap().si,
+            std::f64::consts::PI
+        ));
     }
 
     #[test]
     fn compound_units_carry_dimensions() {
         let q = parse_quantity("0.002 slug/ft^3").unwrap();
         assert_eq!(q.dim, Dim::DENSITY);
-        assert!(close(q.si, 0.002 * 14.593_902_937_206_4 / 0.3048f64.powi(3)));
+        assert!(close(
+            q.si,
+            0.002 * 14.593_902_937_206_4 / 0.3048f64.powi(3)
+        ));
         assert_eq!(parse_quantity("3 lb/ft").unwrap().dim, Dim::LINEAR_DENSITY);
         assert_eq!(parse_quantity("3 ft2").unwrap().dim, Dim::AREA);
         assert_eq!(parse_quantity("1 m/s^2").unwrap().dim, Dim::ACCEL);

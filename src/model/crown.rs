@@ -62,14 +62,18 @@ pub fn arc(e: f64, r_v: f64, r_c: f64) -> CrownArc {
     let unit = unit_arc(e, phi_v);
     let f_v = (sn * sn + e * e * c * c).sqrt();
     // d(phi_v)/dR_c = R_v / (R_c^2 sin phi_v)
-    let dphi = if sn > 0.0 { r_v / (r_c * r_c * sn) } else { 0.0 };
+    let dphi = if sn > 0.0 {
+        r_v / (r_c * r_c * sn)
+    } else {
+        0.0
+    };
     let length_m = r_c * unit;
     let d_length = unit + r_c * f_v * dphi;
     // Second derivative: differentiate d_length = unit(phi_v) + R_c f(phi_v) phi_v'.
     // unit' = f phi_v'; (R_c f phi_v')' = f phi_v' + R_c f_phi phi_v'^2 + R_c f phi_v''.
     let d2_length = if sn > 0.0 {
         let f_phi = (1.0 - e * e) * sn * c / f_v; // df/dphi
-        // phi_v' = R_v R_c^-2 / sin; phi_v'' = -2 phi_v'/R_c - phi_v'^2 cos/sin
+                                                  // phi_v' = R_v R_c^-2 / sin; phi_v'' = -2 phi_v'/R_c - phi_v'^2 cos/sin
         let d2phi = -2.0 * dphi / r_c - dphi * dphi * c / sn;
         2.0 * f_v * dphi + r_c * f_phi * dphi * dphi + r_c * f_v * d2phi
     } else {

@@ -87,7 +87,11 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let (p_eps, over) = lines.curve.load(eps);
     let c = lines.count * lines.damping_n_s;
     // Line force before any strip: elastic plus damping on eps_dot = dv / l.
-    let a = if eps <= 0.0 { 0.0 } else { lines.count * p_eps + c * dv / l };
+    let a = if eps <= 0.0 {
+        0.0
+    } else {
+        lines.count * p_eps + c * dv / l
+    };
     let (tension, l_dot) = if eps <= 0.0 {
         (0.0, 0.0)
     } else if mode.strip == Strip::Active {
@@ -178,13 +182,14 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     Ok((dy, o))
 }
 
-/// State at first motion (MODEL.md section 3, initial state).
+/// State at first motion (MODEL.md section 3, initial state; the bag may leave with an
+/// ejection velocity relative to the forebody).
 pub fn initial_state(p: &Params) -> Y {
     let mut y = Y::zeros();
     y[SF] = 0.0;
     y[VF] = p.deployment_velocity_m_s;
     y[SB] = -p.initial_length_m;
-    y[VB] = p.deployment_velocity_m_s;
+    y[VB] = p.deployment_velocity_m_s - p.bag_ejection_velocity_m_s;
     y[L] = p.initial_length_m;
     y[GAM] = p.flight_path_angle_rad;
     y[H] = p.deployment_altitude_m;

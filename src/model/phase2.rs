@@ -168,7 +168,11 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let m_half_lines = 0.5 * p.line_mass_kg;
     let m_f = p.forebody_mass_kg + m_half_lines;
     let uninflated = p.canopy_mass.mass_to(l_u);
-    let m_bag = if p.attach_bag { p.bag_empty_mass_kg } else { 0.0 };
+    let m_bag = if p.attach_bag {
+        p.bag_empty_mass_kg
+    } else {
+        0.0
+    };
     let m_c = p.canopy_mass.total() - uninflated + m_bag;
     let m_s = m_half_lines + p.skirt_hardware_kg + uninflated;
     let mu = p.canopy_mass.rho(l_u);
@@ -198,7 +202,12 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     // Aerodynamic forces.
     let s_c = PI * rc * rc;
     let q_c = 0.5 * rho * vc * vc.abs();
-    let drag_c = q_c * c_d * s_c + if p.attach_bag { q_c * p.pilot_drag_area_m2 } else { 0.0 };
+    let drag_c = q_c * c_d * s_c
+        + if p.attach_bag {
+            q_c * p.pilot_drag_area_m2
+        } else {
+            0.0
+        };
     let f_r = q_c * c_r * (2.0 * s_c * sin_c) * cos_c;
     let drag_f = 0.5 * rho * vf * vf.abs() * p.forebody_drag_area_m2;
 
@@ -261,11 +270,15 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let (mut con_rs, mut con_rc) = (0.0, 0.0);
     let omega = p.constraint_omega_rad_s;
     let g_val = [g_over, g_floor, g_crown];
-    let g_dot = [theta_c_dot - theta_l_dot - theta_r_dot, us, -arc.d_length * uc];
+    let g_dot = [
+        theta_c_dot - theta_l_dot - theta_r_dot,
+        us,
+        -arc.d_length * uc,
+    ];
     let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
     let mut lambda_cand = [f64::NAN; 3];
-    let mut grad = [(0.0, 0.0); 3];
-    let mut b_out = [0.0; 3];
+    let grad: [(f64, f64); 3];
+    let b_out: [f64; 3];
     {
         // d(eps_c)/dR_s, d(eps_c)/dR_c.
         let de_drs = -sin_c / l_u;
@@ -286,18 +299,23 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
         // eps_c'' with the unconstrained accelerations.
         let (dcd, drd) = (vs - vc, uc - us);
         let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
-        let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c - ell_c_dot * ell_c_dot / ell_c;
+        let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c
+            - ell_c_dot * ell_c_dot / ell_c;
         let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
-        let eps_dd = ell_dd / l_u - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u) - ell_c * l_u_dd / (l_u * l_u)
-            + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
+        let eps_dd =
+            ell_dd / l_u - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u) - ell_c * l_u_dd / (l_u * l_u)
+                + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
         let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
         let g_dd0 = [
-            theta_dd(dc, d_r, dcd, drd, dcdd, drdd) - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0) - theta_r_dd,
+            theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
+                - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
+                - theta_r_dd,
             a_rs0,
             l_u_dd,
         ];
-        let b_all: [f64; 3] =
-            std::array::from_fn(|i| -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i]));
+        let b_all: [f64; 3] = std::array::from_fn(|i| {
+            -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i])
+        });
         b_out = b_all;
         // Multipliers of the constraints in `set` (the others 0).
         let solve = |set: [bool; 3]| -> Vector3<f64> {
@@ -314,7 +332,9 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
                 .filter(|s| s.iter().all(|v| v.is_finite()))
                 .unwrap_or_else(|| {
                     // Three constraints on two coordinates: least squares.
-                    a.svd(true, true).solve(&b, 1e-12).unwrap_or_else(|_| Vector3::zeros())
+                    a.svd(true, true)
+                        .solve(&b, 1e-12)
+                        .unwrap_or_else(|_| Vector3::zeros())
                 })
         };
         if mode.active.iter().any(|&a| a) {
@@ -534,7 +554,11 @@ fn lcp(a: &Matrix3<f64>, q: &Vector3<f64>, cand: [bool; 3]) -> Option<([bool; 3]
             }
             rhs[i] = -q[i];
         }
-        let Some(x) = m.lu().solve(&rhs).filter(|x| x.iter().all(|v| v.is_finite())) else {
+        let Some(x) = m
+            .lu()
+            .solve(&rhs)
+            .filter(|x| x.iter().all(|v| v.is_finite()))
+        else {
             continue;
         };
         let w = a * x + q;
@@ -566,7 +590,8 @@ fn constraint_matrix(o: &Outputs) -> Matrix3<f64> {
 /// stabilisation law) among the active constraints and those at or past their bound.
 pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
     let (_, o) = eval(p, t, y, mode)?;
-    let cand: [bool; 3] = std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
+    let cand: [bool; 3] =
+        std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     let q = -Vector3::from(o.constraint_b);
     let mut m = *mode;
     if let Some((set, _)) = lcp(&constraint_matrix(&o), &q, cand) {
@@ -584,7 +609,8 @@ pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode
 /// without one ends up opening, not closing.
 pub fn impact(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
     let (_, o) = eval(p, t, y, mode)?;
-    let cand: [bool; 3] = std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
+    let cand: [bool; 3] =
+        std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     if !(0..3).any(|i| cand[i] && o.constraint_g_dot[i] < 0.0) {
         return Ok(*y);
     }
