@@ -1,1 +1,56 @@
-fn main() {}
+//! Simulation speed with recording off: accepted steps, right-hand-side evaluations,
+//! wall time per run and per step, for both shipped inputs.
+//!
+//! `cargo bench --bench simulate` prints medians over repeated runs (the machine is
+//! shared and noisy: medians and the spread, not single timings).
+use chutesim::{config, record::NullRecorder, sim};
+use std::path::Path;
+use std::time::Instant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let reps: usize = std::env::var("BENCH_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(31);
+    println!(
+        "{:<40} {:>8} {:>9} {:>11} {:>11} {:>11} {:>10}",
+        "input", "steps", "rhs evals", "median ms", "min ms", "max ms", "us/step"
+    );
+    for (file, sets) in [
+        ("configs/23ft-ribbon.toml", vec![]),
+        ("configs/76ft-ribbon.toml", vec![]),
+    ] {
+        let (_, p) = config::load(Path::new(file), &sets).expect("input");
+        let mut times = vec![];
+        let mut steps = 0;
+        let mut evals = 0;
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            let out = sim::run(&p, &mut NullRecorder, None);
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            assert!(out.error.is_none());
+            steps = out.summary.steps;
+            evals = out.summary.rhs_evals;
+        }
+        let (lo, hi) = (
+            times.iter().cloned().fold(f64::INFINITY, f64::min),
+            times.iter().cloned().fold(0.0, f64::max),
+        );
+        let med = median(&mut times);
+        println!(
+            "{:<40} {:>8} {:>9} {:>11.3} {:>11.3} {:>11.3} {:>10.3}",
+            file,
+            steps,
+            evals,
+            med,
+            lo,
+            hi,
+            med * 1e3 / steps as f64
+        );
+    }
+}

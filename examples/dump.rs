@@ -17,8 +17,9 @@ fn main() {
     });
     let mut rec = MemoryRecorder::default();
     let out = sim::run(&p, &mut rec, None);
-    println!("t,phase,stage,accel_g,load_n,rs_r0,rc_r0,us,uc,theta_l_deg,theta_c_deg,margin_deg,eps_l,eps_c,eps_r,lam_over,lam_floor,lam_crown,l_u,vf,vs,vc,h,lc0,gd0");
-    for o in &rec.steps {
+    println!("h,t,phase,stage,accel_g,load_n,rs_r0,rc_r0,us,uc,theta_l_deg,theta_c_deg,margin_deg,eps_l,eps_c,eps_r,lam_over,lam_floor,lam_crown,l_u,vf,vs,vc,h,lc0,gd0");
+    for (o, dg) in rec.steps.iter().zip(&rec.diagnostics) {
+        print!("{:.3e},", dg.step_size_s);
         let s = &o.state;
         let g = &o.geom;
         let f = &o.forces;

@@ -212,6 +212,22 @@ impl Source {
     }
 }
 
+/// Levenshtein distance (for "did you mean" hints; a dozen lines, not worth a crate).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
@@ -270,8 +286,34 @@ impl<'a> Reader<'a> {
     }
 
     fn required(&mut self, path: &str) -> Result<&'a toml::Value, ConfigError> {
-        self.get(path)
-            .ok_or_else(|| self.err(path, "missing (this field is required)"))
+        match self.get(path) {
+            Some(v) => Ok(v),
+            None => {
+                let hint = self.similar_key(path).map_or(String::new(), |k| {
+                    format!(" (the file has '{k}': a misspelling?)")
+                });
+                Err(self.err(path, format!("missing (this field is required){hint}")))
+            }
+        }
+    }
+
+    /// A key next to `path`'s place in the file that is spelt almost like it.
+    fn similar_key(&self, path: &str) -> Option<String> {
+        let (parent, name) = path.rsplit_once('.').unwrap_or(("", path));
+        let mut t = &self.src.table;
+        for k in parent.split('.').filter(|k| !k.is_empty()) {
+            t = t.get(k)?.as_table()?;
+        }
+        t.keys()
+            .filter(|k| k.as_str() != name && edit_distance(k, name) <= 2)
+            .map(|k| {
+                if parent.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{parent}.{k}")
+                }
+            })
+            .next()
     }
 
     fn value_quantity(&self, path: &str, v: &toml::Value, dim: Dim) -> Result<f64, ConfigError> {
@@ -658,12 +700,14 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         "line_stretch" => CutReference::LineStretch,
         "first_motion" => CutReference::FirstMotion,
         "full_extension" => CutReference::FullExtension,
-        other => return Err(r.err(
-            "reefing.reference",
-            format!(
+        other => {
+            return Err(r.err(
+                "reefing.reference",
+                format!(
                 "unknown event '{other}' (expected line_stretch, first_motion or full_extension)"
             ),
-        )),
+            ))
+        }
     };
     let mut stages = vec![];
     let stage_list = match r.get("reefing.stage") {

@@ -75,6 +75,12 @@ pub struct Mode {
     pub watch_full_open: bool,
 }
 
+/// True when `x` is not above `limit`, NaN included (a NaN state must fail the check).
+#[inline]
+fn not_above(x: f64, limit: f64) -> bool {
+    x.partial_cmp(&limit) != Some(std::cmp::Ordering::Greater)
+}
+
 /// Right-hand side of phase II at `(t, y)` in `mode`.
 pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
     let g = p.gravity_m_s2;
@@ -83,7 +89,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let (sin_g, cos_g) = y[GAM].sin_cos();
     let r0 = p.nominal_radius_m();
     let rv = p.vent_radius_m;
-    if !(rc > rv) {
+    if not_above(rc, rv) {
         return Err(ModelError::Domain {
             quantity: "canopy radius R_c",
             value: rc,
@@ -91,7 +97,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
         });
     }
     let dl = sf - ss;
-    if !(dl > 0.0) {
+    if not_above(dl, 0.0) {
         return Err(ModelError::Domain {
             quantity: "forebody-to-skirt distance s_f - s_s",
             value: dl,
@@ -116,7 +122,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let arc = crown::arc(p.crown_eccentricity, rv, rc);
     let l_i = arc.length_m;
     let l_u = p.gore_length_m - l_i;
-    if !(l_u > 0.0) {
+    if not_above(l_u, 0.0) {
         return Err(ModelError::Domain {
             quantity: "uninflated canopy length L_u",
             value: l_u,
@@ -126,7 +132,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let dc = ss - sc;
     let d_r = rc - rs;
     let ell_c = dc.hypot(d_r);
-    if !(ell_c > 0.0) {
+    if not_above(ell_c, 0.0) {
         return Err(ModelError::Domain {
             quantity: "frustum length ell_c",
             value: ell_c,
@@ -502,7 +508,7 @@ pub fn initial_state(p: &Params, y1: &super::phase1::Y, eps: f64) -> Result<Y, M
     let rc = p.initial_canopy_radius_m;
     let ell_l = p.line_length_m * (1.0 + eps);
     let dl2 = ell_l * ell_l - rs * rs;
-    if !(dl2 > 0.0) {
+    if not_above(dl2, 0.0) {
         return Err(ModelError::Domain {
             quantity: "initial skirt radius R_s0",
             value: rs,
@@ -512,7 +518,7 @@ pub fn initial_state(p: &Params, y1: &super::phase1::Y, eps: f64) -> Result<Y, M
     let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
     let ell_c = l_u * (1.0 + eps);
     let dc2 = ell_c * ell_c - (rc - rs) * (rc - rs);
-    if !(dc2 > 0.0) {
+    if not_above(dc2, 0.0) {
         return Err(ModelError::Domain {
             quantity: "initial canopy radius R_c0",
             value: rc,
