@@ -8,8 +8,11 @@ pub mod config;
 pub mod model;
 pub mod ode;
 pub mod params;
+pub mod reading;
 pub mod record;
+pub mod recording;
 pub mod report;
+pub mod scene;
 pub mod sim;
 pub mod table;
 pub mod units;
@@ -20,6 +23,14 @@ pub mod pb {
     include!(concat!(env!("OUT_DIR"), "/chutesim.v1.rs"));
 }
 
-/// The compiled FileDescriptorSet of `schemas/`, for MCAP Schema records.
-pub const DESCRIPTOR_SET: &[u8] =
-    include_bytes!(concat!(env!("OUT_DIR"), "/chutesim_descriptor.bin"));
+/// Foxglove's scene and log messages, generated from `schemas/foxglove/`.
+pub mod foxglove {
+    #![allow(missing_docs, clippy::all)]
+    include!(concat!(env!("OUT_DIR"), "/foxglove.rs"));
+}
+
+/// The compiled FileDescriptorSet of `schemas/` (with imports), for MCAP Schema records.
+pub const DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/descriptor_set.bin"));
+
+/// Git commit the binary was built from ("" when unknown).
+pub const GIT_COMMIT: &str = env!("CHUTESIM_GIT_COMMIT");

@@ -1,0 +1,73 @@
+//! Recording overhead: a full 23-ft run with MCAP recording against the same run with
+//! recording off, interleaved in one process (medians; the machine is shared), plus
+//! bytes per step and MB/s written, for each compression.
+use chutesim::recording::{Compression, McapRecorder, RecordOptions, RunInfo};
+use chutesim::scene::SceneSpec;
+use chutesim::{config, record::NullRecorder, sim};
+use std::path::Path;
+use std::time::Instant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let reps: usize = std::env::var("BENCH_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(15);
+    let (src, p) = config::load(Path::new("configs/23ft-ribbon.toml"), &[]).expect("input");
+    let info = RunInfo {
+        input_file: "configs/23ft-ribbon.toml".into(),
+        input_text: src.text.clone(),
+        resolved_toml: src.resolved_toml(),
+        ..Default::default()
+    };
+    let dir = std::env::temp_dir().join(format!("chutesim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    println!(
+        "{:<8} {:>10} {:>10} {:>8} {:>10} {:>12} {:>9}",
+        "chunks", "off ms", "on ms", "ratio", "MB", "bytes/step", "MB/s"
+    );
+    for (name, c) in [
+        ("zstd", Compression::Zstd),
+        ("lz4", Compression::Lz4),
+        ("none", Compression::None),
+    ] {
+        let (mut off, mut on) = (vec![], vec![]);
+        let mut last = (0u64, 0u64);
+        for i in 0..reps {
+            let t0 = Instant::now();
+            let o = sim::run(&p, &mut NullRecorder, None);
+            off.push(t0.elapsed().as_secs_f64() * 1e3);
+            assert!(o.error.is_none());
+            let path = dir.join(format!("{name}-{i}.mcap"));
+            let opts = RecordOptions {
+                compression: c,
+                ..Default::default()
+            };
+            let t0 = Instant::now();
+            let mut rec =
+                McapRecorder::create(&path, true, opts, &info, SceneSpec::new(&p)).unwrap();
+            let o = sim::run(&p, &mut rec, None);
+            on.push(t0.elapsed().as_secs_f64() * 1e3);
+            assert!(o.error.is_none());
+            let s = rec.stats().unwrap();
+            last = (s.bytes, s.steps);
+            std::fs::remove_file(&path).ok();
+        }
+        let (a, b) = (median(&mut off), median(&mut on));
+        println!(
+            "{:<8} {:>10.2} {:>10.2} {:>8.2} {:>10.2} {:>12.0} {:>9.1}",
+            name,
+            a,
+            b,
+            b / a,
+            last.0 as f64 / 1e6,
+            last.0 as f64 / last.1 as f64,
+            last.0 as f64 / 1e6 / (b / 1e3)
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,302 @@
+//! Reading recordings back: complete files, and files cut short by a killed run or a
+//! full disk (read up to the last complete record, saying what is missing).
+
+use crate::recording::{EVENTS_TOPIC, RUN_METADATA, SUMMARY_METADATA};
+use crate::units::n_to_lbf;
+use prost::Message;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+
+/// A channel of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelInfo {
+    pub topic: String,
+    pub schema: String,
+    pub encoding: String,
+}
+
+/// One message as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawMessage {
+    pub channel: u16,
+    pub log_time_ns: u64,
+    pub data: Vec<u8>,
+}
+
+/// Everything readable in an MCAP file.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    pub channels: BTreeMap<u16, ChannelInfo>,
+    pub schemas: BTreeMap<u16, (String, Vec<u8>)>,
+    pub messages: Vec<RawMessage>,
+    pub metadata: Vec<(String, BTreeMap<String, String>)>,
+    pub attachments: Vec<(String, String, Vec<u8>)>,
+    /// True when the file ends with its summary and footer (the writer finished).
+    pub complete: bool,
+    /// Why reading stopped early, if it did.
+    pub problem: Option<String>,
+    pub bytes: usize,
+}
+
+/// The file is not an MCAP recording at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("{path}: cannot read the file: {err}")]
+    Io { path: String, err: std::io::Error },
+    #[error("{path}: not an MCAP file ({why})")]
+    NotMcap { path: String, why: String },
+}
+
+impl Recording {
+    /// Reads a recording, tolerating a truncated tail.
+    pub fn read(path: &Path) -> Result<Recording, ReadError> {
+        let bytes = std::fs::read(path).map_err(|err| ReadError::Io {
+            path: path.display().to_string(),
+            err,
+        })?;
+        Recording::from_bytes(&bytes).map_err(|why| ReadError::NotMcap {
+            path: path.display().to_string(),
+            why,
+        })
+    }
+
+    /// Reads a recording from memory; `Err` only when it is not MCAP at all.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Recording, String> {
+        if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
+            return Err("it does not start with the MCAP magic bytes".into());
+        }
+        let mut rec = Recording {
+            bytes: bytes.len(),
+            ..Default::default()
+        };
+        let opts = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
+        let reader =
+            mcap::read::ChunkFlattener::new_with_options(bytes, opts).map_err(|e| e.to_string())?;
+        let mut saw_footer = false;
+        for r in reader {
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    rec.problem = Some(format!("reading stopped: {e}"));
+                    break;
+                }
+            };
+            use mcap::records::Record;
+            match r {
+                Record::Schema { header, data } => {
+                    rec.schemas
+                        .insert(header.id, (header.name, data.into_owned()));
+                }
+                Record::Channel(c) => {
+                    let schema = rec
+                        .schemas
+                        .get(&c.schema_id)
+                        .map(|s| s.0.clone())
+                        .unwrap_or_default();
+                    rec.channels.insert(
+                        c.id,
+                        ChannelInfo {
+                            topic: c.topic,
+                            schema,
+                            encoding: c.message_encoding,
+                        },
+                    );
+                }
+                Record::Message { header, data } => rec.messages.push(RawMessage {
+                    channel: header.channel_id,
+                    log_time_ns: header.log_time,
+                    data: data.into_owned(),
+                }),
+                Record::Metadata(m) => rec.metadata.push((m.name, m.metadata)),
+                Record::Attachment { header, data, .. } => {
+                    rec.attachments
+                        .push((header.name, header.media_type, data.into_owned()))
+                }
+                Record::Footer(_) => saw_footer = true,
+                _ => {}
+            }
+        }
+        rec.complete = saw_footer && rec.problem.is_none();
+        if !saw_footer && rec.problem.is_none() {
+            rec.problem = Some(
+                "the file ends without its summary and footer (the writer did not finish)".into(),
+            );
+        }
+        Ok(rec)
+    }
+
+    /// The id of the channel on `topic`.
+    pub fn channel_id(&self, topic: &str) -> Option<u16> {
+        self.channels
+            .iter()
+            .find(|(_, c)| c.topic == topic)
+            .map(|(id, _)| *id)
+    }
+
+    /// Messages on `topic`, in file order.
+    pub fn on_topic<'a>(&'a self, topic: &str) -> impl Iterator<Item = &'a RawMessage> + 'a {
+        let id = self.channel_id(topic);
+        self.messages.iter().filter(move |m| Some(m.channel) == id)
+    }
+
+    /// Decodes every message on `topic` as `M`.
+    pub fn decode<M: Message + Default>(&self, topic: &str) -> Vec<M> {
+        self.on_topic(topic)
+            .filter_map(|m| M::decode(m.data.as_slice()).ok())
+            .collect()
+    }
+
+    /// A metadata record by name.
+    pub fn metadata(&self, name: &str) -> Option<&BTreeMap<String, String>> {
+        self.metadata
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, m)| m)
+    }
+}
+
+/// The report of `chutesim inspect`.
+pub fn inspect(path: &Path) -> Result<String, ReadError> {
+    let r = Recording::read(path)?;
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "{}: {} bytes, {}",
+        path.display(),
+        r.bytes,
+        if r.complete { "complete" } else { "INCOMPLETE" }
+    );
+    if let Some(p) = &r.problem {
+        let _ = writeln!(o, "  {p}; what follows is what could be read");
+    }
+    if let Some(m) = r.metadata(RUN_METADATA) {
+        let _ = writeln!(o, "\nrun");
+        for k in [
+            "program",
+            "version",
+            "git_commit",
+            "input_file",
+            "input_sha256",
+            "command_line",
+            "overrides",
+            "wall_clock_start_utc",
+        ] {
+            if let Some(v) = m.get(k).filter(|v| !v.is_empty()) {
+                let _ = writeln!(o, "  {k:<22} {}", v.replace('\n', "; "));
+            }
+        }
+    } else {
+        let _ = writeln!(
+            o,
+            "\nno run metadata (not written by chutesim, or cut before it)"
+        );
+    }
+    for (name, media, data) in &r.attachments {
+        let _ = writeln!(o, "  attachment {name} ({media}, {} bytes)", data.len());
+    }
+    let _ = writeln!(
+        o,
+        "\n{:<16} {:<26} {:>9} {:>12} {:>12}",
+        "topic", "schema", "messages", "first (s)", "last (s)"
+    );
+    let mut t_min = u64::MAX;
+    let mut t_max = 0;
+    for (id, c) in &r.channels {
+        let times: Vec<u64> = r
+            .messages
+            .iter()
+            .filter(|m| m.channel == *id)
+            .map(|m| m.log_time_ns)
+            .collect();
+        let (a, b) = (times.first().copied(), times.last().copied());
+        if let (Some(a), Some(b)) = (a, b) {
+            t_min = t_min.min(a);
+            t_max = t_max.max(b);
+        }
+        let f = |x: Option<u64>| x.map_or("-".to_string(), |v| format!("{:.6}", v as f64 * 1e-9));
+        let _ = writeln!(
+            o,
+            "{:<16} {:<26} {:>9} {:>12} {:>12}",
+            c.topic,
+            c.schema,
+            times.len(),
+            f(a),
+            f(b)
+        );
+    }
+    if t_min <= t_max {
+        let _ = writeln!(
+            o,
+            "time span: {:.6} s to {:.6} s",
+            t_min as f64 * 1e-9,
+            t_max as f64 * 1e-9
+        );
+    }
+    let events: Vec<crate::foxglove::Log> = r.decode(EVENTS_TOPIC);
+    let _ = writeln!(o, "\nevents ({})", events.len());
+    for e in &events {
+        let t = e
+            .timestamp
+            .map_or(0.0, |t| t.seconds as f64 + t.nanos as f64 * 1e-9);
+        let _ = writeln!(o, "  {t:>11.6}  {}", e.message);
+    }
+    let derived: Vec<crate::pb::Derived> = r.decode("/derived");
+    if let Some(pk) = derived
+        .iter()
+        .max_by(|a, b| a.parachute_load_n.total_cmp(&b.parachute_load_n))
+    {
+        let acc = derived
+            .iter()
+            .min_by(|a, b| a.accel_g.total_cmp(&b.accel_g))
+            .unwrap_or(pk);
+        let _ = writeln!(
+            o,
+            "\npeaks\n  parachute load {:.1} N ({:.1} lbf) at {:.6} s\n  forebody accelerometer {:.2} g at {:.6} s",
+            pk.parachute_load_n,
+            n_to_lbf(pk.parachute_load_n),
+            pk.t_s,
+            acc.accel_g,
+            acc.t_s
+        );
+    }
+    match r.metadata(SUMMARY_METADATA) {
+        Some(m) => {
+            if let Some(s) = m
+                .get("summary_json")
+                .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
+            {
+                let _ = writeln!(o, "\nsummary: status {}, {}", s["status"], s["end_reason"]);
+                if let Some(st) = s["stages"].as_array() {
+                    if let Some(sn) = s["snatch"].as_object() {
+                        let _ = writeln!(
+                            o,
+                            "  snatch          {:>12.1} N at {:.6} s",
+                            sn["peak_load_n"].as_f64().unwrap_or(f64::NAN),
+                            sn["t_s"].as_f64().unwrap_or(f64::NAN)
+                        );
+                    }
+                    for x in st {
+                        let _ = writeln!(
+                            o,
+                            "  {:<15} {:>12.1} N at {:.6} s",
+                            x["label"].as_str().unwrap_or(""),
+                            x["peak_load_n"].as_f64().unwrap_or(f64::NAN),
+                            x["t_s"].as_f64().unwrap_or(f64::NAN)
+                        );
+                    }
+                }
+            }
+        }
+        None => {
+            let _ = writeln!(o, "\nmissing: the run summary (written when the run ends)");
+        }
+    }
+    if !r.complete {
+        let _ = writeln!(
+            o,
+            "missing: the summary section and footer; message counts above are what was flushed"
+        );
+    }
+    Ok(o)
+}
