@@ -293,6 +293,9 @@ impl<'a> Run<'a> {
             out,
             diag: &self.diag,
         })?;
+        self.s.steps = self.diag.accepted_steps;
+        self.s.rhs_evals = self.diag.rhs_evals;
+        self.s.rejected_steps = self.diag.rejected_steps;
         if out.state.phase == 2 {
             let g = &out.geom;
             self.s.max_overinflation_violation_deg = self
@@ -959,9 +962,6 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 .map_err(|e| with_time(e, t_end))?;
             integ.h = h;
         }
-        r.s.steps = r.steps_before + integ.accepted;
-        r.s.rhs_evals = r.evals_before + integ.rhs_evals;
-        r.s.rejected_steps = r.rejected_before + integ.rejected;
     }
 }
 

@@ -1,0 +1,521 @@
+//! The MCAP archive, read back through the `mcap` crate's own reader: one message per
+//! accepted step on every per-step topic, strictly increasing times, values equal to the
+//! in-memory record, metadata and attachment, re-runs from the file, truncated and
+//! killed files, and the interop checks with independent readers (ignored by default;
+//! `.ci/run` installs the tools and runs them).
+
+use chutesim::config;
+use chutesim::pb;
+use chutesim::record::{Fanout, MemoryRecorder, Recorder};
+use chutesim::recording::{McapRecorder, RecordOptions, RunInfo, RUN_METADATA, STEP_TOPICS};
+use chutesim::scene::SceneSpec;
+use chutesim::sim;
+use prost::Message;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chutesim-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_chutesim"))
+}
+
+/// Records the 23-ft run into `path` and in memory at once.
+fn record_both(path: &Path, sets: &[&str]) -> (MemoryRecorder, sim::Summary) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (src, p) = config::load(Path::new("configs/23ft-ribbon.toml"), &sets).unwrap();
+    let info = RunInfo {
+        input_file: "configs/23ft-ribbon.toml".into(),
+        input_text: src.text.clone(),
+        resolved_toml: src.resolved_toml(),
+        ..Default::default()
+    };
+    let mut mcap = McapRecorder::create(
+        path,
+        true,
+        RecordOptions::default(),
+        &info,
+        SceneSpec::new(&p),
+    )
+    .unwrap();
+    let mut mem = MemoryRecorder::default();
+    let out = {
+        let mut fan = Fanout {
+            sinks: vec![&mut mcap as &mut dyn Recorder, &mut mem],
+        };
+        sim::run(&p, &mut fan, None)
+    };
+    assert!(out.error.is_none(), "{:?}", out.error);
+    (mem, out.summary)
+}
+
+/// All messages through the `mcap` crate's reader: topic -> [(log_time, bytes)].
+fn by_topic(bytes: &[u8]) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+    let mut m: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    for msg in mcap::MessageStream::new(bytes).unwrap() {
+        let msg = msg.unwrap();
+        m.entry(msg.channel.topic.clone())
+            .or_default()
+            .push((msg.log_time, msg.data.into_owned()));
+    }
+    m
+}
+
+#[test]
+fn every_step_round_trips_through_the_mcap_reader() {
+    let path = tmp("roundtrip.mcap");
+    let (mem, summary) = record_both(&path, &[]);
+    let bytes = std::fs::read(&path).unwrap();
+    let topics = by_topic(&bytes);
+    let n = mem.steps.len();
+    assert_eq!(n as u64, summary.steps);
+    for (topic, schema) in STEP_TOPICS {
+        let msgs = &topics[topic];
+        assert_eq!(msgs.len(), n, "{topic}: one message per accepted step");
+        assert!(
+            msgs.windows(2).all(|w| w[1].0 > w[0].0),
+            "{topic}: times strictly increase"
+        );
+        // Schema and encoding as Foxglove and Rerun expect them.
+        let s = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .find(|m| m.channel.topic == topic)
+            .unwrap();
+        let sch = s.channel.schema.as_ref().unwrap();
+        assert_eq!(
+            (
+                sch.name.as_str(),
+                sch.encoding.as_str(),
+                s.channel.message_encoding.as_str()
+            ),
+            (schema, "protobuf", "protobuf")
+        );
+    }
+    for (i, o) in mem.steps.iter().enumerate() {
+        let t = (o.state.t_s * 1e9).round() as u64;
+        assert!(topics["/state"][i].0.abs_diff(t) <= 1);
+        assert_eq!(
+            pb::State::decode(topics["/state"][i].1.as_slice()).unwrap(),
+            o.state
+        );
+        assert_eq!(
+            pb::Forces::decode(topics["/forces"][i].1.as_slice()).unwrap(),
+            o.forces
+        );
+        assert_eq!(
+            pb::Coefficients::decode(topics["/coefficients"][i].1.as_slice()).unwrap(),
+            o.coef
+        );
+        assert_eq!(
+            pb::Geometry::decode(topics["/geometry"][i].1.as_slice()).unwrap(),
+            o.geom
+        );
+        assert_eq!(
+            pb::Derived::decode(topics["/derived"][i].1.as_slice()).unwrap(),
+            o.derived
+        );
+        assert_eq!(
+            pb::Diagnostics::decode(topics["/integrator"][i].1.as_slice()).unwrap(),
+            mem.diagnostics[i]
+        );
+    }
+    // Events as foxglove.Log, one per event.
+    assert_eq!(topics["/events"].len(), mem.events.len());
+    let log = chutesim::foxglove::Log::decode(topics["/events"][0].1.as_slice()).unwrap();
+    assert!(log.message.starts_with("first_motion"));
+    // The 3D view at a decimated rate.
+    let scenes = topics["/scene"].len();
+    assert!(scenes > 50 && scenes < n / 10, "{scenes}");
+    // Summary section, metadata and the input attachment.
+    let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(
+        s.stats.unwrap().message_count as usize,
+        6 * n + mem.events.len() + scenes
+    );
+    let rec = chutesim::reading::Recording::from_bytes(&bytes).unwrap();
+    assert!(rec.complete);
+    let meta = rec.metadata(RUN_METADATA).unwrap();
+    for k in [
+        "version",
+        "git_commit",
+        "command_line",
+        "input_file",
+        "input_sha256",
+        "resolved_input_toml",
+        "params_json",
+        "wall_clock_start_utc",
+    ] {
+        assert!(meta.contains_key(k), "metadata {k}");
+    }
+    let original = std::fs::read("configs/23ft-ribbon.toml").unwrap();
+    assert!(rec
+        .attachments
+        .iter()
+        .any(|a| a.0 == "23ft-ribbon.toml" && a.2 == original));
+    use sha2::Digest;
+    let hex: String = sha2::Sha256::digest(&original)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(meta["input_sha256"], hex);
+}
+
+#[test]
+fn a_recording_re_runs_to_identical_results() {
+    let first = tmp("first.mcap");
+    let o = bin()
+        .args(["simulate", "configs/23ft-ribbon.toml", "--json", "-o"])
+        .arg(&first)
+        .args([
+            "--set",
+            "bag.response_time=0.011 s",
+            "--set",
+            "reefing.stage[0].cut_time=1.5 s",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let second = tmp("second.mcap");
+    let o2 = bin()
+        .args(["simulate", "--json", "--from"])
+        .arg(&first)
+        .arg("-o")
+        .arg(&second)
+        .output()
+        .unwrap();
+    assert!(
+        o2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    let a: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&o2.stdout).unwrap();
+    assert_eq!(a["events"], b["events"]);
+    assert_eq!(a["stages"], b["stages"]);
+    assert_eq!(a["snatch"], b["snatch"]);
+    assert_eq!(a["steps"], b["steps"]);
+    // And the per-step data is identical byte for byte.
+    let (ta, tb) = (
+        by_topic(&std::fs::read(&first).unwrap()),
+        by_topic(&std::fs::read(&second).unwrap()),
+    );
+    for (topic, _) in STEP_TOPICS {
+        assert_eq!(ta[topic], tb[topic], "{topic}");
+    }
+}
+
+#[test]
+fn a_truncated_recording_reads_up_to_the_cut() {
+    let path = tmp("cut.mcap");
+    record_both(&path, &[]);
+    let bytes = std::fs::read(&path).unwrap();
+    let full = by_topic(&bytes);
+    let mut last = 0;
+    for frac in [0.1, 0.35, 0.6, 0.9, 0.999] {
+        let cut = &bytes[..(bytes.len() as f64 * frac) as usize];
+        let rec = chutesim::reading::Recording::from_bytes(cut).unwrap();
+        assert!(!rec.complete && rec.problem.is_some());
+        let states: Vec<_> = rec
+            .on_topic("/state")
+            .map(|m| (m.log_time_ns, m.data.clone()))
+            .collect();
+        // What is read is exactly the start of the full record, and grows with the cut.
+        assert!(!states.is_empty(), "cut at {frac}");
+        assert_eq!(states[..], full["/state"][..states.len()]);
+        assert!(states.len() >= last);
+        last = states.len();
+        // inspect says it is incomplete and still reports.
+        let f = tmp(&format!("cut-{frac}.mcap"));
+        std::fs::write(&f, cut).unwrap();
+        let o = bin().arg("inspect").arg(&f).output().unwrap();
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            text.contains("INCOMPLETE") && text.contains("missing:") && text.contains("/state"),
+            "{text}"
+        );
+    }
+    assert!(last > full["/state"].len() * 8 / 10);
+}
+
+#[test]
+fn a_killed_run_leaves_a_readable_file() {
+    let path = tmp("killed.mcap");
+    let mut child = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "simulation.end_time=400 s",
+            "--set",
+            "simulation.after_full_open=400 s",
+            "-o",
+        ])
+        .arg(&path)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until a few flushes have reached the file, then SIGKILL.
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0) < 3_000_000
+        && t0.elapsed().as_secs() < 60
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let rec = chutesim::reading::Recording::read(&path).unwrap();
+    assert!(!rec.complete);
+    let states: Vec<pb::State> = rec.decode("/state");
+    assert!(states.len() > 1000, "{}", states.len());
+    assert!(states.windows(2).all(|w| w[1].t_s > w[0].t_s));
+    assert!(rec.metadata(RUN_METADATA).is_some());
+}
+
+#[test]
+fn sigterm_finishes_the_recording() {
+    let path = tmp("term.mcap");
+    let mut child = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "simulation.end_time=400 s",
+            "--set",
+            "simulation.after_full_open=400 s",
+            "-o",
+        ])
+        .arg(&path)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0) < 2_000_000
+        && t0.elapsed().as_secs() < 60
+    {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let rec = chutesim::reading::Recording::read(&path).unwrap();
+    assert!(rec.complete, "{:?}", rec.problem);
+    let logs: Vec<chutesim::foxglove::Log> = rec.decode("/events");
+    assert!(logs.last().unwrap().message.contains("interrupted"));
+}
+
+#[test]
+fn a_failed_run_finishes_its_file_with_the_reason() {
+    let path = tmp("failed.mcap");
+    let o = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "atmosphere.density=0",
+            "--set",
+            "environment.gravity=0",
+            "--set",
+            "deployment.velocity=100 m/s",
+            "--set",
+            "deployment.bag_ejection_velocity=40 m/s",
+            "-o",
+        ])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let rec = chutesim::reading::Recording::read(&path).unwrap();
+    assert!(rec.complete);
+    let logs: Vec<chutesim::foxglove::Log> = rec.decode("/events");
+    let last = logs.last().unwrap();
+    assert!(
+        last.message.starts_with("end: error")
+            && last.level == chutesim::foxglove::log::Level::Error as i32,
+        "{}",
+        last.message
+    );
+}
+
+#[test]
+fn existing_files_unwritable_paths_and_no_record_are_handled() {
+    let path = tmp("exists.mcap");
+    std::fs::write(&path, b"keep me").unwrap();
+    let o = bin()
+        .args(["simulate", "configs/23ft-ribbon.toml", "-o"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(std::fs::read(&path).unwrap(), b"keep me");
+    let o = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "-o",
+            "/proc/chutesim/x.mcap",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/proc/chutesim"));
+    // --no-record prints the same summary as a recorded run.
+    let a = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--json",
+            "--no-record",
+        ])
+        .output()
+        .unwrap();
+    let f = tmp("same.mcap");
+    let b = bin()
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--json",
+            "--force",
+            "-o",
+        ])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(a.stdout, b.stdout);
+    // Not an MCAP file: a clear error.
+    let o = bin()
+        .args(["inspect", "configs/23ft-ribbon.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not an MCAP file"));
+}
+
+#[test]
+fn compression_choices_all_read_back() {
+    for c in ["zstd", "lz4", "none"] {
+        let f = tmp(&format!("c-{c}.mcap"));
+        let o = bin()
+            .args([
+                "simulate",
+                "configs/23ft-ribbon.toml",
+                "--force",
+                "--set",
+                "simulation.end_time=0.3 s",
+                "--compression",
+                c,
+                "-o",
+            ])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let rec = chutesim::reading::Recording::read(&f).unwrap();
+        assert!(rec.complete);
+        assert!(rec.on_topic("/state").count() > 100);
+    }
+}
+
+/// Interop: Python `mcap` with protobuf decoding reads and decodes every channel
+/// (`.ci/run` installs mcap and mcap-protobuf-support).
+#[test]
+#[ignore]
+fn interop_python_mcap_decodes_every_channel() {
+    let f = tmp("py.mcap");
+    record_both(&f, &["simulation.end_time=0.5 s"]);
+    let script = r#"
+import sys
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+counts = {}
+with open(sys.argv[1], "rb") as fh:
+    reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, proto in reader.iter_decoded_messages():
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        if channel.topic == "/derived":
+            assert proto.total_mass_kg > 0
+        if channel.topic == "/scene":
+            assert len(proto.entities) >= 3
+for k in sorted(counts):
+    print(k, counts[k])
+"#;
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(&f)
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for t in [
+        "/state",
+        "/forces",
+        "/coefficients",
+        "/geometry",
+        "/derived",
+        "/integrator",
+        "/events",
+        "/scene",
+    ] {
+        assert!(out.contains(t), "{t} not decoded: {out}");
+    }
+}
+
+/// Interop: `rerun mcap convert` (PyPI rerun-sdk 0.36.3) converts the file and decodes
+/// the protobuf channels.
+#[test]
+#[ignore]
+fn interop_rerun_converts_the_recording() {
+    let f = tmp("rr.mcap");
+    record_both(&f, &["simulation.end_time=0.5 s"]);
+    let out = tmp("rr.rrd");
+    let o = Command::new("rerun")
+        .args(["mcap", "convert"])
+        .arg(&f)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .expect("rerun on PATH");
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new("rerun")
+        .args(["rrd", "stats"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{text}");
+    // Decoded as protobuf messages (not raw bytes), events as text log entries.
+    for w in [
+        "chutesim.v1.State:message",
+        "chutesim.v1.Forces:message",
+        "foxglove.SceneUpdate:message",
+        "TextLog:text",
+    ] {
+        assert!(text.contains(w), "no {w} in: {text}");
+    }
+}
