@@ -63,12 +63,21 @@ const LAYERS: [(f64, f64); 7] = [
 /// Top of the model: 86 km geometric = 84 852 m geopotential.
 const H_TOP: f64 = 84_852.0;
 
-/// The 1976 standard with its layer base temperatures and pressures worked out once.
+/// The 1976 standard with its layer base temperatures and pressures worked out once, and
+/// density tabulated for the right-hand side.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Us76 {
     base_t: [f64; 7],
     base_p: [f64; 7],
+    /// rho, d(rho)/dh and speed of sound every `TABLE_DH` m from 0 to 86 km: the model
+    /// evaluates density several times per step, and the closed form costs a `powf`.
+    table: Vec<[f64; 3]>,
+    /// Intervals with a layer boundary inside (evaluated in closed form).
+    kink: Vec<bool>,
 }
+
+const TABLE_DH: f64 = 10.0;
+const TABLE_TOP: f64 = 86_000.0;
 
 impl Default for Us76 {
     fn default() -> Self {
@@ -87,12 +96,77 @@ impl Us76 {
             base_t[i] = base_t[i - 1] + lapse * dh;
             base_p[i] = layer_pressure(base_p[i - 1], base_t[i - 1], lapse, dh);
         }
-        Us76 { base_t, base_p }
+        let mut a = Us76 {
+            base_t,
+            base_p,
+            table: vec![],
+            kink: vec![],
+        };
+        let n = (TABLE_TOP / TABLE_DH) as usize;
+        a.table = (0..=n)
+            .map(|i| {
+                let air = a.exact(i as f64 * TABLE_DH);
+                [
+                    air.density_kg_m3,
+                    air.density_gradient_kg_m4,
+                    air.speed_of_sound_m_s,
+                ]
+            })
+            .collect();
+        a.kink = vec![false; n];
+        // The top of the model (86 km) is a kink too.
+        a.kink[n - 1] = true;
+        for l in &LAYERS[1..] {
+            let h = R_EARTH * l.0 / (R_EARTH - l.0);
+            if let Some(k) = a.kink.get_mut((h / TABLE_DH) as usize) {
+                *k = true;
+            }
+        }
+        a
     }
 
-    /// Air at geometric altitude `h_m`; below 0 the lowest layer is extended, above 86 km
-    /// the top layer (the model is not meant for either; the run records `h`).
+    /// Air at geometric altitude `h_m`: cubic Hermite interpolation of density (with its
+    /// exact slope at the nodes; relative error below 1e-9, checked in the tests) and
+    /// linear of the speed of sound inside 0-86 km; the closed form outside, and in the
+    /// intervals holding a layer boundary (where the gradient has a kink).
     pub fn at(&self, h_m: f64) -> Air {
+        let x = h_m / TABLE_DH;
+        if !(0.0..(self.table.len() - 1) as f64).contains(&x) {
+            return self.exact(h_m);
+        }
+        let i = x as usize;
+        if self.kink[i] {
+            return self.exact(h_m);
+        }
+        let t = x - i as f64;
+        let (p0, p1) = (self.table[i], self.table[i + 1]);
+        let (m0, m1) = (p0[1] * TABLE_DH, p1[1] * TABLE_DH);
+        let t2 = t * t;
+        let t3 = t2 * t;
+        let rho = (2.0 * t3 - 3.0 * t2 + 1.0) * p0[0]
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * p1[0]
+            + (t3 - t2) * m1;
+        let drho = ((6.0 * t2 - 6.0 * t) * p0[0]
+            + (3.0 * t2 - 4.0 * t + 1.0) * m0
+            + (-6.0 * t2 + 6.0 * t) * p1[0]
+            + (3.0 * t2 - 2.0 * t) * m1)
+            / TABLE_DH;
+        let a = p0[2] + t * (p1[2] - p0[2]);
+        let temperature_k = a * a / (GAMMA * R_AIR);
+        Air {
+            density_kg_m3: rho,
+            density_gradient_kg_m4: drho,
+            speed_of_sound_m_s: a,
+            temperature_k,
+            pressure_pa: rho * R_AIR * temperature_k,
+        }
+    }
+
+    /// Air at geometric altitude `h_m` from the closed forms; below 0 the lowest layer is
+    /// extended, above 86 km the top layer (the model is not meant for either; the run
+    /// records `h`).
+    pub fn exact(&self, h_m: f64) -> Air {
         let hg = R_EARTH * h_m / (R_EARTH + h_m); // geopotential altitude
         let dhg_dh = (R_EARTH / (R_EARTH + h_m)).powi(2);
         let hg = hg.min(H_TOP);
@@ -138,7 +212,7 @@ mod tests {
             (11_000.0, 216.774, 22_700.0, 0.36480),
             (20_000.0, 216.650, 5_529.3, 0.088_910),
             (32_000.0, 228.490, 889.06, 0.013_555),
-            (50_000.0, 270.650, 75.944, 9.7752e-4),
+            (50_000.0, 270.650, 79.779, 1.0269e-3),
             (80_000.0, 198.639, 1.0524, 1.8458e-5),
         ];
         for (h, t, p, rho) in cases {
@@ -160,6 +234,28 @@ mod tests {
             );
         }
         assert!((a.at(0.0).speed_of_sound_m_s - 340.294).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_table_matches_the_closed_form() {
+        let a = Us76::new();
+        // Through the layer boundaries too (their intervals use the closed form).
+        for i in 0..20_000 {
+            let h = i as f64 * 4.2999;
+            let (t, e) = (a.at(h), a.exact(h));
+            assert!(
+                (t.density_kg_m3 / e.density_kg_m3 - 1.0).abs() < 1e-9,
+                "{h}"
+            );
+            assert!(
+                (t.density_gradient_kg_m4 / e.density_gradient_kg_m4 - 1.0).abs() < 1e-6,
+                "{h}"
+            );
+            assert!(
+                (t.speed_of_sound_m_s - e.speed_of_sound_m_s).abs() < 1e-3,
+                "{h}"
+            );
+        }
     }
 
     #[test]

@@ -814,6 +814,7 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
         canopy_mass,
         skirt_hardware_kg,
         crown_eccentricity,
+        crown: crown::CrownTable::new(crown_eccentricity),
         b_xc,
         b_rs,
         b_rc,

@@ -189,6 +189,9 @@ pub struct Params {
     /// Skirt band, reefing lines, rings and cutters, concentrated at the skirt in phase II.
     pub skirt_hardware_kg: f64,
     pub crown_eccentricity: f64,
+    /// The crown arc of `crown_eccentricity`, tabulated.
+    #[serde(skip)]
+    pub crown: crate::model::crown::CrownTable,
     pub b_xc: f64,
     pub b_rs: f64,
     pub b_rc: f64,

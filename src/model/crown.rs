@@ -56,10 +56,67 @@ fn unit_arc(e: f64, phi_v: f64) -> f64 {
 
 /// L_i(R_c) and its first two derivatives. `r_c > r_v` is the caller's invariant.
 pub fn arc(e: f64, r_v: f64, r_c: f64) -> CrownArc {
+    arc_with(e, r_v, r_c, |phi| unit_arc(e, phi))
+}
+
+/// The unit arc E(phi) of one eccentricity tabulated for the right-hand side: cubic
+/// Hermite interpolation on 512 intervals of [0, pi/2], with the exact slope
+/// E'(phi) = sqrt(sin^2 + e^2 cos^2) at the nodes (error ~1e-13 against the quadrature,
+/// checked in the tests), a fraction of the cost of 20 sines and cosines per evaluation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrownTable {
+    e: f64,
+    h: f64,
+    value: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl CrownTable {
+    const N: usize = 512;
+
+    /// Tabulates E(phi) for eccentricity `e`.
+    pub fn new(e: f64) -> CrownTable {
+        let h = std::f64::consts::FRAC_PI_2 / Self::N as f64;
+        let mut value = Vec::with_capacity(Self::N + 1);
+        let mut slope = Vec::with_capacity(Self::N + 1);
+        for i in 0..=Self::N {
+            let phi = h * i as f64;
+            value.push(unit_arc(e, phi));
+            let (sn, cs) = phi.sin_cos();
+            slope.push((sn * sn + e * e * cs * cs).sqrt());
+        }
+        CrownTable { e, h, value, slope }
+    }
+
+    /// E(phi) for phi in [0, pi/2].
+    #[inline]
+    pub fn unit(&self, phi: f64) -> f64 {
+        let x = (phi / self.h).clamp(0.0, Self::N as f64);
+        let i = (x as usize).min(Self::N - 1);
+        let t = x - i as f64;
+        let (y0, y1) = (self.value[i], self.value[i + 1]);
+        let (m0, m1) = (self.slope[i] * self.h, self.slope[i + 1] * self.h);
+        let t2 = t * t;
+        let t3 = t2 * t;
+        (2.0 * t3 - 3.0 * t2 + 1.0) * y0
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * y1
+            + (t3 - t2) * m1
+    }
+
+    /// L_i(R_c) and its derivatives, as `arc`.
+    #[inline]
+    pub fn arc(&self, r_v: f64, r_c: f64) -> CrownArc {
+        arc_with(self.e, r_v, r_c, |phi| self.unit(phi))
+    }
+}
+
+#[inline]
+fn arc_with(e: f64, r_v: f64, r_c: f64, unit_of: impl Fn(f64) -> f64) -> CrownArc {
     let c = (r_v / r_c).clamp(0.0, 1.0); // cos(phi_v)
     let sn = (1.0 - c * c).sqrt();
     let phi_v = sn.atan2(c);
-    let unit = unit_arc(e, phi_v);
+    let unit = unit_of(phi_v);
     let f_v = (sn * sn + e * e * c * c).sqrt();
     // d(phi_v)/dR_c = R_v / (R_c^2 sin phi_v)
     let dphi = if sn > 0.0 {
@@ -131,6 +188,20 @@ mod tests {
             let fd2 = (arc(e, rv, rc + d).d_length - arc(e, rv, rc - d).d_length) / (2.0 * d);
             assert!((fd1 - a.d_length).abs() < 1e-8, "{fd1} {}", a.d_length);
             assert!((fd2 - a.d2_length).abs() < 1e-6, "{fd2} {}", a.d2_length);
+        }
+    }
+
+    #[test]
+    fn the_table_matches_the_quadrature() {
+        for e in [0.6, 0.9] {
+            let t = CrownTable::new(e);
+            for i in 0..1000 {
+                let rc = 0.21 + 5.0 * i as f64 / 1000.0;
+                let (a, b) = (arc(e, 0.2, rc), t.arc(0.2, rc));
+                assert!((a.length_m - b.length_m).abs() < 1e-12 * rc, "{rc}");
+                assert!((a.d_length - b.d_length).abs() < 1e-12);
+                assert!((a.d2_length - b.d2_length).abs() < 1e-10);
+            }
         }
     }
 

@@ -119,7 +119,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     let theta_l = rs.atan2(dl);
 
     // Crown and frustum.
-    let arc = crown::arc(p.crown_eccentricity, rv, rc);
+    let arc = p.crown.arc(rv, rc);
     let l_i = arc.length_m;
     let l_u = p.gore_length_m - l_i;
     if not_above(l_u, 0.0) {
