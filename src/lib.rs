@@ -4,6 +4,7 @@
 pub mod atmosphere;
 pub mod calibrate;
 pub mod check;
+pub mod compare;
 pub mod config;
 pub mod model;
 pub mod ode;

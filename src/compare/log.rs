@@ -1,0 +1,579 @@
+//! Accelerometer logs as they come off loggers: CSV with a header, `,` `;` tab or padded
+//! whitespace, `#` comment or version lines, an optional units row, quoted fields, BOM,
+//! `NaN` or empty cells, duplicate or unsorted timestamps, gaps. Rows stream through;
+//! only `(time, value)` pairs are kept (16 bytes a row).
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+/// Units of the log's time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum TimeUnit {
+    S,
+    Ms,
+    Us,
+    Ns,
+}
+
+impl TimeUnit {
+    fn factor(self) -> f64 {
+        match self {
+            TimeUnit::S => 1.0,
+            TimeUnit::Ms => 1e-3,
+            TimeUnit::Us => 1e-6,
+            TimeUnit::Ns => 1e-9,
+        }
+    }
+}
+
+/// Units of the acceleration columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum AccelUnit {
+    G,
+    MS2,
+    FtS2,
+}
+
+impl AccelUnit {
+    /// Factor to g.
+    fn to_g(self) -> f64 {
+        match self {
+            AccelUnit::G => 1.0,
+            AccelUnit::MS2 => 1.0 / crate::units::G0,
+            AccelUnit::FtS2 => 0.3048 / crate::units::G0,
+        }
+    }
+}
+
+/// What the user said about the log (anything unset is guessed and reported).
+#[derive(Debug, Clone, Default)]
+pub struct LogOptions {
+    pub time_col: Option<String>,
+    pub accel_cols: Vec<String>,
+    pub time_unit: Option<TimeUnit>,
+    pub accel_unit: Option<AccelUnit>,
+    /// Convert to g (the accelerometer signal); false keeps raw values (another signal).
+    pub to_g: bool,
+    pub invert: bool,
+}
+
+/// A log read into time (s) and value (g, or raw).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct FlightLog {
+    pub t: Vec<f64>,
+    pub v: Vec<f64>,
+    pub time_col: String,
+    pub accel_cols: Vec<String>,
+    pub time_unit: Option<TimeUnit>,
+    pub accel_unit: Option<AccelUnit>,
+    /// What was guessed and why, and what was repaired: for the report.
+    pub notes: Vec<String>,
+    pub rows: usize,
+    pub skipped_rows: usize,
+    pub median_dt_s: f64,
+}
+
+/// A log that cannot be used, with where and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct LogError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+fn split_line(line: &str, delim: Option<u8>) -> Vec<String> {
+    match delim {
+        None => line.split_whitespace().map(str::to_string).collect(),
+        Some(d) => {
+            let mut r = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .delimiter(d)
+                .flexible(true)
+                .trim(csv::Trim::All)
+                .from_reader(line.as_bytes());
+            r.records()
+                .next()
+                .and_then(|x| x.ok())
+                .map(|rec| rec.iter().map(str::to_string).collect())
+                .unwrap_or_default()
+        }
+    }
+}
+
+fn is_number(s: &str) -> bool {
+    let s = s.trim();
+    s.parse::<f64>().is_ok() || s.eq_ignore_ascii_case("nan") || s.is_empty()
+}
+
+/// Picks the delimiter from sample lines: the candidate that splits them into the same
+/// number (> 1) of fields most often; else runs of whitespace.
+fn sniff_delimiter(lines: &[String]) -> Option<u8> {
+    let mut best = (None, 0usize);
+    for d in [b',', b';', b'\t'] {
+        let counts: Vec<usize> = lines.iter().map(|l| split_line(l, Some(d)).len()).collect();
+        let mode = counts
+            .iter()
+            .copied()
+            .filter(|&c| c > 1)
+            .max_by_key(|c| counts.iter().filter(|x| *x == c).count());
+        if let Some(m) = mode {
+            let score = counts.iter().filter(|&&c| c == m).count();
+            if score > best.1 {
+                best = (Some(d), score);
+            }
+        }
+    }
+    best.0
+}
+
+fn lower(s: &str) -> String {
+    s.trim().trim_start_matches('#').trim().to_ascii_lowercase()
+}
+
+fn guess_time_col(h: &[String]) -> Option<usize> {
+    let names: Vec<String> = h.iter().map(|s| lower(s)).collect();
+    for want in [
+        "time",
+        "ts",
+        "t",
+        "timestamp",
+        "time_s",
+        "timestamp_seconds",
+        "time_ms",
+        "timestamp_ms",
+        "time_us",
+        "time_ns",
+    ] {
+        if let Some(i) = names.iter().position(|n| n == want) {
+            return Some(i);
+        }
+    }
+    names
+        .iter()
+        .position(|n| n.contains("time") || n.contains("timestamp"))
+}
+
+fn guess_accel_cols(h: &[String]) -> Vec<usize> {
+    let names: Vec<String> = h.iter().map(|s| lower(s)).collect();
+    for want in ["acceleration", "accel", "acc", "accel_g", "acceleration_g"] {
+        if let Some(i) = names.iter().position(|n| n == want) {
+            return vec![i];
+        }
+    }
+    // Three axes: names that differ only in x/y/z, mentioning acceleration, not an
+    // estimator's output; unrotated sensor axes first.
+    let axis_key = |n: &str| -> Option<(String, char)> {
+        if !(n.contains("acc") || n.len() == 2 && n.starts_with('a')) || n.starts_with("est") {
+            return None;
+        }
+        let bytes: Vec<char> = n.chars().collect();
+        for (i, c) in bytes.iter().enumerate() {
+            if matches!(c, 'x' | 'y' | 'z') {
+                let before_ok = i == 0 || !bytes[i - 1].is_ascii_alphabetic();
+                let after_ok = i + 1 == bytes.len() || !bytes[i + 1].is_ascii_alphabetic();
+                let ax_form = n.len() == 2 && i == 1;
+                if (before_ok && after_ok) || ax_form {
+                    let mut k = bytes.clone();
+                    k[i] = '?';
+                    return Some((k.into_iter().collect(), *c));
+                }
+            }
+        }
+        None
+    };
+    let mut groups: Vec<(String, [Option<usize>; 3])> = vec![];
+    for (i, n) in names.iter().enumerate() {
+        if let Some((key, c)) = axis_key(n) {
+            let slot = match c {
+                'x' => 0,
+                'y' => 1,
+                _ => 2,
+            };
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => g.1[slot] = g.1[slot].or(Some(i)),
+                None => {
+                    let mut s = [None; 3];
+                    s[slot] = Some(i);
+                    groups.push((key, s));
+                }
+            }
+        }
+    }
+    groups.sort_by_key(|g| (g.0.contains("rot"), g.0.len()));
+    groups
+        .into_iter()
+        .find_map(|g| match g.1 {
+            [Some(a), Some(b), Some(c)] => Some(vec![a, b, c]),
+            _ => None,
+        })
+        .unwrap_or_default()
+}
+
+fn unit_from_name(n: &str) -> (Option<TimeUnit>, Option<AccelUnit>) {
+    let n = lower(n).replace(['(', ')', '[', ']'], "_");
+    let t = if n.ends_with("_ms") || n.contains("millis") {
+        Some(TimeUnit::Ms)
+    } else if n.ends_with("_us") || n.contains("micros") {
+        Some(TimeUnit::Us)
+    } else if n.ends_with("_ns") || n.contains("nanos") {
+        Some(TimeUnit::Ns)
+    } else if n.ends_with("_s") || n.ends_with("seconds") {
+        Some(TimeUnit::S)
+    } else {
+        None
+    };
+    let a = if n.ends_with("_g") || n.ends_with("_gs") || n.ends_with("_g_") {
+        Some(AccelUnit::G)
+    } else if n.contains("m/s") || n.contains("mps2") || n.ends_with("_ms2") || n.contains("m_s2") {
+        Some(AccelUnit::MS2)
+    } else if n.contains("ft/s") || n.contains("fps2") {
+        Some(AccelUnit::FtS2)
+    } else {
+        None
+    };
+    (t, a)
+}
+
+fn unit_from_cell(s: &str) -> (Option<TimeUnit>, Option<AccelUnit>) {
+    let s = s
+        .trim()
+        .trim_matches(['(', ')', '[', ']'])
+        .to_ascii_lowercase();
+    let t = match s.as_str() {
+        "s" | "sec" | "seconds" => Some(TimeUnit::S),
+        "ms" => Some(TimeUnit::Ms),
+        "us" | "µs" => Some(TimeUnit::Us),
+        "ns" => Some(TimeUnit::Ns),
+        _ => None,
+    };
+    let a = match s.as_str() {
+        "g" | "gs" | "gee" => Some(AccelUnit::G),
+        "m/s2" | "m/s^2" | "m/s²" | "mps2" => Some(AccelUnit::MS2),
+        "ft/s2" | "ft/s^2" | "ft/s²" => Some(AccelUnit::FtS2),
+        _ => None,
+    };
+    (t, a)
+}
+
+/// Reads a log.
+pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
+    let file = path.display().to_string();
+    let err = |line: Option<usize>, m: String| LogError {
+        file: file.clone(),
+        line,
+        message: m,
+    };
+    let f = std::fs::File::open(path).map_err(|e| err(None, format!("cannot open: {e}")))?;
+    let mut lines = BufReader::with_capacity(1 << 16, f).lines().enumerate();
+    // Sniff from the first lines: skip blank and comment lines, but a '#' line that
+    // splits like the data is a header with a '#' in front (some loggers do that).
+    let mut head: Vec<(usize, String)> = vec![];
+    for (i, l) in lines.by_ref() {
+        let mut l = l.map_err(|e| err(Some(i + 1), format!("cannot read: {e}")))?;
+        if i == 0 {
+            l = l.trim_start_matches('\u{feff}').to_string();
+        }
+        if l.trim().is_empty() {
+            continue;
+        }
+        head.push((i + 1, l));
+        if head.len() >= 40 {
+            break;
+        }
+    }
+    if head.is_empty() {
+        return Err(err(None, "the file is empty".into()));
+    }
+    let data_like: Vec<String> = head
+        .iter()
+        .filter(|(_, l)| !l.trim_start().starts_with('#'))
+        .map(|(_, l)| l.clone())
+        .collect();
+    let delim = sniff_delimiter(&data_like);
+    let nfields = |l: &str| split_line(l, delim).len();
+    let typical = {
+        let mut c: Vec<usize> = data_like.iter().map(|l| nfields(l)).collect();
+        c.sort_unstable();
+        c.get(c.len() / 2).copied().unwrap_or(0)
+    };
+    // Header: the first line (comment or not) with the data's field count that is not
+    // all numbers.
+    let hpos = head
+        .iter()
+        .position(|(_, l)| {
+            let f = split_line(l, delim);
+            f.len() == typical && f.iter().any(|c| !is_number(c.trim_start_matches('#')))
+        })
+        .ok_or_else(|| {
+            err(
+                Some(head[0].0),
+                format!("no header row found (expected a row of {typical} column names)"),
+            )
+        })?;
+    let header_line = head[hpos].0;
+    let header: Vec<String> = split_line(&head[hpos].1, delim)
+        .into_iter()
+        .map(|s| s.trim_start_matches('#').trim().to_string())
+        .collect();
+    let mut notes = vec![];
+    if hpos > 0 {
+        notes.push(format!(
+            "skipped {hpos} line(s) before the header (line {header_line})"
+        ));
+    }
+    let find = |name: &str| -> Result<usize, LogError> {
+        header
+            .iter()
+            .position(|h| h == name || h.eq_ignore_ascii_case(name))
+            .or_else(|| name.parse::<usize>().ok().filter(|&i| i < header.len()))
+            .ok_or_else(|| {
+                err(
+                    Some(header_line),
+                    format!(
+                        "no column '{name}' in the header; columns are: {}",
+                        header.join(", ")
+                    ),
+                )
+            })
+    };
+    let tcol = match &opts.time_col {
+        Some(n) => find(n)?,
+        None => {
+            let i = guess_time_col(&header).ok_or_else(|| {
+                err(
+                    Some(header_line),
+                    format!(
+                        "no time column recognised; give --time-col (columns: {})",
+                        header.join(", ")
+                    ),
+                )
+            })?;
+            notes.push(format!(
+                "time column: '{}' (guessed from the header)",
+                header[i]
+            ));
+            i
+        }
+    };
+    let acols: Vec<usize> = if opts.accel_cols.is_empty() {
+        let g = guess_accel_cols(&header);
+        if g.is_empty() {
+            return Err(err(
+                Some(header_line),
+                format!(
+                    "no acceleration column recognised; give --accel-col (columns: {})",
+                    header.join(", ")
+                ),
+            ));
+        }
+        notes.push(format!(
+            "acceleration column(s): {} (guessed from the header{})",
+            g.iter()
+                .map(|&i| format!("'{}'", header[i]))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if g.len() > 1 {
+                "; their magnitude is used"
+            } else {
+                ""
+            }
+        ));
+        g
+    } else {
+        opts.accel_cols
+            .iter()
+            .map(|n| find(n))
+            .collect::<Result<_, _>>()?
+    };
+    // Units row: the line after the header, mostly not numbers.
+    let mut units_row: Option<Vec<String>> = None;
+    let mut first_data = hpos + 1;
+    if let Some((_, l)) = head.get(hpos + 1) {
+        let f = split_line(l, delim);
+        let non_num = f.iter().filter(|c| !is_number(c)).count();
+        if f.len() == header.len()
+            && non_num * 2 > f.len()
+            && f.get(tcol).is_some_and(|c| !is_number(c))
+        {
+            notes.push("a units row follows the header".into());
+            units_row = Some(f);
+            first_data += 1;
+        }
+    }
+    let (tu_name, _) = unit_from_name(&header[tcol]);
+    let tu_row = units_row.as_ref().and_then(|u| unit_from_cell(&u[tcol]).0);
+    let time_unit = opts.time_unit.or(tu_row).or(tu_name).unwrap_or(TimeUnit::S);
+    if opts.time_unit.is_none() {
+        notes.push(format!(
+            "time unit: {:?} ({})",
+            time_unit,
+            if tu_row.is_some() {
+                "units row"
+            } else if tu_name.is_some() {
+                "column name"
+            } else {
+                "assumed"
+            }
+        ));
+    }
+    let au_name = unit_from_name(&header[acols[0]]).1;
+    let au_row = units_row
+        .as_ref()
+        .and_then(|u| unit_from_cell(&u[acols[0]]).1);
+
+    // Stream the rows: the sniffed head first, then the rest of the file.
+    let mut pairs: Vec<(f64, f64)> = vec![];
+    let mut skipped = 0usize;
+    let mut bad: Vec<usize> = vec![];
+    let mut rows = 0usize;
+    let mut take = |lineno: usize, l: &str, pairs: &mut Vec<(f64, f64)>| {
+        if l.trim().is_empty() || l.trim_start().starts_with('#') {
+            return;
+        }
+        rows += 1;
+        let f = split_line(l, delim);
+        let get = |i: usize| f.get(i).map(|s| s.trim());
+        let parse = |s: Option<&str>| -> Result<Option<f64>, ()> {
+            match s {
+                None => Err(()),
+                Some("") => Ok(None),
+                Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
+                Some(x) => x.parse::<f64>().map(Some).map_err(|_| ()),
+            }
+        };
+        let t = parse(get(tcol));
+        let a: Vec<_> = acols.iter().map(|&i| parse(get(i))).collect();
+        match (t, a.iter().all(|x| x.is_ok())) {
+            (Ok(Some(t)), true) if a.iter().all(|x| matches!(x, Ok(Some(_)))) => {
+                let vals: Vec<f64> = a.into_iter().map(|x| x.unwrap().unwrap()).collect();
+                let v = if vals.len() == 1 {
+                    vals[0]
+                } else {
+                    vals.iter().map(|x| x * x).sum::<f64>().sqrt()
+                };
+                if t.is_finite() && v.is_finite() {
+                    pairs.push((t, v));
+                } else {
+                    skipped += 1;
+                }
+            }
+            (Ok(_), true) => skipped += 1, // NaN or empty cells
+            _ => {
+                skipped += 1;
+                bad.push(lineno);
+            }
+        }
+    };
+    for (lineno, l) in head.iter().skip(first_data) {
+        take(*lineno, l, &mut pairs);
+    }
+    for (i, l) in lines {
+        let l = l.map_err(|e| err(Some(i + 1), format!("cannot read: {e}")))?;
+        take(i + 1, &l, &mut pairs);
+    }
+    if !bad.is_empty() {
+        notes.push(format!(
+            "skipped {} malformed row(s) (lines {}{})",
+            bad.len(),
+            bad.iter()
+                .take(5)
+                .map(|l| l.to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            if bad.len() > 5 { ", ..." } else { "" }
+        ));
+    }
+    if pairs.len() < 10 {
+        return Err(err(None, format!("only {} usable rows (time and acceleration both numeric); check the columns and delimiter", pairs.len())));
+    }
+    // Sort and de-duplicate timestamps.
+    let sorted = pairs.windows(2).all(|w| w[1].0 >= w[0].0);
+    if !sorted {
+        let inversions = pairs.windows(2).filter(|w| w[1].0 < w[0].0).count();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        notes.push(format!(
+            "warning: timestamps go backwards {inversions} time(s); sorted"
+        ));
+    }
+    let before = pairs.len();
+    pairs.dedup_by(|b, a| b.0 == a.0);
+    if pairs.len() < before {
+        notes.push(format!(
+            "warning: {} duplicate timestamp(s) removed (first kept)",
+            before - pairs.len()
+        ));
+    }
+    let tf = time_unit.factor();
+    let mut dts: Vec<f64> = pairs.windows(2).map(|w| (w[1].0 - w[0].0) * tf).collect();
+    let mut sorted_dts = dts.clone();
+    sorted_dts.sort_by(|a, b| a.total_cmp(b));
+    let median_dt = sorted_dts[sorted_dts.len() / 2];
+    let gaps: Vec<f64> = dts.drain(..).filter(|&d| d > 5.0 * median_dt).collect();
+    if !gaps.is_empty() {
+        notes.push(format!(
+            "{} gap(s) longer than 5 sample periods (longest {:.3} s)",
+            gaps.len(),
+            gaps.iter().cloned().fold(0.0, f64::max)
+        ));
+    }
+    // Acceleration unit: flag, units row, column name, or the level at rest.
+    let accel_unit = if !opts.to_g {
+        None
+    } else {
+        Some(match opts.accel_unit.or(au_row).or(au_name) {
+            Some(u) => {
+                if opts.accel_unit.is_none() {
+                    notes.push(format!(
+                        "acceleration unit: {u:?} ({})",
+                        if au_row.is_some() {
+                            "units row"
+                        } else {
+                            "column name"
+                        }
+                    ));
+                }
+                u
+            }
+            None => {
+                let mut mags: Vec<f64> = pairs.iter().map(|p| p.1.abs()).collect();
+                mags.sort_by(|a, b| a.total_cmp(b));
+                let med = mags[mags.len() / 2];
+                let u = if (0.5..1.6).contains(&med) {
+                    AccelUnit::G
+                } else {
+                    AccelUnit::MS2
+                };
+                notes.push(format!("acceleration unit: {u:?} (guessed from the median level {med:.3}; give --accel-unit to be sure)"));
+                u
+            }
+        })
+    };
+    let scale = accel_unit.map_or(1.0, |u| u.to_g()) * if opts.invert { -1.0 } else { 1.0 };
+    let (t, v): (Vec<f64>, Vec<f64>) = pairs.into_iter().map(|(t, v)| (t * tf, v * scale)).unzip();
+    Ok(FlightLog {
+        t,
+        v,
+        time_col: header[tcol].clone(),
+        accel_cols: acols.iter().map(|&i| header[i].clone()).collect(),
+        time_unit: Some(time_unit),
+        accel_unit,
+        notes,
+        rows,
+        skipped_rows: skipped,
+        median_dt_s: median_dt,
+    })
+}
+
+/// Linear interpolation of `(t, v)` (sorted) at `x`; `None` outside.
+pub fn interp(t: &[f64], v: &[f64], x: f64) -> Option<f64> {
+    if t.is_empty() || x < t[0] || x > t[t.len() - 1] {
+        return None;
+    }
+    let i = t.partition_point(|&ti| ti <= x).max(1).min(t.len() - 1);
+    let (t0, t1) = (t[i - 1], t[i]);
+    if t1 == t0 {
+        return Some(v[i]);
+    }
+    Some(v[i - 1] + (v[i] - v[i - 1]) * (x - t0) / (t1 - t0))
+}

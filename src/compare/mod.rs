@@ -1,0 +1,486 @@
+//! `replay compare`: a recorded signal against a measured log - alignment, filtering,
+//! the metrics of `shared/METRICS.md` and peak comparisons per phase.
+
+pub mod cfc;
+pub mod log;
+pub mod metrics;
+pub mod report;
+
+use crate::reading::Recording;
+use serde::Serialize;
+
+/// A numeric signal taken from a recording.
+#[derive(Debug, Clone, Default)]
+pub struct SimSignal {
+    pub t: Vec<f64>,
+    pub v: Vec<f64>,
+    /// `TOPIC.FIELD` it came from.
+    pub source: String,
+    /// True for the default accelerometer signal (deceleration counted positive, in g).
+    pub accelerometer: bool,
+    /// Events of the run: (name, time, text).
+    pub events: Vec<(String, f64, String)>,
+}
+
+/// Why a signal could not be taken from a recording.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SignalError(pub String);
+
+/// The default signal: the forebody accelerometer, as the deceleration in g (minus the
+/// recorded specific force along the path: +1 g in steady vertical descent, like a
+/// gravity-including accelerometer's magnitude).
+pub const DEFAULT_SIGNAL: &str = "/derived.accel_g";
+
+/// Takes `TOPIC.FIELD` (e.g. `/derived.parachute_load_n`) out of a recording, decoding
+/// its protobuf messages with the schema the file carries.
+pub fn sim_signal(rec: &Recording, spec: Option<&str>) -> Result<SimSignal, SignalError> {
+    let spec = spec.unwrap_or(DEFAULT_SIGNAL);
+    let (topic, field) = spec.rsplit_once('.').ok_or_else(|| {
+        SignalError(format!(
+            "--signal '{spec}': expected TOPIC.FIELD, e.g. /derived.parachute_load_n"
+        ))
+    })?;
+    let topic = if topic.starts_with('/') {
+        topic.to_string()
+    } else {
+        format!("/{topic}")
+    };
+    let listing = || {
+        rec.channels
+            .values()
+            .map(|c| format!("{} ({})", c.topic, c.schema))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let id = rec.channel_id(&topic).ok_or_else(|| {
+        SignalError(format!(
+            "the recording has no topic '{topic}'; it has: {}",
+            listing()
+        ))
+    })?;
+    let ch = &rec.channels[&id];
+    let schema = rec
+        .schemas
+        .values()
+        .find(|s| s.0 == ch.schema)
+        .ok_or_else(|| SignalError(format!("topic '{topic}' has no schema")))?;
+    let pool = prost_reflect::DescriptorPool::decode(schema.1.as_slice())
+        .map_err(|e| SignalError(format!("schema of '{topic}' does not decode: {e}")))?;
+    let desc = pool.get_message_by_name(&ch.schema).ok_or_else(|| {
+        SignalError(format!(
+            "schema '{}' is not in its descriptor set",
+            ch.schema
+        ))
+    })?;
+    let numeric: Vec<String> = desc
+        .fields()
+        .filter(|f| {
+            matches!(
+                f.kind(),
+                prost_reflect::Kind::Double
+                    | prost_reflect::Kind::Float
+                    | prost_reflect::Kind::Uint32
+                    | prost_reflect::Kind::Uint64
+                    | prost_reflect::Kind::Int32
+                    | prost_reflect::Kind::Int64
+            ) && !f.is_list()
+        })
+        .map(|f| f.name().to_string())
+        .collect();
+    if !numeric.iter().any(|n| n == field) {
+        return Err(SignalError(format!(
+            "topic '{topic}' ({}) has no numeric field '{field}'; its fields: {}",
+            ch.schema,
+            numeric.join(", ")
+        )));
+    }
+    let accelerometer = topic == "/derived" && field == "accel_g";
+    let mut s = SimSignal {
+        source: format!("{topic}.{field}"),
+        accelerometer,
+        ..Default::default()
+    };
+    for m in rec.on_topic(&topic) {
+        let Ok(msg) = prost_reflect::DynamicMessage::decode(desc.clone(), m.data.as_slice()) else {
+            continue;
+        };
+        let v = msg.get_field_by_name(field).and_then(|v| match v.as_ref() {
+            prost_reflect::Value::F64(x) => Some(*x),
+            prost_reflect::Value::F32(x) => Some(*x as f64),
+            prost_reflect::Value::U32(x) => Some(*x as f64),
+            prost_reflect::Value::U64(x) => Some(*x as f64),
+            prost_reflect::Value::I32(x) => Some(*x as f64),
+            prost_reflect::Value::I64(x) => Some(*x as f64),
+            _ => None,
+        });
+        if let Some(v) = v {
+            s.t.push(m.log_time_ns as f64 * 1e-9);
+            s.v.push(if accelerometer { -v } else { v });
+        }
+    }
+    if s.t.len() < 2 {
+        return Err(SignalError(format!(
+            "topic '{topic}' has fewer than two messages"
+        )));
+    }
+    let logs: Vec<crate::foxglove::Log> = rec.decode(crate::recording::EVENTS_TOPIC);
+    for l in logs {
+        let t = l
+            .timestamp
+            .map_or(0.0, |t| t.seconds as f64 + t.nanos as f64 * 1e-9);
+        s.events.push((l.name.clone(), t, l.message.clone()));
+    }
+    s.events.sort_by(|a, b| a.1.total_cmp(&b.1));
+    Ok(s)
+}
+
+/// How the log's time base is put on the recording's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AlignMethod {
+    Auto,
+    Xcorr,
+    Event,
+    None,
+    Offset,
+}
+
+/// The alignment found or given.
+#[derive(Debug, Clone, Serialize)]
+pub struct Alignment {
+    /// Added to the log's time to put it on the recording's time base.
+    pub offset_s: f64,
+    pub method: AlignMethod,
+    /// Pearson correlation of the aligned curves on the comparison grid.
+    pub correlation: f64,
+    pub seed_offset_s: Option<f64>,
+    pub sim_onset_s: Option<f64>,
+    pub log_onset_s: Option<f64>,
+    pub log_peak_t_s: Option<f64>,
+}
+
+/// Resamples `(t, v)` on `n` points from `t0` with step `dt` (linear; NaN outside).
+pub fn resample(t: &[f64], v: &[f64], t0: f64, dt: f64, n: usize) -> Vec<f64> {
+    // Walk once: the grid and the samples are both sorted.
+    let mut out = Vec::with_capacity(n);
+    let mut j = 1usize;
+    for i in 0..n {
+        let x = t0 + i as f64 * dt;
+        if t.is_empty() || x < t[0] || x > t[t.len() - 1] {
+            out.push(f64::NAN);
+            continue;
+        }
+        while j < t.len() - 1 && t[j] < x {
+            j += 1;
+        }
+        let (a, b) = (t[j - 1], t[j]);
+        out.push(if b == a {
+            v[j]
+        } else {
+            v[j - 1] + (v[j] - v[j - 1]) * (x - a) / (b - a)
+        });
+    }
+    out
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// Moving mean of `v` over a window of `w` seconds centred on each sample.
+fn moving_mean(t: &[f64], v: &[f64], w: f64) -> Vec<f64> {
+    let n = v.len();
+    let mut pre = vec![0.0; n + 1];
+    for i in 0..n {
+        pre[i + 1] = pre[i] + v[i];
+    }
+    let (mut lo, mut hi) = (0usize, 0usize);
+    (0..n)
+        .map(|i| {
+            while t[lo] < t[i] - 0.5 * w {
+                lo += 1;
+            }
+            while hi < n && t[hi] <= t[i] + 0.5 * w {
+                hi += 1;
+            }
+            (pre[hi] - pre[lo]) / (hi - lo) as f64
+        })
+        .collect()
+}
+
+/// Index of the opening load's peak in a flight log: the largest excursion of the
+/// signal, smoothed over 60 ms, above its 1-s moving mean; then the raw maximum within
+/// 60 ms of it. The smoothing passes a parachute opening (tens of ms and longer) and
+/// damps pyrotechnic shocks and landing impacts (a few ms); the moving mean removes
+/// plateaus (spin under a drogue) and long burns. On the four shipped flight logs this
+/// finds the opening their README names, where the raw maximum is the landing or an
+/// ejection charge.
+pub fn spike_peak(t: &[f64], v: &[f64]) -> usize {
+    let s = moving_mean(t, v, 0.06);
+    let m = moving_mean(t, v, 1.0);
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for i in 0..v.len() {
+        let e = s[i] - m[i];
+        if e > best.1 {
+            best = (i, e);
+        }
+    }
+    let c = best.0;
+    (0..v.len())
+        .filter(|&i| (t[i] - t[c]).abs() <= 0.06)
+        .max_by(|&i, &j| v[i].total_cmp(&v[j]))
+        .unwrap_or(c)
+}
+
+/// Onset of the load that peaks at index `p`: the start of the last continuous stretch
+/// above a threshold before the peak (METRICS.md: the first sustained crossing of a
+/// threshold above the pre-event noise). Threshold: the pre-event median plus the larger
+/// of a quarter of the rise and five times the pre-event noise (1.4826 MAD); the
+/// pre-event window is the 2 s before the peak (what there is of it). The crossing time
+/// is interpolated between samples.
+pub fn onset(t: &[f64], v: &[f64], p: usize) -> f64 {
+    let tp = t[p];
+    let pre: Vec<f64> = (0..p)
+        .filter(|&i| t[i] >= tp - 2.0 && t[i] <= tp - 0.05)
+        .map(|i| v[i])
+        .collect();
+    let pre = if pre.len() < 5 {
+        v[..p.max(1).min(v.len())].iter().take(5).copied().collect()
+    } else {
+        pre
+    };
+    let base = median(pre.clone());
+    let mad = median(pre.iter().map(|x| (x - base).abs()).collect()) * 1.4826;
+    // Above the noise, but never above half the rise (a noisy log must still cross).
+    let rise = v[p] - base;
+    let thr = base + (0.25 * rise).max(5.0 * mad).min(0.5 * rise);
+    let mut i = p;
+    while i > 0 && v[i - 1] >= thr {
+        i -= 1;
+    }
+    if i == 0 {
+        return t[0];
+    }
+    // Crossing between i-1 (below) and i (at or above).
+    let (a, b) = (v[i - 1], v[i]);
+    if b == a {
+        t[i]
+    } else {
+        t[i - 1] + (t[i] - t[i - 1]) * (thr - a) / (b - a)
+    }
+}
+
+/// Pearson correlation of `template` against every full-overlap position of `series`
+/// (O((N + M) log) by FFT), as `(position, r)`.
+pub fn sliding_pearson(template: &[f64], series: &[f64]) -> Vec<f64> {
+    let n = template.len();
+    let m = series.len();
+    if n < 2 || m < n {
+        return vec![];
+    }
+    let len = (n + m).next_power_of_two();
+    let mut planner = rustfft::FftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(len);
+    let inv = planner.plan_fft_inverse(len);
+    use rustfft::num_complex::Complex;
+    let tm = template.iter().sum::<f64>() / n as f64;
+    let tc: Vec<f64> = template.iter().map(|x| x - tm).collect();
+    let tss: f64 = tc.iter().map(|x| x * x).sum();
+    let mut a: Vec<Complex<f64>> = (0..len)
+        .map(|i| Complex::new(if i < m { series[i] } else { 0.0 }, 0.0))
+        .collect();
+    let mut b: Vec<Complex<f64>> = (0..len)
+        .map(|i| Complex::new(if i < n { tc[i] } else { 0.0 }, 0.0))
+        .collect();
+    fwd.process(&mut a);
+    fwd.process(&mut b);
+    for (x, y) in a.iter_mut().zip(&b) {
+        *x *= y.conj();
+    }
+    inv.process(&mut a);
+    let mut p1 = vec![0.0; m + 1];
+    let mut p2 = vec![0.0; m + 1];
+    for i in 0..m {
+        p1[i + 1] = p1[i] + series[i];
+        p2[i + 1] = p2[i] + series[i] * series[i];
+    }
+    (0..=m - n)
+        .map(|k| {
+            // sum (s[k+i] - mean_s) * tc[i] = sum s[k+i] tc[i] (tc has zero mean).
+            let num = a[k].re / len as f64;
+            let s = p1[k + n] - p1[k];
+            let ss = p2[k + n] - p2[k] - s * s / n as f64;
+            num / (ss * tss).sqrt()
+        })
+        .collect()
+}
+
+/// Finds the offset (added to log times) that best aligns `log` with `sim`.
+///
+/// `auto`: seed with the load onsets, then maximise the correlation within +-`search_s`
+/// of the seed, with parabolic interpolation of the peak for a sub-sample offset;
+/// `event`: the seed alone; `xcorr`: the correlation over every offset that keeps the
+/// simulated window inside the log.
+pub fn align(
+    sim: &SimSignal,
+    lt: &[f64],
+    lv: &[f64],
+    dt: f64,
+    win: (f64, f64),
+    method: AlignMethod,
+    search_s: f64,
+) -> Alignment {
+    let sim_p = sim_peak_index(sim, win);
+    let sim_on = onset(&sim.t, &sim.v, sim_p);
+    let log_p = spike_peak(lt, lv);
+    let log_on = onset(lt, lv, log_p);
+    let seed = sim_on - log_on;
+    let n = ((win.1 - win.0) / dt).floor() as usize + 1;
+    let s = resample(&sim.t, &sim.v, win.0, dt, n);
+    let refine = |center: f64, half: f64| -> (f64, f64) {
+        // Log on a grid covering the window shifted by [center - half, center + half].
+        let k = (half / dt).ceil() as usize;
+        let t0 = win.0 - center - k as f64 * dt;
+        let series = resample(lt, lv, t0, dt, n + 2 * k);
+        let valid: Vec<bool> = series.iter().map(|x| x.is_finite()).collect();
+        let series: Vec<f64> = series
+            .iter()
+            .map(|x| if x.is_finite() { *x } else { 0.0 })
+            .collect();
+        let r = sliding_pearson(&s, &series);
+        // Position j means log samples from t0 + j dt line up with the window start:
+        // offset = win.0 - (t0 + j dt).
+        let mut best = (0usize, f64::NEG_INFINITY);
+        for (j, &c) in r.iter().enumerate() {
+            if valid[j] && valid[j + n - 1] && c > best.1 {
+                best = (j, c);
+            }
+        }
+        let j = best.0;
+        let frac = if j > 0 && j + 1 < r.len() {
+            let (a, b, c) = (r[j - 1], r[j], r[j + 1]);
+            let d = a - 2.0 * b + c;
+            if d < 0.0 {
+                (0.5 * (a - c) / d).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        } else {
+            0.0
+        };
+        (win.0 - (t0 + (j as f64 + frac) * dt), best.1)
+    };
+    let (offset, method) = match method {
+        AlignMethod::None | AlignMethod::Offset => (0.0, method),
+        AlignMethod::Event => (seed, method),
+        AlignMethod::Auto => (refine(seed, search_s).0, method),
+        AlignMethod::Xcorr => {
+            // Every offset keeping the window inside the log.
+            // log time = recording time - offset must stay in [lo, hi] over the window.
+            let (lo, hi) = (lt[0], lt[lt.len() - 1]);
+            let center = 0.5 * ((win.1 - hi) + (win.0 - lo));
+            let half = (0.5 * ((win.0 - lo) - (win.1 - hi))).max(dt);
+            (refine(center, half).0, method)
+        }
+    };
+    Alignment {
+        offset_s: offset,
+        method,
+        correlation: f64::NAN,
+        seed_offset_s: Some(seed),
+        sim_onset_s: Some(sim_on),
+        log_onset_s: Some(log_on),
+        log_peak_t_s: Some(lt[log_p]),
+    }
+}
+
+fn sim_peak_index(sim: &SimSignal, win: (f64, f64)) -> usize {
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for (i, (&t, &v)) in sim.t.iter().zip(&sim.v).enumerate() {
+        if t >= win.0 && t <= win.1 && v > best.1 {
+            best = (i, v);
+        }
+    }
+    best.0
+}
+
+/// A phase of the run (from its events) for peak comparisons.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhasePeak {
+    pub phase: String,
+    pub t0_s: f64,
+    pub t1_s: f64,
+    pub simulated: f64,
+    pub simulated_t_s: f64,
+    pub measured: f64,
+    pub measured_t_s: f64,
+    pub difference: f64,
+    pub relative_difference: f64,
+    pub time_difference_s: f64,
+}
+
+/// Phase windows from the events: snatch (first motion to full extension), each reefed
+/// stage (to its disreef), full open (last disreef to the end).
+pub fn phase_windows(sim: &SimSignal) -> Vec<(String, f64, f64)> {
+    let ev = |name: &str| {
+        sim.events
+            .iter()
+            .filter(|e| e.0 == name)
+            .map(|e| e.1)
+            .collect::<Vec<_>>()
+    };
+    let t_end = *sim.t.last().unwrap_or(&0.0);
+    let first = ev("first_motion").first().copied().unwrap_or(sim.t[0]);
+    let mut w = vec![];
+    let Some(ext) = ev("full_extension").first().copied() else {
+        return vec![("snatch".into(), first, t_end)];
+    };
+    w.push(("snatch".into(), first, ext));
+    let dis = ev("disreef");
+    let mut start = ext;
+    for (i, d) in dis.iter().enumerate() {
+        w.push((format!("reefed stage {}", i + 1), start, *d));
+        start = *d;
+    }
+    w.push(("full open".into(), start, t_end));
+    w
+}
+
+/// Peak of each phase on the common grid.
+pub fn phase_peaks(
+    windows: &[(String, f64, f64)],
+    grid_t: &[f64],
+    c: &[f64],
+    m: &[f64],
+) -> Vec<PhasePeak> {
+    let mut out = vec![];
+    for (name, a, b) in windows {
+        let idx: Vec<usize> = (0..grid_t.len())
+            .filter(|&i| grid_t[i] >= *a && grid_t[i] <= *b)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let arg = |v: &[f64]| *idx.iter().max_by(|&&i, &&j| v[i].total_cmp(&v[j])).unwrap();
+        let (i, j) = (arg(c), arg(m));
+        out.push(PhasePeak {
+            phase: name.clone(),
+            t0_s: *a,
+            t1_s: *b,
+            simulated: c[i],
+            simulated_t_s: grid_t[i],
+            measured: m[j],
+            measured_t_s: grid_t[j],
+            difference: c[i] - m[j],
+            relative_difference: (c[i] - m[j]) / m[j].abs(),
+            time_difference_s: grid_t[i] - grid_t[j],
+        });
+    }
+    out
+}
