@@ -176,7 +176,7 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         .iter()
         .map(|s| parse_bound(s, "--fail-below"))
         .collect::<Result<_, _>>()?;
-    if !(search > 0.0) {
+    if search.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(bad("--search: expected a positive half-width in seconds"));
     }
     let opts = CompareOptions {
@@ -210,7 +210,7 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         rate_hz: rate,
         cfc,
     };
-    let r = report::compare(&opts).map_err(|e| bad(e))?;
+    let r = report::compare(&opts).map_err(bad)?;
     for (k, _) in above.iter().chain(&below) {
         if report::metric(&r, k).is_none() {
             return Err(bad(format!(
@@ -241,13 +241,13 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
     let mut crossed = vec![];
     for (k, v) in &above {
         let m = report::metric(&r, k).unwrap_or(f64::NAN);
-        if !(m <= *v) {
+        if m.is_nan() || m > *v {
             crossed.push(format!("{k} = {m:.6} is above {v}"));
         }
     }
     for (k, v) in &below {
         let m = report::metric(&r, k).unwrap_or(f64::NAN);
-        if !(m >= *v) {
+        if m.is_nan() || m < *v {
             crossed.push(format!("{k} = {m:.6} is below {v}"));
         }
     }

@@ -201,12 +201,17 @@ fn guess_accel_cols(h: &[String]) -> Vec<usize> {
         }
     }
     groups.sort_by_key(|g| (g.0.contains("rot"), g.0.len()));
-    groups
-        .into_iter()
-        .find_map(|g| match g.1 {
-            [Some(a), Some(b), Some(c)] => Some(vec![a, b, c]),
-            _ => None,
-        })
+    if let Some(v) = groups.iter().find_map(|g| match g.1 {
+        [Some(a), Some(b), Some(c)] => Some(vec![a, b, c]),
+        _ => None,
+    }) {
+        return v;
+    }
+    // One axis, or one column that names an acceleration.
+    names
+        .iter()
+        .position(|n| (n.contains("acc") || n.starts_with("a_")) && !n.starts_with("est"))
+        .map(|i| vec![i])
         .unwrap_or_default()
 }
 
@@ -284,6 +289,20 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
     }
     if head.is_empty() {
         return Err(err(None, "the file is empty".into()));
+    }
+    // A '#' line is a comment, unless a name follows the '#' at once ("#version,...": a
+    // header some loggers write that way).
+    let is_comment = |l: &str| {
+        let l = l.trim_start();
+        l.starts_with('#')
+            && l[1..]
+                .chars()
+                .next()
+                .is_none_or(|c| c.is_whitespace() || c == '#')
+    };
+    head.retain(|(_, l)| !is_comment(l));
+    if head.is_empty() {
+        return Err(err(None, "the file has only comment lines".into()));
     }
     let data_like: Vec<String> = head
         .iter()
@@ -427,51 +446,122 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
     let mut skipped = 0usize;
     let mut bad: Vec<usize> = vec![];
     let mut rows = 0usize;
-    let mut take = |lineno: usize, l: &str, pairs: &mut Vec<(f64, f64)>| {
-        if l.trim().is_empty() || l.trim_start().starts_with('#') {
-            return;
-        }
-        rows += 1;
-        let f = split_line(l, delim);
-        let get = |i: usize| f.get(i).map(|s| s.trim());
-        let parse = |s: Option<&str>| -> Result<Option<f64>, ()> {
-            match s {
-                None => Err(()),
-                Some("") => Ok(None),
-                Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
-                Some(x) => x.parse::<f64>().map(Some).map_err(|_| ()),
-            }
-        };
-        let t = parse(get(tcol));
-        let a: Vec<_> = acols.iter().map(|&i| parse(get(i))).collect();
-        match (t, a.iter().all(|x| x.is_ok())) {
-            (Ok(Some(t)), true) if a.iter().all(|x| matches!(x, Ok(Some(_)))) => {
-                let vals: Vec<f64> = a.into_iter().map(|x| x.unwrap().unwrap()).collect();
-                let v = if vals.len() == 1 {
-                    vals[0]
-                } else {
-                    vals.iter().map(|x| x * x).sum::<f64>().sqrt()
-                };
-                if t.is_finite() && v.is_finite() {
-                    pairs.push((t, v));
-                } else {
-                    skipped += 1;
+    let mut take_fields =
+        |lineno: usize, fields: &mut dyn Iterator<Item = &str>, pairs: &mut Vec<(f64, f64)>| {
+            rows += 1;
+            // Only the needed cells are looked at, without collecting the row.
+            let mut cells: [Option<&str>; 4] = [None; 4];
+            let last = acols
+                .iter()
+                .take(3)
+                .copied()
+                .chain([tcol])
+                .max()
+                .unwrap_or(0);
+            for (i, c) in fields.enumerate() {
+                if i == tcol {
+                    cells[3] = Some(c);
+                }
+                for (k, &a) in acols.iter().enumerate().take(3) {
+                    if i == a {
+                        cells[k] = Some(c);
+                    }
+                }
+                if i >= last {
+                    break;
                 }
             }
-            (Ok(_), true) => skipped += 1, // NaN or empty cells
-            _ => {
+            let parse = |i: usize| -> Result<Option<f64>, ()> {
+                let slot = if i == tcol {
+                    3
+                } else {
+                    acols.iter().position(|&a| a == i).unwrap_or(3)
+                };
+                match cells[slot].map(|s| s.trim()) {
+                    None => Err(()),
+                    Some("") => Ok(None),
+                    Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
+                    Some(x) => x.parse::<f64>().map(Some).map_err(|_| ()),
+                }
+            };
+            let t = parse(tcol);
+            let mut vals = [0.0f64; 3];
+            let mut ok = t.is_ok();
+            let mut missing = matches!(t, Ok(None));
+            for (k, &c) in acols.iter().enumerate().take(3) {
+                match parse(c) {
+                    Ok(Some(v)) => vals[k] = v,
+                    Ok(None) => missing = true,
+                    Err(()) => ok = false,
+                }
+            }
+            if !ok {
                 skipped += 1;
                 bad.push(lineno);
+                return;
+            }
+            if missing {
+                skipped += 1;
+                return;
+            }
+            let n = acols.len().min(3);
+            let v = if n == 1 {
+                vals[0]
+            } else {
+                vals[..n].iter().map(|x| x * x).sum::<f64>().sqrt()
+            };
+            let t = t.unwrap().unwrap();
+            if t.is_finite() && v.is_finite() {
+                pairs.push((t, v));
+            } else {
+                skipped += 1;
+            }
+        };
+    // The rest streams through one reader (a line-by-line split is ten times slower).
+    let mut unreadable: Vec<usize> = vec![];
+    let skip_to = head.get(first_data).map_or(usize::MAX, |(n, _)| *n);
+    drop(lines);
+    let f = std::fs::File::open(path).map_err(|e| err(None, format!("cannot open: {e}")))?;
+    match delim {
+        Some(d) => {
+            let mut r = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .delimiter(d)
+                .flexible(true)
+                .from_reader(BufReader::with_capacity(1 << 16, f));
+            let mut rec = csv::StringRecord::new();
+            loop {
+                match r.read_record(&mut rec) {
+                    Ok(false) => break,
+                    Ok(true) => {
+                        let line = rec.position().map_or(0, |p| p.line() as usize);
+                        if line < skip_to {
+                            continue;
+                        }
+                        let first = rec.get(0).unwrap_or("").trim();
+                        if rec.len() == 1 && first.is_empty()
+                            || first.starts_with('#') && is_comment(first)
+                        {
+                            continue;
+                        }
+                        take_fields(line, &mut rec.iter(), &mut pairs);
+                    }
+                    Err(e) => unreadable.push(e.position().map_or(0, |p| p.line() as usize)),
+                }
             }
         }
-    };
-    for (lineno, l) in head.iter().skip(first_data) {
-        take(*lineno, l, &mut pairs);
+        None => {
+            for (i, l) in BufReader::with_capacity(1 << 16, f).lines().enumerate() {
+                let l = l.map_err(|e| err(Some(i + 1), format!("cannot read: {e}")))?;
+                if i + 1 < skip_to || l.trim().is_empty() || is_comment(&l) {
+                    continue;
+                }
+                take_fields(i + 1, &mut l.split_whitespace(), &mut pairs);
+            }
+        }
     }
-    for (i, l) in lines {
-        let l = l.map_err(|e| err(Some(i + 1), format!("cannot read: {e}")))?;
-        take(i + 1, &l, &mut pairs);
-    }
+    skipped += unreadable.len();
+    bad.extend(unreadable);
     if !bad.is_empty() {
         notes.push(format!(
             "skipped {} malformed row(s) (lines {}{})",

@@ -247,77 +247,87 @@ pub fn shifted_correlations(c: &[f64], t: &[f64], max: usize) -> Vec<(isize, f64
 }
 
 /// Dynamic time warping of `a` against `b` (squared-difference local cost, Sakoe-Chiba
-/// band of `band` samples, steps (i-1, j), (i, j-1), (i-1, j-1)); returns the warped
-/// pairs' curves. O(N band) time, O(N band) memory for the path.
-pub fn dtw(a: &[f64], b: &[f64], band: usize) -> (Vec<f64>, Vec<f64>) {
-    let n = a.len();
-    let m = b.len();
+/// band of `band` samples, steps (i-1, j), (i, j-1), (i-1, j-1); ties go diagonal) and
+/// the L1 norms ISO/TS 18571 needs along the optimal path: `(sum |a_i - b_j|, sum |b_j|)`
+/// over the warped pairs. The path's sums travel with its cost, so two rows of the band
+/// are all the memory it takes: O(N band) time, O(band) memory.
+pub fn dtw_l1(a: &[f64], b: &[f64], band: usize) -> (f64, f64) {
+    let (n, m) = (a.len(), b.len());
     if n == 0 || m == 0 {
-        return (vec![], vec![]);
+        return (0.0, 0.0);
     }
-    let band = band.max((n as isize - m as isize).unsigned_abs());
+    let band = band.max(n.abs_diff(m));
     let w = 2 * band + 1;
     let inf = f64::INFINITY;
-    // cost[i][j - (i - band)] for j in [i - band, i + band].
-    let mut cost = vec![inf; n * w];
-    let idx = |i: usize, j: usize| -> Option<usize> {
+    // Row i holds columns j = i - band + k, k in 0..w; one spare slot on the right so
+    // that "the same column one row up" (k + 1) is always in range. Cost, path L1 of
+    // a - b and path L1 of b, each in its own array (the inner loop is the whole cost).
+    let mut pc = vec![inf; w + 1];
+    let mut pd = vec![0.0; w + 1];
+    let mut pb = vec![0.0; w + 1];
+    let mut cc = vec![inf; w + 1];
+    let mut cd = vec![0.0; w + 1];
+    let mut cb = vec![0.0; w + 1];
+    for (i, &ai) in a.iter().enumerate() {
         let lo = i as isize - band as isize;
-        let off = j as isize - lo;
-        (off >= 0 && (off as usize) < w).then(|| i * w + off as usize)
-    };
-    for i in 0..n {
-        let j0 = i.saturating_sub(band);
-        let j1 = (i + band).min(m - 1);
-        for j in j0..=j1 {
-            let d = (a[i] - b[j]).powi(2);
-            let best = if i == 0 && j == 0 {
-                0.0
-            } else {
-                let mut bst = inf;
-                if i > 0 {
-                    if let Some(k) = idx(i - 1, j) {
-                        bst = bst.min(cost[k]);
-                    }
-                    if j > 0 {
-                        if let Some(k) = idx(i - 1, j - 1) {
-                            bst = bst.min(cost[k]);
-                        }
-                    }
-                }
-                if j > 0 {
-                    if let Some(k) = idx(i, j - 1) {
-                        bst = bst.min(cost[k]);
-                    }
-                }
-                bst
-            };
-            cost[idx(i, j).expect("inside the band")] = d + best;
+        let k0 = (-lo).max(0) as usize;
+        let k1 = ((m as isize - lo) as usize).min(w);
+        // Left of the first cell, and the spare slots: unreachable.
+        if k0 > 0 {
+            cc[k0 - 1] = inf;
         }
+        for c in cc[k1..].iter_mut() {
+            *c = inf;
+        }
+        let mut k = k0;
+        if i == 0 {
+            // First row: only left moves (column 0 is k = band).
+            let j = 0usize;
+            let d = ai - b[j];
+            cc[k] = d * d;
+            cd[k] = d.abs();
+            cb[k] = b[j].abs();
+            k += 1;
+            while k < k1 {
+                let j = (lo + k as isize) as usize;
+                let d = ai - b[j];
+                cc[k] = cc[k - 1] + d * d;
+                cd[k] = cd[k - 1] + d.abs();
+                cb[k] = cb[k - 1] + b[j].abs();
+                k += 1;
+            }
+        } else {
+            let bj = &b[(lo + k0 as isize) as usize..(lo + k1 as isize) as usize];
+            for (x, &bv) in bj.iter().enumerate() {
+                let k = k0 + x;
+                let d = ai - bv;
+                // Diagonal (k), up (k + 1), left (k - 1); ties go diagonal. At j = 0 the
+                // diagonal and the left are outside the band's reach (inf).
+                let (mut bc, mut bd, mut bb) = (pc[k], pd[k], pb[k]);
+                if lo + (k as isize) == 0 {
+                    bc = inf;
+                }
+                if pc[k + 1] < bc {
+                    bc = pc[k + 1];
+                    bd = pd[k + 1];
+                    bb = pb[k + 1];
+                }
+                if k > 0 && cc[k - 1] < bc {
+                    bc = cc[k - 1];
+                    bd = cd[k - 1];
+                    bb = cb[k - 1];
+                }
+                cc[k] = bc + d * d;
+                cd[k] = bd + d.abs();
+                cb[k] = bb + bv.abs();
+            }
+        }
+        std::mem::swap(&mut pc, &mut cc);
+        std::mem::swap(&mut pd, &mut cd);
+        std::mem::swap(&mut pb, &mut cb);
     }
-    // Trace back from (n-1, m-1).
-    let (mut i, mut j) = (n - 1, m - 1);
-    let mut wa = vec![a[i]];
-    let mut wb = vec![b[j]];
-    let get = |i: usize, j: usize| idx(i, j).map_or(inf, |k| cost[k]);
-    while i > 0 || j > 0 {
-        let cands = [
-            (i > 0 && j > 0).then(|| (get(i - 1, j - 1), i - 1, j - 1)),
-            (i > 0).then(|| (get(i - 1, j), i - 1, j)),
-            (j > 0).then(|| (get(i, j - 1), i, j - 1)),
-        ];
-        let (_, ni, nj) = cands
-            .into_iter()
-            .flatten()
-            .min_by(|x, y| x.0.total_cmp(&y.0))
-            .expect("a predecessor exists");
-        i = ni;
-        j = nj;
-        wa.push(a[i]);
-        wb.push(b[j]);
-    }
-    wa.reverse();
-    wb.reverse();
-    (wa, wb)
+    let k = ((m - 1) as isize - (n - 1) as isize + band as isize) as usize;
+    (pd[k], pb[k])
 }
 
 /// Central-difference derivative smoothed by a 9-point moving average (1-, 3-, 5- and
@@ -374,9 +384,7 @@ pub fn iso18571(c: &[f64], t: &[f64], dt: f64) -> Iso18571 {
     };
     // Magnitude: DTW of the shifted curves, Sakoe-Chiba band ceil(0.1 n).
     let band = (0.1 * cs.len() as f64).ceil() as usize;
-    let (cw, tw) = dtw(&cs, &ts, band);
-    let num: f64 = cw.iter().zip(&tw).map(|(a, b)| (a - b).abs()).sum();
-    let den: f64 = tw.iter().map(|b| b.abs()).sum();
+    let (num, den) = dtw_l1(&cs, &ts, band);
     let em = num / den;
     let e_m = if em == 0.0 {
         1.0
@@ -522,14 +530,24 @@ mod tests {
         // DTW of identical shapes offset in time inside the band: zero warped error.
         let a = [0.0, 0.0, 1.0, 2.0, 1.0, 0.0, 0.0, 0.0];
         let b = [0.0, 1.0, 2.0, 1.0, 0.0, 0.0, 0.0, 0.0];
-        let (wa, wb) = dtw(&a, &b, 2);
-        assert!(wa.iter().zip(&wb).all(|(x, y)| x == y));
-        // A doubled curve: e_M = ||2T - T||/||T|| = 1 > 0.5 -> E_M = 0; slope error 1 -> E_S = 0.5.
+        let (diff, norm) = dtw_l1(&a, &b, 2);
+        assert_eq!(diff, 0.0);
+        assert!(norm >= 4.0);
+        // Without warping room (band 0, equal lengths) it is the plain L1 distance.
+        let (diff, norm) = dtw_l1(&a, &b, 0);
+        let l1: f64 = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum();
+        assert_eq!((diff, norm), (l1, 4.0));
+        // By hand: costs (a_i - b_j)^2 for a = [0, 1, 2], b = [0, 2, 2] give the path
+        // (0,0), (1,1), (2,2) (ties go diagonal): sum |a - b| = 1, sum |b| = 4.
+        assert_eq!(dtw_l1(&[0.0, 1.0, 2.0], &[0.0, 2.0, 2.0], 2), (1.0, 4.0));
+        // A doubled curve: slope error ||2T' - T'|| / ||T'|| = 1 -> E_S = 0.5.
         let t = curve(200);
         let c: Vec<f64> = t.iter().map(|v| 2.0 * v).collect();
         let iso = iso18571(&c, &t, 0.01);
-        assert_eq!(iso.E_M, 0.0);
         assert!((iso.E_S - 0.5).abs() < 1e-9, "{}", iso.E_S);
+        // And a curve at 1.6 T cannot be warped within 0.5 of T: E_M = 0.
+        let c: Vec<f64> = t.iter().map(|v| 1.6 * v + 3.0).collect();
+        assert_eq!(iso18571(&c, &t, 0.01).E_M, 0.0);
         // Smoothed derivative of a line is its slope, also at the ends.
         let line: Vec<f64> = (0..20).map(|i| 3.0 * i as f64 * 0.1).collect();
         assert!(smoothed_derivative(&line, 0.1)

@@ -336,57 +336,86 @@ pub fn align(
     method: AlignMethod,
     search_s: f64,
 ) -> Alignment {
-    let sim_p = sim_peak_index(sim, win);
-    let sim_on = onset(&sim.t, &sim.v, sim_p);
+    // The same opening-load detector on both sides; the simulated curve (recorded at the
+    // integrator's uneven steps) on the comparison grid over the window first, so that
+    // its moving means are means over time.
+    let nw = ((win.1 - win.0) / dt).floor() as usize + 1;
+    let wt: Vec<f64> = (0..nw).map(|i| win.0 + i as f64 * dt).collect();
+    let wv = resample(&sim.t, &sim.v, win.0, dt, nw);
+    let sim_p = spike_peak(&wt, &wv);
+    let sim_on = onset(&wt, &wv, sim_p);
     let log_p = spike_peak(lt, lv);
     let log_on = onset(lt, lv, log_p);
     let seed = sim_on - log_on;
-    let n = ((win.1 - win.0) / dt).floor() as usize + 1;
-    let s = resample(&sim.t, &sim.v, win.0, dt, n);
+    let (lo, hi) = (lt[0], lt[lt.len() - 1]);
+    // Correlation of the simulated curve with the log shifted by every offset in
+    // [center - half, center + half]: the simulated template is the part of the window
+    // that the log covers at every such offset.
     let refine = |center: f64, half: f64| -> (f64, f64) {
-        // Log on a grid covering the window shifted by [center - half, center + half].
+        let a = win.0.max(lo + center + half);
+        let b = win.1.min(hi + center - half);
+        if (b - a).partial_cmp(&(10.0 * dt)) != Some(std::cmp::Ordering::Greater) {
+            return (center, f64::NAN);
+        }
+        let n = ((b - a) / dt).floor() as usize + 1;
+        let s = resample(&sim.t, &sim.v, a, dt, n);
         let k = (half / dt).ceil() as usize;
-        let t0 = win.0 - center - k as f64 * dt;
-        let series = resample(lt, lv, t0, dt, n + 2 * k);
-        let valid: Vec<bool> = series.iter().map(|x| x.is_finite()).collect();
-        let series: Vec<f64> = series
-            .iter()
-            .map(|x| if x.is_finite() { *x } else { 0.0 })
+        let t0 = a - center - k as f64 * dt;
+        let series: Vec<f64> = resample(lt, lv, t0, dt, n + 2 * k)
+            .into_iter()
+            .map(|x| if x.is_finite() { x } else { 0.0 })
             .collect();
         let r = sliding_pearson(&s, &series);
-        // Position j means log samples from t0 + j dt line up with the window start:
-        // offset = win.0 - (t0 + j dt).
-        let mut best = (0usize, f64::NEG_INFINITY);
+        // Position j lines log samples from t0 + j dt up with the template start:
+        // offset = a - (t0 + j dt).
+        let mut best = (k.min(r.len().saturating_sub(1)), f64::NEG_INFINITY);
         for (j, &c) in r.iter().enumerate() {
-            if valid[j] && valid[j + n - 1] && c > best.1 {
+            if c > best.1 {
                 best = (j, c);
             }
         }
         let j = best.0;
         let frac = if j > 0 && j + 1 < r.len() {
-            let (a, b, c) = (r[j - 1], r[j], r[j + 1]);
-            let d = a - 2.0 * b + c;
+            let (x, y, z) = (r[j - 1], r[j], r[j + 1]);
+            let d = x - 2.0 * y + z;
             if d < 0.0 {
-                (0.5 * (a - c) / d).clamp(-0.5, 0.5)
+                (0.5 * (x - z) / d).clamp(-0.5, 0.5)
             } else {
                 0.0
             }
         } else {
             0.0
         };
-        (win.0 - (t0 + (j as f64 + frac) * dt), best.1)
+        (a - (t0 + (j as f64 + frac) * dt), best.1)
     };
-    let (offset, method) = match method {
-        AlignMethod::None | AlignMethod::Offset => (0.0, method),
-        AlignMethod::Event => (seed, method),
-        AlignMethod::Auto => (refine(seed, search_s).0, method),
+    let offset = match method {
+        AlignMethod::None | AlignMethod::Offset => 0.0,
+        AlignMethod::Event => seed,
+        AlignMethod::Auto => {
+            // Narrow the search if the log is too short around the seed for the full one.
+            let mut half = search_s;
+            let mut found = refine(seed, half);
+            while found.1.is_nan() && half > 4.0 * dt {
+                half *= 0.5;
+                found = refine(seed, half);
+            }
+            if found.1.is_nan() {
+                seed
+            } else {
+                found.0
+            }
+        }
         AlignMethod::Xcorr => {
-            // Every offset keeping the window inside the log.
-            // log time = recording time - offset must stay in [lo, hi] over the window.
-            let (lo, hi) = (lt[0], lt[lt.len() - 1]);
+            // Every offset keeping the window inside the log: log time = recording time -
+            // offset must stay in [lo, hi] over the window.
             let center = 0.5 * ((win.1 - hi) + (win.0 - lo));
             let half = (0.5 * ((win.0 - lo) - (win.1 - hi))).max(dt);
-            (refine(center, half).0, method)
+            let f = refine(center, half);
+            if f.1.is_nan() {
+                seed
+            } else {
+                f.0
+            }
         }
     };
     Alignment {
@@ -398,16 +427,6 @@ pub fn align(
         log_onset_s: Some(log_on),
         log_peak_t_s: Some(lt[log_p]),
     }
-}
-
-fn sim_peak_index(sim: &SimSignal, win: (f64, f64)) -> usize {
-    let mut best = (0usize, f64::NEG_INFINITY);
-    for (i, (&t, &v)) in sim.t.iter().zip(&sim.v).enumerate() {
-        if t >= win.0 && t <= win.1 && v > best.1 {
-            best = (i, v);
-        }
-    }
-    best.0
 }
 
 /// A phase of the run (from its events) for peak comparisons.

@@ -141,7 +141,7 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
     let (s0, s1) = (sim.t[0], sim.t[sim.t.len() - 1]);
     let win = match o.window {
         Some((a, b)) => {
-            if !(b > a) || b < s0 || a > s1 {
+            if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) || b < s0 || a > s1 {
                 return Err(fail(format!("--window {a}:{b}: expected T0 < T1 overlapping the recording ({s0:.3} s to {s1:.3} s)")));
             }
             (a.max(s0), b.min(s1))
@@ -173,7 +173,7 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
     // The comparison grid: the window, where the shifted log covers it.
     let (lt0, lt1) = (fl.t[0] + al.offset_s, fl.t[fl.t.len() - 1] + al.offset_s);
     let (g0, g1) = (win.0.max(lt0), win.1.min(lt1));
-    if !(g1 - g0 > 10.0 * dt) {
+    if (g1 - g0).partial_cmp(&(10.0 * dt)) != Some(std::cmp::Ordering::Greater) {
         return Err(fail(format!(
             "after alignment (offset {:+.6} s) the log covers {:.3}-{:.3} s of recording time, which does not overlap the window {:.3}-{:.3} s; give --offset or --window",
             al.offset_s, lt0, lt1, win.0, win.1

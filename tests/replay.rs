@@ -1,0 +1,397 @@
+//! `replay compare` at its boundary: the four real flight logs, synthetic logs made from
+//! a real recording (known offset, another rate with jitter, m/s2, gravity, noise, bad
+//! rows), every output, and every class of malformed input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chutesim-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One 23-ft recording shared by the tests.
+fn recording() -> &'static Path {
+    static R: OnceLock<PathBuf> = OnceLock::new();
+    R.get_or_init(|| {
+        let p = dir().join("sim.mcap");
+        let o = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args(["simulate", "configs/23ft-ribbon.toml", "--force", "-o"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        p
+    })
+}
+
+fn replay(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_replay"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn compare_json(log: &Path, extra: &[&str]) -> serde_json::Value {
+    let j = dir().join(format!(
+        "{}.json",
+        log.file_stem().unwrap().to_string_lossy()
+    ));
+    let mut args = vec![
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--json",
+        j.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = replay(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap()
+}
+
+fn flightlog(name: &str) -> PathBuf {
+    let p = Path::new("../shared/flightlogs").join(name);
+    assert!(p.exists(), "{} missing", p.display());
+    p
+}
+
+#[test]
+fn the_four_real_logs_are_read_and_their_opening_found_where_their_readme_says() {
+    // (file, extra flags, README peak time, README peak in g)
+    let cases: [(&str, &[&str], f64, f64); 4] = [
+        (
+            "01_rocketpy_hedy_cats-vega_imu.csv",
+            &["--accel-unit", "m/s2"],
+            38.56,
+            88.0 / 9.80665,
+        ),
+        ("02_ncsu_jackpot_launch_4_firm.csv", &[], 3408.63, 21.0),
+        ("03_ncsu_jackpot_launch_1_firm.csv", &[], 1246.23, 19.0),
+        (
+            "04_rocketpy_prometheus_2022-06-24-serial-6583-flight-0003-TeleMega.csv",
+            &[
+                "--time-col",
+                "time",
+                "--accel-col",
+                "acceleration",
+                "--accel-unit",
+                "m/s2",
+            ],
+            159.0,
+            199.0 / 9.80665,
+        ),
+    ];
+    for (f, extra, t_peak, g_peak) in cases {
+        let j = compare_json(&flightlog(f), extra);
+        let a = &j["alignment"];
+        let t = a["log_peak_t_s"].as_f64().unwrap();
+        assert!(
+            (t - t_peak).abs() < 0.1,
+            "{f}: opening found at {t} s, README says {t_peak}"
+        );
+        for k in ["offset_s", "correlation"] {
+            assert!(a[k].is_number(), "{f}: {k}");
+        }
+        assert!(a["method"].is_string());
+        // The measured peak over the compared window is the opening's.
+        let measured = j["peaks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["measured"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        assert!(
+            (measured / g_peak - 1.0).abs() < 0.2,
+            "{f}: peak {measured} g vs README {g_peak} g"
+        );
+    }
+}
+
+/// A log made from the recording: the simulated accelerometer, shifted, resampled with
+/// jitter, in m/s2, with gravity removed or kept, noisy, with bad rows.
+fn synthetic(name: &str, shift_s: f64, rate: f64, remove_gravity: bool) -> PathBuf {
+    let rec = chutesim::reading::Recording::read(recording()).unwrap();
+    let s = chutesim::compare::sim_signal(&rec, None).unwrap();
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        // xorshift64*, uniform in [0, 1)
+        seed ^= seed >> 12;
+        seed ^= seed << 25;
+        seed ^= seed >> 27;
+        (seed.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = String::from("# logger v2.1 export\ntime_s;accel_z;temperature\ns;m/s^2;C\n");
+    let (t0, t1) = (s.t[0], *s.t.last().unwrap());
+    let n = ((t1 - t0) * rate) as usize;
+    let mut rows = vec![];
+    for i in 0..n {
+        let t = t0 + (i as f64 + 0.2 * (rnd() - 0.5)) / rate;
+        let Some(v) = chutesim::compare::log::interp(&s.t, &s.v, t) else {
+            continue;
+        };
+        // Box-Muller noise of 0.02 g.
+        let noise = 0.02
+            * (-2.0 * rnd().max(1e-12).ln()).sqrt()
+            * (2.0 * std::f64::consts::PI * rnd()).cos();
+        let g = v + noise - if remove_gravity { 1.0 } else { 0.0 };
+        rows.push(format!("{:.6};{:.5};21.5", t - shift_s, g * 9.80665));
+    }
+    // Bad rows: text, NaN, empty cells, a duplicate and an out-of-order timestamp.
+    rows.insert(100, "oops;not a number;21.5".into());
+    rows.insert(200, format!("{:.6};NaN;21.5", t0 - shift_s + 200.0 / rate));
+    rows.insert(300, format!("{:.6};;21.5", t0 - shift_s + 300.0 / rate));
+    let dup = rows[400].clone();
+    rows.insert(401, dup);
+    rows.swap(500, 501);
+    out.push_str(&rows.join("\n"));
+    out.push('\n');
+    let p = dir().join(name);
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+#[test]
+fn a_known_offset_is_recovered_from_a_degraded_copy_of_the_recording() {
+    let shift = 12.3456789;
+    let clean = compare_json(&synthetic("clean.csv", shift, 1000.0, false), &[]);
+    let off = clean["alignment"]["offset_s"].as_f64().unwrap();
+    // log time + offset = recording time: offset = +shift.
+    assert!((off - shift).abs() < 1e-3, "offset {off} vs {shift}");
+    let m = &clean["metrics"];
+    assert!(m["correlation"].as_f64().unwrap() > 0.99, "{m}");
+    assert!(m["nrmse"].as_f64().unwrap() < 0.01, "{m}");
+    assert!(m["iso18571"]["R"].as_f64().unwrap() > 0.9, "{m}");
+    assert!(m["sprague_geers"]["C"].as_f64().unwrap() < 0.02, "{m}");
+    // The same with gravity removed by the logger, told with --gravity remove.
+    let g = compare_json(
+        &synthetic("nograv.csv", shift, 1000.0, true),
+        &["--gravity", "remove"],
+    );
+    let off = g["alignment"]["offset_s"].as_f64().unwrap();
+    assert!((off - shift).abs() < 1e-3, "offset {off}");
+    assert!((g["metrics"]["rmse"].as_f64().unwrap() - m["rmse"].as_f64().unwrap()).abs() < 0.01);
+    // The guesses and repairs are reported.
+    let notes = clean["log"]["notes"].to_string();
+    for w in ["units row", "malformed", "duplicate", "backwards"] {
+        assert!(notes.contains(w), "no '{w}' in {notes}");
+    }
+    assert_eq!(clean["log"]["accel_unit"], "MS2");
+    // Another rate: still within one sample.
+    let slow = compare_json(&synthetic("slow.csv", shift, 200.0, false), &[]);
+    let off = slow["alignment"]["offset_s"].as_f64().unwrap();
+    assert!((off - shift).abs() < 1.0 / 200.0, "offset {off}");
+    // event-only alignment lands near, and --offset is taken as given.
+    let ev = compare_json(
+        &synthetic("ev.csv", shift, 1000.0, false),
+        &["--align", "event"],
+    );
+    assert!((ev["alignment"]["offset_s"].as_f64().unwrap() - shift).abs() < 0.01);
+    let given = compare_json(
+        &synthetic("given.csv", shift, 1000.0, false),
+        &["--offset", "12.3"],
+    );
+    assert_eq!(given["alignment"]["offset_s"].as_f64().unwrap(), 12.3);
+    assert_eq!(given["alignment"]["method"], "offset");
+}
+
+#[test]
+fn outputs_json_plot_mcap_and_fail_bounds() {
+    let log = synthetic("out.csv", 3.0, 500.0, false);
+    let d = dir();
+    let (svg, png, mcap) = (d.join("p.svg"), d.join("p.png"), d.join("cmp.mcap"));
+    let o = replay(&[
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+        "--out",
+        mcap.to_str().unwrap(),
+        "--cfc",
+        "60",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for w in [
+        "offset",
+        "RMSE",
+        "Sprague & Geers",
+        "Russell",
+        "ISO/TS 18571",
+        "snatch",
+        "reefed stage 1",
+        "full open",
+    ] {
+        assert!(text.contains(w), "no '{w}' in:\n{text}");
+    }
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg_text.contains("<svg") && svg_text.contains("residual"));
+    let o = replay(&[
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    // Both series and the residual on one time base.
+    let rec = chutesim::reading::Recording::read(&mcap).unwrap();
+    assert!(rec.complete);
+    let rows: Vec<chutesim::pb::Comparison> = rec.decode("/comparison");
+    assert!(rows.len() > 1000);
+    assert!(rows
+        .iter()
+        .all(|r| (r.residual - (r.simulated - r.measured)).abs() < 1e-12));
+    // Regression gates.
+    let base = [
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--fail-below", "iso18571.R=0.999"]);
+    assert_eq!(replay(&a).status.code(), Some(3));
+    let mut a = base.to_vec();
+    a.extend([
+        "--fail-above",
+        "nrmse=0.5",
+        "--fail-below",
+        "correlation=0.5",
+    ]);
+    assert_eq!(replay(&a).status.code(), Some(0));
+    let mut a = base.to_vec();
+    a.extend(["--fail-above", "bogus=1"]);
+    let o = replay(&a);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown metric 'bogus'"));
+}
+
+fn refused(args: &[&str], words: &[&str]) {
+    let o = replay(args);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for w in words {
+        assert!(e.contains(w), "{args:?}: no '{w}' in {e}");
+    }
+}
+
+#[test]
+fn malformed_inputs_are_refused_with_a_message_naming_them() {
+    let rec = recording().to_str().unwrap();
+    let good = synthetic("good.csv", 0.0, 200.0, false);
+    let good = good.to_str().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    refused(
+        &["compare", "/nonexistent.mcap", good],
+        &["/nonexistent.mcap", "cannot read"],
+    );
+    refused(
+        &["compare", "configs/23ft-ribbon.toml", good],
+        &["not an MCAP file"],
+    );
+    refused(
+        &["compare", rec, "/nonexistent.csv"],
+        &["/nonexistent.csv", "cannot open"],
+    );
+    refused(
+        &["compare", rec, good, "--signal", "/nope.field"],
+        &["no topic '/nope'", "/derived"],
+    );
+    refused(
+        &["compare", rec, good, "--signal", "/derived.nope"],
+        &["no numeric field 'nope'", "parachute_load_n"],
+    );
+    refused(
+        &["compare", rec, good, "--accel-col", "pressure"],
+        &["no column 'pressure'", "time_s"],
+    );
+    let no_time = write("notime.csv", "a;b\n1;2\n3;4\n");
+    refused(
+        &["compare", rec, no_time.to_str().unwrap()],
+        &["notime.csv", "no time column"],
+    );
+    let empty = write("empty.csv", "");
+    refused(&["compare", rec, empty.to_str().unwrap()], &["empty"]);
+    let few = write("few.csv", "time,accel\n0,1\n0.1,x\n");
+    refused(&["compare", rec, few.to_str().unwrap()], &["usable rows"]);
+    refused(
+        &["compare", rec, good, "--window", "5"],
+        &["--window", "T0:T1"],
+    );
+    refused(
+        &["compare", rec, good, "--window", "50:60"],
+        &["--window", "overlapping the recording"],
+    );
+    refused(&["compare", rec, good, "--cfc", "1000"], &["Nyquist"]);
+    refused(&["compare", rec, good, "--cfc", "77"], &["CFC"]);
+    refused(
+        &["compare", rec, good, "--fail-above", "rmse"],
+        &["METRIC=VALUE"],
+    );
+    refused(
+        &["compare", rec, good, "--plot", "x.gif"],
+        &[".svg or .png"],
+    );
+    refused(
+        &["compare", rec, good, "--offset", "1000"],
+        &["does not overlap"],
+    );
+}
+
+#[test]
+fn delimiters_quotes_bom_and_whitespace_are_read() {
+    let rec = recording().to_str().unwrap();
+    let s = chutesim::compare::sim_signal(
+        &chutesim::reading::Recording::read(recording()).unwrap(),
+        None,
+    )
+    .unwrap();
+    let body = |sep: &str, quote: bool| -> String {
+        let mut o = String::new();
+        for i in 0..2000 {
+            let t = i as f64 * 0.002;
+            let v = chutesim::compare::log::interp(&s.t, &s.v, t).unwrap_or(1.0);
+            if quote {
+                o.push_str(&format!("\"{t:.4}\"{sep}\"{v:.5}\"\n"));
+            } else {
+                o.push_str(&format!("{t:.4}{sep}{v:.5}\n"));
+            }
+        }
+        o
+    };
+    for (name, text) in [
+        (
+            "comma.csv",
+            format!("\u{feff}time,accel_g\n{}", body(",", true)),
+        ),
+        ("tab.csv", format!("time\taccel_g\n{}", body("\t", false))),
+        (
+            "ws.txt",
+            format!("# comment\n   time     accel_g\n{}", body("     ", false)),
+        ),
+    ] {
+        let p = dir().join(name);
+        std::fs::write(&p, text).unwrap();
+        let j = compare_json(&p, &[]);
+        assert!(
+            j["metrics"]["correlation"].as_f64().unwrap() > 0.999,
+            "{name}: {}",
+            j["metrics"]
+        );
+        assert!(
+            j["alignment"]["offset_s"].as_f64().unwrap().abs() < 0.003,
+            "{name}"
+        );
+        assert_eq!(j["log"]["accel_unit"], "G", "{name}");
+        let _ = rec;
+    }
+}
