@@ -513,6 +513,8 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
     let r = &mut r;
     // Read by `calibrate`, not by the model.
     r.used.insert("calibration.anchor".into());
+    // Read by `sweep --monte-carlo`.
+    r.used.insert("sweep.random".into());
     let name = r.string("name")?.unwrap_or("unnamed").to_string();
 
     let gravity_m_s2 = r.qty_or("environment.gravity", Dim::ACCEL, G0)?;

@@ -15,6 +15,7 @@ pub mod recording;
 pub mod report;
 pub mod scene;
 pub mod sim;
+pub mod sweep;
 pub mod table;
 pub mod units;
 
