@@ -86,8 +86,14 @@ impl Default for Us76 {
 }
 
 impl Us76 {
-    /// Builds the layer table (base temperature and pressure of every layer).
+    /// The standard with its tables (built once per process; sweeps build many inputs).
     pub fn new() -> Us76 {
+        static BUILT: std::sync::OnceLock<Us76> = std::sync::OnceLock::new();
+        BUILT.get_or_init(Us76::build).clone()
+    }
+
+    /// Builds the layer table (base temperature and pressure of every layer).
+    fn build() -> Us76 {
         let mut base_t = [T0; 7];
         let mut base_p = [P0; 7];
         for i in 1..7 {

@@ -242,9 +242,23 @@ fn run(cli: Cli) -> Result<u8, Failure> {
             plot_y,
             shard,
             threads,
-        } => sweep(input, vary, monte_carlo, seed, output, record, plot, plot_y, shard, threads),
+        } => sweep(
+            input,
+            vary,
+            monte_carlo,
+            seed,
+            output,
+            record,
+            plot,
+            plot_y,
+            shard,
+            threads,
+        ),
         Cmd::SweepMerge { inputs, output } => {
-            let notes = chutesim::sweep::merge(&inputs, &output).map_err(|e| Failure { code: 2, err: e.into() })?;
+            let notes = chutesim::sweep::merge(&inputs, &output).map_err(|e| Failure {
+                code: 2,
+                err: e.into(),
+            })?;
             for n in notes {
                 eprintln!("{n}");
             }
@@ -428,26 +442,43 @@ fn sweep(
     threads: Option<usize>,
 ) -> Result<u8, Failure> {
     use chutesim::sweep::{self as sw, Cases, Sink};
-    let bad = |m: String| Failure { code: 2, err: anyhow::anyhow!(m) };
+    let bad = |m: String| Failure {
+        code: 2,
+        err: anyhow::anyhow!(m),
+    };
     let (src, p) = config::load(&input.config, &input.sets)?;
     let cases = match monte_carlo {
         Some(n) => {
             let r = sw::randoms(&src)?;
             if r.is_empty() {
-                return Err(bad(format!("{}: --monte-carlo needs [[sweep.random]] entries in the input file", input.config.display())));
+                return Err(bad(format!(
+                    "{}: --monte-carlo needs [[sweep.random]] entries in the input file",
+                    input.config.display()
+                )));
             }
             Cases::monte_carlo(n, seed, r)
         }
         None => {
             if vary.is_empty() {
-                return Err(bad("give --vary PATH=VALUES (repeatable) or --monte-carlo N".into()));
+                return Err(bad(
+                    "give --vary PATH=VALUES (repeatable) or --monte-carlo N".into(),
+                ));
             }
-            let axes = vary.iter().map(|v| sw::parse_axis(v)).collect::<Result<Vec<_>, _>>().map_err(|e| bad(e.0))?;
+            let axes = vary
+                .iter()
+                .map(|v| sw::parse_axis(v))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| bad(e.0))?;
             // Each value must be accepted by the input on its own: a typo in a path is
             // refused before any case runs (a bad value for one case is that case's error).
             for a in &axes {
                 let mut s = src.clone();
                 s.set(&format!("{}={}", a.path, a.values[0]))?;
+                if let Err(e) = config::build(&s) {
+                    if e.path == a.path && e.message.starts_with("unknown field") {
+                        return Err(e.into());
+                    }
+                }
             }
             Cases::factorial(axes)
         }
@@ -455,10 +486,16 @@ fn sweep(
     let range = match &shard {
         None => 0..cases.count,
         Some(s) => {
-            let (i, n) = s.split_once('/').ok_or_else(|| bad(format!("--shard {s}: expected I/N")))?;
+            let (i, n) = s
+                .split_once('/')
+                .ok_or_else(|| bad(format!("--shard {s}: expected I/N")))?;
             let (i, n): (usize, usize) = (
-                i.trim().parse().map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
-                n.trim().parse().map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
+                i.trim()
+                    .parse()
+                    .map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
+                n.trim()
+                    .parse()
+                    .map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
             );
             if n == 0 || i == 0 || i > n {
                 return Err(bad(format!("--shard {s}: I must be between 1 and N")));
@@ -467,60 +504,109 @@ fn sweep(
         }
     };
     if let Some(t) = threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().map_err(|e| bad(format!("--threads: {e}")))?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .map_err(|e| bad(format!("--threads: {e}")))?;
     }
     if let Some(d) = &record {
-        std::fs::create_dir_all(d).map_err(|e| Failure { code: 1, err: anyhow::anyhow!("{}: cannot create: {e}", d.display()) })?;
+        std::fs::create_dir_all(d).map_err(|e| Failure {
+            code: 1,
+            err: anyhow::anyhow!("{}: cannot create: {e}", d.display()),
+        })?;
     }
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
-    let y_col = header.iter().position(|h| *h == plot_y).ok_or_else(|| bad(format!("--plot-y {plot_y}: not a result column ({})", header.join(", "))))?;
-    let mut sink = Sink::create(&output, &header).map_err(|e| Failure { code: 2, err: e.into() })?;
+    let y_col = header.iter().position(|h| *h == plot_y).ok_or_else(|| {
+        bad(format!(
+            "--plot-y {plot_y}: not a result column ({})",
+            header.join(", ")
+        ))
+    })?;
+    let mut sink = Sink::create(&output, &header).map_err(|e| Failure {
+        code: 2,
+        err: e.into(),
+    })?;
     let bar = indicatif::ProgressBar::new(range.len() as u64);
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let mut points: Vec<(f64, String, f64)> = vec![];
     let num = |s: &str| -> f64 {
-        let end = s.find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E'))).unwrap_or(s.len());
+        let end = s
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+            .unwrap_or(s.len());
         s[..end].parse().unwrap_or(f64::NAN)
     };
     let t0 = std::time::Instant::now();
-    let (n, failed) = sw::run_cases(&src, &cases, range, stages, &mut sink, record.as_deref(), |r| {
-        bar.inc(1);
-        if plot.is_some() {
-            let x = r.inputs.first().map_or(f64::NAN, |v| num(v));
-            let series = r.inputs.get(1).cloned().unwrap_or_default();
-            let y = match plot_y.as_str() {
-                "snatch_accel_g" => r.snatch_accel_g,
-                "snatch_peak_load_n" => r.snatch_peak_load_n,
-                "cut_delay_s" => r.cut_delay_s,
-                "full_open_t_s" => r.full_open_t_s,
-                "final_velocity_m_s" => Some(r.final_velocity_m_s),
-                _ => {
-                    // Stage columns (<name>_peak_load_n, _t_s, _accel_g) by position:
-                    // after case, the inputs, status, reason and the three snatch columns.
-                    let k = y_col.saturating_sub(1 + cases.columns.len() + 5);
-                    r.stages.get(k / 3).map(|s| [s.0, s.1, s.2][k % 3])
-                }
-            };
-            points.push((x, series, y.unwrap_or(f64::NAN)));
-        }
-    })
-    .map_err(|e| Failure { code: 1, err: e.into() })?;
+    let (n, failed) = sw::run_cases(
+        &src,
+        &cases,
+        range,
+        stages,
+        &mut sink,
+        record.as_deref(),
+        |r| {
+            bar.inc(1);
+            if plot.is_some() {
+                let x = r.inputs.first().map_or(f64::NAN, |v| num(v));
+                let series = r.inputs.get(1).cloned().unwrap_or_default();
+                let y = match plot_y.as_str() {
+                    "snatch_accel_g" => r.snatch_accel_g,
+                    "snatch_peak_load_n" => r.snatch_peak_load_n,
+                    "cut_delay_s" => r.cut_delay_s,
+                    "full_open_t_s" => r.full_open_t_s,
+                    "final_velocity_m_s" => Some(r.final_velocity_m_s),
+                    _ => {
+                        // Stage columns (<name>_peak_load_n, _t_s, _accel_g) by position:
+                        // after case, the inputs, status, reason and the three snatch columns.
+                        let k = y_col.saturating_sub(1 + cases.columns.len() + 5);
+                        r.stages.get(k / 3).map(|s| [s.0, s.1, s.2][k % 3])
+                    }
+                };
+                points.push((x, series, y.unwrap_or(f64::NAN)));
+            }
+        },
+    )
+    .map_err(|e| Failure {
+        code: 1,
+        err: e.into(),
+    })?;
     bar.finish_and_clear();
-    sink.finish().map_err(|e| Failure { code: 1, err: e.into() })?;
+    sink.finish().map_err(|e| Failure {
+        code: 1,
+        err: e.into(),
+    })?;
     let dt = t0.elapsed().as_secs_f64();
-    eprintln!("{n} cases ({failed} not ok) in {dt:.2} s ({:.1} cases/s) -> {}", n as f64 / dt, output.display());
+    eprintln!(
+        "{n} cases ({failed} not ok) in {dt:.2} s ({:.1} cases/s) -> {}",
+        n as f64 / dt,
+        output.display()
+    );
     if let Some(pl) = plot {
         // The x axis in the unit its values are written in.
-        let first = cases.case(0).first().map(|a| a.1.clone()).unwrap_or_default();
-        let unit = first.trim_start_matches(|c: char| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')).trim().to_string();
+        let first = cases
+            .case(0)
+            .first()
+            .map(|a| a.1.clone())
+            .unwrap_or_default();
+        let unit = first
+            .trim_start_matches(|c: char| {
+                c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')
+            })
+            .trim()
+            .to_string();
         let xl = match cases.columns.first() {
             Some(c) if !unit.is_empty() => format!("{c} ({unit})"),
             Some(c) => c.clone(),
             None => String::new(),
         };
         let sl = cases.columns.get(1).cloned().unwrap_or_default();
-        sw::plot(&points, &xl, &sl, &plot_y, &pl).map_err(|e| Failure { code: 1, err: e.into() })?;
+        sw::plot(&points, &xl, &sl, &plot_y, &pl).map_err(|e| Failure {
+            code: 1,
+            err: e.into(),
+        })?;
     }
     Ok(0)
 }

@@ -30,38 +30,61 @@ pub struct SweepError(pub String);
 /// Parses `PATH=v1,v2,...` or `PATH=START..STOP:N` (START and STOP with units; N values
 /// evenly spaced, in START's unit).
 pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
-    let (path, rhs) = spec
-        .split_once('=')
-        .ok_or_else(|| SweepError(format!("--vary {spec}: expected PATH=LIST or PATH=START..STOP:N")))?;
+    let (path, rhs) = spec.split_once('=').ok_or_else(|| {
+        SweepError(format!(
+            "--vary {spec}: expected PATH=LIST or PATH=START..STOP:N"
+        ))
+    })?;
     let path = path.trim().to_string();
     let rhs = rhs.trim();
     if let Some((range, n)) = rhs.rsplit_once(':').filter(|(r, _)| r.contains("..")) {
         let (a, b) = range.split_once("..").expect("checked");
-        let n: usize = n.trim().parse().map_err(|_| SweepError(format!("--vary {spec}: ':{n}' is not a count")))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| SweepError(format!("--vary {spec}: ':{n}' is not a count")))?;
         if n < 2 {
-            return Err(SweepError(format!("--vary {spec}: a range needs at least 2 values")));
+            return Err(SweepError(format!(
+                "--vary {spec}: a range needs at least 2 values"
+            )));
         }
         let qa = parse_quantity(a).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
         let qb = parse_quantity(b).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
         if qa.dim != qb.dim {
-            return Err(SweepError(format!("--vary {spec}: the two ends have different dimensions")));
+            return Err(SweepError(format!(
+                "--vary {spec}: the two ends have different dimensions"
+            )));
         }
         // Values in the start's unit: number and unit text of START.
         let a = a.trim();
-        let split = a.find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E' | '_'))).unwrap_or(a.len());
+        let split = a
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E' | '_')))
+            .unwrap_or(a.len());
         let unit = a[split..].trim().to_string();
-        let scale = if qa.si != 0.0 { a[..split].replace('_', "").parse::<f64>().unwrap_or(qa.si) / qa.si } else { 1.0 };
+        let scale = if qa.si != 0.0 {
+            a[..split].replace('_', "").parse::<f64>().unwrap_or(qa.si) / qa.si
+        } else {
+            1.0
+        };
         let values = (0..n)
             .map(|i| {
                 let si = qa.si + (qb.si - qa.si) * i as f64 / (n - 1) as f64;
                 let v = si * scale;
                 let v = (v * 1e9).round() / 1e9;
-                if unit.is_empty() { format!("{v}") } else { format!("{v} {unit}") }
+                if unit.is_empty() {
+                    format!("{v}")
+                } else {
+                    format!("{v} {unit}")
+                }
             })
             .collect();
         return Ok(Axis { path, values });
     }
-    let values: Vec<String> = rhs.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect();
+    let values: Vec<String> = rhs
+        .split(',')
+        .map(|v| v.trim().to_string())
+        .filter(|v| !v.is_empty())
+        .collect();
     if values.is_empty() {
         return Err(SweepError(format!("--vary {spec}: no values")));
     }
@@ -99,20 +122,30 @@ pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
     let Some(list) = src.table.get("sweep").and_then(|s| s.get("random")) else {
         return Ok(vec![]);
     };
-    let list = list.as_array().ok_or_else(|| err(0, "expected [[sweep.random]] tables".into()))?;
+    let list = list
+        .as_array()
+        .ok_or_else(|| err(0, "expected [[sweep.random]] tables".into()))?;
     let mut out = vec![];
     for (i, e) in list.iter().enumerate() {
-        let t = e.as_table().ok_or_else(|| err(i, "expected a table".into()))?;
+        let t = e
+            .as_table()
+            .ok_or_else(|| err(i, "expected a table".into()))?;
         let q = |k: &str| -> Result<Option<f64>, ConfigError> {
             match t.get(k) {
                 None => Ok(None),
                 Some(toml::Value::Float(x)) => Ok(Some(*x)),
                 Some(toml::Value::Integer(x)) => Ok(Some(*x as f64)),
-                Some(toml::Value::String(s)) => parse_quantity(s).map(|q| Some(q.si)).map_err(|e| err(i, format!("{k}: {e}"))),
+                Some(toml::Value::String(s)) => parse_quantity(s)
+                    .map(|q| Some(q.si))
+                    .map_err(|e| err(i, format!("{k}: {e}"))),
                 Some(other) => Err(err(i, format!("{k}: expected a quantity, got {other}"))),
             }
         };
-        let path = t.get("path").and_then(|v| v.as_str()).ok_or_else(|| err(i, "missing 'path'".into()))?.to_string();
+        let path = t
+            .get("path")
+            .and_then(|v| v.as_str())
+            .ok_or_else(|| err(i, "missing 'path'".into()))?
+            .to_string();
         let (min, max) = (q("min")?, q("max")?);
         let kind = match t.get("distribution").and_then(|v| v.as_str()) {
             Some("normal") => {
@@ -127,20 +160,35 @@ pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
             Some("triangular") => RandomKind::Triangular {
                 mode: q("mode")?.ok_or_else(|| err(i, "triangular: missing 'mode'".into()))?,
             },
-            other => return Err(err(i, format!("distribution: expected normal, uniform or triangular, got {other:?}"))),
+            other => {
+                return Err(err(
+                    i,
+                    format!("distribution: expected normal, uniform or triangular, got {other:?}"),
+                ))
+            }
         };
         let bounded = !matches!(kind, RandomKind::Normal { .. });
         let (min, max) = match (min, max) {
             (Some(a), Some(b)) if a < b => (a, b),
             (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
-            _ => return Err(err(i, "needs min < max (for a normal, both or neither)".into())),
+            _ => {
+                return Err(err(
+                    i,
+                    "needs min < max (for a normal, both or neither)".into(),
+                ))
+            }
         };
         if let RandomKind::Triangular { mode } = kind {
             if !(min..=max).contains(&mode) {
                 return Err(err(i, "mode must lie between min and max".into()));
             }
         }
-        out.push(Random { path, kind, min, max });
+        out.push(Random {
+            path,
+            kind,
+            min,
+            max,
+        });
     }
     Ok(out)
 }
@@ -193,15 +241,27 @@ impl Cases {
                 out
             }
             CaseKind::MonteCarlo { seed, randoms } => {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64);
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64,
+                );
                 randoms
                     .iter()
                     .map(|r| {
                         let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
                             match r.kind {
-                                RandomKind::Normal { mean, sd } => rand_distr::Normal::new(mean, sd).expect("sd > 0").sample(rng),
-                                RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max).expect("min < max").sample(rng),
-                                RandomKind::Triangular { mode } => rand_distr::Triangular::new(r.min, r.max, mode).expect("bounds checked").sample(rng),
+                                RandomKind::Normal { mean, sd } => {
+                                    rand_distr::Normal::new(mean, sd)
+                                        .expect("sd > 0")
+                                        .sample(rng)
+                                }
+                                RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max)
+                                    .expect("min < max")
+                                    .sample(rng),
+                                RandomKind::Triangular { mode } => {
+                                    rand_distr::Triangular::new(r.min, r.max, mode)
+                                        .expect("bounds checked")
+                                        .sample(rng)
+                                }
                             }
                         };
                         // Truncation by rejection (bounded distributions never reject).
@@ -282,7 +342,13 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
                 overrides: src.overrides.clone(),
                 ..Default::default()
             };
-            match McapRecorder::create(&dir.join(format!("case-{i:06}.mcap")), true, RecordOptions::default(), &info, SceneSpec::new(&p)) {
+            match McapRecorder::create(
+                &dir.join(format!("case-{i:06}.mcap")),
+                true,
+                RecordOptions::default(),
+                &info,
+                SceneSpec::new(&p),
+            ) {
                 Ok(mut r) => sim::run(&p, &mut r as &mut dyn Recorder, None),
                 Err(e) => {
                     row.status = "record error".into();
@@ -300,7 +366,11 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
         row.snatch_t_s = Some(sn.t_s);
         row.snatch_accel_g = Some(sn.accel_g);
     }
-    row.stages = s.stages.iter().map(|x| (x.peak_load_n, x.t_s, x.accel_g)).collect();
+    row.stages = s
+        .stages
+        .iter()
+        .map(|x| (x.peak_load_n, x.t_s, x.accel_g))
+        .collect();
     row.cut_delay_s = s.cut_delay_s;
     row.q_line_stretch_pa = s.q_line_stretch_pa;
     row.strip_time_s = s.full_extension_t_s;
@@ -315,14 +385,38 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
 pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     let mut h = vec!["case".to_string()];
     h.extend(cases.columns.iter().cloned());
-    h.extend(["status", "reason", "snatch_peak_load_n", "snatch_t_s", "snatch_accel_g"].map(String::from));
+    h.extend(
+        [
+            "status",
+            "reason",
+            "snatch_peak_load_n",
+            "snatch_t_s",
+            "snatch_accel_g",
+        ]
+        .map(String::from),
+    );
     for k in 1..=stages {
-        let name = if k == stages { "full_open".to_string() } else { format!("stage{k}") };
+        let name = if k == stages {
+            "full_open".to_string()
+        } else {
+            format!("stage{k}")
+        };
         h.push(format!("{name}_peak_load_n"));
         h.push(format!("{name}_t_s"));
         h.push(format!("{name}_accel_g"));
     }
-    h.extend(["cut_delay_s", "q_line_stretch_pa", "strip_time_s", "full_open_t_s", "full_open_dp_d0", "final_velocity_m_s", "steps"].map(String::from));
+    h.extend(
+        [
+            "cut_delay_s",
+            "q_line_stretch_pa",
+            "strip_time_s",
+            "full_open_t_s",
+            "full_open_dp_d0",
+            "final_velocity_m_s",
+            "steps",
+        ]
+        .map(String::from),
+    );
     h
 }
 
@@ -332,45 +426,72 @@ fn cells(r: &Row, stages: usize) -> Vec<String> {
     c.extend(r.inputs.iter().cloned());
     c.push(r.status.clone());
     c.push(r.reason.clone());
-    c.extend([f(r.snatch_peak_load_n), f(r.snatch_t_s), f(r.snatch_accel_g)]);
+    c.extend([
+        f(r.snatch_peak_load_n),
+        f(r.snatch_t_s),
+        f(r.snatch_accel_g),
+    ]);
     for k in 0..stages {
         match r.stages.get(k) {
             // The last stage column is full open: take the run's last stage for it.
             _ if k == stages - 1 => match r.stages.last() {
-                Some(s) if r.stages.len() == stages => c.extend([s.0, s.1, s.2].map(|v| format!("{v}"))),
+                Some(s) if r.stages.len() == stages => {
+                    c.extend([s.0, s.1, s.2].map(|v| format!("{v}")))
+                }
                 _ => c.extend([String::new(), String::new(), String::new()]),
             },
             Some(s) => c.extend([s.0, s.1, s.2].map(|v| format!("{v}"))),
             None => c.extend([String::new(), String::new(), String::new()]),
         }
     }
-    c.extend([f(r.cut_delay_s), f(r.q_line_stretch_pa), f(r.strip_time_s), f(r.full_open_t_s), f(r.full_open_dp_d0), format!("{}", r.final_velocity_m_s), r.steps.to_string()]);
+    c.extend([
+        f(r.cut_delay_s),
+        f(r.q_line_stretch_pa),
+        f(r.strip_time_s),
+        f(r.full_open_t_s),
+        f(r.full_open_dp_d0),
+        format!("{}", r.final_velocity_m_s),
+        r.steps.to_string(),
+    ]);
     c
 }
 
 /// Where the rows go.
 pub enum Sink {
     Csv(csv::Writer<std::fs::File>),
-    Json { w: std::io::BufWriter<std::fs::File>, first: bool, header: Vec<String> },
+    Json {
+        w: std::io::BufWriter<std::fs::File>,
+        first: bool,
+        header: Vec<String>,
+    },
 }
 
 impl Sink {
     /// Opens `path` (.csv or .json) and writes the header.
     pub fn create(path: &Path, header: &[String]) -> Result<Sink, SweepError> {
-        let f = std::fs::File::create(path).map_err(|e| SweepError(format!("{}: cannot create: {e}", path.display())))?;
+        let f = std::fs::File::create(path)
+            .map_err(|e| SweepError(format!("{}: cannot create: {e}", path.display())))?;
         match path.extension().and_then(|e| e.to_str()) {
             Some("csv") => {
                 let mut w = csv::Writer::from_writer(f);
-                w.write_record(header).map_err(|e| SweepError(e.to_string()))?;
+                w.write_record(header)
+                    .map_err(|e| SweepError(e.to_string()))?;
                 Ok(Sink::Csv(w))
             }
             Some("json") => {
                 use std::io::Write;
                 let mut w = std::io::BufWriter::new(f);
                 w.write_all(b"[\n").map_err(|e| SweepError(e.to_string()))?;
-                Ok(Sink::Json { w, first: true, header: header.to_vec() })
+                Ok(Sink::Json {
+                    w,
+                    first: true,
+                    header: header.to_vec(),
+                })
             }
-            _ => Err(SweepError(format!("-o {}: expected a .csv or .json file", path.display()))),
+            _ => Err(SweepError(format!(
+                "-o {}: expected a .csv or .json file",
+                path.display()
+            ))),
         }
     }
 
@@ -384,7 +505,11 @@ impl Sink {
                     .zip(row)
                     .map(|(k, v)| {
                         let val = v.parse::<f64>().ok().filter(|x| x.is_finite()).map_or(
-                            if v.is_empty() { serde_json::Value::Null } else { serde_json::Value::String(v.clone()) },
+                            if v.is_empty() {
+                                serde_json::Value::Null
+                            } else {
+                                serde_json::Value::String(v.clone())
+                            },
                             |x| serde_json::json!(x),
                         );
                         (k.clone(), val)
@@ -392,7 +517,8 @@ impl Sink {
                     .collect();
                 let sep = if *first { "" } else { ",\n" };
                 *first = false;
-                write!(w, "{sep}{}", serde_json::Value::Object(obj)).map_err(|e| SweepError(e.to_string()))
+                write!(w, "{sep}{}", serde_json::Value::Object(obj))
+                    .map_err(|e| SweepError(e.to_string()))
             }
         }
     }
@@ -403,7 +529,9 @@ impl Sink {
             Sink::Csv(mut w) => w.flush().map_err(|e| SweepError(e.to_string())),
             Sink::Json { mut w, .. } => {
                 use std::io::Write;
-                w.write_all(b"\n]\n").and_then(|_| w.flush()).map_err(|e| SweepError(e.to_string()))
+                w.write_all(b"\n]\n")
+                    .and_then(|_| w.flush())
+                    .map_err(|e| SweepError(e.to_string()))
             }
         }
     }
@@ -425,7 +553,10 @@ pub fn run_cases(
     let mut start = range.start;
     while start < range.end {
         let end = (start + block).min(range.end);
-        let rows: Vec<Row> = (start..end).into_par_iter().map(|i| run_case(base, cases, i, record_dir)).collect();
+        let rows: Vec<Row> = (start..end)
+            .into_par_iter()
+            .map(|i| run_case(base, cases, i, record_dir))
+            .collect();
         for r in &rows {
             if r.status != "ok" {
                 failed += 1;
@@ -444,35 +575,53 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
     let mut header: Option<csv::StringRecord> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = vec![];
     for p in inputs {
-        let mut r = csv::Reader::from_path(p).map_err(|e| SweepError(format!("{}: {e}", p.display())))?;
-        let h = r.headers().map_err(|e| SweepError(format!("{}: {e}", p.display())))?.clone();
+        let mut r =
+            csv::Reader::from_path(p).map_err(|e| SweepError(format!("{}: {e}", p.display())))?;
+        let h = r
+            .headers()
+            .map_err(|e| SweepError(format!("{}: {e}", p.display())))?
+            .clone();
         if let Some(h0) = &header {
             if *h0 != h {
-                return Err(SweepError(format!("{}: its columns differ from {}", p.display(), inputs[0].display())));
+                return Err(SweepError(format!(
+                    "{}: its columns differ from {}",
+                    p.display(),
+                    inputs[0].display()
+                )));
             }
         } else {
             header = Some(h);
         }
         for (k, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| SweepError(format!("{}: row {}: {e}", p.display(), k + 2)))?;
-            let case: usize = rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| SweepError(format!("{}: row {}: no case number", p.display(), k + 2)))?;
+            let rec =
+                rec.map_err(|e| SweepError(format!("{}: row {}: {e}", p.display(), k + 2)))?;
+            let case: usize = rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| {
+                SweepError(format!("{}: row {}: no case number", p.display(), k + 2))
+            })?;
             rows.push((case, rec));
         }
     }
     rows.sort_by_key(|r| r.0);
     for w in rows.windows(2) {
         if w[0].0 == w[1].0 {
-            return Err(SweepError(format!("case {} appears in more than one input: shards overlap", w[0].0)));
+            return Err(SweepError(format!(
+                "case {} appears in more than one input: shards overlap",
+                w[0].0
+            )));
         }
     }
     let mut notes = vec![];
     if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
         let missing = (last.0 - first.0 + 1) - rows.len();
         if missing > 0 || first.0 != 0 {
-            notes.push(format!("warning: cases {}..={} with {missing} missing inside (and {} before the first)", first.0, last.0, first.0));
+            notes.push(format!(
+                "warning: cases {}..={} with {missing} missing inside (and {} before the first)",
+                first.0, last.0, first.0
+            ));
         }
     }
-    let mut w = csv::Writer::from_path(out).map_err(|e| SweepError(format!("{}: {e}", out.display())))?;
+    let mut w =
+        csv::Writer::from_path(out).map_err(|e| SweepError(format!("{}: {e}", out.display())))?;
     if let Some(h) = header {
         w.write_record(&h).map_err(|e| SweepError(e.to_string()))?;
     }
@@ -480,25 +629,56 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
         w.write_record(r).map_err(|e| SweepError(e.to_string()))?;
     }
     w.flush().map_err(|e| SweepError(e.to_string()))?;
-    notes.push(format!("merged {} cases from {} file(s) into {}", rows.len(), inputs.len(), out.display()));
+    notes.push(format!(
+        "merged {} cases from {} file(s) into {}",
+        rows.len(),
+        inputs.len(),
+        out.display()
+    ));
     Ok(notes)
 }
 
 /// Plots `y` against the first varied input, one curve per value of the second.
-pub fn plot(points: &[(f64, String, f64)], x_label: &str, series_label: &str, y_label: &str, path: &Path) -> Result<(), SweepError> {
+pub fn plot(
+    points: &[(f64, String, f64)],
+    x_label: &str,
+    series_label: &str,
+    y_label: &str,
+    path: &Path,
+) -> Result<(), SweepError> {
     use plotters::prelude::*;
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, points: &[(f64, String, f64)], xl: &str, sl: &str, yl: &str) -> Result<(), Box<dyn std::error::Error>>
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    fn draw<DB: DrawingBackend>(
+        root: DrawingArea<DB, plotters::coord::Shift>,
+        points: &[(f64, String, f64)],
+        xl: &str,
+        sl: &str,
+        yl: &str,
+    ) -> Result<(), Box<dyn std::error::Error>>
     where
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let pts: Vec<_> = points.iter().filter(|p| p.0.is_finite() && p.2.is_finite()).collect();
-        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.0), a.1.max(p.0)));
-        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.2), a.1.max(p.2)));
+        let pts: Vec<_> = points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.2.is_finite())
+            .collect();
+        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.0), a.1.max(p.0))
+        });
+        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.2), a.1.max(p.2))
+        });
         let pad = 0.05 * (y1 - y0).max(1e-9);
         let mut ch = ChartBuilder::on(&root)
-            .caption(format!("{yl} against {xl}, one curve per {sl}"), ("sans-serif", 20))
+            .caption(
+                format!("{yl} against {xl}, one curve per {sl}"),
+                ("sans-serif", 20),
+            )
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -512,21 +692,53 @@ pub fn plot(points: &[(f64, String, f64)], x_label: &str, series_label: &str, y_
         }
         for (k, s) in series.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();
-            let mut line: Vec<(f64, f64)> = pts.iter().filter(|p| &p.1 == s).map(|p| (p.0, p.2)).collect();
+            let mut line: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| &p.1 == s)
+                .map(|p| (p.0, p.2))
+                .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
             ch.draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))?
-                .label(if s.is_empty() { yl.to_string() } else { format!("{sl} = {s}") })
+                .label(if s.is_empty() {
+                    yl.to_string()
+                } else {
+                    format!("{sl} = {s}")
+                })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-            ch.draw_series(line.into_iter().map(|(x, y)| Circle::new((x, y), 3, color.filled())))?;
+            ch.draw_series(
+                line.into_iter()
+                    .map(|(x, y)| Circle::new((x, y), 3, color.filled())),
+            )?;
         }
-        ch.configure_series_labels().position(SeriesLabelPosition::UpperLeft).border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
         root.present()?;
         Ok(())
     }
     let r = match ext.as_str() {
-        "svg" => draw(SVGBackend::new(path, (1000, 700)).into_drawing_area(), points, x_label, series_label, y_label),
-        "png" => draw(BitMapBackend::new(path, (1000, 700)).into_drawing_area(), points, x_label, series_label, y_label),
-        _ => return Err(SweepError(format!("--plot {}: expected a .svg or .png file", path.display()))),
+        "svg" => draw(
+            SVGBackend::new(path, (1000, 700)).into_drawing_area(),
+            points,
+            x_label,
+            series_label,
+            y_label,
+        ),
+        "png" => draw(
+            BitMapBackend::new(path, (1000, 700)).into_drawing_area(),
+            points,
+            x_label,
+            series_label,
+            y_label,
+        ),
+        _ => {
+            return Err(SweepError(format!(
+                "--plot {}: expected a .svg or .png file",
+                path.display()
+            )))
+        }
     };
     r.map_err(|e| SweepError(format!("--plot {}: {e}", path.display())))
 }

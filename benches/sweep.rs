@@ -1,0 +1,93 @@
+//! Sweep throughput: cases per second of the 23-ft input (full cases, no per-case
+//! recording) on 1 and 2 threads, the scaling ratio, and the peak memory (VmHWM) after
+//! sweeps of growing size (results stream to disk, so it should not grow).
+use chutesim::sweep::{self, Cases, Sink};
+use std::path::Path;
+use std::time::Instant;
+
+fn vm_hwm_kb() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+fn main() {
+    let (src, p) = chutesim::config::load(Path::new("configs/23ft-ribbon.toml"), &[]).unwrap();
+    let stages = p.stages.len() + 1;
+    let dir = std::env::temp_dir().join(format!("chutesim-bench-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let make = |n: usize| {
+        Cases::factorial(vec![
+            sweep::parse_axis(&format!(
+                "deployment.dynamic_pressure=300 psf..2500 psf:{}",
+                n / 4
+            ))
+            .unwrap(),
+            sweep::parse_axis("bag.response_time=0 s,6 ms,11 ms,18 ms").unwrap(),
+        ])
+    };
+    let mut rates = vec![];
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let cases = make(200);
+        let mut best = vec![];
+        for rep in 0..3 {
+            let out = dir.join(format!("t{threads}-{rep}.csv"));
+            let mut sink = Sink::create(&out, &sweep::header(&cases, stages)).unwrap();
+            let t0 = Instant::now();
+            let (n, failed) = pool
+                .install(|| {
+                    sweep::run_cases(
+                        &src,
+                        &cases,
+                        0..cases.count,
+                        stages,
+                        &mut sink,
+                        None,
+                        |_| {},
+                    )
+                })
+                .unwrap();
+            let dt = t0.elapsed().as_secs_f64();
+            sink.finish().unwrap();
+            assert_eq!(failed, 0);
+            best.push(n as f64 / dt);
+        }
+        best.sort_by(|a, b| a.total_cmp(b));
+        println!(
+            "{threads} thread(s): median {:.1} cases/s over 3 sweeps of 200 cases",
+            best[1]
+        );
+        rates.push(best[1]);
+    }
+    println!("scaling 1 -> 2 threads: {:.2}x", rates[1] / rates[0]);
+    for n in [200usize, 1200] {
+        let cases = make(n);
+        let out = dir.join(format!("mem-{n}.csv"));
+        let mut sink = Sink::create(&out, &sweep::header(&cases, stages)).unwrap();
+        sweep::run_cases(
+            &src,
+            &cases,
+            0..cases.count,
+            stages,
+            &mut sink,
+            None,
+            |_| {},
+        )
+        .unwrap();
+        sink.finish().unwrap();
+        println!(
+            "peak memory after a sweep of {n} cases: {} MB",
+            vm_hwm_kb() / 1024
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

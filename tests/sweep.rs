@@ -1,0 +1,221 @@
+//! Sweeps through the binary: factorial and Monte Carlo case lists are exactly
+//! reproducible (also across thread counts), shards are disjoint and their merge equals
+//! the unsharded run, and a failing case does not stop the sweep.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chutesim-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn sweep(args: &[&str], out: &str) -> (PathBuf, String) {
+    let o = dir().join(out);
+    let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .args([
+            "sweep",
+            "configs/23ft-ribbon.toml",
+            "--set",
+            "simulation.end_time=0.6 s",
+        ])
+        .args(args)
+        .arg("-o")
+        .arg(&o)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = std::fs::read_to_string(&o).unwrap();
+    (o, text)
+}
+
+const VARY: [&str; 4] = [
+    "--vary",
+    "deployment.dynamic_pressure=500 psf..2500 psf:5",
+    "--vary",
+    "bag.response_time=0 s,11 ms,0.018 s",
+];
+
+#[test]
+fn a_factorial_sweep_is_reproducible_and_complete() {
+    let (_, a) = sweep(&VARY, "fa.csv");
+    let (_, b) = sweep(&[&VARY[..], &["--threads", "1"]].concat(), "fb.csv");
+    assert_eq!(a, b, "same cases, same results, whatever the thread count");
+    let mut r = csv::Reader::from_reader(a.as_bytes());
+    let h = r.headers().unwrap().clone();
+    assert_eq!(&h[1], "deployment.dynamic_pressure");
+    assert_eq!(&h[2], "bag.response_time");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 15);
+    // The last axis varies fastest; the range is evenly spaced in the start's unit.
+    assert_eq!((&rows[0][1], &rows[0][2]), ("500 psf", "0 s"));
+    assert_eq!((&rows[1][1], &rows[1][2]), ("500 psf", "11 ms"));
+    assert_eq!(&rows[3][1], "1000 psf");
+    assert_eq!(&rows[14][1], "2500 psf");
+    // Peak snatch rises with bag response time at each dynamic pressure.
+    let g = |r: &csv::StringRecord| r[7].parse::<f64>().unwrap();
+    for q in 0..5 {
+        assert!(g(&rows[3 * q + 2]) >= g(&rows[3 * q]), "{:?}", rows[3 * q]);
+    }
+}
+
+#[test]
+fn monte_carlo_cases_are_reproducible_for_a_seed_and_differ_for_another() {
+    let input = dir().join("mc.toml");
+    let base = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
+    std::fs::write(
+        &input,
+        format!(
+            "{base}\n[[sweep.random]]\npath = \"bag.response_time\"\ndistribution = \"normal\"\nmean = \"8 ms\"\nsd = \"3 ms\"\nmin = \"0 s\"\nmax = \"20 ms\"\n\n[[sweep.random]]\npath = \"forebody.mass\"\ndistribution = \"triangular\"\nmin = \"2200 lb\"\nmode = \"2370 lb\"\nmax = \"2600 lb\"\n"
+        ),
+    )
+    .unwrap();
+    let run = |seed: &str, threads: &str, out: &str| {
+        let o = dir().join(out);
+        let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args([
+                "sweep",
+                input.to_str().unwrap(),
+                "--set",
+                "simulation.end_time=0.4 s",
+                "--monte-carlo",
+                "12",
+                "--seed",
+                seed,
+                "--threads",
+                threads,
+                "-o",
+            ])
+            .arg(&o)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        std::fs::read_to_string(&o).unwrap()
+    };
+    let a = run("7", "2", "m1.csv");
+    let b = run("7", "1", "m2.csv");
+    let c = run("8", "2", "m3.csv");
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    let mut r = csv::Reader::from_reader(a.as_bytes());
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        let tau: f64 = rec[1].parse().unwrap();
+        let m: f64 = rec[2].parse().unwrap();
+        assert!((0.0..=0.020).contains(&tau), "{tau}");
+        assert!(
+            (2200.0 * 0.45359237..=2600.0 * 0.45359237).contains(&m),
+            "{m}"
+        );
+        assert_eq!(&rec[3], "ok");
+    }
+}
+
+#[test]
+fn shards_are_disjoint_and_their_merge_equals_the_unsharded_run() {
+    let (_, whole) = sweep(&VARY, "whole.csv");
+    let mut parts = vec![];
+    for i in 1..=4 {
+        let (p, _) = sweep(
+            &[&VARY[..], &["--shard", &format!("{i}/4")]].concat(),
+            &format!("s{i}.csv"),
+        );
+        parts.push(p);
+    }
+    let merged = dir().join("merged.csv");
+    let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .arg("sweep-merge")
+        .args(parts.iter().rev())
+        .arg("-o")
+        .arg(&merged)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(std::fs::read_to_string(&merged).unwrap(), whole);
+    // Overlapping shards are refused.
+    let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .args(["sweep-merge"])
+        .arg(&parts[0])
+        .arg(&parts[0])
+        .arg("-o")
+        .arg(dir().join("bad.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("overlap"));
+}
+
+#[test]
+fn a_failing_case_is_reported_and_the_sweep_goes_on() {
+    let (_, text) = sweep(
+        &[
+            "--vary",
+            "bag.response_time=0 s,-5 ms,11 ms",
+            "--vary",
+            "atmosphere.density=1.0 kg/m^3,0",
+        ],
+        "fail.csv",
+    );
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 6);
+    let status: Vec<&str> = rows.iter().map(|r| &r[3]).collect();
+    assert_eq!(
+        status.iter().filter(|s| **s == "ok").count(),
+        2,
+        "{status:?}"
+    );
+    // The negative response time is an input error naming the field.
+    assert!(
+        rows[2][3].contains("input error") && rows[2][4].contains("bag.response_time"),
+        "{:?}",
+        rows[2]
+    );
+    // A vacuum cannot turn a dynamic pressure into a speed: that case's input error.
+    assert_eq!(&rows[1][3], "input error");
+    assert!(rows[1][4].contains("vacuum"), "{:?}", rows[1]);
+    // JSON output has the same rows.
+    let (_, json) = sweep(&["--vary", "bag.response_time=0 s,-5 ms"], "fail.json");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    assert_eq!(v[1]["status"], "input error");
+}
+
+#[test]
+fn bad_sweep_definitions_are_refused() {
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args(["sweep", "configs/23ft-ribbon.toml", "-o"])
+            .arg(dir().join("x.csv"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for (args, word) in [
+        (&["--vary", "bag.response_time"][..], "PATH=LIST"),
+        (&["--vary", "bag.respnse_time=1 s"][..], "unknown field"),
+        (
+            &["--vary", "deployment.dynamic_pressure=300 psf..2 s:4"][..],
+            "different dimensions",
+        ),
+        (
+            &["--vary", "deployment.dynamic_pressure=300 psf..2500 psf:1"][..],
+            "at least 2",
+        ),
+        (
+            &["--vary", "bag.response_time=1 s", "--shard", "5/4"][..],
+            "between 1 and N",
+        ),
+        (&["--monte-carlo", "3"][..], "sweep.random"),
+        (&[][..], "--vary"),
+    ] {
+        let o = run(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(word),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}
