@@ -46,35 +46,7 @@ enum CompressionArg {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a simulation from first motion of the bag to its end condition.
-    Simulate {
-        /// Input file (TOML); or give --from.
-        #[arg(required_unless_present = "from")]
-        config: Option<PathBuf>,
-        /// Re-run the run a recording carries (its resolved input).
-        #[arg(long, value_name = "RUN.mcap", conflicts_with = "config")]
-        from: Option<PathBuf>,
-        /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
-        #[arg(long = "set", value_name = "PATH=VALUE")]
-        sets: Vec<String>,
-        /// Print the summary as one JSON object.
-        #[arg(long)]
-        json: bool,
-        /// Do not write a recording.
-        #[arg(long)]
-        no_record: bool,
-        /// Recording file (default recordings/<input-stem>-<UTC time>.mcap).
-        #[arg(short = 'o', long = "output", value_name = "FILE.mcap")]
-        output: Option<PathBuf>,
-        /// Overwrite an existing recording.
-        #[arg(long)]
-        force: bool,
-        /// Chunk compression of the recording.
-        #[arg(long, value_enum, default_value = "zstd")]
-        compression: CompressionArg,
-        /// Rate of the recorded 3D view, per second of simulated time (0: none).
-        #[arg(long, value_name = "HZ", default_value_t = 50.0)]
-        scene_rate: f64,
-    },
+    Simulate(SimulateArgs),
     /// Validate an input file without running it.
     Check {
         #[command(flatten)]
@@ -89,37 +61,7 @@ enum Cmd {
         json: bool,
     },
     /// Run a full-factorial sweep (--vary) or Monte Carlo cases, in parallel.
-    Sweep {
-        #[command(flatten)]
-        input: Input,
-        /// A varied input: PATH=v1,v2,... or PATH=START..STOP:N, values with units (repeatable).
-        #[arg(long = "vary", value_name = "PATH=VALUES")]
-        vary: Vec<String>,
-        /// N random cases from the [[sweep.random]] distributions of the input file.
-        #[arg(long, value_name = "N", conflicts_with = "vary")]
-        monte_carlo: Option<usize>,
-        /// Seed of the Monte Carlo cases.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Result table, one row per case (.csv or .json).
-        #[arg(short = 'o', long = "output", value_name = "FILE")]
-        output: PathBuf,
-        /// Keep each case's recording in this folder.
-        #[arg(long, value_name = "DIR")]
-        record: Option<PathBuf>,
-        /// Plot a result column against the first varied input, one curve per value of the second (.svg or .png).
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// Result column to plot.
-        #[arg(long, default_value = "snatch_accel_g")]
-        plot_y: String,
-        /// Run only slice I of N of the case list (job arrays): I/N, 1-based.
-        #[arg(long, value_name = "I/N")]
-        shard: Option<String>,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-    },
+    Sweep(SweepArgs),
     /// Join shard outputs of a sweep into one table in case order.
     SweepMerge {
         /// Shard outputs (CSV).
@@ -133,6 +75,72 @@ enum Cmd {
         /// The recording.
         file: PathBuf,
     },
+}
+
+/// Arguments of `simulate`.
+#[derive(Args)]
+struct SimulateArgs {
+    /// Input file (TOML); or give --from.
+    #[arg(required_unless_present = "from")]
+    config: Option<PathBuf>,
+    /// Re-run the run a recording carries (its resolved input).
+    #[arg(long, value_name = "RUN.mcap", conflicts_with = "config")]
+    from: Option<PathBuf>,
+    /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Do not write a recording.
+    #[arg(long)]
+    no_record: bool,
+    /// Recording file (default recordings/<input-stem>-<UTC time>.mcap).
+    #[arg(short = 'o', long = "output", value_name = "FILE.mcap")]
+    output: Option<PathBuf>,
+    /// Overwrite an existing recording.
+    #[arg(long)]
+    force: bool,
+    /// Chunk compression of the recording.
+    #[arg(long, value_enum, default_value = "zstd")]
+    compression: CompressionArg,
+    /// Rate of the recorded 3D view, per second of simulated time (0: none).
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    scene_rate: f64,
+}
+
+/// Arguments of `sweep`.
+#[derive(Args)]
+struct SweepArgs {
+    #[command(flatten)]
+    input: Input,
+    /// A varied input: PATH=v1,v2,... or PATH=START..STOP:N, values with units (repeatable).
+    #[arg(long = "vary", value_name = "PATH=VALUES")]
+    vary: Vec<String>,
+    /// N random cases from the [[sweep.random]] distributions of the input file.
+    #[arg(long, value_name = "N", conflicts_with = "vary")]
+    monte_carlo: Option<usize>,
+    /// Seed of the Monte Carlo cases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Result table, one row per case (.csv or .json).
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    output: PathBuf,
+    /// Keep each case's recording in this folder.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Plot a result column against the first varied input, one curve per value of the second (.svg or .png).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Result column to plot.
+    #[arg(long, default_value = "snatch_accel_g")]
+    plot_y: String,
+    /// Run only slice I of N of the case list (job arrays): I/N, 1-based.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 /// An error with the exit code it calls for.
@@ -167,27 +175,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.cmd {
-        Cmd::Simulate {
-            config,
-            from,
-            sets,
-            json,
-            no_record,
-            output,
-            force,
-            compression,
-            scene_rate,
-        } => simulate(
-            config,
-            from,
-            sets,
-            json,
-            no_record,
-            output,
-            force,
-            compression,
-            scene_rate,
-        ),
+        Cmd::Simulate(args) => simulate(args),
         Cmd::Check { input } => {
             let (_src, p) = config::load(&input.config, &input.sets)?;
             for w in chutesim::check::warnings(&p) {
@@ -231,29 +219,7 @@ fn run(cli: Cli) -> Result<u8, Failure> {
                 })
             }
         }
-        Cmd::Sweep {
-            input,
-            vary,
-            monte_carlo,
-            seed,
-            output,
-            record,
-            plot,
-            plot_y,
-            shard,
-            threads,
-        } => sweep(
-            input,
-            vary,
-            monte_carlo,
-            seed,
-            output,
-            record,
-            plot,
-            plot_y,
-            shard,
-            threads,
-        ),
+        Cmd::Sweep(args) => sweep(args),
         Cmd::SweepMerge { inputs, output } => {
             let notes = chutesim::sweep::merge(&inputs, &output).map_err(|e| Failure {
                 code: 2,
@@ -308,18 +274,18 @@ fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, Stri
     Ok((Source::from_file(path)?, path.display().to_string()))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn simulate(
-    config: Option<PathBuf>,
-    from: Option<PathBuf>,
-    sets: Vec<String>,
-    json: bool,
-    no_record: bool,
-    output: Option<PathBuf>,
-    force: bool,
-    compression: CompressionArg,
-    scene_rate: f64,
-) -> Result<u8, Failure> {
+fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
+    let SimulateArgs {
+        config,
+        from,
+        sets,
+        json,
+        no_record,
+        output,
+        force,
+        compression,
+        scene_rate,
+    } = args;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {
             code: 2,
@@ -428,19 +394,19 @@ fn simulate(
     Ok(0)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn sweep(
-    input: Input,
-    vary: Vec<String>,
-    monte_carlo: Option<usize>,
-    seed: u64,
-    output: PathBuf,
-    record: Option<PathBuf>,
-    plot: Option<PathBuf>,
-    plot_y: String,
-    shard: Option<String>,
-    threads: Option<usize>,
-) -> Result<u8, Failure> {
+fn sweep(args: SweepArgs) -> Result<u8, Failure> {
+    let SweepArgs {
+        input,
+        vary,
+        monte_carlo,
+        seed,
+        output,
+        record,
+        plot,
+        plot_y,
+        shard,
+        threads,
+    } = args;
     use chutesim::sweep::{self as sw, Cases, Sink};
     let bad = |m: String| Failure {
         code: 2,

@@ -458,7 +458,7 @@ fn cells(r: &Row, stages: usize) -> Vec<String> {
 
 /// Where the rows go.
 pub enum Sink {
-    Csv(csv::Writer<std::fs::File>),
+    Csv(Box<csv::Writer<std::fs::File>>),
     Json {
         w: std::io::BufWriter<std::fs::File>,
         first: bool,
@@ -476,7 +476,7 @@ impl Sink {
                 let mut w = csv::Writer::from_writer(f);
                 w.write_record(header)
                     .map_err(|e| SweepError(e.to_string()))?;
-                Ok(Sink::Csv(w))
+                Ok(Sink::Csv(Box::new(w)))
             }
             Some("json") => {
                 use std::io::Write;

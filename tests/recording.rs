@@ -244,10 +244,9 @@ fn a_truncated_recording_reads_up_to_the_cut() {
     assert!(last > full["/state"].len() * 8 / 10);
 }
 
-#[test]
-fn a_killed_run_leaves_a_readable_file() {
-    let path = tmp("killed.mcap");
-    let mut child = bin()
+/// Starts a long run recording into `path` and returns once `min_bytes` reached the file.
+fn long_run(path: &Path, min_bytes: u64) -> std::process::Child {
+    let child = bin()
         .args([
             "simulate",
             "configs/23ft-ribbon.toml",
@@ -258,18 +257,25 @@ fn a_killed_run_leaves_a_readable_file() {
             "simulation.after_full_open=400 s",
             "-o",
         ])
-        .arg(&path)
+        .arg(path)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // Wait until a few flushes have reached the file, then SIGKILL.
     let t0 = std::time::Instant::now();
-    while std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0) < 3_000_000
+    while std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) < min_bytes
         && t0.elapsed().as_secs() < 60
     {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    child
+}
+
+#[test]
+fn a_killed_run_leaves_a_readable_file() {
+    let path = tmp("killed.mcap");
+    // Wait until a few flushes have reached the file, then SIGKILL.
+    let mut child = long_run(&path, 3_000_000);
     child.kill().unwrap();
     child.wait().unwrap();
     let rec = chutesim::reading::Recording::read(&path).unwrap();
@@ -283,28 +289,7 @@ fn a_killed_run_leaves_a_readable_file() {
 #[test]
 fn sigterm_finishes_the_recording() {
     let path = tmp("term.mcap");
-    let mut child = bin()
-        .args([
-            "simulate",
-            "configs/23ft-ribbon.toml",
-            "--force",
-            "--set",
-            "simulation.end_time=400 s",
-            "--set",
-            "simulation.after_full_open=400 s",
-            "-o",
-        ])
-        .arg(&path)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0) < 2_000_000
-        && t0.elapsed().as_secs() < 60
-    {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let mut child = long_run(&path, 2_000_000);
     Command::new("kill")
         .arg("-TERM")
         .arg(child.id().to_string())
