@@ -153,10 +153,13 @@ impl<const N: usize, O: Clone> Dopri5<N, O> {
     }
 
     /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
+    /// `f` gives the derivative and the outputs (used at the step's end point, which is
+    /// the next step's first stage), `d` the derivative alone (the inner stages).
     pub fn step<E>(
         &mut self,
         h_limit: f64,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+        d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>> {
         let tol = self.tol;
         let mut h = self.h.min(tol.max_step).min(h_limit);
@@ -165,25 +168,20 @@ impl<const N: usize, O: Clone> Dopri5<N, O> {
             let y = self.y;
             let k1 = self.f;
             let stages = (|| -> Result<_, (E, usize)> {
-                let k2 = f(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?.0;
-                let k3 = f(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h))
-                    .map_err(|e| (e, 3))?
-                    .0;
-                let k4 = f(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h))
-                    .map_err(|e| (e, 4))?
-                    .0;
-                let k5 = f(
+                let k2 = d(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?;
+                let k3 = d(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h)).map_err(|e| (e, 3))?;
+                let k4 = d(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h))
+                    .map_err(|e| (e, 4))?;
+                let k5 = d(
                     t + C5 * h,
                     &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
                 )
-                .map_err(|e| (e, 5))?
-                .0;
-                let k6 = f(
+                .map_err(|e| (e, 5))?;
+                let k6 = d(
                     t + h,
                     &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
                 )
-                .map_err(|e| (e, 6))?
-                .0;
+                .map_err(|e| (e, 6))?;
                 let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
                 let (k7, out7) = f(t + h, &y1).map_err(|e| (e, 7))?;
                 Ok((k2, k3, k4, k5, k6, k7, y1, out7))
@@ -372,10 +370,11 @@ mod tests {
         let mut errs = vec![];
         for rtol in [1e-6, 1e-8, 1e-10] {
             let mut f = oscillator;
+            let mut d = |t: f64, y: &V2| oscillator(t, y).map(|e| e.0);
             let mut s = Dopri5::start(tol(rtol), 0.0, V2::new(1.0, 0.0), &mut f).unwrap();
             let t_end = 10.0;
             while s.t < t_end {
-                s.step(t_end - s.t, &mut f).unwrap();
+                s.step(t_end - s.t, &mut f, &mut d).unwrap();
             }
             let e = ((s.y[0] - t_end.cos()).powi(2) + (s.y[1] + t_end.sin()).powi(2)).sqrt();
             errs.push((e, s.accepted));
@@ -395,7 +394,11 @@ mod tests {
             tl.initial_step = h;
             tl.max_step = h;
             let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap();
-            let a = s.step(h, &mut f).unwrap();
+            let a = s
+                .step(h, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
+                    Ok(*y)
+                })
+                .unwrap();
             let e = (a.dense.at(0.37 * h)[0] - (0.37 * h).exp()).abs();
             errs.push(e);
         }
@@ -414,7 +417,11 @@ mod tests {
         let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 0.0), &mut f).unwrap();
         loop {
             let y0 = s.y[0];
-            let a = s.step(10.0, &mut f).unwrap();
+            let a = s
+                .step(10.0, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
+                    Ok(V2::new(y[1], -1.0))
+                })
+                .unwrap();
             if a.y1[0] < 0.0 {
                 let d = a.dense;
                 let (lo, hi) = bracket_root(|t| d.at(t)[0], d.t0, y0, d.t1(), a.y1[0], 1e-10);

@@ -533,7 +533,9 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         let g_prev = integ.out.guards;
         let t0 = integ.t;
         let acc: Accepted<{ phase1::N }, Outputs> = integ
-            .step(t_time - t0, &mut |t, y| eval1(t, y, &mode))
+            .step(t_time - t0, &mut |t, y| eval1(t, y, &mode), &mut |t, y| {
+                phase1::deriv(p, t, y, &mode)
+            })
             .map_err(|f| step_failure(f, &phase1::STATE_NAMES, PHASE1))
             .map_err(|e| with_time(e, t0))?;
         let t1 = acc.dense.t1();
@@ -793,7 +795,9 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         let g_prev = integ.out.guards;
         let t0 = integ.t;
         let acc = integ
-            .step(t_time - t0, &mut |t, y| eval2(t, y, &m2))
+            .step(t_time - t0, &mut |t, y| eval2(t, y, &m2), &mut |t, y| {
+                phase2::deriv(p, t, y, &m2)
+            })
             .map_err(|f| step_failure(f, &phase2::STATE_NAMES, PHASE2))
             .map_err(|e| with_time(e, t0))?;
         let t1 = acc.dense.t1();

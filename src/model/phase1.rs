@@ -57,6 +57,23 @@ pub struct Mode {
 
 /// Right-hand side of phase I at `(t, y)` in `mode`.
 pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
+    let mut o = Outputs::default();
+    let dy = compute(p, t, y, mode, Some(&mut o))?;
+    Ok((dy, o))
+}
+
+/// The derivative alone (the integrator's inner stages need nothing else).
+pub fn deriv(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
+    compute(p, t, y, mode, None)
+}
+
+fn compute(
+    p: &Params,
+    t: f64,
+    y: &Y,
+    mode: &Mode,
+    out: Option<&mut Outputs>,
+) -> Result<Y, ModelError> {
     let l = y[L];
     if l.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(ModelError::Domain {
@@ -126,7 +143,9 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     dy[H] = -vf * sin_g;
     dy[R] = vf * cos_g;
 
-    let mut o = Outputs::default();
+    let Some(o) = out else {
+        return Ok(dy);
+    };
     o.stamp(t);
     let s = &mut o.state;
     s.phase = 1;
@@ -179,7 +198,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
         o.guards[G_STRIP_DV] = dv;
     }
     o.guards[G_STATION] = l - mode.next_station_m;
-    Ok((dy, o))
+    Ok(dy)
 }
 
 /// State at first motion (MODEL.md section 3, initial state; the bag may leave with an

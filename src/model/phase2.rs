@@ -83,6 +83,23 @@ fn not_above(x: f64, limit: f64) -> bool {
 
 /// Right-hand side of phase II at `(t, y)` in `mode`.
 pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
+    let mut o = Outputs::default();
+    let dy = compute(p, t, y, mode, Some(&mut o))?;
+    Ok((dy, o))
+}
+
+/// The derivative alone (the integrator's inner stages need nothing else).
+pub fn deriv(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
+    compute(p, t, y, mode, None)
+}
+
+fn compute(
+    p: &Params,
+    t: f64,
+    y: &Y,
+    mode: &Mode,
+    out: Option<&mut Outputs>,
+) -> Result<Y, ModelError> {
     let g = p.gravity_m_s2;
     let (sf, vf, ss, vs, rs, us) = (y[SF], y[VF], y[SS], y[VS], y[RS], y[US]);
     let (sc, vc, rc, uc) = (y[SC], y[VC], y[RC], y[UC]);
@@ -377,7 +394,9 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     dy[H] = h_dot;
     dy[R] = vf * cos_g;
 
-    let mut o = Outputs::default();
+    let Some(o) = out else {
+        return Ok(dy);
+    };
     o.stamp(t);
     let s = &mut o.state;
     s.phase = 2;
@@ -496,7 +515,7 @@ pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), Mode
     if mode.watch_full_open {
         gd[G_FULL_OPEN] = uc;
     }
-    Ok((dy, o))
+    Ok(dy)
 }
 
 /// Phase II state at full extension: velocities equal the forebody's, radii the initial
