@@ -257,8 +257,8 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn get(&mut self, path: &str) -> Option<&'a toml::Value> {
-        self.used.insert(path.to_string());
+    /// The value at a dotted path, without marking it as read.
+    fn peek(&self, path: &str) -> Option<&'a toml::Value> {
         let mut parts = path.split('.');
         let mut v = self.src.table.get(parts.next()?)?;
         for k in parts {
@@ -267,22 +267,13 @@ impl<'a> Reader<'a> {
         Some(v)
     }
 
-    fn has(&mut self, path: &str) -> bool {
-        let mut parts = path.split('.');
-        let Some(first) = parts.next() else {
-            return false;
-        };
-        let mut v = match self.src.table.get(first) {
-            Some(v) => v,
-            None => return false,
-        };
-        for k in parts {
-            match v.as_table().and_then(|t| t.get(k)) {
-                Some(x) => v = x,
-                None => return false,
-            }
-        }
-        true
+    fn get(&mut self, path: &str) -> Option<&'a toml::Value> {
+        self.used.insert(path.to_string());
+        self.peek(path)
+    }
+
+    fn has(&self, path: &str) -> bool {
+        self.peek(path).is_some()
     }
 
     fn required(&mut self, path: &str) -> Result<&'a toml::Value, ConfigError> {

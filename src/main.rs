@@ -518,19 +518,10 @@ fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             if plot.is_some() {
                 let x = r.inputs.first().map_or(f64::NAN, |v| num(v));
                 let series = r.inputs.get(1).cloned().unwrap_or_default();
-                let y = match plot_y.as_str() {
-                    "snatch_accel_g" => r.snatch_accel_g,
-                    "snatch_peak_load_n" => r.snatch_peak_load_n,
-                    "cut_delay_s" => r.cut_delay_s,
-                    "full_open_t_s" => r.full_open_t_s,
-                    "final_velocity_m_s" => Some(r.final_velocity_m_s),
-                    _ => {
-                        // Stage columns (<name>_peak_load_n, _t_s, _accel_g) by position:
-                        // after case, the inputs, status, reason and the three snatch columns.
-                        let k = y_col.saturating_sub(1 + cases.columns.len() + 5);
-                        r.stages.get(k / 3).map(|s| [s.0, s.1, s.2][k % 3])
-                    }
-                };
+                // The plotted column as written to the table.
+                let y = sw::row_cells(r, stages)
+                    .get(y_col)
+                    .and_then(|c| c.parse::<f64>().ok());
                 points.push((x, series, y.unwrap_or(f64::NAN)));
             }
         },

@@ -247,7 +247,6 @@ struct Run<'a> {
     evals_before: u64,
     rejected_before: u64,
     steps_before: u64,
-    first_motion_t: f64,
 }
 
 enum Stop {
@@ -330,6 +329,13 @@ impl<'a> Run<'a> {
             self.over_range_reported |= new;
         }
         Ok(())
+    }
+
+    /// Adds a finished integrator's counters to the run's (before a restart).
+    fn bank<const N: usize, O>(&mut self, integ: &Dopri5<N, O>) {
+        self.evals_before += integ.rhs_evals;
+        self.rejected_before += integ.rejected;
+        self.steps_before += integ.accepted;
     }
 
     fn cancelled(&self) -> bool {
@@ -416,7 +422,6 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
         evals_before: 0,
         rejected_before: 0,
         steps_before: 0,
-        first_motion_t: 0.0,
     };
     let result = run_phases(&mut r);
     let (reason, error) = match result {
@@ -707,9 +712,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                     )?;
                 }
             }
-            r.evals_before += integ.rhs_evals;
-            r.rejected_before += integ.rejected;
-            r.steps_before += integ.accepted;
+            r.bank(&integ);
             let h = integ.h;
             integ = Dopri5::start(tol, t_end, y_end, &mut |t, y| eval1(t, y, &mode))
                 .map_err(|f| step_failure(f, &phase1::STATE_NAMES, PHASE1))
@@ -718,9 +721,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         }
     };
     let t_ext = r.s.full_extension_t_s.unwrap_or(0.0);
-    r.evals_before += integ.rhs_evals;
-    r.rejected_before += integ.rejected;
-    r.steps_before += integ.accepted;
+    r.bank(&integ);
 
     // Phase II.
     let mut y2 = phase2::initial_state(p, &y_ext, eps_ext).map_err(|e| SimError::Model {
@@ -769,7 +770,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         }
     }
     let t_ref = match p.cut_reference {
-        CutReference::FirstMotion => r.first_motion_t,
+        CutReference::FirstMotion => 0.0, // first motion is t = 0
         CutReference::LineStretch => r.s.line_stretch_t_s.unwrap_or(t_ext),
         CutReference::FullExtension => t_ext,
     };
@@ -957,9 +958,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                     engage_event(r, i, t_end, &out_end)?;
                 }
             }
-            r.evals_before += integ.rhs_evals;
-            r.rejected_before += integ.rejected;
-            r.steps_before += integ.accepted;
+            r.bank(&integ);
             let h = integ.h;
             integ = Dopri5::start(tol, t_end, y_end, &mut |t, y| eval2(t, y, &m2))
                 .map_err(|f| step_failure(f, &phase2::STATE_NAMES, PHASE2))

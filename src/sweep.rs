@@ -420,7 +420,8 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     h
 }
 
-fn cells(r: &Row, stages: usize) -> Vec<String> {
+/// A result row's cells, in the order of `header`.
+pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
     let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
     let mut c = vec![r.case.to_string()];
     c.extend(r.inputs.iter().cloned());
@@ -561,7 +562,7 @@ pub fn run_cases(
             if r.status != "ok" {
                 failed += 1;
             }
-            sink.write(&cells(r, stages))?;
+            sink.write(&row_cells(r, stages))?;
             each(r);
         }
         start = end;

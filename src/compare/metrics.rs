@@ -170,35 +170,37 @@ pub fn corridor(c: &[f64], t: &[f64]) -> f64 {
     s / n as f64
 }
 
+/// Linear cross-correlation by FFT: `r[k] = sum_i x[i + k] y[i]` for lags `k >= 0` at
+/// index `k`, and for `k < 0` at index `len + k`; returns `(r, len)`, `len` a power of
+/// two at least `x.len() + y.len()` (so nothing wraps into the lags used).
+pub fn cross_correlation(x: &[f64], y: &[f64]) -> (Vec<f64>, usize) {
+    let len = (x.len() + y.len()).next_power_of_two();
+    let mut planner = FftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(len);
+    let inv = planner.plan_fft_inverse(len);
+    let pad = |v: &[f64]| -> Vec<Complex<f64>> {
+        (0..len)
+            .map(|i| Complex::new(v.get(i).copied().unwrap_or(0.0), 0.0))
+            .collect()
+    };
+    let (mut a, mut b) = (pad(x), pad(y));
+    fwd.process(&mut a);
+    fwd.process(&mut b);
+    for (p, q) in a.iter_mut().zip(&b) {
+        *p *= q.conj();
+    }
+    inv.process(&mut a);
+    (a.into_iter().map(|c| c.re / len as f64).collect(), len)
+}
+
 /// Pearson correlation of `C` shifted by every lag in `-max..=max` against `T`,
 /// truncated to the overlap (`C[i + k]` against `T[i]`): sums of products by FFT
 /// cross-correlation, overlap means and variances by prefix sums, O(N log N) in all.
 pub fn shifted_correlations(c: &[f64], t: &[f64], max: usize) -> Vec<(isize, f64)> {
     let n = c.len().min(t.len());
     let (c, t) = (&c[..n], &t[..n]);
-    let m = (2 * n).next_power_of_two();
-    let mut planner = FftPlanner::<f64>::new();
-    let fwd = planner.plan_fft_forward(m);
-    let inv = planner.plan_fft_inverse(m);
-    let mut a: Vec<Complex<f64>> = c
-        .iter()
-        .map(|&x| Complex::new(x, 0.0))
-        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
-        .take(m)
-        .collect();
-    let mut b: Vec<Complex<f64>> = t
-        .iter()
-        .map(|&x| Complex::new(x, 0.0))
-        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
-        .take(m)
-        .collect();
-    fwd.process(&mut a);
-    fwd.process(&mut b);
-    for (x, y) in a.iter_mut().zip(&b) {
-        *x *= y.conj();
-    }
-    inv.process(&mut a);
-    // a[k] / m = sum_i C[i + k] T[i] (k >= 0); a[m - k] / m for -k.
+    let (xc, m) = cross_correlation(c, t);
+    // xc[k] = sum_i C[i + k] T[i] (k >= 0); xc[m - k] for -k.
     let prefix = |v: &[f64], sq: bool| {
         let mut p = Vec::with_capacity(v.len() + 1);
         p.push(0.0);
@@ -229,10 +231,10 @@ pub fn shifted_correlations(c: &[f64], t: &[f64], max: usize) -> Vec<(isize, f64
         };
         let l = len as usize;
         let sct = if k >= 0 {
-            a[k as usize].re
+            xc[k as usize]
         } else {
-            a[(m as isize + k) as usize].re
-        } / m as f64;
+            xc[(m as isize + k) as usize]
+        };
         let sc = pc[c0 + l] - pc[c0];
         let scc = pc2[c0 + l] - pc2[c0];
         let st = pt[t0 + l] - pt[t0];

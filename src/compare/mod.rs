@@ -284,26 +284,10 @@ pub fn sliding_pearson(template: &[f64], series: &[f64]) -> Vec<f64> {
     if n < 2 || m < n {
         return vec![];
     }
-    let len = (n + m).next_power_of_two();
-    let mut planner = rustfft::FftPlanner::<f64>::new();
-    let fwd = planner.plan_fft_forward(len);
-    let inv = planner.plan_fft_inverse(len);
-    use rustfft::num_complex::Complex;
     let tm = template.iter().sum::<f64>() / n as f64;
     let tc: Vec<f64> = template.iter().map(|x| x - tm).collect();
     let tss: f64 = tc.iter().map(|x| x * x).sum();
-    let mut a: Vec<Complex<f64>> = (0..len)
-        .map(|i| Complex::new(if i < m { series[i] } else { 0.0 }, 0.0))
-        .collect();
-    let mut b: Vec<Complex<f64>> = (0..len)
-        .map(|i| Complex::new(if i < n { tc[i] } else { 0.0 }, 0.0))
-        .collect();
-    fwd.process(&mut a);
-    fwd.process(&mut b);
-    for (x, y) in a.iter_mut().zip(&b) {
-        *x *= y.conj();
-    }
-    inv.process(&mut a);
+    let (xc, _) = metrics::cross_correlation(series, &tc);
     let mut p1 = vec![0.0; m + 1];
     let mut p2 = vec![0.0; m + 1];
     for i in 0..m {
@@ -313,7 +297,7 @@ pub fn sliding_pearson(template: &[f64], series: &[f64]) -> Vec<f64> {
     (0..=m - n)
         .map(|k| {
             // sum (s[k+i] - mean_s) * tc[i] = sum s[k+i] tc[i] (tc has zero mean).
-            let num = a[k].re / len as f64;
+            let num = xc[k];
             let s = p1[k + n] - p1[k];
             let ss = p2[k + n] - p2[k] - s * s / n as f64;
             num / (ss * tss).sqrt()
