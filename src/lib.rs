@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod check;
 pub mod compare;
 pub mod config;
+pub mod fields;
 pub mod model;
 pub mod ode;
 pub mod params;
@@ -18,6 +19,8 @@ pub mod sim;
 pub mod sweep;
 pub mod table;
 pub mod units;
+#[cfg(feature = "rerun")]
+pub mod viewer;
 
 /// Message types generated from `schemas/chutesim.proto`.
 pub mod pb {

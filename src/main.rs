@@ -107,7 +107,30 @@ struct SimulateArgs {
     /// Rate of the recorded 3D view, per second of simulated time (0: none).
     #[arg(long, value_name = "HZ", default_value_t = 50.0)]
     scene_rate: f64,
+    /// Also save the run for the Rerun viewer in this .rrd file.
+    #[arg(long, value_name = "FILE.rrd")]
+    rerun_save: Option<PathBuf>,
+    /// Stream the run live to a Rerun viewer; the address defaults to the viewer's standard local one.
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = RERUN_DEFAULT_URL,
+        conflicts_with = "rerun_spawn"
+    )]
+    rerun_connect: Option<String>,
+    /// Start a Rerun viewer (the `rerun` executable on PATH) and stream the run to it.
+    #[arg(long)]
+    rerun_spawn: bool,
+    /// Longest wait at the end of the run for a live viewer to take what is still queued.
+    #[arg(long, value_name = "DURATION", default_value = "3s", value_parser = humantime::parse_duration)]
+    rerun_flush_timeout: std::time::Duration,
 }
+
+/// The Rerun viewer's standard local address (`rerun::DEFAULT_CONNECT_URL`; a test
+/// checks they agree).
+const RERUN_DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 
 /// Arguments of `sweep`.
 #[derive(Args)]
@@ -285,7 +308,12 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         force,
         compression,
         scene_rate,
+        rerun_save,
+        rerun_connect,
+        rerun_spawn,
+        rerun_flush_timeout,
     } = args;
+    let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {
             code: 2,
@@ -294,11 +322,41 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             ),
         });
     }
+    #[cfg(not(feature = "rerun"))]
+    if wants_rerun {
+        return Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!(
+                "--rerun-save/--rerun-connect/--rerun-spawn: this chutesim was built without \
+                 the `rerun` feature; rebuild with the default features"
+            ),
+        });
+    }
     let (mut src, input_name) = source_of(config.as_deref(), from.as_deref())?;
     for s in &sets {
         src.set(s)?;
     }
     let p = config::build(&src)?;
+    #[cfg(feature = "rerun")]
+    let viewer_opts = chutesim::viewer::ViewerOptions {
+        save: rerun_save,
+        force,
+        connect: rerun_connect,
+        spawn: rerun_spawn,
+        scene_rate_hz: scene_rate,
+        flush_timeout: rerun_flush_timeout,
+        probe_timeout: std::time::Duration::from_millis(500),
+        recording_name: config::stem(Path::new(&input_name)),
+    };
+    #[cfg(not(feature = "rerun"))]
+    let _ = (rerun_save, rerun_connect, rerun_spawn, rerun_flush_timeout);
+    #[cfg(feature = "rerun")]
+    if wants_rerun {
+        chutesim::viewer::RerunRecorder::check(&viewer_opts).map_err(|e| Failure {
+            code: if e.bad_input { 2 } else { 1 },
+            err: e.into(),
+        })?;
+    }
 
     let cancel = Arc::new(AtomicBool::new(false));
     {
@@ -307,11 +365,20 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
 
+    let now = std::time::SystemTime::now();
+    let stamp = humantime::format_rfc3339_seconds(now).to_string();
+    let info = RunInfo {
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+        input_file: input_name.clone(),
+        input_text: src.text.clone(),
+        resolved_toml: src.resolved_toml(),
+        overrides: src.overrides.clone(),
+        params_json: serde_json::to_string_pretty(&p).unwrap_or_default(),
+        wall_start_utc: stamp.clone(),
+    };
     let mut mcap = if no_record {
         None
     } else {
-        let now = std::time::SystemTime::now();
-        let stamp = humantime::format_rfc3339_seconds(now).to_string();
         let path = output.unwrap_or_else(|| {
             let compact: String = stamp.chars().filter(|c| *c != ':' && *c != '-').collect();
             PathBuf::from("recordings").join(format!(
@@ -320,15 +387,6 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
                 compact
             ))
         });
-        let info = RunInfo {
-            command_line: std::env::args().collect::<Vec<_>>().join(" "),
-            input_file: input_name.clone(),
-            input_text: src.text.clone(),
-            resolved_toml: src.resolved_toml(),
-            overrides: src.overrides.clone(),
-            params_json: serde_json::to_string_pretty(&p).unwrap_or_default(),
-            wall_start_utc: stamp,
-        };
         let opts = RecordOptions {
             compression: match compression {
                 CompressionArg::Zstd => Compression::Zstd,
@@ -347,13 +405,33 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             })?,
         )
     };
+    #[cfg(feature = "rerun")]
+    let mut viewer = if wants_rerun {
+        let warn: chutesim::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
+        Some(
+            chutesim::viewer::RerunRecorder::create(&viewer_opts, &info, SceneSpec::new(&p), warn)
+                .map_err(|e| Failure {
+                    code: 1,
+                    err: e.into(),
+                })?,
+        )
+    } else {
+        None
+    };
     let mut null = NullRecorder;
     let out = {
-        let rec: &mut dyn Recorder = match mcap.as_mut() {
-            Some(m) => m,
-            None => &mut null,
-        };
-        let mut fan = Fanout { sinks: vec![rec] };
+        let mut sinks: Vec<&mut dyn Recorder> = vec![];
+        if let Some(m) = mcap.as_mut() {
+            sinks.push(m);
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(v) = viewer.as_mut().filter(|v| v.is_active()) {
+            sinks.push(v);
+        }
+        if sinks.is_empty() {
+            sinks.push(&mut null);
+        }
+        let mut fan = Fanout { sinks };
         sim::run(&p, &mut fan, Some(&cancel))
     };
     if json {
@@ -376,6 +454,18 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
                 s.bytes
             ),
             None => eprintln!("recording {} is incomplete", m.path().display()),
+        }
+    }
+    #[cfg(feature = "rerun")]
+    for d in viewer.iter().flat_map(|v| v.delivered()) {
+        use chutesim::viewer::Delivery;
+        match d {
+            Delivery::Saved { path, bytes } => {
+                eprintln!("saved {} for Rerun ({bytes} bytes)", path.display())
+            }
+            Delivery::Streamed { url } => eprintln!("streamed the run to the Rerun viewer at {url}"),
+            // Already warned about when it was found.
+            Delivery::Incomplete { .. } => {}
         }
     }
     if let Some(e) = out.error {

@@ -20,6 +20,26 @@ pub struct StepView<'a> {
     pub diag: &'a pb::Diagnostics,
 }
 
+/// How an event is shown in an event log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    Info,
+    Warning,
+    Error,
+}
+
+/// The end of a failed run is an error, a member past its load-strain curve a warning,
+/// everything else information.
+pub fn severity(e: &Event) -> Severity {
+    if e.name == "end" && e.detail.starts_with("error") {
+        Severity::Error
+    } else if e.name == "member_over_range" {
+        Severity::Warning
+    } else {
+        Severity::Info
+    }
+}
+
 /// A sink for a run's steps and events. `finish` is called exactly once, also after a
 /// failed run, with the summary as far as it got.
 pub trait Recorder {

@@ -412,12 +412,7 @@ fn writer_loop(
         ..Default::default()
     };
     let mut next_flush = opts.flush_interval_s;
-    let mut next_scene = 0.0;
-    let scene_dt = if opts.scene_rate_hz > 0.0 {
-        1.0 / opts.scene_rate_hz
-    } else {
-        f64::INFINITY
-    };
+    let mut scene_clock = scene::SceneClock::new(opts.scene_rate_hz);
     let err = |e: mcap::McapError| io_err(&path, "write failed", e);
     // One clock for every record; times on a channel strictly increase (a step shorter
     // than 1 ns after a restart is moved on by 1 ns).
@@ -467,13 +462,12 @@ fn writer_loop(
                     put_msg!(4, o.derived);
                     put_msg!(5, d);
                     stats.steps += 1;
-                    if t >= next_scene {
+                    if scene_clock.due(t) {
                         buf.clear();
                         scene::scene_update(&spec, o, timestamp(t))
                             .encode(&mut buf)
                             .expect("encode");
                         put(&mut w, 7, ch.scene, t, &buf, &mut stats).map_err(err)?;
-                        next_scene = t + scene_dt;
                     }
                     if t >= next_flush {
                         w.flush().map_err(err)?;
@@ -482,12 +476,10 @@ fn writer_loop(
                 }
             }
             Msg::Event(e) => {
-                let level = if e.name == "end" && e.detail.starts_with("error") {
-                    fg::log::Level::Error
-                } else if e.name == "member_over_range" {
-                    fg::log::Level::Warning
-                } else {
-                    fg::log::Level::Info
+                let level = match crate::record::severity(&e) {
+                    crate::record::Severity::Error => fg::log::Level::Error,
+                    crate::record::Severity::Warning => fg::log::Level::Warning,
+                    crate::record::Severity::Info => fg::log::Level::Info,
                 };
                 let log = fg::Log {
                     timestamp: Some(timestamp(e.t_s)),

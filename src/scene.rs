@@ -33,6 +33,34 @@ impl SceneSpec {
     }
 }
 
+/// When a scene frame is due: the first step at or after the previous frame's time plus
+/// one period (every viewer output takes its frames by this one rule, so they match).
+#[derive(Debug, Clone, Copy)]
+pub struct SceneClock {
+    next_s: f64,
+    period_s: f64,
+}
+
+impl SceneClock {
+    /// Frames at `rate_hz` per second of simulated time; none at 0.
+    pub fn new(rate_hz: f64) -> SceneClock {
+        SceneClock {
+            next_s: if rate_hz > 0.0 { 0.0 } else { f64::INFINITY },
+            period_s: if rate_hz > 0.0 { 1.0 / rate_hz } else { f64::INFINITY },
+        }
+    }
+
+    /// Whether the step at `t` carries a frame (and if so, the clock moves on).
+    pub fn due(&mut self, t: f64) -> bool {
+        if t >= self.next_s {
+            self.next_s = t + self.period_s;
+            true
+        } else {
+            false
+        }
+    }
+}
+
 /// A triangle mesh: vertices and vertex-index triples.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Mesh {

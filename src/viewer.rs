@@ -1,0 +1,766 @@
+//! A run in the Rerun viewer: saved as a `.rrd` file, streamed live to a viewer over
+//! gRPC, or both. Everything the MCAP records per step is logged as scalar time series
+//! on the `sim_time` timeline under entity paths that mirror the MCAP topics
+//! (`/derived/accel_g`, `/forces/line_tension_n`...), sent as columns, one chunk per
+//! field per batch of steps. The 3D view (`/scene/...`: forebody, suspension lines,
+//! canopy mesh, reefing ring, the bag in phase I) is logged at the scene rate by the same
+//! clock as the MCAP's `/scene`; events go to `/events` as text log entries; the run's
+//! description and its summary are static text documents (`/run`, `/summary`); a default
+//! blueprint opens on the accelerometer, load and radius plots, the 3D view and the
+//! event log.
+//!
+//! Each destination has its own worker thread and its own `RecordingStream`, fed
+//! through a bounded channel. A file takes every step (the run waits for the disk, as
+//! for the MCAP). A live viewer never holds the run up: the SDK's gRPC sink blocks once
+//! its queue fills when the viewer is gone and waits without bound when dropped, so the
+//! run hands batches over with `try_send`, drops what the worker cannot take (one
+//! warning, with the time from which data is missing), bounds the final flush, and
+//! leaves a worker stuck in the SDK behind instead of joining it (the process exit ends
+//! it). The address is probed before connecting: nobody listening is one warning and
+//! the run goes on without the live view.
+
+use crate::fields::Fields;
+use crate::model::Outputs;
+use crate::pb;
+use crate::record::{self, RecordError, Recorder, Severity, StepView};
+use crate::recording::{event_text, RunInfo};
+use crate::scene::{self, SceneClock, SceneSpec};
+use crate::sim::{Event, Summary};
+use rerun::blueprint as bp;
+use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, TimeColumn};
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The timeline every entity is logged on: simulated time since first motion.
+pub const TIMELINE: &str = "sim_time";
+/// Application id of the recordings.
+pub const APPLICATION_ID: &str = "chutesim";
+/// The viewer's standard local address.
+pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
+
+/// The per-step topics and their entity-path prefixes (the MCAP topics).
+pub const STEP_ENTITIES: [&str; 6] = [
+    "state",
+    "forces",
+    "coefficients",
+    "geometry",
+    "derived",
+    "integrator",
+];
+
+/// Steps per batch: one chunk per field per batch, so larger batches make fewer,
+/// larger chunks. A batch also goes at every event, at the end, and after
+/// `LIVE_LATENCY` of wall-clock time so a live viewer keeps up with a slow run.
+const BATCH: usize = 2048;
+const LIVE_LATENCY: Duration = Duration::from_millis(100);
+/// Batches a worker may have queued before the run waits (file) or drops (live).
+const QUEUE: usize = 8;
+
+/// Where the run goes in Rerun.
+#[derive(Debug, Clone, Default)]
+pub struct ViewerOptions {
+    /// Save to this `.rrd` file.
+    pub save: Option<PathBuf>,
+    /// Overwrite an existing `.rrd`.
+    pub force: bool,
+    /// Stream to the viewer at this URL (`rerun+http://host:port/proxy`).
+    pub connect: Option<String>,
+    /// Start a viewer (the `rerun` executable on PATH) and stream to it.
+    pub spawn: bool,
+    /// Rate of the 3D view per second of simulated time (0: none).
+    pub scene_rate_hz: f64,
+    /// Longest wait for a live viewer at the end of the run.
+    pub flush_timeout: Duration,
+    /// How long the address probe waits for a connection.
+    pub probe_timeout: Duration,
+    /// The recording's name in the viewer.
+    pub recording_name: String,
+}
+
+/// Warnings go to this callback when they happen (the binary prints them).
+pub type Warn = Arc<dyn Fn(&str) + Send + Sync>;
+
+/// Options that cannot be met: a bad URL or no viewer executable (`bad_input`), or a
+/// `.rrd` that exists.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct OptionError {
+    pub message: String,
+    /// The flag's value is wrong (rather than the machine's state).
+    pub bad_input: bool,
+}
+
+fn bad(message: String) -> OptionError {
+    OptionError {
+        message,
+        bad_input: true,
+    }
+}
+
+enum Msg {
+    Steps(Arc<Vec<(Outputs, pb::Diagnostics)>>),
+    Event(Event),
+    Finish(Box<Summary>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    File(PathBuf),
+    Live(String),
+}
+
+/// How a worker ended.
+type Done = Result<(), String>;
+
+struct Dest {
+    kind: Kind,
+    tx: Option<SyncSender<Msg>>,
+    done: Receiver<Done>,
+    handle: Option<std::thread::JoinHandle<()>>,
+    /// Live: steps the worker could not take, and the time of the first.
+    dropped_steps: u64,
+    dropped_from_s: Option<f64>,
+}
+
+/// What a destination got, after `finish`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Delivery {
+    /// A complete `.rrd` (its size in bytes).
+    Saved { path: PathBuf, bytes: u64 },
+    /// Everything reached the viewer.
+    Streamed { url: String },
+    /// Part of the run did not reach the viewer.
+    Incomplete { url: String, reason: String },
+}
+
+/// Logs a run to Rerun (a `Recorder`).
+pub struct RerunRecorder {
+    dests: Vec<Dest>,
+    batch: Vec<(Outputs, pb::Diagnostics)>,
+    last_send: Instant,
+    flush_timeout: Duration,
+    warn: Warn,
+    delivered: Vec<Delivery>,
+}
+
+/// The host and port a gRPC URL points at.
+fn address_of(url: &str) -> Result<(String, u16), OptionError> {
+    use std::str::FromStr;
+    let u = rerun::external::re_uri::ProxyUri::from_str(url).map_err(|e| {
+        bad(format!(
+            "--rerun-connect={url}: expected a viewer address like {DEFAULT_CONNECT_URL} ({e})"
+        ))
+    })?;
+    Ok((u.origin.host.to_string(), u.origin.port))
+}
+
+/// Whether something accepts TCP connections at the URL's address.
+fn probe(url: &str, timeout: Duration) -> Result<(), String> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let (host, port) = address_of(url).map_err(|e| e.message)?;
+    let host = host.trim_start_matches('[').trim_end_matches(']').to_string();
+    let addrs: Vec<_> = (host.as_str(), port)
+        .to_socket_addrs()
+        .map_err(|e| format!("cannot resolve {host}:{port}: {e}"))?
+        .collect();
+    let mut last = format!("{host}:{port} resolves to no address");
+    for a in addrs {
+        match TcpStream::connect_timeout(&a, timeout) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = format!("{a}: {e}"),
+        }
+    }
+    Err(last)
+}
+
+/// Whether an executable of this name is on PATH.
+fn on_path(name: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|paths| {
+        std::env::split_paths(&paths).any(|d| {
+            let p = d.join(name);
+            p.is_file()
+                && std::fs::metadata(&p).is_ok_and(|m| {
+                    use std::os::unix::fs::PermissionsExt;
+                    m.permissions().mode() & 0o111 != 0
+                })
+        })
+    })
+}
+
+impl RerunRecorder {
+    /// Checks the options before anything runs: the URL parses, a viewer executable is
+    /// there for `spawn`, and the `.rrd` does not exist (without `force`).
+    pub fn check(opts: &ViewerOptions) -> Result<(), OptionError> {
+        if let Some(url) = &opts.connect {
+            address_of(url)?;
+        }
+        if opts.spawn && !on_path("rerun") {
+            return Err(bad(
+                "--rerun-spawn: no `rerun` executable on PATH; install the viewer \
+                 (`pip install rerun-sdk==0.36.3` or `cargo install rerun-cli --version 0.36.3 --locked`), \
+                 or use --rerun-connect with a running viewer or --rerun-save"
+                    .into(),
+            ));
+        }
+        if let Some(p) = &opts.save {
+            if !opts.force && p.exists() {
+                return Err(OptionError {
+                    message: format!("{}: the file exists; use --force to overwrite it", p.display()),
+                    bad_input: false,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Opens the destinations and starts their workers. A file that cannot be created is
+    /// an error; a viewer that cannot be reached is a warning and no live view.
+    pub fn create(
+        opts: &ViewerOptions,
+        info: &RunInfo,
+        spec: SceneSpec,
+        warn: Warn,
+    ) -> Result<RerunRecorder, RecordError> {
+        Self::check(opts).map_err(|e| RecordError {
+            what: "rerun".into(),
+            message: e.message,
+        })?;
+        let recording_id = format!(
+            "{}-{}-{}",
+            opts.recording_name,
+            info.wall_start_utc,
+            std::process::id()
+        );
+        let builder = || {
+            RecordingStreamBuilder::new(APPLICATION_ID)
+                .recording_id(recording_id.clone())
+                .recording_name(opts.recording_name.clone())
+        };
+        let mut dests = vec![];
+        if let Some(path) = &opts.save {
+            let fail = |what: &str, e: &dyn std::fmt::Display| RecordError {
+                what: format!("{} ({what})", path.display()),
+                message: e.to_string(),
+            };
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| fail("cannot create the folder", &e))?;
+            }
+            // The SDK's file sink reports a failed open only in its log; open it here
+            // first so an unwritable path is an error that names it.
+            std::fs::File::create(path).map_err(|e| fail("cannot create", &e))?;
+            let rec = builder()
+                .save(path)
+                .map_err(|e| fail("cannot start the file", &e))?;
+            dests.push(start(Kind::File(path.clone()), rec, opts, info, &spec)?);
+        }
+        let mut live = opts.connect.clone();
+        if opts.spawn {
+            let so = rerun::SpawnOptions::default();
+            match rerun::spawn(&so) {
+                Ok(s) => live = Some(format!("rerun+http://127.0.0.1:{}/proxy", s.port)),
+                Err(e) => warn(&format!(
+                    "--rerun-spawn: could not start the viewer ({e}); the run goes on without it"
+                )),
+            }
+        }
+        if let Some(url) = live {
+            match probe(&url, opts.probe_timeout) {
+                Err(e) => warn(&format!(
+                    "no Rerun viewer at {url} ({e}); the run goes on without the live view"
+                )),
+                Ok(()) => {
+                    let rec = builder().connect_grpc_opts(url.clone()).map_err(|e| {
+                        RecordError {
+                            what: format!("rerun viewer at {url}"),
+                            message: e.to_string(),
+                        }
+                    })?;
+                    dests.push(start(Kind::Live(url), rec, opts, info, &spec)?);
+                }
+            }
+        }
+        Ok(RerunRecorder {
+            dests,
+            batch: Vec::with_capacity(BATCH),
+            last_send: Instant::now(),
+            flush_timeout: opts.flush_timeout,
+            warn,
+            delivered: vec![],
+        })
+    }
+
+    /// Whether anything is being logged (a live view that could not be reached is not).
+    pub fn is_active(&self) -> bool {
+        !self.dests.is_empty()
+    }
+
+    /// What each destination got (after `finish`).
+    pub fn delivered(&self) -> &[Delivery] {
+        &self.delivered
+    }
+
+    fn send_batch(&mut self) -> Result<(), RecordError> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let b = Arc::new(std::mem::replace(
+            &mut self.batch,
+            Vec::with_capacity(BATCH),
+        ));
+        self.last_send = Instant::now();
+        let t0 = b[0].0.state.t_s;
+        let n = b.len() as u64;
+        self.send(|| Msg::Steps(b.clone()), Some((t0, n)))
+    }
+
+    /// Hands a message to every destination: a file waits for room, a live view drops
+    /// what it cannot take now.
+    fn send(
+        &mut self,
+        msg: impl Fn() -> Msg,
+        steps: Option<(f64, u64)>,
+    ) -> Result<(), RecordError> {
+        for d in &mut self.dests {
+            let Some(tx) = &d.tx else { continue };
+            match &d.kind {
+                Kind::File(path) => {
+                    if tx.send(msg()).is_err() {
+                        d.tx = None;
+                        let reason = match d.done.try_recv() {
+                            Ok(Err(e)) => e,
+                            _ => "the writer stopped".into(),
+                        };
+                        return Err(RecordError {
+                            what: format!("{} (write failed)", path.display()),
+                            message: reason,
+                        });
+                    }
+                }
+                Kind::Live(url) => match tx.try_send(msg()) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                        if let Some((t, n)) = steps {
+                            if d.dropped_from_s.is_none() {
+                                (self.warn)(&format!(
+                                    "the Rerun viewer at {url} is not taking data (gone, or \
+                                     slower than the run): live data from t = {t:.4} s on is \
+                                     dropped while it does not; the recordings are unaffected"
+                                ));
+                                d.dropped_from_s = Some(t);
+                            }
+                            d.dropped_steps += n;
+                        }
+                    }
+                },
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Recorder for RerunRecorder {
+    fn step(&mut self, s: StepView<'_>) -> Result<(), RecordError> {
+        self.batch.push((s.out.clone(), *s.diag));
+        let n = self.batch.len();
+        if n >= BATCH || (n % 64 == 0 && self.last_send.elapsed() >= LIVE_LATENCY) {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+        self.send_batch()?;
+        self.send(|| Msg::Event(e.clone()), None)
+    }
+
+    fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        let sent = self.send_batch();
+        let end = self.send(|| Msg::Finish(Box::new(summary.clone())), None);
+        let deadline = Instant::now() + self.flush_timeout + Duration::from_secs(1);
+        let mut first_err = sent.and(end).err();
+        for mut d in std::mem::take(&mut self.dests) {
+            let finish_sent = d.tx.take().is_some();
+            match d.kind.clone() {
+                Kind::File(path) => {
+                    // The worker flushes and closes the file, then reports.
+                    let r = d.done.recv().unwrap_or_else(|_| Err("the writer stopped".into()));
+                    if let Some(h) = d.handle.take() {
+                        let _ = h.join();
+                    }
+                    match r {
+                        Ok(()) => self.delivered.push(Delivery::Saved {
+                            bytes: std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0),
+                            path,
+                        }),
+                        Err(e) => {
+                            first_err.get_or_insert(RecordError {
+                                what: format!("{} (write failed)", path.display()),
+                                message: e,
+                            });
+                        }
+                    }
+                }
+                Kind::Live(url) => {
+                    let wait = deadline.saturating_duration_since(Instant::now());
+                    let r = if finish_sent {
+                        match d.done.recv_timeout(wait) {
+                            Ok(r) => r,
+                            Err(_) => Err(format!(
+                                "the final flush did not end within {:.0} s",
+                                self.flush_timeout.as_secs_f64()
+                            )),
+                        }
+                    } else {
+                        Err("the end of the run could not be handed over".into())
+                    };
+                    let mut reasons = vec![];
+                    if d.dropped_steps > 0 {
+                        reasons.push(format!(
+                            "{} steps from t = {:.4} s on were dropped",
+                            d.dropped_steps,
+                            d.dropped_from_s.unwrap_or(f64::NAN)
+                        ));
+                    }
+                    if let Err(e) = r {
+                        reasons.push(e);
+                    } else if let Some(h) = d.handle.take() {
+                        let _ = h.join();
+                    }
+                    // A worker still inside the SDK is left behind (not joined): the
+                    // gRPC sink's drop waits without bound for a viewer that is gone.
+                    if reasons.is_empty() {
+                        self.delivered.push(Delivery::Streamed { url });
+                    } else {
+                        let reason = reasons.join("; ");
+                        (self.warn)(&format!(
+                            "the Rerun viewer at {url} did not get the whole run: {reason}"
+                        ));
+                        self.delivered.push(Delivery::Incomplete { url, reason });
+                    }
+                }
+            }
+        }
+        first_err.map_or(Ok(()), Err)
+    }
+}
+
+impl Drop for RerunRecorder {
+    /// Best effort only: a file's worker closes it with what it has when the channel
+    /// closes; live workers are not waited for. `finish` is the way to end a recording.
+    fn drop(&mut self) {
+        let _ = self.send_batch();
+        for d in &mut self.dests {
+            d.tx = None;
+            if matches!(d.kind, Kind::File(_)) {
+                if let Some(h) = d.handle.take() {
+                    let _ = h.join();
+                }
+            }
+        }
+    }
+}
+
+fn start(
+    kind: Kind,
+    rec: RecordingStream,
+    opts: &ViewerOptions,
+    info: &RunInfo,
+    spec: &SceneSpec,
+) -> Result<Dest, RecordError> {
+    let (tx, rx) = mpsc::sync_channel::<Msg>(QUEUE);
+    let (done_tx, done) = mpsc::channel();
+    let w = Worker::new(rec, spec.clone(), opts.scene_rate_hz);
+    let run_doc = run_document(info);
+    let flush = match kind {
+        Kind::File(_) => None,
+        Kind::Live(_) => Some(opts.flush_timeout),
+    };
+    let name = match kind {
+        Kind::File(_) => "rerun-file",
+        Kind::Live(_) => "rerun-live",
+    };
+    let handle = std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            let r = w.run(rx, &run_doc, flush);
+            let _ = done_tx.send(r);
+        })
+        .map_err(|e| RecordError {
+            what: "rerun".into(),
+            message: format!("cannot start the worker thread: {e}"),
+        })?;
+    Ok(Dest {
+        kind,
+        tx: Some(tx),
+        done,
+        handle: Some(handle),
+        dropped_steps: 0,
+        dropped_from_s: None,
+    })
+}
+
+/// The run's description as a Markdown document.
+fn run_document(info: &RunInfo) -> String {
+    let m = info.metadata();
+    let mut s = String::from("# chutesim run\n\n");
+    for k in [
+        "version",
+        "git_commit",
+        "command_line",
+        "input_file",
+        "input_sha256",
+        "wall_clock_start_utc",
+    ] {
+        if let Some(v) = m.get(k) {
+            s.push_str(&format!("- **{k}**: `{v}`\n"));
+        }
+    }
+    if !info.overrides.is_empty() {
+        s.push_str("\n## Overrides\n\n");
+        for o in &info.overrides {
+            s.push_str(&format!("- `{o}`\n"));
+        }
+    }
+    s.push_str("\n## Resolved input\n\n```toml\n");
+    s.push_str(&info.resolved_toml);
+    s.push_str("\n```\n");
+    s
+}
+
+/// Builds the chunks of one destination and hands them to its stream.
+struct Worker {
+    rec: RecordingStream,
+    spec: SceneSpec,
+    clock: SceneClock,
+    paths: [Vec<EntityPath>; 6],
+    bag_shown: bool,
+    ring_shown: bool,
+}
+
+fn paths_of<M: Fields>(prefix: &str) -> Vec<EntityPath> {
+    M::NAMES
+        .iter()
+        .map(|n| EntityPath::from(format!("{prefix}/{n}")))
+        .collect()
+}
+
+type Rr<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+impl Worker {
+    fn new(rec: RecordingStream, spec: SceneSpec, scene_rate_hz: f64) -> Worker {
+        let e = STEP_ENTITIES;
+        Worker {
+            rec,
+            spec,
+            clock: SceneClock::new(scene_rate_hz),
+            paths: [
+                paths_of::<pb::State>(e[0]),
+                paths_of::<pb::Forces>(e[1]),
+                paths_of::<pb::Coefficients>(e[2]),
+                paths_of::<pb::Geometry>(e[3]),
+                paths_of::<pb::Derived>(e[4]),
+                paths_of::<pb::Diagnostics>(e[5]),
+            ],
+            bag_shown: false,
+            ring_shown: false,
+        }
+    }
+
+    fn run(mut self, rx: Receiver<Msg>, run_doc: &str, flush: Option<Duration>) -> Done {
+        let r = (|| -> Rr<()> {
+            self.begin(run_doc)?;
+            for m in rx.iter() {
+                match m {
+                    Msg::Steps(b) => self.steps(&b)?,
+                    Msg::Event(e) => self.event(&e)?,
+                    Msg::Finish(s) => {
+                        self.rec.log_static(
+                            "summary",
+                            &rerun::TextDocument::from_markdown(format!(
+                                "```\n{}\n```",
+                                crate::report::text(&s)
+                            )),
+                        )?;
+                        break;
+                    }
+                }
+            }
+            Ok(())
+        })();
+        let flushed = match flush {
+            Some(t) => self.rec.flush_with_timeout(t),
+            None => self.rec.flush_blocking(),
+        };
+        r.map_err(|e| e.to_string())?;
+        flushed.map_err(|e| format!("flush: {e}"))?;
+        // Closing the stream closes the file (its sink's writer is joined on drop).
+        drop(self.rec);
+        Ok(())
+    }
+
+    fn begin(&mut self, run_doc: &str) -> Rr<()> {
+        let rec = &self.rec;
+        rec.set_log_tick_enabled(false);
+        rec.set_log_time_enabled(false);
+        rec.send_blueprint_opts(&bp::BlueprintOpts {
+            blueprint: blueprint(),
+            activation: bp::BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        })?;
+        rec.log_static("run", &rerun::TextDocument::from_markdown(run_doc))?;
+        rec.log_static("scene", &rerun::ViewCoordinates::FLU())?;
+        // The frame moves with the forebody: it stays at the origin. A store-like
+        // ellipsoid along x, scaled to the canopy for visibility (as in the MCAP view).
+        let r0 = self.spec.nominal_radius_m as f32;
+        rec.log_static(
+            "scene/forebody",
+            &rerun::Ellipsoids3D::from_centers_and_half_sizes(
+                [[0.15 * r0, 0.0, 0.0]],
+                [[0.15 * r0, 0.04 * r0, 0.04 * r0]],
+            )
+            .with_colors([rerun::Color::from_rgb(64, 115, 217)])
+            .with_fill_mode(rerun::FillMode::Solid),
+        )?;
+        Ok(())
+    }
+
+    fn steps(&mut self, b: &[(Outputs, pb::Diagnostics)]) -> Rr<()> {
+        let time = TimeColumn::new_duration_secs(TIMELINE, b.iter().map(|(o, _)| o.state.t_s));
+        self.topic(0, &time, b.iter().map(|(o, _)| &o.state), b.len())?;
+        self.topic(1, &time, b.iter().map(|(o, _)| &o.forces), b.len())?;
+        self.topic(2, &time, b.iter().map(|(o, _)| &o.coef), b.len())?;
+        self.topic(3, &time, b.iter().map(|(o, _)| &o.geom), b.len())?;
+        self.topic(4, &time, b.iter().map(|(o, _)| &o.derived), b.len())?;
+        self.topic(5, &time, b.iter().map(|(_, d)| d), b.len())?;
+        for (o, _) in b {
+            if self.clock.due(o.state.t_s) {
+                self.scene(o)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn topic<'a, M: Fields + 'a>(
+        &self,
+        i: usize,
+        time: &TimeColumn,
+        msgs: impl Iterator<Item = &'a M>,
+        n: usize,
+    ) -> Rr<()> {
+        let mut cols = vec![Vec::with_capacity(n); M::NAMES.len()];
+        for m in msgs {
+            m.push_columns(&mut cols);
+        }
+        for (path, col) in self.paths[i].iter().zip(cols) {
+            self.rec.send_columns(
+                path.clone(),
+                [time.clone()],
+                rerun::Scalars::new(col).columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+
+    fn scene(&mut self, o: &Outputs) -> Rr<()> {
+        let rec = &self.rec;
+        rec.set_duration_secs(TIMELINE, o.state.t_s);
+        let f = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+        let segs = scene::line_segments(&self.spec, o);
+        rec.log(
+            "scene/lines",
+            &rerun::LineStrips3D::new(segs.iter().map(|s| [f(s[0]), f(s[1])]))
+                .with_colors([rerun::Color::from_rgb(180, 180, 180)]),
+        )?;
+        let r0 = self.spec.nominal_radius_m as f32;
+        if o.state.phase == 1 {
+            let x = (o.state.bag_position_m - o.state.forebody_position_m) as f32;
+            let d = 0.03 * r0;
+            rec.log(
+                "scene/bag",
+                &rerun::Ellipsoids3D::from_centers_and_half_sizes([[x, 0.0, 0.0]], [[d, d, d]])
+                    .with_colors([rerun::Color::from_rgb(230, 153, 26)])
+                    .with_fill_mode(rerun::FillMode::Solid),
+            )?;
+            self.bag_shown = true;
+        } else if self.bag_shown {
+            rec.log("scene/bag", &rerun::Ellipsoids3D::clear_fields())?;
+            self.bag_shown = false;
+        }
+        if let Some(m) = scene::canopy_mesh(&self.spec, o) {
+            rec.log(
+                "scene/canopy",
+                &rerun::Mesh3D::new(m.vertices.iter().map(|v| f(*v)))
+                    .with_triangle_indices(m.triangles.iter().map(|t| rerun::TriangleIndices((*t).into())))
+                    .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(242, 115, 26, 217)),
+            )?;
+        }
+        match scene::reefing_ring(&self.spec, o) {
+            Some(mut pts) => {
+                pts.push(pts[0]);
+                rec.log(
+                    "scene/reefing_ring",
+                    &rerun::LineStrips3D::new([pts.into_iter().map(f).collect::<Vec<_>>()])
+                        .with_colors([rerun::Color::from_rgb(217, 26, 26)])
+                        .with_radii([rerun::Radius::new_ui_points(2.0)]),
+                )?;
+                self.ring_shown = true;
+            }
+            None if self.ring_shown => {
+                rec.log("scene/reefing_ring", &rerun::LineStrips3D::clear_fields())?;
+                self.ring_shown = false;
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Rr<()> {
+        self.rec.set_duration_secs(TIMELINE, e.t_s);
+        let level = match record::severity(e) {
+            Severity::Error => rerun::TextLogLevel::ERROR,
+            Severity::Warning => rerun::TextLogLevel::WARN,
+            Severity::Info => rerun::TextLogLevel::INFO,
+        };
+        self.rec.log(
+            "events",
+            &rerun::TextLog::new(event_text(e)).with_level(level),
+        )?;
+        Ok(())
+    }
+}
+
+/// The layout a viewer opens on: accelerometer, loads and radii on the left, the 3D
+/// view above the event log on the right.
+pub fn blueprint() -> bp::Blueprint {
+    let plots = bp::Vertical::new([
+        bp::TimeSeriesView::new("Accelerometer (g)")
+            .with_contents(["/derived/accel_g"])
+            .into(),
+        bp::TimeSeriesView::new("Loads (N)")
+            .with_contents([
+                "/derived/parachute_load_n",
+                "/forces/line_tension_n",
+                "/forces/radial_tension_n",
+                "/forces/reef_radial_n",
+            ])
+            .into(),
+        bp::TimeSeriesView::new("Radii R/R0")
+            .with_contents([
+                "/geometry/skirt_radius_ratio",
+                "/geometry/canopy_radius_ratio",
+            ])
+            .into(),
+    ]);
+    let right = bp::Vertical::new([
+        bp::Spatial3DView::new("System").with_origin("/scene").into(),
+        bp::TextLogView::new("Events")
+            .with_contents(["/events"])
+            .into(),
+    ]);
+    bp::Blueprint::new(bp::Horizontal::new([plots.into(), right.into()]))
+        .with_time_panel(bp::TimePanel::new().with_timeline(TIMELINE))
+}

@@ -1,0 +1,363 @@
+//! The Rerun output: a `.rrd` saved through the binary, read back with the Rerun SDK's
+//! own decoder and checked against the MCAP of the same run (every recorded quantity as
+//! a time series with one row per step, the same events and scene frames, the layout);
+//! live streaming that never holds a run up when the viewer is absent or unresponsive;
+//! bad flags. The interop check with the `rerun` CLI is ignored by default (`.ci/run`
+//! installs it and runs it).
+#![cfg(feature = "rerun")]
+
+use prost::Message;
+use re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use rerun::StoreKind;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chutesim-rrd-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_chutesim"))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// What a `.rrd` holds, per store kind: the chunks of the recording and whether a
+/// blueprint came along.
+struct Rrd {
+    chunks: Vec<Chunk>,
+    blueprint_chunks: usize,
+    blueprint_activated: bool,
+}
+
+fn read_rrd(path: &Path) -> Rrd {
+    let f = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut r = Rrd {
+        chunks: vec![],
+        blueprint_chunks: 0,
+        blueprint_activated: false,
+    };
+    for msg in DecoderApp::decode_lazy(f) {
+        match msg.expect("the .rrd decodes") {
+            LogMsg::ArrowMsg(store, m) => {
+                let c = Chunk::from_arrow_msg(&m).unwrap();
+                match store.kind() {
+                    StoreKind::Recording => r.chunks.push(c),
+                    StoreKind::Blueprint => r.blueprint_chunks += 1,
+                }
+            }
+            LogMsg::BlueprintActivationCommand(_) => r.blueprint_activated = true,
+            LogMsg::SetStoreInfo(_) => {}
+        }
+    }
+    r
+}
+
+impl Rrd {
+    /// Temporal rows per entity path.
+    fn rows(&self) -> BTreeMap<String, usize> {
+        let mut m = BTreeMap::new();
+        for c in self.chunks.iter().filter(|c| !c.is_static()) {
+            *m.entry(c.entity_path().to_string()).or_default() += c.num_rows();
+        }
+        m
+    }
+
+    fn statics(&self) -> Vec<String> {
+        self.chunks
+            .iter()
+            .filter(|c| c.is_static())
+            .map(|c| c.entity_path().to_string())
+            .collect()
+    }
+
+    /// (sim_time ns, value) of a scalar series, in logged order.
+    fn series(&self, entity: &str) -> Vec<(i64, f64)> {
+        let id = rerun::Scalars::descriptor_scalars().component;
+        let tl = rerun::TimelineName::from(chutesim::viewer::TIMELINE);
+        let mut v = vec![];
+        for c in self
+            .chunks
+            .iter()
+            .filter(|c| c.entity_path().to_string() == entity)
+        {
+            let times = c.timelines().get(&tl).expect("on sim_time").times_raw();
+            for (t, x) in times.iter().zip(c.iter_slices::<f64>(id)) {
+                assert_eq!(x.len(), 1);
+                v.push((*t, x[0]));
+            }
+        }
+        v
+    }
+}
+
+/// Message counts per topic and the decoded `/derived` messages, via the mcap crate.
+fn read_mcap(path: &Path) -> (BTreeMap<String, usize>, Vec<chutesim::pb::Derived>) {
+    let bytes = std::fs::read(path).unwrap();
+    let mut counts = BTreeMap::new();
+    let mut derived = vec![];
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        *counts.entry(m.channel.topic.clone()).or_default() += 1;
+        if m.channel.topic == "/derived" {
+            derived.push(chutesim::pb::Derived::decode(&m.data[..]).unwrap());
+        }
+    }
+    (counts, derived)
+}
+
+/// Numeric fields of a recorded message as the schema (read by prost-reflect) has them.
+fn schema_fields(full_name: &str) -> Vec<String> {
+    let pool = prost_reflect::DescriptorPool::decode(chutesim::DESCRIPTOR_SET).unwrap();
+    pool.get_message_by_name(full_name)
+        .unwrap()
+        .fields()
+        .map(|f| f.name().to_string())
+        .filter(|n| n != "t_s")
+        .collect()
+}
+
+/// A port nobody listens on (bound, then released).
+fn closed_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
+}
+
+const RUN: [&str; 4] = [
+    "simulate",
+    "configs/23ft-ribbon.toml",
+    "--force",
+    "--json",
+];
+
+#[test]
+fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
+    let mcap = tmp("both.mcap");
+    let rrd = tmp("both.rrd");
+    let o = bin()
+        .args(RUN)
+        .arg("-o")
+        .arg(&mcap)
+        .arg("--rerun-save")
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("for Rerun"), "{}", text(&o));
+    let (counts, derived) = read_mcap(&mcap);
+    let r = read_rrd(&rrd);
+    let rows = r.rows();
+    let steps = counts["/state"];
+    assert!(steps > 10_000, "{steps}");
+    for (topic, ty) in chutesim::recording::STEP_TOPICS {
+        let fields = schema_fields(ty);
+        assert!(!fields.is_empty());
+        for f in fields {
+            let e = format!("{topic}/{f}");
+            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
+        }
+    }
+    // Values and times agree with the MCAP's, step by step.
+    let acc = r.series("/derived/accel_g");
+    assert_eq!(acc.len(), derived.len());
+    for ((t, a), d) in acc.iter().zip(&derived) {
+        assert_eq!(*a, d.accel_g);
+        assert_eq!(*t, (d.t_s * 1e9).round() as i64);
+    }
+    let q = r.series("/derived/dynamic_pressure_pa");
+    assert!(q.iter().zip(&derived).all(|(x, d)| x.1 == d.dynamic_pressure_pa));
+    // Events one for one; the scene at the MCAP's frames.
+    assert_eq!(rows["/events"], counts["/events"]);
+    assert_eq!(rows["/scene/lines"], counts["/scene"]);
+    assert!(rows["/scene/canopy"] > 0 && rows["/scene/canopy"] < counts["/scene"]);
+    assert!(rows["/scene/reefing_ring"] > 0);
+    assert!(rows["/scene/bag"] > 0);
+    for s in ["/run", "/summary", "/scene/forebody", "/scene"] {
+        assert!(r.statics().iter().any(|x| x == s), "no static {s}");
+    }
+    assert!(r.blueprint_chunks > 0 && r.blueprint_activated);
+    // The summary printed is the same as without the .rrd.
+    let plain = bin()
+        .args(["simulate", "configs/23ft-ribbon.toml", "--json", "--no-record"])
+        .output()
+        .unwrap();
+    assert_eq!(plain.stdout, o.stdout);
+}
+
+#[test]
+fn a_failed_run_still_closes_its_rrd() {
+    let rrd = tmp("failed.rrd");
+    let o = bin()
+        .args(RUN)
+        .args([
+            "--no-record",
+            "--set",
+            "atmosphere.density=0",
+            "--set",
+            "environment.gravity=0",
+            "--set",
+            "deployment.velocity=100 m/s",
+            "--set",
+            "deployment.bag_ejection_velocity=40 m/s",
+            "--rerun-save",
+        ])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let r = read_rrd(&rrd);
+    let rows = r.rows();
+    assert!(rows["/state/forebody_velocity_m_s"] > 10);
+    assert!(rows["/events"] >= 1);
+    assert!(r.statics().iter().any(|x| x == "/summary"));
+}
+
+/// Runs a command and returns its output and wall time.
+fn timed(mut c: Command) -> (Output, Duration) {
+    let t0 = Instant::now();
+    let o = c.output().unwrap();
+    (o, t0.elapsed())
+}
+
+#[test]
+fn no_viewer_at_the_address_is_one_warning_and_the_run_goes_on() {
+    let base = tmp("base.mcap");
+    let (o, t_base) = timed({
+        let mut c = bin();
+        c.args(RUN).arg("-o").arg(&base);
+        c
+    });
+    assert!(o.status.success());
+    let mcap = tmp("closed.mcap");
+    let url = format!("--rerun-connect=rerun+http://127.0.0.1:{}/proxy", closed_port());
+    let (o, t) = timed({
+        let mut c = bin();
+        c.args(RUN).arg("-o").arg(&mcap).arg(&url);
+        c
+    });
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("warning:").count(), 1, "{err}");
+    assert!(err.contains("no Rerun viewer at"), "{err}");
+    assert!(t < t_base + Duration::from_secs(3), "{t:?} vs {t_base:?}");
+    let rec = chutesim::reading::Recording::read(&mcap).unwrap();
+    assert!(rec.complete);
+    assert_eq!(read_mcap(&mcap).0, read_mcap(&base).0);
+}
+
+#[test]
+fn a_viewer_that_never_answers_does_not_hold_the_run_up() {
+    // Accepts connections and never reads or answers: the gRPC handshake never ends,
+    // so the SDK's queue fills and its flush cannot finish.
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = l.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        let mut held = vec![];
+        for s in l.incoming() {
+            held.push(s);
+        }
+    });
+    let base = tmp("base2.mcap");
+    let (_, t_base) = timed({
+        let mut c = bin();
+        c.args(RUN).arg("-o").arg(&base);
+        c
+    });
+    let mcap = tmp("blackhole.mcap");
+    let (o, t) = timed({
+        let mut c = bin();
+        c.args(RUN)
+            .arg("-o")
+            .arg(&mcap)
+            .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+            .args(["--rerun-flush-timeout", "1s"]);
+        c
+    });
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("did not get the whole run"), "{err}");
+    assert!(t < t_base + Duration::from_secs(4), "{t:?} vs {t_base:?}");
+    let rec = chutesim::reading::Recording::read(&mcap).unwrap();
+    assert!(rec.complete);
+    assert_eq!(read_mcap(&mcap).0, read_mcap(&base).0);
+}
+
+#[test]
+fn bad_rerun_flags_are_clear_errors() {
+    let o = bin()
+        .args(RUN)
+        .args(["--no-record", "--rerun-connect=not a url"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--rerun-connect=not a url"), "{}", text(&o));
+    // No viewer executable on PATH.
+    let o = bin()
+        .args(RUN)
+        .args(["--no-record", "--rerun-spawn"])
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("no `rerun` executable on PATH"), "{}", text(&o));
+    // An existing .rrd is kept without --force.
+    let f = tmp("keep.rrd");
+    std::fs::write(&f, b"keep me").unwrap();
+    let o = bin()
+        .args(["simulate", "configs/23ft-ribbon.toml", "--no-record", "--rerun-save"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--force"));
+    assert_eq!(std::fs::read(&f).unwrap(), b"keep me");
+    let o = bin()
+        .args(RUN)
+        .args(["--no-record", "--rerun-save", "/proc/chutesim/x.rrd"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("/proc/chutesim"), "{}", text(&o));
+}
+
+/// Interop: the `rerun` CLI (PyPI rerun-sdk 0.36.3) verifies the saved file and lists
+/// the run's entities.
+#[test]
+#[ignore]
+fn interop_rerun_cli_reads_the_saved_rrd() {
+    let rrd = tmp("cli.rrd");
+    let o = bin()
+        .args(RUN)
+        .args(["--no-record", "--set", "simulation.end_time=0.5 s", "--rerun-save"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let o = Command::new("rerun")
+        .args(["rrd", "verify"])
+        .arg(&rrd)
+        .output()
+        .expect("rerun on PATH");
+    assert!(o.status.success(), "{}", text(&o));
+    let o = Command::new("rerun")
+        .args(["rrd", "stats"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for w in ["Scalars:scalars", "Mesh3D:vertex_positions", "TextLog:text", "LineStrips3D:strips"] {
+        assert!(t.contains(w), "no {w} in: {t}");
+    }
+}
