@@ -30,6 +30,7 @@ use rerun::blueprint as bp;
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, TimeColumn};
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -55,8 +56,13 @@ pub const STEP_ENTITIES: [&str; 6] = [
 /// `LIVE_LATENCY` of wall-clock time so a live viewer keeps up with a slow run.
 const BATCH: usize = 2048;
 const LIVE_LATENCY: Duration = Duration::from_millis(100);
-/// Batches a worker may have queued before the run waits (file) or drops (live).
-const QUEUE: usize = 8;
+/// Batches a file's worker may have queued before the run waits for it.
+const FILE_QUEUE: usize = 8;
+/// Steps a live worker may have queued before the run drops data: a run is much faster
+/// than the viewer takes it in, so a live view lags a short run and catches up at the
+/// end (within the final flush); this budget (about 150 MB of outputs, several whole
+/// 23-ft runs) only runs out when the viewer is gone or a long run outpaces it.
+const LIVE_BUDGET_STEPS: usize = 1 << 17;
 
 /// Where the run goes in Rerun.
 #[derive(Debug, Clone, Default)]
@@ -102,7 +108,8 @@ fn bad(message: String) -> OptionError {
 enum Msg {
     Steps(Arc<Vec<(Outputs, pb::Diagnostics)>>),
     Event(Event),
-    Finish(Box<Summary>),
+    /// The summary, and when a live worker must have flushed.
+    Finish(Box<Summary>, Option<Instant>),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -119,6 +126,8 @@ struct Dest {
     tx: Option<SyncSender<Msg>>,
     done: Receiver<Done>,
     handle: Option<std::thread::JoinHandle<()>>,
+    /// Steps handed over and not yet logged by the worker.
+    queued: Arc<AtomicUsize>,
     /// Live: steps the worker could not take, and the time of the first.
     dropped_steps: u64,
     dropped_from_s: Option<f64>,
@@ -311,7 +320,7 @@ impl RerunRecorder {
         ));
         self.last_send = Instant::now();
         let t0 = b[0].0.state.t_s;
-        let n = b.len() as u64;
+        let n = b.len();
         self.send(|| Msg::Steps(b.clone()), Some((t0, n)))
     }
 
@@ -320,12 +329,14 @@ impl RerunRecorder {
     fn send(
         &mut self,
         msg: impl Fn() -> Msg,
-        steps: Option<(f64, u64)>,
+        steps: Option<(f64, usize)>,
     ) -> Result<(), RecordError> {
+        let n = steps.map_or(0, |s| s.1);
         for d in &mut self.dests {
             let Some(tx) = &d.tx else { continue };
             match &d.kind {
                 Kind::File(path) => {
+                    d.queued.fetch_add(n, Ordering::Relaxed);
                     if tx.send(msg()).is_err() {
                         d.tx = None;
                         let reason = match d.done.try_recv() {
@@ -338,9 +349,19 @@ impl RerunRecorder {
                         });
                     }
                 }
-                Kind::Live(url) => match tx.try_send(msg()) {
-                    Ok(()) => {}
-                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                Kind::Live(url) => {
+                    let room = d.queued.load(Ordering::Relaxed) + n <= LIVE_BUDGET_STEPS;
+                    let sent = room && {
+                        d.queued.fetch_add(n, Ordering::Relaxed);
+                        match tx.try_send(msg()) {
+                            Ok(()) => true,
+                            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                                d.queued.fetch_sub(n, Ordering::Relaxed);
+                                false
+                            }
+                        }
+                    };
+                    if !sent {
                         if let Some((t, n)) = steps {
                             if d.dropped_from_s.is_none() {
                                 (self.warn)(&format!(
@@ -350,10 +371,10 @@ impl RerunRecorder {
                                 ));
                                 d.dropped_from_s = Some(t);
                             }
-                            d.dropped_steps += n;
+                            d.dropped_steps += n as u64;
                         }
                     }
-                },
+                }
             }
         }
         Ok(())
@@ -377,8 +398,13 @@ impl Recorder for RerunRecorder {
 
     fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
         let sent = self.send_batch();
-        let end = self.send(|| Msg::Finish(Box::new(summary.clone())), None);
-        let deadline = Instant::now() + self.flush_timeout + Duration::from_secs(1);
+        let flush_by = Instant::now() + self.flush_timeout;
+        let end = self.send(
+            || Msg::Finish(Box::new(summary.clone()), Some(flush_by)),
+            None,
+        );
+        // The worker's own flush ends by `flush_by`; a little more for it to report.
+        let deadline = flush_by + Duration::from_millis(500);
         let mut first_err = sent.and(end).err();
         for mut d in std::mem::take(&mut self.dests) {
             let finish_sent = d.tx.take().is_some();
@@ -469,14 +495,18 @@ fn start(
     info: &RunInfo,
     spec: &SceneSpec,
 ) -> Result<Dest, RecordError> {
-    let (tx, rx) = mpsc::sync_channel::<Msg>(QUEUE);
+    // A live worker's queue is bounded by `LIVE_BUDGET_STEPS`; the channel's own bound
+    // only caps the number of (possibly small) batches.
+    let (tx, rx) = mpsc::sync_channel::<Msg>(match kind {
+        Kind::File(_) => FILE_QUEUE,
+        Kind::Live(_) => 4096,
+    });
+    let queued = Arc::new(AtomicUsize::new(0));
     let (done_tx, done) = mpsc::channel();
     let w = Worker::new(rec, spec.clone(), opts.scene_rate_hz);
     let run_doc = run_document(info);
-    let flush = match kind {
-        Kind::File(_) => None,
-        Kind::Live(_) => Some(opts.flush_timeout),
-    };
+    let live = matches!(kind, Kind::Live(_));
+    let q = queued.clone();
     let name = match kind {
         Kind::File(_) => "rerun-file",
         Kind::Live(_) => "rerun-live",
@@ -484,7 +514,7 @@ fn start(
     let handle = std::thread::Builder::new()
         .name(name.into())
         .spawn(move || {
-            let r = w.run(rx, &run_doc, flush);
+            let r = w.run(rx, &q, &run_doc, live);
             let _ = done_tx.send(r);
         })
         .map_err(|e| RecordError {
@@ -496,6 +526,7 @@ fn start(
         tx: Some(tx),
         done,
         handle: Some(handle),
+        queued,
         dropped_steps: 0,
         dropped_from_s: None,
     })
@@ -568,14 +599,21 @@ impl Worker {
         }
     }
 
-    fn run(mut self, rx: Receiver<Msg>, run_doc: &str, flush: Option<Duration>) -> Done {
+    /// Logs what comes until the end of the run, then flushes: a file without a time
+    /// limit, a live viewer until the deadline the end of the run set.
+    fn run(mut self, rx: Receiver<Msg>, queued: &AtomicUsize, run_doc: &str, live: bool) -> Done {
+        let mut flush_by = None;
         let r = (|| -> Rr<()> {
             self.begin(run_doc)?;
             for m in rx.iter() {
                 match m {
-                    Msg::Steps(b) => self.steps(&b)?,
+                    Msg::Steps(b) => {
+                        self.steps(&b)?;
+                        queued.fetch_sub(b.len(), Ordering::Relaxed);
+                    }
                     Msg::Event(e) => self.event(&e)?,
-                    Msg::Finish(s) => {
+                    Msg::Finish(s, by) => {
+                        flush_by = by;
                         self.rec.log_static(
                             "summary",
                             &rerun::TextDocument::from_markdown(format!(
@@ -589,9 +627,12 @@ impl Worker {
             }
             Ok(())
         })();
-        let flushed = match flush {
-            Some(t) => self.rec.flush_with_timeout(t),
-            None => self.rec.flush_blocking(),
+        let flushed = match (live, flush_by) {
+            (false, _) => self.rec.flush_blocking(),
+            (true, by) => self.rec.flush_with_timeout(
+                by.map_or(Duration::ZERO, |b| b.saturating_duration_since(Instant::now()))
+                    .max(Duration::from_millis(1)),
+            ),
         };
         r.map_err(|e| e.to_string())?;
         flushed.map_err(|e| format!("flush: {e}"))?;

@@ -361,3 +361,65 @@ fn interop_rerun_cli_reads_the_saved_rrd() {
         assert!(t.contains(w), "no {w} in: {t}");
     }
 }
+
+/// Interop: a real Rerun gRPC server (`rerun --port P --save FILE`, PyPI rerun-sdk
+/// 0.36.3, headless) takes the live stream; what it saved holds every step of every
+/// recorded quantity, as the MCAP of the same run.
+#[test]
+#[ignore]
+fn interop_a_rerun_server_receives_the_whole_live_run() {
+    use std::os::unix::process::CommandExt;
+    let port = closed_port();
+    let got = tmp("live.rrd");
+    let mut server = Command::new("rerun")
+        .arg("--port")
+        .arg(port.to_string())
+        .arg("--save")
+        .arg(&got)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .process_group(0)
+        .spawn()
+        .expect("rerun on PATH");
+    let t0 = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mcap = tmp("live.mcap");
+    let o = bin()
+        .args(RUN)
+        .arg("-o")
+        .arg(&mcap)
+        .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("streamed the run"), "{err}");
+    assert!(!err.contains("warning"), "{err}");
+    // The server ends when the stream does; else stop it (its whole process group).
+    let t0 = Instant::now();
+    while server.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    if server.try_wait().unwrap().is_none() {
+        // `--` before the negative id: the group, not a signal number or every process.
+        Command::new("kill")
+            .args(["-s", "TERM", "--"])
+            .arg(format!("-{}", server.id()))
+            .status()
+            .unwrap();
+        server.wait().unwrap();
+    }
+    let (counts, _) = read_mcap(&mcap);
+    let rows = read_rrd(&got).rows();
+    for (topic, ty) in chutesim::recording::STEP_TOPICS {
+        for f in schema_fields(ty) {
+            let e = format!("{topic}/{f}");
+            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
+        }
+    }
+    assert_eq!(rows["/events"], counts["/events"]);
+    assert_eq!(rows["/scene/lines"], counts["/scene"]);
+}
