@@ -31,7 +31,7 @@ use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, TimeColumn};
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// The timeline every entity is logged on: simulated time since first motion.
@@ -128,6 +128,10 @@ struct Dest {
     handle: Option<std::thread::JoinHandle<()>>,
     /// Steps handed over and not yet logged by the worker.
     queued: Arc<AtomicUsize>,
+    /// Live: set by the worker when the viewer is gone for good (and why).
+    gone: Arc<Mutex<Option<String>>>,
+    /// Live: the one warning was given.
+    warned: bool,
     /// Live: steps the worker could not take, and the time of the first.
     dropped_steps: u64,
     dropped_from_s: Option<f64>,
@@ -246,6 +250,8 @@ impl RerunRecorder {
             RecordingStreamBuilder::new(APPLICATION_ID)
                 .recording_id(recording_id.clone())
                 .recording_name(opts.recording_name.clone())
+                // A given recording id turns the properties (the name) off; turn them on.
+                .send_properties(true)
         };
         let mut dests = vec![];
         if let Some(path) = &opts.save {
@@ -262,7 +268,7 @@ impl RerunRecorder {
             let rec = builder()
                 .save(path)
                 .map_err(|e| fail("cannot start the file", &e))?;
-            dests.push(start(Kind::File(path.clone()), rec, opts, info, &spec)?);
+            dests.push(start(Kind::File(path.clone()), rec, None, opts, info, &spec)?);
         }
         let mut live = opts.connect.clone();
         if opts.spawn {
@@ -280,13 +286,22 @@ impl RerunRecorder {
                     "no Rerun viewer at {url} ({e}); the run goes on without the live view"
                 )),
                 Ok(()) => {
-                    let rec = builder().connect_grpc_opts(url.clone()).map_err(|e| {
-                        RecordError {
+                    use std::str::FromStr;
+                    let uri = rerun::external::re_uri::ProxyUri::from_str(&url)
+                        .map_err(|e| RecordError {
                             what: format!("rerun viewer at {url}"),
                             message: e.to_string(),
-                        }
-                    })?;
-                    dests.push(start(Kind::Live(url), rec, opts, info, &spec)?);
+                        })?;
+                    let sink = Arc::new(rerun::sink::GrpcSink::new(uri));
+                    let watched: Box<dyn rerun::sink::LogSink> = Box::new(Watched(sink.clone()));
+                    let rec = builder()
+                        .batcher_config(rerun::log::ChunkBatcherConfig::LOW_LATENCY)
+                        .set_sinks(vec![watched])
+                        .map_err(|e| RecordError {
+                            what: format!("rerun viewer at {url}"),
+                            message: e.to_string(),
+                        })?;
+                    dests.push(start(Kind::Live(url), rec, Some(sink), opts, info, &spec)?);
                 }
             }
         }
@@ -350,6 +365,23 @@ impl RerunRecorder {
                     }
                 }
                 Kind::Live(url) => {
+                    let why = d.gone.lock().unwrap_or_else(|p| p.into_inner()).clone();
+                    if let Some(why) = why {
+                        // Gone for good: nothing more is handed over but the end.
+                        if let Some((t, n)) = steps {
+                            if !d.warned {
+                                (self.warn)(&format!(
+                                    "the Rerun viewer at {url} went away ({why}); the run goes \
+                                     on without the live view from t = {t:.4} s; the \
+                                     recordings are unaffected"
+                                ));
+                                d.warned = true;
+                            }
+                            d.dropped_from_s.get_or_insert(t);
+                            d.dropped_steps += n as u64;
+                            continue;
+                        }
+                    }
                     let room = d.queued.load(Ordering::Relaxed) + n <= LIVE_BUDGET_STEPS;
                     let sent = room && {
                         d.queued.fetch_add(n, Ordering::Relaxed);
@@ -363,14 +395,15 @@ impl RerunRecorder {
                     };
                     if !sent {
                         if let Some((t, n)) = steps {
-                            if d.dropped_from_s.is_none() {
+                            if !d.warned {
                                 (self.warn)(&format!(
                                     "the Rerun viewer at {url} is not taking data (gone, or \
                                      slower than the run): live data from t = {t:.4} s on is \
                                      dropped while it does not; the recordings are unaffected"
                                 ));
-                                d.dropped_from_s = Some(t);
+                                d.warned = true;
                             }
+                            d.dropped_from_s.get_or_insert(t);
                             d.dropped_steps += n as u64;
                         }
                     }
@@ -460,9 +493,12 @@ impl Recorder for RerunRecorder {
                         self.delivered.push(Delivery::Streamed { url });
                     } else {
                         let reason = reasons.join("; ");
-                        (self.warn)(&format!(
-                            "the Rerun viewer at {url} did not get the whole run: {reason}"
-                        ));
+                        // One warning per viewer: none here if one was given mid-run.
+                        if !d.warned {
+                            (self.warn)(&format!(
+                                "the Rerun viewer at {url} did not get the whole run: {reason}"
+                            ));
+                        }
                         self.delivered.push(Delivery::Incomplete { url, reason });
                     }
                 }
@@ -488,9 +524,37 @@ impl Drop for RerunRecorder {
     }
 }
 
+/// The SDK's gRPC sink, shared so the worker can ask it whether the viewer is still
+/// there (the stream owns its sinks and does not say).
+struct Watched(Arc<rerun::sink::GrpcSink>);
+
+impl rerun::sink::LogSink for Watched {
+    fn send(&self, msg: rerun::log::LogMsg) {
+        self.0.send(msg)
+    }
+    fn flush_blocking(&self, timeout: Duration) -> Result<(), rerun::sink::SinkFlushError> {
+        self.0.flush_blocking(timeout)
+    }
+    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
+        self.0.default_batcher_config()
+    }
+}
+
+/// Why the viewer behind a gRPC sink is gone for good, if it is.
+fn gone(sink: &rerun::sink::GrpcSink) -> Option<String> {
+    match sink.status() {
+        rerun::sink::GrpcSinkConnectionState::Disconnected(r) => Some(match r {
+            Ok(()) => "the connection closed".into(),
+            Err(e) => e.to_string(),
+        }),
+        _ => None,
+    }
+}
+
 fn start(
     kind: Kind,
     rec: RecordingStream,
+    grpc: Option<Arc<rerun::sink::GrpcSink>>,
     opts: &ViewerOptions,
     info: &RunInfo,
     spec: &SceneSpec,
@@ -503,7 +567,9 @@ fn start(
     });
     let queued = Arc::new(AtomicUsize::new(0));
     let (done_tx, done) = mpsc::channel();
-    let w = Worker::new(rec, spec.clone(), opts.scene_rate_hz);
+    let gone_reason = Arc::new(Mutex::new(None));
+    let mut w = Worker::new(rec, spec.clone(), opts.scene_rate_hz);
+    w.grpc = grpc.map(|g| (g, gone_reason.clone()));
     let run_doc = run_document(info);
     let live = matches!(kind, Kind::Live(_));
     let q = queued.clone();
@@ -527,6 +593,8 @@ fn start(
         done,
         handle: Some(handle),
         queued,
+        gone: gone_reason,
+        warned: false,
         dropped_steps: 0,
         dropped_from_s: None,
     })
@@ -568,6 +636,8 @@ struct Worker {
     paths: [Vec<EntityPath>; 6],
     bag_shown: bool,
     ring_shown: bool,
+    /// Live: the sink to watch, and where to say the viewer is gone.
+    grpc: Option<(Arc<rerun::sink::GrpcSink>, Arc<Mutex<Option<String>>>)>,
 }
 
 fn paths_of<M: Fields>(prefix: &str) -> Vec<EntityPath> {
@@ -596,7 +666,20 @@ impl Worker {
             ],
             bag_shown: false,
             ring_shown: false,
+            grpc: None,
         }
+    }
+
+    /// Whether the viewer is gone for good (said once through the shared slot).
+    fn viewer_gone(&self) -> bool {
+        let Some((sink, slot)) = &self.grpc else {
+            return false;
+        };
+        let mut slot = slot.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.is_none() {
+            *slot = gone(sink);
+        }
+        slot.is_some()
     }
 
     /// Logs what comes until the end of the run, then flushes: a file without a time
@@ -607,11 +690,15 @@ impl Worker {
             self.begin(run_doc)?;
             for m in rx.iter() {
                 match m {
+                    // A viewer that is gone takes nothing more: what comes is let go.
                     Msg::Steps(b) => {
-                        self.steps(&b)?;
+                        if !self.viewer_gone() {
+                            self.steps(&b)?;
+                        }
                         queued.fetch_sub(b.len(), Ordering::Relaxed);
                     }
-                    Msg::Event(e) => self.event(&e)?,
+                    Msg::Event(e) if !self.viewer_gone() => self.event(&e)?,
+                    Msg::Event(_) => {}
                     Msg::Finish(s, by) => {
                         flush_by = by;
                         self.rec.log_static(

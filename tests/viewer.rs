@@ -423,3 +423,67 @@ fn interop_a_rerun_server_receives_the_whole_live_run() {
     assert_eq!(rows["/events"], counts["/events"]);
     assert_eq!(rows["/scene/lines"], counts["/scene"]);
 }
+
+/// Interop: a real Rerun server that is killed while a long run streams to it gives one
+/// warning mid-run; the run ends normally with a complete MCAP.
+#[test]
+#[ignore]
+fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
+    use std::os::unix::process::CommandExt;
+    let port = closed_port();
+    let got = tmp("gone.rrd");
+    let mut server = Command::new("rerun")
+        .arg("--port")
+        .arg(port.to_string())
+        .arg("--save")
+        .arg(&got)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .process_group(0)
+        .spawn()
+        .expect("rerun on PATH");
+    let t0 = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mcap = tmp("gone.mcap");
+    let child = bin()
+        .args(RUN)
+        .args([
+            "--set",
+            "simulation.end_time=400 s",
+            "--set",
+            "simulation.after_full_open=400 s",
+            "-o",
+        ])
+        .arg(&mcap)
+        .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the server has taken some of the run, it goes (its whole process group).
+    let t0 = Instant::now();
+    while std::fs::metadata(&got).map(|m| m.len()).unwrap_or(0) < 1_000_000
+        && t0.elapsed() < Duration::from_secs(30)
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Command::new("kill")
+        .args(["-s", "KILL", "--"])
+        .arg(format!("-{}", server.id()))
+        .status()
+        .unwrap();
+    server.wait().unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("warning:").count(), 1, "{err}");
+    assert!(
+        err.contains("went away") || err.contains("not taking data"),
+        "{err}"
+    );
+    let rec = chutesim::reading::Recording::read(&mcap).unwrap();
+    assert!(rec.complete);
+}
