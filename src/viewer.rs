@@ -12,12 +12,17 @@
 //! Each destination has its own worker thread and its own `RecordingStream`, fed
 //! through a bounded channel. A file takes every step (the run waits for the disk, as
 //! for the MCAP). A live viewer never holds the run up: the SDK's gRPC sink blocks once
-//! its queue fills when the viewer is gone and waits without bound when dropped, so the
-//! run hands batches over with `try_send`, drops what the worker cannot take (one
-//! warning, with the time from which data is missing), bounds the final flush, and
-//! leaves a worker stuck in the SDK behind instead of joining it (the process exit ends
-//! it). The address is probed before connecting: nobody listening is one warning and
-//! the run goes on without the live view.
+//! its queue fills when the viewer is gone and waits without bound when dropped, so
+//! - the address is probed before connecting: nobody listening is one warning and the
+//!   run goes on without the live view;
+//! - the run hands batches over without waiting, within a budget of queued steps (a
+//!   live view lags a fast run and catches up); past it, data is dropped with one
+//!   warning that says from when;
+//! - the worker watches the sink's connection: a viewer gone for good is one warning
+//!   when it happens, and nothing more is sent to it;
+//! - the final flush is bounded (`flush_timeout`), says what did not arrive, and a
+//!   worker stuck in the SDK is left behind rather than joined (the process exit ends
+//!   it).
 
 use crate::fields::Fields;
 use crate::model::Outputs;
@@ -40,16 +45,6 @@ pub const TIMELINE: &str = "sim_time";
 pub const APPLICATION_ID: &str = "chutesim";
 /// The viewer's standard local address.
 pub const DEFAULT_CONNECT_URL: &str = rerun::DEFAULT_CONNECT_URL;
-
-/// The per-step topics and their entity-path prefixes (the MCAP topics).
-pub const STEP_ENTITIES: [&str; 6] = [
-    "state",
-    "forces",
-    "coefficients",
-    "geometry",
-    "derived",
-    "integrator",
-];
 
 /// Steps per batch: one chunk per field per batch, so larger batches make fewer,
 /// larger chunks. A batch also goes at every event, at the end, and after
@@ -651,7 +646,8 @@ type Rr<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 impl Worker {
     fn new(rec: RecordingStream, spec: SceneSpec, scene_rate_hz: f64) -> Worker {
-        let e = STEP_ENTITIES;
+        // Entity prefixes are the MCAP topics, in their order.
+        let e = crate::recording::STEP_TOPICS.map(|(topic, _)| topic);
         Worker {
             rec,
             spec,
@@ -891,4 +887,36 @@ pub fn blueprint() -> bp::Blueprint {
     ]);
     bp::Blueprint::new(bp::Horizontal::new([plots.into(), right.into()]))
         .with_time_panel(bp::TimePanel::new().with_timeline(TIMELINE))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses_parse_and_the_default_is_the_viewers() {
+        // The binary's flag default spells this out (it builds without the SDK too).
+        assert_eq!(DEFAULT_CONNECT_URL, "rerun+http://127.0.0.1:9876/proxy");
+        assert_eq!(
+            address_of("rerun+http://10.1.2.3:9999/proxy").unwrap(),
+            ("10.1.2.3".to_string(), 9999)
+        );
+        for bad in ["not a url", "http://", "rerun+http://host:notaport/proxy"] {
+            let e = address_of(bad).unwrap_err();
+            assert!(e.bad_input && e.message.contains(bad), "{}", e.message);
+        }
+        // Nobody listening: the probe says so, at once.
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let t0 = Instant::now();
+        assert!(probe(
+            &format!("rerun+http://127.0.0.1:{port}/proxy"),
+            Duration::from_millis(500)
+        )
+        .is_err());
+        assert!(t0.elapsed() < Duration::from_millis(500));
+    }
 }
