@@ -1,29 +1,19 @@
 //! Recording overhead: a full 23-ft run with MCAP recording against the same run with
 //! recording off, interleaved in one process (medians; the machine is shared), plus
 //! bytes per step and MB/s written, for each compression.
-use chutesim::recording::{Compression, McapRecorder, RecordOptions, RunInfo};
+use chutesim::recording::{Compression, McapRecorder, RecordOptions};
 use chutesim::scene::SceneSpec;
 use chutesim::{config, record::NullRecorder, sim};
 use std::path::Path;
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+mod common;
+use common::median;
 
 fn main() {
-    let reps: usize = std::env::var("BENCH_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(15);
+    let reps = common::reps(15);
     let (src, p) = config::load(Path::new("configs/23ft-ribbon.toml"), &[]).expect("input");
-    let info = RunInfo {
-        input_file: "configs/23ft-ribbon.toml".into(),
-        input_text: src.text.clone(),
-        resolved_toml: src.resolved_toml(),
-        ..Default::default()
-    };
+    let info = common::run_info(&src);
     let dir = std::env::temp_dir().join(format!("chutesim-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     println!(

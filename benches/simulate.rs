@@ -7,16 +7,11 @@ use chutesim::{config, record::NullRecorder, sim};
 use std::path::Path;
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+mod common;
+use common::median;
 
 fn main() {
-    let reps: usize = std::env::var("BENCH_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(31);
+    let reps = common::reps(31);
     println!(
         "{:<40} {:>8} {:>9} {:>11} {:>11} {:>11} {:>10}",
         "input", "steps", "rhs evals", "median ms", "min ms", "max ms", "us/step"

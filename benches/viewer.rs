@@ -2,7 +2,7 @@
 //! the `.rrd`, and with both, interleaved in one process (medians; the machine is
 //! shared), plus the size of each file.
 use chutesim::record::{Fanout, NullRecorder, Recorder};
-use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
+use chutesim::recording::{McapRecorder, RecordOptions};
 use chutesim::scene::SceneSpec;
 use chutesim::viewer::{RerunRecorder, ViewerOptions};
 use chutesim::{config, sim};
@@ -10,23 +10,13 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
+mod common;
+use common::median;
 
 fn main() {
-    let reps: usize = std::env::var("BENCH_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(11);
+    let reps = common::reps(11);
     let (src, p) = config::load(Path::new("configs/23ft-ribbon.toml"), &[]).expect("input");
-    let info = RunInfo {
-        input_file: "configs/23ft-ribbon.toml".into(),
-        input_text: src.text.clone(),
-        resolved_toml: src.resolved_toml(),
-        ..Default::default()
-    };
+    let info = common::run_info(&src);
     let dir = std::env::temp_dir().join(format!("chutesim-bench-rrd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let viewer = |path: &Path| {

@@ -2,11 +2,10 @@
 //! a message naming the file, line and field; good input gives the summary and JSON.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_chutesim"))
-}
+mod common;
+use common::bin;
 
 fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("run chutesim")
@@ -304,20 +303,9 @@ fn simulate_prints_the_event_table_and_json_with_the_documented_fields() {
 #[test]
 fn a_run_that_fails_part_way_exits_1_and_says_why() {
     // A vacuum: the canopy cannot inflate and its radius collapses onto the vent.
-    let o = run(&[
-        "simulate",
-        "configs/23ft-ribbon.toml",
-        "--no-record",
-        "--json",
-        "--set",
-        "atmosphere.density=0",
-        "--set",
-        "environment.gravity=0",
-        "--set",
-        "deployment.velocity=100 m/s",
-        "--set",
-        "deployment.bag_ejection_velocity=40 m/s",
-    ]);
+    let mut args = vec!["simulate", "configs/23ft-ribbon.toml", "--no-record", "--json"];
+    args.extend(common::FAILING_RUN);
+    let o = run(&args);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["status"], "error");

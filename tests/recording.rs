@@ -15,14 +15,11 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("chutesim-rec-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
+mod common;
+use common::bin;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_chutesim"))
+fn tmp(name: &str) -> PathBuf {
+    common::tmp("rec", name)
 }
 
 /// Records the 23-ft run into `path` and in memory at once.
@@ -307,20 +304,9 @@ fn sigterm_finishes_the_recording() {
 fn a_failed_run_finishes_its_file_with_the_reason() {
     let path = tmp("failed.mcap");
     let o = bin()
-        .args([
-            "simulate",
-            "configs/23ft-ribbon.toml",
-            "--force",
-            "--set",
-            "atmosphere.density=0",
-            "--set",
-            "environment.gravity=0",
-            "--set",
-            "deployment.velocity=100 m/s",
-            "--set",
-            "deployment.bag_ejection_velocity=40 m/s",
-            "-o",
-        ])
+        .args(["simulate", "configs/23ft-ribbon.toml", "--force"])
+        .args(common::FAILING_RUN)
+        .arg("-o")
         .arg(&path)
         .output()
         .unwrap();

@@ -15,14 +15,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("chutesim-rrd-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
-}
+mod common;
+use common::bin;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_chutesim"))
+fn tmp(name: &str) -> PathBuf {
+    common::tmp("rrd", name)
 }
 
 fn text(o: &Output) -> String {
@@ -200,18 +197,9 @@ fn a_failed_run_still_closes_its_rrd() {
     let rrd = tmp("failed.rrd");
     let o = bin()
         .args(RUN)
-        .args([
-            "--no-record",
-            "--set",
-            "atmosphere.density=0",
-            "--set",
-            "environment.gravity=0",
-            "--set",
-            "deployment.velocity=100 m/s",
-            "--set",
-            "deployment.bag_ejection_velocity=40 m/s",
-            "--rerun-save",
-        ])
+        .arg("--no-record")
+        .args(common::FAILING_RUN)
+        .arg("--rerun-save")
         .arg(&rrd)
         .output()
         .unwrap();
@@ -362,30 +350,57 @@ fn interop_rerun_cli_reads_the_saved_rrd() {
     }
 }
 
+/// A headless Rerun gRPC server (`rerun --port P --save FILE`, the CLI from PyPI
+/// rerun-sdk) in its own process group, saving what it receives.
+struct Server {
+    child: std::process::Child,
+    port: u16,
+    file: PathBuf,
+}
+
+impl Server {
+    fn start(name: &str) -> Server {
+        use std::os::unix::process::CommandExt;
+        let port = closed_port();
+        let file = tmp(name);
+        let child = Command::new("rerun")
+            .arg("--port")
+            .arg(port.to_string())
+            .arg("--save")
+            .arg(&file)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .process_group(0)
+            .spawn()
+            .expect("rerun on PATH");
+        let t0 = Instant::now();
+        while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Server { child, port, file }
+    }
+
+    /// Signals the server's whole group (the CLI wrapper and the viewer binary).
+    fn stop(&mut self, signal: &str) {
+        // `--` before the negative id: the group, not a signal number or every process.
+        Command::new("kill")
+            .args(["-s", signal, "--"])
+            .arg(format!("-{}", self.child.id()))
+            .status()
+            .unwrap();
+        self.child.wait().unwrap();
+    }
+}
+
 /// Interop: a real Rerun gRPC server (`rerun --port P --save FILE`, PyPI rerun-sdk
 /// 0.36.3, headless) takes the live stream; what it saved holds every step of every
 /// recorded quantity, as the MCAP of the same run.
 #[test]
 #[ignore]
 fn interop_a_rerun_server_receives_the_whole_live_run() {
-    use std::os::unix::process::CommandExt;
-    let port = closed_port();
-    let got = tmp("live.rrd");
-    let mut server = Command::new("rerun")
-        .arg("--port")
-        .arg(port.to_string())
-        .arg("--save")
-        .arg(&got)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .process_group(0)
-        .spawn()
-        .expect("rerun on PATH");
-    let t0 = Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut server = Server::start("live.rrd");
+    let (port, got) = (server.port, server.file.clone());
     let mcap = tmp("live.mcap");
     let o = bin()
         .args(RUN)
@@ -400,17 +415,11 @@ fn interop_a_rerun_server_receives_the_whole_live_run() {
     assert!(!err.contains("warning"), "{err}");
     // The server ends when the stream does; else stop it (its whole process group).
     let t0 = Instant::now();
-    while server.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(5) {
+    while server.child.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(5) {
         std::thread::sleep(Duration::from_millis(100));
     }
-    if server.try_wait().unwrap().is_none() {
-        // `--` before the negative id: the group, not a signal number or every process.
-        Command::new("kill")
-            .args(["-s", "TERM", "--"])
-            .arg(format!("-{}", server.id()))
-            .status()
-            .unwrap();
-        server.wait().unwrap();
+    if server.child.try_wait().unwrap().is_none() {
+        server.stop("TERM");
     }
     let (counts, _) = read_mcap(&mcap);
     let rows = read_rrd(&got).rows();
@@ -429,24 +438,8 @@ fn interop_a_rerun_server_receives_the_whole_live_run() {
 #[test]
 #[ignore]
 fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
-    use std::os::unix::process::CommandExt;
-    let port = closed_port();
-    let got = tmp("gone.rrd");
-    let mut server = Command::new("rerun")
-        .arg("--port")
-        .arg(port.to_string())
-        .arg("--save")
-        .arg(&got)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .process_group(0)
-        .spawn()
-        .expect("rerun on PATH");
-    let t0 = Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut server = Server::start("gone.rrd");
+    let (port, got) = (server.port, server.file.clone());
     let mcap = tmp("gone.mcap");
     let child = bin()
         .args(RUN)
@@ -470,12 +463,7 @@ fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
     {
         std::thread::sleep(Duration::from_millis(10));
     }
-    Command::new("kill")
-        .args(["-s", "KILL", "--"])
-        .arg(format!("-{}", server.id()))
-        .status()
-        .unwrap();
-    server.wait().unwrap();
+    server.stop("KILL");
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{err}");

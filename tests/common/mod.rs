@@ -1,0 +1,31 @@
+//! Helpers shared by the integration tests (each test file is its own crate and uses
+//! what it needs).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// The `chutesim` binary under test.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_chutesim"))
+}
+
+/// A file in this test process's own scratch folder (`tag` keeps test files apart).
+pub fn tmp(tag: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("chutesim-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+/// Overrides that make a run fail part-way: in a vacuum the canopy cannot inflate and
+/// its radius collapses onto the vent (the bag is ejected so the lines still strip).
+pub const FAILING_RUN: [&str; 8] = [
+    "--set",
+    "atmosphere.density=0",
+    "--set",
+    "environment.gravity=0",
+    "--set",
+    "deployment.velocity=100 m/s",
+    "--set",
+    "deployment.bag_ejection_velocity=40 m/s",
+];
