@@ -407,6 +407,8 @@ fn interop_a_rerun_server_receives_the_whole_live_run() {
         .arg("-o")
         .arg(&mcap)
         .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+        // Completeness, not timing: room for a slow machine to deliver the backlog.
+        .args(["--rerun-flush-timeout", "30s"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr).to_string();
