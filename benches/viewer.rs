@@ -29,12 +29,23 @@ fn main() {
             recording_name: "bench".into(),
             ..Default::default()
         };
-        RerunRecorder::create(&opts, &info, SceneSpec::new(&p), Arc::new(|m: &str| eprintln!("{m}")))
-            .unwrap()
+        RerunRecorder::create(
+            &opts,
+            &info,
+            SceneSpec::new(&p),
+            Arc::new(|m: &str| eprintln!("{m}")),
+        )
+        .unwrap()
     };
     let mcap = |path: &Path| {
-        McapRecorder::create(path, true, RecordOptions::default(), &info, SceneSpec::new(&p))
-            .unwrap()
+        McapRecorder::create(
+            path,
+            true,
+            RecordOptions::default(),
+            &info,
+            SceneSpec::new(&p),
+        )
+        .unwrap()
     };
     let (mut off, mut m, mut r, mut both) = (vec![], vec![], vec![], vec![]);
     let (mut mb, mut rb, mut steps) = (0u64, 0u64, 0u64);
@@ -73,7 +84,10 @@ fn main() {
     }
     let off = median(&mut off);
     println!("23-ft run, {steps} steps, medians of {reps} interleaved runs");
-    println!("{:<14} {:>9} {:>8} {:>9} {:>11}", "recording", "ms", "ratio", "MB", "bytes/step");
+    println!(
+        "{:<14} {:>9} {:>8} {:>9} {:>11}",
+        "recording", "ms", "ratio", "MB", "bytes/step"
+    );
     println!("{:<14} {:>9.2} {:>8.2}", "none", off, 1.0);
     for (name, v, bytes) in [
         ("mcap (zstd)", median(&mut m), mb),

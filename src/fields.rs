@@ -37,7 +37,12 @@ mod tests {
             .filter(|f| {
                 matches!(
                     f.kind(),
-                    Kind::Double | Kind::Float | Kind::Uint32 | Kind::Uint64 | Kind::Int32 | Kind::Int64
+                    Kind::Double
+                        | Kind::Float
+                        | Kind::Uint32
+                        | Kind::Uint64
+                        | Kind::Int32
+                        | Kind::Int64
                 )
             })
             .collect();

@@ -463,7 +463,9 @@ fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             Delivery::Saved { path, bytes } => {
                 eprintln!("saved {} for Rerun ({bytes} bytes)", path.display())
             }
-            Delivery::Streamed { url } => eprintln!("streamed the run to the Rerun viewer at {url}"),
+            Delivery::Streamed { url } => {
+                eprintln!("streamed the run to the Rerun viewer at {url}")
+            }
             // Already warned about when it was found.
             Delivery::Incomplete { .. } => {}
         }

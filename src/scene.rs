@@ -46,7 +46,11 @@ impl SceneClock {
     pub fn new(rate_hz: f64) -> SceneClock {
         SceneClock {
             next_s: if rate_hz > 0.0 { 0.0 } else { f64::INFINITY },
-            period_s: if rate_hz > 0.0 { 1.0 / rate_hz } else { f64::INFINITY },
+            period_s: if rate_hz > 0.0 {
+                1.0 / rate_hz
+            } else {
+                f64::INFINITY
+            },
         }
     }
 

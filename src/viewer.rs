@@ -34,8 +34,8 @@ use crate::sim::{Event, Summary};
 use rerun::blueprint as bp;
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, TimeColumn};
 use std::path::PathBuf;
-use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -115,6 +115,8 @@ enum Kind {
 
 /// How a worker ended.
 type Done = Result<(), String>;
+/// Where a live worker says why its viewer is gone for good.
+type GoneSlot = Arc<Mutex<Option<String>>>;
 
 struct Dest {
     kind: Kind,
@@ -124,7 +126,7 @@ struct Dest {
     /// Steps handed over and not yet logged by the worker.
     queued: Arc<AtomicUsize>,
     /// Live: set by the worker when the viewer is gone for good (and why).
-    gone: Arc<Mutex<Option<String>>>,
+    gone: GoneSlot,
     /// Live: the one warning was given.
     warned: bool,
     /// Live: steps the worker could not take, and the time of the first.
@@ -168,7 +170,10 @@ fn address_of(url: &str) -> Result<(String, u16), OptionError> {
 fn probe(url: &str, timeout: Duration) -> Result<(), String> {
     use std::net::{TcpStream, ToSocketAddrs};
     let (host, port) = address_of(url).map_err(|e| e.message)?;
-    let host = host.trim_start_matches('[').trim_end_matches(']').to_string();
+    let host = host
+        .trim_start_matches('[')
+        .trim_end_matches(']')
+        .to_string();
     let addrs: Vec<_> = (host.as_str(), port)
         .to_socket_addrs()
         .map_err(|e| format!("cannot resolve {host}:{port}: {e}"))?
@@ -215,7 +220,10 @@ impl RerunRecorder {
         if let Some(p) = &opts.save {
             if !opts.force && p.exists() {
                 return Err(OptionError {
-                    message: format!("{}: the file exists; use --force to overwrite it", p.display()),
+                    message: format!(
+                        "{}: the file exists; use --force to overwrite it",
+                        p.display()
+                    ),
                     bad_input: false,
                 });
             }
@@ -263,7 +271,14 @@ impl RerunRecorder {
             let rec = builder()
                 .save(path)
                 .map_err(|e| fail("cannot start the file", &e))?;
-            dests.push(start(Kind::File(path.clone()), rec, None, opts, info, &spec)?);
+            dests.push(start(
+                Kind::File(path.clone()),
+                rec,
+                None,
+                opts,
+                info,
+                &spec,
+            )?);
         }
         let mut live = opts.connect.clone();
         if opts.spawn {
@@ -282,11 +297,12 @@ impl RerunRecorder {
                 )),
                 Ok(()) => {
                     use std::str::FromStr;
-                    let uri = rerun::external::re_uri::ProxyUri::from_str(&url)
-                        .map_err(|e| RecordError {
+                    let uri = rerun::external::re_uri::ProxyUri::from_str(&url).map_err(|e| {
+                        RecordError {
                             what: format!("rerun viewer at {url}"),
                             message: e.to_string(),
-                        })?;
+                        }
+                    })?;
                     let sink = Arc::new(rerun::sink::GrpcSink::new(uri));
                     let watched: Box<dyn rerun::sink::LogSink> = Box::new(Watched(sink.clone()));
                     let rec = builder()
@@ -439,7 +455,10 @@ impl Recorder for RerunRecorder {
             match d.kind.clone() {
                 Kind::File(path) => {
                     // The worker flushes and closes the file, then reports.
-                    let r = d.done.recv().unwrap_or_else(|_| Err("the writer stopped".into()));
+                    let r = d
+                        .done
+                        .recv()
+                        .unwrap_or_else(|_| Err("the writer stopped".into()));
                     if let Some(h) = d.handle.take() {
                         let _ = h.join();
                     }
@@ -632,7 +651,7 @@ struct Worker {
     bag_shown: bool,
     ring_shown: bool,
     /// Live: the sink to watch, and where to say the viewer is gone.
-    grpc: Option<(Arc<rerun::sink::GrpcSink>, Arc<Mutex<Option<String>>>)>,
+    grpc: Option<(Arc<rerun::sink::GrpcSink>, GoneSlot)>,
 }
 
 fn paths_of<M: Fields>(prefix: &str) -> Vec<EntityPath> {
@@ -713,8 +732,10 @@ impl Worker {
         let flushed = match (live, flush_by) {
             (false, _) => self.rec.flush_blocking(),
             (true, by) => self.rec.flush_with_timeout(
-                by.map_or(Duration::ZERO, |b| b.saturating_duration_since(Instant::now()))
-                    .max(Duration::from_millis(1)),
+                by.map_or(Duration::ZERO, |b| {
+                    b.saturating_duration_since(Instant::now())
+                })
+                .max(Duration::from_millis(1)),
             ),
         };
         r.map_err(|e| e.to_string())?;
@@ -818,7 +839,11 @@ impl Worker {
             rec.log(
                 "scene/canopy",
                 &rerun::Mesh3D::new(m.vertices.iter().map(|v| f(*v)))
-                    .with_triangle_indices(m.triangles.iter().map(|t| rerun::TriangleIndices((*t).into())))
+                    .with_triangle_indices(
+                        m.triangles
+                            .iter()
+                            .map(|t| rerun::TriangleIndices((*t).into())),
+                    )
                     .with_albedo_factor(rerun::Rgba32::from_unmultiplied_rgba(242, 115, 26, 217)),
             )?;
         }
@@ -880,7 +905,9 @@ pub fn blueprint() -> bp::Blueprint {
             .into(),
     ]);
     let right = bp::Vertical::new([
-        bp::Spatial3DView::new("System").with_origin("/scene").into(),
+        bp::Spatial3DView::new("System")
+            .with_origin("/scene")
+            .into(),
         bp::TextLogView::new("Events")
             .with_contents(["/events"])
             .into(),

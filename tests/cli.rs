@@ -303,7 +303,12 @@ fn simulate_prints_the_event_table_and_json_with_the_documented_fields() {
 #[test]
 fn a_run_that_fails_part_way_exits_1_and_says_why() {
     // A vacuum: the canopy cannot inflate and its radius collapses onto the vent.
-    let mut args = vec!["simulate", "configs/23ft-ribbon.toml", "--no-record", "--json"];
+    let mut args = vec![
+        "simulate",
+        "configs/23ft-ribbon.toml",
+        "--no-record",
+        "--json",
+    ];
     args.extend(common::FAILING_RUN);
     let o = run(&args);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));

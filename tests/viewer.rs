@@ -131,12 +131,7 @@ fn closed_port() -> u16 {
     l.local_addr().unwrap().port()
 }
 
-const RUN: [&str; 4] = [
-    "simulate",
-    "configs/23ft-ribbon.toml",
-    "--force",
-    "--json",
-];
+const RUN: [&str; 4] = ["simulate", "configs/23ft-ribbon.toml", "--force", "--json"];
 
 #[test]
 fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
@@ -173,7 +168,10 @@ fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
         assert_eq!(*t, (d.t_s * 1e9).round() as i64);
     }
     let q = r.series("/derived/dynamic_pressure_pa");
-    assert!(q.iter().zip(&derived).all(|(x, d)| x.1 == d.dynamic_pressure_pa));
+    assert!(q
+        .iter()
+        .zip(&derived)
+        .all(|(x, d)| x.1 == d.dynamic_pressure_pa));
     // Events one for one; the scene at the MCAP's frames.
     assert_eq!(rows["/events"], counts["/events"]);
     assert_eq!(rows["/scene/lines"], counts["/scene"]);
@@ -186,7 +184,12 @@ fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
     assert!(r.blueprint_chunks > 0 && r.blueprint_activated);
     // The summary printed is the same as without the .rrd.
     let plain = bin()
-        .args(["simulate", "configs/23ft-ribbon.toml", "--json", "--no-record"])
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--json",
+            "--no-record",
+        ])
         .output()
         .unwrap();
     assert_eq!(plain.stdout, o.stdout);
@@ -228,7 +231,10 @@ fn no_viewer_at_the_address_is_one_warning_and_the_run_goes_on() {
     });
     assert!(o.status.success());
     let mcap = tmp("closed.mcap");
-    let url = format!("--rerun-connect=rerun+http://127.0.0.1:{}/proxy", closed_port());
+    let url = format!(
+        "--rerun-connect=rerun+http://127.0.0.1:{}/proxy",
+        closed_port()
+    );
     let (o, t) = timed({
         let mut c = bin();
         c.args(RUN).arg("-o").arg(&mcap).arg(&url);
@@ -268,7 +274,9 @@ fn a_viewer_that_never_answers_does_not_hold_the_run_up() {
         c.args(RUN)
             .arg("-o")
             .arg(&mcap)
-            .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+            .arg(format!(
+                "--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"
+            ))
             .args(["--rerun-flush-timeout", "1s"]);
         c
     });
@@ -289,7 +297,11 @@ fn bad_rerun_flags_are_clear_errors() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("--rerun-connect=not a url"), "{}", text(&o));
+    assert!(
+        text(&o).contains("--rerun-connect=not a url"),
+        "{}",
+        text(&o)
+    );
     // No viewer executable on PATH.
     let o = bin()
         .args(RUN)
@@ -298,12 +310,21 @@ fn bad_rerun_flags_are_clear_errors() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("no `rerun` executable on PATH"), "{}", text(&o));
+    assert!(
+        text(&o).contains("no `rerun` executable on PATH"),
+        "{}",
+        text(&o)
+    );
     // An existing .rrd is kept without --force.
     let f = tmp("keep.rrd");
     std::fs::write(&f, b"keep me").unwrap();
     let o = bin()
-        .args(["simulate", "configs/23ft-ribbon.toml", "--no-record", "--rerun-save"])
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--no-record",
+            "--rerun-save",
+        ])
         .arg(&f)
         .output()
         .unwrap();
@@ -327,7 +348,12 @@ fn interop_rerun_cli_reads_the_saved_rrd() {
     let rrd = tmp("cli.rrd");
     let o = bin()
         .args(RUN)
-        .args(["--no-record", "--set", "simulation.end_time=0.5 s", "--rerun-save"])
+        .args([
+            "--no-record",
+            "--set",
+            "simulation.end_time=0.5 s",
+            "--rerun-save",
+        ])
         .arg(&rrd)
         .output()
         .unwrap();
@@ -345,7 +371,12 @@ fn interop_rerun_cli_reads_the_saved_rrd() {
         .unwrap();
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    for w in ["Scalars:scalars", "Mesh3D:vertex_positions", "TextLog:text", "LineStrips3D:strips"] {
+    for w in [
+        "Scalars:scalars",
+        "Mesh3D:vertex_positions",
+        "TextLog:text",
+        "LineStrips3D:strips",
+    ] {
         assert!(t.contains(w), "no {w} in: {t}");
     }
 }
@@ -375,7 +406,10 @@ impl Server {
             .expect("rerun on PATH");
         let t0 = Instant::now();
         while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(t0.elapsed() < Duration::from_secs(30), "the server did not start");
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "the server did not start"
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
         Server { child, port, file }
@@ -406,7 +440,9 @@ fn interop_a_rerun_server_receives_the_whole_live_run() {
         .args(RUN)
         .arg("-o")
         .arg(&mcap)
-        .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+        .arg(format!(
+            "--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"
+        ))
         // Completeness, not timing: room for a slow machine to deliver the backlog.
         .args(["--rerun-flush-timeout", "30s"])
         .output()
@@ -453,7 +489,9 @@ fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
             "-o",
         ])
         .arg(&mcap)
-        .arg(format!("--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"))
+        .arg(format!(
+            "--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"
+        ))
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
