@@ -282,7 +282,12 @@ impl RerunRecorder {
         }
         let mut live = opts.connect.clone();
         if opts.spawn {
-            let so = rerun::SpawnOptions::default();
+            // Wait until the new viewer listens (the SDK's default does not), so the
+            // probe below finds it.
+            let so = rerun::SpawnOptions {
+                wait_for_bind: true,
+                ..Default::default()
+            };
             match rerun::spawn(&so) {
                 Ok(s) => live = Some(format!("rerun+http://127.0.0.1:{}/proxy", s.port)),
                 Err(e) => warn(&format!(

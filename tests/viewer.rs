@@ -515,3 +515,71 @@ fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
     let rec = chutesim::reading::Recording::read(&mcap).unwrap();
     assert!(rec.complete);
 }
+
+/// Interop: `--rerun-spawn` starts the `rerun` on PATH and streams the run to it. The
+/// `rerun` found first is a stand-in that starts the real CLI headless with `--save` on
+/// the port the SDK asks for (a viewer window needs a display), so what arrived can be
+/// read back.
+#[test]
+#[ignore]
+fn interop_rerun_spawn_starts_the_viewer_and_streams_to_it() {
+    use std::os::unix::fs::PermissionsExt;
+    let real = std::env::split_paths(&std::env::var_os("PATH").unwrap())
+        .map(|d| d.join("rerun"))
+        .find(|p| p.is_file())
+        .expect("rerun on PATH");
+    let dir = tmp("spawn-bin");
+    std::fs::create_dir_all(&dir).unwrap();
+    let got = tmp("spawned.rrd");
+    let pid_file = tmp("spawned.pid");
+    let fake = dir.join("rerun");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\n\
+             if [ \"$1\" = --version ]; then exec '{real}' --version; fi\n\
+             for a in \"$@\"; do case $a in --port=*) port=${{a#--port=}};; esac; done\n\
+             echo $$ > '{pid}'\n\
+             exec '{real}' --port \"$port\" --save '{got}' > /dev/null 2>&1\n",
+            real = real.display(),
+            pid = pid_file.display(),
+            got = got.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = std::env::join_paths(
+        std::iter::once(dir.clone())
+            .chain(std::env::split_paths(&std::env::var_os("PATH").unwrap())),
+    )
+    .unwrap();
+    let mcap = tmp("spawned.mcap");
+    let o = bin()
+        .args(RUN)
+        .arg("-o")
+        .arg(&mcap)
+        .args(["--rerun-spawn", "--rerun-flush-timeout", "30s"])
+        .env("PATH", path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    // The stand-in detaches into its own session: stop its group.
+    if let Ok(pid) = std::fs::read_to_string(&pid_file) {
+        std::thread::sleep(Duration::from_millis(500));
+        Command::new("kill")
+            .args(["-s", "TERM", "--"])
+            .arg(format!("-{}", pid.trim()))
+            .status()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("streamed the run to the Rerun viewer at rerun+http://127.0.0.1:"),
+        "{err}"
+    );
+    let (counts, _) = read_mcap(&mcap);
+    let rows = read_rrd(&got).rows();
+    assert_eq!(rows["/derived/accel_g"], counts["/derived"]);
+    assert_eq!(rows["/events"], counts["/events"]);
+}
