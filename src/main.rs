@@ -98,7 +98,7 @@ struct SimulateArgs {
     /// Recording file (default recordings/<input-stem>-<UTC time>.mcap).
     #[arg(short = 'o', long = "output", value_name = "FILE.mcap")]
     output: Option<PathBuf>,
-    /// Overwrite an existing recording.
+    /// Overwrite an existing recording (and .rrd).
     #[arg(long)]
     force: bool,
     /// Chunk compression of the recording.
@@ -110,7 +110,7 @@ struct SimulateArgs {
     /// Also save the run for the Rerun viewer in this .rrd file.
     #[arg(long, value_name = "FILE.rrd")]
     rerun_save: Option<PathBuf>,
-    /// Stream the run live to a Rerun viewer; the address defaults to the viewer's standard local one.
+    /// Stream the run live to a Rerun viewer (default address rerun+http://127.0.0.1:9876/proxy).
     #[arg(
         long,
         value_name = "URL",

@@ -248,6 +248,24 @@ fn no_viewer_at_the_address_is_one_warning_and_the_run_goes_on() {
     let rec = chutesim::reading::Recording::read(&mcap).unwrap();
     assert!(rec.complete);
     assert_eq!(read_mcap(&mcap).0, read_mcap(&base).0);
+    // Without a value the flag means the viewer's standard local address (when no
+    // viewer happens to run on this machine).
+    if std::net::TcpStream::connect(("127.0.0.1", 9876)).is_err() {
+        let o = bin()
+            .args(RUN)
+            .args(["--no-record", "--rerun-connect"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{err}");
+        assert!(
+            err.contains(&format!(
+                "no Rerun viewer at {}",
+                rerun::DEFAULT_CONNECT_URL
+            )),
+            "{err}"
+        );
+    }
 }
 
 #[test]
