@@ -214,6 +214,43 @@ fn a_failed_run_still_closes_its_rrd() {
     assert!(r.statics().iter().any(|x| x == "/summary"));
 }
 
+#[test]
+fn an_interrupted_run_closes_its_rrd() {
+    let rrd = tmp("term.rrd");
+    let child = bin()
+        .args(RUN)
+        .args([
+            "--no-record",
+            "--set",
+            "simulation.end_time=400 s",
+            "--set",
+            "simulation.after_full_open=400 s",
+            "--rerun-save",
+        ])
+        .arg(&rrd)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) < 2_000_000
+        && t0.elapsed() < Duration::from_secs(60)
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+    let r = read_rrd(&rrd);
+    let rows = r.rows();
+    assert!(rows["/derived/accel_g"] > 1000);
+    assert!(r.statics().iter().any(|x| x == "/summary"));
+}
+
 /// Runs a command and returns its output and wall time.
 fn timed(mut c: Command) -> (Output, Duration) {
     let t0 = Instant::now();
