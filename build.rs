@@ -2,7 +2,8 @@
 //! Rust types, and keeps the FileDescriptorSet (with imports) for the MCAP Schema
 //! records, and writes a `Fields` impl for each `chutesim.v1` message (the names of its
 //! numeric fields and a push of their values into columns), so every consumer that
-//! wants the recorded quantities one by one follows the schema. Also records the git commit the binary was built from, when known.
+//! wants the recorded quantities one by one follows the schema. Also records the git
+//! commit the binary was built from, when known.
 
 use std::path::PathBuf;
 

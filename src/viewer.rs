@@ -155,21 +155,22 @@ pub struct RerunRecorder {
     delivered: Vec<Delivery>,
 }
 
-/// The host and port a gRPC URL points at.
-fn address_of(url: &str) -> Result<(String, u16), OptionError> {
+type ProxyUri = rerun::external::re_uri::ProxyUri;
+
+/// A viewer's gRPC address.
+fn parse_url(url: &str) -> Result<ProxyUri, OptionError> {
     use std::str::FromStr;
-    let u = rerun::external::re_uri::ProxyUri::from_str(url).map_err(|e| {
+    ProxyUri::from_str(url).map_err(|e| {
         bad(format!(
             "--rerun-connect={url}: expected a viewer address like {DEFAULT_CONNECT_URL} ({e})"
         ))
-    })?;
-    Ok((u.origin.host.to_string(), u.origin.port))
+    })
 }
 
-/// Whether something accepts TCP connections at the URL's address.
-fn probe(url: &str, timeout: Duration) -> Result<(), String> {
+/// Whether something accepts TCP connections at the address.
+fn probe(uri: &ProxyUri, timeout: Duration) -> Result<(), String> {
     use std::net::{TcpStream, ToSocketAddrs};
-    let (host, port) = address_of(url).map_err(|e| e.message)?;
+    let (host, port) = (uri.origin.host.to_string(), uri.origin.port);
     let host = host
         .trim_start_matches('[')
         .trim_end_matches(']')
@@ -207,7 +208,7 @@ impl RerunRecorder {
     /// there for `spawn`, and the `.rrd` does not exist (without `force`).
     pub fn check(opts: &ViewerOptions) -> Result<(), OptionError> {
         if let Some(url) = &opts.connect {
-            address_of(url)?;
+            parse_url(url)?;
         }
         if opts.spawn && !on_path("rerun") {
             return Err(bad(
@@ -296,18 +297,16 @@ impl RerunRecorder {
             }
         }
         if let Some(url) = live {
-            match probe(&url, opts.probe_timeout) {
+            // Checked above (or made by the spawn).
+            let uri = parse_url(&url).map_err(|e| RecordError {
+                what: "rerun".into(),
+                message: e.message,
+            })?;
+            match probe(&uri, opts.probe_timeout) {
                 Err(e) => warn(&format!(
                     "no Rerun viewer at {url} ({e}); the run goes on without the live view"
                 )),
                 Ok(()) => {
-                    use std::str::FromStr;
-                    let uri = rerun::external::re_uri::ProxyUri::from_str(&url).map_err(|e| {
-                        RecordError {
-                            what: format!("rerun viewer at {url}"),
-                            message: e.to_string(),
-                        }
-                    })?;
                     let sink = Arc::new(rerun::sink::GrpcSink::new(uri));
                     let watched: Box<dyn rerun::sink::LogSink> = Box::new(Watched(sink.clone()));
                     let rec = builder()
@@ -381,25 +380,11 @@ impl RerunRecorder {
                     }
                 }
                 Kind::Live(url) => {
-                    let why = d.gone.lock().unwrap_or_else(|p| p.into_inner()).clone();
-                    if let Some(why) = why {
-                        // Gone for good: nothing more is handed over but the end.
-                        if let Some((t, n)) = steps {
-                            if !d.warned {
-                                (self.warn)(&format!(
-                                    "the Rerun viewer at {url} went away ({why}); the run goes \
-                                     on without the live view from t = {t:.4} s; the \
-                                     recordings are unaffected"
-                                ));
-                                d.warned = true;
-                            }
-                            d.dropped_from_s.get_or_insert(t);
-                            d.dropped_steps += n as u64;
-                            continue;
-                        }
-                    }
+                    let gone = d.gone.lock().unwrap_or_else(|p| p.into_inner()).clone();
                     let room = d.queued.load(Ordering::Relaxed) + n <= LIVE_BUDGET_STEPS;
-                    let sent = room && {
+                    // Gone for good: no more steps (events and the end still go; the
+                    // worker lets them pass).
+                    let sent = !(gone.is_some() && steps.is_some()) && room && {
                         d.queued.fetch_add(n, Ordering::Relaxed);
                         match tx.try_send(msg()) {
                             Ok(()) => true,
@@ -409,19 +394,24 @@ impl RerunRecorder {
                             }
                         }
                     };
-                    if !sent {
-                        if let Some((t, n)) = steps {
-                            if !d.warned {
-                                (self.warn)(&format!(
+                    if let (false, Some((t, n))) = (sent, steps) {
+                        if !d.warned {
+                            (self.warn)(&match &gone {
+                                Some(why) => format!(
+                                    "the Rerun viewer at {url} went away ({why}); the run goes \
+                                     on without the live view from t = {t:.4} s; the \
+                                     recordings are unaffected"
+                                ),
+                                None => format!(
                                     "the Rerun viewer at {url} is not taking data (gone, or \
                                      slower than the run): live data from t = {t:.4} s on is \
                                      dropped while it does not; the recordings are unaffected"
-                                ));
-                                d.warned = true;
-                            }
-                            d.dropped_from_s.get_or_insert(t);
-                            d.dropped_steps += n as u64;
+                                ),
+                            });
+                            d.warned = true;
                         }
+                        d.dropped_from_s.get_or_insert(t);
+                        d.dropped_steps += n as u64;
                     }
                 }
             }
@@ -929,12 +919,13 @@ mod tests {
     fn addresses_parse_and_the_default_is_the_viewers() {
         // The binary's flag default spells this out (it builds without the SDK too).
         assert_eq!(DEFAULT_CONNECT_URL, "rerun+http://127.0.0.1:9876/proxy");
+        let u = parse_url("rerun+http://10.1.2.3:9999/proxy").unwrap();
         assert_eq!(
-            address_of("rerun+http://10.1.2.3:9999/proxy").unwrap(),
+            (u.origin.host.to_string(), u.origin.port),
             ("10.1.2.3".to_string(), 9999)
         );
         for bad in ["not a url", "http://", "rerun+http://host:notaport/proxy"] {
-            let e = address_of(bad).unwrap_err();
+            let e = parse_url(bad).unwrap_err();
             assert!(e.bad_input && e.message.contains(bad), "{}", e.message);
         }
         // Nobody listening: the probe says so, at once.
@@ -944,11 +935,8 @@ mod tests {
             .unwrap()
             .port();
         let t0 = Instant::now();
-        assert!(probe(
-            &format!("rerun+http://127.0.0.1:{port}/proxy"),
-            Duration::from_millis(500)
-        )
-        .is_err());
+        let uri = parse_url(&format!("rerun+http://127.0.0.1:{port}/proxy")).unwrap();
+        assert!(probe(&uri, Duration::from_millis(500)).is_err());
         assert!(t0.elapsed() < Duration::from_millis(500));
     }
 }

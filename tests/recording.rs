@@ -244,27 +244,15 @@ fn a_truncated_recording_reads_up_to_the_cut() {
 /// Starts a long run recording into `path` and returns once `min_bytes` reached the file.
 fn long_run(path: &Path, min_bytes: u64) -> std::process::Child {
     let child = bin()
-        .args([
-            "simulate",
-            "configs/23ft-ribbon.toml",
-            "--force",
-            "--set",
-            "simulation.end_time=400 s",
-            "--set",
-            "simulation.after_full_open=400 s",
-            "-o",
-        ])
+        .args(["simulate", "configs/23ft-ribbon.toml", "--force"])
+        .args(common::LONG_RUN)
+        .arg("-o")
         .arg(path)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) < min_bytes
-        && t0.elapsed().as_secs() < 60
-    {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    common::wait_for_size(path, min_bytes, std::time::Duration::from_secs(60));
     child
 }
 

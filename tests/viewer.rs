@@ -219,25 +219,15 @@ fn an_interrupted_run_closes_its_rrd() {
     let rrd = tmp("term.rrd");
     let child = bin()
         .args(RUN)
-        .args([
-            "--no-record",
-            "--set",
-            "simulation.end_time=400 s",
-            "--set",
-            "simulation.after_full_open=400 s",
-            "--rerun-save",
-        ])
+        .arg("--no-record")
+        .args(common::LONG_RUN)
+        .arg("--rerun-save")
         .arg(&rrd)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    while std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) < 2_000_000
-        && t0.elapsed() < Duration::from_secs(60)
-    {
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    common::wait_for_size(&rrd, 2_000_000, Duration::from_secs(60));
     Command::new("kill")
         .arg("-TERM")
         .arg(child.id().to_string())
@@ -536,13 +526,8 @@ fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
     let mcap = tmp("gone.mcap");
     let child = bin()
         .args(RUN)
-        .args([
-            "--set",
-            "simulation.end_time=400 s",
-            "--set",
-            "simulation.after_full_open=400 s",
-            "-o",
-        ])
+        .args(common::LONG_RUN)
+        .arg("-o")
         .arg(&mcap)
         .arg(format!(
             "--rerun-connect=rerun+http://127.0.0.1:{port}/proxy"
@@ -552,12 +537,7 @@ fn interop_a_viewer_that_goes_away_mid_run_is_one_warning() {
         .spawn()
         .unwrap();
     // Once the server has taken some of the run, it goes (its whole process group).
-    let t0 = Instant::now();
-    while std::fs::metadata(&got).map(|m| m.len()).unwrap_or(0) < 1_000_000
-        && t0.elapsed() < Duration::from_secs(30)
-    {
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    common::wait_for_size(&got, 1_000_000, Duration::from_secs(30));
     server.stop("KILL");
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr).to_string();

@@ -29,3 +29,20 @@ pub const FAILING_RUN: [&str; 8] = [
     "--set",
     "deployment.bag_ejection_velocity=40 m/s",
 ];
+
+/// Overrides that make the 23-ft run last long enough (seconds of wall time) to be
+/// interrupted or lose its viewer part-way.
+pub const LONG_RUN: [&str; 4] = [
+    "--set",
+    "simulation.end_time=400 s",
+    "--set",
+    "simulation.after_full_open=400 s",
+];
+
+/// Waits until `path` holds at least `bytes` (or `timeout` passes).
+pub fn wait_for_size(path: &std::path::Path, bytes: u64, timeout: std::time::Duration) {
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(path).map(|m| m.len()).unwrap_or(0) < bytes && t0.elapsed() < timeout {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
