@@ -41,7 +41,12 @@ fn main() {
         let mut best = vec![];
         for rep in 0..3 {
             let out = dir.join(format!("t{threads}-{rep}.csv"));
-            let mut sink = Sink::create(&out, &sweep::header(&cases, stages)).unwrap();
+            let mut sink = Sink::create(
+                &out,
+                &sweep::header(&cases, stages),
+                &sweep::SweepId::new(&src, &cases),
+            )
+            .unwrap();
             let t0 = Instant::now();
             let (n, failed) = pool
                 .install(|| {
@@ -72,7 +77,12 @@ fn main() {
     for n in [200usize, 1200] {
         let cases = make(n);
         let out = dir.join(format!("mem-{n}.csv"));
-        let mut sink = Sink::create(&out, &sweep::header(&cases, stages)).unwrap();
+        let mut sink = Sink::create(
+            &out,
+            &sweep::header(&cases, stages),
+            &sweep::SweepId::new(&src, &cases),
+        )
+        .unwrap();
         sweep::run_cases(
             &src,
             &cases,

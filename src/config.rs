@@ -440,18 +440,50 @@ impl<'a> Reader<'a> {
     }
 
     fn member(&mut self, base: &str, count: f64) -> Result<Member, ConfigError> {
+        let curve = self.load_strain(&format!("{base}.load_strain"))?;
+        let p = format!("{base}.damping");
+        let damping_n_s = self.qty_or(&p, Dim::FORCE_TIME, 0.0)?;
+        if damping_n_s < 0.0 {
+            return Err(self.err(&p, "must not be negative"));
+        }
+        let p = format!("{base}.rated_strength");
+        let rated_strength_n = self.qty_or(&p, Dim::FORCE, curve.last_load_n())?;
+        let p2 = format!("{base}.design_factor");
+        let design_factor = self.qty_or(&p2, Dim::NONE, 1.0)?;
+        let (rated_strength_n, design_factor) =
+            self.strength(&p, rated_strength_n, &p2, design_factor)?;
         Ok(Member {
             count,
-            curve: self.load_strain(&format!("{base}.load_strain"))?,
-            damping_n_s: {
-                let p = format!("{base}.damping");
-                let d = self.qty_or(&p, Dim::FORCE_TIME, 0.0)?;
-                if d < 0.0 {
-                    return Err(self.err(&p, "must not be negative"));
-                }
-                d
-            },
+            curve,
+            damping_n_s,
+            rated_strength_n,
+            design_factor,
         })
+    }
+
+    /// A member's rated strength and design factor must be positive (and finite).
+    fn strength(
+        &self,
+        rated_path: &str,
+        rated: f64,
+        factor_path: &str,
+        factor: f64,
+    ) -> Result<(f64, f64), ConfigError> {
+        if !(rated > 0.0 && rated.is_finite()) {
+            return Err(self.err(
+                rated_path,
+                format!(
+                    "must be a positive force (the breaking strength of one member), got {rated} N"
+                ),
+            ));
+        }
+        if !(factor > 0.0 && factor.is_finite()) {
+            return Err(self.err(
+                factor_path,
+                format!("must be a positive number (typically 1.5 to 2), got {factor}"),
+            ));
+        }
+        Ok((rated, factor))
     }
 
     /// A straight line of a coefficient against porosity, given as two points.
@@ -1053,6 +1085,23 @@ fn reef_stage(
         Some(v) => r.value_quantity(&sub("damping"), &v, Dim::FORCE_TIME)?,
         None => 0.0,
     };
+    if damping_n_s < 0.0 {
+        return Err(r.err(&sub("damping"), "must not be negative"));
+    }
+    let rated_strength_n = match get(r, "rated_strength") {
+        Some(v) => r.value_quantity(&sub("rated_strength"), &v, Dim::FORCE)?,
+        None => curve.last_load_n(),
+    };
+    let design_factor = match get(r, "design_factor") {
+        Some(v) => r.value_quantity(&sub("design_factor"), &v, Dim::NONE)?,
+        None => 1.0,
+    };
+    let (rated_strength_n, design_factor) = r.strength(
+        &sub("rated_strength"),
+        rated_strength_n,
+        &sub("design_factor"),
+        design_factor,
+    )?;
     for k in t.keys() {
         if ![
             "line_length",
@@ -1061,6 +1110,8 @@ fn reef_stage(
             "porosity",
             "load_strain",
             "damping",
+            "rated_strength",
+            "design_factor",
         ]
         .contains(&k.as_str())
         {
@@ -1073,6 +1124,8 @@ fn reef_stage(
             count,
             curve,
             damping_n_s,
+            rated_strength_n,
+            design_factor,
         },
         cut_time_s,
         porosity,

@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod check;
 pub mod compare;
 pub mod config;
+pub mod design;
 pub mod fields;
 pub mod model;
 pub mod ode;

@@ -158,9 +158,16 @@ struct SweepArgs {
     /// Result column to plot.
     #[arg(long, default_value = "snatch_accel_g")]
     plot_y: String,
-    /// Run only slice I of N of the case list (job arrays): I/N, 1-based.
-    #[arg(long, value_name = "I/N")]
+    /// Run only slice I of N of the case list (job arrays): I/N, 1-based; or `auto`, the
+    /// slice from the scheduler: a Slurm array task (SLURM_ARRAY_TASK_ID relative to
+    /// SLURM_ARRAY_TASK_MIN, of SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
+    /// (JOB_COMPLETION_INDEX, of --shard-count).
+    #[arg(long, value_name = "I/N|auto")]
     shard: Option<String>,
+    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions;
+    /// checked against SLURM_ARRAY_TASK_COUNT under Slurm).
+    #[arg(long, value_name = "N", requires = "shard")]
+    shard_count: Option<usize>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -497,6 +504,7 @@ fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         plot,
         plot_y,
         shard,
+        shard_count,
         threads,
     } = args;
     use chutesim::sweep::{self as sw, Cases, Sink};
@@ -543,20 +551,11 @@ fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     };
     let range = match &shard {
         None => 0..cases.count,
-        Some(s) => {
-            let (i, n) = s
-                .split_once('/')
-                .ok_or_else(|| bad(format!("--shard {s}: expected I/N")))?;
-            let (i, n): (usize, usize) = (
-                i.trim()
-                    .parse()
-                    .map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
-                n.trim()
-                    .parse()
-                    .map_err(|_| bad(format!("--shard {s}: expected I/N")))?,
-            );
-            if n == 0 || i == 0 || i > n {
-                return Err(bad(format!("--shard {s}: I must be between 1 and N")));
+        Some(spec) => {
+            let (i, n) = sw::parse_shard(spec, shard_count, &|k| std::env::var(k).ok())
+                .map_err(|e| bad(e.0))?;
+            if spec == "auto" {
+                eprintln!("shard {i} of {n} (from the scheduler's environment)");
             }
             cases.shard(i, n)
         }
@@ -581,7 +580,8 @@ fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             header.join(", ")
         ))
     })?;
-    let mut sink = Sink::create(&output, &header).map_err(|e| Failure {
+    let id = sw::SweepId::new(&src, &cases);
+    let mut sink = Sink::create(&output, &header, &id).map_err(|e| Failure {
         code: 2,
         err: e.into(),
     })?;

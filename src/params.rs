@@ -14,9 +14,24 @@ pub struct Member {
     pub curve: LoadStrain,
     /// Per member, N per unit strain rate (N s). Zero by default.
     pub damping_n_s: f64,
+    /// Rated (breaking) strength of one member, N; by default the last load of its
+    /// load-strain table.
+    pub rated_strength_n: f64,
+    /// Design factor the margin of safety is taken with (1 by default).
+    pub design_factor: f64,
 }
 
 impl Member {
+    /// Margin of safety of one member at the peak tension `peak_n` of one member:
+    /// `MS = rated / (design factor x peak) - 1` (infinite for a member never loaded).
+    pub fn margin_of_safety(&self, peak_n: f64) -> f64 {
+        if peak_n > 0.0 {
+            self.rated_strength_n / (self.design_factor * peak_n) - 1.0
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// Total force of all members at strain `eps` and strain rate `eps_dot`, and whether
     /// the strain is past the curve's last point. Tension only.
     #[inline]

@@ -51,6 +51,7 @@ pub fn text(s: &Summary) -> String {
         );
     }
     let _ = writeln!(o);
+    design(&mut o, s);
     if let Some(q) = s.q_line_stretch_pa {
         let _ = writeln!(
             o,
@@ -91,6 +92,76 @@ pub fn text(s: &Summary) -> String {
         let _ = writeln!(o, "error: {e}");
     }
     o
+}
+
+/// The design figures: per stage C_x, fill time and constant, drag area; per member the
+/// peak tension and margin of safety (a negative margin flagged); the descent rate.
+fn design(o: &mut String, s: &Summary) {
+    let opt = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |v| format!("{v:.prec$}"));
+    let _ = writeln!(
+        o,
+        "{:<16} {:<24} {:>10} {:>9} {:>9} {:>7} {:>12} {:>7}",
+        "stage", "inflation starts", "q_s (Pa)", "V_s (m/s)", "t_f (s)", "n", "CdS (m^2)", "C_x"
+    );
+    for st in &s.stages {
+        let d = &st.design;
+        let (start, q, v) = match &d.start {
+            Some(x) => (
+                format!("{} at {:.4} s", x.event, x.t_s),
+                format!("{:.0}", x.dynamic_pressure_pa),
+                format!("{:.1}", x.velocity_m_s),
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
+        let _ = writeln!(
+            o,
+            "{:<16} {:<24} {:>10} {:>9} {:>9} {:>7} {:>12} {:>7}",
+            st.label,
+            start,
+            q,
+            v,
+            opt(d.fill_time_s, 4),
+            opt(d.fill_constant, 2),
+            opt(d.steady_drag_area_m2, 2),
+            opt(d.opening_load_factor, 3)
+        );
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "{:<18} {:>5} {:>13} {:>11} {:>10} {:>12} {:>5} {:>8}",
+        "member", "count", "peak (N)", "peak (lbf)", "t (s)", "rated (N)", "DF", "MS"
+    );
+    for m in &s.members {
+        let flag = match m.margin_of_safety {
+            Some(ms) if ms < 0.0 => "  NEGATIVE MARGIN",
+            _ => "",
+        };
+        let _ = writeln!(
+            o,
+            "{:<18} {:>5} {:>13.1} {:>11.1} {:>10} {:>12.0} {:>5.2} {:>8}{flag}",
+            m.member,
+            m.count,
+            m.peak_tension_n,
+            m.peak_tension_lbf,
+            opt(m.peak_t_s, 5),
+            m.rated_strength_n,
+            m.design_factor,
+            opt(m.margin_of_safety, 3),
+        );
+    }
+    if let Some(d) = &s.steady_descent {
+        let _ = writeln!(
+            o,
+            "steady descent rate at the end conditions: {:.2} m/s ({:.1} ft/s; mass {:.1} kg, air density {:.4} kg/m^3, drag area {:.2} m^2)",
+            d.rate_m_s,
+            d.rate_m_s / 0.3048,
+            d.mass_kg,
+            d.air_density_kg_m3,
+            d.drag_area_m2
+        );
+    }
+    let _ = writeln!(o);
 }
 
 fn fmt_num(v: f64) -> String {

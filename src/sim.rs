@@ -2,6 +2,7 @@
 //! output, applies the discrete changes of mode between steps (here and only here), and
 //! hands each accepted step to a recorder.
 
+use crate::design::{DesignTracker, MemberDesign, StageDesign, SteadyDescent};
 use crate::model::{phase1, phase2, ModelError, Outputs, MEMBER_NAMES, N_GUARDS};
 use crate::ode::{bracket_root, golden_max, Accepted, Dense, Dopri5, StepFailure, Tolerances};
 use crate::params::{CutReference, Params};
@@ -65,6 +66,9 @@ pub struct StagePeak {
     pub peak_load_lbf: f64,
     pub t_s: f64,
     pub accel_g: f64,
+    /// Opening-load factor, fill time and constant, steady drag area (`design`).
+    #[serde(flatten)]
+    pub design: StageDesign,
 }
 
 /// What a run produced, also when it failed part-way (`status` says which).
@@ -103,6 +107,10 @@ pub struct Summary {
     pub max_overinflation_violation_deg: f64,
     pub max_skirt_floor_violation_m: f64,
     pub max_crown_violation_m: f64,
+    /// Peak tension and margin of safety of each member kind.
+    pub members: Vec<MemberDesign>,
+    /// Steady descent rate at the end conditions (after full open).
+    pub steady_descent: Option<SteadyDescent>,
 }
 
 /// Why a run stopped early.
@@ -244,6 +252,7 @@ struct Run<'a> {
     over_range_reported: u8,
     engaged_reported: [bool; 3],
     diag: pb::Diagnostics,
+    design: DesignTracker,
     evals_before: u64,
     rejected_before: u64,
     steps_before: u64,
@@ -256,6 +265,7 @@ enum Stop {
 
 impl<'a> Run<'a> {
     fn emit(&mut self, e: Event) -> Result<(), SimError> {
+        self.design.event(e.name, e.t_s);
         self.rec.event(&e)?;
         self.s.events.push(e);
         Ok(())
@@ -292,6 +302,7 @@ impl<'a> Run<'a> {
             out,
             diag: &self.diag,
         })?;
+        self.design.step(self.p, out);
         self.s.steps = self.diag.accepted_steps;
         self.s.rhs_evals = self.diag.rhs_evals;
         self.s.rejected_steps = self.diag.rejected_steps;
@@ -419,6 +430,7 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
         over_range_reported: 0,
         engaged_reported: [false; 3],
         diag: pb::Diagnostics::default(),
+        design: DesignTracker::new(p),
         evals_before: 0,
         rejected_before: 0,
         steps_before: 0,
@@ -438,6 +450,13 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
     };
     r.s.error = error.as_ref().map(|e| e.to_string());
     r.s.end_reason = reason.clone();
+    r.s.members = r.design.members(p);
+    let full_open_cds =
+        r.s.stages
+            .iter()
+            .find(|st| st.stage == p.stages.len() + 1)
+            .and_then(|st| st.design.steady_drag_area_m2);
+    r.s.steady_descent = r.design.steady_descent(p, full_open_cds);
     let end = Event::new("end", r.s.end_t_s)
         .detail(reason)
         .with("velocity_m_s", r.s.final_velocity_m_s)
@@ -983,6 +1002,7 @@ fn close_stage(
     };
     let accel =
         phase2::eval(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1.derived.accel_g.abs());
+    let design = r.design.close_stage(p, stage, pk.value);
     let label = if stage < p.stages.len() {
         format!("reefed stage {}", stage + 1)
     } else {
@@ -995,6 +1015,7 @@ fn close_stage(
         peak_load_lbf: n_to_lbf(pk.value),
         t_s: pk.t,
         accel_g: accel,
+        design,
     });
     r.emit(
         Event::new("stage_peak", pk.t)

@@ -278,6 +278,40 @@ impl Cases {
         }
     }
 
+    /// A canonical text of the case list (what each case index means), without the seed:
+    /// the axes and their values, or the case count and the distributions.
+    pub fn describe(&self) -> String {
+        match &self.kind {
+            CaseKind::Factorial(axes) => {
+                let mut d = format!("factorial; {} cases", self.count);
+                for a in axes {
+                    d.push_str(&format!("; {}={}", a.path, a.values.join(",")));
+                }
+                d
+            }
+            CaseKind::MonteCarlo { randoms, .. } => {
+                let mut d = format!("monte-carlo; {} cases", self.count);
+                for r in randoms {
+                    let kind = match r.kind {
+                        RandomKind::Normal { mean, sd } => format!("normal({mean:e},{sd:e})"),
+                        RandomKind::Uniform => "uniform".to_string(),
+                        RandomKind::Triangular { mode } => format!("triangular({mode:e})"),
+                    };
+                    d.push_str(&format!("; {}~{kind}[{:e},{:e}]", r.path, r.min, r.max));
+                }
+                d
+            }
+        }
+    }
+
+    /// The Monte Carlo seed (none for a factorial sweep).
+    pub fn seed(&self) -> Option<u64> {
+        match &self.kind {
+            CaseKind::Factorial(_) => None,
+            CaseKind::MonteCarlo { seed, .. } => Some(*seed),
+        }
+    }
+
     /// The indices of shard `i` of `n` (1-based; contiguous, disjoint, covering).
     pub fn shard(&self, i: usize, n: usize) -> std::ops::Range<usize> {
         let a = self.count * (i - 1) / n;
@@ -305,6 +339,11 @@ pub struct Row {
     pub full_open_dp_d0: Option<f64>,
     pub final_velocity_m_s: f64,
     pub steps: u64,
+    /// Per reefing stage and full open: (C_x, fill time s, fill constant, drag area m^2).
+    pub stage_design: Vec<[Option<f64>; 4]>,
+    /// Per member kind (lines, radials, each reefing line): (peak tension N, margin).
+    pub members: Vec<(f64, Option<f64>)>,
+    pub steady_descent_rate_m_s: Option<f64>,
 }
 
 /// Runs one case.
@@ -378,7 +417,35 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
     row.full_open_dp_d0 = s.full_open_dp_d0;
     row.final_velocity_m_s = s.final_velocity_m_s;
     row.steps = s.steps;
+    row.stage_design = s
+        .stages
+        .iter()
+        .map(|x| {
+            let d = &x.design;
+            [
+                d.opening_load_factor,
+                d.fill_time_s,
+                d.fill_constant,
+                d.steady_drag_area_m2,
+            ]
+        })
+        .collect();
+    row.members = s
+        .members
+        .iter()
+        .map(|m| (m.peak_tension_n, m.margin_of_safety))
+        .collect();
+    row.steady_descent_rate_m_s = s.steady_descent.map(|d| d.rate_m_s);
     row
+}
+
+/// Name of stage column group `k` (1-based) of `stages`: `stage<k>`, the last `full_open`.
+fn stage_name(k: usize, stages: usize) -> String {
+    if k == stages {
+        "full_open".to_string()
+    } else {
+        format!("stage{k}")
+    }
 }
 
 /// Column names of the result table for `stages` stage columns.
@@ -396,11 +463,7 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
         .map(String::from),
     );
     for k in 1..=stages {
-        let name = if k == stages {
-            "full_open".to_string()
-        } else {
-            format!("stage{k}")
-        };
+        let name = stage_name(k, stages);
         h.push(format!("{name}_peak_load_n"));
         h.push(format!("{name}_t_s"));
         h.push(format!("{name}_accel_g"));
@@ -417,6 +480,19 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
         ]
         .map(String::from),
     );
+    for k in 1..=stages {
+        let name = stage_name(k, stages);
+        for col in ["cx", "fill_time_s", "fill_constant", "drag_area_m2"] {
+            h.push(format!("{name}_{col}"));
+        }
+    }
+    let mut members = vec!["suspension_line".to_string(), "radial".to_string()];
+    members.extend((1..stages).map(|k| format!("reefing_line_{k}")));
+    for m in members {
+        h.push(format!("{m}_peak_tension_n"));
+        h.push(format!("{m}_margin_of_safety"));
+    }
+    h.push("steady_descent_rate_m_s".into());
     h
 }
 
@@ -454,11 +530,107 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
         format!("{}", r.final_velocity_m_s),
         r.steps.to_string(),
     ]);
+    for k in 0..stages {
+        // As above: the last group is full open, from the run's last stage.
+        let d = if k == stages - 1 {
+            r.stage_design
+                .last()
+                .filter(|_| r.stage_design.len() == stages)
+        } else {
+            r.stage_design.get(k)
+        };
+        match d {
+            Some(d) => c.extend(d.map(f)),
+            None => c.extend(std::iter::repeat_n(String::new(), 4)),
+        }
+    }
+    for k in 0..stages + 1 {
+        match r.members.get(k) {
+            Some((peak, ms)) => {
+                c.push(format!("{peak}"));
+                c.push(f(*ms));
+            }
+            None => c.extend([String::new(), String::new()]),
+        }
+    }
+    c.push(f(r.steady_descent_rate_m_s));
     c
 }
 
-/// Where the rows go.
-pub enum Sink {
+/// What makes two result tables parts of one sweep: the input file, the overrides, the
+/// seed and the case list. Every row carries it (the last columns), so shards of
+/// different sweeps are told apart however their files are named or moved, and a merge
+/// can say which of the four differs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SweepId {
+    /// sha256 of the input file's text (first 16 hex digits).
+    pub input_sha256: String,
+    /// sha256 of the `--set` overrides, one per line in order (first 16 hex digits).
+    pub overrides_sha256: String,
+    /// The Monte Carlo seed; empty for a factorial sweep.
+    pub seed: String,
+    /// sha256 of `Cases::describe` (first 16 hex digits).
+    pub cases_sha256: String,
+    /// Number of cases in the whole sweep (all shards).
+    pub case_count: String,
+}
+
+impl SweepId {
+    /// The identity columns' names, in the order of `cells`.
+    pub const COLUMNS: [&'static str; 5] = [
+        "sweep_input_sha256",
+        "sweep_overrides_sha256",
+        "sweep_seed",
+        "sweep_cases_sha256",
+        "sweep_case_count",
+    ];
+    /// What the columns say, for messages.
+    const MEANING: [&'static str; 5] = [
+        "input file",
+        "--set overrides",
+        "Monte Carlo seed",
+        "case list",
+        "case count",
+    ];
+
+    /// The identity of sweeping `cases` over `src` (with its overrides).
+    pub fn new(src: &Source, cases: &Cases) -> SweepId {
+        use sha2::Digest;
+        let h = |text: &str| {
+            let d = sha2::Sha256::digest(text.as_bytes());
+            d.iter()
+                .take(8)
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+        };
+        SweepId {
+            input_sha256: h(&src.text),
+            overrides_sha256: h(&src.overrides.join("\n")),
+            seed: cases.seed().map_or(String::new(), |s| s.to_string()),
+            cases_sha256: h(&cases.describe()),
+            case_count: cases.count.to_string(),
+        }
+    }
+
+    /// The identity's cells, in the order of `COLUMNS`.
+    pub fn cells(&self) -> [String; 5] {
+        [
+            self.input_sha256.clone(),
+            self.overrides_sha256.clone(),
+            self.seed.clone(),
+            self.cases_sha256.clone(),
+            self.case_count.clone(),
+        ]
+    }
+}
+
+/// Where the rows go (each row followed by the sweep's identity cells).
+pub struct Sink {
+    out: SinkKind,
+    id: [String; 5],
+}
+
+enum SinkKind {
     Csv(Box<csv::Writer<std::fs::File>>),
     Json {
         w: std::io::BufWriter<std::fs::File>,
@@ -468,51 +640,67 @@ pub enum Sink {
 }
 
 impl Sink {
-    /// Opens `path` (.csv or .json) and writes the header.
-    pub fn create(path: &Path, header: &[String]) -> Result<Sink, SweepError> {
+    /// Opens `path` (.csv or .json) and writes the header: `header`, then the identity
+    /// columns of `id`.
+    pub fn create(path: &Path, header: &[String], id: &SweepId) -> Result<Sink, SweepError> {
+        let mut header = header.to_vec();
+        header.extend(SweepId::COLUMNS.map(String::from));
         let f = std::fs::File::create(path)
             .map_err(|e| SweepError(format!("{}: cannot create: {e}", path.display())))?;
-        match path.extension().and_then(|e| e.to_str()) {
+        let out = match path.extension().and_then(|e| e.to_str()) {
             Some("csv") => {
                 let mut w = csv::Writer::from_writer(f);
-                w.write_record(header)
+                w.write_record(&header)
                     .map_err(|e| SweepError(e.to_string()))?;
-                Ok(Sink::Csv(Box::new(w)))
+                SinkKind::Csv(Box::new(w))
             }
             Some("json") => {
                 use std::io::Write;
                 let mut w = std::io::BufWriter::new(f);
                 w.write_all(b"[\n").map_err(|e| SweepError(e.to_string()))?;
-                Ok(Sink::Json {
+                SinkKind::Json {
                     w,
                     first: true,
-                    header: header.to_vec(),
-                })
+                    header,
+                }
             }
-            _ => Err(SweepError(format!(
-                "-o {}: expected a .csv or .json file",
-                path.display()
-            ))),
-        }
+            _ => {
+                return Err(SweepError(format!(
+                    "-o {}: expected a .csv or .json file",
+                    path.display()
+                )))
+            }
+        };
+        Ok(Sink {
+            out,
+            id: id.cells(),
+        })
     }
 
     fn write(&mut self, row: &[String]) -> Result<(), SweepError> {
-        match self {
-            Sink::Csv(w) => w.write_record(row).map_err(|e| SweepError(e.to_string())),
-            Sink::Json { w, first, header } => {
+        let mut row = row.to_vec();
+        row.extend(self.id.iter().cloned());
+        match &mut self.out {
+            SinkKind::Csv(w) => w.write_record(&row).map_err(|e| SweepError(e.to_string())),
+            SinkKind::Json { w, first, header } => {
                 use std::io::Write;
                 let obj: serde_json::Map<String, serde_json::Value> = header
                     .iter()
-                    .zip(row)
+                    .zip(&row)
                     .map(|(k, v)| {
-                        let val = v.parse::<f64>().ok().filter(|x| x.is_finite()).map_or(
-                            if v.is_empty() {
-                                serde_json::Value::Null
-                            } else {
-                                serde_json::Value::String(v.clone())
-                            },
-                            |x| serde_json::json!(x),
-                        );
+                        // Digests stay text (a hex digest can read as a number).
+                        let val = v
+                            .parse::<f64>()
+                            .ok()
+                            .filter(|x| x.is_finite() && !k.ends_with("_sha256"))
+                            .map_or(
+                                if v.is_empty() {
+                                    serde_json::Value::Null
+                                } else {
+                                    serde_json::Value::String(v.clone())
+                                },
+                                |x| serde_json::json!(x),
+                            );
                         (k.clone(), val)
                     })
                     .collect();
@@ -526,9 +714,9 @@ impl Sink {
 
     /// Completes the file.
     pub fn finish(self) -> Result<(), SweepError> {
-        match self {
-            Sink::Csv(mut w) => w.flush().map_err(|e| SweepError(e.to_string())),
-            Sink::Json { mut w, .. } => {
+        match self.out {
+            SinkKind::Csv(mut w) => w.flush().map_err(|e| SweepError(e.to_string())),
+            SinkKind::Json { mut w, .. } => {
                 use std::io::Write;
                 w.write_all(b"\n]\n")
                     .and_then(|_| w.flush())
@@ -570,10 +758,14 @@ pub fn run_cases(
     Ok((range.len(), failed))
 }
 
-/// Joins shard outputs (CSV) into one table in case order, refusing overlaps and
-/// differing headers, and saying which cases are missing.
+/// Joins shard outputs (CSV) into one table in case order, refusing overlaps, differing
+/// headers and shards of different sweeps (naming what differs), and saying which cases
+/// are missing.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> {
     let mut header: Option<csv::StringRecord> = None;
+    let mut id_at: Vec<usize> = vec![];
+    // The identity of the sweep, and the file and row it was first seen in.
+    let mut id: Option<(Vec<String>, String)> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = vec![];
     for p in inputs {
         let mut r =
@@ -591,6 +783,18 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
                 )));
             }
         } else {
+            id_at = SweepId::COLUMNS
+                .iter()
+                .map(|c| h.iter().position(|x| x == *c))
+                .collect::<Option<Vec<usize>>>()
+                .ok_or_else(|| {
+                    SweepError(format!(
+                        "{}: no sweep identity columns ({}): not a chutesim sweep table, or \
+                         one written before they were added",
+                        p.display(),
+                        SweepId::COLUMNS.join(", ")
+                    ))
+                })?;
             header = Some(h);
         }
         for (k, rec) in r.records().enumerate() {
@@ -599,6 +803,33 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
             let case: usize = rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| {
                 SweepError(format!("{}: row {}: no case number", p.display(), k + 2))
             })?;
+            let this: Vec<String> = id_at
+                .iter()
+                .map(|i| rec.get(*i).unwrap_or("").to_string())
+                .collect();
+            let here = format!("{} (row {})", p.display(), k + 2);
+            match &id {
+                None => id = Some((this, here)),
+                Some((first, where_first)) if *first != this => {
+                    let diffs: Vec<String> = (0..first.len())
+                        .filter(|i| first[*i] != this[*i])
+                        .map(|i| {
+                            format!(
+                                "{} ({}: '{}' against '{}')",
+                                SweepId::MEANING[i],
+                                SweepId::COLUMNS[i],
+                                this[i],
+                                first[i]
+                            )
+                        })
+                        .collect();
+                    return Err(SweepError(format!(
+                        "{here} is from another sweep than {where_first}: they differ in {}",
+                        diffs.join(", ")
+                    )));
+                }
+                Some(_) => {}
+            }
             rows.push((case, rec));
         }
     }
@@ -612,12 +843,38 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
         }
     }
     let mut notes = vec![];
-    if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
-        let missing = (last.0 - first.0 + 1) - rows.len();
-        if missing > 0 || first.0 != 0 {
+    let count: Option<usize> = id.as_ref().and_then(|(v, _)| v[4].parse().ok());
+    if let Some(n) = count {
+        if let Some(r) = rows.iter().find(|r| r.0 >= n) {
+            return Err(SweepError(format!(
+                "case {} is past the sweep's {n} cases: the file is not a shard of this sweep",
+                r.0
+            )));
+        }
+        let missing: Vec<usize> = {
+            let mut have = rows.iter().map(|r| r.0).peekable();
+            (0..n)
+                .filter(|c| {
+                    if have.peek() == Some(c) {
+                        have.next();
+                        false
+                    } else {
+                        true
+                    }
+                })
+                .collect()
+        };
+        if !missing.is_empty() {
             notes.push(format!(
-                "warning: cases {}..={} with {missing} missing inside (and {} before the first)",
-                first.0, last.0, first.0
+                "warning: {} of the sweep's {n} cases are missing (first missing: {}): a shard \
+                 is missing or failed",
+                missing.len(),
+                missing
+                    .iter()
+                    .take(10)
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     }
@@ -742,4 +999,259 @@ pub fn plot(
         }
     };
     r.map_err(|e| SweepError(format!("--plot {}: {e}", path.display())))
+}
+
+/// The job-array variables `--shard auto` reads.
+pub const SHARD_ENV: [&str; 6] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_STEP",
+    "SLURM_ARRAY_TASK_COUNT",
+    "JOB_COMPLETION_INDEX",
+];
+
+/// The slice `--shard SPEC` names, as (I, N), 1-based: `I/N`, or `auto` for the
+/// scheduler's job-array environment (read through `env`): a Slurm array task
+/// (`SLURM_ARRAY_TASK_ID` relative to `SLURM_ARRAY_TASK_MIN` in steps of
+/// `SLURM_ARRAY_TASK_STEP`, of `SLURM_ARRAY_TASK_COUNT`) or a Kubernetes Indexed Job
+/// (`JOB_COMPLETION_INDEX`, 0-based, of `shard_count`, which the pod is not told).
+/// `shard_count` (`--shard-count`) is only taken with `auto`; with Slurm it must agree.
+pub fn parse_shard(
+    spec: &str,
+    shard_count: Option<usize>,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> Result<(usize, usize), SweepError> {
+    if spec.trim() != "auto" {
+        if shard_count.is_some() {
+            return Err(SweepError(format!(
+                "--shard-count goes with --shard auto, not --shard {spec}"
+            )));
+        }
+        let parse = || -> Option<(usize, usize)> {
+            let (i, n) = spec.split_once('/')?;
+            Some((i.trim().parse().ok()?, n.trim().parse().ok()?))
+        };
+        let (i, n) =
+            parse().ok_or_else(|| SweepError(format!("--shard {spec}: expected I/N or auto")))?;
+        if n == 0 || i == 0 || i > n {
+            return Err(SweepError(format!(
+                "--shard {spec}: I must be between 1 and N"
+            )));
+        }
+        return Ok((i, n));
+    }
+    let read: Vec<(&str, Option<String>)> = SHARD_ENV.iter().map(|k| (*k, env(k))).collect();
+    let said = || {
+        read.iter()
+            .map(|(k, v)| format!("{k}={}", v.as_deref().unwrap_or("(unset)")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let fail = |why: String| SweepError(format!("--shard auto: {why} (read {})", said()));
+    let get = |k: &str| read.iter().find(|r| r.0 == k).and_then(|r| r.1.clone());
+    let int = |k: &str| -> Result<Option<i64>, SweepError> {
+        match get(k) {
+            None => Ok(None),
+            Some(v) => v
+                .trim()
+                .parse::<i64>()
+                .map(Some)
+                .map_err(|_| fail(format!("{k}={v} is not a whole number"))),
+        }
+    };
+    let slurm = get("SLURM_ARRAY_TASK_ID").is_some();
+    let k8s = get("JOB_COMPLETION_INDEX").is_some();
+    match (slurm, k8s) {
+        (true, true) => Err(fail(
+            "both a Slurm array task and a Kubernetes Indexed Job are described; unset one".into(),
+        )),
+        (false, false) => Err(fail(
+            "no job-array environment: run it as a Slurm array task (sbatch --array) or a \
+             Kubernetes Indexed Job (with --shard-count N), or give --shard I/N"
+                .into(),
+        )),
+        (true, false) => {
+            let id = int("SLURM_ARRAY_TASK_ID")?.expect("present");
+            let (Some(min), Some(count)) =
+                (int("SLURM_ARRAY_TASK_MIN")?, int("SLURM_ARRAY_TASK_COUNT")?)
+            else {
+                return Err(fail(
+                    "SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT are needed with SLURM_ARRAY_TASK_ID"
+                        .into(),
+                ));
+            };
+            let step = int("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+            if count < 1 || step < 1 {
+                return Err(fail("the task count and step must be at least 1".into()));
+            }
+            if let Some(max) = int("SLURM_ARRAY_TASK_MAX")? {
+                // A list such as --array=1,2,7 has no index from its task id alone.
+                if max != min + (count - 1) * step {
+                    return Err(fail(
+                        "the array is not an evenly spaced range (MIN + (COUNT-1) STEP != MAX): \
+                         submit it as --array=A-B or A-B:S"
+                            .into(),
+                    ));
+                }
+            }
+            let off = id - min;
+            if off < 0 || off % step != 0 || off / step >= count {
+                return Err(fail(format!(
+                    "task {id} is not one of the {count} tasks from {min} in steps of {step}"
+                )));
+            }
+            let (i, n) = ((off / step) as usize + 1, count as usize);
+            if let Some(c) = shard_count.filter(|c| *c != n) {
+                return Err(fail(format!(
+                    "--shard-count {c} disagrees with SLURM_ARRAY_TASK_COUNT={n}"
+                )));
+            }
+            Ok((i, n))
+        }
+        (false, true) => {
+            let idx = int("JOB_COMPLETION_INDEX")?.expect("present");
+            let Some(n) = shard_count else {
+                return Err(fail(
+                    "a Kubernetes Indexed Job does not tell the pod its completion count: give \
+                     --shard-count N (the Job's spec.completions)"
+                        .into(),
+                ));
+            };
+            if n == 0 || idx < 0 || idx as usize >= n {
+                return Err(fail(format!(
+                    "JOB_COMPLETION_INDEX={idx} is outside 0..{n} (--shard-count {n})"
+                )));
+            }
+            Ok((idx as usize + 1, n))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env_of<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |k| vars.iter().find(|v| v.0 == k).map(|v| v.1.to_string())
+    }
+
+    fn slurm<'a>(
+        id: &'a str,
+        min: &'a str,
+        max: &'a str,
+        step: &'a str,
+        count: &'a str,
+    ) -> [(&'a str, &'a str); 5] {
+        [
+            ("SLURM_ARRAY_TASK_ID", id),
+            ("SLURM_ARRAY_TASK_MIN", min),
+            ("SLURM_ARRAY_TASK_MAX", max),
+            ("SLURM_ARRAY_TASK_STEP", step),
+            ("SLURM_ARRAY_TASK_COUNT", count),
+        ]
+    }
+
+    #[test]
+    fn explicit_shards_are_checked() {
+        let none = env_of(&[]);
+        assert_eq!(parse_shard("3/8", None, &none).unwrap(), (3, 8));
+        assert!(parse_shard("0/8", None, &none).is_err());
+        assert!(parse_shard("9/8", None, &none).is_err());
+        assert!(parse_shard("x", None, &none).is_err());
+        assert!(parse_shard("3/8", Some(8), &none)
+            .unwrap_err()
+            .0
+            .contains("--shard-count"));
+    }
+
+    #[test]
+    fn a_slurm_array_task_is_its_position_in_the_array() {
+        // --array=1-50: task 1 is the first shard.
+        let v = slurm("1", "1", "50", "1", "50");
+        assert_eq!(parse_shard("auto", None, &env_of(&v)).unwrap(), (1, 50));
+        // --array=0-9: ids from 0.
+        let v = slurm("9", "0", "9", "1", "10");
+        assert_eq!(parse_shard("auto", None, &env_of(&v)).unwrap(), (10, 10));
+        // --array=3-9:3 is tasks 3, 6, 9 (as Slurm 22.05 sets them).
+        let v = slurm("6", "3", "9", "3", "3");
+        assert_eq!(parse_shard("auto", None, &env_of(&v)).unwrap(), (2, 3));
+        assert_eq!(parse_shard("auto", Some(3), &env_of(&v)).unwrap(), (2, 3));
+    }
+
+    #[test]
+    fn inconsistent_slurm_values_name_the_variables() {
+        for (v, word) in [
+            // --array=1,2,7: a list, not a range.
+            (slurm("7", "1", "7", "1", "3"), "evenly spaced"),
+            (slurm("12", "1", "10", "1", "10"), "not one of"),
+            (slurm("4", "3", "9", "3", "3"), "not one of"),
+            (slurm("x", "1", "10", "1", "10"), "whole number"),
+            (slurm("1", "1", "0", "1", "0"), "at least 1"),
+        ] {
+            let e = parse_shard("auto", None, &env_of(&v)).unwrap_err().0;
+            assert!(e.contains(word), "{e}");
+            assert!(e.contains("SLURM_ARRAY_TASK_ID="), "{e}");
+        }
+        let v = slurm("2", "1", "4", "1", "4");
+        let e = parse_shard("auto", Some(5), &env_of(&v)).unwrap_err().0;
+        assert!(e.contains("disagrees"), "{e}");
+        let e = parse_shard("auto", None, &env_of(&[("SLURM_ARRAY_TASK_ID", "1")]))
+            .unwrap_err()
+            .0;
+        assert!(e.contains("SLURM_ARRAY_TASK_MIN"), "{e}");
+    }
+
+    #[test]
+    fn a_kubernetes_indexed_job_needs_its_count() {
+        let v = [("JOB_COMPLETION_INDEX", "0")];
+        assert_eq!(parse_shard("auto", Some(4), &env_of(&v)).unwrap(), (1, 4));
+        let v = [("JOB_COMPLETION_INDEX", "3")];
+        assert_eq!(parse_shard("auto", Some(4), &env_of(&v)).unwrap(), (4, 4));
+        assert!(parse_shard("auto", None, &env_of(&v))
+            .unwrap_err()
+            .0
+            .contains("--shard-count"));
+        assert!(parse_shard("auto", Some(3), &env_of(&v))
+            .unwrap_err()
+            .0
+            .contains("outside"));
+    }
+
+    #[test]
+    fn no_or_two_schedulers_is_an_error_saying_what_was_read() {
+        let e = parse_shard("auto", None, &env_of(&[])).unwrap_err().0;
+        assert!(
+            e.contains("no job-array environment") && e.contains("JOB_COMPLETION_INDEX=(unset)"),
+            "{e}"
+        );
+        let v = [("JOB_COMPLETION_INDEX", "0"), ("SLURM_ARRAY_TASK_ID", "1")];
+        let e = parse_shard("auto", Some(2), &env_of(&v)).unwrap_err().0;
+        assert!(e.contains("both"), "{e}");
+    }
+
+    #[test]
+    fn the_sweep_identity_tells_sweeps_apart() {
+        let src = Source::from_text("a.toml", "x = 1\n".into()).unwrap();
+        let axis = |v: &str| Axis {
+            path: "bag.response_time".into(),
+            values: v.split(',').map(String::from).collect(),
+        };
+        let a = SweepId::new(&src, &Cases::factorial(vec![axis("0 s,1 s")]));
+        assert_eq!(
+            a,
+            SweepId::new(&src, &Cases::factorial(vec![axis("0 s,1 s")]))
+        );
+        let b = SweepId::new(&src, &Cases::factorial(vec![axis("0 s,2 s")]));
+        assert_ne!(a.cases_sha256, b.cases_sha256);
+        assert_eq!(a.input_sha256, b.input_sha256);
+        let mut src2 = src.clone();
+        src2.overrides.push("y=2".into());
+        let c = SweepId::new(&src2, &Cases::factorial(vec![axis("0 s,1 s")]));
+        assert_ne!(a.overrides_sha256, c.overrides_sha256);
+        let m1 = SweepId::new(&src, &Cases::monte_carlo(5, 1, vec![]));
+        let m2 = SweepId::new(&src, &Cases::monte_carlo(5, 2, vec![]));
+        assert_eq!(m1.cases_sha256, m2.cases_sha256);
+        assert_ne!(m1.seed, m2.seed);
+    }
 }

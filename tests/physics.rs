@@ -110,6 +110,13 @@ fn a_full_open_canopy_falling_vertically_reaches_the_speed_where_weight_equals_d
     );
     // And it got there from well above.
     assert!(90.0 / v_terminal > 2.0);
+    // The summary's steady descent rate is that speed.
+    let sd = out.summary.steady_descent.expect("a steady descent rate");
+    assert!(
+        (sd.rate_m_s / v - 1.0).abs() < 0.005,
+        "steady descent rate {} vs final speed {v}",
+        sd.rate_m_s
+    );
 }
 
 #[test]

@@ -63,7 +63,9 @@ fn a_factorial_sweep_is_reproducible_and_complete() {
 #[test]
 fn monte_carlo_cases_are_reproducible_for_a_seed_and_differ_for_another() {
     let input = dir().join("mc.toml");
+    // The shipped input without its own dispersions.
     let base = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
+    let base = base.split("[[sweep.random]]").next().unwrap();
     std::fs::write(
         &input,
         format!(
@@ -207,7 +209,6 @@ fn bad_sweep_definitions_are_refused() {
             &["--vary", "bag.response_time=1 s", "--shard", "5/4"][..],
             "between 1 and N",
         ),
-        (&["--monte-carlo", "3"][..], "sweep.random"),
         (&[][..], "--vary"),
     ] {
         let o = run(args);
@@ -218,4 +219,18 @@ fn bad_sweep_definitions_are_refused() {
             String::from_utf8_lossy(&o.stderr)
         );
     }
+    // --monte-carlo on an input without [[sweep.random]] distributions (the 76-ft).
+    let o = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .args([
+            "sweep",
+            "configs/76ft-ribbon.toml",
+            "--monte-carlo",
+            "3",
+            "-o",
+        ])
+        .arg(dir().join("x.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sweep.random"));
 }
