@@ -25,36 +25,7 @@ pub struct AnchorResult {
 }
 
 fn anchor_err(src: &Source, i: usize, msg: impl Into<String>) -> ConfigError {
-    ConfigError {
-        file: src.file.clone(),
-        line: None,
-        path: format!("calibration.anchor[{i}]"),
-        message: msg.into(),
-    }
-}
-
-fn strings(
-    src: &Source,
-    i: usize,
-    v: Option<&toml::Value>,
-    key: &str,
-) -> Result<Vec<String>, ConfigError> {
-    match v {
-        None => Ok(vec![]),
-        Some(toml::Value::Array(a)) => a
-            .iter()
-            .map(|x| {
-                x.as_str().map(str::to_string).ok_or_else(|| {
-                    anchor_err(src, i, format!("{key}: expected strings PATH=VALUE"))
-                })
-            })
-            .collect(),
-        Some(_) => Err(anchor_err(
-            src,
-            i,
-            format!("{key}: expected a list of PATH=VALUE strings"),
-        )),
-    }
+    src.error(&format!("calibration.anchor[{i}]"), msg)
 }
 
 fn quantity_of(
@@ -85,66 +56,47 @@ fn quantity_of(
         .ok_or_else(|| anchor_err(src, i, format!("'{quantity}' is not a number in this run")))
 }
 
-/// Runs every anchor of the source's `[[calibration.anchor]]` list.
-pub fn run(src: &Source) -> Result<Vec<AnchorResult>, ConfigError> {
-    let anchors = match src.table.get("calibration").and_then(|c| c.get("anchor")) {
-        Some(toml::Value::Array(a)) => a.clone(),
-        _ => {
-            return Err(ConfigError {
-                file: src.file.clone(),
-                line: None,
-                path: "calibration.anchor".into(),
-                message: "this file has no [[calibration.anchor]] entries".into(),
-            })
+/// Checks that every anchor's overrides (`set`, `relative_to`) make a valid input: a
+/// misspelt path or a value of the wrong dimension names the anchor's field and line.
+pub fn check_anchors(src: &Source) -> Result<(), ConfigError> {
+    let anchors = config::read(src)?.calibration.anchor;
+    for (i, a) in anchors.iter().enumerate() {
+        let lists = [
+            ("set", Some(&a.set)),
+            ("relative_to", a.relative_to.as_ref()),
+        ];
+        for (key, list) in lists {
+            let Some(list) = list else { continue };
+            let mut s = src.clone();
+            let field = format!("calibration.anchor[{i}].{key}");
+            let bad = |e: ConfigError| src.error(&field, format!("{e}"));
+            for a in list {
+                s.set(a).map_err(bad)?;
+            }
+            config::build(&s).map_err(bad)?;
         }
-    };
+    }
+    Ok(())
+}
+
+/// Runs every anchor of the source's `[[calibration.anchor]]` list (read and checked
+/// with the rest of the file: an unknown key in an anchor is an error, not the base case).
+pub fn run(src: &Source) -> Result<Vec<AnchorResult>, ConfigError> {
+    // The whole input must be valid, anchors included.
+    config::build(src)?;
+    check_anchors(src)?;
+    let anchors = config::read(src)?.calibration.anchor;
+    if anchors.is_empty() {
+        return Err(src.error(
+            "calibration.anchor",
+            "this file has no [[calibration.anchor]] entries",
+        ));
+    }
     let mut rows = vec![];
     for (i, a) in anchors.iter().enumerate() {
-        let t = a
-            .as_table()
-            .ok_or_else(|| anchor_err(src, i, "expected a table"))?;
-        let name = t
-            .get("name")
-            .and_then(|v| v.as_str())
-            .unwrap_or("unnamed")
-            .to_string();
-        let source = t
-            .get("source")
-            .and_then(|v| v.as_str())
-            .unwrap_or("")
-            .to_string();
-        let quantity = t
-            .get("quantity")
-            .and_then(|v| v.as_str())
-            .ok_or_else(|| {
-                anchor_err(
-                    src,
-                    i,
-                    "missing 'quantity' (a summary path such as snatch.accel_g)",
-                )
-            })?
-            .to_string();
-        let sets = strings(src, i, t.get("set"), "set")?;
-        let rel = strings(src, i, t.get("relative_to"), "relative_to")?;
-        let num = |k: &str| {
-            t.get(k)
-                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-        };
-        let (lo, hi) = match (num("target"), num("tolerance"), t.get("range")) {
+        let (lo, hi) = match (a.target, a.tolerance, a.range) {
             (Some(x), Some(tol), None) => (x * (1.0 - tol), x * (1.0 + tol)),
-            (None, None, Some(toml::Value::Array(r))) if r.len() == 2 => {
-                let f = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
-                match (f(&r[0]), f(&r[1])) {
-                    (Some(a), Some(b)) if a <= b => (a, b),
-                    _ => {
-                        return Err(anchor_err(
-                            src,
-                            i,
-                            "range must be [lo, hi] numbers with lo <= hi",
-                        ))
-                    }
-                }
-            }
+            (None, None, Some([lo, hi])) => (lo, hi),
             _ => {
                 return Err(anchor_err(
                     src,
@@ -153,14 +105,14 @@ pub fn run(src: &Source) -> Result<Vec<AnchorResult>, ConfigError> {
                 ))
             }
         };
-        let mut model = quantity_of(src, &sets, &quantity, i)?;
-        if t.contains_key("relative_to") {
-            model /= quantity_of(src, &rel, &quantity, i)?;
+        let mut model = quantity_of(src, &a.set, &a.quantity, i)?;
+        if let Some(rel) = &a.relative_to {
+            model /= quantity_of(src, rel, &a.quantity, i)?;
         }
         rows.push(AnchorResult {
-            name,
-            source,
-            quantity,
+            name: a.name.clone().unwrap_or_else(|| "unnamed".into()),
+            source: a.source.clone().unwrap_or_default(),
+            quantity: a.quantity.clone(),
             lo,
             hi,
             pass: model >= lo && model <= hi,

@@ -207,7 +207,11 @@ fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.cmd {
         Cmd::Simulate(args) => simulate(args),
         Cmd::Check { input } => {
-            let (_src, p) = config::load(&input.config, &input.sets)?;
+            let (src, p) = config::load(&input.config, &input.sets)?;
+            // The anchors' overrides and the Monte Carlo distributions are part of the
+            // input: check them too.
+            calibrate::check_anchors(&src)?;
+            chutesim::sweep::randoms(&src)?;
             for w in chutesim::check::warnings(&p) {
                 eprintln!("warning: {w}");
             }

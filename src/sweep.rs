@@ -111,80 +111,99 @@ pub enum RandomKind {
 /// Reads `[[sweep.random]]` entries: `path`, `distribution` (normal, uniform,
 /// triangular), `mean` + `sd`, `mode`, and the bounds `min`, `max` (required for uniform
 /// and triangular; a normal is truncated to them when given). Values are quantities with
-/// units, like the input file's.
+/// units, like the input file's, and must have the dimension of the field at `path`.
 pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
-    let err = |i: usize, m: String| ConfigError {
-        file: src.file.clone(),
-        line: None,
-        path: format!("sweep.random[{i}]"),
-        message: m,
-    };
-    let Some(list) = src.table.get("sweep").and_then(|s| s.get("random")) else {
-        return Ok(vec![]);
-    };
-    let list = list
-        .as_array()
-        .ok_or_else(|| err(0, "expected [[sweep.random]] tables".into()))?;
+    use crate::config::file::{DistributionKind, Untyped};
+    let specs = config::read(src)?.sweep.random;
     let mut out = vec![];
-    for (i, e) in list.iter().enumerate() {
-        let t = e
-            .as_table()
-            .ok_or_else(|| err(i, "expected a table".into()))?;
-        let q = |k: &str| -> Result<Option<f64>, ConfigError> {
-            match t.get(k) {
-                None => Ok(None),
-                Some(toml::Value::Float(x)) => Ok(Some(*x)),
-                Some(toml::Value::Integer(x)) => Ok(Some(*x as f64)),
-                Some(toml::Value::String(s)) => parse_quantity(s)
-                    .map(|q| Some(q.si))
-                    .map_err(|e| err(i, format!("{k}: {e}"))),
-                Some(other) => Err(err(i, format!("{k}: expected a quantity, got {other}"))),
+    for (i, r) in specs.iter().enumerate() {
+        let at = |k: &str| format!("sweep.random[{i}].{k}");
+        // A value with a unit is checked against the field it draws for, by setting it
+        // there and reading the input: the field's own type checks the dimension.
+        let q = |k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
+            let text = match v {
+                None => return Ok(None),
+                Some(Untyped::Number(x)) => return Ok(Some(*x)),
+                Some(Untyped::Text(t)) => t,
+            };
+            let si = parse_quantity(text)
+                .map_err(|e| src.error(&at(k), e.to_string()))?
+                .si;
+            let mut trial = src.clone();
+            trial.set(&format!("{}={}", r.path, toml::Value::String(text.clone())))?;
+            if let Err(e) = config::build(&trial) {
+                if e.path == r.path {
+                    if e.message.starts_with("unknown field") {
+                        return Err(src.error(
+                            &at("path"),
+                            format!("'{}' is not a field of the input file", r.path),
+                        ));
+                    }
+                    if e.message.starts_with("expected ") {
+                        return Err(src.error(
+                            &at(k),
+                            format!("{} (the field {} takes it)", e.message, r.path),
+                        ));
+                    }
+                }
             }
+            Ok(Some(si))
         };
-        let path = t
-            .get("path")
-            .and_then(|v| v.as_str())
-            .ok_or_else(|| err(i, "missing 'path'".into()))?
-            .to_string();
-        let (min, max) = (q("min")?, q("max")?);
-        let kind = match t.get("distribution").and_then(|v| v.as_str()) {
-            Some("normal") => {
-                let mean = q("mean")?.ok_or_else(|| err(i, "normal: missing 'mean'".into()))?;
-                let sd = q("sd")?.ok_or_else(|| err(i, "normal: missing 'sd'".into()))?;
+        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
+        let kind = match r.distribution {
+            DistributionKind::Normal => {
+                let mean = q("mean", &r.mean)?.ok_or_else(|| {
+                    src.error(&at("mean"), "missing (a normal needs mean and sd)")
+                })?;
+                let sd = q("sd", &r.sd)?
+                    .ok_or_else(|| src.error(&at("sd"), "missing (a normal needs mean and sd)"))?;
                 if sd <= 0.0 {
-                    return Err(err(i, "sd must be positive".into()));
+                    return Err(src.error(&at("sd"), "must be positive"));
                 }
                 RandomKind::Normal { mean, sd }
             }
-            Some("uniform") => RandomKind::Uniform,
-            Some("triangular") => RandomKind::Triangular {
-                mode: q("mode")?.ok_or_else(|| err(i, "triangular: missing 'mode'".into()))?,
+            DistributionKind::Uniform => RandomKind::Uniform,
+            DistributionKind::Triangular => RandomKind::Triangular {
+                mode: q("mode", &r.mode)?.ok_or_else(|| {
+                    src.error(
+                        &at("mode"),
+                        "missing (a triangular needs min, mode and max)",
+                    )
+                })?,
             },
-            other => {
-                return Err(err(
-                    i,
-                    format!("distribution: expected normal, uniform or triangular, got {other:?}"),
-                ))
-            }
         };
+        for (k, v) in [("mean", &r.mean), ("sd", &r.sd), ("mode", &r.mode)] {
+            let used = match kind {
+                RandomKind::Normal { .. } => k != "mode",
+                RandomKind::Uniform => false,
+                RandomKind::Triangular { .. } => k == "mode",
+            };
+            if v.is_some() && !used {
+                return Err(src.error(
+                    &at(k),
+                    format!("not a parameter of a {:?} distribution", r.distribution)
+                        .to_lowercase(),
+                ));
+            }
+        }
         let bounded = !matches!(kind, RandomKind::Normal { .. });
         let (min, max) = match (min, max) {
             (Some(a), Some(b)) if a < b => (a, b),
             (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
             _ => {
-                return Err(err(
-                    i,
-                    "needs min < max (for a normal, both or neither)".into(),
+                return Err(src.error(
+                    &format!("sweep.random[{i}]"),
+                    "needs min < max (for a normal, both or neither)",
                 ))
             }
         };
         if let RandomKind::Triangular { mode } = kind {
             if !(min..=max).contains(&mode) {
-                return Err(err(i, "mode must lie between min and max".into()));
+                return Err(src.error(&at("mode"), "must lie between min and max"));
             }
         }
         out.push(Random {
-            path,
+            path: r.path.clone(),
             kind,
             min,
             max,

@@ -102,7 +102,7 @@ fn a_misspelt_field_is_refused() {
         r#"internal_force = "200 lbf""#,
         r#"internal_forse = "200 lbf""#,
         "bag.internal_force",
-        &["missing", "bag.internal_forse", "misspelling"],
+        &["unknown field", "bag.internal_forse", "did you mean"],
     );
     // A misspelt optional field is an unknown field.
     refused(
@@ -333,5 +333,112 @@ fn check_accepts_the_shipped_inputs() {
         let o = run(&["check", f]);
         assert!(o.status.success(), "{f}: {}", stderr(&o));
         assert!(!stderr(&o).contains("warning"), "{f}: {}", stderr(&o));
+    }
+}
+
+/// Appends `extra` to the shipped 23-ft input, as file `name`.
+fn with_tables(name: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
+    let out = std::env::temp_dir().join(format!("chutesim-cli-{}-{name}.toml", std::process::id()));
+    std::fs::write(&out, format!("{text}\n{extra}")).unwrap();
+    out
+}
+
+#[test]
+fn a_misspelt_key_in_a_calibration_anchor_is_refused_not_run_as_the_base_case() {
+    let f = with_tables(
+        "anchor",
+        "[[calibration.anchor]]\nname = \"x\"\nsets = [\"bag.response_time=0 s\"]\nquantity = \"snatch.accel_g\"\ntarget = 19.0\ntolerance = 0.1\n",
+    );
+    let line = line_of(&f, "sets = [");
+    for cmd in ["check", "simulate", "calibrate"] {
+        let o = run(
+            &[cmd, f.to_str().unwrap(), "--no-record"][..if cmd == "simulate" { 3 } else { 2 }]
+        );
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {e}");
+        assert!(
+            e.contains("calibration.anchor[7].sets") && e.contains("unknown field"),
+            "{cmd}: {e}"
+        );
+        assert!(
+            e.contains(&format!(":{line}:")),
+            "{cmd}: line {line} in {e}"
+        );
+        assert!(
+            e.contains("did you mean 'calibration.anchor[7].set'"),
+            "{cmd}: {e}"
+        );
+    }
+}
+
+#[test]
+fn an_anchor_override_of_the_wrong_dimension_names_the_anchor() {
+    let f = with_tables(
+        "anchor-dim",
+        "[[calibration.anchor]]\nname = \"x\"\nset = [\"forebody.mass=10 lbf\"]\nquantity = \"snatch.accel_g\"\nrange = [1.0, 2.0]\n",
+    );
+    for cmd in ["check", "calibrate"] {
+        let o = run(&[cmd, f.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {e}");
+        assert!(
+            e.contains("calibration.anchor[7].set") && e.contains("expected a mass, got a force"),
+            "{cmd}: {e}"
+        );
+    }
+    // Neither a target with a tolerance nor a range.
+    let f = with_tables(
+        "anchor-target",
+        "[[calibration.anchor]]\nquantity = \"snatch.accel_g\"\ntarget = 19.0\n",
+    );
+    let o = run(&["check", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("calibration.anchor[7]"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_distribution_value_of_the_wrong_dimension_is_refused() {
+    // 'lb' is a mass: the bag's internal force needs lbf.
+    let f = with_tables(
+        "random-dim",
+        "[[sweep.random]]\npath = \"bag.internal_force\"\ndistribution = \"normal\"\nmean = \"10 lb\"\nsd = \"1 lbf\"\n",
+    );
+    let line = line_of(&f, "mean = \"10 lb\"");
+    for args in [
+        vec!["check", f.to_str().unwrap()],
+        vec![
+            "sweep",
+            f.to_str().unwrap(),
+            "--monte-carlo",
+            "2",
+            "-o",
+            "/tmp/chutesim-never.csv",
+        ],
+    ] {
+        let o = run(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("sweep.random[3].mean") && e.contains("expected a force, got a mass"),
+            "{e}"
+        );
+        assert!(e.contains("lbf") && e.contains(&format!(":{line}:")), "{e}");
+    }
+    // An unknown key and an unknown distribution name.
+    for (extra, field, word) in [
+        ("[[sweep.random]]\npath = \"bag.mass\"\ndistribution = \"uniform\"\nmin = \"1 kg\"\nmax = \"2 kg\"\nmaximum = \"3 kg\"\n", "sweep.random[3].maximum", "unknown field"),
+        ("[[sweep.random]]\npath = \"bag.mass\"\ndistribution = \"gauss\"\nmean = \"1 kg\"\nsd = \"2 kg\"\n", "sweep.random[3].distribution", "unknown variant"),
+        ("[[sweep.random]]\npath = \"bag.mas\"\ndistribution = \"uniform\"\nmin = \"1 kg\"\nmax = \"2 kg\"\n", "sweep.random[3].path", "not a field"),
+    ] {
+        let f = with_tables("random-key", extra);
+        let o = run(&["check", f.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{field}: {e}");
+        assert!(e.contains(field) && e.contains(word), "{field}: {e}");
     }
 }

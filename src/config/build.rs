@@ -1,0 +1,783 @@
+//! The validation pass: the typed input file into `Params`, every check in one place,
+//! each error naming the field (and through `Source`, the file and line).
+
+use super::file::{self, InputFile, LoadStrainSpec};
+use super::quantity::{ForceTime, Ratio};
+use super::{read, ConfigError, Source};
+use crate::atmosphere::{Atmosphere, Us76};
+use crate::model::crown;
+use crate::params::*;
+use crate::table::{Line, LoadStrain, Table1};
+use crate::units::G0;
+
+/// Builds validated parameters from a source (file plus overrides).
+pub fn build(src: &Source) -> Result<Params, ConfigError> {
+    let f = read(src)?;
+    Check { src }.params(&f)
+}
+
+/// Validation with the source at hand for error locations.
+struct Check<'a> {
+    src: &'a Source,
+}
+
+impl Check<'_> {
+    fn err(&self, path: &str, message: impl Into<String>) -> ConfigError {
+        self.src.error(path, message)
+    }
+
+    fn positive(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
+        if x <= 0.0 {
+            return Err(self.err(path, format!("must be positive (got {x})")));
+        }
+        Ok(x)
+    }
+
+    fn non_negative(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
+        if x < 0.0 {
+            return Err(self.err(path, format!("must not be negative (got {x})")));
+        }
+        Ok(x)
+    }
+
+    fn fraction(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
+        if !(0.0..1.0).contains(&x) {
+            return Err(self.err(path, format!("must be a fraction in [0, 1) (got {x})")));
+        }
+        Ok(x)
+    }
+
+    fn load_strain(&self, path: &str, pts: &LoadStrainSpec) -> Result<LoadStrain, ConfigError> {
+        LoadStrain::new(pts.iter().map(|(e, p)| (e.si(), p.si())).collect())
+            .map_err(|m| self.err(path, format!("load-strain table {m}")))
+    }
+
+    /// A member kind: `count` members with a load-strain curve, damping, rated
+    /// strength (default the curve's last load) and design factor (default 1).
+    fn member(
+        &self,
+        base: &str,
+        count: f64,
+        load_strain: &LoadStrainSpec,
+        damping: Option<ForceTime>,
+        rated: Option<crate::config::quantity::Force>,
+        factor: Option<Ratio>,
+    ) -> Result<Member, ConfigError> {
+        let curve = self.load_strain(&format!("{base}.load_strain"), load_strain)?;
+        let damping_n_s = damping.map_or(0.0, |d| d.si());
+        if damping_n_s < 0.0 {
+            return Err(self.err(&format!("{base}.damping"), "must not be negative"));
+        }
+        let rated_strength_n = rated.map_or(curve.last_load_n(), |r| r.si());
+        if !(rated_strength_n > 0.0 && rated_strength_n.is_finite()) {
+            return Err(self.err(
+                &format!("{base}.rated_strength"),
+                format!(
+                    "must be a positive force (the breaking strength of one member), got {rated_strength_n} N"
+                ),
+            ));
+        }
+        let design_factor = factor.map_or(1.0, |f| f.si());
+        if !(design_factor > 0.0 && design_factor.is_finite()) {
+            return Err(self.err(
+                &format!("{base}.design_factor"),
+                format!("must be a positive number (typically 1.5 to 2), got {design_factor}"),
+            ));
+        }
+        Ok(Member {
+            count,
+            curve,
+            damping_n_s,
+            rated_strength_n,
+            design_factor,
+        })
+    }
+
+    /// A straight line of a coefficient against porosity, given as two points.
+    fn line(&self, path: &str, pts: &[(f64, f64)]) -> Result<Line, ConfigError> {
+        if pts.len() != 2 || pts[0].0 == pts[1].0 {
+            return Err(self.err(
+                path,
+                "expected two points [porosity, value] at different porosities (a straight line)",
+            ));
+        }
+        Ok(Line::through(pts[0].0, pts[0].1, pts[1].0, pts[1].1))
+    }
+
+    fn params(&self, f: &InputFile) -> Result<Params, ConfigError> {
+        let name = f.name.clone().unwrap_or_else(|| "unnamed".into());
+
+        let gravity_m_s2 = f.environment.gravity.map_or(G0, |g| g.si());
+        if gravity_m_s2 < 0.0 {
+            return Err(self.err("environment.gravity", "must not be negative"));
+        }
+        // `atmosphere.density` overrides the model (0 is a vacuum).
+        let model = f.atmosphere.model.as_deref().unwrap_or("us1976");
+        if model != "us1976" {
+            return Err(self.err(
+                "atmosphere.model",
+                format!(
+                    "unknown model '{model}' (expected \"us1976\", or give atmosphere.density)"
+                ),
+            ));
+        }
+        let (atmosphere, atmosphere_description) = match f.atmosphere.density.map(|d| d.si()) {
+            Some(d) if d < 0.0 => {
+                return Err(self.err("atmosphere.density", "must not be negative"))
+            }
+            Some(d) => (
+                Atmosphere::Constant { density_kg_m3: d },
+                format!("constant density {d} kg/m^3"),
+            ),
+            None => (
+                Atmosphere::Standard1976(Us76::new()),
+                "US Standard Atmosphere 1976".into(),
+            ),
+        };
+        let d = &f.deployment;
+        let deployment_altitude_m = d.altitude.si();
+        let flight_path_angle_rad = d.flight_path_angle.si();
+        if flight_path_angle_rad.abs() > std::f64::consts::FRAC_PI_2 + 1e-12 {
+            return Err(self.err(
+                "deployment.flight_path_angle",
+                "must be between -90 deg and 90 deg (measured below the horizontal)",
+            ));
+        }
+        let rho0 = atmosphere.at(deployment_altitude_m).density_kg_m3;
+        let deployment_velocity_m_s = match (d.velocity, d.dynamic_pressure) {
+            (Some(_), Some(_)) => {
+                return Err(self.err(
+                    "deployment.velocity",
+                    "give either deployment.velocity or deployment.dynamic_pressure, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(self.err(
+                    "deployment",
+                    "missing deployment.velocity or deployment.dynamic_pressure",
+                ))
+            }
+            (Some(v), None) => self.positive("deployment.velocity", v.si())?,
+            (None, Some(q)) => {
+                let q = self.positive("deployment.dynamic_pressure", q.si())?;
+                if rho0 <= 0.0 {
+                    return Err(self.err(
+                        "deployment.dynamic_pressure",
+                        "cannot be turned into a velocity in a vacuum: give deployment.velocity",
+                    ));
+                }
+                (2.0 * q / rho0).sqrt()
+            }
+        };
+        let initial_length_m = self.positive("deployment.initial_length", d.initial_length.si())?;
+        let bag_ejection_velocity_m_s = d.bag_ejection_velocity.map_or(0.0, |v| v.si());
+        if bag_ejection_velocity_m_s < 0.0 || bag_ejection_velocity_m_s >= deployment_velocity_m_s {
+            return Err(self.err(
+                "deployment.bag_ejection_velocity",
+                "must be at least 0 and below the deployment velocity",
+            ));
+        }
+
+        let forebody_mass_kg = self.positive("forebody.mass", f.forebody.mass.si())?;
+        let forebody_drag_area_m2 =
+            self.non_negative("forebody.drag_area", f.forebody.drag_area.si())?;
+        let pilot_drag_area_m2 = self.non_negative("pilot.drag_area", f.pilot.drag_area.si())?;
+
+        let b = &f.bag;
+        let bag_empty_mass_kg = self.positive("bag.mass", b.mass.si())?;
+        let bag_internal_force_n =
+            self.non_negative("bag.internal_force", b.internal_force.si())?;
+        let bag_response_time = self.response_time(&b.response_time)?;
+        let strip_velocity_floor_m_s = b.strip_velocity_floor.map_or(0.1, |v| v.si());
+        if strip_velocity_floor_m_s <= 0.0 {
+            return Err(self.err("bag.strip_velocity_floor", "must be positive"));
+        }
+
+        let l = &f.lines;
+        let n_lines = l.count.0 as f64;
+        let line_length_m = self.positive("lines.length", l.length.si())?;
+        let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
+        let lines = self.member(
+            "lines",
+            n_lines,
+            &l.load_strain,
+            l.damping,
+            l.rated_strength,
+            l.design_factor,
+        )?;
+        let cutter_station_m = self.positive("bag.cutter_station", b.cutter_station.si())?;
+        if cutter_station_m > line_length_m {
+            return Err(self.err(
+                "bag.cutter_station",
+                format!(
+                    "the cutter ({cutter_station_m:.4} m) must be on the suspension lines (length {line_length_m:.4} m)"
+                ),
+            ));
+        }
+        if cutter_station_m <= initial_length_m {
+            return Err(self.err(
+                "bag.cutter_station",
+                "must lie beyond deployment.initial_length (the line already out at first motion)",
+            ));
+        }
+
+        let c = &f.canopy;
+        let nominal_diameter_m =
+            self.positive("canopy.nominal_diameter", c.nominal_diameter.si())?;
+        let gores = c.gores.0 as f64;
+        let gore_length_m = self.positive("canopy.gore_length", c.gore_length.si())?;
+        let vent_radius_m =
+            0.5 * self.non_negative("canopy.vent_diameter", c.vent_diameter.si())?;
+        let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
+        let r = &c.radials;
+        let radials = self.member(
+            "canopy.radials",
+            gores,
+            &r.load_strain,
+            r.damping,
+            r.rated_strength,
+            r.design_factor,
+        )?;
+        let cloth_kg = self.positive("canopy.cloth_mass", c.cloth_mass.si())?;
+        let radial_kg = self.non_negative("canopy.radial_mass", c.radial_mass.si())?;
+        let skirt_hardware_kg = self.non_negative("canopy.skirt_mass", c.skirt_mass.si())?;
+        let taper = c.mass_taper.si();
+        if !(0.0..=1.0).contains(&taper) {
+            return Err(self.err(
+                "canopy.mass_taper",
+                "must be in [0, 1]: cloth mass per length at the vent over that at the skirt",
+            ));
+        }
+        let crown_eccentricity = c.crown_eccentricity.map_or(0.6, |e| e.si());
+        if !(crown_eccentricity > 0.0 && crown_eccentricity <= 1.0) {
+            return Err(self.err("canopy.crown_eccentricity", "must be in (0, 1]"));
+        }
+        let am = &c.apparent_mass;
+        let b_xc = am.axial.map_or(0.25, |x| x.si());
+        let b_rs = am.skirt_radial.map_or(0.5, |x| x.si());
+        let b_rc = am.canopy_radial.map_or(0.5, |x| x.si());
+        for (p, v) in [
+            ("canopy.apparent_mass.axial", b_xc),
+            ("canopy.apparent_mass.skirt_radial", b_rs),
+            ("canopy.apparent_mass.canopy_radial", b_rc),
+        ] {
+            if v < 0.0 {
+                return Err(self.err(p, "must not be negative"));
+            }
+        }
+        let co = &c.coefficients;
+        let pts = |v: &[(Ratio, Ratio)]| v.iter().map(|p| (p.0.si(), p.1.si())).collect::<Vec<_>>();
+        let cd_line = self.line("canopy.coefficients.drag", &pts(&co.drag))?;
+        let kr_line = self.line("canopy.coefficients.radial_ratio", &pts(&co.radial_ratio))?;
+        let theta_r_line = self.line(
+            "canopy.coefficients.overinflation_angle",
+            &co.overinflation_angle
+                .iter()
+                .map(|p| (p.0.si(), p.1.si()))
+                .collect::<Vec<_>>(),
+        )?;
+        let initial_skirt_radius_m =
+            self.positive("canopy.initial_skirt_radius", c.initial_skirt_radius.si())?;
+        let initial_canopy_radius_m =
+            self.positive("canopy.initial_canopy_radius", c.initial_canopy_radius.si())?;
+        let min_skirt_radius_m =
+            self.positive("canopy.min_skirt_radius", c.min_skirt_radius.si())?;
+        let min_uninflated_length_m =
+            self.positive("canopy.min_uninflated_length", c.min_uninflated_length.si())?;
+        let attach_bag = c.attach_bag.unwrap_or(false);
+
+        // Phase I distribution along sigma, and the phase II canopy distribution.
+        let rho_lines = line_mass_kg / line_length_m;
+        let mut seg = vec![Segment {
+            from_m: 0.0,
+            to_m: line_length_m,
+            rho_from_kg_m: rho_lines,
+            rho_to_kg_m: rho_lines,
+        }];
+        let canopy_segments = self.canopy_distribution(
+            &c.mass_distribution,
+            gore_length_m,
+            cloth_kg,
+            radial_kg,
+            skirt_hardware_kg,
+            taper,
+        )?;
+        for s in &canopy_segments {
+            seg.push(Segment {
+                from_m: s.from_m + line_length_m,
+                to_m: s.to_m + line_length_m,
+                ..*s
+            });
+        }
+        let deploy_mass = MassLine::new(seg);
+        // Phase II: skirt hardware concentrated at the skirt point, the cloth tapering
+        // linearly from skirt to vent over the whole gore, radials uniform (the paper's
+        // simplified inflation distribution, Fig. 4a; packing effects of phase I are
+        // gone once the canopy is out of the bag).
+        let rad = radial_kg / gore_length_m;
+        let rho_s = 2.0 * cloth_kg / (gore_length_m * (1.0 + taper));
+        let canopy_mass = MassLine::new(vec![Segment {
+            from_m: 0.0,
+            to_m: gore_length_m,
+            rho_from_kg_m: rho_s + rad,
+            rho_to_kg_m: rho_s * taper + rad,
+        }]);
+
+        // Reefing stages.
+        let cut_reference = match f.reefing.reference.as_deref().unwrap_or("line_stretch") {
+            "line_stretch" => CutReference::LineStretch,
+            "first_motion" => CutReference::FirstMotion,
+            "full_extension" => CutReference::FullExtension,
+            other => {
+                return Err(self.err(
+                    "reefing.reference",
+                    format!(
+                        "unknown event '{other}' (expected line_stretch, first_motion or full_extension)"
+                    ),
+                ))
+            }
+        };
+        let stages = f
+            .reefing
+            .stage
+            .iter()
+            .enumerate()
+            .map(|(i, st)| self.reef_stage(&format!("reefing.stage[{i}]"), st, porosity))
+            .collect::<Result<Vec<_>, _>>()?;
+        for w in stages.windows(2) {
+            if w[1].cut_time_s <= w[0].cut_time_s {
+                return Err(self.err(
+                    "reefing.stage",
+                    "cut times must increase from stage to stage",
+                ));
+            }
+            if w[1].line_length_m <= w[0].line_length_m {
+                return Err(self.err(
+                    "reefing.stage",
+                    "reefing-line lengths must increase from stage to stage",
+                ));
+            }
+        }
+        let constraint_omega_rad_s = f.constraint.omega.map_or(300.0, |w| w.si());
+        if constraint_omega_rad_s <= 0.0 {
+            return Err(self.err("constraint.omega", "must be positive"));
+        }
+
+        let ig = &f.integrator;
+        let rtol = ig.rtol.map_or(1e-7, |x| x.si());
+        let atol = ig.atol.map_or(1e-9, |x| x.si());
+        let max_step_s = ig.max_step.map_or(0.01, |x| x.si());
+        let min_step_s = ig.min_step.map_or(1e-12, |x| x.si());
+        let initial_step_s = ig.initial_step.map_or(1e-5, |x| x.si());
+        let event_tolerance_s = ig.event_tolerance.map_or(1e-9, |x| x.si());
+        for (p, v) in [
+            ("integrator.rtol", rtol),
+            ("integrator.atol", atol),
+            ("integrator.max_step", max_step_s),
+            ("integrator.min_step", min_step_s),
+            ("integrator.initial_step", initial_step_s),
+            ("integrator.event_tolerance", event_tolerance_s),
+        ] {
+            if v <= 0.0 {
+                return Err(self.err(p, format!("must be positive (got {v})")));
+            }
+        }
+        if event_tolerance_s > 1e-6 {
+            return Err(self.err("integrator.event_tolerance", "must be at most 1e-6 s"));
+        }
+        if min_step_s >= max_step_s {
+            return Err(self.err("integrator.min_step", "must be below integrator.max_step"));
+        }
+
+        let sim = &f.simulation;
+        let end_time_s = self.positive("simulation.end_time", sim.end_time.si())?;
+        let after_full_open_s = sim.after_full_open.map(|x| x.si());
+        if after_full_open_s.is_some_and(|a| a < 0.0) {
+            return Err(self.err("simulation.after_full_open", "must not be negative"));
+        }
+        let steady_descent_g = sim.steady_descent.map(|x| x.si());
+        if steady_descent_g.is_some_and(|s| s <= 0.0) {
+            return Err(self.err(
+                "simulation.steady_descent",
+                "must be positive (an acceleration in g)",
+            ));
+        }
+        let steady_hold_s = sim.steady_hold.map_or(0.5, |x| x.si());
+        if steady_hold_s < 0.0 {
+            return Err(self.err("simulation.steady_hold", "must not be negative"));
+        }
+        self.anchors(&f.calibration.anchor)?;
+
+        let p = Params {
+            name,
+            gravity_m_s2,
+            atmosphere,
+            atmosphere_description,
+            forebody_mass_kg,
+            forebody_drag_area_m2,
+            pilot_drag_area_m2,
+            bag_empty_mass_kg,
+            bag_internal_force_n,
+            bag_response_time,
+            cutter_station_m,
+            initial_length_m,
+            strip_velocity_floor_m_s,
+            lines,
+            line_length_m,
+            line_mass_kg,
+            nominal_diameter_m,
+            gore_length_m,
+            vent_radius_m,
+            porosity,
+            radials,
+            deploy_mass,
+            canopy_mass,
+            skirt_hardware_kg,
+            crown_eccentricity,
+            crown: crown::CrownTable::new(crown_eccentricity),
+            b_xc,
+            b_rs,
+            b_rc,
+            cd_line,
+            kr_line,
+            theta_r_line,
+            initial_skirt_radius_m,
+            initial_canopy_radius_m,
+            min_skirt_radius_m,
+            min_uninflated_length_m,
+            attach_bag,
+            cut_reference,
+            stages,
+            constraint_omega_rad_s,
+            deployment_velocity_m_s,
+            bag_ejection_velocity_m_s,
+            deployment_altitude_m,
+            flight_path_angle_rad,
+            rtol,
+            atol,
+            max_step_s,
+            min_step_s,
+            initial_step_s,
+            event_tolerance_s,
+            end_time_s,
+            after_full_open_s,
+            steady_descent_g,
+            steady_hold_s,
+        };
+        self.geometry(&p)?;
+        Ok(p)
+    }
+
+    fn response_time(&self, spec: &file::ResponseTimeSpec) -> Result<ResponseTime, ConfigError> {
+        let path = "bag.response_time";
+        match spec {
+            file::ResponseTimeSpec::Table(v) => {
+                let pts: Vec<(f64, f64)> = v.iter().map(|p| (p.0.si(), p.1.si())).collect();
+                if pts.iter().any(|p| p.1 < 0.0) {
+                    return Err(self.err(path, "response times must not be negative"));
+                }
+                let description = format!(
+                    "table of {} points against dynamic pressure at line stretch",
+                    pts.len()
+                );
+                let table = Table1::new(pts).map_err(|m| self.err(path, m))?;
+                Ok(ResponseTime { table, description })
+            }
+            file::ResponseTimeSpec::Constant(t) => {
+                let t = t.si();
+                if t < 0.0 {
+                    return Err(self.err(path, "must not be negative"));
+                }
+                Ok(ResponseTime {
+                    table: Table1::constant(t),
+                    description: format!("{t} s"),
+                })
+            }
+        }
+    }
+
+    /// Canopy part of the stretched-out mass distribution, `x` from the skirt (0) to the
+    /// vent (`gore`), radial mass uniform on top of the named distribution.
+    fn canopy_distribution(
+        &self,
+        md: &file::MassDistribution,
+        gore: f64,
+        cloth: f64,
+        radial: f64,
+        skirt: f64,
+        taper: f64,
+    ) -> Result<Vec<Segment>, ConfigError> {
+        let kind = md.kind.as_deref().ok_or_else(|| {
+            self.err(
+                "canopy.mass_distribution.kind",
+                "missing (gross_average, average, modified_average or table)",
+            )
+        })?;
+        let rad = radial / gore;
+        // Linear taper of `mass` over [a, b]: density at a is d, at b is taper*d.
+        let taper_seg = |a: f64, b: f64, mass: f64| {
+            let d = 2.0 * mass / ((b - a) * (1.0 + taper));
+            Segment {
+                from_m: a,
+                to_m: b,
+                rho_from_kg_m: d + rad,
+                rho_to_kg_m: d * taper + rad,
+            }
+        };
+        let flat = |a: f64, b: f64, mass: f64| Segment {
+            from_m: a,
+            to_m: b,
+            rho_from_kg_m: mass / (b - a) + rad,
+            rho_to_kg_m: mass / (b - a) + rad,
+        };
+        let required = |path: &str, v: Option<f64>| {
+            v.ok_or_else(|| self.err(path, "missing (this field is required)"))
+                .and_then(|x| self.positive(path, x))
+        };
+        let segs = match kind {
+            "gross_average" => vec![taper_seg(0.0, gore, cloth + skirt)],
+            "average" | "modified_average" => {
+                let path = "canopy.mass_distribution.skirt_width";
+                let w = required(path, md.skirt_width.map(|x| x.si()))?;
+                if w >= gore {
+                    return Err(self.err(path, "must be shorter than the gore"));
+                }
+                let mut v = vec![flat(0.0, w, skirt)];
+                if kind == "average" {
+                    v.push(taper_seg(w, gore, cloth));
+                } else {
+                    let path = "canopy.mass_distribution.stick_length";
+                    let ls = required(path, md.stick_length.map(|x| x.si()))?;
+                    let frac = md.stick_fraction.map_or(2.0 / 3.0, |x| x.si());
+                    if !(0.0..1.0).contains(&frac) {
+                        return Err(self.err(
+                            "canopy.mass_distribution.stick_fraction",
+                            "must be in [0, 1)",
+                        ));
+                    }
+                    if w + ls >= gore {
+                        return Err(self.err(
+                            path,
+                            "skirt width plus stick length must be shorter than the gore",
+                        ));
+                    }
+                    v.push(flat(w, w + ls, frac * cloth));
+                    v.push(taper_seg(w + ls, gore, (1.0 - frac) * cloth));
+                }
+                v
+            }
+            "table" => {
+                // Mass per length of all canopy parts except radials, against distance
+                // from the skirt; its integral must equal cloth + skirt mass.
+                let path = "canopy.mass_distribution.points";
+                let pts: Vec<(f64, f64)> = md
+                    .points
+                    .as_ref()
+                    .ok_or_else(|| self.err(path, "missing (this field is required)"))?
+                    .iter()
+                    .map(|p| (p.0.si(), p.1.si()))
+                    .collect();
+                if pts.len() < 2
+                    || pts[0].0 != 0.0
+                    || (pts[pts.len() - 1].0 - gore).abs() > 1e-6 * gore
+                {
+                    return Err(self.err(
+                        path,
+                        "must run from 0 (the skirt) to canopy.gore_length (the vent)",
+                    ));
+                }
+                let mut v = vec![];
+                for w in pts.windows(2) {
+                    if w[1].0 <= w[0].0 {
+                        return Err(self.err(path, "distances must increase"));
+                    }
+                    if w[0].1 < 0.0 || w[1].1 < 0.0 {
+                        return Err(self.err(path, "densities must not be negative"));
+                    }
+                    v.push(Segment {
+                        from_m: w[0].0,
+                        to_m: w[1].0,
+                        rho_from_kg_m: w[0].1 + rad,
+                        rho_to_kg_m: w[1].1 + rad,
+                    });
+                }
+                let m: f64 = v.iter().map(|s| s.mass_to(s.to_m)).sum::<f64>() - radial;
+                if (m - (cloth + skirt)).abs() > 0.01 * (cloth + skirt) {
+                    return Err(self.err(
+                        path,
+                        format!(
+                            "integrates to {m:.4} kg, but canopy.cloth_mass + canopy.skirt_mass is {:.4} kg",
+                            cloth + skirt
+                        ),
+                    ));
+                }
+                v
+            }
+            other => {
+                return Err(self.err(
+                    "canopy.mass_distribution.kind",
+                    format!("unknown distribution '{other}' (expected gross_average, average, modified_average or table)"),
+                ))
+            }
+        };
+        if segs
+            .iter()
+            .any(|s| s.rho_from_kg_m <= 0.0 || s.rho_to_kg_m <= 0.0)
+        {
+            return Err(self.err(
+                "canopy.mass_distribution",
+                "the mass per length must stay positive along the whole canopy (the strip rate divides by it)",
+            ));
+        }
+        Ok(segs)
+    }
+
+    fn reef_stage(
+        &self,
+        base: &str,
+        st: &file::Stage,
+        canopy_porosity: f64,
+    ) -> Result<ReefStage, ConfigError> {
+        let sub = |k: &str| format!("{base}.{k}");
+        let line_length_m = st.line_length.si();
+        if line_length_m <= 0.0 {
+            return Err(self.err(&sub("line_length"), "must be positive"));
+        }
+        let cut_time_s = st.cut_time.si();
+        if cut_time_s < 0.0 {
+            return Err(self.err(&sub("cut_time"), "must not be negative"));
+        }
+        let porosity = match st.porosity {
+            Some(x) if !(0.0..1.0).contains(&x.si()) => {
+                return Err(self.err(&sub("porosity"), "must be a fraction in [0, 1)"))
+            }
+            Some(x) => x.si(),
+            None => canopy_porosity,
+        };
+        let line = self.member(
+            base,
+            st.count.0 as f64,
+            &st.load_strain,
+            st.damping,
+            st.rated_strength,
+            st.design_factor,
+        )?;
+        Ok(ReefStage {
+            line_length_m,
+            line,
+            cut_time_s,
+            porosity,
+        })
+    }
+
+    /// Each calibration anchor names a target with a tolerance, or a range.
+    fn anchors(&self, anchors: &[file::AnchorSpec]) -> Result<(), ConfigError> {
+        for (i, a) in anchors.iter().enumerate() {
+            let base = format!("calibration.anchor[{i}]");
+            match (a.target, a.tolerance, a.range) {
+                (Some(_), Some(tol), None) if tol >= 0.0 => {}
+                (None, None, Some([lo, hi])) if lo <= hi => {}
+                (None, None, Some(_)) => {
+                    return Err(self.err(
+                        &format!("{base}.range"),
+                        "range must be [lo, hi] numbers with lo <= hi",
+                    ))
+                }
+                _ => {
+                    return Err(self.err(
+                        &base,
+                        "give either target and tolerance (>= 0), or range = [lo, hi]",
+                    ))
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Geometric consistency of the initial shape (MODEL.md section 4).
+    fn geometry(&self, p: &Params) -> Result<(), ConfigError> {
+        let (rs, rc) = (p.initial_skirt_radius_m, p.initial_canopy_radius_m);
+        if rc <= p.vent_radius_m {
+            return Err(self.err(
+                "canopy.initial_canopy_radius",
+                format!(
+                    "R_c0 = {rc:.4} m must exceed the vent radius {:.4} m",
+                    p.vent_radius_m
+                ),
+            ));
+        }
+        if rs < p.min_skirt_radius_m {
+            return Err(self.err(
+                "canopy.initial_skirt_radius",
+                format!(
+                    "R_s0 = {rs:.4} m is below canopy.min_skirt_radius ({:.4} m)",
+                    p.min_skirt_radius_m
+                ),
+            ));
+        }
+        if p.min_uninflated_length_m >= p.gore_length_m {
+            return Err(self.err(
+                "canopy.min_uninflated_length",
+                "must be shorter than the gore",
+            ));
+        }
+        let l_u0 = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
+        if l_u0 < p.min_uninflated_length_m {
+            return Err(self.err(
+                "canopy.initial_canopy_radius",
+                format!(
+                    "R_c0 = {rc:.4} m leaves an uninflated length {l_u0:.4} m, below canopy.min_uninflated_length ({:.4} m)",
+                    p.min_uninflated_length_m
+                ),
+            ));
+        }
+        if rs >= p.line_length_m {
+            return Err(self.err(
+                "canopy.initial_skirt_radius",
+                "must be shorter than the suspension lines",
+            ));
+        }
+        let margin = |rc: f64| -> Option<f64> {
+            let l_u =
+                p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
+            let dc2 = l_u * l_u - (rc - rs) * (rc - rs);
+            if dc2 <= 0.0 || l_u <= 0.0 {
+                return None;
+            }
+            let theta_c = (rc - rs).atan2(dc2.sqrt());
+            let theta_l = rs.atan2((p.line_length_m.powi(2) - rs * rs).sqrt());
+            let theta_r = p.theta_r_line.at(p.stage_porosity(0)).max(0.0);
+            Some(theta_c - theta_l - theta_r)
+        };
+        let ok = |x: f64| margin(x).is_some_and(|m| m >= 0.0);
+        if !ok(rc) {
+            // Smallest R_c0 that satisfies the constraint (margin grows with R_c).
+            let (mut lo, mut hi) = (rs.max(p.vent_radius_m) * 1.000001, p.gore_length_m * 2.0);
+            let feasible_hi = (0..200)
+                .map(|i| lo + (hi - lo) * i as f64 / 199.0)
+                .find(|&x| ok(x));
+            let hint = match feasible_hi {
+                Some(h) => {
+                    hi = h;
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        if ok(mid) {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    format!("the minimum R_c0 for this R_s0 is {hi:.4} m")
+                }
+                None => "no R_c0 satisfies it for this R_s0: reduce the skirt radius".into(),
+            };
+            return Err(self.err(
+                "canopy.initial_canopy_radius",
+                format!(
+                    "initial radii R_s0 = {rs:.4} m, R_c0 = {rc:.4} m violate the over-inflation constraint theta_c >= theta_l + theta_r; {hint}"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

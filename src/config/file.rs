@@ -1,0 +1,306 @@
+//! The input file's layout as serde types: every table refuses keys it does not know
+//! (`deny_unknown_fields`, the calibration anchors and Monte Carlo distributions
+//! included), and every quantity field carries its dimension in its type. Reading a
+//! file into these types is the first of the two passes; `build` validates the values
+//! into `Params`. The field-by-field description is `configs/README.md`.
+
+use super::quantity::*;
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+use std::fmt;
+
+/// A whole input file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputFile {
+    pub name: Option<String>,
+    pub deployment: Deployment,
+    #[serde(default)]
+    pub environment: Environment,
+    #[serde(default)]
+    pub atmosphere: AtmosphereSpec,
+    pub forebody: Forebody,
+    pub pilot: Pilot,
+    pub bag: Bag,
+    pub lines: Lines,
+    pub canopy: Canopy,
+    #[serde(default)]
+    pub reefing: Reefing,
+    #[serde(default)]
+    pub constraint: Constraint,
+    #[serde(default)]
+    pub integrator: Integrator,
+    pub simulation: Simulation,
+    #[serde(default)]
+    pub calibration: Calibration,
+    #[serde(default)]
+    pub sweep: Sweep,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deployment {
+    pub dynamic_pressure: Option<Pressure>,
+    pub velocity: Option<Velocity>,
+    pub altitude: Length,
+    pub flight_path_angle: Angle,
+    pub initial_length: Length,
+    pub bag_ejection_velocity: Option<Velocity>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Environment {
+    pub gravity: Option<Accel>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AtmosphereSpec {
+    pub model: Option<String>,
+    pub density: Option<Density>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Forebody {
+    pub mass: Mass,
+    pub drag_area: Area,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pilot {
+    pub drag_area: Area,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bag {
+    pub mass: Mass,
+    pub internal_force: Force,
+    pub cutter_station: Length,
+    pub response_time: ResponseTimeSpec,
+    pub strip_velocity_floor: Option<Velocity>,
+}
+
+/// `bag.response_time`: a time, or `[[q, t], ...]` against dynamic pressure.
+#[derive(Debug, Clone)]
+pub enum ResponseTimeSpec {
+    Constant(Time),
+    Table(Vec<(Pressure, Time)>),
+}
+
+impl<'de> Deserialize<'de> for ResponseTimeSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ResponseTimeSpec;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a time, or a list of [dynamic pressure, time] pairs")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Self::Value, E> {
+                Time::deserialize(de::value::F64Deserializer::new(x))
+                    .map(ResponseTimeSpec::Constant)
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Self::Value, E> {
+                Time::deserialize(de::value::I64Deserializer::new(x))
+                    .map(ResponseTimeSpec::Constant)
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<Self::Value, E> {
+                Time::deserialize(de::value::StrDeserializer::new(s))
+                    .map(ResponseTimeSpec::Constant)
+            }
+            fn visit_seq<S: de::SeqAccess<'de>>(self, seq: S) -> Result<Self::Value, S::Error> {
+                Vec::deserialize(de::value::SeqAccessDeserializer::new(seq))
+                    .map(ResponseTimeSpec::Table)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A load-strain table: `[[strain, force per member], ...]`.
+pub type LoadStrainSpec = Vec<(Ratio, Force)>;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lines {
+    pub count: Count,
+    pub length: Length,
+    pub mass: Mass,
+    pub load_strain: LoadStrainSpec,
+    pub damping: Option<ForceTime>,
+    pub rated_strength: Option<Force>,
+    pub design_factor: Option<Ratio>,
+}
+
+/// The members that are not counted separately (the radials: one per gore).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Radials {
+    pub load_strain: LoadStrainSpec,
+    pub damping: Option<ForceTime>,
+    pub rated_strength: Option<Force>,
+    pub design_factor: Option<Ratio>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Canopy {
+    pub nominal_diameter: Length,
+    pub gores: Count,
+    pub gore_length: Length,
+    pub vent_diameter: Length,
+    pub porosity: Ratio,
+    pub cloth_mass: Mass,
+    pub radial_mass: Mass,
+    pub skirt_mass: Mass,
+    pub mass_taper: Ratio,
+    pub crown_eccentricity: Option<Ratio>,
+    pub initial_skirt_radius: Length,
+    pub initial_canopy_radius: Length,
+    pub min_skirt_radius: Length,
+    pub min_uninflated_length: Length,
+    pub attach_bag: Option<bool>,
+    pub mass_distribution: MassDistribution,
+    pub radials: Radials,
+    #[serde(default)]
+    pub apparent_mass: ApparentMass,
+    pub coefficients: Coefficients,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MassDistribution {
+    pub kind: Option<String>,
+    pub skirt_width: Option<Length>,
+    pub stick_length: Option<Length>,
+    pub stick_fraction: Option<Ratio>,
+    pub points: Option<Vec<(Length, LinearDensity)>>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ApparentMass {
+    pub axial: Option<Ratio>,
+    pub skirt_radial: Option<Ratio>,
+    pub canopy_radial: Option<Ratio>,
+}
+
+/// The three coefficient lines against porosity, two points each.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Coefficients {
+    pub drag: Vec<(Ratio, Ratio)>,
+    pub radial_ratio: Vec<(Ratio, Ratio)>,
+    pub overinflation_angle: Vec<(Ratio, Angle)>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reefing {
+    pub reference: Option<String>,
+    #[serde(default)]
+    pub stage: Vec<Stage>,
+}
+
+/// One `[[reefing.stage]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage {
+    pub line_length: Length,
+    pub count: Count,
+    pub cut_time: Time,
+    pub porosity: Option<Ratio>,
+    pub load_strain: LoadStrainSpec,
+    pub damping: Option<ForceTime>,
+    pub rated_strength: Option<Force>,
+    pub design_factor: Option<Ratio>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Constraint {
+    pub omega: Option<AngularRate>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Integrator {
+    pub rtol: Option<Ratio>,
+    pub atol: Option<Ratio>,
+    pub max_step: Option<Time>,
+    pub min_step: Option<Time>,
+    pub initial_step: Option<Time>,
+    pub event_tolerance: Option<Time>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    pub end_time: Time,
+    pub after_full_open: Option<Time>,
+    pub steady_descent: Option<Ratio>,
+    pub steady_hold: Option<Time>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    #[serde(default)]
+    pub anchor: Vec<AnchorSpec>,
+}
+
+/// One `[[calibration.anchor]]` (see `calibrate`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnchorSpec {
+    pub name: Option<String>,
+    pub source: Option<String>,
+    #[serde(default)]
+    pub set: Vec<String>,
+    pub relative_to: Option<Vec<String>>,
+    pub quantity: String,
+    pub target: Option<f64>,
+    pub tolerance: Option<f64>,
+    pub range: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    #[serde(default)]
+    pub random: Vec<RandomSpec>,
+}
+
+/// One `[[sweep.random]]`: a distribution of the input at `path`. Its values take the
+/// dimension of that field, known once the path is (checked in `sweep::randoms`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomSpec {
+    pub path: String,
+    pub distribution: DistributionKind,
+    pub mean: Option<Untyped>,
+    pub sd: Option<Untyped>,
+    pub mode: Option<Untyped>,
+    pub min: Option<Untyped>,
+    pub max: Option<Untyped>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DistributionKind {
+    Normal,
+    Uniform,
+    Triangular,
+}
+
+/// A quantity whose dimension is not known where it is read: a number (SI) or the text
+/// with its unit.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged, expecting = "a number or a string with a unit")]
+pub enum Untyped {
+    Number(f64),
+    Text(String),
+}

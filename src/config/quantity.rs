@@ -1,0 +1,157 @@
+//! Typed quantities of an input file: each field's type carries its dimension, so a
+//! value with the wrong unit is refused where it is parsed (`"10 lb"` where a force is
+//! expected names the field and says that `lb` is pound-mass), whichever table it sits
+//! in.
+
+use crate::units::{parse_quantity, Dim};
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+use std::fmt;
+
+/// A value in SI of the dimension (length, mass, time, angle exponents) `L, M, T, A`:
+/// a bare number is SI, a string carries its unit (`"23.75 ft"`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quantity<const L: i8, const M: i8, const T: i8, const A: i8>(pub f64);
+
+pub type Ratio = Quantity<0, 0, 0, 0>;
+pub type Length = Quantity<1, 0, 0, 0>;
+pub type Mass = Quantity<0, 1, 0, 0>;
+pub type Time = Quantity<0, 0, 1, 0>;
+pub type Angle = Quantity<0, 0, 0, 1>;
+pub type Velocity = Quantity<1, 0, -1, 0>;
+pub type Accel = Quantity<1, 0, -2, 0>;
+pub type Force = Quantity<1, 1, -2, 0>;
+pub type Pressure = Quantity<-1, 1, -2, 0>;
+pub type Density = Quantity<-3, 1, 0, 0>;
+pub type Area = Quantity<2, 0, 0, 0>;
+pub type LinearDensity = Quantity<-1, 1, 0, 0>;
+pub type ForceTime = Quantity<1, 1, -1, 0>;
+pub type AngularRate = Quantity<0, 0, -1, 1>;
+
+impl<const L: i8, const M: i8, const T: i8, const A: i8> Quantity<L, M, T, A> {
+    /// The dimension this field expects.
+    pub const DIM: Dim = Dim::new(L, M, T, A);
+
+    /// The SI value.
+    pub fn si(self) -> f64 {
+        self.0
+    }
+}
+
+/// Reads `text` as a quantity of dimension `want`, in SI: the rule every quantity field
+/// follows (also for values whose dimension is only known at run time, such as a Monte
+/// Carlo distribution's bounds on a field named by path).
+pub fn parse_as(text: &str, want: Dim) -> Result<f64, String> {
+    let q = parse_quantity(text).map_err(|e| e.to_string())?;
+    if q.has_unit && !q.dim.fits(want) {
+        let hint = if q.dim == Dim::MASS && want == Dim::FORCE {
+            " ('lb' is pound-mass: write 'lbf' for a force)"
+        } else {
+            ""
+        };
+        return Err(format!(
+            "expected {}, got {} (\"{text}\"){hint}",
+            want.name(),
+            q.dim.name()
+        ));
+    }
+    finite(q.si)
+}
+
+fn finite(x: f64) -> Result<f64, String> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err("must be a finite number".into())
+    }
+}
+
+impl<'de, const L: i8, const M: i8, const T: i8, const A: i8> Deserialize<'de>
+    for Quantity<L, M, T, A>
+{
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V(Dim);
+        impl Visitor<'_> for V {
+            type Value = f64;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "{} as a number or a string with a unit", self.0.name())
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<f64, E> {
+                finite(x).map_err(E::custom)
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<f64, E> {
+                Ok(x as f64)
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<f64, E> {
+                Ok(x as f64)
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<f64, E> {
+                parse_as(s, self.0).map_err(E::custom)
+            }
+        }
+        d.deserialize_any(V(Self::DIM)).map(Quantity)
+    }
+}
+
+/// A positive whole number (member and gore counts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Count(pub u32);
+
+impl<'de> Deserialize<'de> for Count {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Count;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "a positive whole number")
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Count, E> {
+                u32::try_from(x)
+                    .ok()
+                    .filter(|n| *n > 0)
+                    .map(Count)
+                    .ok_or_else(|| E::custom(format!("expected a positive whole number, got {x}")))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Count, E> {
+                self.visit_i64(i64::try_from(x).unwrap_or(-1))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize, Debug)]
+    struct T {
+        f: Force,
+        a: Option<Angle>,
+        n: Option<Count>,
+    }
+
+    #[test]
+    fn a_quantity_is_checked_against_its_field_dimension() {
+        let t: T = toml::from_str("f = \"2 kN\"\na = \"90 deg\"\nn = 3").unwrap();
+        assert_eq!(t.f.si(), 2000.0);
+        assert!((t.a.unwrap().si() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert_eq!(t.n.unwrap().0, 3);
+        let bare: T = toml::from_str("f = 5").unwrap();
+        assert_eq!(bare.f.si(), 5.0);
+        let e = toml::from_str::<T>("f = \"10 lb\"")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("expected a force, got a mass") && e.contains("lbf"),
+            "{e}"
+        );
+        let e = toml::from_str::<T>("f = true").unwrap_err().to_string();
+        assert!(
+            e.contains("a force as a number or a string with a unit"),
+            "{e}"
+        );
+        let e = toml::from_str::<T>("f = 1\nn = 0").unwrap_err().to_string();
+        assert!(e.contains("positive whole number"), "{e}");
+    }
+}

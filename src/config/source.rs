@@ -1,0 +1,265 @@
+//! An input file as read: its text, the TOML table with `--set` overrides applied,
+//! and the errors that name a file, line and field.
+
+use std::collections::BTreeSet;
+use std::fmt;
+use std::path::Path;
+
+/// A problem with an input file or an override.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    pub file: String,
+    pub line: Option<usize>,
+    /// Dotted field path, e.g. `bag.response_time`.
+    pub path: String,
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: ", self.file, l)?,
+            None => write!(f, "{}: ", self.file)?,
+        }
+        if self.path.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "{}: {}", self.path, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// An input file as read, with overrides applied: the raw table, its text (for line
+/// numbers) and where it came from.
+#[derive(Debug, Clone)]
+pub struct Source {
+    pub file: String,
+    pub text: String,
+    pub table: toml::Table,
+    /// Paths set by `--set` (their lines are not in the file).
+    pub overridden: BTreeSet<String>,
+    pub overrides: Vec<String>,
+}
+
+impl Source {
+    /// Reads and parses a TOML input file.
+    pub fn from_file(path: &Path) -> Result<Source, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            line: None,
+            path: String::new(),
+            message: format!("cannot read the file: {e}"),
+        })?;
+        Source::from_text(&file, text)
+    }
+
+    /// Parses TOML text; `file` names it in errors.
+    pub fn from_text(file: &str, text: String) -> Result<Source, ConfigError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError {
+            file: file.to_string(),
+            line: e.span().map(|s| line_of(&text, s.start)),
+            path: String::new(),
+            message: format!("not valid TOML: {}", e.message()),
+        })?;
+        Ok(Source {
+            file: file.to_string(),
+            text,
+            table,
+            overridden: BTreeSet::new(),
+            overrides: Vec::new(),
+        })
+    }
+
+    /// Applies `path=value`: the value is read as a TOML value when it parses as one,
+    /// else as a string (so `x=0.011 s` and `x="11 ms"` mean the same).
+    pub fn set(&mut self, assignment: &str) -> Result<(), ConfigError> {
+        let err = |m: String| ConfigError {
+            file: "--set".into(),
+            line: None,
+            path: assignment.to_string(),
+            message: m,
+        };
+        let (path, raw) = assignment
+            .split_once('=')
+            .ok_or_else(|| err("expected PATH=VALUE".into()))?;
+        let path = path.trim();
+        if path.is_empty() || path.split('.').any(|k| k.trim().is_empty()) {
+            return Err(err(
+                "the path must be dotted keys, e.g. bag.response_time".into()
+            ));
+        }
+        let raw = raw.trim();
+        let value = match format!("v = {raw}").parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+            Err(_) => toml::Value::String(raw.to_string()),
+        };
+        // Segments: table keys, with `key[i]` (or a bare number) indexing an array.
+        let mut segs: Vec<Seg> = vec![];
+        for k in path.split('.').map(str::trim) {
+            match k.split_once('[') {
+                Some((name, rest)) => {
+                    let i = rest
+                        .strip_suffix(']')
+                        .and_then(|x| x.parse::<usize>().ok())
+                        .ok_or_else(|| err(format!("bad index in '{k}' (expected name[N])")))?;
+                    segs.push(Seg::Key(name.to_string()));
+                    segs.push(Seg::Index(i));
+                }
+                None => match k.parse::<usize>() {
+                    Ok(i) => segs.push(Seg::Index(i)),
+                    Err(_) => segs.push(Seg::Key(k.to_string())),
+                },
+            }
+        }
+        let Some(Seg::Key(last)) = segs.pop() else {
+            return Err(err("the path must end with a key name".into()));
+        };
+        let mut cur = &mut self.table;
+        let mut i = 0;
+        while i < segs.len() {
+            let Seg::Key(k) = &segs[i] else {
+                return Err(err("an index must follow an array name".into()));
+            };
+            let entry = cur
+                .entry(k.clone())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            let mut v = entry;
+            while let Some(Seg::Index(n)) = segs.get(i + 1) {
+                let len = v.as_array().map(|a| a.len());
+                v = match v {
+                    toml::Value::Array(a) if *n < a.len() => &mut a[*n],
+                    _ => {
+                        return Err(err(format!(
+                            "'{k}' has no element {n} (it has {})",
+                            len.map_or("no elements: it is not a list".to_string(), |l| format!(
+                                "{l}"
+                            ))
+                        )))
+                    }
+                };
+                i += 1;
+            }
+            cur = match v {
+                toml::Value::Table(tt) => tt,
+                _ => return Err(err(format!("'{k}' is not a table in the input"))),
+            };
+            i += 1;
+        }
+        // V_0 is given one way or the other: overriding one replaces the other.
+        if let Some(other) = match path {
+            "deployment.velocity" => Some("dynamic_pressure"),
+            "deployment.dynamic_pressure" => Some("velocity"),
+            _ => None,
+        } {
+            cur.remove(other);
+        }
+        cur.insert(last, value);
+        self.overridden.insert(path.replace(' ', ""));
+        self.overrides.push(format!("{path}={raw}"));
+        Ok(())
+    }
+
+    /// The table with overrides applied, as TOML text (what a recording keeps so that
+    /// a run can be repeated exactly).
+    pub fn resolved_toml(&self) -> String {
+        toml::to_string(&self.table).unwrap_or_default()
+    }
+
+    /// An error at `path`: the file (marked when the value came from `--set`) and the
+    /// line it is on.
+    pub fn error(&self, path: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError {
+            file: if self.overridden.contains(path) {
+                format!("{} (--set)", self.file)
+            } else {
+                self.file.clone()
+            },
+            line: self.line_of_path(path),
+            path: path.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// A key next to `path`'s place in the file that is spelt almost like it.
+    pub fn similar_key(&self, path: &str) -> Option<String> {
+        let (parent, name) = path.rsplit_once('.').unwrap_or(("", path));
+        let mut t = &self.table;
+        for k in parent.split('.').filter(|k| !k.is_empty()) {
+            t = t.get(k)?.as_table()?;
+        }
+        t.keys()
+            .filter(|k| k.as_str() != name && edit_distance(k, name) <= 2)
+            .map(|k| {
+                if parent.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{parent}.{k}")
+                }
+            })
+            .next()
+    }
+
+    /// The line of `path` in the file (None for a value set by `--set`).
+    pub fn line_of_path(&self, path: &str) -> Option<usize> {
+        if self.overridden.contains(path) {
+            return None;
+        }
+        let doc = toml_edit::Document::parse(self.text.as_str()).ok()?;
+        let mut item = doc.as_item();
+        let mut best = None;
+        for key in path.split('.') {
+            let (k, idx) = match key.split_once('[') {
+                Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+                None => (key, None),
+            };
+            if let Some(tl) = item.as_table_like() {
+                if let Some((kk, it)) = tl.get_key_value(k) {
+                    best = kk.span().or(it.span()).or(best);
+                    item = it;
+                } else {
+                    break;
+                }
+            } else {
+                break;
+            }
+            if let Some(i) = idx {
+                match item.get(i) {
+                    Some(it) => {
+                        best = it.span().or(best);
+                        item = it;
+                    }
+                    None => break,
+                }
+            }
+        }
+        best.map(|s| line_of(&self.text, s.start))
+    }
+}
+
+/// Levenshtein distance (for "did you mean" hints; a dozen lines, not worth a crate).
+pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+enum Seg {
+    Key(String),
+    Index(usize),
+}
