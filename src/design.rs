@@ -30,6 +30,7 @@
 //!   air density at the end of the run and the full-open steady drag area plus the
 //!   forebody's (and the pilot's, when attached to the canopy).
 
+use crate::events::EventKind;
 use crate::model::Outputs;
 use crate::params::{Member, Params};
 use crate::units::n_to_lbf;
@@ -39,7 +40,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StageStart {
     /// The event that started it: `reef_taut`, `disreef` or `full_extension`.
-    pub event: &'static str,
+    pub event: EventKind,
     pub t_s: f64,
     pub dynamic_pressure_pa: f64,
     pub velocity_m_s: f64,
@@ -146,33 +147,33 @@ impl DesignTracker {
     }
 
     /// Takes an event of the run (handed on after the step that ends at it).
-    pub fn event(&mut self, name: &'static str, t_s: f64) {
+    pub fn event(&mut self, kind: EventKind, t_s: f64) {
         let n_reef = self.stages.len() - 1;
         let start = StageStart {
-            event: name,
+            event: kind,
             t_s,
             dynamic_pressure_pa: self.last_q_pa,
             velocity_m_s: self.last_v_m_s,
         };
-        match name {
-            "reef_taut" if n_reef > 0 => {
+        match kind {
+            EventKind::ReefTaut if n_reef > 0 => {
                 let w = &mut self.stages[0];
                 if w.design.start.is_none() {
                     w.design.start = Some(start);
                 }
             }
-            "full_extension" if n_reef == 0 => {
+            EventKind::FullExtension if n_reef == 0 => {
                 self.stages[0].design.start = Some(start);
             }
             // The disreef from stage k (1-based, the stage of the step that ends at it)
             // starts stage k + 1.
-            "disreef" => {
+            EventKind::Disreef => {
                 let k = self.last_reef_stage as usize;
                 if let Some(w) = self.stages.get_mut(k) {
                     w.design.start = Some(start);
                 }
             }
-            "full_open" => {
+            EventKind::FullOpen => {
                 let w = &mut self.stages[n_reef];
                 if w.design.first_max_t_s.is_none() {
                     w.design.first_max_t_s = Some(t_s);

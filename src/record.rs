@@ -1,9 +1,10 @@
 //! Sinks for what a run computes: the run loop hands each accepted step and each event
 //! to a `Recorder`; recorders never feed back into the run.
 
+use crate::events::Event;
 use crate::model::Outputs;
 use crate::pb;
-use crate::sim::{Event, Summary};
+use crate::summary::Summary;
 
 /// A recorder could not take data (disk full, unwritable path, broken stream...).
 #[derive(Debug, thiserror::Error)]
@@ -18,26 +19,6 @@ pub struct RecordError {
 pub struct StepView<'a> {
     pub out: &'a Outputs,
     pub diag: &'a pb::Diagnostics,
-}
-
-/// How an event is shown in an event log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Severity {
-    Info,
-    Warning,
-    Error,
-}
-
-/// The end of a failed run is an error, a member past its load-strain curve a warning,
-/// everything else information.
-pub fn severity(e: &Event) -> Severity {
-    if e.name == "end" && e.detail.starts_with("error") {
-        Severity::Error
-    } else if e.name == "member_over_range" {
-        Severity::Warning
-    } else {
-        Severity::Info
-    }
 }
 
 /// A sink for a run's steps and events. `finish` is called exactly once, also after a

@@ -8,12 +8,13 @@
 //! at least every `flush_interval_s` of simulated time, so a killed run leaves a file
 //! that streaming readers read up to the last flush.
 
+use crate::events::Event;
 use crate::foxglove as fg;
 use crate::model::Outputs;
 use crate::pb;
 use crate::record::{RecordError, Recorder, StepView};
 use crate::scene::{self, SceneSpec};
-use crate::sim::{Event, Summary};
+use crate::summary::Summary;
 use prost::Message;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -385,7 +386,7 @@ fn timestamp(t: f64) -> prost_types::Timestamp {
 
 /// Event text as the event log shows it.
 pub fn event_text(e: &Event) -> String {
-    let mut s = e.name.to_string();
+    let mut s = e.name().to_string();
     if !e.detail.is_empty() {
         s.push_str(": ");
         s.push_str(&e.detail);
@@ -476,16 +477,16 @@ fn writer_loop(
                 }
             }
             Msg::Event(e) => {
-                let level = match crate::record::severity(&e) {
-                    crate::record::Severity::Error => fg::log::Level::Error,
-                    crate::record::Severity::Warning => fg::log::Level::Warning,
-                    crate::record::Severity::Info => fg::log::Level::Info,
+                let level = match e.severity() {
+                    crate::events::Severity::Error => fg::log::Level::Error,
+                    crate::events::Severity::Warning => fg::log::Level::Warning,
+                    crate::events::Severity::Info => fg::log::Level::Info,
                 };
                 let log = fg::Log {
                     timestamp: Some(timestamp(e.t_s)),
                     level: level as i32,
                     message: event_text(&e),
-                    name: e.name.into(),
+                    name: e.name().into(),
                     file: String::new(),
                     line: 0,
                 };

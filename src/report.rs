@@ -24,7 +24,7 @@ pub fn text(s: &Summary) -> String {
             d.push_str("; ");
         }
         d.push_str(&vals.join(" "));
-        let _ = writeln!(o, "{:<20} {:>11.6}  {}", e.name, e.t_s, d);
+        let _ = writeln!(o, "{:<20} {:>11.6}  {}", e.name(), e.t_s, d);
     }
     let _ = writeln!(o);
     let _ = writeln!(
@@ -107,7 +107,7 @@ fn design(o: &mut String, s: &Summary) {
         let d = &st.design;
         let (start, q, v) = match &d.start {
             Some(x) => (
-                format!("{} at {:.4} s", x.event, x.t_s),
+                format!("{} at {:.4} s", x.event.name(), x.t_s),
                 format!("{:.0}", x.dynamic_pressure_pa),
                 format!("{:.1}", x.velocity_m_s),
             ),

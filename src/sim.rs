@@ -2,116 +2,17 @@
 //! output, applies the discrete changes of mode between steps (here and only here), and
 //! hands each accepted step to a recorder.
 
-use crate::design::{DesignTracker, MemberDesign, StageDesign, SteadyDescent};
+use crate::design::DesignTracker;
+use crate::events::{Event, EventKind};
 use crate::model::{phase1, phase2, ModelError, Outputs, MEMBER_NAMES, N_GUARDS};
 use crate::ode::{bracket_root, golden_max, Accepted, Dense, Dopri5, StepFailure, Tolerances};
 use crate::params::{CutReference, Params};
 use crate::pb;
 use crate::record::{RecordError, Recorder, StepView};
+pub use crate::summary::{Peak, StagePeak, Summary};
 use crate::units::{n_to_lbf, G0};
 use nalgebra::SVector;
-use serde::Serialize;
-use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// One event of a run: its name (from a fixed vocabulary), time and defining values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Event {
-    pub name: &'static str,
-    pub t_s: f64,
-    #[serde(skip_serializing_if = "String::is_empty")]
-    pub detail: String,
-    #[serde(flatten)]
-    pub values: BTreeMap<&'static str, f64>,
-}
-
-impl Event {
-    fn new(name: &'static str, t_s: f64) -> Event {
-        Event {
-            name,
-            t_s,
-            detail: String::new(),
-            values: BTreeMap::new(),
-        }
-    }
-
-    fn with(mut self, k: &'static str, v: f64) -> Event {
-        self.values.insert(k, v);
-        self
-    }
-
-    fn detail(mut self, d: impl Into<String>) -> Event {
-        self.detail = d.into();
-        self
-    }
-}
-
-/// A peak of the parachute load.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Peak {
-    pub peak_load_n: f64,
-    pub peak_load_lbf: f64,
-    pub t_s: f64,
-    /// Forebody accelerometer at the peak, g (magnitude of the deceleration).
-    pub accel_g: f64,
-}
-
-/// Peak load of one reefing stage, or of full open.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StagePeak {
-    /// 1-based; the last is full open.
-    pub stage: usize,
-    pub label: String,
-    pub peak_load_n: f64,
-    pub peak_load_lbf: f64,
-    pub t_s: f64,
-    pub accel_g: f64,
-    /// Opening-load factor, fill time and constant, steady drag area (`design`).
-    #[serde(flatten)]
-    pub design: StageDesign,
-}
-
-/// What a run produced, also when it failed part-way (`status` says which).
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
-pub struct Summary {
-    pub name: String,
-    pub status: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-    pub end_reason: String,
-    pub end_t_s: f64,
-    pub events: Vec<Event>,
-    pub snatch: Option<Peak>,
-    pub stages: Vec<StagePeak>,
-    pub cut_delay_s: Option<f64>,
-    pub bag_response_time_s: Option<f64>,
-    /// Interval the packed canopy acted as a concentrated mass, s.
-    pub concentrated_interval_s: Option<f64>,
-    pub q_line_stretch_pa: Option<f64>,
-    pub line_stretch_t_s: Option<f64>,
-    pub full_extension_t_s: Option<f64>,
-    pub full_open_t_s: Option<f64>,
-    /// Projected diameter over nominal at full open, D_p/D_0 = R_c/R_0.
-    pub full_open_dp_d0: Option<f64>,
-    /// D_p/D_0 at the end of the run (the settling full-open shape).
-    pub end_dp_d0: Option<f64>,
-    /// Time from line stretch to the snatch peak, s.
-    pub snatch_rise_s: Option<f64>,
-    pub final_velocity_m_s: f64,
-    pub final_altitude_m: f64,
-    pub steps: u64,
-    pub rhs_evals: u64,
-    pub rejected_steps: u64,
-    /// Largest violation of each constraint over all recorded points (0 when never
-    /// violated): over-inflation (deg), skirt floor (m), crown limit (m).
-    pub max_overinflation_violation_deg: f64,
-    pub max_skirt_floor_violation_m: f64,
-    pub max_crown_violation_m: f64,
-    /// Peak tension and margin of safety of each member kind.
-    pub members: Vec<MemberDesign>,
-    /// Steady descent rate at the end conditions (after full open).
-    pub steady_descent: Option<SteadyDescent>,
-}
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -265,7 +166,7 @@ enum Stop {
 
 impl<'a> Run<'a> {
     fn emit(&mut self, e: Event) -> Result<(), SimError> {
-        self.design.event(e.name, e.t_s);
+        self.design.event(e.kind, e.t_s);
         self.rec.event(&e)?;
         self.s.events.push(e);
         Ok(())
@@ -330,7 +231,7 @@ impl<'a> Run<'a> {
                         1 => (out.geom.canopy_strain, out.forces.radial_tension_n),
                         _ => (out.geom.reef_strain, out.forces.reef_hoop_tension_n),
                     };
-                    let e = Event::new("member_over_range", out.state.t_s)
+                    let e = Event::new(EventKind::MemberOverRange, out.state.t_s)
                         .detail(format!("{name} strained past the last point of their load-strain table (normally the breaking load)"))
                         .with("strain", strain)
                         .with("force_n", force);
@@ -457,7 +358,7 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
             .find(|st| st.stage == p.stages.len() + 1)
             .and_then(|st| st.design.steady_drag_area_m2);
     r.s.steady_descent = r.design.steady_descent(p, full_open_cds);
-    let end = Event::new("end", r.s.end_t_s)
+    let end = Event::new(EventKind::End, r.s.end_t_s)
         .detail(reason)
         .with("velocity_m_s", r.s.final_velocity_m_s)
         .with("altitude_m", r.s.final_altitude_m);
@@ -528,7 +429,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             t_s: 0.0,
             phase: PHASE1,
         })?;
-        let e = Event::new("first_motion", 0.0)
+        let e = Event::new(EventKind::FirstMotion, 0.0)
             .with("velocity_m_s", o.state.forebody_velocity_m_s)
             .with("dynamic_pressure_pa", o.derived.dynamic_pressure_pa)
             .with("altitude_m", o.state.altitude_m)
@@ -610,7 +511,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                         Station::Breakpoint => {}
                         Station::Cutter => {
                             t_cut = Some(t_end);
-                            r.emit(Event::new("cutter", t_end).with("station_m", sigma))?;
+                            r.emit(Event::new(EventKind::Cutter, t_end).with("station_m", sigma))?;
                         }
                         Station::LineStretch => {
                             let q = out_end.derived.dynamic_pressure_pa;
@@ -624,7 +525,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                             let dt_m = (t_rel - t_end).max(0.0);
                             r.s.concentrated_interval_s = Some(dt_m);
                             r.emit(
-                                Event::new("line_stretch", t_end)
+                                Event::new(EventKind::LineStretch, t_end)
                                     .with("dynamic_pressure_pa", q)
                                     .with("velocity_m_s", out_end.state.forebody_velocity_m_s)
                                     .with("cut_delay_s", t_end - tc)
@@ -634,7 +535,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                             if t_rel <= t_end {
                                 released = true;
                                 r.emit(
-                                    Event::new("canopy_release", t_rel)
+                                    Event::new(EventKind::CanopyRelease, t_rel)
                                         .detail("bag response time shorter than the cut delay: no concentrated interval")
                                         .with("bag_response_time_s", tau)
                                         .with("concentrated_interval_s", 0.0),
@@ -649,7 +550,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                     if kind == Station::FullExtension {
                         r.s.full_extension_t_s = Some(t_end);
                         r.emit(
-                            Event::new("full_extension", t_end)
+                            Event::new(EventKind::FullExtension, t_end)
                                 .with("line_strain", out_end.geom.line_strain)
                                 .with("line_tension_n", out_end.forces.line_tension_n)
                                 .with("bag_velocity_m_s", out_end.state.bag_velocity_m_s)
@@ -667,7 +568,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                                 accel_g: accel,
                             });
                             r.emit(
-                                Event::new("snatch_peak", tp)
+                                Event::new(EventKind::SnatchPeak, tp)
                                     .with("load_n", load)
                                     .with("load_lbf", n_to_lbf(load))
                                     .with("accel_g", accel),
@@ -686,7 +587,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
             released = true;
             let dt_m = r.s.concentrated_interval_s.unwrap_or(0.0);
             r.emit(
-                Event::new("canopy_release", t_end)
+                Event::new(EventKind::CanopyRelease, t_end)
                     .with(
                         "bag_response_time_s",
                         r.s.bag_response_time_s.unwrap_or(0.0),
@@ -725,7 +626,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 if active && !strip_started {
                     strip_started = true;
                     r.emit(
-                        Event::new("strip_start", t_end)
+                        Event::new(EventKind::StripStart, t_end)
                             .with("line_tension_n", o.forces.line_tension_n)
                             .with("deployed_length_m", o.state.deployed_length_m),
                     )?;
@@ -781,7 +682,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         if o.geom.canopy_strain > 0.0 {
             canopy_taut = true;
             r.emit(
-                Event::new("canopy_taut", t_ext)
+                Event::new(EventKind::CanopyTaut, t_ext)
                     .detail("taut from full extension (continuous load)")
                     .with("canopy_radius_ratio", o.geom.canopy_radius_ratio)
                     .with("inflated_arc_m", o.geom.inflated_arc_m),
@@ -870,7 +771,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 phase2::G_CANOPY if rising && !canopy_taut => {
                     canopy_taut = true;
                     r.emit(
-                        Event::new("canopy_taut", t_end)
+                        Event::new(EventKind::CanopyTaut, t_end)
                             .with("canopy_radius_ratio", out_end.geom.canopy_radius_ratio)
                             .with("inflated_arc_m", out_end.geom.inflated_arc_m),
                     )?;
@@ -878,7 +779,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 phase2::G_REEF if rising && !reef_taut_reported[m2.stage] => {
                     reef_taut_reported[m2.stage] = true;
                     r.emit(
-                        Event::new("reef_taut", t_end)
+                        Event::new(EventKind::ReefTaut, t_end)
                             .with("stage", (m2.stage + 1) as f64)
                             .with("skirt_radius_ratio", out_end.geom.skirt_radius_ratio),
                     )?;
@@ -913,7 +814,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                     r.s.full_open_t_s = Some(t_end);
                     r.s.full_open_dp_d0 = Some(ratio);
                     r.emit(
-                        Event::new("full_open", t_end)
+                        Event::new(EventKind::FullOpen, t_end)
                             .with("canopy_radius_ratio", ratio)
                             .with("projected_diameter_ratio", ratio)
                             .with("skirt_radius_ratio", out_end.geom.skirt_radius_ratio),
@@ -934,7 +835,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
                 full_open_arm_m = out_end.state.canopy_radius_m + 0.1 * p.nominal_radius_m();
             }
             r.emit(
-                Event::new("disreef", t_end)
+                Event::new(EventKind::Disreef, t_end)
                     .detail(format!("stage {from} to {}", from + 1))
                     .with("stage", from as f64)
                     .with("skirt_radius_ratio", out_end.geom.skirt_radius_ratio)
@@ -1018,7 +919,7 @@ fn close_stage(
         design,
     });
     r.emit(
-        Event::new("stage_peak", pk.t)
+        Event::new(EventKind::StagePeak, pk.t)
             .detail(label)
             .with("stage", (stage + 1) as f64)
             .with("load_n", pk.value)
@@ -1033,7 +934,7 @@ fn engage_event(r: &mut Run, i: usize, t: f64, o: &Outputs) -> Result<(), SimErr
     }
     r.engaged_reported[i] = true;
     r.emit(
-        Event::new("constraint_engaged", t)
+        Event::new(EventKind::ConstraintEngaged, t)
             .detail(phase2::CONSTRAINT_NAMES[i])
             .with("skirt_radius_ratio", o.geom.skirt_radius_ratio)
             .with("canopy_radius_ratio", o.geom.canopy_radius_ratio)

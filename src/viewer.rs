@@ -24,13 +24,15 @@
 //!   worker stuck in the SDK is left behind rather than joined (the process exit ends
 //!   it).
 
+use crate::events::Event;
+use crate::events::Severity;
 use crate::fields::Fields;
 use crate::model::Outputs;
 use crate::pb;
-use crate::record::{self, RecordError, Recorder, Severity, StepView};
+use crate::record::{RecordError, Recorder, StepView};
 use crate::recording::{event_text, RunInfo};
 use crate::scene::{self, SceneClock, SceneSpec};
-use crate::sim::{Event, Summary};
+use crate::summary::Summary;
 use rerun::blueprint as bp;
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, TimeColumn};
 use std::path::PathBuf;
@@ -864,7 +866,7 @@ impl Worker {
 
     fn event(&mut self, e: &Event) -> Rr<()> {
         self.rec.set_duration_secs(TIMELINE, e.t_s);
-        let level = match record::severity(e) {
+        let level = match e.severity() {
             Severity::Error => rerun::TextLogLevel::ERROR,
             Severity::Warning => rerun::TextLogLevel::WARN,
             Severity::Info => rerun::TextLogLevel::INFO,

@@ -22,7 +22,7 @@ fn event_t(out: &Outcome, name: &str) -> Option<f64> {
     out.summary
         .events
         .iter()
-        .find(|e| e.name == name)
+        .find(|e| e.name() == name)
         .map(|e| e.t_s)
 }
 
@@ -202,7 +202,13 @@ fn event_times_converge_as_the_tolerance_tightens() {
 fn no_event_is_skipped_when_the_maximum_step_is_large() {
     let (fine, _) = run(C23, &[]);
     let (coarse, _) = run(C23, &["integrator.max_step=1 s"]);
-    let names = |o: &Outcome| o.summary.events.iter().map(|e| e.name).collect::<Vec<_>>();
+    let names = |o: &Outcome| {
+        o.summary
+            .events
+            .iter()
+            .map(|e| e.name())
+            .collect::<Vec<_>>()
+    };
     // The same discrete events, in the same order, at nearly the same times.
     let a: Vec<_> = names(&fine)
         .into_iter()
@@ -352,7 +358,7 @@ fn the_less_porous_76ft_canopy_inflates_faster_after_disreef() {
             .summary
             .events
             .iter()
-            .filter(|e| e.name == "disreef")
+            .filter(|e| e.name() == "disreef")
             .map(|e| e.t_s)
             .fold(0.0, f64::max);
         let mut best: f64 = 0.0;

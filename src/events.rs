@@ -1,0 +1,150 @@
+//! The events of a run: a fixed vocabulary (`EventKind`), each with its time and the
+//! values that define it. The names every output uses (JSON, text summary, the
+//! recording's `/events`, the Rerun log) come from `EventKind::name` alone.
+
+use serde::{Serialize, Serializer};
+use std::collections::BTreeMap;
+
+/// What happened (MODEL.md section 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    FirstMotion,
+    StripStart,
+    Cutter,
+    LineStretch,
+    CanopyRelease,
+    FullExtension,
+    SnatchPeak,
+    CanopyTaut,
+    ReefTaut,
+    Disreef,
+    StagePeak,
+    FullOpen,
+    ConstraintEngaged,
+    MemberOverRange,
+    End,
+}
+
+impl EventKind {
+    /// Every kind, in the order a run can produce them.
+    pub const ALL: [EventKind; 15] = [
+        EventKind::FirstMotion,
+        EventKind::StripStart,
+        EventKind::Cutter,
+        EventKind::LineStretch,
+        EventKind::CanopyRelease,
+        EventKind::FullExtension,
+        EventKind::SnatchPeak,
+        EventKind::CanopyTaut,
+        EventKind::ReefTaut,
+        EventKind::Disreef,
+        EventKind::StagePeak,
+        EventKind::FullOpen,
+        EventKind::ConstraintEngaged,
+        EventKind::MemberOverRange,
+        EventKind::End,
+    ];
+
+    /// The name in every output.
+    pub const fn name(self) -> &'static str {
+        match self {
+            EventKind::FirstMotion => "first_motion",
+            EventKind::StripStart => "strip_start",
+            EventKind::Cutter => "cutter",
+            EventKind::LineStretch => "line_stretch",
+            EventKind::CanopyRelease => "canopy_release",
+            EventKind::FullExtension => "full_extension",
+            EventKind::SnatchPeak => "snatch_peak",
+            EventKind::CanopyTaut => "canopy_taut",
+            EventKind::ReefTaut => "reef_taut",
+            EventKind::Disreef => "disreef",
+            EventKind::StagePeak => "stage_peak",
+            EventKind::FullOpen => "full_open",
+            EventKind::ConstraintEngaged => "constraint_engaged",
+            EventKind::MemberOverRange => "member_over_range",
+            EventKind::End => "end",
+        }
+    }
+}
+
+impl Serialize for EventKind {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// One event of a run: its kind, time and defining values.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    #[serde(rename = "name")]
+    pub kind: EventKind,
+    pub t_s: f64,
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub detail: String,
+    #[serde(flatten)]
+    pub values: BTreeMap<&'static str, f64>,
+}
+
+impl Event {
+    /// An event of `kind` at `t_s`, with no values yet.
+    pub fn new(kind: EventKind, t_s: f64) -> Event {
+        Event {
+            kind,
+            t_s,
+            detail: String::new(),
+            values: BTreeMap::new(),
+        }
+    }
+
+    /// Adds a defining value.
+    pub fn with(mut self, k: &'static str, v: f64) -> Event {
+        self.values.insert(k, v);
+        self
+    }
+
+    /// Adds the detail text.
+    pub fn detail(mut self, d: impl Into<String>) -> Event {
+        self.detail = d.into();
+        self
+    }
+
+    /// The event's name in every output.
+    pub fn name(&self) -> &'static str {
+        self.kind.name()
+    }
+
+    /// How it is shown in an event log.
+    pub fn severity(&self) -> Severity {
+        match self.kind {
+            EventKind::End if self.detail.starts_with("error") => Severity::Error,
+            EventKind::MemberOverRange => Severity::Warning,
+            _ => Severity::Info,
+        }
+    }
+}
+
+/// How an event is shown in an event log: the end of a failed run is an error, a member
+/// past its load-strain curve a warning, everything else information.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    Info,
+    Warning,
+    Error,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_distinct_and_serialise_as_the_name() {
+        let mut seen = std::collections::BTreeSet::new();
+        for k in EventKind::ALL {
+            assert!(seen.insert(k.name()), "{k:?}");
+            let e = Event::new(k, 1.5).with("x", 2.0);
+            let v = serde_json::to_value(&e).unwrap();
+            assert_eq!(v["name"], k.name());
+            assert_eq!(v["x"], 2.0);
+        }
+    }
+}

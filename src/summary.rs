@@ -1,0 +1,73 @@
+//! What a run produced: events, peaks, design figures, counters - the summary every
+//! output (text, JSON, the recording's metadata, sweep rows) is made from.
+
+use crate::design::{MemberDesign, StageDesign, SteadyDescent};
+use crate::events::Event;
+use serde::Serialize;
+
+/// A peak of the parachute load.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Peak {
+    pub peak_load_n: f64,
+    pub peak_load_lbf: f64,
+    pub t_s: f64,
+    /// Forebody accelerometer at the peak, g (magnitude of the deceleration).
+    pub accel_g: f64,
+}
+
+/// Peak load of one reefing stage, or of full open.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StagePeak {
+    /// 1-based; the last is full open.
+    pub stage: usize,
+    pub label: String,
+    pub peak_load_n: f64,
+    pub peak_load_lbf: f64,
+    pub t_s: f64,
+    pub accel_g: f64,
+    /// Opening-load factor, fill time and constant, steady drag area (`design`).
+    #[serde(flatten)]
+    pub design: StageDesign,
+}
+
+/// What a run produced, also when it failed part-way (`status` says which).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Summary {
+    pub name: String,
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    pub end_reason: String,
+    pub end_t_s: f64,
+    pub events: Vec<Event>,
+    pub snatch: Option<Peak>,
+    pub stages: Vec<StagePeak>,
+    pub cut_delay_s: Option<f64>,
+    pub bag_response_time_s: Option<f64>,
+    /// Interval the packed canopy acted as a concentrated mass, s.
+    pub concentrated_interval_s: Option<f64>,
+    pub q_line_stretch_pa: Option<f64>,
+    pub line_stretch_t_s: Option<f64>,
+    pub full_extension_t_s: Option<f64>,
+    pub full_open_t_s: Option<f64>,
+    /// Projected diameter over nominal at full open, D_p/D_0 = R_c/R_0.
+    pub full_open_dp_d0: Option<f64>,
+    /// D_p/D_0 at the end of the run (the settling full-open shape).
+    pub end_dp_d0: Option<f64>,
+    /// Time from line stretch to the snatch peak, s.
+    pub snatch_rise_s: Option<f64>,
+    pub final_velocity_m_s: f64,
+    pub final_altitude_m: f64,
+    pub steps: u64,
+    pub rhs_evals: u64,
+    pub rejected_steps: u64,
+    /// Largest violation of each constraint over all recorded points (0 when never
+    /// violated): over-inflation (deg), skirt floor (m), crown limit (m).
+    pub max_overinflation_violation_deg: f64,
+    pub max_skirt_floor_violation_m: f64,
+    pub max_crown_violation_m: f64,
+    /// Peak tension and margin of safety of each member kind.
+    pub members: Vec<MemberDesign>,
+    /// Steady descent rate at the end conditions (after full open).
+    pub steady_descent: Option<SteadyDescent>,
+}
