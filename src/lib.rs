@@ -31,6 +31,14 @@ pub mod pb {
     include!(concat!(env!("OUT_DIR"), "/chutesim.v1.rs"));
 }
 
+/// The recorded messages of `schemas/chutesim.proto` as plain Rust structs with the same
+/// fields (generated from the schema by `build.rs`), and their conversions to `pb`: the
+/// model fills these, the recorders encode them.
+pub mod records {
+    #![allow(clippy::all)]
+    include!(concat!(env!("OUT_DIR"), "/records.rs"));
+}
+
 /// Foxglove's scene and log messages, generated from `schemas/foxglove/`.
 pub mod foxglove {
     #![allow(missing_docs, clippy::all)]

@@ -3,7 +3,7 @@
 
 use crate::events::Event;
 use crate::model::Outputs;
-use crate::pb;
+use crate::records;
 use crate::summary::Summary;
 
 /// A recorder could not take data (disk full, unwritable path, broken stream...).
@@ -18,7 +18,7 @@ pub struct RecordError {
 #[derive(Debug, Clone, Copy)]
 pub struct StepView<'a> {
     pub out: &'a Outputs,
-    pub diag: &'a pb::Diagnostics,
+    pub diag: &'a records::Diagnostics,
 }
 
 /// A sink for a run's steps and events. `finish` is called exactly once, also after a
@@ -52,7 +52,7 @@ impl Recorder for NullRecorder {
 #[derive(Debug, Default, Clone)]
 pub struct MemoryRecorder {
     pub steps: Vec<Outputs>,
-    pub diagnostics: Vec<pb::Diagnostics>,
+    pub diagnostics: Vec<records::Diagnostics>,
     pub events: Vec<Event>,
     pub finished: bool,
 }

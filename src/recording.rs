@@ -13,6 +13,7 @@ use crate::foxglove as fg;
 use crate::model::Outputs;
 use crate::pb;
 use crate::record::{RecordError, Recorder, StepView};
+use crate::records;
 use crate::scene::{self, SceneSpec};
 use crate::summary::Summary;
 use prost::Message;
@@ -138,7 +139,7 @@ pub struct WriteStats {
 }
 
 enum Msg {
-    Steps(Vec<(Outputs, pb::Diagnostics)>),
+    Steps(Vec<(Outputs, records::Diagnostics)>),
     Event(Event),
     Finish(Box<Summary>),
 }
@@ -149,7 +150,7 @@ const BATCH: usize = 256;
 
 /// Writes a run into an MCAP file (a `Recorder`).
 pub struct McapRecorder {
-    batch: Vec<(Outputs, pb::Diagnostics)>,
+    batch: Vec<(Outputs, records::Diagnostics)>,
     batch_until_s: f64,
     flush_interval_s: f64,
     tx: Option<SyncSender<Msg>>,
@@ -456,12 +457,12 @@ fn writer_loop(
                             put(&mut w, $i, ch.step[$i], t, &buf, &mut stats).map_err(err)?;
                         }};
                     }
-                    put_msg!(0, o.state);
-                    put_msg!(1, o.forces);
-                    put_msg!(2, o.coef);
-                    put_msg!(3, o.geom);
-                    put_msg!(4, o.derived);
-                    put_msg!(5, d);
+                    put_msg!(0, pb::State::from(&o.state));
+                    put_msg!(1, pb::Forces::from(&o.forces));
+                    put_msg!(2, pb::Coefficients::from(&o.coef));
+                    put_msg!(3, pb::Geometry::from(&o.geom));
+                    put_msg!(4, pb::Derived::from(&o.derived));
+                    put_msg!(5, pb::Diagnostics::from(d));
                     stats.steps += 1;
                     if scene_clock.due(t) {
                         buf.clear();

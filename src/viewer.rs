@@ -28,9 +28,9 @@ use crate::events::Event;
 use crate::events::Severity;
 use crate::fields::Fields;
 use crate::model::Outputs;
-use crate::pb;
 use crate::record::{RecordError, Recorder, StepView};
 use crate::recording::{event_text, RunInfo};
+use crate::records;
 use crate::scene::{self, SceneClock, SceneSpec};
 use crate::summary::Summary;
 use rerun::blueprint as bp;
@@ -103,7 +103,7 @@ fn bad(message: String) -> OptionError {
 }
 
 enum Msg {
-    Steps(Arc<Vec<(Outputs, pb::Diagnostics)>>),
+    Steps(Arc<Vec<(Outputs, records::Diagnostics)>>),
     Event(Event),
     /// The summary, and when a live worker must have flushed.
     Finish(Box<Summary>, Option<Instant>),
@@ -150,7 +150,7 @@ pub enum Delivery {
 /// Logs a run to Rerun (a `Recorder`).
 pub struct RerunRecorder {
     dests: Vec<Dest>,
-    batch: Vec<(Outputs, pb::Diagnostics)>,
+    batch: Vec<(Outputs, records::Diagnostics)>,
     last_send: Instant,
     flush_timeout: Duration,
     warn: Warn,
@@ -669,12 +669,12 @@ impl Worker {
             spec,
             clock: SceneClock::new(scene_rate_hz),
             paths: [
-                paths_of::<pb::State>(e[0]),
-                paths_of::<pb::Forces>(e[1]),
-                paths_of::<pb::Coefficients>(e[2]),
-                paths_of::<pb::Geometry>(e[3]),
-                paths_of::<pb::Derived>(e[4]),
-                paths_of::<pb::Diagnostics>(e[5]),
+                paths_of::<records::State>(e[0]),
+                paths_of::<records::Forces>(e[1]),
+                paths_of::<records::Coefficients>(e[2]),
+                paths_of::<records::Geometry>(e[3]),
+                paths_of::<records::Derived>(e[4]),
+                paths_of::<records::Diagnostics>(e[5]),
             ],
             bag_shown: false,
             ring_shown: false,
@@ -770,7 +770,7 @@ impl Worker {
         Ok(())
     }
 
-    fn steps(&mut self, b: &[(Outputs, pb::Diagnostics)]) -> Rr<()> {
+    fn steps(&mut self, b: &[(Outputs, records::Diagnostics)]) -> Rr<()> {
         let time = TimeColumn::new_duration_secs(TIMELINE, b.iter().map(|(o, _)| o.state.t_s));
         self.topic(0, &time, b.iter().map(|(o, _)| &o.state), b.len())?;
         self.topic(1, &time, b.iter().map(|(o, _)| &o.forces), b.len())?;

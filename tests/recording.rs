@@ -98,27 +98,39 @@ fn every_step_round_trips_through_the_mcap_reader() {
         let t = (o.state.t_s * 1e9).round() as u64;
         assert!(topics["/state"][i].0.abs_diff(t) <= 1);
         assert_eq!(
-            pb::State::decode(topics["/state"][i].1.as_slice()).unwrap(),
+            chutesim::records::State::from(
+                &pb::State::decode(topics["/state"][i].1.as_slice()).unwrap()
+            ),
             o.state
         );
         assert_eq!(
-            pb::Forces::decode(topics["/forces"][i].1.as_slice()).unwrap(),
+            chutesim::records::Forces::from(
+                &pb::Forces::decode(topics["/forces"][i].1.as_slice()).unwrap()
+            ),
             o.forces
         );
         assert_eq!(
-            pb::Coefficients::decode(topics["/coefficients"][i].1.as_slice()).unwrap(),
+            chutesim::records::Coefficients::from(
+                &pb::Coefficients::decode(topics["/coefficients"][i].1.as_slice()).unwrap()
+            ),
             o.coef
         );
         assert_eq!(
-            pb::Geometry::decode(topics["/geometry"][i].1.as_slice()).unwrap(),
+            chutesim::records::Geometry::from(
+                &pb::Geometry::decode(topics["/geometry"][i].1.as_slice()).unwrap()
+            ),
             o.geom
         );
         assert_eq!(
-            pb::Derived::decode(topics["/derived"][i].1.as_slice()).unwrap(),
+            chutesim::records::Derived::from(
+                &pb::Derived::decode(topics["/derived"][i].1.as_slice()).unwrap()
+            ),
             o.derived
         );
         assert_eq!(
-            pb::Diagnostics::decode(topics["/integrator"][i].1.as_slice()).unwrap(),
+            chutesim::records::Diagnostics::from(
+                &pb::Diagnostics::decode(topics["/integrator"][i].1.as_slice()).unwrap()
+            ),
             mem.diagnostics[i]
         );
     }

@@ -6,36 +6,22 @@ pub mod crown;
 pub mod phase1;
 pub mod phase2;
 
-use crate::pb;
+use crate::records as rec;
 
-/// Number of event functions ("guards") a phase may watch.
-pub const N_GUARDS: usize = 10;
-
-/// Everything one evaluation of the right-hand side computed, in the recorded messages.
+/// Everything one evaluation of the right-hand side computed that is recorded: the
+/// plain structs of the schema's per-step messages (`records`), and which members are
+/// past their load-strain tables. What only the run loop needs (event functions,
+/// constraint data) is returned beside it by each phase.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Outputs {
-    pub state: pb::State,
-    pub forces: pb::Forces,
-    pub coef: pb::Coefficients,
-    pub geom: pb::Geometry,
-    pub derived: pb::Derived,
-    /// Event functions; NaN where not watched in the current mode.
-    pub guards: [f64; N_GUARDS],
+    pub state: rec::State,
+    pub forces: rec::Forces,
+    pub coef: rec::Coefficients,
+    pub geom: rec::Geometry,
+    pub derived: rec::Derived,
     /// Members past the last point of their load-strain curve: bit 0 lines, bit 1
     /// radials, bit 2 reefing line.
     pub over_range: u8,
-    /// Phase II constraint functions g_i, their rates and multipliers (not recorded
-    /// separately; the run loop settles the active set with them).
-    pub constraint_g: [f64; 3],
-    pub constraint_g_dot: [f64; 3],
-    pub constraint_lambda: [f64; 3],
-    pub constraint_lambda_candidate: [f64; 3],
-    /// Gradients (dg/dR_s, dg/dR_c) of the constraints, where computed.
-    pub constraint_grad: [(f64, f64); 3],
-    /// Right sides -(g'' + 2 w g' + w^2 g) of the constraints with no constraint force.
-    pub constraint_b: [f64; 3],
-    /// Radial inertias (m_s + m'_Rs, m_c + m'_Rc).
-    pub radial_masses: (f64, f64),
 }
 
 impl Outputs {

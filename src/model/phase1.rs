@@ -29,10 +29,27 @@ pub const STATE_NAMES: [&str; N] = [
     "downrange r",
 ];
 
-/// Guard indices (event functions) of phase I.
-pub const G_STRIP_FORCE: usize = 0;
-pub const G_STRIP_DV: usize = 1;
-pub const G_STATION: usize = 2;
+/// The event functions of phase I at one point (each a discontinuity of the right-hand
+/// side where it changes sign); `None` where not watched in the mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guards {
+    /// Line force in excess of the bag's internal force, T - F_bag (not while locked).
+    pub strip_force: Option<f64>,
+    /// Bag speed below the forebody's, v_f - v_b (not while locked).
+    pub strip_velocity: Option<f64>,
+    /// Deployed length past the next station, l - sigma_next.
+    pub station: f64,
+}
+
+impl Default for Guards {
+    fn default() -> Self {
+        Guards {
+            strip_force: None,
+            strip_velocity: None,
+            station: f64::NAN,
+        }
+    }
+}
 
 /// How material leaves the bag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,9 +72,10 @@ pub struct Mode {
     pub next_station_m: f64,
 }
 
-/// Right-hand side of phase I at `(t, y)` in `mode`.
-pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
-    let mut o = Outputs::default();
+/// Right-hand side of phase I at `(t, y)` in `mode`, with the recorded outputs and the
+/// event functions.
+pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, (Outputs, Guards)), ModelError> {
+    let mut o = (Outputs::default(), Guards::default());
     let dy = compute(p, t, y, mode, Some(&mut o))?;
     Ok((dy, o))
 }
@@ -72,7 +90,7 @@ fn compute(
     t: f64,
     y: &Y,
     mode: &Mode,
-    out: Option<&mut Outputs>,
+    out: Option<&mut (Outputs, Guards)>,
 ) -> Result<Y, ModelError> {
     let l = y[L];
     if l.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
@@ -143,7 +161,7 @@ fn compute(
     dy[H] = -vf * sin_g;
     dy[R] = vf * cos_g;
 
-    let Some(o) = out else {
+    let Some((o, guards)) = out else {
         return Ok(dy);
     };
     o.stamp(t);
@@ -192,12 +210,12 @@ fn compute(
     d.total_mass_kg = m1 + m2;
 
     o.over_range = over as u8;
-    o.guards = [f64::NAN; super::N_GUARDS];
-    if mode.strip != Strip::Locked {
-        o.guards[G_STRIP_FORCE] = a - p.bag_internal_force_n;
-        o.guards[G_STRIP_DV] = dv;
-    }
-    o.guards[G_STATION] = l - mode.next_station_m;
+    let free = mode.strip != Strip::Locked;
+    *guards = Guards {
+        strip_force: free.then_some(a - p.bag_internal_force_n),
+        strip_velocity: free.then_some(dv),
+        station: l - mode.next_station_m,
+    };
     Ok(dy)
 }
 

@@ -48,16 +48,40 @@ pub const C_CROWN: usize = 2;
 /// Names of the constraints, as recorded in `constraint_engaged` events.
 pub const CONSTRAINT_NAMES: [&str; 3] = ["over-inflation", "skirt floor", "crown limit"];
 
-/// Guard indices (event functions) of phase II.
-pub const G_LINE: usize = 0;
-pub const G_CANOPY: usize = 1;
-pub const G_REEF: usize = 2;
-pub const G_FULL_OPEN: usize = 3;
-/// `G_FUNCTION + i`: `g_i + slack_i` of constraint `i` while it is inactive.
-pub const G_FUNCTION: usize = 4;
-/// `G_MULTIPLIER + i`: the multiplier of constraint `i` while active; while inactive and
-/// violated, the multiplier it would have if active.
-pub const G_MULTIPLIER: usize = 7;
+/// The event functions of phase II at one point; `None` where not watched in the mode.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Guards {
+    /// Strains of the suspension lines, the radials and the reefing line (slack/taut).
+    pub line_strain: f64,
+    pub canopy_strain: f64,
+    pub reef_strain: f64,
+    /// The canopy's radial velocity u_c, while full open is watched (its first maximum
+    /// of R_c after the last disreef).
+    pub full_open: Option<f64>,
+    /// `g_i + slack_i` of each constraint while it is inactive (engages falling through 0).
+    pub engage: [Option<f64>; 3],
+    /// The multiplier of each constraint while active (releases falling through 0); while
+    /// inactive, the multiplier it would have (engages rising through 0 when violated).
+    pub multiplier: [f64; 3],
+}
+
+/// What the run loop needs of one evaluation besides the recorded outputs: the event
+/// functions and the constraint data it settles the active set and impacts with.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Solver {
+    pub guards: Guards,
+    /// Constraint functions g_i, their rates and multipliers.
+    pub constraint_g: [f64; 3],
+    pub constraint_g_dot: [f64; 3],
+    pub constraint_lambda: [f64; 3],
+    pub constraint_lambda_candidate: [f64; 3],
+    /// Gradients (dg/dR_s, dg/dR_c) of the constraints, where computed.
+    pub constraint_grad: [(f64, f64); 3],
+    /// Right sides -(g'' + 2 w g' + w^2 g) of the constraints with no constraint force.
+    pub constraint_b: [f64; 3],
+    /// Radial inertias (m_s + m'_Rs, m_c + m'_Rc).
+    pub radial_masses: (f64, f64),
+}
 
 /// An inactive constraint engages when its function falls to `-slack`, not 0: a
 /// constraint just released sits at g = 0 to rounding, and must not re-engage at once
@@ -81,9 +105,10 @@ fn not_above(x: f64, limit: f64) -> bool {
     x.partial_cmp(&limit) != Some(std::cmp::Ordering::Greater)
 }
 
-/// Right-hand side of phase II at `(t, y)` in `mode`.
-pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, Outputs), ModelError> {
-    let mut o = Outputs::default();
+/// Right-hand side of phase II at `(t, y)` in `mode`, with the recorded outputs and
+/// what the run loop needs of it.
+pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, (Outputs, Solver)), ModelError> {
+    let mut o = (Outputs::default(), Solver::default());
     let dy = compute(p, t, y, mode, Some(&mut o))?;
     Ok((dy, o))
 }
@@ -98,7 +123,7 @@ fn compute(
     t: f64,
     y: &Y,
     mode: &Mode,
-    out: Option<&mut Outputs>,
+    out: Option<&mut (Outputs, Solver)>,
 ) -> Result<Y, ModelError> {
     let g = p.gravity_m_s2;
     let (sf, vf, ss, vs, rs, us) = (y[SF], y[VF], y[SS], y[VS], y[RS], y[US]);
@@ -394,7 +419,7 @@ fn compute(
     dy[H] = h_dot;
     dy[R] = vf * cos_g;
 
-    let Some(o) = out else {
+    let Some((o, sv)) = out else {
         return Ok(dy);
     };
     o.stamp(t);
@@ -488,33 +513,40 @@ fn compute(
     d.total_mass_kg = m_f + m_p;
 
     o.over_range = over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2;
-    let gd = &mut o.guards;
-    *gd = [f64::NAN; super::N_GUARDS];
-    gd[G_LINE] = eps_l;
-    gd[G_CANOPY] = eps_c;
-    gd[G_REEF] = eps_r;
+    let mut engage = [None; 3];
     for i in 0..3 {
         // Inactive: g + slack (engage when it falls through 0). Active: the multiplier
         // (release when it falls through 0). Inactive and violated beyond the slack
         // (just released while lagging): the multiplier it would have (engage when it
         // rises through 0).
-        if mode.active[i] {
-            gd[G_MULTIPLIER + i] = lambda[i];
-        } else {
-            gd[G_FUNCTION + i] = g_val[i] + ENGAGE_SLACK[i];
-            gd[G_MULTIPLIER + i] = lambda_cand[i];
+        if !mode.active[i] {
+            engage[i] = Some(g_val[i] + ENGAGE_SLACK[i]);
         }
     }
-    o.constraint_g = g_val;
-    o.constraint_g_dot = g_dot;
-    o.constraint_lambda = lambda;
-    o.constraint_lambda_candidate = lambda_cand;
-    o.constraint_grad = grad;
-    o.constraint_b = b_out;
-    o.radial_masses = (m_rad_s, m_rad_c);
-    if mode.watch_full_open {
-        gd[G_FULL_OPEN] = uc;
-    }
+    let multiplier = std::array::from_fn(|i| {
+        if mode.active[i] {
+            lambda[i]
+        } else {
+            lambda_cand[i]
+        }
+    });
+    *sv = Solver {
+        guards: Guards {
+            line_strain: eps_l,
+            canopy_strain: eps_c,
+            reef_strain: eps_r,
+            full_open: mode.watch_full_open.then_some(uc),
+            engage,
+            multiplier,
+        },
+        constraint_g: g_val,
+        constraint_g_dot: g_dot,
+        constraint_lambda: lambda,
+        constraint_lambda_candidate: lambda_cand,
+        constraint_grad: grad,
+        constraint_b: b_out,
+        radial_masses: (m_rad_s, m_rad_c),
+    };
     Ok(dy)
 }
 
@@ -603,7 +635,7 @@ fn lcp(a: &Matrix3<f64>, q: &Vector3<f64>, cand: [bool; 3]) -> Option<([bool; 3]
     None
 }
 
-fn constraint_matrix(o: &Outputs) -> Matrix3<f64> {
+fn constraint_matrix(o: &Solver) -> Matrix3<f64> {
     let (ms, mc) = o.radial_masses;
     let g = o.constraint_grad;
     Matrix3::from_fn(|i, j| g[i].0 * g[j].0 / ms + g[i].1 * g[j].1 / mc)
@@ -614,7 +646,7 @@ fn constraint_matrix(o: &Outputs) -> Matrix3<f64> {
 /// pushes, every inactive candidate would not be violated further by the
 /// stabilisation law) among the active constraints and those at or past their bound.
 pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
-    let (_, o) = eval(p, t, y, mode)?;
+    let (_, (_, o)) = eval(p, t, y, mode)?;
     let cand: [bool; 3] =
         std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     let q = -Vector3::from(o.constraint_b);
@@ -633,7 +665,7 @@ pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode
 /// found together, as a complementarity problem: each pushes, and each constraint left
 /// without one ends up opening, not closing.
 pub fn impact(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
-    let (_, o) = eval(p, t, y, mode)?;
+    let (_, (_, o)) = eval(p, t, y, mode)?;
     let cand: [bool; 3] =
         std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     if !(0..3).any(|i| cand[i] && o.constraint_g_dot[i] < 0.0) {

@@ -1,0 +1,317 @@
+//! Phase I as the driver runs it: bag strip from first motion to full extension, with
+//! its stations (density breakpoints, cutter, line stretch, full extension), the strip
+//! law's switches, the canopy release after the bag response time, and the snatch peak.
+
+use super::driver::{At, Evaluated, Flow, Phase};
+use super::peak::PeakTracker;
+use super::{Run, SimError, Stop};
+use crate::events::{Event, EventKind};
+use crate::model::phase1::{self, Guards, Mode, Strip};
+use crate::model::ModelError;
+use crate::params::Params;
+use crate::summary::Peak;
+use crate::units::n_to_lbf;
+use nalgebra::SVector;
+
+/// Stations along sigma whose crossing by `l` is an event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Station {
+    /// A breakpoint of the stretched-out mass distribution (the density's slope jumps).
+    Breakpoint,
+    Cutter,
+    LineStretch,
+    FullExtension,
+}
+
+fn stations(p: &Params) -> Vec<(f64, Station)> {
+    let mut v: Vec<(f64, Station)> = p
+        .deploy_mass
+        .breakpoints()
+        .into_iter()
+        .map(|s| (s, Station::Breakpoint))
+        .collect();
+    v.push((p.cutter_station_m, Station::Cutter));
+    v.push((p.line_length_m, Station::LineStretch));
+    v.push((p.total_length_m(), Station::FullExtension));
+    // Several kinds at one sigma: keep the most significant (a breakpoint at line
+    // stretch is handled by the line-stretch event, which restarts the integration too).
+    v.sort_by(|a, b| a.0.total_cmp(&b.0).then((b.1 as u8).cmp(&(a.1 as u8))));
+    v.dedup_by(|b, a| (a.0 - b.0).abs() < 1e-9);
+    v.retain(|s| s.0 > p.initial_length_m);
+    v
+}
+
+/// The guards of phase I.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Guard {
+    /// T - F_bag: the strip starts or stops.
+    StripForce,
+    /// v_f - v_b: the bag catches up with the forebody and the strip stops.
+    StripVelocity,
+    /// l reaches the next station.
+    Station,
+}
+
+/// Phase I and what it has seen so far.
+pub(super) struct Deployment<'a> {
+    p: &'a Params,
+    stations: Vec<(f64, Station)>,
+    next: usize,
+    mode: Mode,
+    strip_started: bool,
+    t_cut: Option<f64>,
+    release_at: Option<f64>,
+    released: bool,
+}
+
+impl<'a> Deployment<'a> {
+    pub fn new(p: &'a Params) -> Deployment<'a> {
+        let stations = stations(p);
+        let mode = Mode {
+            strip: Strip::Idle,
+            next_station_m: stations[0].0,
+        };
+        Deployment {
+            p,
+            stations,
+            next: 0,
+            mode,
+            strip_started: false,
+            t_cut: None,
+            release_at: None,
+            released: false,
+        }
+    }
+
+    /// The first-motion event.
+    pub fn first_motion(&self, r: &mut Run, y0: &phase1::Y) -> Result<(), SimError> {
+        let (_, (o, _)) =
+            phase1::eval(self.p, 0.0, y0, &self.mode).map_err(|e| SimError::Model {
+                error: e,
+                t_s: 0.0,
+                phase: Self::LABEL,
+            })?;
+        r.emit(
+            Event::new(EventKind::FirstMotion, 0.0)
+                .with("velocity_m_s", o.state.forebody_velocity_m_s)
+                .with("dynamic_pressure_pa", o.derived.dynamic_pressure_pa)
+                .with("altitude_m", o.state.altitude_m)
+                .with("mach", o.derived.mach),
+        )?;
+        r.s.final_velocity_m_s = o.state.forebody_velocity_m_s;
+        r.s.final_altitude_m = o.state.altitude_m;
+        Ok(())
+    }
+
+    /// Line stretch: the cut delay, the bag response time, and either the release (a
+    /// response shorter than the cut delay) or the lock of the strip until it.
+    fn line_stretch(&mut self, r: &mut Run, at: &At<'_, { phase1::N }>) -> Result<(), SimError> {
+        let t = at.t;
+        let q = at.out.derived.dynamic_pressure_pa;
+        let tc = self.t_cut.unwrap_or(t);
+        let tau = self.p.bag_response_time.table.eval(q);
+        let t_rel = tc + tau;
+        r.s.q_line_stretch_pa = Some(q);
+        r.s.line_stretch_t_s = Some(t);
+        r.s.cut_delay_s = Some(t - tc);
+        r.s.bag_response_time_s = Some(tau);
+        r.s.concentrated_interval_s = Some((t_rel - t).max(0.0));
+        r.emit(
+            Event::new(EventKind::LineStretch, t)
+                .with("dynamic_pressure_pa", q)
+                .with("velocity_m_s", at.out.state.forebody_velocity_m_s)
+                .with("cut_delay_s", t - tc)
+                .with("bag_response_time_s", tau)
+                .with("line_tension_n", at.out.forces.line_tension_n),
+        )?;
+        if t_rel <= t {
+            self.released = true;
+            r.emit(
+                Event::new(EventKind::CanopyRelease, t_rel)
+                    .detail(
+                        "bag response time shorter than the cut delay: no concentrated interval",
+                    )
+                    .with("bag_response_time_s", tau)
+                    .with("concentrated_interval_s", 0.0),
+            )?;
+        } else {
+            self.release_at = Some(t_rel);
+            self.mode.strip = Strip::Locked;
+        }
+        Ok(())
+    }
+
+    /// Full extension ends the phase and the snatch window.
+    fn full_extension(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+        at: &At<'_, { phase1::N }>,
+    ) -> Result<(), SimError> {
+        let p = self.p;
+        r.s.full_extension_t_s = Some(at.t);
+        r.emit(
+            Event::new(EventKind::FullExtension, at.t)
+                .with("line_strain", at.out.geom.line_strain)
+                .with("line_tension_n", at.out.forces.line_tension_n)
+                .with("bag_velocity_m_s", at.out.state.bag_velocity_m_s)
+                .with("velocity_m_s", at.out.state.forebody_velocity_m_s),
+        )?;
+        let mut load = |t: f64, y: &phase1::Y, m: &Mode| {
+            phase1::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
+        };
+        if let Some(pk) = peaks.close(&mut load, p.event_tolerance_s) {
+            let (tp, load) = (pk.t, pk.value);
+            let accel = phase1::eval(p, tp, &pk.y, &pk.mode)
+                .map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
+            r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
+            r.s.snatch = Some(Peak {
+                peak_load_n: load,
+                peak_load_lbf: n_to_lbf(load),
+                t_s: tp,
+                accel_g: accel,
+            });
+            r.emit(
+                Event::new(EventKind::SnatchPeak, tp)
+                    .with("load_n", load)
+                    .with("load_lbf", n_to_lbf(load))
+                    .with("accel_g", accel),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Phase<{ phase1::N }> for Deployment<'_> {
+    type Mode = Mode;
+    type Solver = Guards;
+    type Guard = Guard;
+    const LABEL: &'static str = "I (deployment)";
+    const STATE_NAMES: [&'static str; phase1::N] = phase1::STATE_NAMES;
+    const GUARDS: &'static [Guard] = &[Guard::StripForce, Guard::StripVelocity, Guard::Station];
+
+    fn guard(s: &Guards, g: Guard) -> Option<f64> {
+        match g {
+            Guard::StripForce => s.strip_force,
+            Guard::StripVelocity => s.strip_velocity,
+            Guard::Station => Some(s.station),
+        }
+    }
+    fn mode(&self) -> Mode {
+        self.mode
+    }
+    fn eval(
+        p: &Params,
+        t: f64,
+        y: &phase1::Y,
+        m: &Mode,
+    ) -> Result<Evaluated<{ phase1::N }, Guards>, ModelError> {
+        phase1::eval(p, t, y, m)
+    }
+    fn deriv(p: &Params, t: f64, y: &phase1::Y, m: &Mode) -> Result<phase1::Y, ModelError> {
+        phase1::deriv(p, t, y, m)
+    }
+
+    fn next_time(&self) -> f64 {
+        self.release_at
+            .filter(|_| !self.released)
+            .unwrap_or(f64::INFINITY)
+            .min(self.p.end_time_s)
+    }
+
+    fn crossed(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+        g: Guard,
+        _prev: f64,
+        _now: f64,
+        at: &At<'_, { phase1::N }>,
+    ) -> Result<Flow<{ phase1::N }>, SimError> {
+        // The strip law's switches are settled at the restart.
+        if g != Guard::Station {
+            return Ok(Flow::Restart);
+        }
+        let (sigma, kind) = self.stations[self.next];
+        match kind {
+            Station::Breakpoint => {}
+            Station::Cutter => {
+                self.t_cut = Some(at.t);
+                r.emit(Event::new(EventKind::Cutter, at.t).with("station_m", sigma))?;
+            }
+            Station::LineStretch => self.line_stretch(r, at)?,
+            Station::FullExtension => {
+                self.full_extension(r, peaks, at)?;
+                return Ok(Flow::Exit(*at.y, at.out.geom.line_strain));
+            }
+        }
+        self.next += 1;
+        self.mode.next_station_m = self.stations[self.next].0;
+        Ok(Flow::Restart)
+    }
+
+    fn timed(
+        &mut self,
+        r: &mut Run,
+        _peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+        at: &At<'_, { phase1::N }>,
+    ) -> Result<Flow<{ phase1::N }>, SimError> {
+        if let Some(t_rel) = self.release_at.filter(|_| !self.released) {
+            if (at.t - t_rel).abs() <= 1e-12 {
+                self.released = true;
+                let dt_m = r.s.concentrated_interval_s.unwrap_or(0.0);
+                r.emit(
+                    Event::new(EventKind::CanopyRelease, at.t)
+                        .with(
+                            "bag_response_time_s",
+                            r.s.bag_response_time_s.unwrap_or(0.0),
+                        )
+                        .with("concentrated_interval_s", dt_m),
+                )?;
+                self.mode.strip = Strip::Idle;
+                return Ok(Flow::Restart);
+            }
+        }
+        if at.t >= self.p.end_time_s {
+            return Ok(Flow::Stop(Stop::Done(format!(
+                "end time {} s reached before full extension",
+                self.p.end_time_s
+            ))));
+        }
+        Ok(Flow::Continue)
+    }
+
+    fn restart(
+        &mut self,
+        r: &mut Run,
+        t: f64,
+        y: phase1::Y,
+        _before: Mode,
+    ) -> Result<SVector<f64, { phase1::N }>, SimError> {
+        // The strip mode follows from the state after the event (not while locked).
+        if self.mode.strip != Strip::Locked {
+            // Guards as seen outside the lock (they are not watched while locked).
+            let idle = Mode {
+                strip: Strip::Idle,
+                ..self.mode
+            };
+            let (_, (o, g)) = phase1::eval(self.p, t, &y, &idle).map_err(|e| SimError::Model {
+                error: e,
+                t_s: t,
+                phase: Self::LABEL,
+            })?;
+            let active =
+                g.strip_force.is_some_and(|x| x > 0.0) && g.strip_velocity.is_some_and(|x| x > 0.0);
+            self.mode.strip = if active { Strip::Active } else { Strip::Idle };
+            if active && !self.strip_started {
+                self.strip_started = true;
+                r.emit(
+                    Event::new(EventKind::StripStart, t)
+                        .with("line_tension_n", o.forces.line_tension_n)
+                        .with("deployed_length_m", o.state.deployed_length_m),
+                )?;
+            }
+        }
+        Ok(y)
+    }
+}

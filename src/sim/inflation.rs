@@ -1,0 +1,381 @@
+//! Phase II as the driver runs it: inflation from full extension through the reefed
+//! stages (members going slack and taut, disreef at the cut times), the unilateral
+//! constraints engaging and letting go, full open, and the end (a time after full open,
+//! the end time, or a steady descent); a peak load per stage.
+
+use super::driver::{At, Evaluated, Flow, Phase};
+use super::peak::PeakTracker;
+use super::{Run, SimError, Stop};
+use crate::events::{Event, EventKind};
+use crate::model::phase2::{self, Mode, Solver};
+use crate::model::{ModelError, Outputs};
+use crate::params::{CutReference, Params};
+use crate::records;
+use crate::summary::StagePeak;
+use crate::units::{n_to_lbf, G0};
+use nalgebra::SVector;
+
+/// The guards of phase II.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Guard {
+    /// Suspension lines slack or taut.
+    LineStrain,
+    /// Radials slack or taut (first taut: `canopy_taut`).
+    CanopyStrain,
+    /// The reefing line slack or taut (first taut in a stage: `reef_taut`).
+    ReefStrain,
+    /// u_c through zero while full open is watched: a maximum of R_c.
+    FullOpen,
+    /// Constraint `i` reached while inactive.
+    Engage(usize),
+    /// Constraint `i`'s multiplier through zero: it lets go (active) or would push
+    /// (inactive and violated).
+    Multiplier(usize),
+}
+
+/// Phase II and what it has seen so far.
+pub(super) struct Inflation<'a> {
+    p: &'a Params,
+    mode: Mode,
+    /// Absolute times of the disreefs.
+    disreef_at: Vec<f64>,
+    end_at: f64,
+    /// R_c past which a maximum counts as full open.
+    full_open_arm_m: f64,
+    canopy_taut: bool,
+    reef_taut_reported: Vec<bool>,
+    steady_since: Option<f64>,
+    /// Geometry at the end of the last recorded step (for the engagement events).
+    last_geom: records::Geometry,
+}
+
+impl<'a> Inflation<'a> {
+    /// The phase at full extension `t_ext` from state `y` (constraints that the initial
+    /// shape violates engage at once).
+    pub fn start(
+        r: &mut Run<'a>,
+        t_ext: f64,
+        y: &phase2::Y,
+    ) -> Result<(Inflation<'a>, phase2::Y), SimError> {
+        let p = r.p;
+        let n_reef = p.stages.len();
+        let mut mode = Mode {
+            stage: 0,
+            active: [false; 3],
+            watch_full_open: n_reef == 0,
+        };
+        let model = |e| SimError::Model {
+            error: e,
+            t_s: t_ext,
+            phase: Self::LABEL,
+        };
+        let (_, (o, _)) = phase2::eval(p, t_ext, y, &mode).map_err(model)?;
+        let y = phase2::impact(p, t_ext, y, &mode).map_err(model)?;
+        mode = phase2::settle_constraints(p, t_ext, &y, &mode).map_err(model)?;
+        for i in 0..3 {
+            if mode.active[i] {
+                engage_event(r, i, t_ext, &o.geom)?;
+            }
+        }
+        let canopy_taut = o.geom.canopy_strain > 0.0;
+        if canopy_taut {
+            r.emit(
+                Event::new(EventKind::CanopyTaut, t_ext)
+                    .detail("taut from full extension (continuous load)")
+                    .with("canopy_radius_ratio", o.geom.canopy_radius_ratio)
+                    .with("inflated_arc_m", o.geom.inflated_arc_m),
+            )?;
+        }
+        let t_ref = match p.cut_reference {
+            CutReference::FirstMotion => 0.0, // first motion is t = 0
+            CutReference::LineStretch => r.s.line_stretch_t_s.unwrap_or(t_ext),
+            CutReference::FullExtension => t_ext,
+        };
+        let phase = Inflation {
+            p,
+            mode,
+            disreef_at: p.stages.iter().map(|s| t_ref + s.cut_time_s).collect(),
+            end_at: p.end_time_s,
+            full_open_arm_m: p.initial_canopy_radius_m + 0.1 * p.nominal_radius_m(),
+            canopy_taut,
+            reef_taut_reported: vec![false; n_reef],
+            steady_since: None,
+            last_geom: o.geom,
+        };
+        Ok((phase, y))
+    }
+
+    fn next_disreef(&self) -> f64 {
+        self.disreef_at
+            .get(self.mode.stage)
+            .copied()
+            .unwrap_or(f64::INFINITY)
+    }
+
+    /// Ends a stage's window (`stage` 0-based; `stages.len()` is full open): its peak
+    /// load, as a `stage_peak` event and in the summary with its design figures.
+    fn close_stage(
+        &self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
+    ) -> Result<(), SimError> {
+        let p = self.p;
+        let stage = self.mode.stage;
+        let mut load = |t: f64, y: &phase2::Y, m: &Mode| {
+            phase2::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
+        };
+        let Some(pk) = peaks.close(&mut load, p.event_tolerance_s) else {
+            return Ok(());
+        };
+        let accel = phase2::eval(p, pk.t, &pk.y, &pk.mode)
+            .map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
+        let design = r.design.close_stage(p, stage, pk.value);
+        let label = if stage < p.stages.len() {
+            format!("reefed stage {}", stage + 1)
+        } else {
+            "full open".to_string()
+        };
+        r.s.stages.push(StagePeak {
+            stage: stage + 1,
+            label: label.clone(),
+            peak_load_n: pk.value,
+            peak_load_lbf: n_to_lbf(pk.value),
+            t_s: pk.t,
+            accel_g: accel,
+            design,
+        });
+        r.emit(
+            Event::new(EventKind::StagePeak, pk.t)
+                .detail(label)
+                .with("stage", (stage + 1) as f64)
+                .with("load_n", pk.value)
+                .with("load_lbf", n_to_lbf(pk.value))
+                .with("accel_g", accel),
+        )
+    }
+}
+
+/// The first engagement of constraint `i` (later ones are not events).
+fn engage_event(r: &mut Run, i: usize, t: f64, g: &records::Geometry) -> Result<(), SimError> {
+    if r.engaged_reported[i] {
+        return Ok(());
+    }
+    r.engaged_reported[i] = true;
+    r.emit(
+        Event::new(EventKind::ConstraintEngaged, t)
+            .detail(phase2::CONSTRAINT_NAMES[i])
+            .with("skirt_radius_ratio", g.skirt_radius_ratio)
+            .with("canopy_radius_ratio", g.canopy_radius_ratio)
+            .with("overinflation_margin_rad", g.overinflation_margin_rad),
+    )
+}
+
+impl Phase<{ phase2::N }> for Inflation<'_> {
+    type Mode = Mode;
+    type Solver = Solver;
+    type Guard = Guard;
+    const LABEL: &'static str = "II (inflation)";
+    const STATE_NAMES: [&'static str; phase2::N] = phase2::STATE_NAMES;
+    const GUARDS: &'static [Guard] = &[
+        Guard::LineStrain,
+        Guard::CanopyStrain,
+        Guard::ReefStrain,
+        Guard::FullOpen,
+        Guard::Engage(0),
+        Guard::Engage(1),
+        Guard::Engage(2),
+        Guard::Multiplier(0),
+        Guard::Multiplier(1),
+        Guard::Multiplier(2),
+    ];
+
+    fn guard(s: &Solver, g: Guard) -> Option<f64> {
+        let g_ = &s.guards;
+        match g {
+            Guard::LineStrain => Some(g_.line_strain),
+            Guard::CanopyStrain => Some(g_.canopy_strain),
+            Guard::ReefStrain => Some(g_.reef_strain),
+            Guard::FullOpen => g_.full_open,
+            Guard::Engage(i) => g_.engage[i],
+            Guard::Multiplier(i) => Some(g_.multiplier[i]),
+        }
+    }
+    fn mode(&self) -> Mode {
+        self.mode
+    }
+    fn eval(
+        p: &Params,
+        t: f64,
+        y: &phase2::Y,
+        m: &Mode,
+    ) -> Result<Evaluated<{ phase2::N }, Solver>, ModelError> {
+        phase2::eval(p, t, y, m)
+    }
+    fn deriv(p: &Params, t: f64, y: &phase2::Y, m: &Mode) -> Result<phase2::Y, ModelError> {
+        phase2::deriv(p, t, y, m)
+    }
+
+    fn next_time(&self) -> f64 {
+        self.next_disreef().min(self.end_at)
+    }
+
+    fn recorded(&mut self, r: &mut Run, out: &Outputs) {
+        r.s.end_dp_d0 = Some(out.geom.canopy_radius_ratio);
+        self.last_geom = out.geom;
+    }
+
+    fn crossed(
+        &mut self,
+        r: &mut Run,
+        _peaks: &mut PeakTracker<{ phase2::N }, Mode>,
+        g: Guard,
+        prev: f64,
+        now: f64,
+        at: &At<'_, { phase2::N }>,
+    ) -> Result<Flow<{ phase2::N }>, SimError> {
+        let rising = prev < 0.0 && now >= 0.0;
+        let falling = prev > 0.0 && now <= 0.0;
+        let geom = &at.out.geom;
+        match g {
+            Guard::CanopyStrain if rising && !self.canopy_taut => {
+                self.canopy_taut = true;
+                r.emit(
+                    Event::new(EventKind::CanopyTaut, at.t)
+                        .with("canopy_radius_ratio", geom.canopy_radius_ratio)
+                        .with("inflated_arc_m", geom.inflated_arc_m),
+                )?;
+            }
+            Guard::ReefStrain if rising && !self.reef_taut_reported[self.mode.stage] => {
+                self.reef_taut_reported[self.mode.stage] = true;
+                r.emit(
+                    Event::new(EventKind::ReefTaut, at.t)
+                        .with("stage", (self.mode.stage + 1) as f64)
+                        .with("skirt_radius_ratio", geom.skirt_radius_ratio),
+                )?;
+            }
+            // Constraint reached while inactive.
+            Guard::Engage(i) if !self.mode.active[i] && falling => self.mode.active[i] = true,
+            Guard::Multiplier(i) => {
+                if self.mode.active[i] && falling {
+                    // Multiplier fell through zero: the constraint lets go.
+                    self.mode.active[i] = false;
+                } else if !self.mode.active[i] && rising {
+                    // A violated constraint would now push: it engages.
+                    self.mode.active[i] = true;
+                }
+            }
+            // A maximum of R_c counts as full open once R_c has grown by a tenth of R_0
+            // past its value at the last disreef: ringing of the reefed shape around the
+            // disreef is not the full-open maximum.
+            Guard::FullOpen if falling && at.out.state.canopy_radius_m >= self.full_open_arm_m => {
+                self.mode.watch_full_open = false;
+                let ratio = geom.canopy_radius_ratio;
+                r.s.full_open_t_s = Some(at.t);
+                r.s.full_open_dp_d0 = Some(ratio);
+                r.emit(
+                    Event::new(EventKind::FullOpen, at.t)
+                        .with("canopy_radius_ratio", ratio)
+                        .with("projected_diameter_ratio", ratio)
+                        .with("skirt_radius_ratio", geom.skirt_radius_ratio),
+                )?;
+                if let Some(a) = self.p.after_full_open_s {
+                    self.end_at = self.end_at.min(at.t + a);
+                }
+            }
+            _ => {}
+        }
+        Ok(Flow::Restart)
+    }
+
+    fn timed(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
+        at: &At<'_, { phase2::N }>,
+    ) -> Result<Flow<{ phase2::N }>, SimError> {
+        let p = self.p;
+        if (at.t - self.next_disreef()).abs() <= 1e-12 {
+            self.close_stage(r, peaks)?;
+            let from = self.mode.stage + 1;
+            self.mode.stage += 1;
+            if self.mode.stage == p.stages.len() {
+                self.mode.watch_full_open = true;
+                self.full_open_arm_m = at.out.state.canopy_radius_m + 0.1 * p.nominal_radius_m();
+            }
+            r.emit(
+                Event::new(EventKind::Disreef, at.t)
+                    .detail(format!("stage {from} to {}", from + 1))
+                    .with("stage", from as f64)
+                    .with("skirt_radius_ratio", at.out.geom.skirt_radius_ratio)
+                    .with("canopy_radius_ratio", at.out.geom.canopy_radius_ratio),
+            )?;
+            return Ok(Flow::Restart);
+        }
+        if at.t >= self.end_at - 1e-12 {
+            self.close_stage(r, peaks)?;
+            let why = if r.s.full_open_t_s.is_some() && self.end_at < p.end_time_s {
+                format!("{} s after full open", p.after_full_open_s.unwrap_or(0.0))
+            } else {
+                format!("end time {} s", p.end_time_s)
+            };
+            return Ok(Flow::Stop(Stop::Done(why)));
+        }
+        Ok(Flow::Continue)
+    }
+
+    /// Steady descent: |dv_f/dt| below the tolerance for the hold time after full open.
+    fn settled(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
+        at: &At<'_, { phase2::N }>,
+        f1: &SVector<f64, { phase2::N }>,
+    ) -> Result<Option<Stop>, SimError> {
+        let (Some(tol_g), Some(_)) = (self.p.steady_descent_g, r.s.full_open_t_s) else {
+            return Ok(None);
+        };
+        if (f1[phase2::VF]).abs() / G0 < tol_g {
+            let since = *self.steady_since.get_or_insert(at.t);
+            if at.t - since >= self.p.steady_hold_s {
+                self.close_stage(r, peaks)?;
+                return Ok(Some(Stop::Done("steady descent".into())));
+            }
+        } else {
+            self.steady_since = None;
+        }
+        Ok(None)
+    }
+
+    fn restart(
+        &mut self,
+        r: &mut Run,
+        t: f64,
+        y: phase2::Y,
+        before: Mode,
+    ) -> Result<phase2::Y, SimError> {
+        let p = self.p;
+        let model = |e| SimError::Model {
+            error: e,
+            t_s: t,
+            phase: Self::LABEL,
+        };
+        // Velocity level first (a constraint met while closing stops closing), then the
+        // active set of the multipliers.
+        let y = phase2::impact(p, t, &y, &self.mode).map_err(model)?;
+        self.mode = phase2::settle_constraints(p, t, &y, &self.mode).map_err(model)?;
+        for i in 0..3 {
+            if self.mode.active[i] && !before.active[i] {
+                engage_event(r, i, t, &self.last_geom)?;
+            }
+        }
+        Ok(y)
+    }
+
+    fn cancelled(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
+    ) -> Result<(), SimError> {
+        self.close_stage(r, peaks)
+    }
+}

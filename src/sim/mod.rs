@@ -1,0 +1,247 @@
+//! The run loop: phase I then phase II, each driven by the one loop in `driver` from its
+//! declaration (`deployment`, `inflation`); events, peaks and counters are booked here
+//! and every accepted step goes to the recorder.
+
+mod deployment;
+mod driver;
+mod inflation;
+mod peak;
+
+use crate::design::DesignTracker;
+use crate::events::{Event, EventKind};
+use crate::model::{phase1, phase2, ModelError, Outputs, MEMBER_NAMES};
+use crate::ode::{Dopri5, Tolerances};
+use crate::params::Params;
+use crate::record::{RecordError, Recorder, StepView};
+use crate::records;
+pub use crate::summary::{Peak, StagePeak, Summary};
+use driver::Ended;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("non-finite {quantity} at t = {t_s:.6} s in phase {phase}")]
+    NonFinite {
+        quantity: String,
+        t_s: f64,
+        phase: &'static str,
+    },
+    #[error("{error} at t = {t_s:.6} s in phase {phase}")]
+    Model {
+        error: ModelError,
+        t_s: f64,
+        phase: &'static str,
+    },
+    #[error("the step size fell below the minimum ({h_s:e} s) at t = {t_s:.6} s in phase {phase}: the error test cannot be met")]
+    StepTooSmall {
+        t_s: f64,
+        h_s: f64,
+        phase: &'static str,
+    },
+    #[error("recording failed: {0}")]
+    Record(#[from] RecordError),
+}
+
+/// A run's result: the summary (always) and the error that stopped it (if any).
+#[derive(Debug)]
+pub struct Outcome {
+    pub summary: Summary,
+    pub error: Option<SimError>,
+}
+
+/// State shared by both phases of a run.
+pub(crate) struct Run<'a> {
+    pub(super) p: &'a Params,
+    pub(super) rec: &'a mut dyn Recorder,
+    pub(super) cancel: Option<&'a AtomicBool>,
+    pub(super) s: Summary,
+    pub(super) over_range_reported: u8,
+    pub(super) engaged_reported: [bool; 3],
+    pub(super) diag: records::Diagnostics,
+    pub(super) design: DesignTracker,
+    pub(super) evals_before: u64,
+    pub(super) rejected_before: u64,
+    pub(super) steps_before: u64,
+}
+
+pub(crate) enum Stop {
+    Done(String),
+    Interrupted,
+}
+
+impl<'a> Run<'a> {
+    pub(super) fn emit(&mut self, e: Event) -> Result<(), SimError> {
+        self.design.event(e.kind, e.t_s);
+        self.rec.event(&e)?;
+        self.s.events.push(e);
+        Ok(())
+    }
+
+    pub(super) fn tolerances(&self) -> Tolerances {
+        Tolerances {
+            rtol: self.p.rtol,
+            atol: self.p.atol,
+            max_step: self.p.max_step_s,
+            min_step: self.p.min_step_s,
+            initial_step: self.p.initial_step_s,
+        }
+    }
+
+    /// Books an accepted step (integrator counters, constraint statistics, over-range
+    /// events) and hands it to the recorder.
+    pub(super) fn record<const N: usize, O>(
+        &mut self,
+        integ: &Dopri5<N, O>,
+        out: &Outputs,
+        h: f64,
+        err: f64,
+    ) -> Result<(), SimError> {
+        self.diag = records::Diagnostics {
+            t_s: out.state.t_s,
+            step_size_s: h,
+            error_norm: err,
+            rejected_steps: self.rejected_before + integ.rejected,
+            rhs_evals: self.evals_before + integ.rhs_evals,
+            accepted_steps: self.steps_before + integ.accepted,
+        };
+        self.rec.step(StepView {
+            out,
+            diag: &self.diag,
+        })?;
+        self.design.step(self.p, out);
+        self.s.steps = self.diag.accepted_steps;
+        self.s.rhs_evals = self.diag.rhs_evals;
+        self.s.rejected_steps = self.diag.rejected_steps;
+        if out.state.phase == 2 {
+            let g = &out.geom;
+            self.s.max_overinflation_violation_deg = self
+                .s
+                .max_overinflation_violation_deg
+                .max(-g.overinflation_margin_rad.to_degrees());
+            self.s.max_skirt_floor_violation_m = self
+                .s
+                .max_skirt_floor_violation_m
+                .max(self.p.min_skirt_radius_m - out.state.skirt_radius_m);
+            self.s.max_crown_violation_m = self
+                .s
+                .max_crown_violation_m
+                .max(self.p.min_uninflated_length_m - g.uninflated_arc_m);
+        }
+        let new = out.over_range & !self.over_range_reported;
+        if new != 0 {
+            for (i, name) in MEMBER_NAMES.iter().enumerate() {
+                if new & (1 << i) != 0 {
+                    let (strain, force) = match i {
+                        0 => (out.geom.line_strain, out.forces.line_tension_n),
+                        1 => (out.geom.canopy_strain, out.forces.radial_tension_n),
+                        _ => (out.geom.reef_strain, out.forces.reef_hoop_tension_n),
+                    };
+                    let e = Event::new(EventKind::MemberOverRange, out.state.t_s)
+                        .detail(format!("{name} strained past the last point of their load-strain table (normally the breaking load)"))
+                        .with("strain", strain)
+                        .with("force_n", force);
+                    self.emit(e)?;
+                }
+            }
+            self.over_range_reported |= new;
+        }
+        Ok(())
+    }
+
+    /// Adds a finished integrator's counters to the run's (before a restart).
+    pub(super) fn bank<const N: usize, O>(&mut self, integ: &Dopri5<N, O>) {
+        self.evals_before += integ.rhs_evals;
+        self.rejected_before += integ.rejected;
+        self.steps_before += integ.accepted;
+    }
+
+    pub(super) fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+    }
+}
+
+/// Runs a simulation from first motion to its end condition, handing every accepted
+/// step to `rec`. `cancel`, when set, ends the run cleanly at the next step.
+pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> Outcome {
+    let mut r = Run {
+        p,
+        rec,
+        cancel,
+        s: Summary {
+            name: p.name.clone(),
+            ..Default::default()
+        },
+        over_range_reported: 0,
+        engaged_reported: [false; 3],
+        diag: records::Diagnostics::default(),
+        design: DesignTracker::new(p),
+        evals_before: 0,
+        rejected_before: 0,
+        steps_before: 0,
+    };
+    let result = run_phases(&mut r);
+    let (reason, error) = match result {
+        Ok(Stop::Done(reason)) => (reason, None),
+        Ok(Stop::Interrupted) => ("interrupted".to_string(), None),
+        Err(e) => (format!("error: {e}"), Some(e)),
+    };
+    r.s.status = if error.is_some() {
+        "error".into()
+    } else if reason == "interrupted" {
+        "interrupted".into()
+    } else {
+        "ok".into()
+    };
+    r.s.error = error.as_ref().map(|e| e.to_string());
+    r.s.end_reason = reason.clone();
+    r.s.members = r.design.members(p);
+    let full_open_cds =
+        r.s.stages
+            .iter()
+            .find(|st| st.stage == p.stages.len() + 1)
+            .and_then(|st| st.design.steady_drag_area_m2);
+    r.s.steady_descent = r.design.steady_descent(p, full_open_cds);
+    let end = Event::new(EventKind::End, r.s.end_t_s)
+        .detail(reason)
+        .with("velocity_m_s", r.s.final_velocity_m_s)
+        .with("altitude_m", r.s.final_altitude_m);
+    let mut error = error;
+    if !matches!(error, Some(SimError::Record(_))) {
+        if let Err(e) = r.emit(end) {
+            error.get_or_insert(e);
+        }
+    } else {
+        r.s.events.push(end);
+    }
+    if let Err(e) = r.rec.finish(&r.s) {
+        error.get_or_insert(SimError::Record(e));
+        r.s.status = "error".into();
+    }
+    Outcome {
+        summary: r.s,
+        error,
+    }
+}
+
+/// Phase I, the transition, phase II.
+fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
+    let p = r.p;
+    let mut deploy = deployment::Deployment::new(p);
+    let y0 = phase1::initial_state(p);
+    deploy.first_motion(r, &y0)?;
+    let (t_ext, y_ext, strain) = match driver::drive(r, &mut deploy, 0.0, y0)? {
+        Ended::Stop(s) => return Ok(s),
+        Ended::Exit { t, y, strain } => (t, y, strain),
+    };
+    let y2 = phase2::initial_state(p, &y_ext, strain).map_err(|e| SimError::Model {
+        error: e,
+        t_s: t_ext,
+        phase: "II (inflation)",
+    })?;
+    let (mut inflate, y2) = inflation::Inflation::start(r, t_ext, &y2)?;
+    match driver::drive(r, &mut inflate, t_ext, y2)? {
+        Ended::Stop(s) => Ok(s),
+        Ended::Exit { .. } => unreachable!("phase II is the last phase"),
+    }
+}
