@@ -1,6 +1,7 @@
 //! Sweep throughput: cases per second of the 23-ft input (full cases, no per-case
 //! recording) on 1 and 2 threads, the scaling ratio, and the peak memory (VmHWM) after
 //! sweeps of growing size (results stream to disk, so it should not grow).
+use chutesim::config::Source;
 use chutesim::sweep::{self, Cases, Sink};
 use std::path::Path;
 use std::time::Instant;
@@ -14,6 +15,15 @@ fn vm_hwm_kb() -> u64 {
                 .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
         })
         .unwrap_or(0)
+}
+
+/// Runs all `cases` into the table `out`; returns (cases, failed).
+fn sweep_all(src: &Source, cases: &Cases, stages: usize, out: &Path) -> (usize, usize) {
+    let id = sweep::SweepId::new(src, cases);
+    let mut sink = Sink::create(out, &sweep::header(cases, stages), &id).unwrap();
+    let r = sweep::run_cases(src, cases, 0..cases.count, stages, &mut sink, None, |_| {});
+    sink.finish().unwrap();
+    r.unwrap()
 }
 
 fn main() {
@@ -41,28 +51,9 @@ fn main() {
         let mut best = vec![];
         for rep in 0..3 {
             let out = dir.join(format!("t{threads}-{rep}.csv"));
-            let mut sink = Sink::create(
-                &out,
-                &sweep::header(&cases, stages),
-                &sweep::SweepId::new(&src, &cases),
-            )
-            .unwrap();
             let t0 = Instant::now();
-            let (n, failed) = pool
-                .install(|| {
-                    sweep::run_cases(
-                        &src,
-                        &cases,
-                        0..cases.count,
-                        stages,
-                        &mut sink,
-                        None,
-                        |_| {},
-                    )
-                })
-                .unwrap();
+            let (n, failed) = pool.install(|| sweep_all(&src, &cases, stages, &out));
             let dt = t0.elapsed().as_secs_f64();
-            sink.finish().unwrap();
             assert_eq!(failed, 0);
             best.push(n as f64 / dt);
         }
@@ -77,23 +68,7 @@ fn main() {
     for n in [200usize, 1200] {
         let cases = make(n);
         let out = dir.join(format!("mem-{n}.csv"));
-        let mut sink = Sink::create(
-            &out,
-            &sweep::header(&cases, stages),
-            &sweep::SweepId::new(&src, &cases),
-        )
-        .unwrap();
-        sweep::run_cases(
-            &src,
-            &cases,
-            0..cases.count,
-            stages,
-            &mut sink,
-            None,
-            |_| {},
-        )
-        .unwrap();
-        sink.finish().unwrap();
+        sweep_all(&src, &cases, stages, &out);
         println!(
             "peak memory after a sweep of {n} cases: {} MB",
             vm_hwm_kb() / 1024

@@ -47,6 +47,19 @@ fn clean_bin() -> Command {
     c
 }
 
+/// `chutesim sweep INPUT ARGS... -o OUT` with the scheduler variables `env`.
+fn sweep(input: &Path, args: &[&str], env: &[(&str, &str)], out: &Path) -> Output {
+    clean_bin()
+        .envs(env.iter().copied())
+        .arg("sweep")
+        .arg(input)
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 fn ok(o: &Output) -> String {
     assert!(
         o.status.success(),
@@ -71,28 +84,15 @@ fn merge(parts: &[PathBuf], out: &Path) -> Output {
 fn an_indexed_job_sweep_merges_to_the_unsharded_run() {
     let input = mc_input("k8s");
     let whole = tmp("k8s", "whole.csv");
-    ok(&clean_bin()
-        .arg("sweep")
-        .arg(&input)
-        .args(MC)
-        .arg("-o")
-        .arg(&whole)
-        .output()
-        .unwrap());
+    ok(&sweep(&input, &MC, &[], &whole));
     // Pods 0..3 of an Indexed Job with completions 3, in any order.
     let mut parts = vec![];
-    for k in [2, 0, 1] {
+    for k in ["2", "0", "1"] {
         let o = tmp("k8s", &format!("shard-{k}.csv"));
-        let err = ok(&clean_bin()
-            .env("JOB_COMPLETION_INDEX", k.to_string())
-            .arg("sweep")
-            .arg(&input)
-            .args(MC)
-            .args(["--shard", "auto", "--shard-count", "3", "-o"])
-            .arg(&o)
-            .output()
-            .unwrap());
-        assert!(err.contains(&format!("shard {} of 3", k + 1)), "{err}");
+        let args = [&MC[..], &["--shard", "auto", "--shard-count", "3"]].concat();
+        let err = ok(&sweep(&input, &args, &[("JOB_COMPLETION_INDEX", k)], &o));
+        let i: usize = k.parse().unwrap();
+        assert!(err.contains(&format!("shard {} of 3", i + 1)), "{err}");
         parts.push(o);
     }
     let merged = tmp("k8s", "merged.csv");
@@ -103,21 +103,18 @@ fn an_indexed_job_sweep_merges_to_the_unsharded_run() {
         "the merge equals the unsharded sweep byte for byte"
     );
     // A pod not told the count, and an index past it, are refused.
-    for (args, word) in [
+    for (extra, word) in [
         (&["--shard", "auto"][..], "--shard-count"),
         (&["--shard", "auto", "--shard-count", "2"][..], "outside"),
     ] {
-        let o = clean_bin()
-            .env("JOB_COMPLETION_INDEX", "2")
-            .arg("sweep")
-            .arg(&input)
-            .args(MC)
-            .args(args)
-            .arg("-o")
-            .arg(tmp("k8s", "x.csv"))
-            .output()
-            .unwrap();
-        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let args = [&MC[..], extra].concat();
+        let o = sweep(
+            &input,
+            &args,
+            &[("JOB_COMPLETION_INDEX", "2")],
+            &tmp("k8s", "x.csv"),
+        );
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(
             e.contains(word) && e.contains("JOB_COMPLETION_INDEX=2"),
@@ -128,41 +125,23 @@ fn an_indexed_job_sweep_merges_to_the_unsharded_run() {
 
 #[test]
 fn shard_auto_outside_a_scheduler_says_what_it_read() {
-    let o = clean_bin()
-        .args([
-            "sweep",
-            "configs/23ft-ribbon.toml",
-            "--vary",
-            "bag.response_time=0 s,1 ms",
-        ])
-        .args(["--shard", "auto", "-o"])
-        .arg(tmp("noenv", "x.csv"))
-        .output()
-        .unwrap();
+    let input = Path::new("configs/23ft-ribbon.toml");
+    let args = ["--vary", "bag.response_time=0 s,1 ms", "--shard", "auto"];
+    let o = sweep(input, &args, &[], &tmp("noenv", "x.csv"));
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     for v in chutesim::sweep::SHARD_ENV {
         assert!(e.contains(&format!("{v}=(unset)")), "{v}: {e}");
     }
-    // Slurm variables that do not describe a range are refused the same way.
-    let o = clean_bin()
-        .envs([
-            ("SLURM_ARRAY_TASK_ID", "7"),
-            ("SLURM_ARRAY_TASK_MIN", "1"),
-            ("SLURM_ARRAY_TASK_MAX", "7"),
-            ("SLURM_ARRAY_TASK_STEP", "1"),
-            ("SLURM_ARRAY_TASK_COUNT", "3"),
-        ])
-        .args([
-            "sweep",
-            "configs/23ft-ribbon.toml",
-            "--vary",
-            "bag.response_time=0 s,1 ms",
-        ])
-        .args(["--shard", "auto", "-o"])
-        .arg(tmp("noenv", "y.csv"))
-        .output()
-        .unwrap();
+    // Slurm variables that do not describe a range (--array=1,2,7) are refused too.
+    let list = [
+        ("SLURM_ARRAY_TASK_ID", "7"),
+        ("SLURM_ARRAY_TASK_MIN", "1"),
+        ("SLURM_ARRAY_TASK_MAX", "7"),
+        ("SLURM_ARRAY_TASK_STEP", "1"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+    ];
+    let o = sweep(input, &args, &list, &tmp("noenv", "y.csv"));
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("evenly spaced"));
 }
@@ -172,14 +151,10 @@ fn merge_refuses_shards_of_different_sweeps_naming_the_difference() {
     let input = mc_input("diff");
     let shard = |i: usize, extra: &[&str], input: &Path, name: &str| {
         let o = tmp("diff", name);
-        ok(&clean_bin()
-            .arg("sweep")
-            .arg(input)
-            .args(mc_with(extra))
-            .args(["--shard", &format!("{i}/2"), "-o"])
-            .arg(&o)
-            .output()
-            .unwrap());
+        let mut args = mc_with(extra);
+        args.extend(["--shard".to_string(), format!("{i}/2")]);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&sweep(input, &args, &[], &o));
         o
     };
     let a1 = shard(1, &[], &input, "a1.csv");
@@ -317,14 +292,7 @@ fn interop_slurm_array_job_merges_to_the_unsharded_sweep() {
 
     let input = mc_input("slurm");
     let whole = tmp("slurm", "whole.csv");
-    ok(&clean_bin()
-        .arg("sweep")
-        .arg(&input)
-        .args(MC)
-        .arg("-o")
-        .arg(&whole)
-        .output()
-        .unwrap());
+    ok(&sweep(&input, &MC, &[], &whole));
 
     let out = tmp("slurm", "runs");
     let _ = std::fs::remove_dir_all(&out);

@@ -1,13 +1,13 @@
 //! The validation pass: the typed input file into `Params`, every check in one place,
 //! each error naming the field (and through `Source`, the file and line).
 
-use super::file::{self, InputFile, LoadStrainSpec};
-use super::quantity::{ForceTime, Ratio};
+use super::file::{InputFile, LoadStrainSpec, MemberSpec};
+use super::quantity::Ratio;
 use super::{read, ConfigError, Source};
 use crate::atmosphere::{Atmosphere, Us76};
 use crate::model::crown;
 use crate::params::*;
-use crate::table::{Line, LoadStrain, Table1};
+use crate::table::{Line, LoadStrain};
 use crate::units::G0;
 
 /// Builds validated parameters from a source (file plus overrides).
@@ -17,16 +17,16 @@ pub fn build(src: &Source) -> Result<Params, ConfigError> {
 }
 
 /// Validation with the source at hand for error locations.
-struct Check<'a> {
+pub(super) struct Check<'a> {
     src: &'a Source,
 }
 
 impl Check<'_> {
-    fn err(&self, path: &str, message: impl Into<String>) -> ConfigError {
+    pub(super) fn err(&self, path: &str, message: impl Into<String>) -> ConfigError {
         self.src.error(path, message)
     }
 
-    fn positive(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
+    pub(super) fn positive(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
         if x <= 0.0 {
             return Err(self.err(path, format!("must be positive (got {x})")));
         }
@@ -54,21 +54,19 @@ impl Check<'_> {
 
     /// A member kind: `count` members with a load-strain curve, damping, rated
     /// strength (default the curve's last load) and design factor (default 1).
-    fn member(
+    pub(super) fn member(
         &self,
         base: &str,
         count: f64,
-        load_strain: &LoadStrainSpec,
-        damping: Option<ForceTime>,
-        rated: Option<crate::config::quantity::Force>,
-        factor: Option<Ratio>,
+        spec: &impl MemberSpec,
     ) -> Result<Member, ConfigError> {
-        let curve = self.load_strain(&format!("{base}.load_strain"), load_strain)?;
-        let damping_n_s = damping.map_or(0.0, |d| d.si());
+        let m = spec.member();
+        let curve = self.load_strain(&format!("{base}.load_strain"), m.load_strain)?;
+        let damping_n_s = m.damping.map_or(0.0, |d| d.si());
         if damping_n_s < 0.0 {
             return Err(self.err(&format!("{base}.damping"), "must not be negative"));
         }
-        let rated_strength_n = rated.map_or(curve.last_load_n(), |r| r.si());
+        let rated_strength_n = m.rated_strength.map_or(curve.last_load_n(), |r| r.si());
         if !(rated_strength_n > 0.0 && rated_strength_n.is_finite()) {
             return Err(self.err(
                 &format!("{base}.rated_strength"),
@@ -77,7 +75,7 @@ impl Check<'_> {
                 ),
             ));
         }
-        let design_factor = factor.map_or(1.0, |f| f.si());
+        let design_factor = m.design_factor.map_or(1.0, |f| f.si());
         if !(design_factor > 0.0 && design_factor.is_finite()) {
             return Err(self.err(
                 &format!("{base}.design_factor"),
@@ -197,14 +195,7 @@ impl Check<'_> {
         let n_lines = l.count.0 as f64;
         let line_length_m = self.positive("lines.length", l.length.si())?;
         let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
-        let lines = self.member(
-            "lines",
-            n_lines,
-            &l.load_strain,
-            l.damping,
-            l.rated_strength,
-            l.design_factor,
-        )?;
+        let lines = self.member("lines", n_lines, l)?;
         let cutter_station_m = self.positive("bag.cutter_station", b.cutter_station.si())?;
         if cutter_station_m > line_length_m {
             return Err(self.err(
@@ -229,15 +220,7 @@ impl Check<'_> {
         let vent_radius_m =
             0.5 * self.non_negative("canopy.vent_diameter", c.vent_diameter.si())?;
         let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
-        let r = &c.radials;
-        let radials = self.member(
-            "canopy.radials",
-            gores,
-            &r.load_strain,
-            r.damping,
-            r.rated_strength,
-            r.design_factor,
-        )?;
+        let radials = self.member("canopy.radials", gores, &c.radials)?;
         let cloth_kg = self.positive("canopy.cloth_mass", c.cloth_mass.si())?;
         let radial_kg = self.non_negative("canopy.radial_mass", c.radial_mass.si())?;
         let skirt_hardware_kg = self.non_negative("canopy.skirt_mass", c.skirt_mass.si())?;
@@ -466,318 +449,5 @@ impl Check<'_> {
         };
         self.geometry(&p)?;
         Ok(p)
-    }
-
-    fn response_time(&self, spec: &file::ResponseTimeSpec) -> Result<ResponseTime, ConfigError> {
-        let path = "bag.response_time";
-        match spec {
-            file::ResponseTimeSpec::Table(v) => {
-                let pts: Vec<(f64, f64)> = v.iter().map(|p| (p.0.si(), p.1.si())).collect();
-                if pts.iter().any(|p| p.1 < 0.0) {
-                    return Err(self.err(path, "response times must not be negative"));
-                }
-                let description = format!(
-                    "table of {} points against dynamic pressure at line stretch",
-                    pts.len()
-                );
-                let table = Table1::new(pts).map_err(|m| self.err(path, m))?;
-                Ok(ResponseTime { table, description })
-            }
-            file::ResponseTimeSpec::Constant(t) => {
-                let t = t.si();
-                if t < 0.0 {
-                    return Err(self.err(path, "must not be negative"));
-                }
-                Ok(ResponseTime {
-                    table: Table1::constant(t),
-                    description: format!("{t} s"),
-                })
-            }
-        }
-    }
-
-    /// Canopy part of the stretched-out mass distribution, `x` from the skirt (0) to the
-    /// vent (`gore`), radial mass uniform on top of the named distribution.
-    fn canopy_distribution(
-        &self,
-        md: &file::MassDistribution,
-        gore: f64,
-        cloth: f64,
-        radial: f64,
-        skirt: f64,
-        taper: f64,
-    ) -> Result<Vec<Segment>, ConfigError> {
-        let kind = md.kind.as_deref().ok_or_else(|| {
-            self.err(
-                "canopy.mass_distribution.kind",
-                "missing (gross_average, average, modified_average or table)",
-            )
-        })?;
-        let rad = radial / gore;
-        // Linear taper of `mass` over [a, b]: density at a is d, at b is taper*d.
-        let taper_seg = |a: f64, b: f64, mass: f64| {
-            let d = 2.0 * mass / ((b - a) * (1.0 + taper));
-            Segment {
-                from_m: a,
-                to_m: b,
-                rho_from_kg_m: d + rad,
-                rho_to_kg_m: d * taper + rad,
-            }
-        };
-        let flat = |a: f64, b: f64, mass: f64| Segment {
-            from_m: a,
-            to_m: b,
-            rho_from_kg_m: mass / (b - a) + rad,
-            rho_to_kg_m: mass / (b - a) + rad,
-        };
-        let required = |path: &str, v: Option<f64>| {
-            v.ok_or_else(|| self.err(path, "missing (this field is required)"))
-                .and_then(|x| self.positive(path, x))
-        };
-        let segs = match kind {
-            "gross_average" => vec![taper_seg(0.0, gore, cloth + skirt)],
-            "average" | "modified_average" => {
-                let path = "canopy.mass_distribution.skirt_width";
-                let w = required(path, md.skirt_width.map(|x| x.si()))?;
-                if w >= gore {
-                    return Err(self.err(path, "must be shorter than the gore"));
-                }
-                let mut v = vec![flat(0.0, w, skirt)];
-                if kind == "average" {
-                    v.push(taper_seg(w, gore, cloth));
-                } else {
-                    let path = "canopy.mass_distribution.stick_length";
-                    let ls = required(path, md.stick_length.map(|x| x.si()))?;
-                    let frac = md.stick_fraction.map_or(2.0 / 3.0, |x| x.si());
-                    if !(0.0..1.0).contains(&frac) {
-                        return Err(self.err(
-                            "canopy.mass_distribution.stick_fraction",
-                            "must be in [0, 1)",
-                        ));
-                    }
-                    if w + ls >= gore {
-                        return Err(self.err(
-                            path,
-                            "skirt width plus stick length must be shorter than the gore",
-                        ));
-                    }
-                    v.push(flat(w, w + ls, frac * cloth));
-                    v.push(taper_seg(w + ls, gore, (1.0 - frac) * cloth));
-                }
-                v
-            }
-            "table" => {
-                // Mass per length of all canopy parts except radials, against distance
-                // from the skirt; its integral must equal cloth + skirt mass.
-                let path = "canopy.mass_distribution.points";
-                let pts: Vec<(f64, f64)> = md
-                    .points
-                    .as_ref()
-                    .ok_or_else(|| self.err(path, "missing (this field is required)"))?
-                    .iter()
-                    .map(|p| (p.0.si(), p.1.si()))
-                    .collect();
-                if pts.len() < 2
-                    || pts[0].0 != 0.0
-                    || (pts[pts.len() - 1].0 - gore).abs() > 1e-6 * gore
-                {
-                    return Err(self.err(
-                        path,
-                        "must run from 0 (the skirt) to canopy.gore_length (the vent)",
-                    ));
-                }
-                let mut v = vec![];
-                for w in pts.windows(2) {
-                    if w[1].0 <= w[0].0 {
-                        return Err(self.err(path, "distances must increase"));
-                    }
-                    if w[0].1 < 0.0 || w[1].1 < 0.0 {
-                        return Err(self.err(path, "densities must not be negative"));
-                    }
-                    v.push(Segment {
-                        from_m: w[0].0,
-                        to_m: w[1].0,
-                        rho_from_kg_m: w[0].1 + rad,
-                        rho_to_kg_m: w[1].1 + rad,
-                    });
-                }
-                let m: f64 = v.iter().map(|s| s.mass_to(s.to_m)).sum::<f64>() - radial;
-                if (m - (cloth + skirt)).abs() > 0.01 * (cloth + skirt) {
-                    return Err(self.err(
-                        path,
-                        format!(
-                            "integrates to {m:.4} kg, but canopy.cloth_mass + canopy.skirt_mass is {:.4} kg",
-                            cloth + skirt
-                        ),
-                    ));
-                }
-                v
-            }
-            other => {
-                return Err(self.err(
-                    "canopy.mass_distribution.kind",
-                    format!("unknown distribution '{other}' (expected gross_average, average, modified_average or table)"),
-                ))
-            }
-        };
-        if segs
-            .iter()
-            .any(|s| s.rho_from_kg_m <= 0.0 || s.rho_to_kg_m <= 0.0)
-        {
-            return Err(self.err(
-                "canopy.mass_distribution",
-                "the mass per length must stay positive along the whole canopy (the strip rate divides by it)",
-            ));
-        }
-        Ok(segs)
-    }
-
-    fn reef_stage(
-        &self,
-        base: &str,
-        st: &file::Stage,
-        canopy_porosity: f64,
-    ) -> Result<ReefStage, ConfigError> {
-        let sub = |k: &str| format!("{base}.{k}");
-        let line_length_m = st.line_length.si();
-        if line_length_m <= 0.0 {
-            return Err(self.err(&sub("line_length"), "must be positive"));
-        }
-        let cut_time_s = st.cut_time.si();
-        if cut_time_s < 0.0 {
-            return Err(self.err(&sub("cut_time"), "must not be negative"));
-        }
-        let porosity = match st.porosity {
-            Some(x) if !(0.0..1.0).contains(&x.si()) => {
-                return Err(self.err(&sub("porosity"), "must be a fraction in [0, 1)"))
-            }
-            Some(x) => x.si(),
-            None => canopy_porosity,
-        };
-        let line = self.member(
-            base,
-            st.count.0 as f64,
-            &st.load_strain,
-            st.damping,
-            st.rated_strength,
-            st.design_factor,
-        )?;
-        Ok(ReefStage {
-            line_length_m,
-            line,
-            cut_time_s,
-            porosity,
-        })
-    }
-
-    /// Each calibration anchor names a target with a tolerance, or a range.
-    fn anchors(&self, anchors: &[file::AnchorSpec]) -> Result<(), ConfigError> {
-        for (i, a) in anchors.iter().enumerate() {
-            let base = format!("calibration.anchor[{i}]");
-            match (a.target, a.tolerance, a.range) {
-                (Some(_), Some(tol), None) if tol >= 0.0 => {}
-                (None, None, Some([lo, hi])) if lo <= hi => {}
-                (None, None, Some(_)) => {
-                    return Err(self.err(
-                        &format!("{base}.range"),
-                        "range must be [lo, hi] numbers with lo <= hi",
-                    ))
-                }
-                _ => {
-                    return Err(self.err(
-                        &base,
-                        "give either target and tolerance (>= 0), or range = [lo, hi]",
-                    ))
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Geometric consistency of the initial shape (MODEL.md section 4).
-    fn geometry(&self, p: &Params) -> Result<(), ConfigError> {
-        let (rs, rc) = (p.initial_skirt_radius_m, p.initial_canopy_radius_m);
-        if rc <= p.vent_radius_m {
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "R_c0 = {rc:.4} m must exceed the vent radius {:.4} m",
-                    p.vent_radius_m
-                ),
-            ));
-        }
-        if rs < p.min_skirt_radius_m {
-            return Err(self.err(
-                "canopy.initial_skirt_radius",
-                format!(
-                    "R_s0 = {rs:.4} m is below canopy.min_skirt_radius ({:.4} m)",
-                    p.min_skirt_radius_m
-                ),
-            ));
-        }
-        if p.min_uninflated_length_m >= p.gore_length_m {
-            return Err(self.err(
-                "canopy.min_uninflated_length",
-                "must be shorter than the gore",
-            ));
-        }
-        let l_u0 = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-        if l_u0 < p.min_uninflated_length_m {
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "R_c0 = {rc:.4} m leaves an uninflated length {l_u0:.4} m, below canopy.min_uninflated_length ({:.4} m)",
-                    p.min_uninflated_length_m
-                ),
-            ));
-        }
-        if rs >= p.line_length_m {
-            return Err(self.err(
-                "canopy.initial_skirt_radius",
-                "must be shorter than the suspension lines",
-            ));
-        }
-        let margin = |rc: f64| -> Option<f64> {
-            let l_u =
-                p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-            let dc2 = l_u * l_u - (rc - rs) * (rc - rs);
-            if dc2 <= 0.0 || l_u <= 0.0 {
-                return None;
-            }
-            let theta_c = (rc - rs).atan2(dc2.sqrt());
-            let theta_l = rs.atan2((p.line_length_m.powi(2) - rs * rs).sqrt());
-            let theta_r = p.theta_r_line.at(p.stage_porosity(0)).max(0.0);
-            Some(theta_c - theta_l - theta_r)
-        };
-        let ok = |x: f64| margin(x).is_some_and(|m| m >= 0.0);
-        if !ok(rc) {
-            // Smallest R_c0 that satisfies the constraint (margin grows with R_c).
-            let (mut lo, mut hi) = (rs.max(p.vent_radius_m) * 1.000001, p.gore_length_m * 2.0);
-            let feasible_hi = (0..200)
-                .map(|i| lo + (hi - lo) * i as f64 / 199.0)
-                .find(|&x| ok(x));
-            let hint = match feasible_hi {
-                Some(h) => {
-                    hi = h;
-                    for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        if ok(mid) {
-                            hi = mid;
-                        } else {
-                            lo = mid;
-                        }
-                    }
-                    format!("the minimum R_c0 for this R_s0 is {hi:.4} m")
-                }
-                None => "no R_c0 satisfies it for this R_s0: reduce the skirt radius".into(),
-            };
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "initial radii R_s0 = {rs:.4} m, R_c0 = {rc:.4} m violate the over-inflation constraint theta_c >= theta_l + theta_r; {hint}"
-                ),
-            ));
-        }
-        Ok(())
     }
 }

@@ -9,79 +9,258 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 use std::fmt;
 
-/// A whole input file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InputFile {
-    pub name: Option<String>,
-    pub deployment: Deployment,
-    #[serde(default)]
-    pub environment: Environment,
-    #[serde(default)]
-    pub atmosphere: AtmosphereSpec,
-    pub forebody: Forebody,
-    pub pilot: Pilot,
-    pub bag: Bag,
-    pub lines: Lines,
-    pub canopy: Canopy,
-    #[serde(default)]
-    pub reefing: Reefing,
-    #[serde(default)]
-    pub constraint: Constraint,
-    #[serde(default)]
-    pub integrator: Integrator,
-    pub simulation: Simulation,
-    #[serde(default)]
-    pub calibration: Calibration,
-    #[serde(default)]
-    pub sweep: Sweep,
+/// A load-strain table: `[[strain, force per member], ...]`.
+pub type LoadStrainSpec = Vec<(Ratio, Force)>;
+
+/// The tables of the file: each refuses keys it does not know.
+macro_rules! tables {
+    ($($(#[$m:meta])* pub struct $name:ident { $($body:tt)* })*) => {
+        $(
+            $(#[$m])*
+            #[derive(Debug, Clone, Deserialize)]
+            #[serde(deny_unknown_fields)]
+            pub struct $name { $($body)* }
+        )*
+    };
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Deployment {
-    pub dynamic_pressure: Option<Pressure>,
-    pub velocity: Option<Velocity>,
-    pub altitude: Length,
-    pub flight_path_angle: Angle,
-    pub initial_length: Length,
-    pub bag_ejection_velocity: Option<Velocity>,
+/// Tables of a member kind: their own fields, then the member's (load-strain table,
+/// damping, rated strength, design factor), read through `MemberSpec`.
+macro_rules! member_tables {
+    ($($(#[$m:meta])* pub struct $name:ident { $($body:tt)* })*) => {
+        $(
+            tables! {
+                $(#[$m])*
+                pub struct $name {
+                    $($body)*
+                    pub load_strain: LoadStrainSpec,
+                    pub damping: Option<ForceTime>,
+                    pub rated_strength: Option<Force>,
+                    pub design_factor: Option<Ratio>,
+                }
+            }
+            impl MemberSpec for $name {
+                fn member(&self) -> MemberFields<'_> {
+                    MemberFields {
+                        load_strain: &self.load_strain,
+                        damping: self.damping,
+                        rated_strength: self.rated_strength,
+                        design_factor: self.design_factor,
+                    }
+                }
+            }
+        )*
+    };
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Environment {
-    pub gravity: Option<Accel>,
+/// The fields every member kind has.
+#[derive(Debug, Clone, Copy)]
+pub struct MemberFields<'a> {
+    pub load_strain: &'a LoadStrainSpec,
+    pub damping: Option<ForceTime>,
+    pub rated_strength: Option<Force>,
+    pub design_factor: Option<Ratio>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AtmosphereSpec {
-    pub model: Option<String>,
-    pub density: Option<Density>,
+/// A table that describes a member kind.
+pub trait MemberSpec {
+    fn member(&self) -> MemberFields<'_>;
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Forebody {
-    pub mass: Mass,
-    pub drag_area: Area,
+tables! {
+    /// A whole input file.
+    pub struct InputFile {
+        pub name: Option<String>,
+        pub deployment: Deployment,
+        #[serde(default)]
+        pub environment: Environment,
+        #[serde(default)]
+        pub atmosphere: AtmosphereSpec,
+        pub forebody: Forebody,
+        pub pilot: Pilot,
+        pub bag: Bag,
+        pub lines: Lines,
+        pub canopy: Canopy,
+        #[serde(default)]
+        pub reefing: Reefing,
+        #[serde(default)]
+        pub constraint: Constraint,
+        #[serde(default)]
+        pub integrator: Integrator,
+        pub simulation: Simulation,
+        #[serde(default)]
+        pub calibration: Calibration,
+        #[serde(default)]
+        pub sweep: Sweep,
+    }
+
+    pub struct Deployment {
+        pub dynamic_pressure: Option<Pressure>,
+        pub velocity: Option<Velocity>,
+        pub altitude: Length,
+        pub flight_path_angle: Angle,
+        pub initial_length: Length,
+        pub bag_ejection_velocity: Option<Velocity>,
+    }
+
+    #[derive(Default)]
+    pub struct Environment {
+        pub gravity: Option<Accel>,
+    }
+
+    #[derive(Default)]
+    pub struct AtmosphereSpec {
+        pub model: Option<String>,
+        pub density: Option<Density>,
+    }
+
+    pub struct Forebody {
+        pub mass: Mass,
+        pub drag_area: Area,
+    }
+
+    pub struct Pilot {
+        pub drag_area: Area,
+    }
+
+    pub struct Bag {
+        pub mass: Mass,
+        pub internal_force: Force,
+        pub cutter_station: Length,
+        pub response_time: ResponseTimeSpec,
+        pub strip_velocity_floor: Option<Velocity>,
+    }
+
+    pub struct Canopy {
+        pub nominal_diameter: Length,
+        pub gores: Count,
+        pub gore_length: Length,
+        pub vent_diameter: Length,
+        pub porosity: Ratio,
+        pub cloth_mass: Mass,
+        pub radial_mass: Mass,
+        pub skirt_mass: Mass,
+        pub mass_taper: Ratio,
+        pub crown_eccentricity: Option<Ratio>,
+        pub initial_skirt_radius: Length,
+        pub initial_canopy_radius: Length,
+        pub min_skirt_radius: Length,
+        pub min_uninflated_length: Length,
+        pub attach_bag: Option<bool>,
+        pub mass_distribution: MassDistribution,
+        pub radials: Radials,
+        #[serde(default)]
+        pub apparent_mass: ApparentMass,
+        pub coefficients: Coefficients,
+    }
+
+    pub struct MassDistribution {
+        pub kind: Option<String>,
+        pub skirt_width: Option<Length>,
+        pub stick_length: Option<Length>,
+        pub stick_fraction: Option<Ratio>,
+        pub points: Option<Vec<(Length, LinearDensity)>>,
+    }
+
+    #[derive(Default)]
+    pub struct ApparentMass {
+        pub axial: Option<Ratio>,
+        pub skirt_radial: Option<Ratio>,
+        pub canopy_radial: Option<Ratio>,
+    }
+
+    /// The three coefficient lines against porosity, two points each.
+    pub struct Coefficients {
+        pub drag: Vec<(Ratio, Ratio)>,
+        pub radial_ratio: Vec<(Ratio, Ratio)>,
+        pub overinflation_angle: Vec<(Ratio, Angle)>,
+    }
+
+    #[derive(Default)]
+    pub struct Reefing {
+        pub reference: Option<String>,
+        #[serde(default)]
+        pub stage: Vec<Stage>,
+    }
+
+    #[derive(Default)]
+    pub struct Constraint {
+        pub omega: Option<AngularRate>,
+    }
+
+    #[derive(Default)]
+    pub struct Integrator {
+        pub rtol: Option<Ratio>,
+        pub atol: Option<Ratio>,
+        pub max_step: Option<Time>,
+        pub min_step: Option<Time>,
+        pub initial_step: Option<Time>,
+        pub event_tolerance: Option<Time>,
+    }
+
+    pub struct Simulation {
+        pub end_time: Time,
+        pub after_full_open: Option<Time>,
+        pub steady_descent: Option<Ratio>,
+        pub steady_hold: Option<Time>,
+    }
+
+    #[derive(Default)]
+    pub struct Calibration {
+        #[serde(default)]
+        pub anchor: Vec<AnchorSpec>,
+    }
+
+    /// One `[[calibration.anchor]]` (see `calibrate`).
+    pub struct AnchorSpec {
+        pub name: Option<String>,
+        pub source: Option<String>,
+        #[serde(default)]
+        pub set: Vec<String>,
+        pub relative_to: Option<Vec<String>>,
+        pub quantity: String,
+        pub target: Option<f64>,
+        pub tolerance: Option<f64>,
+        pub range: Option<[f64; 2]>,
+    }
+
+    #[derive(Default)]
+    pub struct Sweep {
+        #[serde(default)]
+        pub random: Vec<RandomSpec>,
+    }
+
+    /// One `[[sweep.random]]`: a distribution of the input at `path`. Its values take the
+    /// dimension of that field, known once the path is (checked in `sweep::randoms`).
+    pub struct RandomSpec {
+        pub path: String,
+        pub distribution: DistributionKind,
+        pub mean: Option<Untyped>,
+        pub sd: Option<Untyped>,
+        pub mode: Option<Untyped>,
+        pub min: Option<Untyped>,
+        pub max: Option<Untyped>,
+    }
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Pilot {
-    pub drag_area: Area,
-}
+member_tables! {
+    pub struct Lines {
+        pub count: Count,
+        pub length: Length,
+        pub mass: Mass,
+    }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Bag {
-    pub mass: Mass,
-    pub internal_force: Force,
-    pub cutter_station: Length,
-    pub response_time: ResponseTimeSpec,
-    pub strip_velocity_floor: Option<Velocity>,
+    /// The members that are not counted separately (the radials: one per gore).
+    pub struct Radials {
+    }
+
+    /// One `[[reefing.stage]]`.
+    pub struct Stage {
+        pub line_length: Length,
+        pub count: Count,
+        pub cut_time: Time,
+        pub porosity: Option<Ratio>,
+    }
 }
 
 /// `bag.response_time`: a time, or `[[q, t], ...]` against dynamic pressure.
@@ -118,174 +297,6 @@ impl<'de> Deserialize<'de> for ResponseTimeSpec {
         }
         d.deserialize_any(V)
     }
-}
-
-/// A load-strain table: `[[strain, force per member], ...]`.
-pub type LoadStrainSpec = Vec<(Ratio, Force)>;
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Lines {
-    pub count: Count,
-    pub length: Length,
-    pub mass: Mass,
-    pub load_strain: LoadStrainSpec,
-    pub damping: Option<ForceTime>,
-    pub rated_strength: Option<Force>,
-    pub design_factor: Option<Ratio>,
-}
-
-/// The members that are not counted separately (the radials: one per gore).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Radials {
-    pub load_strain: LoadStrainSpec,
-    pub damping: Option<ForceTime>,
-    pub rated_strength: Option<Force>,
-    pub design_factor: Option<Ratio>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Canopy {
-    pub nominal_diameter: Length,
-    pub gores: Count,
-    pub gore_length: Length,
-    pub vent_diameter: Length,
-    pub porosity: Ratio,
-    pub cloth_mass: Mass,
-    pub radial_mass: Mass,
-    pub skirt_mass: Mass,
-    pub mass_taper: Ratio,
-    pub crown_eccentricity: Option<Ratio>,
-    pub initial_skirt_radius: Length,
-    pub initial_canopy_radius: Length,
-    pub min_skirt_radius: Length,
-    pub min_uninflated_length: Length,
-    pub attach_bag: Option<bool>,
-    pub mass_distribution: MassDistribution,
-    pub radials: Radials,
-    #[serde(default)]
-    pub apparent_mass: ApparentMass,
-    pub coefficients: Coefficients,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MassDistribution {
-    pub kind: Option<String>,
-    pub skirt_width: Option<Length>,
-    pub stick_length: Option<Length>,
-    pub stick_fraction: Option<Ratio>,
-    pub points: Option<Vec<(Length, LinearDensity)>>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ApparentMass {
-    pub axial: Option<Ratio>,
-    pub skirt_radial: Option<Ratio>,
-    pub canopy_radial: Option<Ratio>,
-}
-
-/// The three coefficient lines against porosity, two points each.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Coefficients {
-    pub drag: Vec<(Ratio, Ratio)>,
-    pub radial_ratio: Vec<(Ratio, Ratio)>,
-    pub overinflation_angle: Vec<(Ratio, Angle)>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Reefing {
-    pub reference: Option<String>,
-    #[serde(default)]
-    pub stage: Vec<Stage>,
-}
-
-/// One `[[reefing.stage]]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Stage {
-    pub line_length: Length,
-    pub count: Count,
-    pub cut_time: Time,
-    pub porosity: Option<Ratio>,
-    pub load_strain: LoadStrainSpec,
-    pub damping: Option<ForceTime>,
-    pub rated_strength: Option<Force>,
-    pub design_factor: Option<Ratio>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Constraint {
-    pub omega: Option<AngularRate>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Integrator {
-    pub rtol: Option<Ratio>,
-    pub atol: Option<Ratio>,
-    pub max_step: Option<Time>,
-    pub min_step: Option<Time>,
-    pub initial_step: Option<Time>,
-    pub event_tolerance: Option<Time>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Simulation {
-    pub end_time: Time,
-    pub after_full_open: Option<Time>,
-    pub steady_descent: Option<Ratio>,
-    pub steady_hold: Option<Time>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Calibration {
-    #[serde(default)]
-    pub anchor: Vec<AnchorSpec>,
-}
-
-/// One `[[calibration.anchor]]` (see `calibrate`).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AnchorSpec {
-    pub name: Option<String>,
-    pub source: Option<String>,
-    #[serde(default)]
-    pub set: Vec<String>,
-    pub relative_to: Option<Vec<String>>,
-    pub quantity: String,
-    pub target: Option<f64>,
-    pub tolerance: Option<f64>,
-    pub range: Option<[f64; 2]>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Sweep {
-    #[serde(default)]
-    pub random: Vec<RandomSpec>,
-}
-
-/// One `[[sweep.random]]`: a distribution of the input at `path`. Its values take the
-/// dimension of that field, known once the path is (checked in `sweep::randoms`).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RandomSpec {
-    pub path: String,
-    pub distribution: DistributionKind,
-    pub mean: Option<Untyped>,
-    pub sd: Option<Untyped>,
-    pub mode: Option<Untyped>,
-    pub min: Option<Untyped>,
-    pub max: Option<Untyped>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

@@ -7,6 +7,7 @@
 
 mod build;
 pub mod file;
+mod parts;
 pub mod quantity;
 mod source;
 

@@ -2,6 +2,32 @@
 //! derivative and every force term, coefficient and geometry value out. No I/O, no
 //! mutation; discrete changes of mode happen in `sim`, at located events only.
 
+/// `eval` (the right-hand side with everything it computes) and `deriv` (the
+/// derivative alone, for the integrator's inner stages) of a phase module, from its
+/// `compute(p, t, y, mode, out)` and the type of its solver data.
+macro_rules! entry_points {
+    ($solver:ty) => {
+        /// The right-hand side at `(t, y)` in `mode`, with the recorded outputs and what
+        /// the run loop needs of it.
+        pub fn eval(
+            p: &Params,
+            t: f64,
+            y: &Y,
+            mode: &Mode,
+        ) -> Result<(Y, (Outputs, $solver)), ModelError> {
+            let mut o = (Outputs::default(), <$solver>::default());
+            let dy = compute(p, t, y, mode, Some(&mut o))?;
+            Ok((dy, o))
+        }
+
+        /// The derivative alone.
+        pub fn deriv(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
+            compute(p, t, y, mode, None)
+        }
+    };
+}
+
+mod constraints;
 pub mod crown;
 pub mod phase1;
 pub mod phase2;

@@ -72,18 +72,7 @@ pub struct Mode {
     pub next_station_m: f64,
 }
 
-/// Right-hand side of phase I at `(t, y)` in `mode`, with the recorded outputs and the
-/// event functions.
-pub fn eval(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<(Y, (Outputs, Guards)), ModelError> {
-    let mut o = (Outputs::default(), Guards::default());
-    let dy = compute(p, t, y, mode, Some(&mut o))?;
-    Ok((dy, o))
-}
-
-/// The derivative alone (the integrator's inner stages need nothing else).
-pub fn deriv(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
-    compute(p, t, y, mode, None)
-}
+entry_points!(Guards);
 
 fn compute(
     p: &Params,

@@ -2,12 +2,11 @@
 //! its stations (density breakpoints, cutter, line stretch, full extension), the strip
 //! law's switches, the canopy release after the bag response time, and the snatch peak.
 
-use super::driver::{At, Evaluated, Flow, Phase};
+use super::driver::{close_window, At, Crossing, Cx, DerivFn, EvalFn, Flow, Handled, Phase};
 use super::peak::PeakTracker;
 use super::{Run, SimError, Stop};
 use crate::events::{Event, EventKind};
 use crate::model::phase1::{self, Guards, Mode, Strip};
-use crate::model::ModelError;
 use crate::params::Params;
 use crate::summary::Peak;
 use crate::units::n_to_lbf;
@@ -51,6 +50,9 @@ pub(super) enum Guard {
     /// l reaches the next station.
     Station,
 }
+
+/// What phase I's handlers work with.
+type Cx1<'c, 'a> = Cx<'c, 'a, { phase1::N }, Mode>;
 
 /// Phase I and what it has seen so far.
 pub(super) struct Deployment<'a> {
@@ -157,13 +159,8 @@ impl<'a> Deployment<'a> {
                 .with("bag_velocity_m_s", at.out.state.bag_velocity_m_s)
                 .with("velocity_m_s", at.out.state.forebody_velocity_m_s),
         )?;
-        let mut load = |t: f64, y: &phase1::Y, m: &Mode| {
-            phase1::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
-        };
-        if let Some(pk) = peaks.close(&mut load, p.event_tolerance_s) {
-            let (tp, load) = (pk.t, pk.value);
-            let accel = phase1::eval(p, tp, &pk.y, &pk.mode)
-                .map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
+        if let Some(pk) = close_window::<{ phase1::N }, Self>(p, peaks) {
+            let (tp, load, accel) = (pk.t, pk.load_n, pk.accel_g);
             r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
             r.s.snatch = Some(Peak {
                 peak_load_n: load,
@@ -200,17 +197,8 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
     fn mode(&self) -> Mode {
         self.mode
     }
-    fn eval(
-        p: &Params,
-        t: f64,
-        y: &phase1::Y,
-        m: &Mode,
-    ) -> Result<Evaluated<{ phase1::N }, Guards>, ModelError> {
-        phase1::eval(p, t, y, m)
-    }
-    fn deriv(p: &Params, t: f64, y: &phase1::Y, m: &Mode) -> Result<phase1::Y, ModelError> {
-        phase1::deriv(p, t, y, m)
-    }
+    const EVAL: EvalFn<{ phase1::N }, Mode, Guards> = phase1::eval;
+    const DERIV: DerivFn<{ phase1::N }, Mode> = phase1::deriv;
 
     fn next_time(&self) -> f64 {
         self.release_at
@@ -219,15 +207,9 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             .min(self.p.end_time_s)
     }
 
-    fn crossed(
-        &mut self,
-        r: &mut Run,
-        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
-        g: Guard,
-        _prev: f64,
-        _now: f64,
-        at: &At<'_, { phase1::N }>,
-    ) -> Result<Flow<{ phase1::N }>, SimError> {
+    fn crossed(&mut self, cx: &mut Cx1, c: Crossing<Guard>) -> Handled<{ phase1::N }> {
+        let Cx { r, peaks, at } = cx;
+        let g = c.guard;
         // The strip law's switches are settled at the restart.
         if g != Guard::Station {
             return Ok(Flow::Restart);
@@ -250,12 +232,8 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         Ok(Flow::Restart)
     }
 
-    fn timed(
-        &mut self,
-        r: &mut Run,
-        _peaks: &mut PeakTracker<{ phase1::N }, Mode>,
-        at: &At<'_, { phase1::N }>,
-    ) -> Result<Flow<{ phase1::N }>, SimError> {
+    fn timed(&mut self, cx: &mut Cx1) -> Handled<{ phase1::N }> {
+        let Cx { r, at, .. } = cx;
         if let Some(t_rel) = self.release_at.filter(|_| !self.released) {
             if (at.t - t_rel).abs() <= 1e-12 {
                 self.released = true;

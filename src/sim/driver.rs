@@ -15,6 +15,12 @@ use nalgebra::SVector;
 
 /// One evaluation: the derivative, the recorded outputs and the phase's solver data.
 pub(super) type Evaluated<const N: usize, S> = (SVector<f64, N>, (Outputs, S));
+/// The model's right-hand side of a phase, with everything it computed.
+pub(super) type EvalFn<const N: usize, M, S> =
+    fn(&Params, f64, &SVector<f64, N>, &M) -> Result<Evaluated<N, S>, ModelError>;
+/// The derivative alone (the integrator's inner stages).
+pub(super) type DerivFn<const N: usize, M> =
+    fn(&Params, f64, &SVector<f64, N>, &M) -> Result<SVector<f64, N>, ModelError>;
 
 /// A phase of the run, as the driver sees it.
 pub(super) trait Phase<const N: usize> {
@@ -35,49 +41,21 @@ pub(super) trait Phase<const N: usize> {
     /// The value of guard `g` (None where not watched in the evaluated mode).
     fn guard(s: &Self::Solver, g: Self::Guard) -> Option<f64>;
     fn mode(&self) -> Self::Mode;
-    fn eval(
-        p: &Params,
-        t: f64,
-        y: &SVector<f64, N>,
-        m: &Self::Mode,
-    ) -> Result<Evaluated<N, Self::Solver>, ModelError>;
-    fn deriv(
-        p: &Params,
-        t: f64,
-        y: &SVector<f64, N>,
-        m: &Self::Mode,
-    ) -> Result<SVector<f64, N>, ModelError>;
+    /// The model of the phase.
+    const EVAL: EvalFn<N, Self::Mode, Self::Solver>;
+    const DERIV: DerivFn<N, Self::Mode>;
 
     /// The next time-triggered event or end (the step does not pass it).
     fn next_time(&self) -> f64;
     /// Bookkeeping of the summary after a step is recorded.
     fn recorded(&mut self, _r: &mut Run, _out: &Outputs) {}
-    /// Guard `g` crossed zero (from `prev` to `now`) at the end of the step.
-    fn crossed(
-        &mut self,
-        r: &mut Run,
-        peaks: &mut PeakTracker<N, Self::Mode>,
-        g: Self::Guard,
-        prev: f64,
-        now: f64,
-        at: &At<'_, N>,
-    ) -> Result<Flow<N>, SimError>;
+    /// A declared guard crossed zero at the end of the step.
+    fn crossed(&mut self, cx: &mut Cx<N, Self::Mode>, c: Crossing<Self::Guard>) -> Handled<N>;
     /// A step that crossed nothing: timed events, the end time.
-    fn timed(
-        &mut self,
-        r: &mut Run,
-        peaks: &mut PeakTracker<N, Self::Mode>,
-        at: &At<'_, N>,
-    ) -> Result<Flow<N>, SimError>;
+    fn timed(&mut self, cx: &mut Cx<N, Self::Mode>) -> Handled<N>;
     /// After the handlers, every step: conditions on the derivative (steady descent).
-    fn settled(
-        &mut self,
-        _r: &mut Run,
-        _peaks: &mut PeakTracker<N, Self::Mode>,
-        _at: &At<'_, N>,
-        _f1: &SVector<f64, N>,
-    ) -> Result<Option<Stop>, SimError> {
-        Ok(None)
+    fn settled(&mut self, _cx: &mut Cx<N, Self::Mode>, _f1: &SVector<f64, N>) -> Handled<N> {
+        Ok(Flow::Continue)
     }
     /// The discrete change after an event, in one place: the state to restart from (a
     /// velocity jump, say) and the mode (set on `self`). `before` is the mode the step
@@ -106,6 +84,24 @@ pub(super) struct At<'a, const N: usize> {
     pub out: &'a Outputs,
 }
 
+/// What a handler works with: the run, the peak of the current window, the step's end.
+pub(super) struct Cx<'c, 'a, const N: usize, M: Copy> {
+    pub r: &'c mut Run<'a>,
+    pub peaks: &'c mut PeakTracker<N, M>,
+    pub at: At<'c, N>,
+}
+
+/// A guard's zero crossing: which, and its values before and after.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Crossing<G> {
+    pub guard: G,
+    pub prev: f64,
+    pub now: f64,
+}
+
+/// What a handler returns.
+pub(super) type Handled<const N: usize> = Result<Flow<N>, SimError>;
+
 /// What the loop does after a handler.
 pub(super) enum Flow<const N: usize> {
     Continue,
@@ -115,6 +111,32 @@ pub(super) enum Flow<const N: usize> {
     Stop(Stop),
     /// The phase ends; the next starts from this state (and the strain to carry on).
     Exit(SVector<f64, N>, f64),
+}
+
+/// A closed peak window: when, the load, and the forebody accelerometer there (g,
+/// magnitude).
+pub(super) struct WindowPeak {
+    pub t: f64,
+    pub load_n: f64,
+    pub accel_g: f64,
+}
+
+/// Closes the peak window of phase `P` (refining its maximum on the dense output).
+pub(super) fn close_window<const N: usize, P: Phase<N>>(
+    p: &Params,
+    peaks: &mut PeakTracker<N, P::Mode>,
+) -> Option<WindowPeak> {
+    let mut load = |t: f64, y: &SVector<f64, N>, m: &P::Mode| {
+        (P::EVAL)(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
+    };
+    let pk = peaks.close(&mut load, p.event_tolerance_s)?;
+    let accel_g =
+        (P::EVAL)(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
+    Some(WindowPeak {
+        t: pk.t,
+        load_n: pk.value,
+        accel_g,
+    })
 }
 
 /// How a phase ended.
@@ -229,11 +251,11 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
         }
     };
     let mut load = |t: f64, y: &SVector<f64, N>, m: &P::Mode| {
-        P::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
+        (P::EVAL)(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
     };
     let mut peaks = PeakTracker::<N, P::Mode>::new();
     let mode = phase.mode();
-    let mut integ = Dopri5::start(tol, t0, y0, &mut |t, y| P::eval(p, t, y, &mode))
+    let mut integ = Dopri5::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
     loop {
@@ -248,8 +270,8 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
         let acc: Accepted<N, (Outputs, P::Solver)> = integ
             .step(
                 t_limit - t_start,
-                &mut |t, y| P::eval(p, t, y, &mode),
-                &mut |t, y| P::deriv(p, t, y, &mode),
+                &mut |t, y| (P::EVAL)(p, t, y, &mode),
+                &mut |t, y| (P::DERIV)(p, t, y, &mode),
             )
             .map_err(fail)
             .map_err(|e| with_time(e, t_start))?;
@@ -259,13 +281,13 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
             &acc.out1.1,
             &acc.dense,
             t1,
-            &mut |t, y| P::eval(p, t, y, &mode).ok().map(|o| o.1 .1),
+            &mut |t, y| (P::EVAL)(p, t, y, &mode).ok().map(|o| o.1 .1),
             xtol,
         );
         let (t_end, y_end, (out_end, s_end)) = match crossing {
             Some((_, _, hi)) if hi < t1 => {
                 let y = acc.dense.at(hi);
-                (hi, y, P::eval(p, hi, &y, &mode).map_err(model(hi))?.1)
+                (hi, y, (P::EVAL)(p, hi, &y, &mode).map_err(model(hi))?.1)
             }
             _ => (t1, acc.y1, acc.out1.clone()),
         };
@@ -284,24 +306,31 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
             xtol,
         );
 
-        let at = At {
-            t: t_end,
-            y: &y_end,
-            out: &out_end,
+        let mut cx = Cx {
+            r: &mut *r,
+            peaks: &mut peaks,
+            at: At {
+                t: t_end,
+                y: &y_end,
+                out: &out_end,
+            },
         };
         let flow = match crossing {
             Some((i, _, _)) => {
-                let g = P::GUARDS[i];
+                let guard = P::GUARDS[i];
                 let nan = f64::NAN;
-                let prev = P::guard(&s_prev, g).unwrap_or(nan);
-                let now = P::guard(&s_end, g).unwrap_or(nan);
+                let c = Crossing {
+                    guard,
+                    prev: P::guard(&s_prev, guard).unwrap_or(nan),
+                    now: P::guard(&s_end, guard).unwrap_or(nan),
+                };
                 // Every located crossing is a discontinuity: the integration restarts.
-                match phase.crossed(r, &mut peaks, g, prev, now, &at)? {
+                match phase.crossed(&mut cx, c)? {
                     Flow::Continue => Flow::Restart,
                     other => other,
                 }
             }
-            None => phase.timed(r, &mut peaks, &at)?,
+            None => phase.timed(&mut cx)?,
         };
         let restart = match flow {
             Flow::Continue => false,
@@ -316,7 +345,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
                 });
             }
         };
-        if let Some(s) = phase.settled(r, &mut peaks, &at, &acc.f1)? {
+        if let Flow::Stop(s) = phase.settled(&mut cx, &acc.f1)? {
             return Ok(Ended::Stop(s));
         }
         if restart {
@@ -324,7 +353,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
             r.bank(&integ);
             let h = integ.h;
             let mode = phase.mode();
-            integ = Dopri5::start(tol, t_end, y, &mut |t, y| P::eval(p, t, y, &mode))
+            integ = Dopri5::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
                 .map_err(fail)
                 .map_err(|e| with_time(e, t_end))?;
             integ.h = h;

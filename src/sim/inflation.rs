@@ -3,17 +3,16 @@
 //! constraints engaging and letting go, full open, and the end (a time after full open,
 //! the end time, or a steady descent); a peak load per stage.
 
-use super::driver::{At, Evaluated, Flow, Phase};
+use super::driver::{close_window, Crossing, Cx, DerivFn, EvalFn, Flow, Handled, Phase};
 use super::peak::PeakTracker;
 use super::{Run, SimError, Stop};
 use crate::events::{Event, EventKind};
 use crate::model::phase2::{self, Mode, Solver};
-use crate::model::{ModelError, Outputs};
+use crate::model::Outputs;
 use crate::params::{CutReference, Params};
 use crate::records;
 use crate::summary::StagePeak;
 use crate::units::{n_to_lbf, G0};
-use nalgebra::SVector;
 
 /// The guards of phase II.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +31,9 @@ pub(super) enum Guard {
     /// (inactive and violated).
     Multiplier(usize),
 }
+
+/// What phase II's handlers work with.
+type Cx2<'c, 'a> = Cx<'c, 'a, { phase2::N }, Mode>;
 
 /// Phase II and what it has seen so far.
 pub(super) struct Inflation<'a> {
@@ -121,15 +123,11 @@ impl<'a> Inflation<'a> {
     ) -> Result<(), SimError> {
         let p = self.p;
         let stage = self.mode.stage;
-        let mut load = |t: f64, y: &phase2::Y, m: &Mode| {
-            phase2::eval(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
-        };
-        let Some(pk) = peaks.close(&mut load, p.event_tolerance_s) else {
+        let Some(pk) = close_window::<{ phase2::N }, Self>(p, peaks) else {
             return Ok(());
         };
-        let accel = phase2::eval(p, pk.t, &pk.y, &pk.mode)
-            .map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
-        let design = r.design.close_stage(p, stage, pk.value);
+        let accel = pk.accel_g;
+        let design = r.design.close_stage(p, stage, pk.load_n);
         let label = if stage < p.stages.len() {
             format!("reefed stage {}", stage + 1)
         } else {
@@ -138,8 +136,8 @@ impl<'a> Inflation<'a> {
         r.s.stages.push(StagePeak {
             stage: stage + 1,
             label: label.clone(),
-            peak_load_n: pk.value,
-            peak_load_lbf: n_to_lbf(pk.value),
+            peak_load_n: pk.load_n,
+            peak_load_lbf: n_to_lbf(pk.load_n),
             t_s: pk.t,
             accel_g: accel,
             design,
@@ -148,8 +146,8 @@ impl<'a> Inflation<'a> {
             Event::new(EventKind::StagePeak, pk.t)
                 .detail(label)
                 .with("stage", (stage + 1) as f64)
-                .with("load_n", pk.value)
-                .with("load_lbf", n_to_lbf(pk.value))
+                .with("load_n", pk.load_n)
+                .with("load_lbf", n_to_lbf(pk.load_n))
                 .with("accel_g", accel),
         )
     }
@@ -203,17 +201,8 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
     fn mode(&self) -> Mode {
         self.mode
     }
-    fn eval(
-        p: &Params,
-        t: f64,
-        y: &phase2::Y,
-        m: &Mode,
-    ) -> Result<Evaluated<{ phase2::N }, Solver>, ModelError> {
-        phase2::eval(p, t, y, m)
-    }
-    fn deriv(p: &Params, t: f64, y: &phase2::Y, m: &Mode) -> Result<phase2::Y, ModelError> {
-        phase2::deriv(p, t, y, m)
-    }
+    const EVAL: EvalFn<{ phase2::N }, Mode, Solver> = phase2::eval;
+    const DERIV: DerivFn<{ phase2::N }, Mode> = phase2::deriv;
 
     fn next_time(&self) -> f64 {
         self.next_disreef().min(self.end_at)
@@ -224,15 +213,9 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
         self.last_geom = out.geom;
     }
 
-    fn crossed(
-        &mut self,
-        r: &mut Run,
-        _peaks: &mut PeakTracker<{ phase2::N }, Mode>,
-        g: Guard,
-        prev: f64,
-        now: f64,
-        at: &At<'_, { phase2::N }>,
-    ) -> Result<Flow<{ phase2::N }>, SimError> {
+    fn crossed(&mut self, cx: &mut Cx2, c: Crossing<Guard>) -> Handled<{ phase2::N }> {
+        let Cx { r, at, .. } = cx;
+        let (g, prev, now) = (c.guard, c.prev, c.now);
         let rising = prev < 0.0 && now >= 0.0;
         let falling = prev > 0.0 && now <= 0.0;
         let geom = &at.out.geom;
@@ -287,12 +270,8 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
         Ok(Flow::Restart)
     }
 
-    fn timed(
-        &mut self,
-        r: &mut Run,
-        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
-        at: &At<'_, { phase2::N }>,
-    ) -> Result<Flow<{ phase2::N }>, SimError> {
+    fn timed(&mut self, cx: &mut Cx2) -> Handled<{ phase2::N }> {
+        let Cx { r, peaks, at } = cx;
         let p = self.p;
         if (at.t - self.next_disreef()).abs() <= 1e-12 {
             self.close_stage(r, peaks)?;
@@ -324,26 +303,21 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
     }
 
     /// Steady descent: |dv_f/dt| below the tolerance for the hold time after full open.
-    fn settled(
-        &mut self,
-        r: &mut Run,
-        peaks: &mut PeakTracker<{ phase2::N }, Mode>,
-        at: &At<'_, { phase2::N }>,
-        f1: &SVector<f64, { phase2::N }>,
-    ) -> Result<Option<Stop>, SimError> {
+    fn settled(&mut self, cx: &mut Cx2, f1: &phase2::Y) -> Handled<{ phase2::N }> {
+        let Cx { r, peaks, at } = cx;
         let (Some(tol_g), Some(_)) = (self.p.steady_descent_g, r.s.full_open_t_s) else {
-            return Ok(None);
+            return Ok(Flow::Continue);
         };
         if (f1[phase2::VF]).abs() / G0 < tol_g {
             let since = *self.steady_since.get_or_insert(at.t);
             if at.t - since >= self.p.steady_hold_s {
                 self.close_stage(r, peaks)?;
-                return Ok(Some(Stop::Done("steady descent".into())));
+                return Ok(Flow::Stop(Stop::Done("steady descent".into())));
             }
         } else {
             self.steady_since = None;
         }
-        Ok(None)
+        Ok(Flow::Continue)
     }
 
     fn restart(

@@ -1,0 +1,293 @@
+//! `chutesim simulate`: one run, its summary, its recordings and live view.
+
+use super::{fail, Failure};
+use anyhow::Context;
+use chutesim::config::{self, Source};
+use chutesim::record::{Fanout, NullRecorder, Recorder};
+use chutesim::recording::{Compression, McapRecorder, RecordOptions, RunInfo};
+use chutesim::scene::SceneSpec;
+use chutesim::{reading, report, sim};
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CompressionArg {
+    Zstd,
+    Lz4,
+    None,
+}
+
+/// Arguments of `simulate`.
+#[derive(Args)]
+pub(crate) struct SimulateArgs {
+    /// Input file (TOML); or give --from.
+    #[arg(required_unless_present = "from")]
+    config: Option<PathBuf>,
+    /// Re-run the run a recording carries (its resolved input).
+    #[arg(long, value_name = "RUN.mcap", conflicts_with = "config")]
+    from: Option<PathBuf>,
+    /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    sets: Vec<String>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Do not write a recording.
+    #[arg(long)]
+    no_record: bool,
+    /// Recording file (default recordings/<input-stem>-<UTC time>.mcap).
+    #[arg(short = 'o', long = "output", value_name = "FILE.mcap")]
+    output: Option<PathBuf>,
+    /// Overwrite an existing recording (and .rrd).
+    #[arg(long)]
+    force: bool,
+    /// Chunk compression of the recording.
+    #[arg(long, value_enum, default_value = "zstd")]
+    compression: CompressionArg,
+    /// Rate of the recorded 3D view, per second of simulated time (0: none).
+    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    scene_rate: f64,
+    /// Also save the run for the Rerun viewer in this .rrd file.
+    #[arg(long, value_name = "FILE.rrd")]
+    rerun_save: Option<PathBuf>,
+    /// Stream the run live to a Rerun viewer (default address rerun+http://127.0.0.1:9876/proxy).
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = RERUN_DEFAULT_URL,
+        conflicts_with = "rerun_spawn"
+    )]
+    rerun_connect: Option<String>,
+    /// Start a Rerun viewer (the `rerun` executable on PATH) and stream the run to it.
+    #[arg(long)]
+    rerun_spawn: bool,
+    /// Longest wait at the end of the run for a live viewer to take what is still queued.
+    #[arg(long, value_name = "DURATION", default_value = "3s", value_parser = humantime::parse_duration)]
+    rerun_flush_timeout: std::time::Duration,
+}
+
+/// The Rerun viewer's standard local address (`rerun::DEFAULT_CONNECT_URL`; a test
+/// checks they agree).
+const RERUN_DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+/// The source of a run: an input file, or the resolved input a recording carries.
+fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, String), Failure> {
+    if let Some(mcap) = from {
+        let r = reading::Recording::read(mcap).map_err(|e| Failure {
+            code: 2,
+            err: e.into(),
+        })?;
+        let m = r
+            .metadata(chutesim::recording::RUN_METADATA)
+            .ok_or_else(|| Failure {
+                code: 2,
+                err: anyhow::anyhow!(
+                    "{}: no chutesim run metadata in this recording",
+                    mcap.display()
+                ),
+            })?;
+        let text = m.get("resolved_input_toml").cloned().unwrap_or_default();
+        let input = m
+            .get("input_file")
+            .cloned()
+            .unwrap_or_else(|| "input".into());
+        let name = format!("{} (resolved input from {})", input, mcap.display());
+        let src = Source::from_text(&name, text)?;
+        return Ok((src, input));
+    }
+    let path = config.expect("clap requires a config or --from");
+    Ok((Source::from_file(path)?, path.display().to_string()))
+}
+
+pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
+    let SimulateArgs {
+        config,
+        from,
+        sets,
+        json,
+        no_record,
+        output,
+        force,
+        compression,
+        scene_rate,
+        rerun_save,
+        rerun_connect,
+        rerun_spawn,
+        rerun_flush_timeout,
+    } = args;
+    let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
+    if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
+        return Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!(
+                "--scene-rate: expected a rate of 0 or more per second, got {scene_rate}"
+            ),
+        });
+    }
+    #[cfg(not(feature = "rerun"))]
+    if wants_rerun {
+        return Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!(
+                "--rerun-save/--rerun-connect/--rerun-spawn: this chutesim was built without \
+                 the `rerun` feature; rebuild with the default features"
+            ),
+        });
+    }
+    let (mut src, input_name) = source_of(config.as_deref(), from.as_deref())?;
+    for s in &sets {
+        src.set(s)?;
+    }
+    let p = config::build(&src)?;
+    #[cfg(feature = "rerun")]
+    let viewer_opts = chutesim::viewer::ViewerOptions {
+        save: rerun_save,
+        force,
+        connect: rerun_connect,
+        spawn: rerun_spawn,
+        scene_rate_hz: scene_rate,
+        flush_timeout: rerun_flush_timeout,
+        probe_timeout: std::time::Duration::from_millis(500),
+        recording_name: config::stem(Path::new(&input_name)),
+    };
+    #[cfg(not(feature = "rerun"))]
+    let _ = (rerun_save, rerun_connect, rerun_spawn, rerun_flush_timeout);
+    #[cfg(feature = "rerun")]
+    if wants_rerun {
+        chutesim::viewer::RerunRecorder::check(&viewer_opts).map_err(|e| Failure {
+            code: if e.bad_input { 2 } else { 1 },
+            err: e.into(),
+        })?;
+    }
+
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let c = cancel.clone();
+        // SIGINT and SIGTERM end the run at the next step; the recording is finished.
+        let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
+    }
+
+    let now = std::time::SystemTime::now();
+    let stamp = humantime::format_rfc3339_seconds(now).to_string();
+    let info = RunInfo {
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+        input_file: input_name.clone(),
+        input_text: src.text.clone(),
+        resolved_toml: src.resolved_toml(),
+        overrides: src.overrides.clone(),
+        params_json: serde_json::to_string_pretty(&p).unwrap_or_default(),
+        wall_start_utc: stamp.clone(),
+    };
+    let mut mcap = if no_record {
+        None
+    } else {
+        let path = output.unwrap_or_else(|| {
+            let compact: String = stamp.chars().filter(|c| *c != ':' && *c != '-').collect();
+            PathBuf::from("recordings").join(format!(
+                "{}-{}.mcap",
+                config::stem(Path::new(&input_name)),
+                compact
+            ))
+        });
+        let opts = RecordOptions {
+            compression: match compression {
+                CompressionArg::Zstd => Compression::Zstd,
+                CompressionArg::Lz4 => Compression::Lz4,
+                CompressionArg::None => Compression::None,
+            },
+            scene_rate_hz: scene_rate,
+            ..Default::default()
+        };
+        Some(
+            McapRecorder::create(&path, force, opts, &info, SceneSpec::new(&p)).map_err(|e| {
+                Failure {
+                    code: 1,
+                    err: e.into(),
+                }
+            })?,
+        )
+    };
+    #[cfg(feature = "rerun")]
+    let mut viewer = if wants_rerun {
+        let warn: chutesim::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
+        Some(
+            chutesim::viewer::RerunRecorder::create(&viewer_opts, &info, SceneSpec::new(&p), warn)
+                .map_err(|e| Failure {
+                    code: 1,
+                    err: e.into(),
+                })?,
+        )
+    } else {
+        None
+    };
+    let mut null = NullRecorder;
+    let out = {
+        let mut sinks: Vec<&mut dyn Recorder> = vec![];
+        if let Some(m) = mcap.as_mut() {
+            sinks.push(m);
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(v) = viewer.as_mut().filter(|v| v.is_active()) {
+            sinks.push(v);
+        }
+        if sinks.is_empty() {
+            sinks.push(&mut null);
+        }
+        let mut fan = Fanout { sinks };
+        sim::run(&p, &mut fan, Some(&cancel))
+    };
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out.summary)
+                .context("serialise summary")
+                .map_err(fail(1))?
+        );
+    } else {
+        print!("{}", report::text(&out.summary));
+    }
+    if let Some(m) = &mcap {
+        match m.stats() {
+            Some(s) => eprintln!(
+                "recorded {} ({} steps, {} messages, {} bytes)",
+                s.path.display(),
+                s.steps,
+                s.messages,
+                s.bytes
+            ),
+            None => eprintln!("recording {} is incomplete", m.path().display()),
+        }
+    }
+    #[cfg(feature = "rerun")]
+    for d in viewer.iter().flat_map(|v| v.delivered()) {
+        use chutesim::viewer::Delivery;
+        match d {
+            Delivery::Saved { path, bytes } => {
+                eprintln!("saved {} for Rerun ({bytes} bytes)", path.display())
+            }
+            Delivery::Streamed { url } => {
+                eprintln!("streamed the run to the Rerun viewer at {url}")
+            }
+            // Already warned about when it was found.
+            Delivery::Incomplete { .. } => {}
+        }
+    }
+    if let Some(e) = out.error {
+        return Err(Failure {
+            code: 1,
+            err: e.into(),
+        });
+    }
+    if out.summary.status == "interrupted" {
+        eprintln!(
+            "interrupted: the run stopped at t = {:.6} s",
+            out.summary.end_t_s
+        );
+        return Ok(130);
+    }
+    Ok(0)
+}

@@ -1,0 +1,214 @@
+//! `chutesim sweep`: factorial or Monte Carlo cases in parallel, one row each.
+
+use super::{Failure, Input};
+use chutesim::config;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `sweep`.
+#[derive(Args)]
+pub(crate) struct SweepArgs {
+    #[command(flatten)]
+    input: Input,
+    /// A varied input: PATH=v1,v2,... or PATH=START..STOP:N, values with units (repeatable).
+    #[arg(long = "vary", value_name = "PATH=VALUES")]
+    vary: Vec<String>,
+    /// N random cases from the [[sweep.random]] distributions of the input file.
+    #[arg(long, value_name = "N", conflicts_with = "vary")]
+    monte_carlo: Option<usize>,
+    /// Seed of the Monte Carlo cases.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Result table, one row per case (.csv or .json).
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    output: PathBuf,
+    /// Keep each case's recording in this folder.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Plot a result column against the first varied input, one curve per value of the second (.svg or .png).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Result column to plot.
+    #[arg(long, default_value = "snatch_accel_g")]
+    plot_y: String,
+    /// Run only slice I of N of the case list (job arrays): I/N, 1-based; or `auto`, the
+    /// slice from the scheduler: a Slurm array task (SLURM_ARRAY_TASK_ID relative to
+    /// SLURM_ARRAY_TASK_MIN, of SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
+    /// (JOB_COMPLETION_INDEX, of --shard-count).
+    #[arg(long, value_name = "I/N|auto")]
+    shard: Option<String>,
+    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions;
+    /// checked against SLURM_ARRAY_TASK_COUNT under Slurm).
+    #[arg(long, value_name = "N", requires = "shard")]
+    shard_count: Option<usize>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
+    let SweepArgs {
+        input,
+        vary,
+        monte_carlo,
+        seed,
+        output,
+        record,
+        plot,
+        plot_y,
+        shard,
+        shard_count,
+        threads,
+    } = args;
+    use chutesim::sweep::{self as sw, Cases, Sink};
+    let bad = |m: String| Failure {
+        code: 2,
+        err: anyhow::anyhow!(m),
+    };
+    let (src, p) = config::load(&input.config, &input.sets)?;
+    let cases = match monte_carlo {
+        Some(n) => {
+            let r = sw::randoms(&src)?;
+            if r.is_empty() {
+                return Err(bad(format!(
+                    "{}: --monte-carlo needs [[sweep.random]] entries in the input file",
+                    input.config.display()
+                )));
+            }
+            Cases::monte_carlo(n, seed, r)
+        }
+        None => {
+            if vary.is_empty() {
+                return Err(bad(
+                    "give --vary PATH=VALUES (repeatable) or --monte-carlo N".into(),
+                ));
+            }
+            let axes = vary
+                .iter()
+                .map(|v| sw::parse_axis(v))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| bad(e.0))?;
+            // Each value must be accepted by the input on its own: a typo in a path is
+            // refused before any case runs (a bad value for one case is that case's error).
+            for a in &axes {
+                let mut s = src.clone();
+                s.set(&format!("{}={}", a.path, a.values[0]))?;
+                if let Err(e) = config::build(&s) {
+                    if e.path == a.path && e.message.starts_with("unknown field") {
+                        return Err(e.into());
+                    }
+                }
+            }
+            Cases::factorial(axes)
+        }
+    };
+    let range = match &shard {
+        None => 0..cases.count,
+        Some(spec) => {
+            let (i, n) = sw::parse_shard(spec, shard_count, &|k| std::env::var(k).ok())
+                .map_err(|e| bad(e.0))?;
+            if spec == "auto" {
+                eprintln!("shard {i} of {n} (from the scheduler's environment)");
+            }
+            cases.shard(i, n)
+        }
+    };
+    if let Some(t) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .map_err(|e| bad(format!("--threads: {e}")))?;
+    }
+    if let Some(d) = &record {
+        std::fs::create_dir_all(d).map_err(|e| Failure {
+            code: 1,
+            err: anyhow::anyhow!("{}: cannot create: {e}", d.display()),
+        })?;
+    }
+    let stages = p.stages.len() + 1;
+    let header = sw::header(&cases, stages);
+    let y_col = header.iter().position(|h| *h == plot_y).ok_or_else(|| {
+        bad(format!(
+            "--plot-y {plot_y}: not a result column ({})",
+            header.join(", ")
+        ))
+    })?;
+    let id = sw::SweepId::new(&src, &cases);
+    let mut sink = Sink::create(&output, &header, &id).map_err(|e| Failure {
+        code: 2,
+        err: e.into(),
+    })?;
+    let bar = indicatif::ProgressBar::new(range.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut points: Vec<(f64, String, f64)> = vec![];
+    let num = |s: &str| -> f64 {
+        let end = s
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+            .unwrap_or(s.len());
+        s[..end].parse().unwrap_or(f64::NAN)
+    };
+    let t0 = std::time::Instant::now();
+    let (n, failed) = sw::run_cases(
+        &src,
+        &cases,
+        range,
+        stages,
+        &mut sink,
+        record.as_deref(),
+        |r| {
+            bar.inc(1);
+            if plot.is_some() {
+                let x = r.inputs.first().map_or(f64::NAN, |v| num(v));
+                let series = r.inputs.get(1).cloned().unwrap_or_default();
+                // The plotted column as written to the table.
+                let y = sw::row_cells(r, stages)
+                    .get(y_col)
+                    .and_then(|c| c.parse::<f64>().ok());
+                points.push((x, series, y.unwrap_or(f64::NAN)));
+            }
+        },
+    )
+    .map_err(|e| Failure {
+        code: 1,
+        err: e.into(),
+    })?;
+    bar.finish_and_clear();
+    sink.finish().map_err(|e| Failure {
+        code: 1,
+        err: e.into(),
+    })?;
+    let dt = t0.elapsed().as_secs_f64();
+    eprintln!(
+        "{n} cases ({failed} not ok) in {dt:.2} s ({:.1} cases/s) -> {}",
+        n as f64 / dt,
+        output.display()
+    );
+    if let Some(pl) = plot {
+        // The x axis in the unit its values are written in.
+        let first = cases
+            .case(0)
+            .first()
+            .map(|a| a.1.clone())
+            .unwrap_or_default();
+        let unit = first
+            .trim_start_matches(|c: char| {
+                c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')
+            })
+            .trim()
+            .to_string();
+        let xl = match cases.columns.first() {
+            Some(c) if !unit.is_empty() => format!("{c} ({unit})"),
+            Some(c) => c.clone(),
+            None => String::new(),
+        };
+        let sl = cases.columns.get(1).cloned().unwrap_or_default();
+        sw::plot(&points, &xl, &sl, &plot_y, &pl).map_err(|e| Failure {
+            code: 1,
+            err: e.into(),
+        })?;
+    }
+    Ok(0)
+}

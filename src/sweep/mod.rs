@@ -1,0 +1,346 @@
+//! Trade studies and dispersions: full-factorial sweeps of input values, or Monte Carlo
+//! cases drawn from distributions in the input file, run in parallel, with one result row
+//! per case streamed to disk in case order (bounded memory for any number of cases), and
+//! shards for job-array schedulers.
+//!
+//! `cases` (what each case sets), `table` (running cases into rows), `merge` (joining
+//! shards), `shard` (which slice a job runs), `plot`.
+
+mod merge;
+mod plot;
+mod shard;
+mod table;
+
+pub use merge::merge;
+pub use plot::plot;
+pub use shard::{parse_shard, SHARD_ENV};
+pub use table::{header, row_cells, run_case, run_cases, Row, Sink, SweepId};
+
+use crate::config::{self, ConfigError, Source};
+use crate::units::parse_quantity;
+use rand::SeedableRng;
+use rand_distr::Distribution;
+
+/// One varied input and its values (as strings the input reader takes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub path: String,
+    pub values: Vec<String>,
+}
+
+/// A sweep definition error, naming the flag or field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SweepError(pub String);
+
+/// Parses `PATH=v1,v2,...` or `PATH=START..STOP:N` (START and STOP with units; N values
+/// evenly spaced, in START's unit).
+pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
+    let (path, rhs) = spec.split_once('=').ok_or_else(|| {
+        SweepError(format!(
+            "--vary {spec}: expected PATH=LIST or PATH=START..STOP:N"
+        ))
+    })?;
+    let path = path.trim().to_string();
+    let rhs = rhs.trim();
+    if let Some((range, n)) = rhs.rsplit_once(':').filter(|(r, _)| r.contains("..")) {
+        let (a, b) = range.split_once("..").expect("checked");
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| SweepError(format!("--vary {spec}: ':{n}' is not a count")))?;
+        if n < 2 {
+            return Err(SweepError(format!(
+                "--vary {spec}: a range needs at least 2 values"
+            )));
+        }
+        let qa = parse_quantity(a).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
+        let qb = parse_quantity(b).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
+        if qa.dim != qb.dim {
+            return Err(SweepError(format!(
+                "--vary {spec}: the two ends have different dimensions"
+            )));
+        }
+        // Values in the start's unit: number and unit text of START.
+        let a = a.trim();
+        let split = a
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E' | '_')))
+            .unwrap_or(a.len());
+        let unit = a[split..].trim().to_string();
+        let scale = if qa.si != 0.0 {
+            a[..split].replace('_', "").parse::<f64>().unwrap_or(qa.si) / qa.si
+        } else {
+            1.0
+        };
+        let values = (0..n)
+            .map(|i| {
+                let si = qa.si + (qb.si - qa.si) * i as f64 / (n - 1) as f64;
+                let v = si * scale;
+                let v = (v * 1e9).round() / 1e9;
+                if unit.is_empty() {
+                    format!("{v}")
+                } else {
+                    format!("{v} {unit}")
+                }
+            })
+            .collect();
+        return Ok(Axis { path, values });
+    }
+    let values: Vec<String> = rhs
+        .split(',')
+        .map(|v| v.trim().to_string())
+        .filter(|v| !v.is_empty())
+        .collect();
+    if values.is_empty() {
+        return Err(SweepError(format!("--vary {spec}: no values")));
+    }
+    Ok(Axis { path, values })
+}
+
+/// A distribution of one input for Monte Carlo cases (`[[sweep.random]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Random {
+    pub path: String,
+    pub kind: RandomKind,
+    pub min: f64,
+    pub max: f64,
+}
+
+/// The distributions offered.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RandomKind {
+    Normal { mean: f64, sd: f64 },
+    Uniform,
+    Triangular { mode: f64 },
+}
+
+/// Reads `[[sweep.random]]` entries: `path`, `distribution` (normal, uniform,
+/// triangular), `mean` + `sd`, `mode`, and the bounds `min`, `max` (required for uniform
+/// and triangular; a normal is truncated to them when given). Values are quantities with
+/// units, like the input file's, and must have the dimension of the field at `path`.
+pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
+    use crate::config::file::{DistributionKind, Untyped};
+    let specs = config::read(src)?.sweep.random;
+    let mut out = vec![];
+    for (i, r) in specs.iter().enumerate() {
+        let at = |k: &str| format!("sweep.random[{i}].{k}");
+        // A value with a unit is checked against the field it draws for, by setting it
+        // there and reading the input: the field's own type checks the dimension.
+        let q = |k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
+            let text = match v {
+                None => return Ok(None),
+                Some(Untyped::Number(x)) => return Ok(Some(*x)),
+                Some(Untyped::Text(t)) => t,
+            };
+            let si = parse_quantity(text)
+                .map_err(|e| src.error(&at(k), e.to_string()))?
+                .si;
+            let mut trial = src.clone();
+            trial.set(&format!("{}={}", r.path, toml::Value::String(text.clone())))?;
+            if let Err(e) = config::build(&trial) {
+                if e.path == r.path {
+                    if e.message.starts_with("unknown field") {
+                        return Err(src.error(
+                            &at("path"),
+                            format!("'{}' is not a field of the input file", r.path),
+                        ));
+                    }
+                    if e.message.starts_with("expected ") {
+                        return Err(src.error(
+                            &at(k),
+                            format!("{} (the field {} takes it)", e.message, r.path),
+                        ));
+                    }
+                }
+            }
+            Ok(Some(si))
+        };
+        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
+        let kind = match r.distribution {
+            DistributionKind::Normal => {
+                let mean = q("mean", &r.mean)?.ok_or_else(|| {
+                    src.error(&at("mean"), "missing (a normal needs mean and sd)")
+                })?;
+                let sd = q("sd", &r.sd)?
+                    .ok_or_else(|| src.error(&at("sd"), "missing (a normal needs mean and sd)"))?;
+                if sd <= 0.0 {
+                    return Err(src.error(&at("sd"), "must be positive"));
+                }
+                RandomKind::Normal { mean, sd }
+            }
+            DistributionKind::Uniform => RandomKind::Uniform,
+            DistributionKind::Triangular => RandomKind::Triangular {
+                mode: q("mode", &r.mode)?.ok_or_else(|| {
+                    src.error(
+                        &at("mode"),
+                        "missing (a triangular needs min, mode and max)",
+                    )
+                })?,
+            },
+        };
+        for (k, v) in [("mean", &r.mean), ("sd", &r.sd), ("mode", &r.mode)] {
+            let used = match kind {
+                RandomKind::Normal { .. } => k != "mode",
+                RandomKind::Uniform => false,
+                RandomKind::Triangular { .. } => k == "mode",
+            };
+            if v.is_some() && !used {
+                return Err(src.error(
+                    &at(k),
+                    format!("not a parameter of a {:?} distribution", r.distribution)
+                        .to_lowercase(),
+                ));
+            }
+        }
+        let bounded = !matches!(kind, RandomKind::Normal { .. });
+        let (min, max) = match (min, max) {
+            (Some(a), Some(b)) if a < b => (a, b),
+            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
+            _ => {
+                return Err(src.error(
+                    &format!("sweep.random[{i}]"),
+                    "needs min < max (for a normal, both or neither)",
+                ))
+            }
+        };
+        if let RandomKind::Triangular { mode } = kind {
+            if !(min..=max).contains(&mode) {
+                return Err(src.error(&at("mode"), "must lie between min and max"));
+            }
+        }
+        out.push(Random {
+            path: r.path.clone(),
+            kind,
+            min,
+            max,
+        });
+    }
+    Ok(out)
+}
+
+/// The case list: what each case sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cases {
+    pub columns: Vec<String>,
+    pub count: usize,
+    kind: CaseKind,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum CaseKind {
+    Factorial(Vec<Axis>),
+    MonteCarlo { seed: u64, randoms: Vec<Random> },
+}
+
+impl Cases {
+    /// All combinations of the axes (the last varies fastest).
+    pub fn factorial(axes: Vec<Axis>) -> Cases {
+        let count = axes.iter().map(|a| a.values.len()).product();
+        Cases {
+            columns: axes.iter().map(|a| a.path.clone()).collect(),
+            count,
+            kind: CaseKind::Factorial(axes),
+        }
+    }
+
+    /// `n` random cases; case `i` draws from its own generator seeded by (seed, i), so
+    /// the list is the same whatever the thread count or shard.
+    pub fn monte_carlo(n: usize, seed: u64, randoms: Vec<Random>) -> Cases {
+        Cases {
+            columns: randoms.iter().map(|r| r.path.clone()).collect(),
+            count: n,
+            kind: CaseKind::MonteCarlo { seed, randoms },
+        }
+    }
+
+    /// The assignments of case `i`, as `PATH=VALUE`.
+    pub fn case(&self, i: usize) -> Vec<(String, String)> {
+        match &self.kind {
+            CaseKind::Factorial(axes) => {
+                let mut rem = i;
+                let mut out = vec![(String::new(), String::new()); axes.len()];
+                for (k, a) in axes.iter().enumerate().rev() {
+                    out[k] = (a.path.clone(), a.values[rem % a.values.len()].clone());
+                    rem /= a.values.len();
+                }
+                out
+            }
+            CaseKind::MonteCarlo { seed, randoms } => {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64,
+                );
+                randoms
+                    .iter()
+                    .map(|r| {
+                        let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
+                            match r.kind {
+                                RandomKind::Normal { mean, sd } => {
+                                    rand_distr::Normal::new(mean, sd)
+                                        .expect("sd > 0")
+                                        .sample(rng)
+                                }
+                                RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max)
+                                    .expect("min < max")
+                                    .sample(rng),
+                                RandomKind::Triangular { mode } => {
+                                    rand_distr::Triangular::new(r.min, r.max, mode)
+                                        .expect("bounds checked")
+                                        .sample(rng)
+                                }
+                            }
+                        };
+                        // Truncation by rejection (bounded distributions never reject).
+                        let mut v = draw(&mut rng);
+                        let mut tries = 0;
+                        while !(r.min..=r.max).contains(&v) && tries < 1000 {
+                            v = draw(&mut rng);
+                            tries += 1;
+                        }
+                        (r.path.clone(), format!("{}", v.clamp(r.min, r.max)))
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// A canonical text of the case list (what each case index means), without the seed:
+    /// the axes and their values, or the case count and the distributions.
+    pub fn describe(&self) -> String {
+        match &self.kind {
+            CaseKind::Factorial(axes) => {
+                let mut d = format!("factorial; {} cases", self.count);
+                for a in axes {
+                    d.push_str(&format!("; {}={}", a.path, a.values.join(",")));
+                }
+                d
+            }
+            CaseKind::MonteCarlo { randoms, .. } => {
+                let mut d = format!("monte-carlo; {} cases", self.count);
+                for r in randoms {
+                    let kind = match r.kind {
+                        RandomKind::Normal { mean, sd } => format!("normal({mean:e},{sd:e})"),
+                        RandomKind::Uniform => "uniform".to_string(),
+                        RandomKind::Triangular { mode } => format!("triangular({mode:e})"),
+                    };
+                    d.push_str(&format!("; {}~{kind}[{:e},{:e}]", r.path, r.min, r.max));
+                }
+                d
+            }
+        }
+    }
+
+    /// The Monte Carlo seed (none for a factorial sweep).
+    pub fn seed(&self) -> Option<u64> {
+        match &self.kind {
+            CaseKind::Factorial(_) => None,
+            CaseKind::MonteCarlo { seed, .. } => Some(*seed),
+        }
+    }
+
+    /// The indices of shard `i` of `n` (1-based; contiguous, disjoint, covering).
+    pub fn shard(&self, i: usize, n: usize) -> std::ops::Range<usize> {
+        let a = self.count * (i - 1) / n;
+        let b = self.count * i / n;
+        a..b
+    }
+}

@@ -1,0 +1,109 @@
+//! The sweep's plot: a result column against the first varied input.
+
+use super::SweepError;
+use std::path::Path;
+
+/// Plots `y` against the first varied input, one curve per value of the second.
+pub fn plot(
+    points: &[(f64, String, f64)],
+    x_label: &str,
+    series_label: &str,
+    y_label: &str,
+    path: &Path,
+) -> Result<(), SweepError> {
+    use plotters::prelude::*;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    fn draw<DB: DrawingBackend>(
+        root: DrawingArea<DB, plotters::coord::Shift>,
+        points: &[(f64, String, f64)],
+        xl: &str,
+        sl: &str,
+        yl: &str,
+    ) -> Result<(), Box<dyn std::error::Error>>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let pts: Vec<_> = points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.2.is_finite())
+            .collect();
+        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.0), a.1.max(p.0))
+        });
+        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.min(p.2), a.1.max(p.2))
+        });
+        let pad = 0.05 * (y1 - y0).max(1e-9);
+        let mut ch = ChartBuilder::on(&root)
+            .caption(
+                format!("{yl} against {xl}, one curve per {sl}"),
+                ("sans-serif", 20),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))?;
+        ch.configure_mesh().x_desc(xl).y_desc(yl).draw()?;
+        let mut series: Vec<String> = vec![];
+        for p in &pts {
+            if !series.contains(&p.1) {
+                series.push(p.1.clone());
+            }
+        }
+        for (k, s) in series.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            let mut line: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| &p.1 == s)
+                .map(|p| (p.0, p.2))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            ch.draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))?
+                .label(if s.is_empty() {
+                    yl.to_string()
+                } else {
+                    format!("{sl} = {s}")
+                })
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            ch.draw_series(
+                line.into_iter()
+                    .map(|(x, y)| Circle::new((x, y), 3, color.filled())),
+            )?;
+        }
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    }
+    let r = match ext.as_str() {
+        "svg" => draw(
+            SVGBackend::new(path, (1000, 700)).into_drawing_area(),
+            points,
+            x_label,
+            series_label,
+            y_label,
+        ),
+        "png" => draw(
+            BitMapBackend::new(path, (1000, 700)).into_drawing_area(),
+            points,
+            x_label,
+            series_label,
+            y_label,
+        ),
+        _ => {
+            return Err(SweepError(format!(
+                "--plot {}: expected a .svg or .png file",
+                path.display()
+            )))
+        }
+    };
+    r.map_err(|e| SweepError(format!("--plot {}: {e}", path.display())))
+}

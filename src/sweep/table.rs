@@ -1,0 +1,457 @@
+//! Running cases into result rows: one row per case, in case order, streamed to a CSV
+//! or JSON table whose every row ends with the sweep's identity.
+
+use super::{Cases, SweepError};
+use crate::config::{self, Source};
+use crate::record::{NullRecorder, Recorder};
+use crate::recording::{McapRecorder, RecordOptions, RunInfo};
+use crate::scene::SceneSpec;
+use crate::sim;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+
+/// The result row of one case.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Row {
+    pub case: usize,
+    pub inputs: Vec<String>,
+    pub status: String,
+    pub reason: String,
+    pub snatch_peak_load_n: Option<f64>,
+    pub snatch_t_s: Option<f64>,
+    pub snatch_accel_g: Option<f64>,
+    /// Per reefing stage and full open: (peak load N, t s, accel g).
+    pub stages: Vec<(f64, f64, f64)>,
+    pub cut_delay_s: Option<f64>,
+    pub q_line_stretch_pa: Option<f64>,
+    pub strip_time_s: Option<f64>,
+    pub full_open_t_s: Option<f64>,
+    pub full_open_dp_d0: Option<f64>,
+    pub final_velocity_m_s: f64,
+    pub steps: u64,
+    /// Per reefing stage and full open: (C_x, fill time s, fill constant, drag area m^2).
+    pub stage_design: Vec<[Option<f64>; 4]>,
+    /// Per member kind (lines, radials, each reefing line): (peak tension N, margin).
+    pub members: Vec<(f64, Option<f64>)>,
+    pub steady_descent_rate_m_s: Option<f64>,
+}
+
+/// Runs one case.
+pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path>) -> Row {
+    let assign = cases.case(i);
+    let mut row = Row {
+        case: i,
+        inputs: assign.iter().map(|a| a.1.clone()).collect(),
+        ..Default::default()
+    };
+    let mut src = base.clone();
+    for (p, v) in &assign {
+        if let Err(e) = src.set(&format!("{p}={v}")) {
+            row.status = "input error".into();
+            row.reason = e.to_string();
+            return row;
+        }
+    }
+    let p = match config::build(&src) {
+        Ok(p) => p,
+        Err(e) => {
+            row.status = "input error".into();
+            row.reason = e.to_string();
+            return row;
+        }
+    };
+    let out = match record_dir {
+        None => sim::run(&p, &mut NullRecorder, None),
+        Some(dir) => {
+            let info = RunInfo {
+                command_line: "chutesim sweep".into(),
+                input_file: src.file.clone(),
+                input_text: src.text.clone(),
+                resolved_toml: src.resolved_toml(),
+                overrides: src.overrides.clone(),
+                ..Default::default()
+            };
+            match McapRecorder::create(
+                &dir.join(format!("case-{i:06}.mcap")),
+                true,
+                RecordOptions::default(),
+                &info,
+                SceneSpec::new(&p),
+            ) {
+                Ok(mut r) => sim::run(&p, &mut r as &mut dyn Recorder, None),
+                Err(e) => {
+                    row.status = "record error".into();
+                    row.reason = e.to_string();
+                    return row;
+                }
+            }
+        }
+    };
+    let s = &out.summary;
+    row.status = s.status.clone();
+    row.reason = s.error.clone().unwrap_or_default();
+    if let Some(sn) = s.snatch {
+        row.snatch_peak_load_n = Some(sn.peak_load_n);
+        row.snatch_t_s = Some(sn.t_s);
+        row.snatch_accel_g = Some(sn.accel_g);
+    }
+    row.stages = s
+        .stages
+        .iter()
+        .map(|x| (x.peak_load_n, x.t_s, x.accel_g))
+        .collect();
+    row.cut_delay_s = s.cut_delay_s;
+    row.q_line_stretch_pa = s.q_line_stretch_pa;
+    row.strip_time_s = s.full_extension_t_s;
+    row.full_open_t_s = s.full_open_t_s;
+    row.full_open_dp_d0 = s.full_open_dp_d0;
+    row.final_velocity_m_s = s.final_velocity_m_s;
+    row.steps = s.steps;
+    row.stage_design = s
+        .stages
+        .iter()
+        .map(|x| {
+            let d = &x.design;
+            [
+                d.opening_load_factor,
+                d.fill_time_s,
+                d.fill_constant,
+                d.steady_drag_area_m2,
+            ]
+        })
+        .collect();
+    row.members = s
+        .members
+        .iter()
+        .map(|m| (m.peak_tension_n, m.margin_of_safety))
+        .collect();
+    row.steady_descent_rate_m_s = s.steady_descent.map(|d| d.rate_m_s);
+    row
+}
+
+/// Name of stage column group `k` (1-based) of `stages`: `stage<k>`, the last `full_open`.
+fn stage_name(k: usize, stages: usize) -> String {
+    if k == stages {
+        "full_open".to_string()
+    } else {
+        format!("stage{k}")
+    }
+}
+
+/// Column names of the result table for `stages` stage columns.
+pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let mut h = vec!["case".to_string()];
+    h.extend(cases.columns.iter().cloned());
+    h.extend(names(&[
+        "status",
+        "reason",
+        "snatch_peak_load_n",
+        "snatch_t_s",
+        "snatch_accel_g",
+    ]));
+    for k in 1..=stages {
+        let name = stage_name(k, stages);
+        for col in ["peak_load_n", "t_s", "accel_g"] {
+            h.push(format!("{name}_{col}"));
+        }
+    }
+    h.extend(names(&[
+        "cut_delay_s",
+        "q_line_stretch_pa",
+        "strip_time_s",
+        "full_open_t_s",
+        "full_open_dp_d0",
+        "final_velocity_m_s",
+        "steps",
+    ]));
+    for k in 1..=stages {
+        let name = stage_name(k, stages);
+        for col in ["cx", "fill_time_s", "fill_constant", "drag_area_m2"] {
+            h.push(format!("{name}_{col}"));
+        }
+    }
+    let mut members = vec!["suspension_line".to_string(), "radial".to_string()];
+    members.extend((1..stages).map(|k| format!("reefing_line_{k}")));
+    for m in members {
+        h.push(format!("{m}_peak_tension_n"));
+        h.push(format!("{m}_margin_of_safety"));
+    }
+    h.push("steady_descent_rate_m_s".into());
+    h
+}
+
+/// A result row's cells, in the order of `header`.
+pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
+    let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
+    let mut c = vec![r.case.to_string()];
+    c.extend(r.inputs.iter().cloned());
+    c.push(r.status.clone());
+    c.push(r.reason.clone());
+    c.extend([
+        f(r.snatch_peak_load_n),
+        f(r.snatch_t_s),
+        f(r.snatch_accel_g),
+    ]);
+    for k in 0..stages {
+        match r.stages.get(k) {
+            // The last stage column is full open: take the run's last stage for it.
+            _ if k == stages - 1 => match r.stages.last() {
+                Some(s) if r.stages.len() == stages => {
+                    c.extend([s.0, s.1, s.2].map(|v| format!("{v}")))
+                }
+                _ => c.extend([String::new(), String::new(), String::new()]),
+            },
+            Some(s) => c.extend([s.0, s.1, s.2].map(|v| format!("{v}"))),
+            None => c.extend([String::new(), String::new(), String::new()]),
+        }
+    }
+    c.extend([
+        f(r.cut_delay_s),
+        f(r.q_line_stretch_pa),
+        f(r.strip_time_s),
+        f(r.full_open_t_s),
+        f(r.full_open_dp_d0),
+        format!("{}", r.final_velocity_m_s),
+        r.steps.to_string(),
+    ]);
+    for k in 0..stages {
+        // As above: the last group is full open, from the run's last stage.
+        let d = if k == stages - 1 {
+            r.stage_design
+                .last()
+                .filter(|_| r.stage_design.len() == stages)
+        } else {
+            r.stage_design.get(k)
+        };
+        match d {
+            Some(d) => c.extend(d.map(f)),
+            None => c.extend(std::iter::repeat_n(String::new(), 4)),
+        }
+    }
+    for k in 0..stages + 1 {
+        match r.members.get(k) {
+            Some((peak, ms)) => {
+                c.push(format!("{peak}"));
+                c.push(f(*ms));
+            }
+            None => c.extend([String::new(), String::new()]),
+        }
+    }
+    c.push(f(r.steady_descent_rate_m_s));
+    c
+}
+
+/// What makes two result tables parts of one sweep: the input file, the overrides, the
+/// seed and the case list. Every row carries it (the last columns), so shards of
+/// different sweeps are told apart however their files are named or moved, and a merge
+/// can say which of the four differs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SweepId(pub [String; 5]);
+
+impl SweepId {
+    /// The identity columns: sha256 (first 16 hex digits) of the input file's text and of
+    /// the `--set` overrides (one per line, in order), the Monte Carlo seed (empty for a
+    /// factorial sweep), sha256 of the case list (`Cases::describe`), and the number of
+    /// cases in the whole sweep (all shards).
+    pub const COLUMNS: [&'static str; 5] = [
+        "sweep_input_sha256",
+        "sweep_overrides_sha256",
+        "sweep_seed",
+        "sweep_cases_sha256",
+        "sweep_case_count",
+    ];
+    /// What each column says, for messages.
+    pub(super) const MEANING: [&'static str; 5] = [
+        "input file",
+        "--set overrides",
+        "Monte Carlo seed",
+        "case list",
+        "case count",
+    ];
+
+    /// The identity of sweeping `cases` over `src` (with its overrides).
+    pub fn new(src: &Source, cases: &Cases) -> SweepId {
+        use sha2::Digest;
+        let h = |text: &str| {
+            let d = sha2::Sha256::digest(text.as_bytes());
+            d.iter()
+                .take(8)
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+        };
+        SweepId([
+            h(&src.text),
+            h(&src.overrides.join("\n")),
+            cases.seed().map_or(String::new(), |s| s.to_string()),
+            h(&cases.describe()),
+            cases.count.to_string(),
+        ])
+    }
+}
+
+/// Where the rows go (each row followed by the sweep's identity cells).
+pub struct Sink {
+    out: SinkKind,
+    id: [String; 5],
+}
+
+enum SinkKind {
+    Csv(Box<csv::Writer<std::fs::File>>),
+    Json {
+        w: std::io::BufWriter<std::fs::File>,
+        first: bool,
+        header: Vec<String>,
+    },
+}
+
+impl Sink {
+    /// Opens `path` (.csv or .json) and writes the header: `header`, then the identity
+    /// columns of `id`.
+    pub fn create(path: &Path, header: &[String], id: &SweepId) -> Result<Sink, SweepError> {
+        let mut header = header.to_vec();
+        header.extend(SweepId::COLUMNS.map(String::from));
+        let f = std::fs::File::create(path)
+            .map_err(|e| SweepError(format!("{}: cannot create: {e}", path.display())))?;
+        let out = match path.extension().and_then(|e| e.to_str()) {
+            Some("csv") => {
+                let mut w = csv::Writer::from_writer(f);
+                w.write_record(&header)
+                    .map_err(|e| SweepError(e.to_string()))?;
+                SinkKind::Csv(Box::new(w))
+            }
+            Some("json") => {
+                use std::io::Write;
+                let mut w = std::io::BufWriter::new(f);
+                w.write_all(b"[\n").map_err(|e| SweepError(e.to_string()))?;
+                SinkKind::Json {
+                    w,
+                    first: true,
+                    header,
+                }
+            }
+            _ => {
+                return Err(SweepError(format!(
+                    "-o {}: expected a .csv or .json file",
+                    path.display()
+                )))
+            }
+        };
+        Ok(Sink {
+            out,
+            id: id.0.clone(),
+        })
+    }
+
+    fn write(&mut self, row: &[String]) -> Result<(), SweepError> {
+        let mut row = row.to_vec();
+        row.extend(self.id.iter().cloned());
+        match &mut self.out {
+            SinkKind::Csv(w) => w.write_record(&row).map_err(|e| SweepError(e.to_string())),
+            SinkKind::Json { w, first, header } => {
+                use std::io::Write;
+                let obj: serde_json::Map<String, serde_json::Value> = header
+                    .iter()
+                    .zip(&row)
+                    .map(|(k, v)| {
+                        // Digests stay text (a hex digest can read as a number).
+                        let val = v
+                            .parse::<f64>()
+                            .ok()
+                            .filter(|x| x.is_finite() && !k.ends_with("_sha256"))
+                            .map_or(
+                                if v.is_empty() {
+                                    serde_json::Value::Null
+                                } else {
+                                    serde_json::Value::String(v.clone())
+                                },
+                                |x| serde_json::json!(x),
+                            );
+                        (k.clone(), val)
+                    })
+                    .collect();
+                let sep = if *first { "" } else { ",\n" };
+                *first = false;
+                write!(w, "{sep}{}", serde_json::Value::Object(obj))
+                    .map_err(|e| SweepError(e.to_string()))
+            }
+        }
+    }
+
+    /// Completes the file.
+    pub fn finish(self) -> Result<(), SweepError> {
+        match self.out {
+            SinkKind::Csv(mut w) => w.flush().map_err(|e| SweepError(e.to_string())),
+            SinkKind::Json { mut w, .. } => {
+                use std::io::Write;
+                w.write_all(b"\n]\n")
+                    .and_then(|_| w.flush())
+                    .map_err(|e| SweepError(e.to_string()))
+            }
+        }
+    }
+}
+
+/// Runs the cases of `range` in parallel, `block` at a time, writing rows in case order;
+/// `each` sees every row (progress, plot data). Returns (cases run, cases failed).
+pub fn run_cases(
+    base: &Source,
+    cases: &Cases,
+    range: std::ops::Range<usize>,
+    stages: usize,
+    sink: &mut Sink,
+    record_dir: Option<&Path>,
+    mut each: impl FnMut(&Row),
+) -> Result<(usize, usize), SweepError> {
+    let block = 64 * rayon::current_num_threads().max(1);
+    let mut failed = 0;
+    let mut start = range.start;
+    while start < range.end {
+        let end = (start + block).min(range.end);
+        let rows: Vec<Row> = (start..end)
+            .into_par_iter()
+            .map(|i| run_case(base, cases, i, record_dir))
+            .collect();
+        for r in &rows {
+            if r.status != "ok" {
+                failed += 1;
+            }
+            sink.write(&row_cells(r, stages))?;
+            each(r);
+        }
+        start = end;
+    }
+    Ok((range.len(), failed))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::{Axis, Cases};
+
+    #[test]
+    fn the_sweep_identity_tells_sweeps_apart() {
+        let src = Source::from_text("a.toml", "x = 1\n".into()).unwrap();
+        let axis = |v: &str| Axis {
+            path: "bag.response_time".into(),
+            values: v.split(',').map(String::from).collect(),
+        };
+        let a = SweepId::new(&src, &Cases::factorial(vec![axis("0 s,1 s")]));
+        assert_eq!(
+            a,
+            SweepId::new(&src, &Cases::factorial(vec![axis("0 s,1 s")]))
+        );
+        let b = SweepId::new(&src, &Cases::factorial(vec![axis("0 s,2 s")]));
+        assert_ne!(a.0[3], b.0[3]);
+        assert_eq!(a.0[0], b.0[0]);
+        let mut src2 = src.clone();
+        src2.overrides.push("y=2".into());
+        let c = SweepId::new(&src2, &Cases::factorial(vec![axis("0 s,1 s")]));
+        assert_ne!(a.0[1], c.0[1]);
+        let m1 = SweepId::new(&src, &Cases::monte_carlo(5, 1, vec![]));
+        let m2 = SweepId::new(&src, &Cases::monte_carlo(5, 2, vec![]));
+        assert_eq!(m1.0[3], m2.0[3]);
+        assert_ne!(m1.0[2], m2.0[2]);
+    }
+}
