@@ -306,11 +306,7 @@ fn interop_slurm_array_job_merges_to_the_unsharded_sweep() {
         .env("CHUTESIM", env!("CARGO_BIN_EXE_chutesim"))
         .output()
         .unwrap();
-    assert!(
-        o.status.success(),
-        "submit.sh: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    ok(&o);
     let said = String::from_utf8_lossy(&o.stdout);
     let merge_id = said
         .split_whitespace()

@@ -139,33 +139,36 @@ fn stage_name(k: usize, stages: usize) -> String {
     }
 }
 
+/// The columns after the varied inputs, and those after the stage peaks.
+const LEAD: [&str; 5] = [
+    "status",
+    "reason",
+    "snatch_peak_load_n",
+    "snatch_t_s",
+    "snatch_accel_g",
+];
+const TAIL: [&str; 7] = [
+    "cut_delay_s",
+    "q_line_stretch_pa",
+    "strip_time_s",
+    "full_open_t_s",
+    "full_open_dp_d0",
+    "final_velocity_m_s",
+    "steps",
+];
+
 /// Column names of the result table for `stages` stage columns.
 pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let mut h = vec!["case".to_string()];
     h.extend(cases.columns.iter().cloned());
-    h.extend(names(&[
-        "status",
-        "reason",
-        "snatch_peak_load_n",
-        "snatch_t_s",
-        "snatch_accel_g",
-    ]));
+    h.extend(LEAD.map(String::from));
     for k in 1..=stages {
         let name = stage_name(k, stages);
         for col in ["peak_load_n", "t_s", "accel_g"] {
             h.push(format!("{name}_{col}"));
         }
     }
-    h.extend(names(&[
-        "cut_delay_s",
-        "q_line_stretch_pa",
-        "strip_time_s",
-        "full_open_t_s",
-        "full_open_dp_d0",
-        "final_velocity_m_s",
-        "steps",
-    ]));
+    h.extend(TAIL.map(String::from));
     for k in 1..=stages {
         let name = stage_name(k, stages);
         for col in ["cx", "fill_time_s", "fill_constant", "drag_area_m2"] {
