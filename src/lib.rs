@@ -1,5 +1,19 @@
 //! chutesim: deployment and inflation of large reefed ribbon parachutes with the
 //! momentum-equation model of McVey & Wolf (1974).
+//!
+//! The layers, each using only those above it in this list:
+//! - `units`, `table`, `atmosphere`: quantities with units, tables, the atmosphere;
+//! - `params`: the validated, typed parameters of a run (SI); `config` reads input
+//!   files into them (serde layout, then one validation pass);
+//! - `model`: the equations of motion of each phase as pure functions; their outputs
+//!   are the plain `records` structs generated from `schemas/`;
+//! - `ode`: Dormand-Prince 5(4) with dense output and root finding;
+//! - `sim`: the run loop (one driver, a declaration per phase), with `events`,
+//!   `summary` and `design` (the design figures);
+//! - `record` (the recorder trait) and the recorders: `recording` (MCAP), `viewer`
+//!   (Rerun), with `scene` and `fields`;
+//! - the commands' library side: `reading`, `report`, `check`, `calibrate`, `sweep`,
+//!   `compare`; the binaries are `src/main.rs` (with `src/cli/`) and `src/bin/replay.rs`.
 
 pub mod atmosphere;
 pub mod calibrate;
