@@ -2,7 +2,7 @@
 //! file itself (`[[calibration.anchor]]`), each re-run by `chutesim calibrate FILE`.
 //!
 //! An anchor applies overrides to the file, runs it, reads one quantity of the summary
-//! (a dotted path into the JSON summary, e.g. `snatch.accel_g`), optionally divides it
+//! (a dotted path into the JSON summary, e.g. `snatch.deceleration_g`), optionally divides it
 //! by the same quantity of a second run (`relative_to`), and compares the result with
 //! `target` +- `tolerance` (relative) or with a `range = [lo, hi]`.
 

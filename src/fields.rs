@@ -90,7 +90,7 @@ mod tests {
             m.line_angle_rad = 0.1;
         });
         check::<records::Derived, pb::Derived>("chutesim.v1.Derived", |m| {
-            m.accel_g = -19.0;
+            m.deceleration_g = -19.0;
             m.total_mass_kg = 900.0;
         });
         check::<records::Diagnostics, pb::Diagnostics>("chutesim.v1.Diagnostics", |m| {

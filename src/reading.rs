@@ -248,15 +248,15 @@ pub fn inspect(path: &Path) -> Result<String, ReadError> {
     {
         let acc = derived
             .iter()
-            .min_by(|a, b| a.accel_g.total_cmp(&b.accel_g))
+            .max_by(|a, b| a.deceleration_g.total_cmp(&b.deceleration_g))
             .unwrap_or(pk);
         let _ = writeln!(
             o,
-            "\npeaks\n  parachute load {:.1} N ({:.1} lbf) at {:.6} s\n  forebody accelerometer {:.2} g at {:.6} s",
+            "\npeaks\n  parachute load {:.1} N ({:.1} lbf) at {:.6} s\n  forebody deceleration {:.2} g at {:.6} s",
             pk.parachute_load_n,
             n_to_lbf(pk.parachute_load_n),
             pk.t_s,
-            acc.accel_g,
+            acc.deceleration_g,
             acc.t_s
         );
     }

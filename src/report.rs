@@ -30,13 +30,13 @@ pub fn text(s: &Summary) -> String {
     let _ = writeln!(
         o,
         "{:<20} {:>11} {:>13} {:>13} {:>9}",
-        "peak", "t (s)", "load (N)", "load (lbf)", "accel (g)"
+        "peak", "t (s)", "load (N)", "load (lbf)", "decel (g)"
     );
     if let Some(p) = &s.snatch {
         let _ = writeln!(
             o,
             "{:<20} {:>11.6} {:>13.1} {:>13.1} {:>9.2}",
-            "snatch", p.t_s, p.peak_load_n, p.peak_load_lbf, p.accel_g
+            "snatch", p.t_s, p.peak_load_n, p.peak_load_lbf, p.deceleration_g
         );
     }
     for st in &s.stages {
@@ -47,7 +47,7 @@ pub fn text(s: &Summary) -> String {
             st.t_s,
             st.peak_load_n,
             n_to_lbf(st.peak_load_n),
-            st.accel_g
+            st.deceleration_g
         );
     }
     let _ = writeln!(o);

@@ -11,8 +11,9 @@ pub struct Peak {
     pub peak_load_n: f64,
     pub peak_load_lbf: f64,
     pub t_s: f64,
-    /// Forebody accelerometer at the peak, g (magnitude of the deceleration).
-    pub accel_g: f64,
+    /// Forebody deceleration at the peak, g: the recorded `/derived.deceleration_g`
+    /// (axial accelerometer, sensitive axis aft) at that time.
+    pub deceleration_g: f64,
 }
 
 /// Peak load of one reefing stage, or of full open.
@@ -24,7 +25,8 @@ pub struct StagePeak {
     pub peak_load_n: f64,
     pub peak_load_lbf: f64,
     pub t_s: f64,
-    pub accel_g: f64,
+    /// Forebody deceleration at the peak, g (as in `Peak`).
+    pub deceleration_g: f64,
     /// Opening-load factor, fill time and constant, steady drag area (`design`).
     #[serde(flatten)]
     pub design: StageDesign,

@@ -240,7 +240,7 @@ fn simulate_prints_the_event_table_and_json_with_the_documented_fields() {
         "reefed stage 1",
         "full open",
         "lbf",
-        "accel (g)",
+        "decel (g)",
     ] {
         assert!(text.contains(w), "no '{w}' in:\n{text}");
     }
@@ -264,13 +264,13 @@ fn simulate_prints_the_event_table_and_json_with_the_documented_fields() {
     ] {
         assert!(!j[k].is_null(), "no {k}");
     }
-    for k in ["peak_load_n", "t_s", "accel_g"] {
+    for k in ["peak_load_n", "t_s", "deceleration_g"] {
         assert!(j["snatch"][k].is_number());
     }
     let stages = j["stages"].as_array().unwrap();
     assert_eq!(stages.len(), 3, "two reefed stages and full open");
     for s in stages {
-        for k in ["stage", "peak_load_n", "t_s", "accel_g"] {
+        for k in ["stage", "peak_load_n", "t_s", "deceleration_g"] {
             assert!(s[k].is_number(), "{s}");
         }
     }
@@ -348,7 +348,7 @@ fn with_tables(name: &str, extra: &str) -> PathBuf {
 fn a_misspelt_key_in_a_calibration_anchor_is_refused_not_run_as_the_base_case() {
     let f = with_tables(
         "anchor",
-        "[[calibration.anchor]]\nname = \"x\"\nsets = [\"bag.response_time=0 s\"]\nquantity = \"snatch.accel_g\"\ntarget = 19.0\ntolerance = 0.1\n",
+        "[[calibration.anchor]]\nname = \"x\"\nsets = [\"bag.response_time=0 s\"]\nquantity = \"snatch.deceleration_g\"\ntarget = 19.0\ntolerance = 0.1\n",
     );
     let line = line_of(&f, "sets = [");
     for cmd in ["check", "simulate", "calibrate"] {
@@ -376,7 +376,7 @@ fn a_misspelt_key_in_a_calibration_anchor_is_refused_not_run_as_the_base_case() 
 fn an_anchor_override_of_the_wrong_dimension_names_the_anchor() {
     let f = with_tables(
         "anchor-dim",
-        "[[calibration.anchor]]\nname = \"x\"\nset = [\"forebody.mass=10 lbf\"]\nquantity = \"snatch.accel_g\"\nrange = [1.0, 2.0]\n",
+        "[[calibration.anchor]]\nname = \"x\"\nset = [\"forebody.mass=10 lbf\"]\nquantity = \"snatch.deceleration_g\"\nrange = [1.0, 2.0]\n",
     );
     for cmd in ["check", "calibrate"] {
         let o = run(&[cmd, f.to_str().unwrap()]);
@@ -390,7 +390,7 @@ fn an_anchor_override_of_the_wrong_dimension_names_the_anchor() {
     // Neither a target with a tolerance nor a range.
     let f = with_tables(
         "anchor-target",
-        "[[calibration.anchor]]\nquantity = \"snatch.accel_g\"\ntarget = 19.0\n",
+        "[[calibration.anchor]]\nquantity = \"snatch.deceleration_g\"\ntarget = 19.0\n",
     );
     let o = run(&["check", f.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));

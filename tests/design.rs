@@ -399,3 +399,38 @@ fn non_positive_strengths_and_design_factors_are_refused() {
         assert!(e.contains(field), "{set}: {e}");
     }
 }
+
+#[test]
+fn the_recorded_deceleration_and_the_summary_agree_in_sign_and_value_at_the_peaks() {
+    let (s, steps, _) = run("configs/23ft-ribbon.toml", &[], "sign");
+    let mut peaks = vec![&s["snatch"]];
+    peaks.extend(s["stages"].as_array().unwrap().iter());
+    for pk in peaks {
+        let t = pk["t_s"].as_f64().unwrap();
+        let said = pk["deceleration_g"].as_f64().unwrap();
+        // The recorded steps around the (refined) peak time bracket its value.
+        let i = steps.iter().position(|x| x.t >= t).unwrap();
+        let around: Vec<f64> = steps[i.saturating_sub(1)..=i]
+            .iter()
+            .map(|x| x.derived.deceleration_g)
+            .collect();
+        assert!(said > 1.0, "a peak load decelerates the forebody: {pk}");
+        for r in around {
+            assert!(r > 0.0 && close(r, said, 0.02), "recorded {r} vs summary {said}: {pk}");
+        }
+    }
+    // The sweep table says the same.
+    let o = tmp("design", "sign.csv");
+    let r = bin()
+        .args(["sweep", "configs/23ft-ribbon.toml", "--vary", "bag.response_time=0.00822 s,1 s", "-o"])
+        .arg(&o)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let mut rd = csv::Reader::from_path(&o).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let col = h.iter().position(|x| x == "snatch_deceleration_g").unwrap();
+    let row = rd.records().next().unwrap().unwrap();
+    let v: f64 = row[col].parse().unwrap();
+    assert!(v > 1.0);
+}

@@ -330,7 +330,7 @@ fn peak_snatch_rises_with_dynamic_pressure_and_bag_response_time() {
                         "simulation.end_time=1.5 s",
                     ],
                 );
-                o.summary.snatch.unwrap().accel_g
+                o.summary.snatch.unwrap().deceleration_g
             })
             .collect();
         grid.push(row);

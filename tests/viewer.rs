@@ -161,10 +161,10 @@ fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
         }
     }
     // Values and times agree with the MCAP's, step by step.
-    let acc = r.series("/derived/accel_g");
+    let acc = r.series("/derived/deceleration_g");
     assert_eq!(acc.len(), derived.len());
     for ((t, a), d) in acc.iter().zip(&derived) {
-        assert_eq!(*a, d.accel_g);
+        assert_eq!(*a, d.deceleration_g);
         assert_eq!(*t, (d.t_s * 1e9).round() as i64);
     }
     let q = r.series("/derived/dynamic_pressure_pa");
@@ -237,7 +237,7 @@ fn an_interrupted_run_closes_its_rrd() {
     assert_eq!(o.status.code(), Some(130), "{}", text(&o));
     let r = read_rrd(&rrd);
     let rows = r.rows();
-    assert!(rows["/derived/accel_g"] > 1000);
+    assert!(rows["/derived/deceleration_g"] > 1000);
     assert!(r.statics().iter().any(|x| x == "/summary"));
 }
 
@@ -615,6 +615,6 @@ fn interop_rerun_spawn_starts_the_viewer_and_streams_to_it() {
     );
     let (counts, _) = read_mcap(&mcap);
     let rows = read_rrd(&got).rows();
-    assert_eq!(rows["/derived/accel_g"], counts["/derived"]);
+    assert_eq!(rows["/derived/deceleration_g"], counts["/derived"]);
     assert_eq!(rows["/events"], counts["/events"]);
 }

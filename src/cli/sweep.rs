@@ -29,7 +29,7 @@ pub(crate) struct SweepArgs {
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Result column to plot.
-    #[arg(long, default_value = "snatch_accel_g")]
+    #[arg(long, default_value = "snatch_deceleration_g")]
     plot_y: String,
     /// Run only slice I of N of the case list (job arrays): I/N, 1-based; or `auto`, the
     /// slice from the scheduler: a Slurm array task (SLURM_ARRAY_TASK_ID relative to

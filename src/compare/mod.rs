@@ -27,10 +27,10 @@ pub struct SimSignal {
 #[error("{0}")]
 pub struct SignalError(pub String);
 
-/// The default signal: the forebody accelerometer, as the deceleration in g (minus the
-/// recorded specific force along the path: +1 g in steady vertical descent, like a
+/// The default signal: the forebody deceleration in g as recorded - an axial
+/// accelerometer with its sensitive axis aft (+1 g in steady vertical descent, like a
 /// gravity-including accelerometer's magnitude).
-pub const DEFAULT_SIGNAL: &str = "/derived.accel_g";
+pub const DEFAULT_SIGNAL: &str = "/derived.deceleration_g";
 
 /// Takes `TOPIC.FIELD` (e.g. `/derived.parachute_load_n`) out of a recording, decoding
 /// its protobuf messages with the schema the file carries.
@@ -95,7 +95,7 @@ pub fn sim_signal(rec: &Recording, spec: Option<&str>) -> Result<SimSignal, Sign
             numeric.join(", ")
         )));
     }
-    let accelerometer = topic == "/derived" && field == "accel_g";
+    let accelerometer = topic == "/derived" && field == "deceleration_g";
     let mut s = SimSignal {
         source: format!("{topic}.{field}"),
         accelerometer,
@@ -116,7 +116,7 @@ pub fn sim_signal(rec: &Recording, spec: Option<&str>) -> Result<SimSignal, Sign
         });
         if let Some(v) = v {
             s.t.push(m.log_time_ns as f64 * 1e-9);
-            s.v.push(if accelerometer { -v } else { v });
+            s.v.push(v);
         }
     }
     if s.t.len() < 2 {

@@ -189,7 +189,8 @@ fn compute(
     ge.line_length_m = sep;
 
     let d = &mut o.derived;
-    d.accel_g = (af - g * sin_g) / G0;
+    // Axial accelerometer, sensitive axis aft (the schema states the convention).
+    d.deceleration_g = -(af - g * sin_g) / G0;
     d.parachute_load_n = tension;
     d.dynamic_pressure_pa = 0.5 * rho * vf * vf;
     d.mach = vf / air.speed_of_sound_m_s;

@@ -492,7 +492,8 @@ fn compute(
     ge.overinflation_margin_rad = g_over;
 
     let d = &mut o.derived;
-    d.accel_g = (a_f - g * sin_g) / G0;
+    // Axial accelerometer, sensitive axis aft (the schema states the convention).
+    d.deceleration_g = -(a_f - g * sin_g) / G0;
     d.parachute_load_n = t_l * cos_l;
     d.dynamic_pressure_pa = 0.5 * rho * vf * vf;
     d.mach = vf / air.speed_of_sound_m_s;

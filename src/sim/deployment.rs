@@ -160,19 +160,19 @@ impl<'a> Deployment<'a> {
                 .with("velocity_m_s", at.out.state.forebody_velocity_m_s),
         )?;
         if let Some(pk) = close_window::<{ phase1::N }, Self>(p, peaks) {
-            let (tp, load, accel) = (pk.t, pk.load_n, pk.accel_g);
+            let (tp, load, accel) = (pk.t, pk.load_n, pk.deceleration_g);
             r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
             r.s.snatch = Some(Peak {
                 peak_load_n: load,
                 peak_load_lbf: n_to_lbf(load),
                 t_s: tp,
-                accel_g: accel,
+                deceleration_g: accel,
             });
             r.emit(
                 Event::new(EventKind::SnatchPeak, tp)
                     .with("load_n", load)
                     .with("load_lbf", n_to_lbf(load))
-                    .with("accel_g", accel),
+                    .with("deceleration_g", accel),
             )?;
         }
         Ok(())

@@ -113,12 +113,12 @@ pub(super) enum Flow<const N: usize> {
     Exit(SVector<f64, N>, f64),
 }
 
-/// A closed peak window: when, the load, and the forebody accelerometer there (g,
-/// magnitude).
+/// A closed peak window: when, the load, and the forebody deceleration there (g, the
+/// recorded `deceleration_g`).
 pub(super) struct WindowPeak {
     pub t: f64,
     pub load_n: f64,
-    pub accel_g: f64,
+    pub deceleration_g: f64,
 }
 
 /// Closes the peak window of phase `P` (refining its maximum on the dense output).
@@ -130,12 +130,12 @@ pub(super) fn close_window<const N: usize, P: Phase<N>>(
         (P::EVAL)(p, t, y, m).map_or(f64::NEG_INFINITY, |o| o.1 .0.derived.parachute_load_n)
     };
     let pk = peaks.close(&mut load, p.event_tolerance_s)?;
-    let accel_g =
-        (P::EVAL)(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1 .0.derived.accel_g.abs());
+    let deceleration_g =
+        (P::EVAL)(p, pk.t, &pk.y, &pk.mode).map_or(f64::NAN, |o| o.1 .0.derived.deceleration_g);
     Some(WindowPeak {
         t: pk.t,
         load_n: pk.value,
-        accel_g,
+        deceleration_g,
     })
 }
 

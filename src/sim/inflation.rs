@@ -126,7 +126,7 @@ impl<'a> Inflation<'a> {
         let Some(pk) = close_window::<{ phase2::N }, Self>(p, peaks) else {
             return Ok(());
         };
-        let accel = pk.accel_g;
+        let accel = pk.deceleration_g;
         let design = r.design.close_stage(p, stage, pk.load_n);
         let label = if stage < p.stages.len() {
             format!("reefed stage {}", stage + 1)
@@ -139,7 +139,7 @@ impl<'a> Inflation<'a> {
             peak_load_n: pk.load_n,
             peak_load_lbf: n_to_lbf(pk.load_n),
             t_s: pk.t,
-            accel_g: accel,
+            deceleration_g: accel,
             design,
         });
         r.emit(
@@ -148,7 +148,7 @@ impl<'a> Inflation<'a> {
                 .with("stage", (stage + 1) as f64)
                 .with("load_n", pk.load_n)
                 .with("load_lbf", n_to_lbf(pk.load_n))
-                .with("accel_g", accel),
+                .with("deceleration_g", accel),
         )
     }
 }

@@ -20,7 +20,7 @@ pub struct Row {
     pub reason: String,
     pub snatch_peak_load_n: Option<f64>,
     pub snatch_t_s: Option<f64>,
-    pub snatch_accel_g: Option<f64>,
+    pub snatch_deceleration_g: Option<f64>,
     /// Per reefing stage and full open: (peak load N, t s, accel g).
     pub stages: Vec<(f64, f64, f64)>,
     pub cut_delay_s: Option<f64>,
@@ -94,12 +94,12 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
     if let Some(sn) = s.snatch {
         row.snatch_peak_load_n = Some(sn.peak_load_n);
         row.snatch_t_s = Some(sn.t_s);
-        row.snatch_accel_g = Some(sn.accel_g);
+        row.snatch_deceleration_g = Some(sn.deceleration_g);
     }
     row.stages = s
         .stages
         .iter()
-        .map(|x| (x.peak_load_n, x.t_s, x.accel_g))
+        .map(|x| (x.peak_load_n, x.t_s, x.deceleration_g))
         .collect();
     row.cut_delay_s = s.cut_delay_s;
     row.q_line_stretch_pa = s.q_line_stretch_pa;
@@ -145,7 +145,7 @@ const LEAD: [&str; 5] = [
     "reason",
     "snatch_peak_load_n",
     "snatch_t_s",
-    "snatch_accel_g",
+    "snatch_deceleration_g",
 ];
 const TAIL: [&str; 7] = [
     "cut_delay_s",
@@ -164,7 +164,7 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     h.extend(LEAD.map(String::from));
     for k in 1..=stages {
         let name = stage_name(k, stages);
-        for col in ["peak_load_n", "t_s", "accel_g"] {
+        for col in ["peak_load_n", "t_s", "deceleration_g"] {
             h.push(format!("{name}_{col}"));
         }
     }
@@ -195,7 +195,7 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
     c.extend([
         f(r.snatch_peak_load_n),
         f(r.snatch_t_s),
-        f(r.snatch_accel_g),
+        f(r.snatch_deceleration_g),
     ]);
     for k in 0..stages {
         match r.stages.get(k) {

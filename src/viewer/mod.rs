@@ -1,7 +1,7 @@
 //! A run in the Rerun viewer: saved as a `.rrd` file, streamed live to a viewer over
 //! gRPC, or both. Everything the MCAP records per step is logged as scalar time series
 //! on the `sim_time` timeline under entity paths that mirror the MCAP topics
-//! (`/derived/accel_g`, `/forces/line_tension_n`...), sent as columns, one chunk per
+//! (`/derived/deceleration_g`, `/forces/line_tension_n`...), sent as columns, one chunk per
 //! field per batch of steps. The 3D view (`/scene/...`: forebody, suspension lines,
 //! canopy mesh, reefing ring, the bag in phase I) is logged at the scene rate by the same
 //! clock as the MCAP's `/scene`; events go to `/events` as text log entries; the run's

@@ -282,8 +282,8 @@ impl Worker {
 /// view above the event log on the right.
 pub fn blueprint() -> bp::Blueprint {
     let plots = bp::Vertical::new([
-        bp::TimeSeriesView::new("Accelerometer (g)")
-            .with_contents(["/derived/accel_g"])
+        bp::TimeSeriesView::new("Forebody deceleration (g, axial accelerometer, aft +)")
+            .with_contents(["/derived/deceleration_g"])
             .into(),
         bp::TimeSeriesView::new("Loads (N)")
             .with_contents([
