@@ -234,3 +234,14 @@ fn bad_sweep_definitions_are_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("sweep.random"));
 }
+
+#[test]
+fn result_columns_have_distinct_names() {
+    let (_, text) = sweep(&["--vary", "bag.response_time=0 s"], "names.csv");
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let mut seen = std::collections::BTreeSet::new();
+    for c in &h {
+        assert!(seen.insert(c), "column '{c}' twice in {h:?}");
+    }
+}

@@ -144,7 +144,7 @@ const LEAD: [&str; 5] = [
     "status",
     "reason",
     "snatch_peak_load_n",
-    "snatch_t_s",
+    "snatch_peak_t_s",
     "snatch_deceleration_g",
 ];
 const TAIL: [&str; 7] = [
@@ -164,7 +164,7 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     h.extend(LEAD.map(String::from));
     for k in 1..=stages {
         let name = stage_name(k, stages);
-        for col in ["peak_load_n", "t_s", "deceleration_g"] {
+        for col in ["peak_load_n", "peak_t_s", "deceleration_g"] {
             h.push(format!("{name}_{col}"));
         }
     }
