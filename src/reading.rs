@@ -233,7 +233,13 @@ pub fn inspect(path: &Path) -> Result<String, ReadError> {
             t_max as f64 * 1e-9
         );
     }
-    let events: Vec<crate::foxglove::Log> = r.decode(EVENTS_TOPIC);
+    let mut events: Vec<crate::foxglove::Log> = r.decode(EVENTS_TOPIC);
+    // In time order (a peak is written when its window closes, after later events).
+    let at = |e: &crate::foxglove::Log| {
+        e.timestamp
+            .map_or(0, |t| t.seconds * 1_000_000_000 + t.nanos as i64)
+    };
+    events.sort_by_key(|e| at(e));
     let _ = writeln!(o, "\nevents ({})", events.len());
     for e in &events {
         let t = e

@@ -442,3 +442,28 @@ fn a_distribution_value_of_the_wrong_dimension_is_refused() {
         assert!(e.contains(field) && e.contains(word), "{field}: {e}");
     }
 }
+
+#[test]
+fn the_json_summary_lists_events_in_time_order() {
+    for config in ["configs/23ft-ribbon.toml", "configs/76ft-ribbon.toml"] {
+        let o = run(&["simulate", config, "--no-record", "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let t: Vec<f64> = v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["t_s"].as_f64().unwrap())
+            .collect();
+        assert!(t.windows(2).all(|w| w[0] <= w[1]), "{config}: {t:?}");
+        // The peaks are among them, in place.
+        let names: Vec<&str> = v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["name"].as_str().unwrap())
+            .collect();
+        let at = |n: &str| names.iter().position(|x| *x == n).unwrap();
+        assert!(at("snatch_peak") < at("full_extension"), "{names:?}");
+    }
+}

@@ -416,13 +416,22 @@ fn the_recorded_deceleration_and_the_summary_agree_in_sign_and_value_at_the_peak
             .collect();
         assert!(said > 1.0, "a peak load decelerates the forebody: {pk}");
         for r in around {
-            assert!(r > 0.0 && close(r, said, 0.02), "recorded {r} vs summary {said}: {pk}");
+            assert!(
+                r > 0.0 && close(r, said, 0.02),
+                "recorded {r} vs summary {said}: {pk}"
+            );
         }
     }
     // The sweep table says the same.
     let o = tmp("design", "sign.csv");
     let r = bin()
-        .args(["sweep", "configs/23ft-ribbon.toml", "--vary", "bag.response_time=0.00822 s,1 s", "-o"])
+        .args([
+            "sweep",
+            "configs/23ft-ribbon.toml",
+            "--vary",
+            "bag.response_time=0.00822 s,1 s",
+            "-o",
+        ])
         .arg(&o)
         .output()
         .unwrap();

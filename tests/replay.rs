@@ -373,10 +373,16 @@ fn delimiters_quotes_bom_and_whitespace_are_read() {
             "comma.csv",
             format!("\u{feff}time,deceleration_g\n{}", body(",", true)),
         ),
-        ("tab.csv", format!("time\tdeceleration_g\n{}", body("\t", false))),
+        (
+            "tab.csv",
+            format!("time\tdeceleration_g\n{}", body("\t", false)),
+        ),
         (
             "ws.txt",
-            format!("# comment\n   time     deceleration_g\n{}", body("     ", false)),
+            format!(
+                "# comment\n   time     deceleration_g\n{}",
+                body("     ", false)
+            ),
         ),
     ] {
         let p = dir().join(name);

@@ -618,3 +618,44 @@ fn interop_rerun_spawn_starts_the_viewer_and_streams_to_it() {
     assert_eq!(rows["/derived/deceleration_g"], counts["/derived"]);
     assert_eq!(rows["/events"], counts["/events"]);
 }
+
+#[test]
+fn rerun_connect_takes_its_address_after_a_space_too() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let o = bin()
+        .args(RUN)
+        .args(["--no-record", "--rerun-connect", &url])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains(&format!("no Rerun viewer at {url}")), "{err}");
+    // The flag first, bare, then the input file: the file is the input, the address
+    // the standard one.
+    if std::net::TcpStream::connect(("127.0.0.1", 9876)).is_err() {
+        let o = bin()
+            .args([
+                "simulate",
+                "--no-record",
+                "--set",
+                "simulation.end_time=0.2 s",
+            ])
+            .args(["--rerun-connect", "configs/23ft-ribbon.toml"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{err}");
+        assert!(
+            err.contains(&format!(
+                "no Rerun viewer at {}",
+                rerun::DEFAULT_CONNECT_URL
+            )),
+            "{err}"
+        );
+    }
+}

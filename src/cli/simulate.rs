@@ -23,7 +23,8 @@ enum CompressionArg {
 #[derive(Args)]
 pub(crate) struct SimulateArgs {
     /// Input file (TOML); or give --from.
-    #[arg(required_unless_present = "from")]
+    // Required unless --from: checked in `simulate` (a bare `--rerun-connect` may have
+    // taken the input file as its value).
     config: Option<PathBuf>,
     /// Re-run the run a recording carries (its resolved input).
     #[arg(long, value_name = "RUN.mcap", conflicts_with = "config")]
@@ -57,7 +58,6 @@ pub(crate) struct SimulateArgs {
         long,
         value_name = "URL",
         num_args = 0..=1,
-        require_equals = true,
         default_missing_value = RERUN_DEFAULT_URL,
         conflicts_with = "rerun_spawn"
     )]
@@ -119,6 +119,20 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         rerun_spawn,
         rerun_flush_timeout,
     } = args;
+    // `--rerun-connect FILE.toml` with no input file given: the flag had no address and
+    // took the input file as its value.
+    let (config, rerun_connect) = match (config, rerun_connect) {
+        (None, Some(v)) if from.is_none() && !v.contains("://") && Path::new(&v).is_file() => {
+            (Some(PathBuf::from(v)), Some(RERUN_DEFAULT_URL.to_string()))
+        }
+        other => other,
+    };
+    if config.is_none() && from.is_none() {
+        return Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!("give an input file (CONFIG) or --from RUN.mcap"),
+        });
+    }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {

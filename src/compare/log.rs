@@ -156,7 +156,13 @@ fn guess_time_col(h: &[String]) -> Option<usize> {
 
 fn guess_accel_cols(h: &[String]) -> Vec<usize> {
     let names: Vec<String> = h.iter().map(|s| lower(s)).collect();
-    for want in ["acceleration", "accel", "acc", "deceleration_g", "acceleration_g"] {
+    for want in [
+        "acceleration",
+        "accel",
+        "acc",
+        "deceleration_g",
+        "acceleration_g",
+    ] {
         if let Some(i) = names.iter().position(|n| n == want) {
             return vec![i];
         }

@@ -196,6 +196,9 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
     r.s.error = error.as_ref().map(|e| e.to_string());
     r.s.end_reason = reason.clone();
     r.s.members = r.design.members(p);
+    // Events in time order (peaks are found when their window closes; the sort is
+    // stable, so events at one instant keep the order they happened in).
+    r.s.events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let full_open_cds =
         r.s.stages
             .iter()
