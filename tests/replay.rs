@@ -35,13 +35,17 @@ fn replay(args: &[&str]) -> Output {
 }
 
 fn compare_json(log: &Path, extra: &[&str]) -> serde_json::Value {
+    compare_json_with(recording(), log, extra)
+}
+
+fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Value {
     let j = dir().join(format!(
         "{}.json",
         log.file_stem().unwrap().to_string_lossy()
     ));
     let mut args = vec![
         "compare",
-        recording().to_str().unwrap(),
+        rec.to_str().unwrap(),
         log.to_str().unwrap(),
         "--json",
         j.to_str().unwrap(),
@@ -113,8 +117,22 @@ fn the_four_real_logs_are_read_and_their_opening_found_where_their_readme_says()
 /// A log made from the recording: the simulated accelerometer, shifted, resampled with
 /// jitter, in m/s2, with gravity removed or kept, noisy, with bad rows.
 fn synthetic(name: &str, shift_s: f64, rate: f64, remove_gravity: bool) -> PathBuf {
-    let rec = chutesim::reading::Recording::read(recording()).unwrap();
+    synthetic_from(recording(), name, shift_s, rate, remove_gravity, 1.0)
+}
+
+/// A log made from recording `from`: on another clock (`shift_s` earlier), at `rate`
+/// with jitter, noisy, in m/s^2, with its sign multiplied by `sign`, and bad rows.
+fn synthetic_from(
+    from: &Path,
+    name: &str,
+    shift_s: f64,
+    rate: f64,
+    remove_gravity: bool,
+    sign: f64,
+) -> PathBuf {
+    let rec = chutesim::reading::Recording::read(from).unwrap();
     let s = chutesim::compare::sim_signal(&rec, None).unwrap();
+    let path = chutesim::compare::sim_signal(&rec, Some("/state.flight_path_angle_rad")).unwrap();
     let mut seed = 12345u64;
     let mut rnd = || {
         // xorshift64*, uniform in [0, 1)
@@ -136,8 +154,11 @@ fn synthetic(name: &str, shift_s: f64, rate: f64, remove_gravity: bool) -> PathB
         let noise = 0.02
             * (-2.0 * rnd().max(1e-12).ln()).sqrt()
             * (2.0 * std::f64::consts::PI * rnd()).cos();
-        let g = v + noise - if remove_gravity { 1.0 } else { 0.0 };
-        rows.push(format!("{:.6};{:.5};21.5", t - shift_s, g * 9.80665));
+        // A logger that removes gravity takes off what an axial accelerometer along the
+        // path reads of it: g0 sin(gamma).
+        let gamma = chutesim::compare::log::interp(&path.t, &path.v, t).unwrap_or(0.0);
+        let g = v + noise - if remove_gravity { gamma.sin() } else { 0.0 };
+        rows.push(format!("{:.6};{:.5};21.5", t - shift_s, sign * g * 9.80665));
     }
     // Bad rows: text, NaN, empty cells, a duplicate and an out-of-order timestamp.
     rows.insert(100, "oops;not a number;21.5".into());
@@ -400,4 +421,136 @@ fn delimiters_quotes_bom_and_whitespace_are_read() {
         assert_eq!(j["log"]["accel_unit"], "G", "{name}");
         let _ = rec;
     }
+}
+
+#[test]
+fn a_log_in_either_sign_aligns_to_the_same_offset() {
+    let shift = 7.654321;
+    let rate = 1000.0;
+    let up = compare_json(
+        &synthetic_from(recording(), "up.csv", shift, rate, false, 1.0),
+        &[],
+    );
+    let down = compare_json(
+        &synthetic_from(recording(), "down.csv", shift, rate, false, -1.0),
+        &[],
+    );
+    let off = |j: &serde_json::Value| j["alignment"]["offset_s"].as_f64().unwrap();
+    assert!((off(&up) - shift).abs() < 1.0 / rate, "{}", off(&up));
+    assert!(
+        (off(&down) - off(&up)).abs() < 1.0 / rate,
+        "{} vs {}",
+        off(&down),
+        off(&up)
+    );
+    assert_eq!(up["alignment"]["polarity"], "as_logged");
+    assert_eq!(down["alignment"]["polarity"], "inverted");
+    assert_eq!(down["alignment"]["polarity_choice"], "auto");
+    assert!(down["metrics"]["correlation"].as_f64().unwrap() > 0.99);
+    assert_eq!(down["alignment"]["trusted"], true);
+    // Forced the wrong way, the alignment is flagged and the run says so.
+    let log = synthetic_from(recording(), "down2.csv", shift, rate, false, -1.0);
+    let o = replay(&[
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--no-invert",
+    ]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning:") && err.contains("not to be trusted"),
+        "{err}"
+    );
+    // --invert forces the flip.
+    let forced = compare_json(&log, &["--invert"]);
+    assert_eq!(forced["alignment"]["polarity"], "inverted");
+    assert_eq!(forced["alignment"]["polarity_choice"], "inverted");
+}
+
+#[test]
+fn an_unrelated_log_is_flagged_as_not_to_be_trusted() {
+    let mut seed = 99u64;
+    let mut out = String::from("time_s,accel_g\n");
+    for i in 0..5000 {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+        out.push_str(&format!(
+            "{:.4},{:.5}\n",
+            i as f64 * 1e-3,
+            1.0 + 4.0 * (u - 0.5)
+        ));
+    }
+    let log = dir().join("noise.csv");
+    std::fs::write(&log, out).unwrap();
+    let j = dir().join("noise.json");
+    let o = replay(&[
+        "compare",
+        recording().to_str().unwrap(),
+        log.to_str().unwrap(),
+        "--json",
+        j.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not to be trusted"));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
+    assert_eq!(v["alignment"]["trusted"], false);
+    assert!(v["alignment"]["advice"]
+        .as_str()
+        .unwrap()
+        .contains("--offset"));
+}
+
+#[test]
+fn gravity_is_restored_along_the_recorded_flight_path() {
+    // A descending release: the component of gravity along the path, g0 sin(gamma),
+    // is far from 1 g.
+    let rec = dir().join("dive.mcap");
+    let o = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "deployment.flight_path_angle=40 deg",
+            "-o",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let log = synthetic_from(&rec, "dive.csv", 2.0, 1000.0, true, 1.0);
+    let j = compare_json_with(&rec, &log, &["--gravity", "remove"]);
+    // What is left is the logger's noise (0.02 g).
+    assert!(
+        j["metrics"]["rmse"].as_f64().unwrap() < 0.03,
+        "{}",
+        j["metrics"]
+    );
+    // Adding a constant 1 g instead would leave about 1 - sin(40 deg) = 0.36 g.
+    let kept = compare_json_with(&rec, &log, &[]);
+    assert!(
+        kept["metrics"]["mae"].as_f64().unwrap() > 0.3,
+        "{}",
+        kept["metrics"]
+    );
+}
+
+#[test]
+fn cfc_filters_both_signals_unless_told_otherwise() {
+    let log = synthetic("cfc.csv", 1.0, 1000.0, false);
+    let both = compare_json(&log, &["--cfc", "60"]);
+    let notes = both["log"]["notes"].to_string();
+    assert!(
+        notes.contains("CFC 60 applied to the log")
+            && notes.contains("CFC 60 applied to the simulated signal"),
+        "{notes}"
+    );
+    let one = compare_json(&log, &["--cfc", "60", "--cfc-log-only"]);
+    assert!(!one["log"]["notes"].to_string().contains("simulated signal"));
+    // The same filter on both sides compares like with like: closer than filtering one.
+    let r = |j: &serde_json::Value| j["metrics"]["rmse"].as_f64().unwrap();
+    assert!(r(&both) < r(&one), "{} vs {}", r(&both), r(&one));
 }

@@ -4,7 +4,7 @@
 //! column, flag); 3 a `--fail-above` / `--fail-below` bound crossed.
 
 use chutesim::compare::log::{AccelUnit, TimeUnit};
-use chutesim::compare::report::{self, CompareOptions};
+use chutesim::compare::report::{self, CompareOptions, PolarityChoice};
 use chutesim::compare::AlignMethod;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -40,9 +40,13 @@ enum AccelUnitArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum GravityArg {
-    /// The log reads 1 g at rest (specific force): used as is.
+    /// The log reads 1 g at rest (specific force, like the recorded signal): used as is.
     Keep,
-    /// The log reads 0 at rest: 1 g is added back.
+    /// The log reads 0 at rest (the logger subtracted gravity): the component of
+    /// gravity along the recorded flight path, g0 sin(gamma(t)), is added back at each
+    /// sample's recording time. Exact for a single axis along the path; for a three-axis
+    /// magnitude it takes the acceleration as lying along the path (the normal
+    /// component g0 cos(gamma) is not part of the axial reading either way).
     Remove,
 }
 
@@ -78,9 +82,13 @@ enum Cmd {
         /// Whether the log includes gravity (1 g at rest) or had it removed (0 at rest).
         #[arg(long, value_enum, default_value = "keep")]
         gravity: GravityArg,
-        /// Flip the sign of the log's (single-axis) signal.
-        #[arg(long)]
+        /// Use the log's signal with its sign flipped (default: both signs are aligned and
+        /// the better correlation wins).
+        #[arg(long, conflicts_with = "no_invert")]
         invert: bool,
+        /// Use the log's signal with its sign as logged (no automatic choice).
+        #[arg(long)]
+        no_invert: bool,
         #[arg(long, value_enum, default_value = "auto")]
         align: AlignArg,
         /// Offset added to the log's time (overrides the search).
@@ -95,9 +103,12 @@ enum Cmd {
         /// Rate of the common grid (default: the log's median rate).
         #[arg(long)]
         rate: Option<f64>,
-        /// CFC filter class for the measured data (60, 180, 600, 1000).
+        /// CFC filter class (60, 180, 600, 1000), applied to both signals (SAE J211).
         #[arg(long)]
         cfc: Option<u32>,
+        /// With --cfc: filter only the log, not the simulated signal.
+        #[arg(long, requires = "cfc")]
+        cfc_log_only: bool,
         /// Write every figure as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -142,12 +153,14 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         accel_unit,
         gravity,
         invert,
+        no_invert,
         align,
         offset,
         search,
         window,
         rate,
         cfc,
+        cfc_log_only,
         json,
         plot,
         out,
@@ -197,7 +210,11 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
             AccelUnitArg::Fts2 => AccelUnit::FtS2,
         }),
         gravity_removed: matches!(gravity, GravityArg::Remove),
-        invert,
+        polarity: match (invert, no_invert) {
+            (true, _) => PolarityChoice::Inverted,
+            (_, true) => PolarityChoice::AsLogged,
+            _ => PolarityChoice::Auto,
+        },
         align: match align {
             AlignArg::Auto => AlignMethod::Auto,
             AlignArg::Xcorr => AlignMethod::Xcorr,
@@ -209,6 +226,7 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         window,
         rate_hz: rate,
         cfc,
+        cfc_simulated: !cfc_log_only,
     };
     let r = report::compare(&opts).map_err(bad)?;
     for (k, _) in above.iter().chain(&below) {
@@ -219,6 +237,9 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         }
     }
     print!("{}", report::text(&r));
+    if let Some(a) = &r.alignment.advice {
+        eprintln!("warning: {a}");
+    }
     if let Some(p) = json {
         let text = serde_json::to_string_pretty(&r).map_err(|e| (1, e.to_string()))?;
         std::fs::write(&p, text).map_err(|e| (1, format!("--json {}: {e}", p.display())))?;

@@ -158,6 +158,23 @@ pub struct Alignment {
     pub sim_onset_s: Option<f64>,
     pub log_onset_s: Option<f64>,
     pub log_peak_t_s: Option<f64>,
+    /// The log's sign the comparison used.
+    pub polarity: Polarity,
+    /// How it was chosen.
+    pub polarity_choice: report::PolarityChoice,
+    /// False when the aligned correlation is too low for the alignment to be trusted.
+    pub trusted: bool,
+    /// What to try when it is not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub advice: Option<String>,
+}
+
+/// The sign of the log as compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Polarity {
+    AsLogged,
+    Inverted,
 }
 
 /// Resamples `(t, v)` on `n` points from `t0` with step `dt` (linear; NaN outside).
@@ -410,6 +427,10 @@ pub fn align(
         sim_onset_s: Some(sim_on),
         log_onset_s: Some(log_on),
         log_peak_t_s: Some(lt[log_p]),
+        polarity: Polarity::AsLogged,
+        polarity_choice: report::PolarityChoice::Auto,
+        trusted: true,
+        advice: None,
     }
 }
 

@@ -5,7 +5,7 @@ use super::log::{self, AccelUnit, FlightLog, LogOptions, TimeUnit};
 use super::metrics::{self, Iso18571, Plain, Russell, SpragueGeers};
 use super::{
     align, phase_peaks, phase_windows, resample, sim_signal, AlignMethod, Alignment, PhasePeak,
-    SimSignal,
+    Polarity, SimSignal,
 };
 use crate::reading::Recording;
 use serde::Serialize;
@@ -22,9 +22,11 @@ pub struct CompareOptions {
     pub accel_cols: Vec<String>,
     pub time_unit: Option<TimeUnit>,
     pub accel_unit: Option<AccelUnit>,
-    /// The log had gravity removed (reads 0 at rest): 1 g is added back to it.
+    /// The log had gravity removed (reads 0 at rest): the component of gravity along
+    /// the recorded flight path, g0 sin(gamma(t)), is added back to it.
     pub gravity_removed: bool,
-    pub invert: bool,
+    /// The log's sign: tried both ways (`auto`), or forced.
+    pub polarity: PolarityChoice,
     pub align: AlignMethod,
     pub offset_s: Option<f64>,
     /// Half-width of the correlation search around the event seed, s.
@@ -32,7 +34,25 @@ pub struct CompareOptions {
     pub window: Option<(f64, f64)>,
     pub rate_hz: Option<f64>,
     pub cfc: Option<u32>,
+    /// With `cfc`: filter the simulated signal with the same class too (SAE J211
+    /// practice); off compares the unfiltered simulation.
+    pub cfc_simulated: bool,
 }
+
+/// How the log's sign is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolarityChoice {
+    /// Both signs are aligned; the better correlation wins.
+    Auto,
+    /// As logged (`--no-invert`).
+    AsLogged,
+    /// Inverted (`--invert`).
+    Inverted,
+}
+
+/// Aligned correlation below which the alignment is flagged as not to be trusted.
+pub const TRUSTED_CORRELATION: f64 = 0.5;
 
 /// All figures of a comparison.
 #[derive(Debug, Clone, Serialize)]
@@ -105,60 +125,70 @@ fn fail(m: impl Into<String>) -> CompareError {
     CompareError { message: m.into() }
 }
 
-/// Runs a comparison.
-pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
-    let rec = Recording::read(&o.recording).map_err(|e| fail(e.to_string()))?;
-    let sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
-        .map_err(|e| fail(format!("{}: {e}", o.recording.display())))?;
-    let lo = LogOptions {
-        time_col: o.time_col.clone(),
-        accel_cols: o.accel_cols.clone(),
-        time_unit: o.time_unit,
-        accel_unit: o.accel_unit,
-        to_g: sim.accelerometer,
-        invert: o.invert,
-    };
-    let mut fl: FlightLog = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
-    if o.gravity_removed {
-        if !sim.accelerometer {
-            return Err(fail(
-                "--gravity remove applies to the accelerometer signal only",
-            ));
-        }
-        for v in fl.v.iter_mut() {
-            *v += 1.0;
-        }
-        fl.notes
-            .push("gravity: 1 g added to the log (it reads 0 at rest)".into());
-    }
-    let rate = o.rate_hz.unwrap_or(1.0 / fl.median_dt_s);
-    if !(rate > 0.0 && rate.is_finite()) {
-        return Err(fail(format!(
-            "--rate: expected a positive rate, got {rate}"
-        )));
-    }
-    let dt = 1.0 / rate;
-    let (s0, s1) = (sim.t[0], sim.t[sim.t.len() - 1]);
-    let win = match o.window {
-        Some((a, b)) => {
-            if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) || b < s0 || a > s1 {
-                return Err(fail(format!("--window {a}:{b}: expected T0 < T1 overlapping the recording ({s0:.3} s to {s1:.3} s)")));
+/// The recorded flight-path angle, (t, gamma), for restoring gravity along the path.
+fn flight_path(rec: &Recording) -> Result<(Vec<f64>, Vec<f64>), CompareError> {
+    let g = sim_signal(rec, Some("/state.flight_path_angle_rad")).map_err(|e| {
+        fail(format!(
+            "--gravity remove needs the recorded flight path: {e}"
+        ))
+    })?;
+    Ok((g.t, g.v))
+}
+
+/// One way of reading the log (its sign), aligned and put on the common grid.
+struct Attempt {
+    fl: FlightLog,
+    al: Alignment,
+    t: Vec<f64>,
+    c: Vec<f64>,
+    m: Vec<f64>,
+    p: Plain,
+}
+
+/// Aligns the log read with sign `inverted` (gravity restored, filtered) and puts both
+/// curves on the comparison grid.
+fn attempt(
+    o: &CompareOptions,
+    sim: &SimSignal,
+    raw: &FlightLog,
+    inverted: bool,
+    path: Option<&(Vec<f64>, Vec<f64>)>,
+    dt: f64,
+    win: (f64, f64),
+) -> Result<Attempt, CompareError> {
+    let prepared = |offset: f64| -> Result<FlightLog, CompareError> {
+        let mut fl = raw.clone();
+        if inverted {
+            for v in fl.v.iter_mut() {
+                *v = -*v;
             }
-            (a.max(s0), b.min(s1))
+            fl.notes.push("sign: inverted".into());
         }
-        None => (s0, s1),
+        if let Some((tg, gam)) = path {
+            // The recorded reading carries g0 sin(gamma) along the path: add it back at
+            // the recording time of each sample (clamped to the recorded span).
+            for (t, v) in fl.t.iter().zip(fl.v.iter_mut()) {
+                let tr = (t + offset).clamp(tg[0], tg[tg.len() - 1]);
+                *v += log::interp(tg, gam, tr).unwrap_or(0.0).sin();
+            }
+            fl.notes.push(
+                "gravity: g0 sin(gamma) of the recorded flight path added to the log (it reads 0 at rest)"
+                    .into(),
+            );
+        }
+        // Filter the measured data on its own uniform grid (CFC needs uniform samples).
+        if let Some(c) = o.cfc {
+            let (t0, t1) = (fl.t[0], fl.t[fl.t.len() - 1]);
+            let n = ((t1 - t0) / dt).floor() as usize + 1;
+            let u = resample(&fl.t, &fl.v, t0, dt, n);
+            let f = super::cfc::cfc_filter(&u, dt, c).map_err(|e| fail(format!("--cfc: {e}")))?;
+            fl.t = (0..n).map(|i| t0 + i as f64 * dt).collect();
+            fl.v = f;
+            fl.notes.push(format!("CFC {c} applied to the log"));
+        }
+        Ok(fl)
     };
-    // Filter the measured data on its own uniform grid (CFC needs uniform samples).
-    if let Some(c) = o.cfc {
-        let (t0, t1) = (fl.t[0], fl.t[fl.t.len() - 1]);
-        let n = ((t1 - t0) / dt).floor() as usize + 1;
-        let u = resample(&fl.t, &fl.v, t0, dt, n);
-        let f = super::cfc::cfc_filter(&u, dt, c).map_err(|e| fail(format!("--cfc: {e}")))?;
-        fl.t = (0..n).map(|i| t0 + i as f64 * dt).collect();
-        fl.v = f;
-        fl.notes.push(format!("CFC {c} applied to the log"));
-    }
-    let mut al = match (o.offset_s, o.align) {
+    let align_on = |fl: &FlightLog| match (o.offset_s, o.align) {
         (Some(off), _) => Alignment {
             offset_s: off,
             method: AlignMethod::Offset,
@@ -167,9 +197,27 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
             sim_onset_s: None,
             log_onset_s: None,
             log_peak_t_s: None,
+            polarity: Polarity::AsLogged,
+            polarity_choice: o.polarity,
+            trusted: true,
+            advice: None,
         },
-        (None, m) => align(&sim, &fl.t, &fl.v, dt, win, m, o.search_s),
+        (None, m) => align(sim, &fl.t, &fl.v, dt, win, m, o.search_s),
     };
+    let mut fl = prepared(o.offset_s.unwrap_or(0.0))?;
+    let mut al = align_on(&fl);
+    if path.is_some() && o.offset_s.is_none() {
+        // Gravity along the path depends on the recording time of each sample: once more
+        // with the offset found.
+        fl = prepared(al.offset_s)?;
+        al = align_on(&fl);
+    }
+    al.polarity = if inverted {
+        Polarity::Inverted
+    } else {
+        Polarity::AsLogged
+    };
+    al.polarity_choice = o.polarity;
     // The comparison grid: the window, where the shifted log covers it.
     let (lt0, lt1) = (fl.t[0] + al.offset_s, fl.t[fl.t.len() - 1] + al.offset_s);
     let (g0, g1) = (win.0.max(lt0), win.1.min(lt1));
@@ -189,8 +237,107 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
     let c: Vec<f64> = keep.iter().map(|&i| c[i]).collect();
     let m: Vec<f64> = keep.iter().map(|&i| m[i]).collect();
     let t: Vec<f64> = keep.iter().map(|&i| g0 + i as f64 * dt).collect();
+    if t.len() < 2 {
+        return Err(fail("the aligned curves share fewer than two samples"));
+    }
     let p: Plain = metrics::plain(&c, &m);
     al.correlation = p.correlation;
+    Ok(Attempt { fl, al, t, c, m, p })
+}
+
+/// Runs a comparison.
+pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
+    let rec = Recording::read(&o.recording).map_err(|e| fail(e.to_string()))?;
+    let mut sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
+        .map_err(|e| fail(format!("{}: {e}", o.recording.display())))?;
+    let lo = LogOptions {
+        time_col: o.time_col.clone(),
+        accel_cols: o.accel_cols.clone(),
+        time_unit: o.time_unit,
+        accel_unit: o.accel_unit,
+        to_g: sim.accelerometer,
+        // The sign is chosen below.
+        invert: false,
+    };
+    let raw: FlightLog = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
+    let path = if o.gravity_removed {
+        if !sim.accelerometer {
+            return Err(fail(
+                "--gravity remove applies to the accelerometer signal only",
+            ));
+        }
+        Some(flight_path(&rec)?)
+    } else {
+        None
+    };
+    let rate = o.rate_hz.unwrap_or(1.0 / raw.median_dt_s);
+    if !(rate > 0.0 && rate.is_finite()) {
+        return Err(fail(format!(
+            "--rate: expected a positive rate, got {rate}"
+        )));
+    }
+    let dt = 1.0 / rate;
+    let (s0, s1) = (sim.t[0], sim.t[sim.t.len() - 1]);
+    let win = match o.window {
+        Some((a, b)) => {
+            if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) || b < s0 || a > s1 {
+                return Err(fail(format!("--window {a}:{b}: expected T0 < T1 overlapping the recording ({s0:.3} s to {s1:.3} s)")));
+            }
+            (a.max(s0), b.min(s1))
+        }
+        None => (s0, s1),
+    };
+    // SAE J211: both signals through the same filter class.
+    let mut sim_note = None;
+    if let (Some(c), true) = (o.cfc, o.cfc_simulated) {
+        let n = ((s1 - s0) / dt).floor() as usize + 1;
+        let u = resample(&sim.t, &sim.v, s0, dt, n);
+        sim.v = super::cfc::cfc_filter(&u, dt, c).map_err(|e| fail(format!("--cfc: {e}")))?;
+        sim.t = (0..n).map(|i| s0 + i as f64 * dt).collect();
+        sim_note = Some(format!("CFC {c} applied to the simulated signal"));
+    }
+    let signs: &[bool] = match o.polarity {
+        PolarityChoice::Auto => &[false, true],
+        PolarityChoice::AsLogged => &[false],
+        PolarityChoice::Inverted => &[true],
+    };
+    let mut best: Option<Attempt> = None;
+    let mut first_err = None;
+    for &inv in signs {
+        match attempt(o, &sim, &raw, inv, path.as_ref(), dt, win) {
+            Ok(a) => {
+                // Ties (a flat log) keep the sign as logged.
+                if best
+                    .as_ref()
+                    .is_none_or(|b| a.p.correlation > b.p.correlation)
+                {
+                    best = Some(a);
+                }
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    let Some(Attempt {
+        mut fl,
+        mut al,
+        t,
+        c,
+        m,
+        p,
+    }) = best
+    else {
+        return Err(first_err.unwrap_or_else(|| fail("no alignment")));
+    };
+    fl.notes.extend(sim_note);
+    if !(al.correlation >= TRUSTED_CORRELATION) {
+        al.trusted = false;
+        al.advice = Some(format!(
+            "the aligned correlation is {:.3} (below {TRUSTED_CORRELATION}): the alignment is not to be trusted; check that the log is the same event, its time unit (--time-unit) and column (--accel-col), narrow --window around the opening, or give --offset",
+            al.correlation
+        ));
+    }
     let metrics = Metrics {
         rmse: p.rmse,
         mae: p.mae,
@@ -262,6 +409,18 @@ pub fn text(r: &Report) -> String {
         a.offset_s
     );
     let _ = writeln!(o, "  method            {:?}", a.method);
+    let _ = writeln!(
+        o,
+        "  polarity          {} ({})",
+        match a.polarity {
+            Polarity::AsLogged => "as logged",
+            Polarity::Inverted => "inverted",
+        },
+        match a.polarity_choice {
+            PolarityChoice::Auto => "the better of both signs",
+            _ => "forced",
+        }
+    );
     let _ = writeln!(o, "  correlation       {:.4}", a.correlation);
     if let (Some(s), Some(so), Some(lo)) = (a.seed_offset_s, a.sim_onset_s, a.log_onset_s) {
         let _ = writeln!(
