@@ -393,9 +393,28 @@ pub fn event_text(e: &Event) -> String {
         s.push_str(&e.detail);
     }
     for (k, v) in &e.values {
-        s.push_str(&format!(" {k}={v}"));
+        s.push_str(&format!(" {k}={}", significant(*v, 6)));
     }
     s
+}
+
+/// `v` to `digits` significant digits, trailing zeros dropped (exponent form outside
+/// 1e-4..1e7).
+pub fn significant(v: f64, digits: usize) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..7).contains(&mag) {
+        return format!("{:.*e}", digits.saturating_sub(1), v);
+    }
+    let decimals = (digits as i32 - 1 - mag).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 fn writer_loop(
@@ -517,4 +536,20 @@ fn writer_loop(
         .map_err(|e| io_err(&path, "write failed", e))?;
     stats.bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
     Ok(stats)
+}
+
+#[cfg(test)]
+mod significant_tests {
+    use super::significant;
+
+    #[test]
+    fn event_values_print_to_six_significant_digits() {
+        assert_eq!(significant(6.644640000000001, 6), "6.64464");
+        assert_eq!(significant(206262.61, 6), "206263");
+        assert_eq!(significant(0.00645123456, 6), "0.00645123");
+        assert_eq!(significant(-32.30259, 6), "-32.3026");
+        assert_eq!(significant(2.0, 6), "2");
+        assert_eq!(significant(1.5e-9, 6), "1.50000e-9");
+        assert_eq!(significant(0.0, 6), "0");
+    }
 }

@@ -18,6 +18,8 @@ pub struct SceneSpec {
     pub vent_radius_m: f64,
     pub crown_eccentricity: f64,
     pub nominal_radius_m: f64,
+    /// Unstretched length of lines plus canopy, forebody to vent (the view's extent).
+    pub length_m: f64,
 }
 
 impl SceneSpec {
@@ -29,6 +31,7 @@ impl SceneSpec {
             vent_radius_m: p.vent_radius_m,
             crown_eccentricity: p.crown_eccentricity,
             nominal_radius_m: p.nominal_radius_m(),
+            length_m: p.line_length_m + p.gore_length_m,
         }
     }
 }
@@ -299,6 +302,7 @@ mod tests {
             vent_radius_m: 0.2,
             crown_eccentricity: 0.6,
             nominal_radius_m: 3.0,
+            length_m: 10.0,
         }
     }
 

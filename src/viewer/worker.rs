@@ -166,6 +166,19 @@ impl Worker {
             .with_colors([rerun::Color::from_rgb(64, 115, 217)])
             .with_fill_mode(rerun::FillMode::Solid),
         )?;
+        // The frame moves with the forebody (origin on it); a faint box around the whole
+        // stretched-out system (lines and canopy, strained by a fifth, two nominal radii
+        // across) makes the view frame forebody, lines and canopy together at every
+        // time instead of a close-up of the first frame.
+        let len = 1.2 * self.spec.length_m as f32;
+        rec.log_static(
+            "scene/extent",
+            &rerun::Boxes3D::from_centers_and_half_sizes(
+                [[-0.5 * len + 0.15 * r0, 0.0, 0.0]],
+                [[0.5 * len + 0.15 * r0, r0, r0]],
+            )
+            .with_colors([rerun::Color::from_unmultiplied_rgba(128, 128, 128, 40)]),
+        )?;
         Ok(())
     }
 
@@ -293,12 +306,27 @@ pub fn blueprint() -> bp::Blueprint {
                 "/forces/reef_radial_n",
             ])
             .into(),
-        bp::TimeSeriesView::new("Radii R/R0")
+        bp::TimeSeriesView::new("Radii R/R0 (skirt, canopy = D_p/D_0)")
             .with_contents([
                 "/geometry/skirt_radius_ratio",
                 "/geometry/canopy_radius_ratio",
             ])
             .into(),
+        bp::Horizontal::new([
+            bp::TimeSeriesView::new("Dynamic pressure (Pa)")
+                .with_contents(["/derived/dynamic_pressure_pa"])
+                .into(),
+            bp::TimeSeriesView::new("Mach")
+                .with_contents(["/derived/mach"])
+                .into(),
+            bp::TimeSeriesView::new("Velocity (m/s)")
+                .with_contents(["/state/forebody_velocity_m_s"])
+                .into(),
+            bp::TimeSeriesView::new("Altitude (m)")
+                .with_contents(["/state/altitude_m"])
+                .into(),
+        ])
+        .into(),
     ]);
     let right = bp::Vertical::new([
         bp::Spatial3DView::new("System")
