@@ -153,7 +153,9 @@ impl Worker {
             },
         })?;
         rec.log_static("run", &rerun::TextDocument::from_markdown(run_doc))?;
-        rec.log_static("scene", &rerun::ViewCoordinates::FLU())?;
+        // x (the flight path) points down: the view shows the descent as a person sees
+        // it, forebody below, lines and canopy trailing above, side-on by default.
+        rec.log_static("scene", &rerun::ViewCoordinates::DFR())?;
         // The frame moves with the forebody: it stays at the origin. A store-like
         // ellipsoid along x, scaled to the canopy for visibility (as in the MCAP view).
         let r0 = self.spec.nominal_radius_m as f32;
