@@ -10,7 +10,14 @@ use common::{bin, tmp};
 fn every_message_path_of_the_foxglove_layout_is_in_a_recording() {
     let mcap = tmp("layouts", "run.mcap");
     let o = bin()
-        .args(["simulate", "configs/23ft-ribbon.toml", "--force", "--set", "simulation.end_time=0.5 s", "-o"])
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "simulation.end_time=0.5 s",
+            "-o",
+        ])
         .arg(&mcap)
         .output()
         .unwrap();
@@ -28,7 +35,12 @@ fn every_message_path_of_the_foxglove_layout_is_in_a_recording() {
                 .unwrap_or_else(|e| panic!("{id}: {path}: {e}"));
             paths += 1;
         }
-        let mut named: Vec<String> = cfg["topics"].as_object().into_iter().flatten().map(|(k, _)| k.clone()).collect();
+        let mut named: Vec<String> = cfg["topics"]
+            .as_object()
+            .into_iter()
+            .flatten()
+            .map(|(k, _)| k.clone())
+            .collect();
         named.extend(cfg["topicToRender"].as_str().map(String::from));
         for t in named {
             assert!(topics.contains(&t), "{id}: topic {t} not in {topics:?}");

@@ -339,5 +339,10 @@ pub fn blueprint() -> bp::Blueprint {
             .into(),
     ]);
     bp::Blueprint::new(bp::Horizontal::new([plots.into(), right.into()]))
-        .with_time_panel(bp::TimePanel::new().with_timeline(TIMELINE))
+        // Following: a live view's time cursor moves with the data as it arrives.
+        .with_time_panel(
+            bp::TimePanel::new()
+                .with_timeline(TIMELINE)
+                .with_play_state(bp::components::PlayState::Following),
+        )
 }
