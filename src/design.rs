@@ -34,10 +34,10 @@ use crate::events::EventKind;
 use crate::model::Outputs;
 use crate::params::{Member, Params};
 use crate::units::n_to_lbf;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What started a stage's inflation, when, and the flight conditions then.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StageStart {
     /// The event that started it: `reef_taut`, `disreef` or `full_extension`.
     pub event: EventKind,
@@ -47,7 +47,7 @@ pub struct StageStart {
 }
 
 /// Design figures of one stage (each reefed stage, then full open).
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct StageDesign {
     pub start: Option<StageStart>,
     /// Time of the first maximum of projected area in the stage, s.
@@ -63,7 +63,7 @@ pub struct StageDesign {
 }
 
 /// Peak tension and margin of safety of one member kind.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MemberDesign {
     /// `suspension_line`, `radial`, or `reefing_line_<stage>`.
     pub member: String,
@@ -81,7 +81,7 @@ pub struct MemberDesign {
 }
 
 /// Steady (equilibrium) vertical descent at the end of the run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SteadyDescent {
     pub rate_m_s: f64,
     /// What it was computed with.

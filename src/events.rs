@@ -2,7 +2,7 @@
 //! values that define it. The names every output uses (JSON, text summary, the
 //! recording's `/events`, the Rerun log) come from `EventKind::name` alone.
 
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 
 /// What happened (MODEL.md section 5).
@@ -73,16 +73,31 @@ impl Serialize for EventKind {
     }
 }
 
+impl EventKind {
+    /// The kind of that name.
+    pub fn from_name(name: &str) -> Option<EventKind> {
+        EventKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+impl<'de> Deserialize<'de> for EventKind {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        EventKind::from_name(&name)
+            .ok_or_else(|| serde::de::Error::custom(format!("unknown event '{name}'")))
+    }
+}
+
 /// One event of a run: its kind, time and defining values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     #[serde(rename = "name")]
     pub kind: EventKind,
     pub t_s: f64,
-    #[serde(skip_serializing_if = "String::is_empty")]
+    #[serde(skip_serializing_if = "String::is_empty", default)]
     pub detail: String,
     #[serde(flatten)]
-    pub values: BTreeMap<&'static str, f64>,
+    pub values: BTreeMap<String, f64>,
 }
 
 impl Event {
@@ -97,8 +112,8 @@ impl Event {
     }
 
     /// Adds a defining value.
-    pub fn with(mut self, k: &'static str, v: f64) -> Event {
-        self.values.insert(k, v);
+    pub fn with(mut self, k: &str, v: f64) -> Event {
+        self.values.insert(k.to_string(), v);
         self
     }
 

@@ -8,6 +8,9 @@
 mod simulate;
 #[path = "cli/sweep.rs"]
 mod sweep;
+#[cfg(feature = "rerun")]
+#[path = "cli/view.rs"]
+mod view;
 
 use anyhow::Context;
 use chutesim::config::{self, ConfigError};
@@ -64,6 +67,15 @@ enum Cmd {
         inputs: Vec<PathBuf>,
         #[arg(short = 'o', long = "output", value_name = "FILE.csv")]
         output: PathBuf,
+    },
+    /// Open a recording in the Rerun viewer from what it holds (or --save an .rrd).
+    #[cfg(feature = "rerun")]
+    View(view::ViewArgs),
+    /// Open a recording in the Rerun viewer (this build has no `rerun` feature).
+    #[cfg(not(feature = "rerun"))]
+    View {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
     },
     /// Describe a recording: channels, counts, time span, events, peaks, metadata.
     Inspect {
@@ -153,6 +165,15 @@ fn run(cli: Cli) -> Result<u8, Failure> {
             }
         }
         Cmd::Sweep(args) => sweep(args),
+        #[cfg(feature = "rerun")]
+        Cmd::View(args) => view::view(args),
+        #[cfg(not(feature = "rerun"))]
+        Cmd::View { .. } => Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!(
+                "view: this chutesim was built without the `rerun` feature; rebuild with the default features"
+            ),
+        }),
         Cmd::SweepMerge { inputs, output } => {
             let notes = chutesim::sweep::merge(&inputs, &output).map_err(|e| Failure {
                 code: 2,

@@ -3,10 +3,10 @@
 
 use crate::design::{MemberDesign, StageDesign, SteadyDescent};
 use crate::events::Event;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A peak of the parachute load.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Peak {
     pub peak_load_n: f64,
     pub peak_load_lbf: f64,
@@ -17,7 +17,7 @@ pub struct Peak {
 }
 
 /// Peak load of one reefing stage, or of full open.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StagePeak {
     /// 1-based; the last is full open.
     pub stage: usize,
@@ -33,7 +33,8 @@ pub struct StagePeak {
 }
 
 /// What a run produced, also when it failed part-way (`status` says which).
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default)]
 pub struct Summary {
     pub name: String,
     pub status: String,

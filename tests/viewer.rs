@@ -659,3 +659,114 @@ fn rerun_connect_takes_its_address_after_a_space_too() {
         );
     }
 }
+
+#[test]
+fn view_shows_an_archived_run_from_its_messages() {
+    let mcap = tmp("view.mcap");
+    let o = bin().args(RUN).arg("-o").arg(&mcap).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let rrd = tmp("view.rrd");
+    let o = bin()
+        .args(["view"])
+        .arg(&mcap)
+        .arg("--save")
+        .arg(&rrd)
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (counts, derived) = read_mcap(&mcap);
+    let r = read_rrd(&rrd);
+    let rows = r.rows();
+    // Every recorded field, one row per recorded step, values as recorded.
+    for (topic, ty) in chutesim::recording::STEP_TOPICS {
+        for f in schema_fields(ty) {
+            let e = format!("{topic}/{f}");
+            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
+        }
+    }
+    let acc = r.series("/derived/deceleration_g");
+    assert!(acc
+        .iter()
+        .zip(&derived)
+        .all(|((t, a), d)| *a == d.deceleration_g && *t == (d.t_s * 1e9).round() as i64));
+    assert_eq!(rows["/events"], counts["/events"]);
+    assert!(rows["/scene/canopy"] > 0);
+    for s in ["/run", "/summary", "/scene/forebody"] {
+        assert!(r.statics().iter().any(|x| x == s), "no static {s}");
+    }
+    assert!(r.blueprint_chunks > 0 && r.blueprint_activated);
+
+    // A truncated copy (a killed run): what it holds, with a warning.
+    let bytes = std::fs::read(&mcap).unwrap();
+    let cut = tmp("view-cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let rrd2 = tmp("view-cut.rrd");
+    let o = bin()
+        .args(["view"])
+        .arg(&cut)
+        .arg("--save")
+        .arg(&rrd2)
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("warning"), "{}", text(&o));
+    let n = read_rrd(&rrd2).rows()["/derived/deceleration_g"];
+    assert!(n > 100 && n < counts["/derived"], "{n}");
+}
+
+#[test]
+fn view_shows_a_comparison_with_simulated_measured_and_residual() {
+    let mcap = tmp("cmp.mcap");
+    let o = bin().args(RUN).arg("-o").arg(&mcap).output().unwrap();
+    assert!(o.status.success());
+    // A log made from the recording itself.
+    let rec = chutesim::reading::Recording::read(&mcap).unwrap();
+    let s = chutesim::compare::sim_signal(&rec, None).unwrap();
+    let mut csv = String::from("time_s,accel_g\n");
+    for i in 0..3000 {
+        let t = i as f64 * 1e-3;
+        if let Some(v) = chutesim::compare::log::interp(&s.t, &s.v, t) {
+            csv.push_str(&format!("{t},{v}\n"));
+        }
+    }
+    let log = tmp("cmp.csv");
+    std::fs::write(&log, csv).unwrap();
+    let out = tmp("cmp-out.mcap");
+    let o = Command::new(env!("CARGO_BIN_EXE_replay"))
+        .args(["compare"])
+        .arg(&mcap)
+        .arg(&log)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let rrd = tmp("cmp.rrd");
+    let o = bin()
+        .args(["view"])
+        .arg(&out)
+        .arg("--save")
+        .arg(&rrd)
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let r = read_rrd(&rrd);
+    let rows = r.rows();
+    let n = rows["/comparison/simulated"];
+    assert!(n > 1000);
+    assert_eq!(rows["/comparison/measured"], n);
+    assert_eq!(rows["/comparison/residual"], n);
+    assert!(r.blueprint_chunks > 0);
+    // Not a recording at all: exit 2.
+    let o = bin()
+        .args(["view"])
+        .arg(&log)
+        .arg("--save")
+        .arg(tmp("x.rrd"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}
