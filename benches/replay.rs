@@ -2,7 +2,7 @@
 //! accelerometer embedded at a known offset, with noise) against a full 23-ft
 //! recording, end to end (read both, align, filter-free metrics with the ISO phase
 //! search and DTW). Medians of a few runs.
-use chutesim::compare::report::{compare, CompareOptions};
+use chutesim::compare::report::{compare, CompareOptions, PolarityChoice};
 use chutesim::compare::AlignMethod;
 use chutesim::record::Recorder;
 use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
@@ -54,13 +54,14 @@ fn main() {
         time_unit: None,
         accel_unit: None,
         gravity_removed: false,
-        invert: false,
+        polarity: PolarityChoice::Auto,
         align: AlignMethod::Auto,
         offset_s: None,
         search_s: 0.5,
         window: None,
         rate_hz: None,
         cfc: None,
+        cfc_simulated: true,
     };
     let mut times = vec![];
     let mut last = None;

@@ -331,7 +331,8 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
         return Err(first_err.unwrap_or_else(|| fail("no alignment")));
     };
     fl.notes.extend(sim_note);
-    if !(al.correlation >= TRUSTED_CORRELATION) {
+    // A NaN correlation (a flat curve) is not to be trusted either.
+    if al.correlation.is_nan() || al.correlation < TRUSTED_CORRELATION {
         al.trusted = false;
         al.advice = Some(format!(
             "the aligned correlation is {:.3} (below {TRUSTED_CORRELATION}): the alignment is not to be trusted; check that the log is the same event, its time unit (--time-unit) and column (--accel-col), narrow --window around the opening, or give --offset",
