@@ -99,6 +99,28 @@ impl Rrd {
     }
 }
 
+/// Checks that `rrd` holds every recorded field of `mcap` as a time series with one row
+/// per recorded step, and the deceleration with the recorded values and times.
+fn assert_rrd_has_every_step(rrd: &Rrd, mcap: &Path) -> BTreeMap<String, usize> {
+    let (counts, derived) = read_mcap(mcap);
+    let rows = rrd.rows();
+    for (topic, ty) in chutesim::recording::STEP_TOPICS {
+        let fields = schema_fields(ty);
+        assert!(!fields.is_empty());
+        for f in fields {
+            let e = format!("{topic}/{f}");
+            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
+        }
+    }
+    let acc = rrd.series("/derived/deceleration_g");
+    assert_eq!(acc.len(), derived.len());
+    for ((t, a), d) in acc.iter().zip(&derived) {
+        assert_eq!(*a, d.deceleration_g);
+        assert_eq!(*t, (d.t_s * 1e9).round() as i64);
+    }
+    counts
+}
+
 /// Message counts per topic and the decoded `/derived` messages, via the mcap crate.
 fn read_mcap(path: &Path) -> (BTreeMap<String, usize>, Vec<chutesim::pb::Derived>) {
     let bytes = std::fs::read(path).unwrap();
@@ -147,26 +169,11 @@ fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("for Rerun"), "{}", text(&o));
-    let (counts, derived) = read_mcap(&mcap);
     let r = read_rrd(&rrd);
+    let counts = assert_rrd_has_every_step(&r, &mcap);
+    let (_, derived) = read_mcap(&mcap);
     let rows = r.rows();
-    let steps = counts["/state"];
-    assert!(steps > 10_000, "{steps}");
-    for (topic, ty) in chutesim::recording::STEP_TOPICS {
-        let fields = schema_fields(ty);
-        assert!(!fields.is_empty());
-        for f in fields {
-            let e = format!("{topic}/{f}");
-            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
-        }
-    }
-    // Values and times agree with the MCAP's, step by step.
-    let acc = r.series("/derived/deceleration_g");
-    assert_eq!(acc.len(), derived.len());
-    for ((t, a), d) in acc.iter().zip(&derived) {
-        assert_eq!(*a, d.deceleration_g);
-        assert_eq!(*t, (d.t_s * 1e9).round() as i64);
-    }
+    assert!(counts["/state"] > 10_000, "{}", counts["/state"]);
     let q = r.series("/derived/dynamic_pressure_pa");
     assert!(q
         .iter()
@@ -675,21 +682,10 @@ fn view_shows_an_archived_run_from_its_messages() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let (counts, derived) = read_mcap(&mcap);
     let r = read_rrd(&rrd);
-    let rows = r.rows();
     // Every recorded field, one row per recorded step, values as recorded.
-    for (topic, ty) in chutesim::recording::STEP_TOPICS {
-        for f in schema_fields(ty) {
-            let e = format!("{topic}/{f}");
-            assert_eq!(rows.get(&e), Some(&counts[topic]), "{e}");
-        }
-    }
-    let acc = r.series("/derived/deceleration_g");
-    assert!(acc
-        .iter()
-        .zip(&derived)
-        .all(|((t, a), d)| *a == d.deceleration_g && *t == (d.t_s * 1e9).round() as i64));
+    let counts = assert_rrd_has_every_step(&r, &mcap);
+    let rows = r.rows();
     assert_eq!(rows["/events"], counts["/events"]);
     assert!(rows["/scene/canopy"] > 0);
     for s in ["/run", "/summary", "/scene/forebody"] {

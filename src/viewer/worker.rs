@@ -314,20 +314,19 @@ pub fn blueprint() -> bp::Blueprint {
                 "/geometry/canopy_radius_ratio",
             ])
             .into(),
-        bp::Horizontal::new([
-            bp::TimeSeriesView::new("Dynamic pressure (Pa)")
-                .with_contents(["/derived/dynamic_pressure_pa"])
-                .into(),
-            bp::TimeSeriesView::new("Mach")
-                .with_contents(["/derived/mach"])
-                .into(),
-            bp::TimeSeriesView::new("Velocity (m/s)")
-                .with_contents(["/state/forebody_velocity_m_s"])
-                .into(),
-            bp::TimeSeriesView::new("Altitude (m)")
-                .with_contents(["/state/altitude_m"])
-                .into(),
-        ])
+        bp::Horizontal::new(
+            [
+                ("Dynamic pressure (Pa)", "/derived/dynamic_pressure_pa"),
+                ("Mach", "/derived/mach"),
+                ("Velocity (m/s)", "/state/forebody_velocity_m_s"),
+                ("Altitude (m)", "/state/altitude_m"),
+            ]
+            .map(|(title, entity)| {
+                bp::TimeSeriesView::new(title)
+                    .with_contents([entity])
+                    .into()
+            }),
+        )
         .into(),
     ]);
     let right = bp::Vertical::new([
