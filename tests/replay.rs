@@ -554,3 +554,66 @@ fn cfc_filters_both_signals_unless_told_otherwise() {
     let r = |j: &serde_json::Value| j["metrics"]["rmse"].as_f64().unwrap();
     assert!(r(&both) < r(&one), "{} vs {}", r(&both), r(&one));
 }
+
+#[test]
+fn a_run_in_memory_compares_as_its_recording_does() {
+    use chutesim::compare::report::{compare, compare_signal, CompareOptions, PolarityChoice};
+    use chutesim::record::{Fanout, MemoryRecorder, Recorder};
+    use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
+    let (_src, p) = chutesim::config::load(Path::new("configs/23ft-ribbon.toml"), &[]).unwrap();
+    let path = dir().join("mem.mcap");
+    let mut mcap = McapRecorder::create(
+        &path,
+        true,
+        RecordOptions::default(),
+        &RunInfo::default(),
+        chutesim::scene::SceneSpec::new(&p),
+    )
+    .unwrap();
+    let mut mem = MemoryRecorder::default();
+    let out = {
+        let mut fan = Fanout {
+            sinks: vec![&mut mcap as &mut dyn Recorder, &mut mem],
+        };
+        chutesim::sim::run(&p, &mut fan, None)
+    };
+    assert!(out.error.is_none());
+    let log = synthetic_from(&path, "mem.csv", 3.25, 1000.0, true, -1.0);
+    let opts = CompareOptions {
+        recording: path.clone(),
+        log,
+        signal: None,
+        time_col: None,
+        accel_cols: vec![],
+        time_unit: None,
+        accel_unit: None,
+        gravity_removed: true,
+        polarity: PolarityChoice::Auto,
+        align: chutesim::compare::AlignMethod::Auto,
+        offset_s: None,
+        search_s: 0.5,
+        window: None,
+        rate_hz: None,
+        cfc: Some(60),
+        cfc_simulated: true,
+    };
+    let a = compare(&opts).unwrap();
+    let sim = chutesim::compare::SimSignal::from_run(&mem.steps, &out.summary.events);
+    let b = compare_signal(
+        &opts,
+        sim,
+        Some(chutesim::compare::flight_path_of(&mem.steps)),
+    )
+    .unwrap();
+    // The recording's times are whole nanoseconds: the same comparison to that.
+    assert!((a.alignment.offset_s - b.alignment.offset_s).abs() < 1e-6);
+    assert_eq!(a.alignment.polarity, b.alignment.polarity);
+    assert!(
+        (a.metrics.nrmse - b.metrics.nrmse).abs() < 1e-6,
+        "{} vs {}",
+        a.metrics.nrmse,
+        b.metrics.nrmse
+    );
+    assert!((a.metrics.iso18571.R - b.metrics.iso18571.R).abs() < 1e-6);
+    assert_eq!(a.peaks.len(), b.peaks.len());
+}

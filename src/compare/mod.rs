@@ -22,6 +22,36 @@ pub struct SimSignal {
     pub events: Vec<(String, f64, String)>,
 }
 
+impl SimSignal {
+    /// The default signal (`/derived.deceleration_g`) of a run kept in memory, with its
+    /// events, exactly as a recording of it would give it.
+    pub fn from_run(steps: &[crate::model::Outputs], events: &[crate::events::Event]) -> SimSignal {
+        let mut events: Vec<(String, f64, String)> = events
+            .iter()
+            .map(|e| (e.name().to_string(), e.t_s, crate::recording::event_text(e)))
+            .collect();
+        events.sort_by(|a, b| a.1.total_cmp(&b.1));
+        SimSignal {
+            t: steps.iter().map(|o| o.state.t_s).collect(),
+            v: steps.iter().map(|o| o.derived.deceleration_g).collect(),
+            source: DEFAULT_SIGNAL.to_string(),
+            accelerometer: true,
+            events,
+        }
+    }
+}
+
+/// The flight-path angle (t, gamma) of a run kept in memory.
+pub fn flight_path_of(steps: &[crate::model::Outputs]) -> (Vec<f64>, Vec<f64>) {
+    (
+        steps.iter().map(|o| o.state.t_s).collect(),
+        steps
+            .iter()
+            .map(|o| o.state.flight_path_angle_rad)
+            .collect(),
+    )
+}
+
 /// Why a signal could not be taken from a recording.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{0}")]

@@ -248,8 +248,24 @@ fn attempt(
 /// Runs a comparison.
 pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
     let rec = Recording::read(&o.recording).map_err(|e| fail(e.to_string()))?;
-    let mut sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
+    let sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
         .map_err(|e| fail(format!("{}: {e}", o.recording.display())))?;
+    let path = if o.gravity_removed && sim.accelerometer {
+        Some(flight_path(&rec)?)
+    } else {
+        None
+    };
+    compare_signal(o, sim, path)
+}
+
+/// Runs a comparison of a simulated signal however it was obtained (a recording, or a
+/// run kept in memory: `SimSignal::from_run`) with the log `o.log`; `path` is the
+/// recorded flight-path angle (t, gamma), needed with `gravity_removed`.
+pub fn compare_signal(
+    o: &CompareOptions,
+    mut sim: SimSignal,
+    path: Option<(Vec<f64>, Vec<f64>)>,
+) -> Result<Report, CompareError> {
     let lo = LogOptions {
         time_col: o.time_col.clone(),
         accel_cols: o.accel_cols.clone(),
@@ -260,15 +276,15 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
         invert: false,
     };
     let raw: FlightLog = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
-    let path = if o.gravity_removed {
-        if !sim.accelerometer {
-            return Err(fail(
-                "--gravity remove applies to the accelerometer signal only",
-            ));
-        }
-        Some(flight_path(&rec)?)
-    } else {
-        None
+    if o.gravity_removed && !sim.accelerometer {
+        return Err(fail(
+            "--gravity remove applies to the accelerometer signal only",
+        ));
+    }
+    let path = match (o.gravity_removed, path) {
+        (true, None) => return Err(fail("--gravity remove needs the recorded flight path")),
+        (true, p) => p,
+        (false, _) => None,
     };
     let rate = o.rate_hz.unwrap_or(1.0 / raw.median_dt_s);
     if !(rate > 0.0 && rate.is_finite()) {
