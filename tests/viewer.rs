@@ -285,21 +285,17 @@ fn no_viewer_at_the_address_is_one_warning_and_the_run_goes_on() {
     // Without a value the flag means the viewer's standard local address (when no
     // viewer happens to run on this machine).
     if std::net::TcpStream::connect(("127.0.0.1", 9876)).is_err() {
-        let o = bin()
-            .args(RUN)
-            .args(["--no-record", "--rerun-connect"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "{err}");
-        assert!(
-            err.contains(&format!(
-                "no Rerun viewer at {}",
-                rerun::DEFAULT_CONNECT_URL
-            )),
-            "{err}"
-        );
+        let args = [&RUN[..], &["--no-record", "--rerun-connect"]].concat();
+        runs_without_a_viewer_at(&args, rerun::DEFAULT_CONNECT_URL);
     }
+}
+
+/// `chutesim ARGS` succeeds with the one warning that nobody listens at `url`.
+fn runs_without_a_viewer_at(args: &[&str], url: &str) {
+    let o = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains(&format!("no Rerun viewer at {url}")), "{err}");
 }
 
 #[test]
@@ -634,36 +630,22 @@ fn rerun_connect_takes_its_address_after_a_space_too() {
         .unwrap()
         .port();
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
-    let o = bin()
-        .args(RUN)
-        .args(["--no-record", "--rerun-connect", &url])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert!(o.status.success(), "{err}");
-    assert!(err.contains(&format!("no Rerun viewer at {url}")), "{err}");
+    runs_without_a_viewer_at(
+        &[&RUN[..], &["--no-record", "--rerun-connect", &url]].concat(),
+        &url,
+    );
     // The flag first, bare, then the input file: the file is the input, the address
     // the standard one.
     if std::net::TcpStream::connect(("127.0.0.1", 9876)).is_err() {
-        let o = bin()
-            .args([
-                "simulate",
-                "--no-record",
-                "--set",
-                "simulation.end_time=0.2 s",
-            ])
-            .args(["--rerun-connect", "configs/23ft-ribbon.toml"])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr).to_string();
-        assert!(o.status.success(), "{err}");
-        assert!(
-            err.contains(&format!(
-                "no Rerun viewer at {}",
-                rerun::DEFAULT_CONNECT_URL
-            )),
-            "{err}"
-        );
+        let args = [
+            "simulate",
+            "--no-record",
+            "--set",
+            "simulation.end_time=0.2 s",
+            "--rerun-connect",
+            "configs/23ft-ribbon.toml",
+        ];
+        runs_without_a_viewer_at(&args, rerun::DEFAULT_CONNECT_URL);
     }
 }
 
