@@ -649,21 +649,27 @@ fn rerun_connect_takes_its_address_after_a_space_too() {
     }
 }
 
+/// `chutesim view FILE --save RRD --force`, which must succeed.
+fn view_saved(file: &Path, rrd: &Path) -> Output {
+    let o = bin()
+        .arg("view")
+        .arg(file)
+        .arg("--save")
+        .arg(rrd)
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    o
+}
+
 #[test]
 fn view_shows_an_archived_run_from_its_messages() {
     let mcap = tmp("view.mcap");
     let o = bin().args(RUN).arg("-o").arg(&mcap).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let rrd = tmp("view.rrd");
-    let o = bin()
-        .args(["view"])
-        .arg(&mcap)
-        .arg("--save")
-        .arg(&rrd)
-        .arg("--force")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    view_saved(&mcap, &rrd);
     let r = read_rrd(&rrd);
     // Every recorded field, one row per recorded step, values as recorded.
     let counts = assert_rrd_has_every_step(&r, &mcap);
@@ -680,15 +686,7 @@ fn view_shows_an_archived_run_from_its_messages() {
     let cut = tmp("view-cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
     let rrd2 = tmp("view-cut.rrd");
-    let o = bin()
-        .args(["view"])
-        .arg(&cut)
-        .arg("--save")
-        .arg(&rrd2)
-        .arg("--force")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let o = view_saved(&cut, &rrd2);
     assert!(text(&o).contains("warning"), "{}", text(&o));
     let n = read_rrd(&rrd2).rows()["/derived/deceleration_g"];
     assert!(n > 100 && n < counts["/derived"], "{n}");
@@ -722,15 +720,7 @@ fn view_shows_a_comparison_with_simulated_measured_and_residual() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let rrd = tmp("cmp.rrd");
-    let o = bin()
-        .args(["view"])
-        .arg(&out)
-        .arg("--save")
-        .arg(&rrd)
-        .arg("--force")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    view_saved(&out, &rrd);
     let r = read_rrd(&rrd);
     let rows = r.rows();
     let n = rows["/comparison/simulated"];
