@@ -166,17 +166,25 @@ pub fn warnings(p: &Params) -> Vec<String> {
     for (label, lam_g) in porosities {
         let lam_max = (lam_g + eps_max) / (1.0 + eps_max);
         let k_lo = p.kr_line.at(lam_g).min(p.kr_line.at(lam_max));
-        if k_lo < 0.5 {
+        // MODEL.md's area 2 S_c sin cos needs 2 k_R cos^2 = 1; on the crown's area
+        // (tan(theta_c - theta_r) ~ 2 e_c k_R) any positive k_R has an equilibrium.
+        let (k_min, bad) = match p.radial_force_area {
+            crate::params::RadialForceArea::Paper => (0.5, k_lo < 0.5),
+            crate::params::RadialForceArea::Crown => (0.0, k_lo <= 0.0),
+        };
+        if bad {
             w.push(format!(
-                "{label}: the radial-force ratio k_R falls to {k_lo:.3} (< 0.5) for porosities between {:.1} % and {:.1} % (canopy strain up to {:.1} %): no radial equilibrium exists there (cos^2 theta_c = 1/(2 k_R))",
+                "{label}: the radial-force ratio k_R falls to {k_lo:.3} (<{} {k_min}) for porosities between {:.1} % and {:.1} % (canopy strain up to {:.1} %): no radial equilibrium exists there{}",
+                if k_min == 0.0 { "=" } else { "" },
                 lam_g * 100.0,
                 lam_max * 100.0,
-                eps_max * 100.0
+                eps_max * 100.0,
+                if k_min == 0.5 { " (cos^2 theta_c = 1/(2 k_R))" } else { "" }
             ));
         }
     }
     match full_open_shape(p) {
-        None => w.push("no full-open equilibrium shape: k_R at the constructed porosity is below 0.5 or the geometry admits none".into()),
+        None => w.push("no full-open equilibrium shape: k_R at the constructed porosity admits none (below 0.5 on MODEL.md's area, not positive on the crown's) or the geometry admits none".into()),
         Some(s) => {
             if !(0.60..=0.75).contains(&s.dp_d0) {
                 w.push(format!(

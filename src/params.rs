@@ -217,6 +217,47 @@ impl RadialForceArea {
     }
 }
 
+/// What pressure loads the crown radially (docs/full-open.md, "Unsteady radial pressure").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "model")]
+pub enum RadialPressure {
+    /// MODEL.md: quasi-steady, `F_R = q C_R S_R`, whatever the canopy's growth or
+    /// acceleration.
+    Steady,
+    /// The quasi-steady force scaled by two ratios, both 1 in any steady state:
+    /// filling (continuity of the air inside the canopy: the inflow through the mouth
+    /// feeds the outflow through the cloth and the volume's growth, so a growing canopy
+    /// holds less pressure, a shrinking one more) and acceleration (the crown carries the
+    /// canopy's net axial air load, drag plus the acceleration reaction of its apparent
+    /// mass, not the steady drag alone).
+    Unsteady {
+        /// Discharge coefficient of the cloth's openings (outflow area = this x
+        /// porosity x pressurised cloth area).
+        discharge_coefficient: f64,
+    },
+}
+
+impl RadialPressure {
+    /// Filling ratio `p(Q)/p(0)` for mouth area `a_m`, outflow area `a_o` (m^2) and volume rate over
+    /// inflow speed `q_area = V_dot / v` (m^2), from `a_m sqrt(1 - p) = a_o sqrt(p) +
+    /// q_area` with `p` the internal pressure over the dynamic pressure, clamped to [0, 1]
+    /// (no inflow, stagnation). Hand-written: the closed form is the whole model.
+    #[inline]
+    pub fn filling_ratio(a_m: f64, a_o: f64, q_area: f64) -> f64 {
+        let rho_a = a_m.hypot(a_o);
+        if !(rho_a > 0.0) {
+            return 1.0;
+        }
+        // a_m cos(phi) - a_o sin(phi) = q_area with p = sin^2(phi):
+        // rho_a cos(phi + beta) = q_area, beta = atan2(a_o, a_m).
+        let beta = a_o.atan2(a_m);
+        let phi = ((q_area / rho_a).clamp(-1.0, 1.0).acos() - beta)
+            .clamp(0.0, std::f64::consts::FRAC_PI_2);
+        let p0 = (a_m / rho_a).powi(2);
+        phi.sin().powi(2) / p0
+    }
+}
+
 /// The reference event that reefing cut times count from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -289,6 +330,7 @@ pub struct Params {
     pub theta_r_line: Line,
     /// The area the radial force acts on (docs/full-open.md).
     pub radial_force_area: RadialForceArea,
+    pub radial_pressure: RadialPressure,
     pub initial_skirt_radius_m: f64,
     pub initial_canopy_radius_m: f64,
     pub min_skirt_radius_m: f64,
@@ -354,6 +396,39 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_filling_ratio_solves_continuity_and_is_one_when_steady() {
+        // A_m sqrt(1 - p) = A_o sqrt(p) + Q, p = p0 f: the solution satisfies it, is 1 at
+        // Q = 0, falls as the volume grows faster and rises as it shrinks, and clamps to
+        // no inflow (p = 0) and stagnation (p = 1).
+        for (a_m, a_o) in [(0.5, 2.0), (12.0, 4.0), (1.0, 1.0)] {
+            let p0: f64 = a_m * a_m / (a_m * a_m + a_o * a_o);
+            assert!((RadialPressure::filling_ratio(a_m, a_o, 0.0) - 1.0).abs() < 1e-12);
+            let mut last = f64::INFINITY;
+            for i in -20..=20 {
+                let q = i as f64 * 0.1 * a_m.hypot(a_o);
+                let f = RadialPressure::filling_ratio(a_m, a_o, q);
+                assert!(f <= last + 1e-12, "not monotone at Q = {q}");
+                last = f;
+                let p = p0 * f;
+                assert!((0.0..=1.0 + 1e-12).contains(&p));
+                if p > 1e-9 && p < 1.0 - 1e-9 {
+                    let r = a_m * (1.0 - p).sqrt() - a_o * p.sqrt() - q;
+                    assert!(r.abs() < 1e-9, "continuity residual {r} at Q = {q}");
+                }
+            }
+            assert_eq!(RadialPressure::filling_ratio(a_m, a_o, 10.0 * a_m), 0.0);
+            assert!((RadialPressure::filling_ratio(a_m, a_o, -10.0 * a_o) - 1.0 / p0).abs() < 1e-9);
+            // Linearised slope: 1 - 2 (A_o / A_m) Q / rho_A.
+            let h = 1e-6;
+            let slope = (RadialPressure::filling_ratio(a_m, a_o, h)
+                - RadialPressure::filling_ratio(a_m, a_o, -h))
+                / (2.0 * h);
+            let want = -2.0 * a_o / (a_m * a_m.hypot(a_o));
+            assert!((slope / want - 1.0).abs() < 1e-5, "{slope} vs {want}");
+        }
+    }
 
     fn member(unloading: Unloading) -> Member {
         Member {

@@ -522,3 +522,43 @@ fn bad_member_loss_inputs_are_refused_naming_the_field() {
         &["must not be negative"],
     );
 }
+
+#[test]
+fn bad_radial_force_inputs_are_refused_naming_the_field() {
+    let dc = "discharge_coefficient = 0.6";
+    refused(
+        "dc-zero",
+        dc,
+        "discharge_coefficient = 0",
+        "canopy.coefficients.discharge_coefficient",
+        &["(0, 1]"],
+    );
+    refused(
+        "dc-above-one",
+        dc,
+        "discharge_coefficient = 1.5",
+        "canopy.coefficients.discharge_coefficient",
+        &["(0, 1]"],
+    );
+    refused(
+        "dc-missing",
+        dc,
+        "",
+        "canopy.coefficients.discharge_coefficient",
+        &["required", "unsteady"],
+    );
+    refused(
+        "rp-unknown",
+        "radial_pressure = \"unsteady\"",
+        "radial_pressure = \"lagged\"",
+        "canopy.coefficients.radial_pressure",
+        &["'lagged'", "steady or unsteady"],
+    );
+    refused(
+        "area-unknown",
+        "radial_force_area = \"crown\"",
+        "radial_force_area = \"skirt\"",
+        "canopy.coefficients.radial_force_area",
+        &["'skirt'", "crown or paper"],
+    );
+}

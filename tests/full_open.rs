@@ -68,21 +68,24 @@ fn equation_1(p: &Params) -> Option<f64> {
     Some(rc / p.nominal_radius_m())
 }
 
-const CROWN: &str = "canopy.coefficients.radial_force_area=crown";
+/// MODEL.md's radial force (area 2 S_c sin cos, steady pressure) with the k_R line the
+/// 23-ft input carried with it; the shipped inputs use the crown's area.
+const PAPER: [&str; 3] = [
+    "canopy.coefficients.radial_force_area=paper",
+    "canopy.coefficients.radial_pressure=steady",
+    "canopy.coefficients.radial_ratio=[[0.1, 0.545], [0.4, 0.51]]",
+];
+const C23: &str = "configs/23ft-ribbon.toml";
+const C76: &str = "configs/76ft-ribbon.toml";
 
 #[test]
 fn equation_1_agrees_with_check_for_both_forms_canopies_and_porosities() {
-    for file in ["configs/23ft-ribbon.toml", "configs/76ft-ribbon.toml"] {
+    for file in [C23, C76] {
         for porosity in ["12 %", "20 %", "28 %"] {
             let por = format!("canopy.porosity={porosity}");
-            for sets in [
-                vec![por.as_str()],
-                vec![
-                    por.as_str(),
-                    CROWN,
-                    "canopy.coefficients.radial_ratio=[[0.1, 0.27], [0.4, 0.23]]",
-                ],
-            ] {
+            for form in [&[][..], &PAPER[..]] {
+                let mut sets = vec![por.as_str()];
+                sets.extend_from_slice(form);
                 let p = params(file, &sets);
                 let Some(want) = equation_1(&p) else { continue };
                 let got = chutesim::check::full_open_shape(&p).unwrap();
@@ -103,20 +106,20 @@ fn equation_1_agrees_with_check_for_both_forms_canopies_and_porosities() {
 
 #[test]
 fn a_long_steady_descent_ends_in_the_derived_shape() {
-    // Vertical descent for 40 s: the run settles on the steady shape. The members are
-    // strained in the run (unstrained in the equilibrium), which moves D_p/D_0 by about
-    // 0.01 in the crown form.
-    for file in ["configs/23ft-ribbon.toml", "configs/76ft-ribbon.toml"] {
+    // Vertical descent for 40 s with the shipped form (crown area, unsteady pressure,
+    // whose ratios are 1 once steady): the run settles on the steady shape. The members
+    // are strained in the run (unstrained in the equilibrium), which moves D_p/D_0 by
+    // about 0.01.
+    for file in [C23, C76] {
         let p = params(
             file,
             &[
-                CROWN,
-                "canopy.coefficients.radial_ratio=[[0.1, 0.25], [0.4, 0.25]]",
                 "simulation.end_time=40 s",
                 "simulation.after_full_open=40 s",
                 "deployment.flight_path_angle=90 deg",
             ],
         );
+        assert_eq!(p.radial_force_area, RadialForceArea::Crown);
         let want = equation_1(&p).unwrap();
         let out = chutesim::sim::run(&p, &mut chutesim::record::NullRecorder, None);
         assert!(out.error.is_none());
@@ -128,45 +131,97 @@ fn a_long_steady_descent_ends_in_the_derived_shape() {
     }
 }
 
+/// `canopy.coefficients.radial_ratio` scaled by `x` from the file's line.
+fn scaled_kr(p: &Params, x: f64) -> String {
+    let (a, b) = (p.kr_line.at(0.1), p.kr_line.at(0.4));
+    format!(
+        "canopy.coefficients.radial_ratio=[[0.1, {}], [0.4, {}]]",
+        a * x,
+        b * x
+    )
+}
+
 #[test]
 fn the_crown_form_is_well_conditioned_and_the_papers_is_not() {
-    // +5 % on k_R moves the steady D_p/D_0 by at most 0.03 in the crown form, over the
-    // porosities of the lines' range, for both canopies; in MODEL.md's form by more.
-    for file in ["configs/23ft-ribbon.toml", "configs/76ft-ribbon.toml"] {
+    // +-5 % on k_R moves the steady D_p/D_0 by at most 0.03 in the shipped (crown)
+    // form, over the porosities of the lines' range, for both canopies; in MODEL.md's
+    // form +5 % moves it by more.
+    for file in [C23, C76] {
         for porosity in ["12 %", "20 %", "28 %"] {
             let por = format!("canopy.porosity={porosity}");
-            let dp = |sets: &[&str]| {
-                let mut all = vec![por.as_str()];
-                all.extend_from_slice(sets);
-                chutesim::check::full_open_shape(&params(file, &all))
+            let base = params(file, &[&por]);
+            let dp = |x: f64| {
+                chutesim::check::full_open_shape(&params(file, &[&por, &scaled_kr(&base, x)]))
                     .unwrap()
                     .dp_d0
             };
-            let (a, b) = (
-                dp(&[
-                    CROWN,
-                    "canopy.coefficients.radial_ratio=[[0.1, 0.25], [0.4, 0.25]]",
-                ]),
-                dp(&[
-                    CROWN,
-                    "canopy.coefficients.radial_ratio=[[0.1, 0.2625], [0.4, 0.2625]]",
-                ]),
+            let (lo, mid, hi) = (dp(0.95), dp(1.0), dp(1.05));
+            assert!(
+                (hi - mid).abs() <= 0.03 && (mid - lo).abs() <= 0.03,
+                "{file} {porosity}: crown {lo} / {mid} / {hi}"
             );
-            assert!((b - a).abs() <= 0.03, "{file} {porosity}: crown {a} -> {b}");
-            assert!((0.60..0.75).contains(&a), "{file} {porosity}: crown {a}");
+            assert!(
+                (0.60..0.75).contains(&mid),
+                "{file} {porosity}: crown {mid}"
+            );
         }
     }
-    let p = params("configs/23ft-ribbon.toml", &[]);
-    let k = |x: f64| {
-        format!(
-            "canopy.coefficients.radial_ratio=[[0.1, {}], [0.4, {}]]",
-            0.545 * x,
-            0.51 * x
-        )
-    };
+    let p = params(C23, &PAPER);
     let a = chutesim::check::full_open_shape(&p).unwrap().dp_d0;
-    let b = chutesim::check::full_open_shape(&params("configs/23ft-ribbon.toml", &[&k(1.05)]))
+    let mut up = PAPER.to_vec();
+    let k = scaled_kr(&p, 1.05);
+    up.push(&k);
+    let b = chutesim::check::full_open_shape(&params(C23, &up))
         .unwrap()
         .dp_d0;
     assert!((b - a).abs() > 0.03, "paper form: {a} -> {b}");
+}
+
+#[test]
+fn both_inputs_carry_one_set_of_porosity_lines_and_open_below_the_crown_limit() {
+    let (p23, p76) = (params(C23, &[]), params(C76, &[]));
+    // The same lines, as in the paper (Figs 14, 15, 17), over the whole porosity range.
+    for lam in [0.0, 0.1, 0.16, 0.2, 0.23, 0.3, 0.4, 0.6] {
+        assert_eq!(p23.cd_line.at(lam), p76.cd_line.at(lam), "C_D at {lam}");
+        assert_eq!(p23.kr_line.at(lam), p76.kr_line.at(lam), "k_R at {lam}");
+        assert_eq!(
+            p23.theta_r_line.at(lam),
+            p76.theta_r_line.at(lam),
+            "theta_r at {lam}"
+        );
+    }
+    assert_eq!(p23.radial_force_area, p76.radial_force_area);
+    assert_eq!(p23.radial_pressure, p76.radial_pressure);
+    for (file, p) in [(C23, &p23), (C76, &p76)] {
+        let steady = chutesim::check::full_open_shape(p).unwrap();
+        assert!(
+            (0.65..=0.72).contains(&steady.dp_d0) && !steady.on_crown_limit,
+            "{file}: steady D_p/D_0 {}",
+            steady.dp_d0
+        );
+        // The crown limit: R_c where the uninflated length is its minimum.
+        let rc_max = crown::radius_for_arc(
+            p.crown_eccentricity,
+            p.vent_radius_m,
+            p.gore_length_m - p.min_uninflated_length_m,
+        );
+        let limit = rc_max / p.nominal_radius_m();
+        let out = chutesim::sim::run(p, &mut chutesim::record::NullRecorder, None);
+        assert!(out.error.is_none());
+        let first = out.summary.full_open_dp_d0.unwrap();
+        // Below the limit by more than the engagement's slack, and the limit never
+        // engaged; over-inflated above the steady shape (the paper: slightly).
+        assert!(
+            first < limit - 0.005,
+            "{file}: first maximum {first}, limit {limit}"
+        );
+        assert!(first > steady.dp_d0, "{file}: first maximum {first}");
+        assert!(
+            !out.summary
+                .events
+                .iter()
+                .any(|e| e.name() == "constraint_engaged" && e.detail.contains("crown limit")),
+            "{file}: the crown limit engaged"
+        );
+    }
 }

@@ -129,39 +129,62 @@ fn a_full_open_canopy_falling_vertically_reaches_the_speed_where_weight_equals_d
     );
 }
 
+/// MODEL.md's radial force: area 2 S_c sin cos, steady pressure, the k_R line the
+/// 23-ft input carried with it (the paper's form needs k_R above 0.5).
+const PAPER_FORM: [&str; 3] = [
+    "canopy.coefficients.radial_force_area=paper",
+    "canopy.coefficients.radial_pressure=steady",
+    "canopy.coefficients.radial_ratio=[[\"10 %\", 0.545], [\"40 %\", 0.51]]",
+];
+
 #[test]
 fn the_steady_reefed_shape_satisfies_the_radial_equilibrium_identity() {
     // Constant dynamic pressure: a very heavy forebody, no gravity, constant density,
     // the reefing line never cut. Damping (an input) lets the elastic ringing die out.
-    let (out, rec) = run(
-        C23,
-        &[
-            "forebody.mass=1e8 kg",
-            "environment.gravity=0",
-            "atmosphere.density=1.0 kg/m^3",
-            "deployment.dynamic_pressure=20 kPa",
-            "reefing.stage[0].cut_time=100 s",
-            "reefing.stage[0].damping=200 N*s",
-            "canopy.radials.damping=200 N*s",
-            "lines.damping=200 N*s",
-            "simulation.end_time=4 s",
-        ],
-    );
-    assert!(out.error.is_none(), "{:?}", out.error);
-    let last = rec.steps.last().unwrap();
-    assert_eq!(last.state.reef_stage, 1);
-    assert!(
-        last.forces.overinflation_multiplier == 0.0 && last.geom.overinflation_margin_rad > 0.0
-    );
-    let ratio = last.coef.radial_force_coefficient / last.coef.drag_coefficient;
-    let theta = last.geom.canopy_angle_rad;
-    let identity = 1.0 / (2.0 * theta.cos().powi(2));
-    assert!(
-        (ratio / identity - 1.0).abs() < 0.01,
-        "C_R/C_D {ratio} vs 1/(2 cos^2) {identity}"
-    );
-    // The shape is steady.
-    assert!(last.state.canopy_radial_velocity_m_s.abs() < 1e-3);
+    // The canopy's radial balance -T_c sin(theta_c) + F_R = 0 with its axial one
+    // T_c cos(theta_c) = D gives k_R phi(theta_c) = tan(theta_c): phi = 2 sin cos
+    // (MODEL.md: k_R = 1 / (2 cos^2)), phi = 2 e_c on the crown's area. The unsteady
+    // pressure's two ratios are 1 in a steady state.
+    let steady = [
+        "forebody.mass=1e8 kg",
+        "environment.gravity=0",
+        "atmosphere.density=1.0 kg/m^3",
+        "deployment.dynamic_pressure=20 kPa",
+        "reefing.stage[0].cut_time=100 s",
+        "reefing.stage[0].damping=200 N*s",
+        "canopy.radials.damping=200 N*s",
+        "lines.damping=200 N*s",
+        "simulation.end_time=4 s",
+    ];
+    for form in [&[][..], &PAPER_FORM[..]] {
+        let sets: Vec<&str> = steady.iter().chain(form).copied().collect();
+        let owned: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let (_, p) = config::load(Path::new(C23), &owned).unwrap();
+        let (out, rec) = run(C23, &sets);
+        assert!(out.error.is_none(), "{:?}", out.error);
+        let last = rec.steps.last().unwrap();
+        assert_eq!(last.state.reef_stage, 1);
+        assert!(
+            last.forces.overinflation_multiplier == 0.0 && last.geom.overinflation_margin_rad > 0.0
+        );
+        let k_r = last.coef.radial_force_coefficient / last.coef.drag_coefficient;
+        let theta = last.geom.canopy_angle_rad;
+        let phi = match p.radial_force_area {
+            chutesim::params::RadialForceArea::Paper => 2.0 * theta.sin() * theta.cos(),
+            chutesim::params::RadialForceArea::Crown => 2.0 * p.crown_eccentricity,
+        };
+        assert!(
+            (k_r * phi / theta.tan() - 1.0).abs() < 0.01,
+            "{:?}: k_R phi {} vs tan(theta_c) {}",
+            p.radial_force_area,
+            k_r * phi,
+            theta.tan()
+        );
+        assert!((last.coef.filling_pressure_ratio - 1.0).abs() < 1e-3);
+        assert!((last.coef.acceleration_pressure_ratio - 1.0).abs() < 1e-3);
+        // The shape is steady.
+        assert!(last.state.canopy_radial_velocity_m_s.abs() < 1e-3);
+    }
 }
 
 #[test]
@@ -434,14 +457,21 @@ fn reefing_lines_and_suspension_lines_stay_taut_once_loaded() {
     let (_, rec) = run("configs/23ft-ribbon.toml", &[]);
     let (reef, _) = slack_fractions(&rec, 0.1);
     assert_eq!(reef, vec![0.0], "reefing line slack after its arrival");
-    let (_, elastic) = run(
-        "configs/23ft-ribbon.toml",
-        &[
+    // In MODEL.md's form (steady radial pressure: nothing else damps the radial
+    // motion), the members' loss alone keeps the line taut; elastic members ring.
+    let (_, paper) = run("configs/23ft-ribbon.toml", &PAPER_FORM);
+    let (reef, _) = slack_fractions(&paper, 0.1);
+    assert_eq!(reef, vec![0.0], "MODEL.md's form: reefing line slack");
+    let elastic: Vec<&str> = PAPER_FORM
+        .iter()
+        .copied()
+        .chain([
             "lines.energy_return=1",
             "canopy.radials.energy_return=1",
             "reefing.stage[0].energy_return=1",
-        ],
-    );
+        ])
+        .collect();
+    let (_, elastic) = run("configs/23ft-ribbon.toml", &elastic);
     let (reef, _) = slack_fractions(&elastic, 0.1);
     assert!(
         reef[0] > 0.3,

@@ -36,7 +36,7 @@ pub struct LogArgs {
     #[arg(long, value_enum, default_value = "keep")]
     pub gravity: GravityArg,
     /// Use the log's signal with its sign flipped (default: both signs are aligned and
-    /// the better correlation wins).
+    /// the better correlation wins; a magnitude of several axes is used as logged).
     #[arg(long, conflicts_with = "no_invert")]
     pub invert: bool,
     /// Use the log's signal with its sign as logged (no automatic choice).

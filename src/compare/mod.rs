@@ -315,20 +315,46 @@ fn moving_mean(t: &[f64], v: &[f64], w: f64) -> Vec<f64> {
 /// finds the opening their README names, where the raw maximum is the landing or an
 /// ejection charge.
 pub fn spike_peak(t: &[f64], v: &[f64]) -> usize {
+    spike_peaks(t, v, 1, 0.0)[0]
+}
+
+/// The opening-load candidates of `spike_peak`, largest excursion first: up to `k`
+/// peaks at least 1 s apart whose excursion is at least `min_ratio` of the largest. A
+/// reefed canopy's openings can be of about one size, and which one a 60-ms mean ranks
+/// first then depends on the sampling (a 200-Hz copy of a 23-ft run: 0.9994); `align`
+/// searches around each candidate within 10 % of the largest.
+pub fn spike_peaks(t: &[f64], v: &[f64], k: usize, min_ratio: f64) -> Vec<usize> {
     let s = moving_mean(t, v, 0.06);
     let m = moving_mean(t, v, 1.0);
-    let mut best = (0usize, f64::NEG_INFINITY);
-    for i in 0..v.len() {
-        let e = s[i] - m[i];
-        if e > best.1 {
-            best = (i, e);
+    let e: Vec<f64> = (0..v.len()).map(|i| s[i] - m[i]).collect();
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&i, &j| e[j].total_cmp(&e[i]).then(i.cmp(&j)));
+    let mut centres: Vec<usize> = vec![];
+    for &i in &order {
+        if centres.len() == k {
+            break;
+        }
+        if let Some(&c0) = centres.first() {
+            if !(e[i] >= min_ratio * e[c0]) {
+                break;
+            }
+        }
+        if centres.iter().all(|&c| (t[i] - t[c]).abs() >= 1.0) {
+            centres.push(i);
         }
     }
-    let c = best.0;
-    (0..v.len())
-        .filter(|&i| (t[i] - t[c]).abs() <= 0.06)
-        .max_by(|&i, &j| v[i].total_cmp(&v[j]))
-        .unwrap_or(c)
+    if centres.is_empty() {
+        centres.push(0);
+    }
+    centres
+        .into_iter()
+        .map(|c| {
+            (0..v.len())
+                .filter(|&i| (t[i] - t[c]).abs() <= 0.06)
+                .max_by(|&i, &j| v[i].total_cmp(&v[j]))
+                .unwrap_or(c)
+        })
+        .collect()
 }
 
 /// Onset of the load that peaks at index `p`: the start of the last continuous stretch
@@ -422,9 +448,17 @@ pub fn align(
     let wv = resample(&sim.t, &sim.v, win.0, dt, nw);
     let sim_p = spike_peak(&wt, &wv);
     let sim_on = onset(&wt, &wv, sim_p);
-    let log_p = spike_peak(lt, lv);
-    let log_on = onset(lt, lv, log_p);
-    let seed = seed_override.unwrap_or(sim_on - log_on);
+    // The log's candidates for the same opening (auto: each seeds a search, the best
+    // correlation wins).
+    let candidates: Vec<(usize, f64)> = match (method, seed_override) {
+        (AlignMethod::Auto, None) => spike_peaks(lt, lv, 3, 0.9),
+        _ => vec![spike_peak(lt, lv)],
+    }
+    .into_iter()
+    .map(|p| (p, onset(lt, lv, p)))
+    .collect();
+    let (mut log_p, mut log_on) = candidates[0];
+    let mut seed = seed_override.unwrap_or(sim_on - log_on);
     let (lo, hi) = (lt[0], lt[lt.len() - 1]);
     // Correlation of the simulated curve with the log shifted by every offset in
     // [center - half, center + half]: the simulated template is the part of the window
@@ -471,16 +505,28 @@ pub fn align(
         AlignMethod::Event => seed,
         AlignMethod::Auto => {
             // Narrow the search if the log is too short around the seed for the full one.
-            let mut half = search_s;
-            let mut found = refine(seed, half);
-            while found.1.is_nan() && half > 4.0 * dt {
-                half *= 0.5;
-                found = refine(seed, half);
+            let search = |seed: f64| {
+                let mut half = search_s;
+                let mut found = refine(seed, half);
+                while found.1.is_nan() && half > 4.0 * dt {
+                    half *= 0.5;
+                    found = refine(seed, half);
+                }
+                found
+            };
+            let mut best = search(seed);
+            for &(p, on) in candidates.iter().skip(1) {
+                let s = sim_on - on;
+                let f = search(s);
+                // Strictly better only: ties keep the largest opening.
+                if f.1 > best.1 || (best.1.is_nan() && !f.1.is_nan()) {
+                    (best, seed, log_p, log_on) = (f, s, p, on);
+                }
             }
-            if found.1.is_nan() {
+            if best.1.is_nan() {
                 seed
             } else {
-                found.0
+                best.0
             }
         }
         AlignMethod::Xcorr => {

@@ -333,6 +333,9 @@ pub fn compare_with_log(
         sim_note = Some(format!("CFC {c} applied to the simulated signal"));
     }
     let signs: &[bool] = match o.polarity {
+        // The magnitude of several axes has no sign to get wrong: inverting it can only
+        // line a mirror image up with noise.
+        PolarityChoice::Auto if raw.accel_cols.len() > 1 => &[false],
         PolarityChoice::Auto => &[false, true],
         PolarityChoice::AsLogged => &[false],
         PolarityChoice::Inverted => &[true],
@@ -454,7 +457,7 @@ pub fn text(r: &Report) -> String {
             Polarity::Inverted => "inverted",
         },
         match a.polarity_choice {
-            PolarityChoice::Auto => "the better of both signs",
+            PolarityChoice::Auto => "automatic: the better of both signs, a magnitude as logged",
             _ => "forced",
         }
     );

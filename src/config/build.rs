@@ -324,6 +324,35 @@ impl Check<'_> {
                 ))
             }
         };
+        // The discharge coefficient is checked whenever given (a file may carry it for a
+        // switch to "unsteady" by --set), and used by "unsteady" alone.
+        let discharge = match co.discharge_coefficient.map(|c| c.si()) {
+            Some(c) if !(c > 0.0 && c <= 1.0) => {
+                return Err(self.err(
+                    "canopy.coefficients.discharge_coefficient",
+                    format!("must be in (0, 1], got {c}"),
+                ))
+            }
+            d => d,
+        };
+        let radial_pressure = match (co.radial_pressure.as_deref().unwrap_or("steady"), discharge) {
+            ("steady", _) => RadialPressure::Steady,
+            ("unsteady", Some(c)) => RadialPressure::Unsteady {
+                discharge_coefficient: c,
+            },
+            ("unsteady", None) => {
+                return Err(self.err(
+                    "canopy.coefficients.discharge_coefficient",
+                    "is required with radial_pressure = \"unsteady\" (the discharge coefficient of the cloth's openings, e.g. 0.6)",
+                ))
+            }
+            (other, _) => {
+                return Err(self.err(
+                    "canopy.coefficients.radial_pressure",
+                    format!("unknown pressure '{other}' (expected steady or unsteady)"),
+                ))
+            }
+        };
         let initial_skirt_radius_m =
             self.positive("canopy.initial_skirt_radius", c.initial_skirt_radius.si())?;
         let initial_canopy_radius_m =
@@ -482,6 +511,7 @@ impl Check<'_> {
             kr_line,
             theta_r_line,
             radial_force_area,
+            radial_pressure,
             initial_skirt_radius_m,
             initial_canopy_radius_m,
             min_skirt_radius_m,

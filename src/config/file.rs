@@ -191,6 +191,11 @@ tables! {
         /// MODEL.md; default) or "crown" (the crown cap's lateral area, 2 e_c S_c:
         /// docs/full-open.md).
         pub radial_force_area: Option<String>,
+        /// What pressure loads the crown radially: "steady" (MODEL.md; default) or
+        /// "unsteady" (filling and acceleration, docs/full-open.md), which needs
+        /// `discharge_coefficient`.
+        pub radial_pressure: Option<String>,
+        pub discharge_coefficient: Option<Ratio>,
     }
 
     #[derive(Default)]

@@ -158,6 +158,20 @@ pub fn radius_for_arc(e: f64, r_v: f64, length: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// Surface area of the crown cap (half the spheroid, less the vent's disc), m^2:
+/// `pi R_c^2 (1 + e^2 atanh(k)/k)` with `k = sqrt(1 - e^2)` (the hemisphere's `2 pi R_c^2`
+/// at e = 1). The vent is near the pole, where the cap is nearly flat.
+pub fn cap_area(e: f64, r_v: f64, r_c: f64) -> f64 {
+    let k = (1.0 - e * e).max(0.0).sqrt();
+    // atanh(k) = ln((1 + k) / e), since 1 - k = e^2 / (1 + k): no cancellation as e -> 0.
+    let ratio = if k < 1e-4 {
+        1.0 + k * k / 3.0
+    } else {
+        ((1.0 + k) / e).ln() / k
+    };
+    std::f64::consts::PI * (r_c * r_c * (1.0 + e * e * ratio) - r_v * r_v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,6 +184,26 @@ mod tests {
         assert!((a.length_m - 1.276_35).abs() < 5e-6, "{}", a.length_m);
         let b = arc(0.6, 0.0, 2.5);
         assert!((b.length_m - 2.5 * 1.276_35).abs() < 2e-5);
+    }
+
+    #[test]
+    fn cap_area_is_the_half_spheroid_less_the_vent() {
+        use std::f64::consts::PI;
+        // Hemisphere 2 pi R^2; flat disc pi R^2 (e -> 0); between them Pappus on the
+        // meridian, 2 pi int r ds, by the midpoint rule on the ellipse (R cos t, e R sin t).
+        assert!((cap_area(1.0, 0.0, 2.0) - 8.0 * PI).abs() < 1e-9);
+        assert!((cap_area(1e-9, 0.0, 2.0) - 4.0 * PI).abs() < 1e-6);
+        assert!((cap_area(1.0 - 1e-9, 0.0, 1.0) - 2.0 * PI).abs() < 1e-6);
+        let (e, n) = (0.6, 200_000);
+        let h = PI / 2.0 / n as f64;
+        let pappus: f64 = (0..n)
+            .map(|i| {
+                let t = (i as f64 + 0.5) * h;
+                2.0 * PI * t.cos() * (t.sin().powi(2) + e * e * t.cos().powi(2)).sqrt() * h
+            })
+            .sum();
+        assert!((cap_area(e, 0.0, 1.0) - pappus).abs() < 1e-8, "{pappus}");
+        assert!((cap_area(e, 0.1, 1.0) - (pappus - PI * 0.01)).abs() < 1e-8);
     }
 
     #[test]

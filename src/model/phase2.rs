@@ -2,7 +2,7 @@
 //! 9-14), reefing, and the unilateral shape constraints.
 
 use super::{crown, ModelError, Outputs};
-use crate::params::Params;
+use crate::params::{Params, RadialPressure};
 use crate::units::G0;
 use nalgebra::{Matrix3, SVector, Vector3};
 use std::f64::consts::PI;
@@ -250,11 +250,34 @@ fn compute(
         } else {
             0.0
         };
-    let f_r = q_c
+    // Filling (docs/full-open.md): the air inside the crown and the frustum, fed
+    // through the mouth, leaving through the cloth; the growth of its volume takes inflow.
+    let filling = match p.radial_pressure {
+        RadialPressure::Steady => None,
+        RadialPressure::Unsteady {
+            discharge_coefficient,
+        } => {
+            let e_c = p.crown_eccentricity;
+            let v_dot = 2.0 * PI * e_c * rc * rc * uc
+                + PI / 3.0
+                    * ((vs - vc) * (rs * rs + rs * rc + rc * rc)
+                        + dc * ((2.0 * rs + rc) * us + (rs + 2.0 * rc) * uc));
+            let a_m = PI * rs * rs;
+            let cloth = crown::cap_area(e_c, rv, rc) + PI * (rs + rc) * ell_c;
+            let a_o = discharge_coefficient * lam * cloth;
+            Some(RadialPressure::filling_ratio(
+                a_m,
+                a_o,
+                v_dot / vc.abs().max(1e-3),
+            ))
+        }
+    };
+    let f_r_qs = q_c
         * c_r
         * s_c
         * p.radial_force_area
-            .factor(p.crown_eccentricity, sin_c, cos_c);
+            .factor(p.crown_eccentricity, sin_c, cos_c)
+        * filling.unwrap_or(1.0);
     let drag_f = 0.5 * rho * vf * vf.abs() * p.forebody_drag_area_m2;
 
     // Equations of motion without the constraint forces.
@@ -286,6 +309,15 @@ fn compute(
     let c_added = -m_xc_dot * vc;
     let a_c = (c_tension - drag_c + c_grav + c_added) / (m_c + m_xc);
 
+    // Acceleration (docs/full-open.md): the pressure on the crown is the canopy's net
+    // axial air load, drag plus the acceleration reaction m_xc a_c of its apparent mass
+    // (a decelerating canopy is pushed forward by the air it carries), not the steady
+    // drag alone. a_c does not depend on the radial force.
+    let acceleration = match (filling, drag_c > 0.0) {
+        (Some(_), true) => ((drag_c + m_xc * a_c) / drag_c).max(0.0),
+        _ => 1.0,
+    };
+    let f_r = f_r_qs * acceleration;
     let cr_tension = -t_c * sin_c;
     let cr_added = -m_rc_dot * uc;
     let m_rad_c = m_c + m_rc;
@@ -473,6 +505,8 @@ fn compute(
     k.drag_coefficient = c_d;
     k.radial_force_coefficient = c_r;
     k.radial_ratio = k_r;
+    k.filling_pressure_ratio = filling.unwrap_or(1.0);
+    k.acceleration_pressure_ratio = acceleration;
     k.porosity = lam;
     k.overinflation_angle_rad = theta_r;
     k.added_mass_axial_kg = m_xc;
