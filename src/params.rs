@@ -244,17 +244,26 @@ impl RadialPressure {
     /// (no inflow, stagnation). Hand-written: the closed form is the whole model.
     #[inline]
     pub fn filling_ratio(a_m: f64, a_o: f64, q_area: f64) -> f64 {
-        let rho_a = a_m.hypot(a_o);
-        if !(rho_a > 0.0) {
+        let rho2 = a_m * a_m + a_o * a_o;
+        if !(a_m > 0.0 && rho2.is_finite()) {
             return 1.0;
         }
-        // a_m cos(phi) - a_o sin(phi) = q_area with p = sin^2(phi):
-        // rho_a cos(phi + beta) = q_area, beta = atan2(a_o, a_m).
-        let beta = a_o.atan2(a_m);
-        let phi = ((q_area / rho_a).clamp(-1.0, 1.0).acos() - beta)
-            .clamp(0.0, std::f64::consts::FRAC_PI_2);
-        let p0 = (a_m / rho_a).powi(2);
-        phi.sin().powi(2) / p0
+        // a_m cos(phi) - a_o sin(phi) = q_area with p = sin^2(phi), i.e. rho_A cos(phi +
+        // beta) = q_area, beta = atan2(a_o, a_m): phi = acos(x) - beta with x = q_area /
+        // rho_A, whose sine and cosine need no trigonometry (s = sin(acos(x))).
+        let rho_a = rho2.sqrt();
+        let x = (q_area / rho_a).clamp(-1.0, 1.0);
+        let s = (1.0 - x * x).sqrt();
+        let sin_phi = s * a_m - x * a_o; // times rho_A
+        let cos_phi = x * a_m + s * a_o; // times rho_A
+        if sin_phi <= 0.0 {
+            0.0 // phi <= 0: no inflow
+        } else if cos_phi < 0.0 {
+            rho2 / (a_m * a_m) // phi > pi/2: stagnation, p = 1
+        } else {
+            // p / p_0 with p_0 = a_m^2 / rho_A^2.
+            (sin_phi / a_m).powi(2)
+        }
     }
 }
 

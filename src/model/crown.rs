@@ -69,6 +69,8 @@ pub struct CrownTable {
     h: f64,
     value: Vec<f64>,
     slope: Vec<f64>,
+    /// `cap_area / (pi R_c^2)` with a closed vent.
+    cap_factor: f64,
 }
 
 impl CrownTable {
@@ -85,7 +87,13 @@ impl CrownTable {
             let (sn, cs) = phi.sin_cos();
             slope.push((sn * sn + e * e * cs * cs).sqrt());
         }
-        CrownTable { e, h, value, slope }
+        CrownTable {
+            e,
+            h,
+            value,
+            slope,
+            cap_factor: cap_area(e, 0.0, 1.0) / std::f64::consts::PI,
+        }
     }
 
     /// E(phi) for phi in [0, pi/2].
@@ -102,6 +110,12 @@ impl CrownTable {
             + (t3 - 2.0 * t2 + t) * m0
             + (-2.0 * t3 + 3.0 * t2) * y1
             + (t3 - t2) * m1
+    }
+
+    /// The crown cap's area, as `cap_area`.
+    #[inline]
+    pub fn cap_area(&self, r_v: f64, r_c: f64) -> f64 {
+        std::f64::consts::PI * (self.cap_factor * r_c * r_c - r_v * r_v)
     }
 
     /// L_i(R_c) and its derivatives, as `arc`.

@@ -147,12 +147,11 @@ fn compute(
     let rho_dot = air.density_gradient_kg_m4 * h_dot;
 
     // Suspension lines, forebody to skirt.
-    let ell_l = dl.hypot(rs);
+    let ell_l = (dl * dl + rs * rs).sqrt(); // moderate lengths: no need of hypot's scaling
     let (sin_l, cos_l) = (rs / ell_l, dl / ell_l);
     let eps_l = ell_l / p.line_length_m - 1.0;
     let ell_l_dot = (dl * (vf - vs) + rs * us) / ell_l;
     let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot / p.line_length_m);
-    let theta_l = rs.atan2(dl);
 
     // Crown and frustum.
     let arc = p.crown.arc(rv, rc);
@@ -167,7 +166,7 @@ fn compute(
     }
     let dc = ss - sc;
     let d_r = rc - rs;
-    let ell_c = dc.hypot(d_r);
+    let ell_c = (dc * dc + d_r * d_r).sqrt();
     if not_above(ell_c, 0.0) {
         return Err(ModelError::Domain {
             quantity: "frustum length ell_c",
@@ -176,7 +175,6 @@ fn compute(
         });
     }
     let (sin_c, cos_c) = (d_r / ell_c, dc / ell_c);
-    let theta_c = d_r.atan2(dc);
     let eps_c = ell_c / l_u - 1.0;
     let ell_c_dot = (dc * (vs - vc) + d_r * (uc - us)) / ell_c;
     let l_u_dot = -arc.d_length * uc;
@@ -239,7 +237,7 @@ fn compute(
         * PI
         * (rho_dot * rc.powi(3) * shape
             + 3.0 * rho * rc * rc * uc * shape
-            + rho * rc.powi(3) * (2.0 * theta_c).cos() * theta_c_dot);
+            + rho * rc.powi(3) * (cos_c * cos_c - sin_c * sin_c) * theta_c_dot);
 
     // Aerodynamic forces.
     let s_c = PI * rc * rc;
@@ -263,7 +261,7 @@ fn compute(
                     * ((vs - vc) * (rs * rs + rs * rc + rc * rc)
                         + dc * ((2.0 * rs + rc) * us + (rs + 2.0 * rc) * uc));
             let a_m = PI * rs * rs;
-            let cloth = crown::cap_area(e_c, rv, rc) + PI * (rs + rc) * ell_c;
+            let cloth = p.crown.cap_area(rv, rc) + PI * (rs + rc) * ell_c;
             let a_o = discharge_coefficient * lam * cloth;
             Some(RadialPressure::filling_ratio(
                 a_m,
@@ -341,7 +339,8 @@ fn compute(
         (0.0, 0.0)
     };
     let theta_r_dot = k_thr * eps_c_dot;
-    let g_over = theta_c - theta_l - theta_r;
+    // theta_c - theta_l with one arctangent: atan2 of sin and cos of the difference.
+    let g_over = (sin_c * cos_l - cos_c * sin_l).atan2(cos_c * cos_l + sin_c * sin_l) - theta_r;
     let g_floor = rs - p.min_skirt_radius_m;
     let g_crown = l_u - p.min_uninflated_length_m;
     let mut lambda = [0.0; 3];
@@ -397,11 +396,24 @@ fn compute(
         b_out = b_all;
         // Multipliers of the constraints in `set` (the others 0).
         let solve = |set: [bool; 3]| -> Vector3<f64> {
+            let mass_metric = |i: usize, j: usize| {
+                grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c
+            };
+            // One constraint (the usual case): a scalar division.
+            if set.iter().filter(|&&a| a).count() == 1 {
+                let i = set.iter().position(|&a| a).unwrap_or(0);
+                let mut x = Vector3::zeros();
+                let a = mass_metric(i, i);
+                if a != 0.0 && (b_all[i] / a).is_finite() {
+                    x[i] = b_all[i] / a;
+                }
+                return x;
+            }
             let mut a = Matrix3::<f64>::identity();
             let mut b = Vector3::<f64>::zeros();
             for i in (0..3).filter(|&i| set[i]) {
                 for j in (0..3).filter(|&j| set[j]) {
-                    a[(i, j)] = grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c;
+                    a[(i, j)] = mass_metric(i, j);
                 }
                 b[i] = b_all[i];
             }
@@ -521,8 +533,8 @@ fn compute(
     k.canopy_mass_kg = m_c;
 
     let ge = &mut o.geom;
-    ge.line_angle_rad = theta_l;
-    ge.canopy_angle_rad = theta_c;
+    ge.line_angle_rad = rs.atan2(dl);
+    ge.canopy_angle_rad = d_r.atan2(dc);
     ge.line_length_m = ell_l;
     ge.canopy_length_m = ell_c;
     ge.inflated_arc_m = l_i;

@@ -292,7 +292,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
                 let y = acc.dense.at(hi);
                 (hi, y, (P::EVAL)(p, hi, &y, &mode).map_err(model(hi))?.1)
             }
-            _ => (t1, acc.y1, acc.out1.clone()),
+            _ => (t1, acc.y1, acc.out1),
         };
         r.record(&integ, &out_end, t_end - t_start, acc.error_norm)?;
         r.s.end_t_s = t_end;
