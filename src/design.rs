@@ -15,8 +15,9 @@
 //! - Fill time t_f: from the start to the first maximum of the projected area
 //!   (R_c) in the stage. For full open this is the `full_open` event; in a reefed stage
 //!   it is where the canopy's radial velocity u_c first turns from growing to shrinking
-//!   after the start, by linear interpolation between the two accepted steps around the
-//!   sign change. Fill constant `n = t_f V_s / D_0` (Knacke).
+//!   after the start with R_c above its value at the start by more than 1 % of R_0
+//!   (after a disreef the skirt opens first and R_c can dip before the crown follows),
+//!   by linear interpolation between the two accepted steps around the sign change. Fill constant `n = t_f V_s / D_0` (Knacke).
 //! - Steady drag area (C_D S)_stage: the time mean (trapezoid over the accepted steps)
 //!   of the canopy's drag area `C_D S_c` over the second half of the interval from the
 //!   stage's first maximum to its end (disreef or end of run), where the first
@@ -95,6 +96,8 @@ struct StageWatch {
     design: StageDesign,
     /// Last accepted step of the stage: (t, u_c).
     last: Option<(f64, f64)>,
+    /// R_c on the stage's first accepted step from its start on.
+    start_radius_m: Option<f64>,
     /// (t, canopy drag area) of the accepted steps from the first maximum on.
     drag_area: Vec<(f64, f64)>,
     closed: bool,
@@ -217,7 +220,14 @@ impl DesignTracker {
         };
         let u_c = out.state.canopy_radial_velocity_m_s;
         if let Some(st) = &w.design.start {
-            if stage < n_reef && w.design.first_max_t_s.is_none() && t > st.t_s {
+            let r_c = out.state.canopy_radius_m;
+            if t >= st.t_s && w.start_radius_m.is_none() {
+                w.start_radius_m = Some(r_c);
+            }
+            let grown = w
+                .start_radius_m
+                .is_some_and(|r0| r_c > r0 + 0.01 * p.nominal_radius_m());
+            if stage < n_reef && w.design.first_max_t_s.is_none() && t > st.t_s && grown {
                 if let Some((t0, u0)) = w.last {
                     if u0 > 0.0 && u_c <= 0.0 {
                         let tm = t0 + (t - t0) * u0 / (u0 - u_c);

@@ -163,14 +163,17 @@ fn check_figures(config: &str, tag: &str, diameter_m: f64, forebody_cds_m2: f64)
         ));
         assert!(close(start["velocity_m_s"].as_f64().unwrap(), v, 1e-12));
         // First maximum of R_c: for full open the located event, in a reefed stage where
-        // u_c first turns negative after the start (linear between the steps).
+        // u_c first turns negative after the start with R_c more than 1 % of R_0 above
+        // its start value (linear between the steps).
         let t_max = if k == n_reef {
             ev("full_open")[0]
         } else {
             let w: Vec<&Step> = steps.iter().filter(|x| x.t > t0 - 1e-12).collect();
+            let r_start = w[0].state.canopy_radius_m;
             let i = (1..w.len())
                 .find(|&i| {
                     w[i].t > t0
+                        && w[i].state.canopy_radius_m > r_start + 0.005 * diameter_m
                         && w[i - 1].state.canopy_radial_velocity_m_s > 0.0
                         && w[i].state.canopy_radial_velocity_m_s <= 0.0
                 })

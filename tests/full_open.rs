@@ -111,23 +111,27 @@ fn a_long_steady_descent_ends_in_the_derived_shape() {
     // are strained in the run (unstrained in the equilibrium), which moves D_p/D_0 by
     // about 0.01.
     for file in [C23, C76] {
-        let p = params(
-            file,
-            &[
-                "simulation.end_time=40 s",
-                "simulation.after_full_open=40 s",
-                "deployment.flight_path_angle=90 deg",
-            ],
-        );
-        assert_eq!(p.radial_force_area, RadialForceArea::Crown);
-        let want = equation_1(&p).unwrap();
-        let out = chutesim::sim::run(&p, &mut chutesim::record::NullRecorder, None);
-        assert!(out.error.is_none());
-        let got = out.summary.end_dp_d0.unwrap();
-        assert!(
-            (got - want).abs() < 0.015,
-            "{file}: run {got} vs equation (1) {want}"
-        );
+        for porosity in ["12 %", "20 %", "28 %"] {
+            let por = format!("canopy.porosity={porosity}");
+            let p = params(
+                file,
+                &[
+                    &por,
+                    "simulation.end_time=40 s",
+                    "simulation.after_full_open=40 s",
+                    "deployment.flight_path_angle=90 deg",
+                ],
+            );
+            assert_eq!(p.radial_force_area, RadialForceArea::Crown);
+            let want = equation_1(&p).unwrap();
+            let out = chutesim::sim::run(&p, &mut chutesim::record::NullRecorder, None);
+            assert!(out.error.is_none(), "{file} {porosity}: {:?}", out.error);
+            let got = out.summary.end_dp_d0.unwrap();
+            assert!(
+                (got - want).abs() < 0.015,
+                "{file} {porosity}: run {got} vs equation (1) {want}"
+            );
+        }
     }
 }
 
