@@ -480,6 +480,65 @@ fn reefing_lines_and_suspension_lines_stay_taut_once_loaded() {
     );
 }
 
+/// Slack intervals (s) of the reefing line of `stage` (1-based) after it first goes
+/// taut, and how long it is taut at the end of the stage.
+fn reef_slack_intervals(rec: &MemoryRecorder, stage: u32) -> (Vec<f64>, f64) {
+    let steps: Vec<_> = rec
+        .steps
+        .iter()
+        .filter(|o| o.state.phase == 2 && o.state.reef_stage == stage)
+        .collect();
+    let mut gaps = vec![];
+    let (mut seen_taut, mut slack_from, mut taut_from) = (false, None, None);
+    for o in &steps {
+        let (t, taut) = (o.state.t_s, o.forces.reef_hoop_tension_n > 0.0);
+        match (taut, seen_taut) {
+            (true, _) => {
+                if let Some(t0) = slack_from.take() {
+                    gaps.push(t - t0);
+                }
+                taut_from.get_or_insert(t);
+                seen_taut = true;
+            }
+            (false, true) => {
+                slack_from.get_or_insert(t);
+                taut_from = None;
+            }
+            (false, false) => {}
+        }
+    }
+    let end = steps.last().map_or(0.0, |o| o.state.t_s);
+    (gaps, taut_from.map_or(0.0, |t0| end - t0))
+}
+
+#[test]
+fn a_reefing_line_settles_onto_its_skirt_and_ends_its_stage_taut() {
+    // The skirt arrives at its reefing line at speed and may rebound; with the members'
+    // loss the rebounds die out - each slack interval shorter than the one before - and
+    // the line is taut through the end of its stage. (A ringing line, as with elastic
+    // members in MODEL.md's form, is slack again and again for about the same time.)
+    for file in [C23, C76] {
+        let (out, rec) = run(file, &[]);
+        assert!(out.error.is_none());
+        let (_, p) = config::load(Path::new(file), &[]).unwrap();
+        for stage in 1..=p.stages.len() as u32 {
+            let (gaps, taut_at_end) = reef_slack_intervals(&rec, stage);
+            assert!(
+                gaps.len() <= 6,
+                "{file} stage {stage}: {} rebounds",
+                gaps.len()
+            );
+            for w in gaps.windows(2) {
+                assert!(w[1] < w[0], "{file} stage {stage}: rebounds {gaps:?}");
+            }
+            assert!(
+                taut_at_end > 0.1,
+                "{file} stage {stage}: taut for the last {taut_at_end} s only ({gaps:?})"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_cut_time_before_full_extension_disreefs_there_with_a_warning() {
     // 0 s after line stretch: the reefing line is cut before the canopy is out.
