@@ -123,6 +123,9 @@ pub struct MassLine {
     pub segments: Vec<Segment>,
     /// Mass before each segment.
     pub cumulative_kg: Vec<f64>,
+    /// `mass_to(end)`, kept: phase II asks for it at every evaluation.
+    #[serde(skip)]
+    total_kg: f64,
 }
 
 impl MassLine {
@@ -134,10 +137,13 @@ impl MassLine {
             cumulative_kg.push(m);
             m += s.mass_to(s.to_m);
         }
-        MassLine {
+        let mut line = MassLine {
             segments,
             cumulative_kg,
-        }
+            total_kg: 0.0,
+        };
+        line.total_kg = line.mass_to(line.end());
+        line
     }
 
     #[inline]
@@ -165,8 +171,9 @@ impl MassLine {
     }
 
     /// Total mass.
+    #[inline]
     pub fn total(&self) -> f64 {
-        self.mass_to(self.end())
+        self.total_kg
     }
 
     /// End of the last segment.
