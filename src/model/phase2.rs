@@ -311,8 +311,10 @@ fn compute(
     // axial air load, drag plus the acceleration reaction m_xc a_c of its apparent mass
     // (a decelerating canopy is pushed forward by the air it carries), not the steady
     // drag alone. a_c does not depend on the radial force.
-    let acceleration = match (filling, drag_c > 0.0) {
-        (Some(_), true) => ((drag_c + m_xc * a_c) / drag_c).max(0.0),
+    let acceleration = match p.radial_pressure {
+        RadialPressure::Unsteady { .. } if drag_c > 0.0 => {
+            ((drag_c + m_xc * a_c) / drag_c).max(0.0)
+        }
         _ => 1.0,
     };
     let f_r = f_r_qs * acceleration;
