@@ -52,6 +52,17 @@ impl Check<'_> {
         Ok(x)
     }
 
+    /// A fraction in (0, 1]; `meaning` (with its leading space, or empty) says what it is.
+    fn unit_fraction(&self, path: &str, x: f64, meaning: &str) -> Result<f64, ConfigError> {
+        if !(x > 0.0 && x <= 1.0) {
+            return Err(self.err(
+                path,
+                format!("must be a fraction in (0, 1]{meaning}, got {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
     fn load_strain(&self, path: &str, pts: &LoadStrainSpec) -> Result<LoadStrain, ConfigError> {
         LoadStrain::new(pts.iter().map(|(e, p)| (e.si(), p.si())).collect())
             .map_err(|m| self.err(path, format!("load-strain table {m}")))
@@ -77,16 +88,11 @@ impl Check<'_> {
                 "give the unloading curve either as unload_strain or as energy_return, not both",
             )),
             (None, None) => Unloading::Elastic,
-            (None, Some(r)) => {
-                let r = r.si();
-                if !(r > 0.0 && r <= 1.0) {
-                    return Err(self.err(
-                        &format!("{base}.energy_return"),
-                        format!("must be a fraction in (0, 1] (energy returned over energy absorbed in a cycle from slack), got {r}"),
-                    ));
-                }
-                Unloading::Fraction(r)
-            }
+            (None, Some(r)) => Unloading::Fraction(self.unit_fraction(
+                &format!("{base}.energy_return"),
+                r.si(),
+                " (energy returned over energy absorbed in a cycle from slack)",
+            )?),
             (Some(pts), None) => {
                 let path = format!("{base}.unload_strain");
                 let u = LoadStrain::new(pts.iter().map(|(e, p)| (e.si(), p.si())).collect())
@@ -286,10 +292,11 @@ impl Check<'_> {
                 "must be in [0, 1]: cloth mass per length at the vent over that at the skirt",
             ));
         }
-        let crown_eccentricity = c.crown_eccentricity.map_or(0.6, |e| e.si());
-        if !(crown_eccentricity > 0.0 && crown_eccentricity <= 1.0) {
-            return Err(self.err("canopy.crown_eccentricity", "must be in (0, 1]"));
-        }
+        let crown_eccentricity = self.unit_fraction(
+            "canopy.crown_eccentricity",
+            c.crown_eccentricity.map_or(0.6, |e| e.si()),
+            "",
+        )?;
         let am = &c.apparent_mass;
         let b_xc = am.axial.map_or(0.25, |x| x.si());
         let b_rs = am.skirt_radial.map_or(0.5, |x| x.si());
@@ -326,15 +333,10 @@ impl Check<'_> {
         };
         // The discharge coefficient is checked whenever given (a file may carry it for a
         // switch to "unsteady" by --set), and used by "unsteady" alone.
-        let discharge = match co.discharge_coefficient.map(|c| c.si()) {
-            Some(c) if !(c > 0.0 && c <= 1.0) => {
-                return Err(self.err(
-                    "canopy.coefficients.discharge_coefficient",
-                    format!("must be in (0, 1], got {c}"),
-                ))
-            }
-            d => d,
-        };
+        let discharge = co
+            .discharge_coefficient
+            .map(|c| self.unit_fraction("canopy.coefficients.discharge_coefficient", c.si(), ""))
+            .transpose()?;
         let radial_pressure = match (co.radial_pressure.as_deref().unwrap_or("steady"), discharge) {
             ("steady", _) => RadialPressure::Steady,
             ("unsteady", Some(c)) => RadialPressure::Unsteady {
