@@ -327,20 +327,23 @@ pub fn spike_peaks(t: &[f64], v: &[f64], k: usize, min_ratio: f64) -> Vec<usize>
     let s = moving_mean(t, v, 0.06);
     let m = moving_mean(t, v, 1.0);
     let e: Vec<f64> = (0..v.len()).map(|i| s[i] - m[i]).collect();
-    let mut order: Vec<usize> = (0..v.len()).collect();
-    order.sort_by(|&i, &j| e[j].total_cmp(&e[i]).then(i.cmp(&j)));
+    // k linear scans (k is 1 to 3): the largest excursion at least 1 s from those
+    // already taken, the first of equal ones.
     let mut centres: Vec<usize> = vec![];
-    for &i in &order {
-        if centres.len() == k {
-            break;
-        }
-        if let Some(&c0) = centres.first() {
-            if !(e[i] >= min_ratio * e[c0]) {
-                break;
+    while centres.len() < k {
+        let mut best: Option<usize> = None;
+        for i in 0..v.len() {
+            if !e[i].is_nan()
+                && best.is_none_or(|b| e[i] > e[b])
+                && centres.iter().all(|&c| (t[i] - t[c]).abs() >= 1.0)
+            {
+                best = Some(i);
             }
         }
-        if centres.iter().all(|&c| (t[i] - t[c]).abs() >= 1.0) {
-            centres.push(i);
+        match (best, centres.first()) {
+            (Some(b), Some(&c0)) if e[b] >= min_ratio * e[c0] => centres.push(b),
+            (Some(b), None) => centres.push(b),
+            _ => break,
         }
     }
     if centres.is_empty() {
