@@ -68,13 +68,8 @@ fn equation_1(p: &Params) -> Option<f64> {
     Some(rc / p.nominal_radius_m())
 }
 
-/// MODEL.md's radial force (area 2 S_c sin cos, steady pressure) with the k_R line the
-/// 23-ft input carried with it; the shipped inputs use the crown's area.
-const PAPER: [&str; 3] = [
-    "canopy.coefficients.radial_force_area=paper",
-    "canopy.coefficients.radial_pressure=steady",
-    "canopy.coefficients.radial_ratio=[[0.1, 0.545], [0.4, 0.51]]",
-];
+mod common;
+use common::MODEL_MD_RADIAL_FORCE as PAPER;
 const C23: &str = "configs/23ft-ribbon.toml";
 const C76: &str = "configs/76ft-ribbon.toml";
 

@@ -129,13 +129,8 @@ fn a_full_open_canopy_falling_vertically_reaches_the_speed_where_weight_equals_d
     );
 }
 
-/// MODEL.md's radial force: area 2 S_c sin cos, steady pressure, the k_R line the
-/// 23-ft input carried with it (the paper's form needs k_R above 0.5).
-const PAPER_FORM: [&str; 3] = [
-    "canopy.coefficients.radial_force_area=paper",
-    "canopy.coefficients.radial_pressure=steady",
-    "canopy.coefficients.radial_ratio=[[\"10 %\", 0.545], [\"40 %\", 0.51]]",
-];
+mod common;
+use common::MODEL_MD_RADIAL_FORCE as PAPER_FORM;
 
 #[test]
 fn the_steady_reefed_shape_satisfies_the_radial_equilibrium_identity() {

@@ -5,6 +5,15 @@
 pub mod synthetic;
 
 use std::path::PathBuf;
+
+/// `--set`s for MODEL.md's radial force (area 2 S_c sin cos, steady pressure) with the
+/// k_R line the 23-ft input carried with it (that form needs k_R above 0.5); the
+/// shipped inputs use the crown's area and the unsteady pressure.
+pub const MODEL_MD_RADIAL_FORCE: [&str; 3] = [
+    "canopy.coefficients.radial_force_area=paper",
+    "canopy.coefficients.radial_pressure=steady",
+    "canopy.coefficients.radial_ratio=[[0.1, 0.545], [0.4, 0.51]]",
+];
 use std::process::Command;
 
 /// The `chutesim` binary under test.
