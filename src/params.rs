@@ -83,6 +83,16 @@ impl Member {
     }
 }
 
+/// A one-step integration method (`ode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// L-stable Rosenbrock method RODAS, order 4(3).
+    Rodas4,
+    /// Explicit Dormand-Prince 5(4).
+    Dopri5,
+}
+
 /// Bag response time: a constant, or a table against dynamic pressure at line stretch.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResponseTime {
@@ -364,6 +374,8 @@ pub struct Params {
     pub deployment_altitude_m: f64,
     pub flight_path_angle_rad: f64,
 
+    /// Integrator of phase I (its strip law is stiff: `Method::Rodas4` by default).
+    pub deployment_method: Method,
     pub rtol: f64,
     pub atol: f64,
     pub max_step_s: f64,

@@ -327,6 +327,63 @@ fn peak_loads_change_by_less_than_a_tenth_of_a_percent_when_the_tolerance_is_tig
 }
 
 #[test]
+fn phase_one_gives_the_same_run_with_the_implicit_and_the_explicit_integrator() {
+    // RODAS (L-stable, the default) at the input's tolerances and Dormand-Prince at a
+    // tolerance 100x tighter are independent solutions: the snatch, the phase's events
+    // and the state at full extension agree. At the same tolerance the explicit method
+    // needs many times the steps on the stiff strip.
+    for file in [C23, C76] {
+        let (a, ra) = run(file, &["integrator.deployment_method=rodas4"]);
+        let tight = ["integrator.rtol=1e-10", "integrator.atol=1e-10"];
+        let (b, rt) = run(
+            file,
+            &["integrator.deployment_method=dopri5", tight[0], tight[1]],
+        );
+        let (_, rb) = run(file, &["integrator.deployment_method=dopri5"]);
+        let (sa, sb) = (a.summary.snatch.unwrap(), b.summary.snatch.unwrap());
+        assert!(
+            (sa.peak_load_n / sb.peak_load_n - 1.0).abs() < 1e-5,
+            "{file}: snatch {} vs {} N",
+            sa.peak_load_n,
+            sb.peak_load_n
+        );
+        assert!(
+            (sa.t_s - sb.t_s).abs() < 1e-6,
+            "{file}: {} vs {} s",
+            sa.t_s,
+            sb.t_s
+        );
+        for n in [
+            "strip_start",
+            "cutter",
+            "line_stretch",
+            "canopy_release",
+            "full_extension",
+        ] {
+            let (ta, tb) = (event_t(&a, n).unwrap(), event_t(&b, n).unwrap());
+            assert!((ta - tb).abs() < 1e-6, "{file}: {n} at {ta} vs {tb} s");
+        }
+        let t_ext = event_t(&a, "full_extension").unwrap();
+        let at = |r: &MemoryRecorder| {
+            let o = r.steps.iter().rfind(|o| o.state.t_s <= t_ext).unwrap();
+            (o.state.forebody_velocity_m_s, o.state.altitude_m)
+        };
+        let ((va, ha), (vb, hb)) = (at(&ra), at(&rt));
+        assert!(
+            (va - vb).abs() < 1e-5 && (ha - hb).abs() < 1e-5,
+            "{file}: {va} {ha} vs {vb} {hb}"
+        );
+        let phase1 = |r: &MemoryRecorder| r.steps.iter().filter(|o| o.state.t_s <= t_ext).count();
+        assert!(
+            phase1(&rb) > 5 * phase1(&ra),
+            "{file}: {} explicit vs {} implicit phase I steps",
+            phase1(&rb),
+            phase1(&ra)
+        );
+    }
+}
+
+#[test]
 fn the_23ft_input_reproduces_the_reported_anchors() {
     let src = Source::from_file(Path::new(C23)).unwrap();
     let rows = chutesim::calibrate::run(&src).unwrap();

@@ -173,7 +173,7 @@ fn a_saved_rrd_holds_every_recorded_quantity_per_step() {
     let counts = assert_rrd_has_every_step(&r, &mcap);
     let (_, derived) = read_mcap(&mcap);
     let rows = r.rows();
-    assert!(counts["/state"] > 10_000, "{}", counts["/state"]);
+    assert!(counts["/state"] > 1_000, "{}", counts["/state"]);
     let q = r.series("/derived/dynamic_pressure_pa");
     assert!(q
         .iter()

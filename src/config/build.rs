@@ -453,6 +453,16 @@ impl Check<'_> {
                 return Err(self.err(p, format!("must be positive (got {v})")));
             }
         }
+        let deployment_method = match ig.deployment_method.as_deref().unwrap_or("rodas4") {
+            "rodas4" => Method::Rodas4,
+            "dopri5" => Method::Dopri5,
+            other => {
+                return Err(self.err(
+                    "integrator.deployment_method",
+                    format!("unknown method '{other}' (expected rodas4 or dopri5)"),
+                ))
+            }
+        };
         if event_tolerance_s > 1e-6 {
             return Err(self.err("integrator.event_tolerance", "must be at most 1e-6 s"));
         }
@@ -527,6 +537,7 @@ impl Check<'_> {
             deployment_altitude_m,
             flight_path_angle_rad,
             rtol,
+            deployment_method,
             atol,
             max_step_s,
             min_step_s,

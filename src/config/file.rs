@@ -218,6 +218,7 @@ tables! {
         pub min_step: Option<Time>,
         pub initial_step: Option<Time>,
         pub event_tolerance: Option<Time>,
+        pub deployment_method: Option<String>,
     }
 
     pub struct Simulation {

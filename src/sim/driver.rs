@@ -9,7 +9,7 @@
 use super::peak::PeakTracker;
 use super::{Run, SimError, Stop};
 use crate::model::{ModelError, Outputs};
-use crate::ode::{bracket_root, Accepted, Dense, Dopri5, StepFailure};
+use crate::ode::{bracket_root, Accepted, Dense, StepFailure, Stepper};
 use crate::params::Params;
 use nalgebra::SVector;
 
@@ -235,8 +235,8 @@ fn earliest_crossing<const N: usize, P: Phase<N>>(
     best
 }
 
-/// Runs `phase` from `(t0, y0)` until it exits or the run stops.
-pub(super) fn drive<const N: usize, P: Phase<N>>(
+/// Runs `phase` from `(t0, y0)` with the integrator `S` until it exits or the run stops.
+pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solver)>>(
     r: &mut Run,
     phase: &mut P,
     t0: f64,
@@ -258,7 +258,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
     };
     let mut peaks = PeakTracker::<N, P::Mode>::new();
     let mode = phase.mode();
-    let mut integ = Dopri5::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+    let mut integ = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
     loop {
@@ -268,8 +268,8 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
         }
         let mode = phase.mode();
         let t_limit = phase.next_time();
-        let s_prev = integ.out.1.clone();
-        let t_start = integ.t;
+        let s_prev = integ.out().1.clone();
+        let t_start = integ.t();
         let acc: Accepted<N, (Outputs, P::Solver)> = integ
             .step(
                 t_limit - t_start,
@@ -294,7 +294,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
             }
             _ => (t1, acc.y1, acc.out1),
         };
-        r.record(&integ, &out_end, t_end - t_start, acc.error_norm)?;
+        r.record(integ.counts(), &out_end, t_end - t_start, acc.error_norm)?;
         r.s.end_t_s = t_end;
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
@@ -340,7 +340,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
             Flow::Restart => true,
             Flow::Stop(s) => return Ok(Ended::Stop(s)),
             Flow::Exit(y, strain) => {
-                r.bank(&integ);
+                r.bank(integ.counts());
                 return Ok(Ended::Exit {
                     t: t_end,
                     y,
@@ -359,15 +359,15 @@ pub(super) fn drive<const N: usize, P: Phase<N>>(
                 // the impulses that made it.
                 let (_, (mut out, _)) = (P::EVAL)(p, t_end, &y, &mode).map_err(model(t_end))?;
                 phase.jumped(&mut out, &y_end, &y);
-                r.record(&integ, &out, 0.0, 0.0)?;
+                r.record(integ.counts(), &out, 0.0, 0.0)?;
                 phase.recorded(r, &out);
             }
-            r.bank(&integ);
-            let h = integ.h;
-            integ = Dopri5::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+            r.bank(integ.counts());
+            let h = integ.h();
+            integ = S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
                 .map_err(fail)
                 .map_err(|e| with_time(e, t_end))?;
-            integ.h = h;
+            integ.set_h(h);
         }
     }
 }

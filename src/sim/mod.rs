@@ -10,8 +10,8 @@ mod peak;
 use crate::design::DesignTracker;
 use crate::events::{Event, EventKind};
 use crate::model::{phase1, phase2, ModelError, Outputs, MEMBER_NAMES};
-use crate::ode::{Dopri5, Tolerances};
-use crate::params::Params;
+use crate::ode::{Counts, Dopri5, Rodas4, Tolerances};
+use crate::params::{Method, Params};
 use crate::record::{RecordError, Recorder, StepView};
 use crate::records;
 pub use crate::summary::{Peak, StagePeak, Summary};
@@ -90,9 +90,9 @@ impl<'a> Run<'a> {
 
     /// Books an accepted step (integrator counters, constraint statistics, over-range
     /// events) and hands it to the recorder.
-    pub(super) fn record<const N: usize, O>(
+    pub(super) fn record(
         &mut self,
-        integ: &Dopri5<N, O>,
+        integ: Counts,
         out: &Outputs,
         h: f64,
         err: f64,
@@ -150,7 +150,7 @@ impl<'a> Run<'a> {
     }
 
     /// Adds a finished integrator's counters to the run's (before a restart).
-    pub(super) fn bank<const N: usize, O>(&mut self, integ: &Dopri5<N, O>) {
+    pub(super) fn bank(&mut self, integ: Counts) {
         self.evals_before += integ.rhs_evals;
         self.rejected_before += integ.rejected;
         self.steps_before += integ.accepted;
@@ -233,7 +233,16 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     let mut deploy = deployment::Deployment::new(p);
     let y0 = phase1::initial_state(p);
     deploy.first_motion(r, &y0)?;
-    let (t_ext, y_ext, strain) = match driver::drive(r, &mut deploy, 0.0, y0)? {
+    type Out1 = (Outputs, phase1::Guards);
+    let ended = match p.deployment_method {
+        Method::Rodas4 => {
+            driver::drive::<_, _, Rodas4<{ phase1::N }, Out1>>(r, &mut deploy, 0.0, y0)
+        }
+        Method::Dopri5 => {
+            driver::drive::<_, _, Dopri5<{ phase1::N }, Out1>>(r, &mut deploy, 0.0, y0)
+        }
+    };
+    let (t_ext, y_ext, strain) = match ended? {
         Ended::Stop(s) => return Ok(s),
         Ended::Exit { t, y, strain } => (t, y, strain),
     };
@@ -243,7 +252,8 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         phase: "II (inflation)",
     })?;
     let (mut inflate, y2) = inflation::Inflation::start(r, t_ext, &y2)?;
-    match driver::drive(r, &mut inflate, t_ext, y2)? {
+    type Out2 = (Outputs, phase2::Solver);
+    match driver::drive::<_, _, Dopri5<{ phase2::N }, Out2>>(r, &mut inflate, t_ext, y2)? {
         Ended::Stop(s) => Ok(s),
         Ended::Exit { .. } => unreachable!("phase II is the last phase"),
     }

@@ -1,55 +1,25 @@
-//! Dormand-Prince 5(4) with Hairer's fourth-order continuous extension, and event
-//! location on the dense output.
+//! The integrators and what they share: tolerances, the continuous extension of a step
+//! (event location runs on it), the step's outcome, root bracketing and maximisation.
+//!
+//! - `Dopri5`: Dormand-Prince 5(4) with Hairer's fourth-order continuous extension, for
+//!   the non-stiff phases (inflation).
+//! - `Rodas4`: Hairer & Wanner's L-stable Rosenbrock method RODAS (order 4(3), six
+//!   stages, third-order dense output), for phase I, whose strip law is a stiff
+//!   relaxation of the column's strain (docs/integrators.md).
 //!
 //! Hand-written on purpose: the Rust ODE crates either have no dense output usable
 //! between steps (`ode_solvers` hides it behind its own output grid) or no located
 //! events with a restart of the integration at a discontinuity, and this model needs
-//! both at every reefing cut, member going taut and constraint change. The method's
-//! coefficients and error norm are those of Hairer, Norsett & Wanner, *Solving Ordinary
-//! Differential Equations I*, 2nd ed., section II.5 and the `dopri5` code; the tests
-//! check it on problems with known solutions.
+//! both at every reefing cut, member going taut and constraint change. Both methods
+//! take one step at a time under the caller's control (`Stepper`), so one driver loop
+//! locates the events of either; the tests check them on problems with known solutions.
 
 use nalgebra::SVector;
 
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const A71: f64 = 35.0 / 384.0;
-const A73: f64 = 500.0 / 1113.0;
-const A74: f64 = 125.0 / 192.0;
-const A75: f64 = -2187.0 / 6784.0;
-const A76: f64 = 11.0 / 84.0;
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
-const D1: f64 = -12715105075.0 / 11282082432.0;
-const D3: f64 = 87487479700.0 / 32700410799.0;
-const D4: f64 = -10690763975.0 / 1880347072.0;
-const D5: f64 = 701980252875.0 / 199316789632.0;
-const D6: f64 = -1453857185.0 / 822651844.0;
-const D7: f64 = 69997945.0 / 29380423.0;
-
-/// Weight of the previous error in the PI step-size controller.
-const BETA: f64 = 0.04;
+mod dopri5;
+mod rodas4;
+pub use dopri5::Dopri5;
+pub use rodas4::Rodas4;
 
 /// Tolerances and step limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -110,159 +80,40 @@ pub struct Accepted<const N: usize, O> {
     pub error_norm: f64,
 }
 
-/// Dormand-Prince 5(4) state between steps: current point, FSAL derivative and the
-/// proposed next step size.
-#[derive(Debug, Clone)]
-pub struct Dopri5<const N: usize, O> {
-    pub tol: Tolerances,
-    pub t: f64,
-    pub y: SVector<f64, N>,
-    pub f: SVector<f64, N>,
-    pub out: O,
-    pub h: f64,
-    pub rhs_evals: u64,
-    pub accepted: u64,
-    pub rejected: u64,
-    err_old: f64,
-}
-
-impl<const N: usize, O: Clone> Dopri5<N, O> {
-    /// Starts (or restarts, after a discontinuity) at `(t, y)`.
-    pub fn start<E>(
+/// A one-step integrator the driver runs a phase with: started (or restarted after a
+/// discontinuity) at a point, then stepped under the caller's control.
+pub trait Stepper<const N: usize, O: Clone>: Sized {
+    /// Starts at `(t, y)`; `f` gives the derivative and the outputs there.
+    fn start<E>(
         tol: Tolerances,
         t: f64,
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<Self, StepFailure<E>> {
-        let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
-        if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
-            return Err(StepFailure::NonFinite { t, index });
-        }
-        Ok(Dopri5 {
-            tol,
-            t,
-            y,
-            f: f0,
-            out,
-            h: tol.initial_step.min(tol.max_step),
-            rhs_evals: 1,
-            accepted: 0,
-            rejected: 0,
-            err_old: 1e-4,
-        })
-    }
-
-    /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
-    /// `f` gives the derivative and the outputs (used at the step's end point, which is
-    /// the next step's first stage), `d` the derivative alone (the inner stages).
-    pub fn step<E>(
+    ) -> Result<Self, StepFailure<E>>;
+    /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
+    /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
+    fn step<E>(
         &mut self,
         h_limit: f64,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
-    ) -> Result<Accepted<N, O>, StepFailure<E>> {
-        let tol = self.tol;
-        let mut h = self.h.min(tol.max_step).min(h_limit);
-        loop {
-            let t = self.t;
-            let y = self.y;
-            let k1 = self.f;
-            let stages = (|| -> Result<_, (E, usize)> {
-                let k2 = d(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?;
-                let k3 = d(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h)).map_err(|e| (e, 3))?;
-                let k4 = d(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h))
-                    .map_err(|e| (e, 4))?;
-                let k5 = d(
-                    t + C5 * h,
-                    &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
-                )
-                .map_err(|e| (e, 5))?;
-                let k6 = d(
-                    t + h,
-                    &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
-                )
-                .map_err(|e| (e, 6))?;
-                let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-                let (k7, out7) = f(t + h, &y1).map_err(|e| (e, 7))?;
-                Ok((k2, k3, k4, k5, k6, k7, y1, out7))
-            })();
-            let (k2, k3, k4, k5, k6, k7, y1, out7) = match stages {
-                Ok(v) => {
-                    self.rhs_evals += 6;
-                    v
-                }
-                Err((e, n)) => {
-                    self.rhs_evals += n as u64 - 1;
-                    // A state the model refuses part-way through a trial step is treated
-                    // like a failed error test while the step can still shrink: trial
-                    // stages may leave the physical domain when the step is far too long.
-                    if h > 16.0 * tol.min_step {
-                        self.rejected += 1;
-                        h *= 0.25;
-                        continue;
-                    }
-                    return Err(StepFailure::Model(e));
-                }
-            };
-            let bad = [k2, k3, k4, k5, k6, k7]
-                .iter()
-                .find_map(|k| k.iter().position(|v| !v.is_finite()));
-            if let Some(index) = bad {
-                if h > 16.0 * tol.min_step {
-                    self.rejected += 1;
-                    h *= 0.25;
-                    continue;
-                }
-                return Err(StepFailure::NonFinite { t, index });
-            }
-            let errv = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let mut sum = 0.0;
-            for i in 0..N {
-                let sc = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
-                sum += (errv[i] / sc).powi(2);
-            }
-            let err = (sum / N as f64).sqrt();
-            if err <= 1.0 {
-                let r1 = y1 - y;
-                let r2 = k1 * h - r1;
-                let r3 = r1 - k7 * h - r2;
-                let r4 = (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h;
-                let dense = Dense {
-                    t0: t,
-                    h,
-                    r: [y, r1, r2, r3, r4],
-                };
-                // PI step-size control (Gustafsson; Hairer's dopri5 with beta = 0.04):
-                // the previous error damps the growth, which cuts the rejected steps
-                // where the step is held by stability rather than accuracy (the ringing
-                // elastic members). Safety 0.9, growth limited to 5x.
-                let fac = if err == 0.0 {
-                    5.0
-                } else {
-                    (0.9 * err.powf(-0.2 + 0.75 * BETA) * self.err_old.powf(BETA)).clamp(0.2, 5.0)
-                };
-                self.err_old = err.max(1e-4);
-                self.h = (h * fac).min(tol.max_step).max(tol.min_step);
-                self.t = t + h;
-                self.y = y1;
-                self.f = k7;
-                self.out = out7.clone();
-                self.accepted += 1;
-                return Ok(Accepted {
-                    dense,
-                    y1,
-                    f1: k7,
-                    out1: out7,
-                    error_norm: err,
-                });
-            }
-            self.rejected += 1;
-            if h <= tol.min_step {
-                return Err(StepFailure::StepTooSmall { t, h });
-            }
-            h = (h * (0.9 * err.powf(-0.2)).max(0.1)).max(tol.min_step);
-        }
-    }
+    ) -> Result<Accepted<N, O>, StepFailure<E>>;
+    /// The current point's time, and what the right-hand side returned there.
+    fn t(&self) -> f64;
+    fn out(&self) -> &O;
+    /// The step size the next step will try; set after a restart to keep it.
+    fn h(&self) -> f64;
+    fn set_h(&mut self, h: f64);
+    /// Work done since the start.
+    fn counts(&self) -> Counts;
+}
+
+/// Work an integrator has done since its start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    pub rhs_evals: u64,
+    pub accepted: u64,
+    pub rejected: u64,
 }
 
 /// Finds a root of `g` in `[a, b]` given `ga = g(a)` and `gb = g(b)` of opposite signs,
@@ -429,6 +280,130 @@ mod tests {
                 break;
             }
         }
+    }
+
+    /// Runs `S` over `[0, t_end]` on `y' = rhs(t, y)`; the end state and the work.
+    fn integrate<S: Stepper<2, ()>>(
+        tl: Tolerances,
+        y0: V2,
+        t_end: f64,
+        rhs: impl Fn(f64, &V2) -> V2,
+    ) -> (V2, Counts) {
+        let mut f = |t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((rhs(t, y), ())) };
+        let mut d = |t: f64, y: &V2| -> Result<V2, ()> { Ok(rhs(t, y)) };
+        let mut s = S::start(tl, 0.0, y0, &mut f).unwrap();
+        let mut y = y0;
+        while s.t() < t_end {
+            y = s.step(t_end - s.t(), &mut f, &mut d).unwrap().y1;
+        }
+        (y, s.counts())
+    }
+
+    #[test]
+    fn rodas4_follows_the_tolerance_on_a_smooth_problem() {
+        // The oscillator's closed form; the global error follows the tolerance.
+        let mut errs = vec![];
+        for rtol in [1e-6, 1e-8, 1e-10] {
+            let (y, c) = integrate::<Rodas4<2, ()>>(tol(rtol), V2::new(1.0, 0.0), 10.0, |_, y| {
+                V2::new(y[1], -y[0])
+            });
+            let e = ((y[0] - 10f64.cos()).powi(2) + (y[1] + 10f64.sin()).powi(2)).sqrt();
+            errs.push((e, c.accepted));
+        }
+        assert!(
+            errs[0].0 < 1e-4 && errs[1].0 < 1e-6 && errs[2].0 < 1e-8,
+            "{errs:?}"
+        );
+        // Fourth order: 100x tighter costs about 100^(1/4) ~ 3.2x the steps.
+        let ratio = errs[2].1 as f64 / errs[1].1 as f64;
+        assert!(ratio > 2.0 && ratio < 5.0, "{errs:?}");
+    }
+
+    #[test]
+    fn rodas4_takes_a_stiff_relaxation_in_few_steps_where_dopri5_cannot() {
+        // Prothero-Robinson: y' = lambda (y - cos t) - sin t, y = cos t, with a fast
+        // mode at lambda = -1e6 on the second component too (a relaxing pair).
+        let lambda = -1e6;
+        let rhs = move |t: f64, y: &V2| {
+            V2::new(lambda * (y[0] - t.cos()) - t.sin(), lambda * (y[1] - y[0]))
+        };
+        let mut tl = tol(1e-8);
+        tl.initial_step = 1e-6;
+        let (y, c) = integrate::<Rodas4<2, ()>>(tl, V2::new(1.0, 1.0), 10.0, rhs);
+        assert!((y[0] - 10f64.cos()).abs() < 1e-7, "{y:?}");
+        // y1 follows y0 a few 1e-6 behind: y1 - y0 ~ -y0'/lambda.
+        assert!(
+            (y[1] - y[0] - (-10f64.sin()) / lambda).abs() < 1e-9,
+            "{y:?}"
+        );
+        assert!(c.accepted < 400, "{c:?}");
+        // The explicit method is held at |h lambda| ~ 3 whatever the tolerance: over a
+        // ten-thousandth of the interval it already takes hundreds of steps.
+        let (_, c5) = integrate::<Dopri5<2, ()>>(tl, V2::new(1.0, 1.0), 1e-3, rhs);
+        assert!(c5.accepted > 250, "{c5:?}");
+    }
+
+    #[test]
+    fn rodas4_is_l_stable() {
+        // One step of y' = lambda y with h lambda = -1e8: the stiff component is
+        // annihilated (R(infinity) = 0), not amplified or left ringing.
+        let mut tl = tol(1.0);
+        tl.initial_step = 1.0;
+        let mut f = |_t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((*y * -1e8, ())) };
+        let mut d = |_t: f64, y: &V2| -> Result<V2, ()> { Ok(*y * -1e8) };
+        let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, -2.0), &mut f).unwrap();
+        let a = s.step(1.0, &mut f, &mut d).unwrap();
+        assert!(a.y1.norm() < 1e-6, "{:?}", a.y1);
+    }
+
+    #[test]
+    fn rodas4_dense_output_is_third_order_inside_a_step() {
+        // One step of y' = y: the interpolant's error at an interior point is O(h^4).
+        let mut errs = vec![];
+        for h in [0.2, 0.1] {
+            let mut tl = tol(1.0);
+            tl.initial_step = h;
+            tl.max_step = h;
+            let mut f = |_t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((*y, ())) };
+            let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap();
+            let a = s
+                .step(h, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
+                    Ok(*y)
+                })
+                .unwrap();
+            assert!((a.dense.at(h)[0] - a.y1[0]).abs() < 1e-15);
+            errs.push((a.dense.at(0.37 * h)[0] - (0.37 * h).exp()).abs());
+        }
+        let ratio = errs[0] / errs[1];
+        assert!(ratio > 11.0 && ratio < 24.0, "{errs:?} ratio {ratio}");
+    }
+
+    #[test]
+    fn rodas4_non_autonomous_terms_enter_through_df_dt() {
+        // y' = t^3: exact for a fourth-order method with the time derivative term.
+        let mut tl = tol(1e-10);
+        tl.initial_step = 0.5;
+        let (y, _) =
+            integrate::<Rodas4<2, ()>>(tl, V2::new(0.0, 0.0), 2.0, |t, _| V2::new(t.powi(3), 1.0));
+        assert!(
+            (y[0] - 4.0).abs() < 1e-8 && (y[1] - 2.0).abs() < 1e-10,
+            "{y:?}"
+        );
+    }
+
+    #[test]
+    fn the_lu_solve_agrees_with_nalgebras_on_a_fixed_size_matrix() {
+        let a = nalgebra::Matrix4::new(
+            0.0, 2.0, -1.0, 3.0, 4.0, 1.0, 0.5, -2.0, -3.0, 0.25, 6.0, 1.0, 1.0, -1.0, 2.0, 5.0,
+        );
+        let b = nalgebra::Vector4::new(1.0, -2.0, 3.0, 0.5);
+        let ours = rodas4::Lu::new(a).unwrap().solve(b);
+        let theirs = a.lu().solve(&b).unwrap();
+        assert!(
+            (ours - theirs).norm() < 1e-12 * theirs.norm(),
+            "{ours} {theirs}"
+        );
+        assert!(rodas4::Lu::new(nalgebra::Matrix2::new(1.0, 2.0, 2.0, 4.0)).is_none());
     }
 
     #[test]

@@ -1,0 +1,221 @@
+//! Dormand-Prince 5(4) with Hairer's fourth-order continuous extension. The method's
+//! coefficients and error norm are those of Hairer, Norsett & Wanner, *Solving Ordinary
+//! Differential Equations I*, 2nd ed., section II.5 and the `dopri5` code.
+
+use super::{Accepted, Counts, Dense, Eval, StepFailure, Stepper, Tolerances};
+use nalgebra::SVector;
+
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// Weight of the previous error in the PI step-size controller.
+const BETA: f64 = 0.04;
+
+/// Dormand-Prince 5(4) state between steps: current point, FSAL derivative and the
+/// proposed next step size.
+#[derive(Debug, Clone)]
+pub struct Dopri5<const N: usize, O> {
+    pub tol: Tolerances,
+    pub t: f64,
+    pub y: SVector<f64, N>,
+    pub f: SVector<f64, N>,
+    pub out: O,
+    pub h: f64,
+    pub rhs_evals: u64,
+    pub accepted: u64,
+    pub rejected: u64,
+    err_old: f64,
+}
+
+impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N, O> {
+    /// Starts (or restarts, after a discontinuity) at `(t, y)`.
+    fn start<E>(
+        tol: Tolerances,
+        t: f64,
+        y: SVector<f64, N>,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+    ) -> Result<Self, StepFailure<E>> {
+        let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
+        if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
+            return Err(StepFailure::NonFinite { t, index });
+        }
+        Ok(Dopri5 {
+            tol,
+            t,
+            y,
+            f: f0,
+            out,
+            h: tol.initial_step.min(tol.max_step),
+            rhs_evals: 1,
+            accepted: 0,
+            rejected: 0,
+            err_old: 1e-4,
+        })
+    }
+
+    /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
+    /// `f` gives the derivative and the outputs (used at the step's end point, which is
+    /// the next step's first stage), `d` the derivative alone (the inner stages).
+    fn step<E>(
+        &mut self,
+        h_limit: f64,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+        d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    ) -> Result<Accepted<N, O>, StepFailure<E>> {
+        let tol = self.tol;
+        let mut h = self.h.min(tol.max_step).min(h_limit);
+        loop {
+            let t = self.t;
+            let y = self.y;
+            let k1 = self.f;
+            let stages = (|| -> Result<_, (E, usize)> {
+                let k2 = d(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?;
+                let k3 = d(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h)).map_err(|e| (e, 3))?;
+                let k4 = d(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h))
+                    .map_err(|e| (e, 4))?;
+                let k5 = d(
+                    t + C5 * h,
+                    &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+                )
+                .map_err(|e| (e, 5))?;
+                let k6 = d(
+                    t + h,
+                    &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+                )
+                .map_err(|e| (e, 6))?;
+                let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
+                let (k7, out7) = f(t + h, &y1).map_err(|e| (e, 7))?;
+                Ok((k2, k3, k4, k5, k6, k7, y1, out7))
+            })();
+            let (k2, k3, k4, k5, k6, k7, y1, out7) = match stages {
+                Ok(v) => {
+                    self.rhs_evals += 6;
+                    v
+                }
+                Err((e, n)) => {
+                    self.rhs_evals += n as u64 - 1;
+                    // A state the model refuses part-way through a trial step is treated
+                    // like a failed error test while the step can still shrink: trial
+                    // stages may leave the physical domain when the step is far too long.
+                    if h > 16.0 * tol.min_step {
+                        self.rejected += 1;
+                        h *= 0.25;
+                        continue;
+                    }
+                    return Err(StepFailure::Model(e));
+                }
+            };
+            let bad = [k2, k3, k4, k5, k6, k7]
+                .iter()
+                .find_map(|k| k.iter().position(|v| !v.is_finite()));
+            if let Some(index) = bad {
+                if h > 16.0 * tol.min_step {
+                    self.rejected += 1;
+                    h *= 0.25;
+                    continue;
+                }
+                return Err(StepFailure::NonFinite { t, index });
+            }
+            let errv = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+            let mut sum = 0.0;
+            for i in 0..N {
+                let sc = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
+                sum += (errv[i] / sc).powi(2);
+            }
+            let err = (sum / N as f64).sqrt();
+            if err <= 1.0 {
+                let r1 = y1 - y;
+                let r2 = k1 * h - r1;
+                let r3 = r1 - k7 * h - r2;
+                let r4 = (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h;
+                let dense = Dense {
+                    t0: t,
+                    h,
+                    r: [y, r1, r2, r3, r4],
+                };
+                // PI step-size control (Gustafsson; Hairer's dopri5 with beta = 0.04):
+                // the previous error damps the growth, which cuts the rejected steps
+                // where the step is held by stability rather than accuracy (the ringing
+                // elastic members). Safety 0.9, growth limited to 5x.
+                let fac = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-0.2 + 0.75 * BETA) * self.err_old.powf(BETA)).clamp(0.2, 5.0)
+                };
+                self.err_old = err.max(1e-4);
+                self.h = (h * fac).min(tol.max_step).max(tol.min_step);
+                self.t = t + h;
+                self.y = y1;
+                self.f = k7;
+                self.out = out7.clone();
+                self.accepted += 1;
+                return Ok(Accepted {
+                    dense,
+                    y1,
+                    f1: k7,
+                    out1: out7,
+                    error_norm: err,
+                });
+            }
+            self.rejected += 1;
+            if h <= tol.min_step {
+                return Err(StepFailure::StepTooSmall { t, h });
+            }
+            h = (h * (0.9 * err.powf(-0.2)).max(0.1)).max(tol.min_step);
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn out(&self) -> &O {
+        &self.out
+    }
+    fn h(&self) -> f64 {
+        self.h
+    }
+    fn set_h(&mut self, h: f64) {
+        self.h = h;
+    }
+    fn counts(&self) -> Counts {
+        Counts {
+            rhs_evals: self.rhs_evals,
+            accepted: self.accepted,
+            rejected: self.rejected,
+        }
+    }
+}
