@@ -48,12 +48,11 @@ const BETA: f64 = 0.04;
 /// Dormand-Prince 5(4) state between steps: current point, FSAL derivative and the
 /// proposed next step size.
 #[derive(Debug, Clone)]
-pub struct Dopri5<const N: usize, O> {
+pub struct Dopri5<const N: usize> {
     pub tol: Tolerances,
     pub t: f64,
     pub y: SVector<f64, N>,
     pub f: SVector<f64, N>,
-    pub out: O,
     pub h: f64,
     pub rhs_evals: u64,
     pub accepted: u64,
@@ -61,30 +60,32 @@ pub struct Dopri5<const N: usize, O> {
     err_old: f64,
 }
 
-impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N, O> {
+impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
     /// Starts (or restarts, after a discontinuity) at `(t, y)`.
     fn start<E>(
         tol: Tolerances,
         t: f64,
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<Self, StepFailure<E>> {
+    ) -> Result<(Self, O), StepFailure<E>> {
         let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
         if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
             return Err(StepFailure::NonFinite { t, index });
         }
-        Ok(Dopri5 {
-            tol,
-            t,
-            y,
-            f: f0,
+        Ok((
+            Dopri5 {
+                tol,
+                t,
+                y,
+                f: f0,
+                h: tol.initial_step.min(tol.max_step),
+                rhs_evals: 1,
+                accepted: 0,
+                rejected: 0,
+                err_old: 1e-4,
+            },
             out,
-            h: tol.initial_step.min(tol.max_step),
-            rhs_evals: 1,
-            accepted: 0,
-            rejected: 0,
-            err_old: 1e-4,
-        })
+        ))
     }
 
     /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
@@ -181,7 +182,6 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N, O> {
                 self.t = t + h;
                 self.y = y1;
                 self.f = k7;
-                self.out = out7.clone();
                 self.accepted += 1;
                 return Ok(Accepted {
                     dense,
@@ -201,9 +201,6 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N, O> {
 
     fn t(&self) -> f64 {
         self.t
-    }
-    fn out(&self) -> &O {
-        &self.out
     }
     fn h(&self) -> f64 {
         self.h

@@ -83,13 +83,13 @@ pub struct Accepted<const N: usize, O> {
 /// A one-step integrator the driver runs a phase with: started (or restarted after a
 /// discontinuity) at a point, then stepped under the caller's control.
 pub trait Stepper<const N: usize, O: Clone>: Sized {
-    /// Starts at `(t, y)`; `f` gives the derivative and the outputs there.
+    /// Starts at `(t, y)`; `f` gives the derivative and the outputs there (returned).
     fn start<E>(
         tol: Tolerances,
         t: f64,
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<Self, StepFailure<E>>;
+    ) -> Result<(Self, O), StepFailure<E>>;
     /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
     /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
     fn step<E>(
@@ -98,9 +98,8 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>>;
-    /// The current point's time, and what the right-hand side returned there.
+    /// The current point's time.
     fn t(&self) -> f64;
-    fn out(&self) -> &O;
     /// The step size the next step will try; set after a restart to keep it.
     fn h(&self) -> f64;
     fn set_h(&mut self, h: f64);
@@ -222,7 +221,9 @@ mod tests {
         for rtol in [1e-6, 1e-8, 1e-10] {
             let mut f = oscillator;
             let mut d = |t: f64, y: &V2| oscillator(t, y).map(|e| e.0);
-            let mut s = Dopri5::start(tol(rtol), 0.0, V2::new(1.0, 0.0), &mut f).unwrap();
+            let mut s = Dopri5::start(tol(rtol), 0.0, V2::new(1.0, 0.0), &mut f)
+                .unwrap()
+                .0;
             let t_end = 10.0;
             while s.t < t_end {
                 s.step(t_end - s.t, &mut f, &mut d).unwrap();
@@ -244,7 +245,7 @@ mod tests {
             let mut tl = tol(1.0);
             tl.initial_step = h;
             tl.max_step = h;
-            let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap();
+            let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap().0;
             let a = s
                 .step(h, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
                     Ok(*y)
@@ -265,7 +266,7 @@ mod tests {
         let mut f = |_t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((V2::new(y[1], -1.0), ())) };
         let mut tl = tol(1e-8);
         tl.max_step = 10.0;
-        let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 0.0), &mut f).unwrap();
+        let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 0.0), &mut f).unwrap().0;
         loop {
             let y0 = s.y[0];
             let a = s
@@ -291,7 +292,7 @@ mod tests {
     ) -> (V2, Counts) {
         let mut f = |t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((rhs(t, y), ())) };
         let mut d = |t: f64, y: &V2| -> Result<V2, ()> { Ok(rhs(t, y)) };
-        let mut s = S::start(tl, 0.0, y0, &mut f).unwrap();
+        let mut s = S::start(tl, 0.0, y0, &mut f).unwrap().0;
         let mut y = y0;
         while s.t() < t_end {
             y = s.step(t_end - s.t(), &mut f, &mut d).unwrap().y1;
@@ -304,7 +305,7 @@ mod tests {
         // The oscillator's closed form; the global error follows the tolerance.
         let mut errs = vec![];
         for rtol in [1e-6, 1e-8, 1e-10] {
-            let (y, c) = integrate::<Rodas4<2, ()>>(tol(rtol), V2::new(1.0, 0.0), 10.0, |_, y| {
+            let (y, c) = integrate::<Rodas4<2>>(tol(rtol), V2::new(1.0, 0.0), 10.0, |_, y| {
                 V2::new(y[1], -y[0])
             });
             let e = ((y[0] - 10f64.cos()).powi(2) + (y[1] + 10f64.sin()).powi(2)).sqrt();
@@ -329,7 +330,7 @@ mod tests {
         };
         let mut tl = tol(1e-8);
         tl.initial_step = 1e-6;
-        let (y, c) = integrate::<Rodas4<2, ()>>(tl, V2::new(1.0, 1.0), 10.0, rhs);
+        let (y, c) = integrate::<Rodas4<2>>(tl, V2::new(1.0, 1.0), 10.0, rhs);
         assert!((y[0] - 10f64.cos()).abs() < 1e-7, "{y:?}");
         // y1 follows y0 a few 1e-6 behind: y1 - y0 ~ -y0'/lambda.
         assert!(
@@ -339,7 +340,7 @@ mod tests {
         assert!(c.accepted < 400, "{c:?}");
         // The explicit method is held at |h lambda| ~ 3 whatever the tolerance: over a
         // ten-thousandth of the interval it already takes hundreds of steps.
-        let (_, c5) = integrate::<Dopri5<2, ()>>(tl, V2::new(1.0, 1.0), 1e-3, rhs);
+        let (_, c5) = integrate::<Dopri5<2>>(tl, V2::new(1.0, 1.0), 1e-3, rhs);
         assert!(c5.accepted > 250, "{c5:?}");
     }
 
@@ -351,7 +352,9 @@ mod tests {
         tl.initial_step = 1.0;
         let mut f = |_t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((*y * -1e8, ())) };
         let mut d = |_t: f64, y: &V2| -> Result<V2, ()> { Ok(*y * -1e8) };
-        let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, -2.0), &mut f).unwrap();
+        let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, -2.0), &mut f)
+            .unwrap()
+            .0;
         let a = s.step(1.0, &mut f, &mut d).unwrap();
         assert!(a.y1.norm() < 1e-6, "{:?}", a.y1);
     }
@@ -365,7 +368,7 @@ mod tests {
             tl.initial_step = h;
             tl.max_step = h;
             let mut f = |_t: f64, y: &V2| -> Result<Eval<2, ()>, ()> { Ok((*y, ())) };
-            let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap();
+            let mut s = Rodas4::start(tl, 0.0, V2::new(1.0, 1.0), &mut f).unwrap().0;
             let a = s
                 .step(h, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
                     Ok(*y)
@@ -384,7 +387,7 @@ mod tests {
         let mut tl = tol(1e-10);
         tl.initial_step = 0.5;
         let (y, _) =
-            integrate::<Rodas4<2, ()>>(tl, V2::new(0.0, 0.0), 2.0, |t, _| V2::new(t.powi(3), 1.0));
+            integrate::<Rodas4<2>>(tl, V2::new(0.0, 0.0), 2.0, |t, _| V2::new(t.powi(3), 1.0));
         assert!(
             (y[0] - 4.0).abs() < 1e-8 && (y[1] - 2.0).abs() < 1e-10,
             "{y:?}"

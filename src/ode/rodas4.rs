@@ -65,12 +65,11 @@ const SAFE: f64 = 0.9;
 /// RODAS state between steps: current point, its derivative and outputs, the proposed
 /// next step, and the last accepted step and error (Gustafsson's predictive control).
 #[derive(Debug, Clone)]
-pub struct Rodas4<const N: usize, O> {
+pub struct Rodas4<const N: usize> {
     pub tol: Tolerances,
     pub t: f64,
     pub y: SVector<f64, N>,
     pub f: SVector<f64, N>,
-    pub out: O,
     pub h: f64,
     pub rhs_evals: u64,
     pub accepted: u64,
@@ -85,7 +84,7 @@ enum Trial<E> {
     Singular,
 }
 
-impl<const N: usize, O: Clone> Rodas4<N, O> {
+impl<const N: usize> Rodas4<N> {
     /// Forward-difference Jacobian `df/dy` and `df/dt` at the current point (the
     /// increments of the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`). A perturbed state
     /// the model refuses is differenced backwards instead.
@@ -121,29 +120,31 @@ impl<const N: usize, O: Clone> Rodas4<N, O> {
     }
 }
 
-impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N, O> {
+impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
     fn start<E>(
         tol: Tolerances,
         t: f64,
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<Self, StepFailure<E>> {
+    ) -> Result<(Self, O), StepFailure<E>> {
         let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
         if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
             return Err(StepFailure::NonFinite { t, index });
         }
-        Ok(Rodas4 {
-            tol,
-            t,
-            y,
-            f: f0,
+        Ok((
+            Rodas4 {
+                tol,
+                t,
+                y,
+                f: f0,
+                h: tol.initial_step.min(tol.max_step),
+                rhs_evals: 1,
+                accepted: 0,
+                rejected: 0,
+                last: None,
+            },
             out,
-            h: tol.initial_step.min(tol.max_step),
-            rhs_evals: 1,
-            accepted: 0,
-            rejected: 0,
-            last: None,
-        })
+        ))
     }
 
     fn step<E>(
@@ -264,7 +265,6 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N, O> {
                 self.t = t + h;
                 self.y = y1;
                 self.f = k7;
-                self.out = out7.clone();
                 self.accepted += 1;
                 return Ok(Accepted {
                     dense,
@@ -285,9 +285,6 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N, O> {
 
     fn t(&self) -> f64 {
         self.t
-    }
-    fn out(&self) -> &O {
-        &self.out
     }
     fn h(&self) -> f64 {
         self.h

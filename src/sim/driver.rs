@@ -258,7 +258,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
     };
     let mut peaks = PeakTracker::<N, P::Mode>::new();
     let mode = phase.mode();
-    let mut integ = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+    let (mut integ, (_, mut s_prev)) = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
     loop {
@@ -268,7 +268,6 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
         }
         let mode = phase.mode();
         let t_limit = phase.next_time();
-        let s_prev = integ.out().1.clone();
         let t_start = integ.t();
         let acc: Accepted<N, (Outputs, P::Solver)> = integ
             .step(
@@ -364,10 +363,16 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
             }
             r.bank(integ.counts());
             let h = integ.h();
-            integ = S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
-                .map_err(fail)
-                .map_err(|e| with_time(e, t_end))?;
+            let (restarted, (_, s0)) =
+                S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+                    .map_err(fail)
+                    .map_err(|e| with_time(e, t_end))?;
+            integ = restarted;
             integ.set_h(h);
+            s_prev = s0;
+        } else {
+            // The step ended where the next starts (a cut step always restarts).
+            s_prev = s_end;
         }
     }
 }

@@ -233,14 +233,9 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     let mut deploy = deployment::Deployment::new(p);
     let y0 = phase1::initial_state(p);
     deploy.first_motion(r, &y0)?;
-    type Out1 = (Outputs, phase1::Guards);
     let ended = match p.deployment_method {
-        Method::Rodas4 => {
-            driver::drive::<_, _, Rodas4<{ phase1::N }, Out1>>(r, &mut deploy, 0.0, y0)
-        }
-        Method::Dopri5 => {
-            driver::drive::<_, _, Dopri5<{ phase1::N }, Out1>>(r, &mut deploy, 0.0, y0)
-        }
+        Method::Rodas4 => driver::drive::<_, _, Rodas4<{ phase1::N }>>(r, &mut deploy, 0.0, y0),
+        Method::Dopri5 => driver::drive::<_, _, Dopri5<{ phase1::N }>>(r, &mut deploy, 0.0, y0),
     };
     let (t_ext, y_ext, strain) = match ended? {
         Ended::Stop(s) => return Ok(s),
@@ -252,8 +247,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         phase: "II (inflation)",
     })?;
     let (mut inflate, y2) = inflation::Inflation::start(r, t_ext, &y2)?;
-    type Out2 = (Outputs, phase2::Solver);
-    match driver::drive::<_, _, Dopri5<{ phase2::N }, Out2>>(r, &mut inflate, t_ext, y2)? {
+    match driver::drive::<_, _, Dopri5<{ phase2::N }>>(r, &mut inflate, t_ext, y2)? {
         Ended::Stop(s) => Ok(s),
         Ended::Exit { .. } => unreachable!("phase II is the last phase"),
     }
