@@ -180,6 +180,26 @@ impl MassLine {
         self.cumulative_kg[i] + self.segments[i].mass_to(sigma)
     }
 
+    /// The segment `sigma` is in (on a boundary, the one that starts there).
+    pub fn segment_of(&self, sigma: f64) -> usize {
+        self.index(sigma)
+    }
+
+    /// Density at `sigma` and mass up to it on segment `i`'s linear piece, continued
+    /// past the segment's ends. Within one discrete mode the right-hand side then stays
+    /// smooth through a breakpoint (where the density may jump) that a trial step
+    /// overshoots; the breakpoint is an event, and the next mode takes the next piece.
+    #[inline]
+    pub fn on_segment(&self, i: usize, sigma: f64) -> (f64, f64) {
+        let s = &self.segments[i];
+        let x = sigma - s.from_m;
+        let slope = (s.rho_to_kg_m - s.rho_from_kg_m) / (s.to_m - s.from_m);
+        (
+            s.rho_from_kg_m + slope * x,
+            self.cumulative_kg[i] + s.rho_from_kg_m * x + 0.5 * slope * x * x,
+        )
+    }
+
     /// Total mass.
     #[inline]
     pub fn total(&self) -> f64 {
@@ -424,6 +444,38 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_segment_continued_past_its_ends_is_its_linear_piece() {
+        // Two segments with a density jump at 2 m: inside each, `on_segment` is `rho` and
+        // `mass_to`; past the jump it continues the piece (density linear, mass its
+        // integral) instead of taking the next one.
+        let line = MassLine::new(vec![
+            Segment {
+                from_m: 0.0,
+                to_m: 2.0,
+                rho_from_kg_m: 3.0,
+                rho_to_kg_m: 1.0,
+            },
+            Segment {
+                from_m: 2.0,
+                to_m: 5.0,
+                rho_from_kg_m: 0.5,
+                rho_to_kg_m: 0.5,
+            },
+        ]);
+        for sigma in [0.0, 0.7, 1.9999, 2.0, 3.5, 4.99] {
+            let i = line.segment_of(sigma);
+            let (rho, m) = line.on_segment(i, sigma);
+            assert!((rho - line.rho(sigma)).abs() < 1e-12, "{sigma}");
+            assert!((m - line.mass_to(sigma)).abs() < 1e-12, "{sigma}");
+        }
+        assert_eq!(line.segment_of(2.0), 1);
+        let (rho, m) = line.on_segment(0, 2.5);
+        assert!((rho - 0.5).abs() < 1e-12 && (m - (3.0 * 2.5 - 0.5 * 2.5 * 2.5)).abs() < 1e-12);
+        let (rho, m) = line.on_segment(1, 1.0);
+        assert!((rho - 0.5).abs() < 1e-12 && (m - (4.0 - 0.5)).abs() < 1e-12);
+    }
 
     #[test]
     fn the_filling_ratio_solves_continuity_and_is_one_when_steady() {

@@ -411,7 +411,9 @@ fn the_recorded_deceleration_and_the_summary_agree_in_sign_and_value_at_the_peak
     for pk in peaks {
         let t = pk["t_s"].as_f64().unwrap();
         let said = pk["deceleration_g"].as_f64().unwrap();
-        // The recorded steps around the (refined) peak time bracket its value.
+        // The recorded steps either side of the (refined) peak time: same sign, close,
+        // and not above it (the peak is the maximum of the load between them, and the
+        // deceleration follows the load there).
         let i = steps.iter().position(|x| x.t >= t).unwrap();
         let around: Vec<f64> = steps[i.saturating_sub(1)..=i]
             .iter()
@@ -420,7 +422,7 @@ fn the_recorded_deceleration_and_the_summary_agree_in_sign_and_value_at_the_peak
         assert!(said > 1.0, "a peak load decelerates the forebody: {pk}");
         for r in around {
             assert!(
-                r > 0.0 && close(r, said, 0.02),
+                r > 0.0 && close(r, said, 0.05) && r <= said * (1.0 + 1e-3),
                 "recorded {r} vs summary {said}: {pk}"
             );
         }

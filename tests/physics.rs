@@ -384,6 +384,31 @@ fn phase_one_gives_the_same_run_with_the_implicit_and_the_explicit_integrator() 
 }
 
 #[test]
+fn runs_at_tight_tolerances_complete_through_the_density_jumps_of_the_strip() {
+    // At rtol = atol = 1e-11 a step that straddles a jump of the stretched-out mass
+    // density (a station) cannot meet the error test at any step size: within a mode the
+    // right-hand side continues the current piece, so the step meets the station as an
+    // event instead. High dynamic pressure and a short bag response time put the jump
+    // at the snatch; the snatch agrees with the run at 1e-10.
+    for (file, q) in [(C23, "3650 psf"), (C23, "4500 psf"), (C76, "600 psf")] {
+        let q = format!("deployment.dynamic_pressure={q}");
+        let base = [q.as_str(), "bag.response_time=0.001 s"];
+        let snatch = |tol: &str| {
+            let r = format!("integrator.rtol={tol}");
+            let a = format!("integrator.atol={tol}");
+            let (out, _) = run(file, &[base[0], base[1], &r, &a]);
+            assert!(out.error.is_none(), "{file} {q} at {tol}: {:?}", out.error);
+            out.summary.snatch.unwrap().peak_load_n
+        };
+        let (fine, finer) = (snatch("1e-10"), snatch("1e-11"));
+        assert!(
+            (fine / finer - 1.0).abs() < 1e-6,
+            "{file} {q}: {fine} vs {finer} N"
+        );
+    }
+}
+
+#[test]
 fn the_23ft_input_reproduces_the_reported_anchors() {
     let src = Source::from_file(Path::new(C23)).unwrap();
     let rows = chutesim::calibrate::run(&src).unwrap();

@@ -37,6 +37,10 @@ pub struct Guards {
     pub strip_force: Option<f64>,
     /// Bag speed below the forebody's, v_f - v_b (not while locked).
     pub strip_velocity: Option<f64>,
+    /// `v_f - v_b` less the strip rate's velocity floor, while the strip runs: the strip
+    /// law's denominator `max(v_f - v_b, floor)` has a kink there (the strip rate's
+    /// slope in `v_f - v_b` jumps), which a linearly implicit step must not straddle.
+    pub strip_floor: Option<f64>,
     /// Deployed length past the next station, l - sigma_next.
     pub station: f64,
     /// Strain of the deployed column: the lines go slack or taut through 0 (the line
@@ -49,6 +53,7 @@ impl Default for Guards {
         Guards {
             strip_force: None,
             strip_velocity: None,
+            strip_floor: None,
             station: f64::NAN,
             line_strain: f64::NAN,
         }
@@ -74,6 +79,9 @@ pub struct Mode {
     pub strip: Strip,
     /// Station (sigma, m) whose crossing by `l` is the next event.
     pub next_station_m: f64,
+    /// Segment of the mass distribution `l` moves in (`MassLine::on_segment`); its end
+    /// is a station.
+    pub mass_segment: usize,
 }
 
 entry_points!(Guards);
@@ -103,8 +111,7 @@ fn compute(
     // Column strain and line tension (eqs 6-7).
     let sep = y[SF] - y[SB];
     let eps = sep / l - 1.0;
-    let rho_l = p.deploy_mass.rho(l);
-    let m_dep = p.deploy_mass.mass_to(l);
+    let (rho_l, m_dep) = p.deploy_mass.on_segment(mode.mass_segment, l);
 
     // Strip rate (eq 8). The division uses max(v_f - v_b, floor): as the bag catches up
     // with the forebody the rate would otherwise blow up while T - F_bag is still
@@ -219,6 +226,7 @@ fn compute(
     *guards = Guards {
         strip_force: free.then_some(a - p.bag_internal_force_n),
         strip_velocity: free.then_some(dv),
+        strip_floor: (mode.strip == Strip::Active).then_some(dv - p.strip_velocity_floor_m_s),
         station: l - mode.next_station_m,
         line_strain: eps,
     };

@@ -207,7 +207,14 @@ fn compute(
     // Masses and the skirt-canopy mass exchange.
     let m_half_lines = 0.5 * p.line_mass_kg;
     let m_f = p.forebody_mass_kg + m_half_lines;
-    let uninflated = p.canopy_mass.mass_to(l_u);
+    // The mass distribution's piece of the mode's interval (`MassLine::on_segment`):
+    // smooth through a breakpoint a trial step overshoots; leaving it is an event.
+    let seg = if mode.mass_span.0.is_finite() {
+        p.canopy_mass.segment_of(mode.mass_span.0)
+    } else {
+        0
+    };
+    let (mu, uninflated) = p.canopy_mass.on_segment(seg, l_u);
     let m_bag = if p.attach_bag {
         p.bag_empty_mass_kg
     } else {
@@ -215,7 +222,6 @@ fn compute(
     };
     let m_c = p.canopy_mass.total() - uninflated + m_bag;
     let m_s = m_half_lines + uninflated;
-    let mu = p.canopy_mass.rho(l_u);
     let m_c_dot = mu * arc.d_length * uc;
     let m_s_dot = -m_c_dot;
     let m_p = m_s + m_c;

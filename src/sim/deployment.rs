@@ -47,6 +47,8 @@ pub(super) enum Guard {
     StripForce,
     /// v_f - v_b: the bag catches up with the forebody and the strip stops.
     StripVelocity,
+    /// v_f - v_b through the strip rate's velocity floor (a kink of the strip law).
+    StripFloor,
     /// l reaches the next station.
     Station,
     /// The lines go slack or taut (the line force's slope jumps).
@@ -74,6 +76,7 @@ impl<'a> Deployment<'a> {
         let mode = Mode {
             strip: Strip::Idle,
             next_station_m: stations[0].0,
+            mass_segment: p.deploy_mass.segment_of(p.initial_length_m),
         };
         Deployment {
             p,
@@ -190,6 +193,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
     const GUARDS: &'static [Guard] = &[
         Guard::StripForce,
         Guard::StripVelocity,
+        Guard::StripFloor,
         Guard::Station,
         Guard::LineStrain,
     ];
@@ -198,6 +202,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         match g {
             Guard::StripForce => s.strip_force,
             Guard::StripVelocity => s.strip_velocity,
+            Guard::StripFloor => s.strip_floor,
             Guard::Station => Some(s.station),
             Guard::LineStrain => Some(s.line_strain),
         }
@@ -237,6 +242,8 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         }
         self.next += 1;
         self.mode.next_station_m = self.stations[self.next].0;
+        // Past the station (the step ends just after the crossing): its segment.
+        self.mode.mass_segment = self.p.deploy_mass.segment_of(at.y[phase1::L]);
         Ok(Flow::Restart)
     }
 
