@@ -245,3 +245,60 @@ fn result_columns_have_distinct_names() {
         assert!(seen.insert(c), "column '{c}' twice in {h:?}");
     }
 }
+
+#[test]
+fn a_table_valued_input_is_a_sweep_axis() {
+    // Two drag lines as one axis: the list splits at its top-level commas only, each case
+    // runs the line it names (the same as a single run with that --set), and more drag
+    // gives the larger reefed peak.
+    let lines = [
+        r#"[["10 %", 1.35], ["30 %", 1.0]]"#,
+        r#"[["10 %", 1.5], ["30 %", 1.15]]"#,
+    ];
+    let axis = format!("canopy.coefficients.drag={}", lines.join(","));
+    let (_, text) = sweep(&["--vary", &axis], "drag-axis.csv");
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let h = rd.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    let mut peaks = vec![];
+    for (row, line) in rows.iter().zip(lines) {
+        assert_eq!(&row[col("canopy.coefficients.drag")], line);
+        assert_eq!(&row[col("status")], "ok", "{text}");
+        let peak: f64 = row[col("stage1_peak_load_n")].parse().unwrap();
+        let single = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args([
+                "simulate",
+                "configs/23ft-ribbon.toml",
+                "--no-record",
+                "--json",
+            ])
+            .args(["--set", "simulation.end_time=0.6 s", "--set"])
+            .arg(format!("canopy.coefficients.drag={line}"))
+            .output()
+            .unwrap();
+        assert!(single.status.success());
+        let s: serde_json::Value = serde_json::from_slice(&single.stdout).unwrap();
+        let alone = s["stages"][0]["peak_load_n"].as_f64().unwrap();
+        assert!((peak / alone - 1.0).abs() < 1e-12, "{peak} vs {alone}");
+        peaks.push(peak);
+    }
+    assert!(peaks[1] > peaks[0] * 1.02, "{peaks:?}");
+    // As the x axis of a plot it is refused, naming the axis.
+    let o = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+        .args([
+            "sweep",
+            "configs/23ft-ribbon.toml",
+            "--vary",
+            &axis,
+            "--plot",
+        ])
+        .arg(dir().join("drag.svg"))
+        .arg("-o")
+        .arg(dir().join("drag-plot.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("canopy.coefficients.drag"));
+}

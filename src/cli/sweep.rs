@@ -99,6 +99,17 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
                     }
                 }
             }
+            // The plot's x axis is the first varied input: it must be a number.
+            if plot.is_some() {
+                let first = &axes[0];
+                if let Some(v) = first.values.iter().find(|v| !num_prefix(v).is_finite()) {
+                    return Err(bad(format!(
+                        "--plot: the first --vary axis ({}) is its x axis and must be numeric; \
+                         got '{v}' (put a table-valued input second: it labels the curves)",
+                        first.path
+                    )));
+                }
+            }
             Cases::factorial(axes)
         }
     };
@@ -144,12 +155,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut points: Vec<(f64, String, f64)> = vec![];
-    let num = |s: &str| -> f64 {
-        let end = s
-            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-            .unwrap_or(s.len());
-        s[..end].parse().unwrap_or(f64::NAN)
-    };
+    let num = num_prefix;
     let t0 = std::time::Instant::now();
     let (n, failed) = sw::run_cases(
         &src,
@@ -211,4 +217,13 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         })?;
     }
     Ok(0)
+}
+
+/// The number a value starts with ("0.011 s" -> 0.011), NaN when it does not.
+fn num_prefix(s: &str) -> f64 {
+    let s = s.trim();
+    let end = s
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+        .unwrap_or(s.len());
+    s[..end].parse().unwrap_or(f64::NAN)
 }

@@ -83,8 +83,9 @@ pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
             .collect();
         return Ok(Axis { path, values });
     }
-    let values: Vec<String> = rhs
-        .split(',')
+    let values: Vec<String> = split_values(rhs)
+        .map_err(|e| SweepError(format!("--vary {spec}: {e}")))?
+        .into_iter()
         .map(|v| v.trim().to_string())
         .filter(|v| !v.is_empty())
         .collect();
@@ -92,6 +93,42 @@ pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
         return Err(SweepError(format!("--vary {spec}: no values")));
     }
     Ok(Axis { path, values })
+}
+
+/// Splits a `--vary` list at its top-level commas: a value may itself be a TOML array
+/// or a quoted string holding commas (a line of the input such as
+/// `[["10 %", 0.245], ["40 %", 0.245]]`). Hand-written: it is the one place the list
+/// syntax meets TOML's, and a TOML parser would not know where one value ends.
+fn split_values(list: &str) -> Result<Vec<&str>, String> {
+    let (mut depth, mut quote, mut start) = (0i32, None::<char>, 0);
+    let mut out = vec![];
+    for (i, c) in list.char_indices() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[') => depth += 1,
+            (None, ']') => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err(format!("unbalanced ']' at character {}", i + 1));
+                }
+            }
+            (None, ',') if depth == 0 => {
+                out.push(&list[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    if quote.is_some() {
+        return Err("unterminated quote".into());
+    }
+    if depth != 0 {
+        return Err("unbalanced '['".into());
+    }
+    out.push(&list[start..]);
+    Ok(out)
 }
 
 /// A distribution of one input for Monte Carlo cases (`[[sweep.random]]`).
@@ -339,5 +376,32 @@ impl Cases {
         let a = self.count * (i - 1) / n;
         let b = self.count * i / n;
         a..b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_list_splits_at_its_top_level_commas_only() {
+        assert_eq!(
+            split_values("1 s,2 s, 3 s").unwrap(),
+            ["1 s", "2 s", " 3 s"]
+        );
+        let a = r#"[["10 %", 0.233], ["40 %", 0.233]],[["10 %", 0.245], ["40 %", 0.245]]"#;
+        assert_eq!(
+            split_values(a).unwrap(),
+            [
+                r#"[["10 %", 0.233], ["40 %", 0.233]]"#,
+                r#"[["10 %", 0.245], ["40 %", 0.245]]"#
+            ]
+        );
+        assert_eq!(split_values(r#""a, b",c"#).unwrap(), [r#""a, b""#, "c"]);
+        assert!(split_values("[1, 2").is_err());
+        assert!(split_values("1]").is_err());
+        assert!(split_values(r#""a, b"#).is_err());
+        let axis = parse_axis(&format!("canopy.coefficients.radial_ratio={a}")).unwrap();
+        assert_eq!(axis.values.len(), 2);
     }
 }
