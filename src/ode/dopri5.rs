@@ -2,7 +2,7 @@
 //! coefficients and error norm are those of Hairer, Norsett & Wanner, *Solving Ordinary
 //! Differential Equations I*, 2nd ed., section II.5 and the `dopri5` code.
 
-use super::{Accepted, Counts, Dense, Eval, StepFailure, Stepper, Tolerances};
+use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper, Tolerances};
 use nalgebra::SVector;
 
 const C2: f64 = 1.0 / 5.0;
@@ -49,14 +49,7 @@ const BETA: f64 = 0.04;
 /// proposed next step size.
 #[derive(Debug, Clone)]
 pub struct Dopri5<const N: usize> {
-    pub tol: Tolerances,
-    pub t: f64,
-    pub y: SVector<f64, N>,
-    pub f: SVector<f64, N>,
-    pub h: f64,
-    pub rhs_evals: u64,
-    pub accepted: u64,
-    pub rejected: u64,
+    pub p: Point<N>,
     err_old: f64,
 }
 
@@ -68,24 +61,8 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
     ) -> Result<(Self, O), StepFailure<E>> {
-        let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
-        if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
-            return Err(StepFailure::NonFinite { t, index });
-        }
-        Ok((
-            Dopri5 {
-                tol,
-                t,
-                y,
-                f: f0,
-                h: tol.initial_step.min(tol.max_step),
-                rhs_evals: 1,
-                accepted: 0,
-                rejected: 0,
-                err_old: 1e-4,
-            },
-            out,
-        ))
+        let (p, out) = Point::start(tol, t, y, f)?;
+        Ok((Dopri5 { p, err_old: 1e-4 }, out))
     }
 
     /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
@@ -97,12 +74,12 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>> {
-        let tol = self.tol;
-        let mut h = self.h.min(tol.max_step).min(h_limit);
+        let tol = self.p.tol;
+        let mut h = self.p.h.min(tol.max_step).min(h_limit);
         loop {
-            let t = self.t;
-            let y = self.y;
-            let k1 = self.f;
+            let t = self.p.t;
+            let y = self.p.y;
+            let k1 = self.p.f;
             let stages = (|| -> Result<_, (E, usize)> {
                 let k2 = d(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?;
                 let k3 = d(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h)).map_err(|e| (e, 3))?;
@@ -124,16 +101,16 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
             })();
             let (k2, k3, k4, k5, k6, k7, y1, out7) = match stages {
                 Ok(v) => {
-                    self.rhs_evals += 6;
+                    self.p.counts.rhs_evals += 6;
                     v
                 }
                 Err((e, n)) => {
-                    self.rhs_evals += n as u64 - 1;
+                    self.p.counts.rhs_evals += n as u64 - 1;
                     // A state the model refuses part-way through a trial step is treated
                     // like a failed error test while the step can still shrink: trial
                     // stages may leave the physical domain when the step is far too long.
                     if h > 16.0 * tol.min_step {
-                        self.rejected += 1;
+                        self.p.counts.rejected += 1;
                         h *= 0.25;
                         continue;
                     }
@@ -145,7 +122,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 .find_map(|k| k.iter().position(|v| !v.is_finite()));
             if let Some(index) = bad {
                 if h > 16.0 * tol.min_step {
-                    self.rejected += 1;
+                    self.p.counts.rejected += 1;
                     h *= 0.25;
                     continue;
                 }
@@ -178,11 +155,11 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     (0.9 * err.powf(-0.2 + 0.75 * BETA) * self.err_old.powf(BETA)).clamp(0.2, 5.0)
                 };
                 self.err_old = err.max(1e-4);
-                self.h = (h * fac).min(tol.max_step).max(tol.min_step);
-                self.t = t + h;
-                self.y = y1;
-                self.f = k7;
-                self.accepted += 1;
+                self.p.h = (h * fac).min(tol.max_step).max(tol.min_step);
+                self.p.t = t + h;
+                self.p.y = y1;
+                self.p.f = k7;
+                self.p.counts.accepted += 1;
                 return Ok(Accepted {
                     dense,
                     y1,
@@ -191,7 +168,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     error_norm: err,
                 });
             }
-            self.rejected += 1;
+            self.p.counts.rejected += 1;
             if h <= tol.min_step {
                 return Err(StepFailure::StepTooSmall { t, h });
             }
@@ -199,20 +176,10 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
         }
     }
 
-    fn t(&self) -> f64 {
-        self.t
+    fn point(&self) -> &Point<N> {
+        &self.p
     }
-    fn h(&self) -> f64 {
-        self.h
-    }
-    fn set_h(&mut self, h: f64) {
-        self.h = h;
-    }
-    fn counts(&self) -> Counts {
-        Counts {
-            rhs_evals: self.rhs_evals,
-            accepted: self.accepted,
-            rejected: self.rejected,
-        }
+    fn point_mut(&mut self) -> &mut Point<N> {
+        &mut self.p
     }
 }

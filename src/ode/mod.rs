@@ -98,13 +98,65 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>>;
+    /// The point between steps.
+    fn point(&self) -> &Point<N>;
+    fn point_mut(&mut self) -> &mut Point<N>;
+
     /// The current point's time.
-    fn t(&self) -> f64;
+    fn t(&self) -> f64 {
+        self.point().t
+    }
     /// The step size the next step will try; set after a restart to keep it.
-    fn h(&self) -> f64;
-    fn set_h(&mut self, h: f64);
+    fn h(&self) -> f64 {
+        self.point().h
+    }
+    fn set_h(&mut self, h: f64) {
+        self.point_mut().h = h;
+    }
     /// Work done since the start.
-    fn counts(&self) -> Counts;
+    fn counts(&self) -> Counts {
+        self.point().counts
+    }
+}
+
+/// What a one-step integrator carries between steps: its tolerances, the current point
+/// and its derivative (the next step's first stage), the step size to try next, and the
+/// work done.
+#[derive(Debug, Clone)]
+pub struct Point<const N: usize> {
+    pub tol: Tolerances,
+    pub t: f64,
+    pub y: SVector<f64, N>,
+    pub f: SVector<f64, N>,
+    pub h: f64,
+    pub counts: Counts,
+}
+
+impl<const N: usize> Point<N> {
+    /// The point `(t, y)` with `f` evaluated there (one evaluation), and the outputs.
+    pub fn start<O, E>(
+        tol: Tolerances,
+        t: f64,
+        y: SVector<f64, N>,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+    ) -> Result<(Self, O), StepFailure<E>> {
+        let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
+        if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
+            return Err(StepFailure::NonFinite { t, index });
+        }
+        let point = Point {
+            tol,
+            t,
+            y,
+            f: f0,
+            h: tol.initial_step.min(tol.max_step),
+            counts: Counts {
+                rhs_evals: 1,
+                ..Counts::default()
+            },
+        };
+        Ok((point, out))
+    }
 }
 
 /// Work an integrator has done since its start.
@@ -225,11 +277,11 @@ mod tests {
                 .unwrap()
                 .0;
             let t_end = 10.0;
-            while s.t < t_end {
-                s.step(t_end - s.t, &mut f, &mut d).unwrap();
+            while s.p.t < t_end {
+                s.step(t_end - s.p.t, &mut f, &mut d).unwrap();
             }
-            let e = ((s.y[0] - t_end.cos()).powi(2) + (s.y[1] + t_end.sin()).powi(2)).sqrt();
-            errs.push((e, s.accepted));
+            let e = ((s.p.y[0] - t_end.cos()).powi(2) + (s.p.y[1] + t_end.sin()).powi(2)).sqrt();
+            errs.push((e, s.p.counts.accepted));
         }
         // Global error follows the tolerance and shrinks as steps are added.
         assert!(errs[0].0 < 1e-4 && errs[2].0 < 1e-8, "{errs:?}");
@@ -268,7 +320,7 @@ mod tests {
         tl.max_step = 10.0;
         let mut s = Dopri5::start(tl, 0.0, V2::new(1.0, 0.0), &mut f).unwrap().0;
         loop {
-            let y0 = s.y[0];
+            let y0 = s.p.y[0];
             let a = s
                 .step(10.0, &mut f, &mut |_t: f64, y: &V2| -> Result<V2, ()> {
                     Ok(V2::new(y[1], -1.0))

@@ -8,7 +8,7 @@
 //! formed by forward differences at the step's start (one evaluation per state plus one
 //! for `df/dt`) and kept through the rejected trials of that step.
 
-use super::{Accepted, Counts, Dense, Eval, StepFailure, Stepper, Tolerances};
+use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper, Tolerances};
 use nalgebra::{SMatrix, SVector};
 
 const GAMMA: f64 = 0.25;
@@ -62,18 +62,11 @@ const FAC_SHRINK: f64 = 5.0;
 const FAC_GROW: f64 = 1.0 / 6.0;
 const SAFE: f64 = 0.9;
 
-/// RODAS state between steps: current point, its derivative and outputs, the proposed
-/// next step, and the last accepted step and error (Gustafsson's predictive control).
+/// RODAS state between steps: the current point (its derivative, the proposed
+/// next step), and the last accepted step and error (Gustafsson's predictive control).
 #[derive(Debug, Clone)]
 pub struct Rodas4<const N: usize> {
-    pub tol: Tolerances,
-    pub t: f64,
-    pub y: SVector<f64, N>,
-    pub f: SVector<f64, N>,
-    pub h: f64,
-    pub rhs_evals: u64,
-    pub accepted: u64,
-    pub rejected: u64,
+    pub p: Point<N>,
     last: Option<(f64, f64)>,
 }
 
@@ -93,18 +86,18 @@ impl<const N: usize> Rodas4<N> {
         &mut self,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), StepFailure<E>> {
-        let (t, y, f0) = (self.t, self.y, self.f);
+        let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
         let mut jac = SMatrix::<f64, N, N>::zeros();
         for j in 0..N {
             let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
             let mut yp = y;
             yp[j] += delta;
-            self.rhs_evals += 1;
+            self.p.counts.rhs_evals += 1;
             let col = match d(t, &yp) {
                 Ok(fp) => (fp - f0) / delta,
                 Err(_) => {
                     yp[j] = y[j] - delta;
-                    self.rhs_evals += 1;
+                    self.p.counts.rhs_evals += 1;
                     (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
                 }
             };
@@ -114,7 +107,7 @@ impl<const N: usize> Rodas4<N> {
             jac.set_column(j, &col);
         }
         let delta = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
-        self.rhs_evals += 1;
+        self.p.counts.rhs_evals += 1;
         let ft = (d(t + delta, &y).map_err(StepFailure::Model)? - f0) / delta;
         Ok((jac, ft))
     }
@@ -127,24 +120,8 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
     ) -> Result<(Self, O), StepFailure<E>> {
-        let (f0, out) = f(t, &y).map_err(StepFailure::Model)?;
-        if let Some(index) = f0.iter().position(|v| !v.is_finite()) {
-            return Err(StepFailure::NonFinite { t, index });
-        }
-        Ok((
-            Rodas4 {
-                tol,
-                t,
-                y,
-                f: f0,
-                h: tol.initial_step.min(tol.max_step),
-                rhs_evals: 1,
-                accepted: 0,
-                rejected: 0,
-                last: None,
-            },
-            out,
-        ))
+        let (p, out) = Point::start(tol, t, y, f)?;
+        Ok((Rodas4 { p, last: None }, out))
     }
 
     fn step<E>(
@@ -153,10 +130,10 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>> {
-        let tol = self.tol;
-        let (t, y, k1f) = (self.t, self.y, self.f);
+        let tol = self.p.tol;
+        let (t, y, k1f) = (self.p.t, self.p.y, self.p.f);
         let (jac, ft) = self.jacobian(d)?;
-        let mut h = self.h.min(tol.max_step).min(h_limit);
+        let mut h = self.p.h.min(tol.max_step).min(h_limit);
         let mut rejected_here = false;
         loop {
             let fac = 1.0 / (h * GAMMA);
@@ -193,7 +170,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                 }
                 Ok((ks, y6 + k6))
             })();
-            self.rhs_evals += evals;
+            self.p.counts.rhs_evals += evals;
             let failed = match trial {
                 Ok(v) => Ok(v),
                 Err(Trial::Model(e)) => Err(StepFailure::Model(e)),
@@ -206,7 +183,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                     // As in `Dopri5`: a trial the model refuses (or a singular iteration
                     // matrix) is a failed error test while the step can still shrink.
                     if h > 16.0 * tol.min_step {
-                        self.rejected += 1;
+                        self.p.counts.rejected += 1;
                         rejected_here = true;
                         h *= 0.25;
                         continue;
@@ -225,17 +202,17 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                 let (k7, out7) = match f(t + h, &y1) {
                     Ok(v) => v,
                     Err(_) if h > 16.0 * tol.min_step => {
-                        self.rejected += 1;
+                        self.p.counts.rejected += 1;
                         rejected_here = true;
                         h *= 0.25;
                         continue;
                     }
                     Err(e) => return Err(StepFailure::Model(e)),
                 };
-                self.rhs_evals += 1;
+                self.p.counts.rhs_evals += 1;
                 if let Some(index) = k7.iter().position(|v| !v.is_finite()) {
                     if h > 16.0 * tol.min_step {
-                        self.rejected += 1;
+                        self.p.counts.rejected += 1;
                         rejected_here = true;
                         h *= 0.25;
                         continue;
@@ -261,11 +238,11 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                     h,
                     r: [y, y1 - y, q2, q3, SVector::zeros()],
                 };
-                self.h = h_new.min(tol.max_step).max(tol.min_step);
-                self.t = t + h;
-                self.y = y1;
-                self.f = k7;
-                self.accepted += 1;
+                self.p.h = h_new.min(tol.max_step).max(tol.min_step);
+                self.p.t = t + h;
+                self.p.y = y1;
+                self.p.f = k7;
+                self.p.counts.accepted += 1;
                 return Ok(Accepted {
                     dense,
                     y1,
@@ -274,7 +251,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                     error_norm: err,
                 });
             }
-            self.rejected += 1;
+            self.p.counts.rejected += 1;
             rejected_here = true;
             if h <= tol.min_step {
                 return Err(StepFailure::StepTooSmall { t, h });
@@ -283,21 +260,11 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
         }
     }
 
-    fn t(&self) -> f64 {
-        self.t
+    fn point(&self) -> &Point<N> {
+        &self.p
     }
-    fn h(&self) -> f64 {
-        self.h
-    }
-    fn set_h(&mut self, h: f64) {
-        self.h = h;
-    }
-    fn counts(&self) -> Counts {
-        Counts {
-            rhs_evals: self.rhs_evals,
-            accepted: self.accepted,
-            rejected: self.rejected,
-        }
+    fn point_mut(&mut self) -> &mut Point<N> {
+        &mut self.p
     }
 }
 
