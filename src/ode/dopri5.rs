@@ -129,12 +129,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 return Err(StepFailure::NonFinite { t, index });
             }
             let errv = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let mut sum = 0.0;
-            for i in 0..N {
-                let sc = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
-                sum += (errv[i] / sc).powi(2);
-            }
-            let err = (sum / N as f64).sqrt();
+            let err = self.p.error_norm(&y, &y1, &errv);
             if err <= 1.0 {
                 let r1 = y1 - y;
                 let r2 = k1 * h - r1;
@@ -155,18 +150,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     (0.9 * err.powf(-0.2 + 0.75 * BETA) * self.err_old.powf(BETA)).clamp(0.2, 5.0)
                 };
                 self.err_old = err.max(1e-4);
-                self.p.h = (h * fac).min(tol.max_step).max(tol.min_step);
-                self.p.t = t + h;
-                self.p.y = y1;
-                self.p.f = k7;
-                self.p.counts.accepted += 1;
-                return Ok(Accepted {
-                    dense,
-                    y1,
-                    f1: k7,
-                    out1: out7,
-                    error_norm: err,
-                });
+                return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }
             self.p.counts.rejected += 1;
             if h <= tol.min_step {

@@ -157,6 +157,46 @@ impl<const N: usize> Point<N> {
         };
         Ok((point, out))
     }
+
+    /// The error norm of a trial step from `y0` to `y1` with error estimate `e`: the
+    /// root mean square of `e_i / (atol + rtol max(|y0_i|, |y1_i|))`; <= 1 passes.
+    pub fn error_norm(
+        &self,
+        y0: &SVector<f64, N>,
+        y1: &SVector<f64, N>,
+        e: &SVector<f64, N>,
+    ) -> f64 {
+        let tol = self.tol;
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = tol.atol + tol.rtol * y0[i].abs().max(y1[i].abs());
+            sum += (e[i] / sc).powi(2);
+        }
+        (sum / N as f64).sqrt()
+    }
+
+    /// Moves to the end of an accepted step (`y1`, its derivative `f1` and outputs) and
+    /// sets the next step to `h_next`, within the step limits.
+    pub fn accept<O>(
+        &mut self,
+        dense: Dense<N>,
+        (y1, f1, out1): (SVector<f64, N>, SVector<f64, N>, O),
+        error_norm: f64,
+        h_next: f64,
+    ) -> Accepted<N, O> {
+        self.h = h_next.min(self.tol.max_step).max(self.tol.min_step);
+        self.t = dense.t1();
+        self.y = y1;
+        self.f = f1;
+        self.counts.accepted += 1;
+        Accepted {
+            dense,
+            y1,
+            f1,
+            out1,
+            error_norm,
+        }
+    }
 }
 
 /// Work an integrator has done since its start.

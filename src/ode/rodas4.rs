@@ -191,12 +191,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                     return Err(e);
                 }
             };
-            let mut sum = 0.0;
-            for i in 0..N {
-                let sc = tol.atol + tol.rtol * y[i].abs().max(y1[i].abs());
-                sum += (k6[i] / sc).powi(2);
-            }
-            let err = (sum / N as f64).sqrt();
+            let err = self.p.error_norm(&y, &y1, &k6);
             let mut q = (err.powf(0.25) / SAFE).clamp(FAC_GROW, FAC_SHRINK);
             if err <= 1.0 {
                 let (k7, out7) = match f(t + h, &y1) {
@@ -238,18 +233,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
                     h,
                     r: [y, y1 - y, q2, q3, SVector::zeros()],
                 };
-                self.p.h = h_new.min(tol.max_step).max(tol.min_step);
-                self.p.t = t + h;
-                self.p.y = y1;
-                self.p.f = k7;
-                self.p.counts.accepted += 1;
-                return Ok(Accepted {
-                    dense,
-                    y1,
-                    f1: k7,
-                    out1: out7,
-                    error_norm: err,
-                });
+                return Ok(self.p.accept(dense, (y1, k7, out7), err, h_new));
             }
             self.p.counts.rejected += 1;
             rejected_here = true;
