@@ -69,15 +69,28 @@ const H_TOP: f64 = 84_852.0;
 pub struct Us76 {
     base_t: [f64; 7],
     base_p: [f64; 7],
-    /// rho, d(rho)/dh and speed of sound every `TABLE_DH` m from 0 to 86 km: the model
-    /// evaluates density several times per step, and the closed form costs a `powf`.
-    table: Vec<[f64; 3]>,
-    /// Intervals with a layer boundary inside (evaluated in closed form).
-    kink: Vec<bool>,
 }
 
 const TABLE_DH: f64 = 10.0;
 const TABLE_TOP: f64 = 86_000.0;
+/// Intervals of the table, 0 to 86 km.
+const INTERVALS: usize = (TABLE_TOP / TABLE_DH) as usize;
+/// Intervals per chunk: the table is built a chunk at a time, when a run first flies
+/// through it (a run crosses a few hundred metres of its 86 km; building all of it cost
+/// a `powf` per row, about half a millisecond per process).
+const CHUNK: usize = 64;
+
+/// rho, d(rho)/dh and speed of sound at the `CHUNK + 1` nodes of a chunk of the table,
+/// and which of its intervals hold a layer boundary (evaluated in closed form there).
+#[derive(Debug)]
+struct Chunk {
+    rows: [[f64; 3]; CHUNK + 1],
+    kink: [bool; CHUNK],
+}
+
+/// The table, shared by every run of the process (the standard is one).
+static CHUNKS: [std::sync::OnceLock<Chunk>; INTERVALS.div_ceil(CHUNK)] =
+    [const { std::sync::OnceLock::new() }; INTERVALS.div_ceil(CHUNK)];
 
 impl Default for Us76 {
     fn default() -> Self {
@@ -86,14 +99,8 @@ impl Default for Us76 {
 }
 
 impl Us76 {
-    /// The standard with its tables (built once per process; sweeps build many inputs).
+    /// The standard: the base temperature and pressure of every layer.
     pub fn new() -> Us76 {
-        static BUILT: std::sync::OnceLock<Us76> = std::sync::OnceLock::new();
-        BUILT.get_or_init(Us76::build).clone()
-    }
-
-    /// Builds the layer table (base temperature and pressure of every layer).
-    fn build() -> Us76 {
         let mut base_t = [T0; 7];
         let mut base_p = [P0; 7];
         for i in 1..7 {
@@ -102,33 +109,30 @@ impl Us76 {
             base_t[i] = base_t[i - 1] + lapse * dh;
             base_p[i] = layer_pressure(base_p[i - 1], base_t[i - 1], lapse, dh);
         }
-        let mut a = Us76 {
-            base_t,
-            base_p,
-            table: vec![],
-            kink: vec![],
-        };
-        let n = (TABLE_TOP / TABLE_DH) as usize;
-        a.table = (0..=n)
-            .map(|i| {
-                let air = a.exact(i as f64 * TABLE_DH);
-                [
-                    air.density_kg_m3,
-                    air.density_gradient_kg_m4,
-                    air.speed_of_sound_m_s,
-                ]
-            })
-            .collect();
-        a.kink = vec![false; n];
-        // The top of the model (86 km) is a kink too.
-        a.kink[n - 1] = true;
-        for l in &LAYERS[1..] {
-            let h = R_EARTH * l.0 / (R_EARTH - l.0);
-            if let Some(k) = a.kink.get_mut((h / TABLE_DH) as usize) {
-                *k = true;
-            }
-        }
-        a
+        Us76 { base_t, base_p }
+    }
+
+    /// Chunk `k` of the table, from the closed forms.
+    fn chunk(&self, k: usize) -> Chunk {
+        let first = k * CHUNK;
+        let rows = std::array::from_fn(|j| {
+            let air = self.exact((first + j) as f64 * TABLE_DH);
+            [
+                air.density_kg_m3,
+                air.density_gradient_kg_m4,
+                air.speed_of_sound_m_s,
+            ]
+        });
+        let kink = std::array::from_fn(|j| {
+            let i = first + j;
+            // The top of the model (86 km) is a kink too.
+            i == INTERVALS - 1
+                || LAYERS[1..].iter().any(|l| {
+                    let h = R_EARTH * l.0 / (R_EARTH - l.0);
+                    (h / TABLE_DH) as usize == i
+                })
+        });
+        Chunk { rows, kink }
     }
 
     /// Air at geometric altitude `h_m`: cubic Hermite interpolation of density (with its
@@ -137,15 +141,17 @@ impl Us76 {
     /// intervals holding a layer boundary (where the gradient has a kink).
     pub fn at(&self, h_m: f64) -> Air {
         let x = h_m / TABLE_DH;
-        if !(0.0..(self.table.len() - 1) as f64).contains(&x) {
+        if !(0.0..INTERVALS as f64).contains(&x) {
             return self.exact(h_m);
         }
         let i = x as usize;
-        if self.kink[i] {
+        let (k, j) = (i / CHUNK, i % CHUNK);
+        let chunk = CHUNKS[k].get_or_init(|| self.chunk(k));
+        if chunk.kink[j] {
             return self.exact(h_m);
         }
         let t = x - i as f64;
-        let (p0, p1) = (self.table[i], self.table[i + 1]);
+        let (p0, p1) = (chunk.rows[j], chunk.rows[j + 1]);
         let (m0, m1) = (p0[1] * TABLE_DH, p1[1] * TABLE_DH);
         let t2 = t * t;
         let t3 = t2 * t;

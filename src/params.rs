@@ -64,7 +64,7 @@ impl Member {
             Unloading::Fraction(r) => r * p,
             Unloading::Table(u) => u.load(eps).0.min(p),
         };
-        let w = (-eps_dot / self.hysteresis_rate_1_s).tanh();
+        let w = tanh_of_positive(-eps_dot / self.hysteresis_rate_1_s);
         (p - (p - pu) * w, over)
     }
 
@@ -81,6 +81,16 @@ impl Member {
             over,
         )
     }
+}
+
+/// `tanh(x)` for `x > 0` from one `exp`: `(1 - e^-2x) / (1 + e^-2x)`. Written out because
+/// the library `tanh` goes through `expm1` for the relative accuracy of tiny arguments,
+/// which the switch does not need (its result scales a force difference: the absolute
+/// error here is a few ulp of 1), at twice the cost on the members' hot path.
+#[inline]
+fn tanh_of_positive(x: f64) -> f64 {
+    let e = (-2.0 * x).exp();
+    (1.0 - e) / (1.0 + e)
 }
 
 /// A one-step integration method (`ode`).
@@ -444,6 +454,20 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_switch_tanh_is_the_library_tanh_to_a_few_ulp_of_one() {
+        // Tiny, moderate, large and saturated arguments; and the identity
+        // tanh(2x) = 2 tanh x / (1 + tanh^2 x), which involves no library tanh.
+        for k in -300..=60 {
+            let x = 1.2f64.powi(k);
+            let t = tanh_of_positive(x);
+            assert!((t - x.tanh()).abs() <= 4.0 * f64::EPSILON, "x = {x}");
+            let t2 = tanh_of_positive(2.0 * x);
+            assert!((t2 - 2.0 * t / (1.0 + t * t)).abs() <= 8.0 * f64::EPSILON, "x = {x}");
+        }
+        assert_eq!(tanh_of_positive(1e3), 1.0);
+    }
 
     #[test]
     fn a_segment_continued_past_its_ends_is_its_linear_piece() {

@@ -129,7 +129,14 @@ impl CrownTable {
 fn arc_with(e: f64, r_v: f64, r_c: f64, unit_of: impl Fn(f64) -> f64) -> CrownArc {
     let c = (r_v / r_c).clamp(0.0, 1.0); // cos(phi_v)
     let sn = (1.0 - c * c).sqrt();
-    let phi_v = sn.atan2(c);
+    // phi_v = atan2(sn, c) with c in [0, 1]: pi/2 - atan(c / sn), its complement's
+    // arctangent (an argument that is small for the small vents of real canopies, where
+    // the library's `atan` is cheapest; `atan2` costs twice as much on this hot path).
+    let phi_v = if sn > 0.0 {
+        std::f64::consts::FRAC_PI_2 - (c / sn).atan()
+    } else {
+        0.0
+    };
     let unit = unit_of(phi_v);
     let f_v = (sn * sn + e * e * c * c).sqrt();
     // d(phi_v)/dR_c = R_v / (R_c^2 sin phi_v)

@@ -112,6 +112,34 @@ fn not_above(x: f64, limit: f64) -> bool {
 
 entry_points!(Solver);
 
+/// The unilateral constraints at one evaluation: functions, rates, multipliers (of the
+/// active set, and the candidates of violated inactive ones), gradients, right sides,
+/// and the constraint forces on the two radial coordinates.
+struct Constrained {
+    g_val: [f64; 3],
+    g_dot: [f64; 3],
+    lambda: [f64; 3],
+    lambda_cand: [f64; 3],
+    grad: [(f64, f64); 3],
+    b_out: [f64; 3],
+    con_rs: f64,
+    con_rc: f64,
+}
+
+impl Constrained {
+    /// None active and none asked for.
+    const NONE: Constrained = Constrained {
+        g_val: [f64::NAN; 3],
+        g_dot: [f64::NAN; 3],
+        lambda: [0.0; 3],
+        lambda_cand: [f64::NAN; 3],
+        grad: [(f64::NAN, f64::NAN); 3],
+        b_out: [f64::NAN; 3],
+        con_rs: 0.0,
+        con_rc: 0.0,
+    };
+}
+
 fn compute(
     p: &Params,
     t: f64,
@@ -337,6 +365,22 @@ fn compute(
     // theta_r depends on the state through the canopy strain (strain-corrected
     // porosity), and that dependence is kept in the gradient and both derivatives: it
     // is of the same size as that of theta_c itself.
+    // Needed with a constraint active, and by an evaluation with outputs (guards,
+    // candidate multipliers); the inner stages of a mode with none active do without:
+    // the derivative does not depend on it there.
+    let need_constraints = out.is_some() || mode.active.iter().any(|&a| a);
+    let Constrained {
+        g_val,
+        g_dot,
+        lambda,
+        lambda_cand,
+        grad,
+        b_out,
+        con_rs,
+        con_rc,
+    } = if !need_constraints {
+        Constrained::NONE
+    } else {
     let a_rs0 = f_rs / m_rad_s;
     let a_rc0 = f_rc / m_rad_c;
     let theta_l_dot = (dl * us - rs * (vf - vs)) / (ell_l * ell_l);
@@ -451,6 +495,17 @@ fn compute(
             lambda_cand[i] = solve(set)[i];
         }
     }
+    Constrained {
+        g_val,
+        g_dot,
+        lambda,
+        lambda_cand,
+        grad,
+        b_out,
+        con_rs,
+        con_rc,
+    }
+    };
     let a_rs = (f_rs + con_rs) / m_rad_s;
     let a_rc = (f_rc + con_rc) / m_rad_c;
 
@@ -552,7 +607,7 @@ fn compute(
     ge.reef_strain = if eps_r.is_nan() { 0.0 } else { eps_r };
     ge.skirt_radius_ratio = rs / r0;
     ge.canopy_radius_ratio = rc / r0;
-    ge.overinflation_margin_rad = g_over;
+    ge.overinflation_margin_rad = g_val[C_OVER];
 
     let d = &mut o.derived;
     // Axial accelerometer, sensitive axis aft (the schema states the convention).
