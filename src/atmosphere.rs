@@ -113,6 +113,7 @@ impl Us76 {
     }
 
     /// Chunk `k` of the table, from the closed forms.
+    #[cold]
     fn chunk(&self, k: usize) -> Chunk {
         let first = k * CHUNK;
         let rows = std::array::from_fn(|j| {
@@ -178,6 +179,7 @@ impl Us76 {
     /// Air at geometric altitude `h_m` from the closed forms; below 0 the lowest layer is
     /// extended, above 86 km the top layer (the model is not meant for either; the run
     /// records `h`).
+    #[inline(never)]
     pub fn exact(&self, h_m: f64) -> Air {
         let hg = R_EARTH * h_m / (R_EARTH + h_m); // geopotential altitude
         let dhg_dh = (R_EARTH / (R_EARTH + h_m)).powi(2);

@@ -62,7 +62,7 @@ fn constraint_matrix(o: &Solver) -> Matrix3<f64> {
 /// pushes, every inactive candidate would not be violated further by the
 /// stabilisation law) among the active constraints and those at or past their bound.
 pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode, ModelError> {
-    let (_, (_, o)) = eval(p, t, y, mode)?;
+    let o = eval(p, t, y, mode)?.1 .1;
     let cand: [bool; 3] =
         std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     let q = -Vector3::from(o.constraint_b);
@@ -81,7 +81,7 @@ pub fn settle_constraints(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Mode
 /// found together, as a complementarity problem: each pushes, and each constraint left
 /// without one ends up opening, not closing.
 pub fn impact(p: &Params, t: f64, y: &Y, mode: &Mode) -> Result<Y, ModelError> {
-    let (_, (_, o)) = eval(p, t, y, mode)?;
+    let o = eval(p, t, y, mode)?.1 .1;
     let cand: [bool; 3] =
         std::array::from_fn(|i| mode.active[i] || o.constraint_g[i] < ENGAGE_SLACK[i]);
     if !(0..3).any(|i| cand[i] && o.constraint_g_dot[i] < 0.0) {

@@ -8,14 +8,15 @@
 macro_rules! entry_points {
     ($solver:ty) => {
         /// The right-hand side at `(t, y)` in `mode`, with the recorded outputs and what
-        /// the run loop needs of it.
+        /// the run loop needs of it (boxed: a kilobyte that the integrator and the run
+        /// loop hand on several times per step).
         pub fn eval(
             p: &Params,
             t: f64,
             y: &Y,
             mode: &Mode,
-        ) -> Result<(Y, (Outputs, $solver)), ModelError> {
-            let mut o = (Outputs::default(), <$solver>::default());
+        ) -> Result<(Y, Box<(Outputs, $solver)>), ModelError> {
+            let mut o = Box::new((Outputs::default(), <$solver>::default()));
             let dy = compute(p, t, y, mode, Some(&mut o))?;
             Ok((dy, o))
         }

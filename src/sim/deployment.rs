@@ -92,12 +92,13 @@ impl<'a> Deployment<'a> {
 
     /// The first-motion event.
     pub fn first_motion(&self, r: &mut Run, y0: &phase1::Y) -> Result<(), SimError> {
-        let (_, (o, _)) =
-            phase1::eval(self.p, 0.0, y0, &self.mode).map_err(|e| SimError::Model {
+        let (o, _) = *phase1::eval(self.p, 0.0, y0, &self.mode)
+            .map_err(|e| SimError::Model {
                 error: e,
                 t_s: 0.0,
                 phase: Self::LABEL,
-            })?;
+            })?
+            .1;
         r.emit(
             Event::new(EventKind::FirstMotion, 0.0)
                 .with("velocity_m_s", o.state.forebody_velocity_m_s)
@@ -288,11 +289,13 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
                 strip: Strip::Idle,
                 ..self.mode
             };
-            let (_, (o, g)) = phase1::eval(self.p, t, &y, &idle).map_err(|e| SimError::Model {
-                error: e,
-                t_s: t,
-                phase: Self::LABEL,
-            })?;
+            let (o, g) = *phase1::eval(self.p, t, &y, &idle)
+                .map_err(|e| SimError::Model {
+                    error: e,
+                    t_s: t,
+                    phase: Self::LABEL,
+                })?
+                .1;
             let active =
                 g.strip_force.is_some_and(|x| x > 0.0) && g.strip_velocity.is_some_and(|x| x > 0.0);
             self.mode.strip = if active { Strip::Active } else { Strip::Idle };

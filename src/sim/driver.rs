@@ -14,7 +14,7 @@ use crate::params::Params;
 use nalgebra::SVector;
 
 /// One evaluation: the derivative, the recorded outputs and the phase's solver data.
-pub(super) type Evaluated<const N: usize, S> = (SVector<f64, N>, (Outputs, S));
+pub(super) type Evaluated<const N: usize, S> = (SVector<f64, N>, Box<(Outputs, S)>);
 /// The model's right-hand side of a phase, with everything it computed.
 pub(super) type EvalFn<const N: usize, M, S> =
     fn(&Params, f64, &SVector<f64, N>, &M) -> Result<Evaluated<N, S>, ModelError>;
@@ -236,7 +236,7 @@ fn earliest_crossing<const N: usize, P: Phase<N>>(
 }
 
 /// Runs `phase` from `(t0, y0)` with the integrator `S` until it exits or the run stops.
-pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solver)>>(
+pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::Solver)>>>(
     r: &mut Run,
     phase: &mut P,
     t0: f64,
@@ -258,7 +258,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
     };
     let mut peaks = PeakTracker::<N, P::Mode>::new();
     let mode = phase.mode();
-    let (mut integ, (_, mut s_prev)) = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+    let (mut integ, mut s_prev) = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
     loop {
@@ -269,7 +269,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
         let mode = phase.mode();
         let t_limit = phase.next_time();
         let t_start = integ.t();
-        let acc: Accepted<N, (Outputs, P::Solver)> = integ
+        let acc: Accepted<N, Box<(Outputs, P::Solver)>> = integ
             .step(
                 t_limit - t_start,
                 &mut |t, y| (P::EVAL)(p, t, y, &mode),
@@ -279,25 +279,27 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
             .map_err(|e| with_time(e, t_start))?;
         let t1 = acc.dense.t1();
         let crossing = earliest_crossing::<N, P>(
-            &s_prev,
+            &s_prev.1,
             &acc.out1.1,
             &acc.dense,
             t1,
             &mut |t, y| (P::EVAL)(p, t, y, &mode).ok().map(|o| o.1 .1),
             xtol,
         );
-        let (t_end, y_end, (out_end, s_end)) = match crossing {
+        // `end` holds the outputs and the solver data at the step's end.
+        let (t_end, y_end, end) = match crossing {
             Some((_, _, hi)) if hi < t1 => {
                 let y = acc.dense.at(hi);
                 (hi, y, (P::EVAL)(p, hi, &y, &mode).map_err(model(hi))?.1)
             }
             _ => (t1, acc.y1, acc.out1),
         };
-        r.record(integ.counts(), &out_end, t_end - t_start, acc.error_norm)?;
+        let out_end = &end.0;
+        r.record(integ.counts(), out_end, t_end - t_start, acc.error_norm)?;
         r.s.end_t_s = t_end;
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
-        phase.recorded(r, &out_end);
+        phase.recorded(r, out_end);
         peaks.push(
             &acc.dense,
             t_end,
@@ -314,7 +316,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
             at: At {
                 t: t_end,
                 y: &y_end,
-                out: &out_end,
+                out: out_end,
             },
         };
         let flow = match crossing {
@@ -323,8 +325,8 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
                 let nan = f64::NAN;
                 let c = Crossing {
                     guard,
-                    prev: P::guard(&s_prev, guard).unwrap_or(nan),
-                    now: P::guard(&s_end, guard).unwrap_or(nan),
+                    prev: P::guard(&s_prev.1, guard).unwrap_or(nan),
+                    now: P::guard(&end.1, guard).unwrap_or(nan),
                 };
                 // Every located crossing is a discontinuity: the integration restarts.
                 match phase.crossed(&mut cx, c)? {
@@ -356,14 +358,14 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
             if y != y_end {
                 // A velocity jump: the state after it is recorded at the same time, with
                 // the impulses that made it.
-                let (_, (mut out, _)) = (P::EVAL)(p, t_end, &y, &mode).map_err(model(t_end))?;
+                let mut out = (P::EVAL)(p, t_end, &y, &mode).map_err(model(t_end))?.1 .0;
                 phase.jumped(&mut out, &y_end, &y);
                 r.record(integ.counts(), &out, 0.0, 0.0)?;
                 phase.recorded(r, &out);
             }
             r.bank(integ.counts());
             let h = integ.h();
-            let (restarted, (_, s0)) =
+            let (restarted, s0) =
                 S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
                     .map_err(fail)
                     .map_err(|e| with_time(e, t_end))?;
@@ -372,7 +374,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, (Outputs, P::Solv
             s_prev = s0;
         } else {
             // The step ended where the next starts (a cut step always restarts).
-            s_prev = s_end;
+            s_prev = end;
         }
     }
 }

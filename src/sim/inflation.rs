@@ -74,7 +74,7 @@ impl<'a> Inflation<'a> {
             t_s: t_ext,
             phase: Self::LABEL,
         };
-        let (_, (o, _)) = phase2::eval(p, t_ext, y, &mode).map_err(model)?;
+        let o = phase2::eval(p, t_ext, y, &mode).map_err(model)?.1 .0;
         let y0 = *y;
         let y = phase2::impact(p, t_ext, y, &mode).map_err(model)?;
         mode = phase2::settle_constraints(p, t_ext, &y, &mode).map_err(model)?;
