@@ -903,3 +903,46 @@ fn every_equation_of_motion_closes_on_the_recorded_terms_with_the_impulses_at_ju
     // The constraints engage with the state moving into them at least once.
     assert!(jumps > 0, "no velocity jump in either input");
 }
+
+#[test]
+fn a_deployment_flown_upward_ends_where_the_forebody_comes_to_rest() {
+    // Straight up, weight and drag take the speed out: the model's equations are along
+    // the flight path, so the run ends at the located zero of v_f (apogee) - in phase II
+    // for the 76-ft at its 200 psf, still stripping (phase I) for the 23-ft at 20 psf -
+    // with no error, and nothing is recorded past it (before, the 23-ft case flew on
+    // backwards to its end time and the 76-ft one failed on the step size).
+    for (file, sets, phase) in [
+        (C76, vec!["deployment.flight_path_angle=\"-90 deg\""], 2),
+        (
+            C23,
+            vec![
+                "deployment.flight_path_angle=\"-90 deg\"",
+                "deployment.dynamic_pressure=\"20 psf\"",
+            ],
+            1,
+        ),
+    ] {
+        let (out, rec) = run(file, &sets);
+        assert!(out.error.is_none(), "{file}: {:?}", out.error);
+        assert!(
+            out.summary.end_reason.starts_with("apogee"),
+            "{file}: {}",
+            out.summary.end_reason
+        );
+        let last = rec.steps.last().expect("steps");
+        assert_eq!(last.state.phase, phase, "{file}");
+        // Located to the event tolerance (1e-9 s) at a deceleration of about 1 g.
+        assert!(
+            last.state.forebody_velocity_m_s.abs() < 1e-6,
+            "{file}: v_f = {}",
+            last.state.forebody_velocity_m_s
+        );
+        let n = rec.steps.len();
+        assert!(
+            rec.steps[..n - 1]
+                .iter()
+                .all(|o| o.state.forebody_velocity_m_s > 0.0),
+            "{file}: a step before the end has v_f <= 0"
+        );
+    }
+}

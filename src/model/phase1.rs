@@ -46,6 +46,9 @@ pub struct Guards {
     /// Strain of the deployed column: the lines go slack or taut through 0 (the line
     /// force's slope jumps there), in every strip mode, the lock included.
     pub line_strain: f64,
+    /// The forebody's velocity along its path: through 0 it comes to rest (apogee), where
+    /// the model ends.
+    pub forebody_velocity: f64,
 }
 
 impl Default for Guards {
@@ -56,6 +59,7 @@ impl Default for Guards {
             strip_floor: None,
             station: f64::NAN,
             line_strain: f64::NAN,
+            forebody_velocity: f64::NAN,
         }
     }
 }
@@ -229,6 +233,7 @@ fn compute(
         strip_floor: (mode.strip == Strip::Active).then_some(dv - p.strip_velocity_floor_m_s),
         station: l - mode.next_station_m,
         line_strain: eps,
+        forebody_velocity: vf,
     };
     Ok(dy)
 }

@@ -60,6 +60,9 @@ pub struct Guards {
     pub full_open: Option<f64>,
     /// Distance of L_u inside its mass-distribution interval (`Mode::mass_span`).
     pub mass_span: f64,
+    /// The forebody's velocity along its path: through 0 it comes to rest (apogee), where
+    /// the model ends.
+    pub forebody_velocity: f64,
     /// `g_i + slack_i` of each constraint while it is inactive (engages falling through 0).
     pub engage: [Option<f64>; 3],
     /// The multiplier of each constraint while active (releases falling through 0); while
@@ -651,6 +654,7 @@ fn compute(
             reef_strain: eps_r,
             full_open: mode.watch_full_open.then_some(uc),
             mass_span: (l_u - mode.mass_span.0).min(mode.mass_span.1 - l_u),
+            forebody_velocity: vf,
             engage,
             multiplier,
         },

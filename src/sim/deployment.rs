@@ -53,6 +53,8 @@ pub(super) enum Guard {
     Station,
     /// The lines go slack or taut (the line force's slope jumps).
     LineStrain,
+    /// The forebody comes to rest along its path: the run ends (`super::APOGEE`).
+    Apogee,
 }
 
 /// What phase I's handlers work with.
@@ -197,6 +199,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         Guard::StripFloor,
         Guard::Station,
         Guard::LineStrain,
+        Guard::Apogee,
     ];
 
     fn guard(s: &Guards, g: Guard) -> Option<f64> {
@@ -206,6 +209,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             Guard::StripFloor => s.strip_floor,
             Guard::Station => Some(s.station),
             Guard::LineStrain => Some(s.line_strain),
+            Guard::Apogee => Some(s.forebody_velocity),
         }
     }
     fn mode(&self) -> Mode {
@@ -224,6 +228,9 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
     fn crossed(&mut self, cx: &mut Cx1, c: Crossing<Guard>) -> Handled<{ phase1::N }> {
         let Cx { r, peaks, at } = cx;
         let g = c.guard;
+        if g == Guard::Apogee && c.prev > 0.0 && c.now <= 0.0 {
+            return Ok(Flow::Stop(Stop::Done(super::APOGEE.into())));
+        }
         // The strip law's switches are settled at the restart.
         if g != Guard::Station {
             return Ok(Flow::Restart);

@@ -27,6 +27,8 @@ pub(super) enum Guard {
     FullOpen,
     /// L_u reaches a breakpoint of the canopy mass distribution.
     MassBreakpoint,
+    /// The forebody comes to rest along its path: the run ends (`super::APOGEE`).
+    Apogee,
     /// Constraint `i` reached while inactive.
     Engage(usize),
     /// Constraint `i`'s multiplier through zero: it lets go (active) or would push
@@ -255,6 +257,7 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
         Guard::ReefStrain,
         Guard::FullOpen,
         Guard::MassBreakpoint,
+        Guard::Apogee,
         Guard::Engage(0),
         Guard::Engage(1),
         Guard::Engage(2),
@@ -271,6 +274,7 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
             Guard::ReefStrain => Some(g_.reef_strain),
             Guard::FullOpen => g_.full_open,
             Guard::MassBreakpoint => Some(g_.mass_span),
+            Guard::Apogee => Some(g_.forebody_velocity),
             Guard::Engage(i) => g_.engage[i],
             Guard::Multiplier(i) => Some(g_.multiplier[i]),
         }
@@ -299,12 +303,16 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
     }
 
     fn crossed(&mut self, cx: &mut Cx2, c: Crossing<Guard>) -> Handled<{ phase2::N }> {
-        let Cx { r, at, .. } = cx;
+        let Cx { r, at, peaks } = cx;
         let (g, prev, now) = (c.guard, c.prev, c.now);
         let rising = prev < 0.0 && now >= 0.0;
         let falling = prev > 0.0 && now <= 0.0;
         let geom = &at.out.geom;
         match g {
+            Guard::Apogee if falling => {
+                self.close_stage(r, peaks)?;
+                return Ok(Flow::Stop(Stop::Done(super::APOGEE.into())));
+            }
             Guard::CanopyStrain if rising && !self.canopy_taut => {
                 self.canopy_taut = true;
                 r.emit(

@@ -65,6 +65,12 @@ pub(crate) struct Run<'a> {
     pub(super) steps_before: u64,
 }
 
+/// Why a run ends where the forebody comes to rest along its path (a deployment flown
+/// upward that runs out of speed): the model's equations are along the flight path, and
+/// past this point the system falls back through its own lines.
+pub(crate) const APOGEE: &str = "apogee: the forebody came to rest along its flight path \
+     (v_f = 0); past it the system falls back through its lines, which the model does not describe";
+
 pub(crate) enum Stop {
     Done(String),
     Interrupted,
