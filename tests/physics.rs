@@ -946,3 +946,26 @@ fn a_deployment_flown_upward_ends_where_the_forebody_comes_to_rest() {
         );
     }
 }
+
+#[test]
+fn a_run_that_ends_in_phase_one_after_line_stretch_reports_its_snatch() {
+    // The same trajectory up to the end: a run cut between the snatch and full extension
+    // has the whole run's snatch (time and load); one cut before line stretch has none.
+    let (full, _) = run(C23, &[]);
+    let snatch = full.summary.snatch.as_ref().expect("snatch");
+    let (ext, stretch) = (
+        full.summary.full_extension_t_s.expect("full extension"),
+        full.summary.line_stretch_t_s.expect("line stretch"),
+    );
+    assert!(snatch.t_s > stretch && snatch.t_s < ext);
+    let cut = format!("simulation.end_time=\"{} s\"", 0.5 * (snatch.t_s + ext));
+    let (out, _) = run(C23, &[&cut]);
+    assert!(out.summary.full_extension_t_s.is_none());
+    let s = out.summary.snatch.as_ref().expect("snatch of the cut run");
+    // (The steps after the peak may be cut differently: equal to the tolerance.)
+    assert!((s.t_s - snatch.t_s).abs() < 1e-6, "{} vs {}", s.t_s, snatch.t_s);
+    assert!((s.peak_load_n / snatch.peak_load_n - 1.0).abs() < 1e-6);
+    let early = format!("simulation.end_time=\"{} s\"", 0.9 * stretch);
+    let (out, _) = run(C23, &[&early]);
+    assert!(out.summary.snatch.is_none());
+}

@@ -158,7 +158,6 @@ impl<'a> Deployment<'a> {
         peaks: &mut PeakTracker<{ phase1::N }, Mode>,
         at: &At<'_, { phase1::N }>,
     ) -> Result<(), SimError> {
-        let p = self.p;
         r.s.full_extension_t_s = Some(at.t);
         r.emit(
             Event::new(EventKind::FullExtension, at.t)
@@ -167,6 +166,29 @@ impl<'a> Deployment<'a> {
                 .with("bag_velocity_m_s", at.out.state.bag_velocity_m_s)
                 .with("velocity_m_s", at.out.state.forebody_velocity_m_s),
         )?;
+        self.close_snatch(r, peaks)
+    }
+
+    /// A run that ends in phase I (end time, apogee, interrupted): past line stretch its
+    /// snatch window closes as at full extension; before it there was no snatch.
+    fn stopped(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+    ) -> Result<(), SimError> {
+        if r.s.line_stretch_t_s.is_some() {
+            self.close_snatch(r, peaks)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the snatch window: its refined maximum is the snatch.
+    fn close_snatch(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+    ) -> Result<(), SimError> {
+        let p = self.p;
         if let Some(pk) = close_window::<{ phase1::N }, Self>(p, peaks) {
             let (tp, load, accel) = (pk.t, pk.load_n, pk.deceleration_g);
             r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
@@ -229,6 +251,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         let Cx { r, peaks, at } = cx;
         let g = c.guard;
         if g == Guard::Apogee && c.prev > 0.0 && c.now <= 0.0 {
+            self.stopped(r, peaks)?;
             return Ok(Flow::Stop(Stop::Done(super::APOGEE.into())));
         }
         // The strip law's switches are settled at the restart.
@@ -256,7 +279,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
     }
 
     fn timed(&mut self, cx: &mut Cx1) -> Handled<{ phase1::N }> {
-        let Cx { r, at, .. } = cx;
+        let Cx { r, at, peaks } = cx;
         if let Some(t_rel) = self.release_at.filter(|_| !self.released) {
             if (at.t - t_rel).abs() <= 1e-12 {
                 self.released = true;
@@ -274,12 +297,21 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             }
         }
         if at.t >= self.p.end_time_s {
+            self.stopped(r, peaks)?;
             return Ok(Flow::Stop(Stop::Done(format!(
                 "end time {} s reached before full extension",
                 self.p.end_time_s
             ))));
         }
         Ok(Flow::Continue)
+    }
+
+    fn cancelled(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+    ) -> Result<(), SimError> {
+        self.stopped(r, peaks)
     }
 
     fn restart(
