@@ -152,6 +152,28 @@ pub fn full_open_shape(p: &Params) -> Option<FullOpenShape> {
 
 /// Warnings about inputs that are valid but physically doubtful.
 pub fn warnings(p: &Params) -> Vec<String> {
+    let mut w = radial_ratio_warnings(p);
+    match full_open_shape(p) {
+        None => w.push("no full-open equilibrium shape: k_R at the constructed porosity admits none (below 0.5 on MODEL.md's area, not positive on the crown's) or the geometry admits none".into()),
+        Some(s) => {
+            if !(0.60..=0.75).contains(&s.dp_d0) {
+                w.push(format!(
+                    "the full-open equilibrium gives D_p/D_0 = {:.3}; conical ribbon canopies reach about 0.67-0.70",
+                    s.dp_d0
+                ));
+            }
+            if s.on_crown_limit {
+                w.push("the full-open equilibrium sits on the crown limit (canopy.min_uninflated_length)".into());
+            }
+        }
+    }
+    w
+}
+
+/// The stages whose radial-force ratio admits no radial equilibrium over the porosities
+/// they reach (a canopy that cannot hold its crown open). Cheap: `simulate` prints them
+/// before it runs, `check` with the rest.
+pub fn radial_ratio_warnings(p: &Params) -> Vec<String> {
     let mut w = vec![];
     // k_R must stay above 0.5 over the porosities the run reaches: from the constructed
     // porosity of each stage up to the corrected porosity at the radials' last strain.
@@ -181,20 +203,6 @@ pub fn warnings(p: &Params) -> Vec<String> {
                 eps_max * 100.0,
                 if k_min == 0.5 { " (cos^2 theta_c = 1/(2 k_R))" } else { "" }
             ));
-        }
-    }
-    match full_open_shape(p) {
-        None => w.push("no full-open equilibrium shape: k_R at the constructed porosity admits none (below 0.5 on MODEL.md's area, not positive on the crown's) or the geometry admits none".into()),
-        Some(s) => {
-            if !(0.60..=0.75).contains(&s.dp_d0) {
-                w.push(format!(
-                    "the full-open equilibrium gives D_p/D_0 = {:.3}; conical ribbon canopies reach about 0.67-0.70",
-                    s.dp_d0
-                ));
-            }
-            if s.on_crown_limit {
-                w.push("the full-open equilibrium sits on the crown limit (canopy.min_uninflated_length)".into());
-            }
         }
     }
     w

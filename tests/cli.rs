@@ -562,3 +562,31 @@ fn bad_radial_force_inputs_are_refused_naming_the_field() {
         &["'skirt'", "crown or paper"],
     );
 }
+
+#[test]
+fn a_radial_ratio_that_admits_no_equilibrium_is_warned_of_before_the_run() {
+    // MODEL.md's area with the shipped k_R (0.245 < 0.5): `simulate` says so on stderr
+    // before it runs, and the run then fails (exit 1) with the crown at the vent; with
+    // its own k_R line (common::MODEL_MD_RADIAL_FORCE) no such warning.
+    let o = run(&[
+        "simulate",
+        "configs/23ft-ribbon.toml",
+        "--no-record",
+        "--set",
+        "canopy.coefficients.radial_force_area=paper",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("warning: reefed stage 1: the radial-force ratio k_R falls to 0.245"),
+        "{e}"
+    );
+    let mut args = vec!["simulate", "configs/23ft-ribbon.toml", "--no-record"];
+    for s in common::MODEL_MD_RADIAL_FORCE {
+        args.extend(["--set", s]);
+    }
+    let o = run(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(!e.contains("radial-force ratio"), "{e}");
+}

@@ -157,6 +157,9 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         src.set(s)?;
     }
     let p = config::build(&src)?;
+    for w in chutesim::check::radial_ratio_warnings(&p) {
+        eprintln!("warning: {w}");
+    }
     #[cfg(feature = "rerun")]
     let viewer_opts = chutesim::viewer::ViewerOptions {
         save: rerun_save,
