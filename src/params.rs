@@ -464,7 +464,10 @@ mod tests {
             let t = tanh_of_positive(x);
             assert!((t - x.tanh()).abs() <= 4.0 * f64::EPSILON, "x = {x}");
             let t2 = tanh_of_positive(2.0 * x);
-            assert!((t2 - 2.0 * t / (1.0 + t * t)).abs() <= 8.0 * f64::EPSILON, "x = {x}");
+            assert!(
+                (t2 - 2.0 * t / (1.0 + t * t)).abs() <= 8.0 * f64::EPSILON,
+                "x = {x}"
+            );
         }
         assert_eq!(tanh_of_positive(1e3), 1.0);
     }

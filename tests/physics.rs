@@ -963,7 +963,12 @@ fn a_run_that_ends_in_phase_one_after_line_stretch_reports_its_snatch() {
     assert!(out.summary.full_extension_t_s.is_none());
     let s = out.summary.snatch.as_ref().expect("snatch of the cut run");
     // (The steps after the peak may be cut differently: equal to the tolerance.)
-    assert!((s.t_s - snatch.t_s).abs() < 1e-6, "{} vs {}", s.t_s, snatch.t_s);
+    assert!(
+        (s.t_s - snatch.t_s).abs() < 1e-6,
+        "{} vs {}",
+        s.t_s,
+        snatch.t_s
+    );
     assert!((s.peak_load_n / snatch.peak_load_n - 1.0).abs() < 1e-6);
     let early = format!("simulation.end_time=\"{} s\"", 0.9 * stretch);
     let (out, _) = run(C23, &[&early]);

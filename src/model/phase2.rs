@@ -384,130 +384,131 @@ fn compute(
     } = if !need_constraints {
         Constrained::NONE
     } else {
-    let a_rs0 = f_rs / m_rad_s;
-    let a_rc0 = f_rc / m_rad_c;
-    let theta_l_dot = (dl * us - rs * (vf - vs)) / (ell_l * ell_l);
-    let (k_thr, k_thr_dot) = if theta_r_raw > 0.0 && eps_c > 0.0 {
-        let k = p.theta_r_line.slope * (1.0 - lam_g) / ((1.0 + eps_c) * (1.0 + eps_c));
-        (k, -2.0 * k * eps_c_dot / (1.0 + eps_c))
-    } else {
-        (0.0, 0.0)
-    };
-    let theta_r_dot = k_thr * eps_c_dot;
-    // theta_c - theta_l with one arctangent: atan2 of sin and cos of the difference.
-    let g_over = (sin_c * cos_l - cos_c * sin_l).atan2(cos_c * cos_l + sin_c * sin_l) - theta_r;
-    let g_floor = rs - p.min_skirt_radius_m;
-    let g_crown = l_u - p.min_uninflated_length_m;
-    let mut lambda = [0.0; 3];
-    let (mut con_rs, mut con_rc) = (0.0, 0.0);
-    let omega = p.constraint_omega_rad_s;
-    let g_val = [g_over, g_floor, g_crown];
-    let g_dot = [
-        theta_c_dot - theta_l_dot - theta_r_dot,
-        us,
-        -arc.d_length * uc,
-    ];
-    let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
-    let mut lambda_cand = [f64::NAN; 3];
-    let grad: [(f64, f64); 3];
-    let b_out: [f64; 3];
-    {
-        // d(eps_c)/dR_s, d(eps_c)/dR_c.
-        let de_drs = -sin_c / l_u;
-        let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
-        // Gradients (dg/dR_s, dg/dR_c), first derivatives and unconstrained second ones.
-        grad = [
-            (
-                -dc / (ell_c * ell_c) - dl / (ell_l * ell_l) - k_thr * de_drs,
-                dc / (ell_c * ell_c) - k_thr * de_drc,
-            ),
-            (1.0, 0.0),
-            (0.0, -arc.d_length),
-        ];
-        let theta_dd = |x: f64, y: f64, xd: f64, yd: f64, xdd: f64, ydd: f64| {
-            let r2 = x * x + y * y;
-            (x * ydd - y * xdd) / r2 - 2.0 * (x * yd - y * xd) * (x * xd + y * yd) / (r2 * r2)
+        let a_rs0 = f_rs / m_rad_s;
+        let a_rc0 = f_rc / m_rad_c;
+        let theta_l_dot = (dl * us - rs * (vf - vs)) / (ell_l * ell_l);
+        let (k_thr, k_thr_dot) = if theta_r_raw > 0.0 && eps_c > 0.0 {
+            let k = p.theta_r_line.slope * (1.0 - lam_g) / ((1.0 + eps_c) * (1.0 + eps_c));
+            (k, -2.0 * k * eps_c_dot / (1.0 + eps_c))
+        } else {
+            (0.0, 0.0)
         };
-        // eps_c'' with the unconstrained accelerations.
-        let (dcd, drd) = (vs - vc, uc - us);
-        let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
-        let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c
-            - ell_c_dot * ell_c_dot / ell_c;
-        let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
-        let eps_dd =
-            ell_dd / l_u - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u) - ell_c * l_u_dd / (l_u * l_u)
-                + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
-        let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
-        let g_dd0 = [
-            theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
-                - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
-                - theta_r_dd,
-            a_rs0,
-            l_u_dd,
+        let theta_r_dot = k_thr * eps_c_dot;
+        // theta_c - theta_l with one arctangent: atan2 of sin and cos of the difference.
+        let g_over = (sin_c * cos_l - cos_c * sin_l).atan2(cos_c * cos_l + sin_c * sin_l) - theta_r;
+        let g_floor = rs - p.min_skirt_radius_m;
+        let g_crown = l_u - p.min_uninflated_length_m;
+        let mut lambda = [0.0; 3];
+        let (mut con_rs, mut con_rc) = (0.0, 0.0);
+        let omega = p.constraint_omega_rad_s;
+        let g_val = [g_over, g_floor, g_crown];
+        let g_dot = [
+            theta_c_dot - theta_l_dot - theta_r_dot,
+            us,
+            -arc.d_length * uc,
         ];
-        let b_all: [f64; 3] = std::array::from_fn(|i| {
-            -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i])
-        });
-        b_out = b_all;
-        // Multipliers of the constraints in `set` (the others 0).
-        let solve = |set: [bool; 3]| -> Vector3<f64> {
-            let mass_metric = |i: usize, j: usize| {
-                grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c
+        let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
+        let mut lambda_cand = [f64::NAN; 3];
+        let grad: [(f64, f64); 3];
+        let b_out: [f64; 3];
+        {
+            // d(eps_c)/dR_s, d(eps_c)/dR_c.
+            let de_drs = -sin_c / l_u;
+            let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
+            // Gradients (dg/dR_s, dg/dR_c), first derivatives and unconstrained second ones.
+            grad = [
+                (
+                    -dc / (ell_c * ell_c) - dl / (ell_l * ell_l) - k_thr * de_drs,
+                    dc / (ell_c * ell_c) - k_thr * de_drc,
+                ),
+                (1.0, 0.0),
+                (0.0, -arc.d_length),
+            ];
+            let theta_dd = |x: f64, y: f64, xd: f64, yd: f64, xdd: f64, ydd: f64| {
+                let r2 = x * x + y * y;
+                (x * ydd - y * xdd) / r2 - 2.0 * (x * yd - y * xd) * (x * xd + y * yd) / (r2 * r2)
             };
-            // One constraint (the usual case): a scalar division.
-            if set.iter().filter(|&&a| a).count() == 1 {
-                let i = set.iter().position(|&a| a).unwrap_or(0);
-                let mut x = Vector3::zeros();
-                let a = mass_metric(i, i);
-                if a != 0.0 && (b_all[i] / a).is_finite() {
-                    x[i] = b_all[i] / a;
+            // eps_c'' with the unconstrained accelerations.
+            let (dcd, drd) = (vs - vc, uc - us);
+            let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
+            let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c
+                - ell_c_dot * ell_c_dot / ell_c;
+            let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
+            let eps_dd = ell_dd / l_u
+                - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u)
+                - ell_c * l_u_dd / (l_u * l_u)
+                + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
+            let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
+            let g_dd0 = [
+                theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
+                    - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
+                    - theta_r_dd,
+                a_rs0,
+                l_u_dd,
+            ];
+            let b_all: [f64; 3] = std::array::from_fn(|i| {
+                -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i])
+            });
+            b_out = b_all;
+            // Multipliers of the constraints in `set` (the others 0).
+            let solve = |set: [bool; 3]| -> Vector3<f64> {
+                let mass_metric = |i: usize, j: usize| {
+                    grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c
+                };
+                // One constraint (the usual case): a scalar division.
+                if set.iter().filter(|&&a| a).count() == 1 {
+                    let i = set.iter().position(|&a| a).unwrap_or(0);
+                    let mut x = Vector3::zeros();
+                    let a = mass_metric(i, i);
+                    if a != 0.0 && (b_all[i] / a).is_finite() {
+                        x[i] = b_all[i] / a;
+                    }
+                    return x;
                 }
-                return x;
-            }
-            let mut a = Matrix3::<f64>::identity();
-            let mut b = Vector3::<f64>::zeros();
-            for i in (0..3).filter(|&i| set[i]) {
-                for j in (0..3).filter(|&j| set[j]) {
-                    a[(i, j)] = mass_metric(i, j);
+                let mut a = Matrix3::<f64>::identity();
+                let mut b = Vector3::<f64>::zeros();
+                for i in (0..3).filter(|&i| set[i]) {
+                    for j in (0..3).filter(|&j| set[j]) {
+                        a[(i, j)] = mass_metric(i, j);
+                    }
+                    b[i] = b_all[i];
                 }
-                b[i] = b_all[i];
+                a.lu()
+                    .solve(&b)
+                    .filter(|s| s.iter().all(|v| v.is_finite()))
+                    .unwrap_or_else(|| {
+                        // Three constraints on two coordinates: least squares.
+                        a.svd(true, true)
+                            .solve(&b, 1e-12)
+                            .unwrap_or_else(|_| Vector3::zeros())
+                    })
+            };
+            if mode.active.iter().any(|&a| a) {
+                let sol = solve(mode.active);
+                for i in (0..3).filter(|&i| mode.active[i]) {
+                    lambda[i] = sol[i];
+                    con_rs += sol[i] * grad[i].0;
+                    con_rc += sol[i] * grad[i].1;
+                }
             }
-            a.lu()
-                .solve(&b)
-                .filter(|s| s.iter().all(|v| v.is_finite()))
-                .unwrap_or_else(|| {
-                    // Three constraints on two coordinates: least squares.
-                    a.svd(true, true)
-                        .solve(&b, 1e-12)
-                        .unwrap_or_else(|_| Vector3::zeros())
-                })
-        };
-        if mode.active.iter().any(|&a| a) {
-            let sol = solve(mode.active);
-            for i in (0..3).filter(|&i| mode.active[i]) {
-                lambda[i] = sol[i];
-                con_rs += sol[i] * grad[i].0;
-                con_rc += sol[i] * grad[i].1;
+            // What the multiplier of a violated, inactive constraint would be if it were
+            // active: it engages when this rises through zero.
+            for i in (0..3).filter(|&i| violated(i)) {
+                let mut set = mode.active;
+                set[i] = true;
+                lambda_cand[i] = solve(set)[i];
             }
         }
-        // What the multiplier of a violated, inactive constraint would be if it were
-        // active: it engages when this rises through zero.
-        for i in (0..3).filter(|&i| violated(i)) {
-            let mut set = mode.active;
-            set[i] = true;
-            lambda_cand[i] = solve(set)[i];
+        Constrained {
+            g_val,
+            g_dot,
+            lambda,
+            lambda_cand,
+            grad,
+            b_out,
+            con_rs,
+            con_rc,
         }
-    }
-    Constrained {
-        g_val,
-        g_dot,
-        lambda,
-        lambda_cand,
-        grad,
-        b_out,
-        con_rs,
-        con_rc,
-    }
     };
     let a_rs = (f_rs + con_rs) / m_rad_s;
     let a_rc = (f_rc + con_rc) / m_rad_c;

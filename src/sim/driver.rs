@@ -365,10 +365,9 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
             }
             r.bank(integ.counts());
             let h = integ.h();
-            let (restarted, s0) =
-                S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
-                    .map_err(fail)
-                    .map_err(|e| with_time(e, t_end))?;
+            let (restarted, s0) = S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+                .map_err(fail)
+                .map_err(|e| with_time(e, t_end))?;
             integ = restarted;
             integ.set_h(h);
             s_prev = s0;
