@@ -372,16 +372,7 @@ fn compute(
     // candidate multipliers); the inner stages of a mode with none active do without:
     // the derivative does not depend on it there.
     let need_constraints = out.is_some() || mode.active.iter().any(|&a| a);
-    let Constrained {
-        g_val,
-        g_dot,
-        lambda,
-        lambda_cand,
-        grad,
-        b_out,
-        con_rs,
-        con_rc,
-    } = if !need_constraints {
+    let c = if !need_constraints {
         Constrained::NONE
     } else {
         let a_rs0 = f_rs / m_rad_s;
@@ -510,8 +501,8 @@ fn compute(
             con_rc,
         }
     };
-    let a_rs = (f_rs + con_rs) / m_rad_s;
-    let a_rc = (f_rc + con_rc) / m_rad_c;
+    let a_rs = (f_rs + c.con_rs) / m_rad_s;
+    let a_rc = (f_rc + c.con_rc) / m_rad_c;
 
     let mut dy = Y::zeros();
     dy[SF] = vf;
@@ -563,7 +554,7 @@ fn compute(
     f.skirt_radial_reef_n = skr_reef;
     f.skirt_radial_mass_flux_n = skr_flux;
     f.skirt_radial_added_mass_rate_n = skr_added;
-    f.skirt_radial_constraint_n = con_rs;
+    f.skirt_radial_constraint_n = c.con_rs;
     f.canopy_tension_n = c_tension;
     f.canopy_drag_n = -drag_c;
     f.canopy_gravity_n = c_grav;
@@ -571,14 +562,14 @@ fn compute(
     f.canopy_radial_tension_n = cr_tension;
     f.canopy_radial_added_mass_rate_n = cr_added;
     f.canopy_radial_aero_n = f_r;
-    f.canopy_radial_constraint_n = con_rc;
+    f.canopy_radial_constraint_n = c.con_rc;
     f.line_tension_n = t_l;
     f.radial_tension_n = t_c;
     f.reef_hoop_tension_n = t_r;
     f.reef_radial_n = t_rl;
-    f.overinflation_multiplier = lambda[C_OVER];
-    f.skirt_floor_multiplier = lambda[C_FLOOR];
-    f.crown_limit_multiplier = lambda[C_CROWN];
+    f.overinflation_multiplier = c.lambda[C_OVER];
+    f.skirt_floor_multiplier = c.lambda[C_FLOOR];
+    f.crown_limit_multiplier = c.lambda[C_CROWN];
 
     let k = &mut o.coef;
     k.drag_coefficient = c_d;
@@ -611,7 +602,7 @@ fn compute(
     ge.reef_strain = if eps_r.is_nan() { 0.0 } else { eps_r };
     ge.skirt_radius_ratio = rs / r0;
     ge.canopy_radius_ratio = rc / r0;
-    ge.overinflation_margin_rad = g_val[C_OVER];
+    ge.overinflation_margin_rad = c.g_val[C_OVER];
 
     let d = &mut o.derived;
     // Axial accelerometer, sensitive axis aft (the schema states the convention).
@@ -638,14 +629,14 @@ fn compute(
         // (just released while lagging): the multiplier it would have (engage when it
         // rises through 0).
         if !mode.active[i] {
-            engage[i] = Some(g_val[i] + ENGAGE_SLACK[i]);
+            engage[i] = Some(c.g_val[i] + ENGAGE_SLACK[i]);
         }
     }
     let multiplier = std::array::from_fn(|i| {
         if mode.active[i] {
-            lambda[i]
+            c.lambda[i]
         } else {
-            lambda_cand[i]
+            c.lambda_cand[i]
         }
     });
     *sv = Solver {
@@ -659,12 +650,12 @@ fn compute(
             engage,
             multiplier,
         },
-        constraint_g: g_val,
-        constraint_g_dot: g_dot,
-        constraint_lambda: lambda,
-        constraint_lambda_candidate: lambda_cand,
-        constraint_grad: grad,
-        constraint_b: b_out,
+        constraint_g: c.g_val,
+        constraint_g_dot: c.g_dot,
+        constraint_lambda: c.lambda,
+        constraint_lambda_candidate: c.lambda_cand,
+        constraint_grad: c.grad,
+        constraint_b: c.b_out,
         radial_masses: (m_rad_s, m_rad_c),
     };
     Ok(dy)

@@ -2,7 +2,7 @@
 //! coefficients and error norm are those of Hairer, Norsett & Wanner, *Solving Ordinary
 //! Differential Equations I*, 2nd ed., section II.5 and the `dopri5` code.
 
-use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper, Tolerances};
+use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper};
 use nalgebra::SVector;
 
 const C2: f64 = 1.0 / 5.0;
@@ -54,15 +54,8 @@ pub struct Dopri5<const N: usize> {
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
-    /// Starts (or restarts, after a discontinuity) at `(t, y)`.
-    fn start<E>(
-        tol: Tolerances,
-        t: f64,
-        y: SVector<f64, N>,
-        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<(Self, O), StepFailure<E>> {
-        let (p, out) = Point::start(tol, t, y, f)?;
-        Ok((Dopri5 { p, err_old: 1e-4 }, out))
+    fn at(p: Point<N>) -> Self {
+        Dopri5 { p, err_old: 1e-4 }
     }
 
     /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).

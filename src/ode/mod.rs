@@ -89,7 +89,12 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
         t: f64,
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<(Self, O), StepFailure<E>>;
+    ) -> Result<(Self, O), StepFailure<E>> {
+        let (p, out) = Point::start(tol, t, y, f)?;
+        Ok((Self::at(p), out))
+    }
+    /// The integrator at a started point, with nothing of earlier steps.
+    fn at(p: Point<N>) -> Self;
     /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
     /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
     fn step<E>(

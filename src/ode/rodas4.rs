@@ -8,7 +8,7 @@
 //! formed by forward differences at the step's start (one evaluation per state plus one
 //! for `df/dt`) and kept through the rejected trials of that step.
 
-use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper, Tolerances};
+use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper};
 use nalgebra::{SMatrix, SVector};
 
 const GAMMA: f64 = 0.25;
@@ -114,14 +114,8 @@ impl<const N: usize> Rodas4<N> {
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
-    fn start<E>(
-        tol: Tolerances,
-        t: f64,
-        y: SVector<f64, N>,
-        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
-    ) -> Result<(Self, O), StepFailure<E>> {
-        let (p, out) = Point::start(tol, t, y, f)?;
-        Ok((Rodas4 { p, last: None }, out))
+    fn at(p: Point<N>) -> Self {
+        Rodas4 { p, last: None }
     }
 
     fn step<E>(
