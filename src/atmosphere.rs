@@ -28,6 +28,7 @@ pub enum Atmosphere {
 
 impl Atmosphere {
     /// Air at geometric altitude `h_m`.
+    #[inline]
     pub fn at(&self, h_m: f64) -> Air {
         match self {
             Atmosphere::Standard1976(a) => a.at(h_m),
@@ -139,9 +140,12 @@ impl Us76 {
     /// Air at geometric altitude `h_m`: cubic Hermite interpolation of density (with its
     /// exact slope at the nodes; relative error below 1e-9, checked in the tests) and
     /// linear of the speed of sound inside 0-86 km; the closed form outside, and in the
-    /// intervals holding a layer boundary (where the gradient has a kink).
+    /// intervals holding a layer boundary (where the gradient has a kink). Inlined: the
+    /// right-hand side's inner stages use density and its gradient only, and the rest
+    /// then costs nothing.
+    #[inline]
     pub fn at(&self, h_m: f64) -> Air {
-        let x = h_m / TABLE_DH;
+        let x = h_m * (1.0 / TABLE_DH);
         if !(0.0..INTERVALS as f64).contains(&x) {
             return self.exact(h_m);
         }
@@ -164,9 +168,9 @@ impl Us76 {
             + (3.0 * t2 - 4.0 * t + 1.0) * m0
             + (-6.0 * t2 + 6.0 * t) * p1[0]
             + (3.0 * t2 - 2.0 * t) * m1)
-            / TABLE_DH;
+            * (1.0 / TABLE_DH);
         let a = p0[2] + t * (p1[2] - p0[2]);
-        let temperature_k = a * a / (GAMMA * R_AIR);
+        let temperature_k = a * a * (1.0 / (GAMMA * R_AIR));
         Air {
             density_kg_m3: rho,
             density_gradient_kg_m4: drho,

@@ -515,7 +515,7 @@ impl Check<'_> {
             canopy_mass,
             skirt_hardware_kg,
             crown_eccentricity,
-            crown: crown::CrownTable::new(crown_eccentricity),
+            crown: crown::CrownTable::new(crown_eccentricity, vent_radius_m, nominal_diameter_m),
             b_xc,
             b_rs,
             b_rc,

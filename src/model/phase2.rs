@@ -185,7 +185,7 @@ fn compute(
     let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot / p.line_length_m);
 
     // Crown and frustum.
-    let arc = p.crown.arc(rv, rc);
+    let arc = p.crown.arc(rc);
     let l_i = arc.length_m;
     let l_u = p.gore_length_m - l_i;
     if not_above(l_u, 0.0) {
@@ -298,7 +298,7 @@ fn compute(
                     * ((vs - vc) * (rs * rs + rs * rc + rc * rc)
                         + dc * ((2.0 * rs + rc) * us + (rs + 2.0 * rc) * uc));
             let a_m = PI * rs * rs;
-            let cloth = p.crown.cap_area(rv, rc) + PI * (rs + rc) * ell_c;
+            let cloth = p.crown.cap_area(rc) + PI * (rs + rc) * ell_c;
             let a_o = discharge_coefficient * lam * cloth;
             Some(RadialPressure::filling_ratio(
                 a_m,

@@ -74,21 +74,33 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
             let y = self.p.y;
             let k1 = self.p.f;
             let stages = (|| -> Result<_, (E, usize)> {
-                let k2 = d(t + C2 * h, &(y + k1 * (h * A21))).map_err(|e| (e, 2))?;
-                let k3 = d(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h)).map_err(|e| (e, 3))?;
-                let k4 = d(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h))
-                    .map_err(|e| (e, 4))?;
+                let k2 = d(t + C2 * h, &combine(&y, h, [(A21, &k1)])).map_err(|e| (e, 2))?;
+                let k3 =
+                    d(t + C3 * h, &combine(&y, h, [(A31, &k1), (A32, &k2)])).map_err(|e| (e, 3))?;
+                let k4 = d(
+                    t + C4 * h,
+                    &combine(&y, h, [(A41, &k1), (A42, &k2), (A43, &k3)]),
+                )
+                .map_err(|e| (e, 4))?;
                 let k5 = d(
                     t + C5 * h,
-                    &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
+                    &combine(&y, h, [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
                 )
                 .map_err(|e| (e, 5))?;
                 let k6 = d(
                     t + h,
-                    &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
+                    &combine(
+                        &y,
+                        h,
+                        [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
+                    ),
                 )
                 .map_err(|e| (e, 6))?;
-                let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
+                let y1 = combine(
+                    &y,
+                    h,
+                    [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
+                );
                 let (k7, out7) = f(t + h, &y1).map_err(|e| (e, 7))?;
                 Ok((k2, k3, k4, k5, k6, k7, y1, out7))
             })();
@@ -110,24 +122,52 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     return Err(StepFailure::Model(e));
                 }
             };
-            let bad = [k2, k3, k4, k5, k6, k7]
-                .iter()
-                .find_map(|k| k.iter().position(|v| !v.is_finite()));
-            if let Some(index) = bad {
+            let errv = combine(
+                &SVector::zeros(),
+                h,
+                [
+                    (E1, &k1),
+                    (E3, &k3),
+                    (E4, &k4),
+                    (E5, &k5),
+                    (E6, &k6),
+                    (E7, &k7),
+                ],
+            );
+            let err = self.p.error_norm(&y, &y1, &errv);
+            // Every stage but the second enters the error estimate, and the second enters
+            // every later stage's state: a non-finite stage makes the norm non-finite,
+            // and only then are the stages searched for the component to name.
+            if !err.is_finite() {
+                let bad = [k2, k3, k4, k5, k6, k7]
+                    .iter()
+                    .find_map(|k| k.iter().position(|v| !v.is_finite()));
                 if h > 16.0 * tol.min_step {
                     self.p.counts.rejected += 1;
                     h *= 0.25;
                     continue;
                 }
-                return Err(StepFailure::NonFinite { t, index });
+                return Err(StepFailure::NonFinite {
+                    t,
+                    index: bad.unwrap_or(0),
+                });
             }
-            let errv = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let err = self.p.error_norm(&y, &y1, &errv);
             if err <= 1.0 {
                 let r1 = y1 - y;
                 let r2 = k1 * h - r1;
                 let r3 = r1 - k7 * h - r2;
-                let r4 = (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h;
+                let r4 = combine(
+                    &SVector::zeros(),
+                    h,
+                    [
+                        (D1, &k1),
+                        (D3, &k3),
+                        (D4, &k4),
+                        (D5, &k5),
+                        (D6, &k6),
+                        (D7, &k7),
+                    ],
+                );
                 let dense = Dense {
                     t0: t,
                     h,
@@ -159,4 +199,23 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
     fn point_mut(&mut self) -> &mut Point<N> {
         &mut self.p
     }
+}
+
+/// `y + (c_1 k_1 + ... + c_M k_M) h`, summed left to right: a loop over the components
+/// that the compiler vectorises, where the vector expression built a temporary per term.
+#[inline(always)]
+fn combine<const N: usize, const M: usize>(
+    y: &SVector<f64, N>,
+    h: f64,
+    terms: [(f64, &SVector<f64, N>); M],
+) -> SVector<f64, N> {
+    let mut out = *y;
+    for i in 0..N {
+        let mut s = terms[0].1[i] * terms[0].0;
+        for (c, k) in &terms[1..] {
+            s += k[i] * c;
+        }
+        out[i] += s * h;
+    }
+    out
 }

@@ -216,7 +216,7 @@ impl<'a> Inflation<'a> {
 /// The interval of the canopy mass distribution's breakpoints that L_u moves in at `y`
 /// (R_c growing: L_u falling).
 fn mass_span(p: &Params, y: &phase2::Y) -> (f64, f64) {
-    let l_u = p.gore_length_m - p.crown.arc(p.vent_radius_m, y[phase2::RC]).length_m;
+    let l_u = p.gore_length_m - p.crown.arc(y[phase2::RC]).length_m;
     p.canopy_mass.span(l_u, y[phase2::UC] >= 0.0)
 }
 
