@@ -28,6 +28,10 @@ pub struct Member {
     /// Strain rate (1/s) over which the force turns from the loading curve (strain not
     /// falling) to the unloading curve (strain falling faster than a few times this).
     pub hysteresis_rate_1_s: f64,
+    /// `1 / hysteresis_rate_1_s`, s: the member force multiplies by it (a division on
+    /// the right-hand side's hot path otherwise).
+    #[serde(skip)]
+    pub hysteresis_time_s: f64,
     /// Per member, N per unit strain rate (N s). Zero by default.
     pub damping_n_s: f64,
     /// Rated (breaking) strength of one member, N; by default the last load of its
@@ -64,7 +68,7 @@ impl Member {
             Unloading::Fraction(r) => r * p,
             Unloading::Table(u) => u.load(eps).0.min(p),
         };
-        let w = tanh_of_positive(-eps_dot / self.hysteresis_rate_1_s);
+        let w = tanh_of_positive(-eps_dot * self.hysteresis_time_s);
         (p - (p - pu) * w, over)
     }
 
@@ -549,6 +553,7 @@ mod tests {
             .unwrap(),
             unloading,
             hysteresis_rate_1_s: 1.0,
+            hysteresis_time_s: 1.0,
             damping_n_s: 0.0,
             rated_strength_n: 40000.0,
             design_factor: 1.0,

@@ -7,6 +7,9 @@
 pub struct LoadStrain {
     strain: Vec<f64>,
     load_n: Vec<f64>,
+    /// Slope of each segment (`slope[i - 1]` from point i - 1 to i), N: the lookup
+    /// multiplies where it would divide.
+    slope: Vec<f64>,
 }
 
 impl LoadStrain {
@@ -42,8 +45,16 @@ impl LoadStrain {
                 ));
             }
         }
+        let slope = points
+            .windows(2)
+            .map(|w| (w[1].1 - w[0].1) / (w[1].0 - w[0].0))
+            .collect();
         let (strain, load_n) = points.into_iter().unzip();
-        Ok(LoadStrain { strain, load_n })
+        Ok(LoadStrain {
+            strain,
+            load_n,
+            slope,
+        })
     }
 
     /// Load per member at strain `eps` (0 when slack), and whether `eps` lies past the
@@ -60,9 +71,7 @@ impl LoadStrain {
         while i < n - 1 && eps > self.strain[i] {
             i += 1;
         }
-        let (x0, x1) = (self.strain[i - 1], self.strain[i]);
-        let (y0, y1) = (self.load_n[i - 1], self.load_n[i]);
-        let p = y0 + (y1 - y0) * (eps - x0) / (x1 - x0);
+        let p = self.load_n[i - 1] + self.slope[i - 1] * (eps - self.strain[i - 1]);
         (p, eps > self.strain[n - 1])
     }
 

@@ -411,19 +411,20 @@ fn the_recorded_deceleration_and_the_summary_agree_in_sign_and_value_at_the_peak
     for pk in peaks {
         let t = pk["t_s"].as_f64().unwrap();
         let said = pk["deceleration_g"].as_f64().unwrap();
-        // The recorded steps either side of the (refined) peak time: same sign, close,
-        // and not above it (the peak is the maximum of the load between them, and the
-        // deceleration follows the load there).
+        // The recorded steps either side of the (refined) peak time: same sign, not
+        // above it (the peak is the maximum of the load between them), and in the
+        // ratio of their loads to the peak's (the deceleration follows the load: the
+        // forebody's own drag and weight are a few per cent of it at a peak). How far
+        // the neighbours are from the peak depends on the step there, not this ratio.
         let i = steps.iter().position(|x| x.t >= t).unwrap();
-        let around: Vec<f64> = steps[i.saturating_sub(1)..=i]
-            .iter()
-            .map(|x| x.derived.deceleration_g)
-            .collect();
+        let load = pk["peak_load_n"].as_f64().unwrap();
         assert!(said > 1.0, "a peak load decelerates the forebody: {pk}");
-        for r in around {
+        for x in &steps[i.saturating_sub(1)..=i] {
+            let r = x.derived.deceleration_g;
+            let by_load = said * x.derived.parachute_load_n / load;
             assert!(
-                r > 0.0 && close(r, said, 0.05) && r <= said * (1.0 + 1e-3),
-                "recorded {r} vs summary {said}: {pk}"
+                r > 0.0 && close(r, by_load, 0.02) && r <= said * (1.0 + 1e-3),
+                "recorded {r} (load ratio gives {by_load}) vs summary {said}: {pk}"
             );
         }
     }

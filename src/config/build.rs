@@ -146,6 +146,7 @@ impl Check<'_> {
             curve,
             unloading,
             hysteresis_rate_1_s,
+            hysteresis_time_s: 1.0 / hysteresis_rate_1_s,
             damping_n_s,
             rated_strength_n,
             design_factor,

@@ -107,6 +107,17 @@ pub struct Mode {
     pub mass_span: (f64, f64),
 }
 
+/// `atan2(y, x)`: by `atan(y / x)` when `x > 0` (the usual quadrant here), which costs
+/// half as much.
+#[inline]
+fn angle(y: f64, x: f64) -> f64 {
+    if x > 0.0 {
+        (y / x).atan()
+    } else {
+        y.atan2(x)
+    }
+}
+
 /// True when `x` is not above `limit`, NaN included (a NaN state must fail the check).
 #[inline]
 fn not_above(x: f64, limit: f64) -> bool {
@@ -178,11 +189,15 @@ fn compute(
     let rho_dot = air.density_gradient_kg_m4 * h_dot;
 
     // Suspension lines, forebody to skirt.
+    // Reciprocals where a denominator is shared: divisions, about thirty per evaluation,
+    // are what the evaluation's throughput is bound by.
     let ell_l = (dl * dl + rs * rs).sqrt(); // moderate lengths: no need of hypot's scaling
-    let (sin_l, cos_l) = (rs / ell_l, dl / ell_l);
-    let eps_l = ell_l / p.line_length_m - 1.0;
-    let ell_l_dot = (dl * (vf - vs) + rs * us) / ell_l;
-    let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot / p.line_length_m);
+    let inv_ell_l = 1.0 / ell_l;
+    let inv_len_l = 1.0 / p.line_length_m;
+    let (sin_l, cos_l) = (rs * inv_ell_l, dl * inv_ell_l);
+    let eps_l = ell_l * inv_len_l - 1.0;
+    let ell_l_dot = (dl * (vf - vs) + rs * us) * inv_ell_l;
+    let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot * inv_len_l);
 
     // Crown and frustum.
     let arc = p.crown.arc(rc);
@@ -205,20 +220,24 @@ fn compute(
             why: "the skirt met the maximum-radius point",
         });
     }
-    let (sin_c, cos_c) = (d_r / ell_c, dc / ell_c);
-    let eps_c = ell_c / l_u - 1.0;
-    let ell_c_dot = (dc * (vs - vc) + d_r * (uc - us)) / ell_c;
+    let inv_ell_c = 1.0 / ell_c;
+    let inv_l_u = 1.0 / l_u;
+    let (sin_c, cos_c) = (d_r * inv_ell_c, dc * inv_ell_c);
+    let stretch_c = ell_c * inv_l_u;
+    let eps_c = stretch_c - 1.0;
+    let ell_c_dot = (dc * (vs - vc) + d_r * (uc - us)) * inv_ell_c;
     let l_u_dot = -arc.d_length * uc;
-    let eps_c_dot = (ell_c_dot * l_u - ell_c * l_u_dot) / (l_u * l_u);
+    let eps_c_dot = (ell_c_dot - stretch_c * l_u_dot) * inv_l_u;
     let (t_c, over_c) = p.radials.force(eps_c, eps_c_dot);
-    let theta_c_dot = (dc * (uc - us) - d_r * (vs - vc)) / (ell_c * ell_c);
+    let theta_c_dot = (dc * (uc - us) - d_r * (vs - vc)) * (inv_ell_c * inv_ell_c);
 
     // Reefing line.
     let reef = p.stages.get(mode.stage);
     let (eps_r, t_r, over_r) = match reef {
         Some(st) => {
-            let eps_r = 2.0 * PI * rs / st.line_length_m - 1.0;
-            let (t_r, over) = st.line.force(eps_r, 2.0 * PI * us / st.line_length_m);
+            let per_len = 2.0 * PI / st.line_length_m;
+            let eps_r = per_len * rs - 1.0;
+            let (t_r, over) = st.line.force(eps_r, per_len * us);
             (eps_r, t_r, over)
         }
         None => (f64::NAN, 0.0, false),
@@ -386,7 +405,7 @@ fn compute(
         };
         let theta_r_dot = k_thr * eps_c_dot;
         // theta_c - theta_l with one arctangent: atan2 of sin and cos of the difference.
-        let g_over = (sin_c * cos_l - cos_c * sin_l).atan2(cos_c * cos_l + sin_c * sin_l) - theta_r;
+        let g_over = angle(sin_c * cos_l - cos_c * sin_l, cos_c * cos_l + sin_c * sin_l) - theta_r;
         let g_floor = rs - p.min_skirt_radius_m;
         let g_crown = l_u - p.min_uninflated_length_m;
         let mut lambda = [0.0; 3];
@@ -398,107 +417,120 @@ fn compute(
             us,
             -arc.d_length * uc,
         ];
-        let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
-        let mut lambda_cand = [f64::NAN; 3];
-        let grad: [(f64, f64); 3];
-        let b_out: [f64; 3];
-        {
-            // d(eps_c)/dR_s, d(eps_c)/dR_c.
-            let de_drs = -sin_c / l_u;
-            let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
-            // Gradients (dg/dR_s, dg/dR_c), first derivatives and unconstrained second ones.
-            grad = [
-                (
-                    -dc / (ell_c * ell_c) - dl / (ell_l * ell_l) - k_thr * de_drs,
-                    dc / (ell_c * ell_c) - k_thr * de_drc,
-                ),
-                (1.0, 0.0),
-                (0.0, -arc.d_length),
-            ];
-            let theta_dd = |x: f64, y: f64, xd: f64, yd: f64, xdd: f64, ydd: f64| {
-                let r2 = x * x + y * y;
-                (x * ydd - y * xdd) / r2 - 2.0 * (x * yd - y * xd) * (x * xd + y * yd) / (r2 * r2)
-            };
-            // eps_c'' with the unconstrained accelerations.
-            let (dcd, drd) = (vs - vc, uc - us);
-            let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
-            let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c
-                - ell_c_dot * ell_c_dot / ell_c;
-            let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
-            let eps_dd = ell_dd / l_u
-                - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u)
-                - ell_c * l_u_dd / (l_u * l_u)
-                + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
-            let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
-            let g_dd0 = [
-                theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
-                    - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
-                    - theta_r_dd,
-                a_rs0,
-                l_u_dd,
-            ];
-            let b_all: [f64; 3] = std::array::from_fn(|i| {
-                -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i])
-            });
-            b_out = b_all;
-            // Multipliers of the constraints in `set` (the others 0).
-            let solve = |set: [bool; 3]| -> Vector3<f64> {
-                let mass_metric = |i: usize, j: usize| {
-                    grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c
+        // Far from every bound, with none active, the rest (gradients, second
+        // derivatives, multipliers) is needed by nothing: the guards take g, the active
+        // set and the impacts take their constraints only where g < slack (they
+        // evaluate again there).
+        if (0..3).all(|i| !mode.active[i] && g_val[i] >= ENGAGE_SLACK[i]) {
+            Constrained {
+                g_val,
+                g_dot,
+                ..Constrained::NONE
+            }
+        } else {
+            let violated = |i: usize| !mode.active[i] && g_val[i] < -ENGAGE_SLACK[i];
+            let mut lambda_cand = [f64::NAN; 3];
+            let grad: [(f64, f64); 3];
+            let b_out: [f64; 3];
+            {
+                // d(eps_c)/dR_s, d(eps_c)/dR_c.
+                let de_drs = -sin_c / l_u;
+                let de_drc = sin_c / l_u + ell_c * arc.d_length / (l_u * l_u);
+                // Gradients (dg/dR_s, dg/dR_c), first derivatives and unconstrained second ones.
+                grad = [
+                    (
+                        -dc / (ell_c * ell_c) - dl / (ell_l * ell_l) - k_thr * de_drs,
+                        dc / (ell_c * ell_c) - k_thr * de_drc,
+                    ),
+                    (1.0, 0.0),
+                    (0.0, -arc.d_length),
+                ];
+                let theta_dd = |x: f64, y: f64, xd: f64, yd: f64, xdd: f64, ydd: f64| {
+                    let r2 = x * x + y * y;
+                    (x * ydd - y * xdd) / r2
+                        - 2.0 * (x * yd - y * xd) * (x * xd + y * yd) / (r2 * r2)
                 };
-                // One constraint (the usual case): a scalar division.
-                if set.iter().filter(|&&a| a).count() == 1 {
-                    let i = set.iter().position(|&a| a).unwrap_or(0);
-                    let mut x = Vector3::zeros();
-                    let a = mass_metric(i, i);
-                    if a != 0.0 && (b_all[i] / a).is_finite() {
-                        x[i] = b_all[i] / a;
+                // eps_c'' with the unconstrained accelerations.
+                let (dcd, drd) = (vs - vc, uc - us);
+                let (dcdd, drdd) = (a_s - a_c, a_rc0 - a_rs0);
+                let ell_dd = (dcd * dcd + dc * dcdd + drd * drd + d_r * drdd) / ell_c
+                    - ell_c_dot * ell_c_dot / ell_c;
+                let l_u_dd = -arc.d2_length * uc * uc - arc.d_length * a_rc0;
+                let eps_dd = ell_dd / l_u
+                    - 2.0 * ell_c_dot * l_u_dot / (l_u * l_u)
+                    - ell_c * l_u_dd / (l_u * l_u)
+                    + 2.0 * ell_c * l_u_dot * l_u_dot / (l_u * l_u * l_u);
+                let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
+                let g_dd0 = [
+                    theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
+                        - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
+                        - theta_r_dd,
+                    a_rs0,
+                    l_u_dd,
+                ];
+                let b_all: [f64; 3] = std::array::from_fn(|i| {
+                    -(g_dd0[i] + 2.0 * omega * g_dot[i] + omega * omega * g_val[i])
+                });
+                b_out = b_all;
+                // Multipliers of the constraints in `set` (the others 0).
+                let solve = |set: [bool; 3]| -> Vector3<f64> {
+                    let mass_metric = |i: usize, j: usize| {
+                        grad[i].0 * grad[j].0 / m_rad_s + grad[i].1 * grad[j].1 / m_rad_c
+                    };
+                    // One constraint (the usual case): a scalar division.
+                    if set.iter().filter(|&&a| a).count() == 1 {
+                        let i = set.iter().position(|&a| a).unwrap_or(0);
+                        let mut x = Vector3::zeros();
+                        let a = mass_metric(i, i);
+                        if a != 0.0 && (b_all[i] / a).is_finite() {
+                            x[i] = b_all[i] / a;
+                        }
+                        return x;
                     }
-                    return x;
-                }
-                let mut a = Matrix3::<f64>::identity();
-                let mut b = Vector3::<f64>::zeros();
-                for i in (0..3).filter(|&i| set[i]) {
-                    for j in (0..3).filter(|&j| set[j]) {
-                        a[(i, j)] = mass_metric(i, j);
+                    let mut a = Matrix3::<f64>::identity();
+                    let mut b = Vector3::<f64>::zeros();
+                    for i in (0..3).filter(|&i| set[i]) {
+                        for j in (0..3).filter(|&j| set[j]) {
+                            a[(i, j)] = mass_metric(i, j);
+                        }
+                        b[i] = b_all[i];
                     }
-                    b[i] = b_all[i];
+                    a.lu()
+                        .solve(&b)
+                        .filter(|s| s.iter().all(|v| v.is_finite()))
+                        .unwrap_or_else(|| {
+                            // Three constraints on two coordinates: least squares.
+                            a.svd(true, true)
+                                .solve(&b, 1e-12)
+                                .unwrap_or_else(|_| Vector3::zeros())
+                        })
+                };
+                if mode.active.iter().any(|&a| a) {
+                    let sol = solve(mode.active);
+                    for i in (0..3).filter(|&i| mode.active[i]) {
+                        lambda[i] = sol[i];
+                        con_rs += sol[i] * grad[i].0;
+                        con_rc += sol[i] * grad[i].1;
+                    }
                 }
-                a.lu()
-                    .solve(&b)
-                    .filter(|s| s.iter().all(|v| v.is_finite()))
-                    .unwrap_or_else(|| {
-                        // Three constraints on two coordinates: least squares.
-                        a.svd(true, true)
-                            .solve(&b, 1e-12)
-                            .unwrap_or_else(|_| Vector3::zeros())
-                    })
-            };
-            if mode.active.iter().any(|&a| a) {
-                let sol = solve(mode.active);
-                for i in (0..3).filter(|&i| mode.active[i]) {
-                    lambda[i] = sol[i];
-                    con_rs += sol[i] * grad[i].0;
-                    con_rc += sol[i] * grad[i].1;
+                // What the multiplier of a violated, inactive constraint would be if it were
+                // active: it engages when this rises through zero.
+                for i in (0..3).filter(|&i| violated(i)) {
+                    let mut set = mode.active;
+                    set[i] = true;
+                    lambda_cand[i] = solve(set)[i];
                 }
             }
-            // What the multiplier of a violated, inactive constraint would be if it were
-            // active: it engages when this rises through zero.
-            for i in (0..3).filter(|&i| violated(i)) {
-                let mut set = mode.active;
-                set[i] = true;
-                lambda_cand[i] = solve(set)[i];
+            Constrained {
+                g_val,
+                g_dot,
+                lambda,
+                lambda_cand,
+                grad,
+                b_out,
+                con_rs,
+                con_rc,
             }
-        }
-        Constrained {
-            g_val,
-            g_dot,
-            lambda,
-            lambda_cand,
-            grad,
-            b_out,
-            con_rs,
-            con_rc,
         }
     };
     let a_rs = (f_rs + c.con_rs) / m_rad_s;
@@ -591,8 +623,8 @@ fn compute(
     k.canopy_mass_kg = m_c;
 
     let ge = &mut o.geom;
-    ge.line_angle_rad = rs.atan2(dl);
-    ge.canopy_angle_rad = d_r.atan2(dc);
+    ge.line_angle_rad = angle(rs, dl);
+    ge.canopy_angle_rad = angle(d_r, dc);
     ge.line_length_m = ell_l;
     ge.canopy_length_m = ell_c;
     ge.inflated_arc_m = l_i;

@@ -44,18 +44,24 @@ const D7: f64 = 69997945.0 / 29380423.0;
 
 /// Weight of the previous error in the PI step-size controller.
 const BETA: f64 = 0.04;
+/// ln(1e-4): the floor of the previous error the controller remembers.
+const LN_ERR_FLOOR: f64 = -9.210_340_371_976_182;
 
 /// Dormand-Prince 5(4) state between steps: current point, FSAL derivative and the
 /// proposed next step size.
 #[derive(Debug, Clone)]
 pub struct Dopri5<const N: usize> {
     pub p: Point<N>,
-    err_old: f64,
+    /// ln of the previous accepted step's error norm (at least 1e-4).
+    ln_err_old: f64,
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
     fn at(p: Point<N>) -> Self {
-        Dopri5 { p, err_old: 1e-4 }
+        Dopri5 {
+            p,
+            ln_err_old: LN_ERR_FLOOR,
+        }
     }
 
     /// Takes one accepted step of at most `h_limit` (used to land on scheduled times).
@@ -176,13 +182,16 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 // PI step-size control (Gustafsson; Hairer's dopri5 with beta = 0.04):
                 // the previous error damps the growth, which cuts the rejected steps
                 // where the step is held by stability rather than accuracy (the ringing
-                // elastic members). Safety 0.9, growth limited to 5x.
+                // elastic members). Safety 0.9, growth limited to 5x. The two powers
+                // from one logarithm and one exponential (`powf` is both, twice).
+                let ln_err = err.ln();
                 let fac = if err == 0.0 {
                     5.0
                 } else {
-                    (0.9 * err.powf(-0.2 + 0.75 * BETA) * self.err_old.powf(BETA)).clamp(0.2, 5.0)
+                    (0.9 * ((-0.2 + 0.75 * BETA) * ln_err + BETA * self.ln_err_old).exp())
+                        .clamp(0.2, 5.0)
                 };
-                self.err_old = err.max(1e-4);
+                self.ln_err_old = ln_err.max(LN_ERR_FLOOR);
                 return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }
             self.p.counts.rejected += 1;
