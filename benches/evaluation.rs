@@ -3,7 +3,8 @@
 //! its reefing stage), each evaluated `BENCH_REPS` times (default 40) as the derivative
 //! alone (the integrator's inner stages) and with the recorded outputs (a step's end).
 //!
-//! `cargo bench --bench evaluation` prints the medians in ns per evaluation.
+//! `cargo bench --bench evaluation` prints the medians (and the minima, steadier on a
+//! shared machine) in ns per evaluation.
 use chutesim::model::phase2 as p2;
 use chutesim::{config, record::MemoryRecorder, sim};
 use std::path::Path;
@@ -14,8 +15,8 @@ use common::median;
 fn main() {
     let reps = common::reps(40);
     println!(
-        "{:<28} {:>8} {:>16} {:>18}",
-        "input", "states", "derivative ns", "with outputs ns"
+        "{:<28} {:>8} {:>16} {:>10} {:>18} {:>10}",
+        "input", "states", "derivative ns", "(min)", "with outputs ns", "(min)"
     );
     for file in ["configs/23ft-ribbon.toml", "configs/76ft-ribbon.toml"] {
         let (_, p) = config::load(Path::new(file), &[]).expect("input");
@@ -67,12 +68,16 @@ fn main() {
             full.push(t0.elapsed().as_secs_f64() * 1e9 / n);
         }
         std::hint::black_box(sink);
+        let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let (dmin, fmin) = (min(&deriv), min(&full));
         println!(
-            "{:<28} {:>8} {:>16.1} {:>18.1}",
+            "{:<28} {:>8} {:>16.1} {:>10.1} {:>18.1} {:>10.1}",
             file,
             states.len(),
             median(&mut deriv),
-            median(&mut full)
+            dmin,
+            median(&mut full),
+            fmin
         );
     }
 }

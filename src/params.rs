@@ -301,19 +301,26 @@ impl RadialPressure {
         }
         // a_m cos(phi) - a_o sin(phi) = q_area with p = sin^2(phi), i.e. rho_A cos(phi +
         // beta) = q_area, beta = atan2(a_o, a_m): phi = acos(x) - beta with x = q_area /
-        // rho_A, whose sine and cosine need no trigonometry (s = sin(acos(x))).
-        let rho_a = rho2.sqrt();
-        let x = (q_area / rho_a).clamp(-1.0, 1.0);
-        let s = (1.0 - x * x).sqrt();
-        let sin_phi = s * a_m - x * a_o; // times rho_A
-        let cos_phi = x * a_m + s * a_o; // times rho_A
-        if sin_phi <= 0.0 {
+        // rho_A, whose sine and cosine need no trigonometry (s = sin(acos(x))). In units
+        // of a_m (r = a_o / a_m, q = q_area / a_m, k = 1 + r^2 = rho_A^2 / a_m^2):
+        // sqrt(k) x = q, sqrt(k) s = sqrt(k - q^2) = d, and
+        //   sin(phi) a_m / rho_A ... = (d - q r) / sqrt(k),  cos(phi) ... = (q + d r) / sqrt(k),
+        // so p / p_0 = (d - q r)^2 / k: one square root (|x| > 1 clamps d to 0), and the
+        // divisions by a_m and k beside it rather than after it (this is on the
+        // right-hand side's longest chain of dependent operations).
+        let inv_am = 1.0 / a_m;
+        let r = a_o * inv_am;
+        let q = q_area * inv_am;
+        let k = 1.0 + r * r;
+        let inv_k = 1.0 / k;
+        let d = (k - q * q).max(0.0).sqrt();
+        let sin_part = d - q * r;
+        if sin_part <= 0.0 {
             0.0 // phi <= 0: no inflow
-        } else if cos_phi < 0.0 {
-            rho2 / (a_m * a_m) // phi > pi/2: stagnation, p = 1
+        } else if q + d * r < 0.0 {
+            k // phi > pi/2: stagnation, p = 1 (p_0 = 1 / k)
         } else {
-            // p / p_0 with p_0 = a_m^2 / rho_A^2.
-            (sin_phi / a_m).powi(2)
+            sin_part * sin_part * inv_k
         }
     }
 }

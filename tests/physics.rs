@@ -757,8 +757,25 @@ fn phase_two_masses_follow_the_chosen_distribution() {
             let l_u = o.geom.uninflated_arc_m;
             let want = 0.5 * lines + mass_to(l_u) + radial * l_u / gore;
             let got = o.coef.skirt_mass_kg;
+            // The step that ends where L_u leaves its interval of the distribution may end
+            // a little past the breakpoint (the crossing is located in time to the event
+            // tolerance), on the interval's own piece continued: off by the density's jump
+            // times that overshoot.
+            let overshoot = [w, w + ls]
+                .iter()
+                .map(|&b| {
+                    let d = 1e-7;
+                    let jump = (mass_to(b + d) - 2.0 * mass_to(b) + mass_to(b - d)) / d;
+                    let dist = (l_u - b).abs();
+                    if dist < 1e-6 {
+                        jump.abs() * dist
+                    } else {
+                        0.0
+                    }
+                })
+                .fold(0.0, f64::max);
             assert!(
-                (got - want).abs() < 1e-9 * want,
+                (got - want).abs() < 1e-9 * want + overshoot,
                 "{kind}: m_s {got} vs {want} at L_u {l_u}"
             );
             let total = 0.5 * lines + cloth + radial + skirt;

@@ -206,9 +206,12 @@ impl CrownTable {
         let i = x as usize;
         let t = x - i as f64;
         let c = &self.poly[i];
-        let length_m = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-        let d = c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
-        let d2 = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+        // Estrin's scheme (pairs, then powers of t^2): half the depth of Horner's rule,
+        // on the chain from R_c to the radial force.
+        let t2 = t * t;
+        let length_m = (c[0] + c[1] * t) + t2 * ((c[2] + c[3] * t) + t2 * (c[4] + c[5] * t));
+        let d = (c[1] + 2.0 * c[2] * t) + t2 * ((3.0 * c[3] + 4.0 * c[4] * t) + t2 * 5.0 * c[5]);
+        let d2 = (2.0 * c[2] + 6.0 * c[3] * t) + t2 * (12.0 * c[4] + 20.0 * c[5] * t);
         CrownArc {
             length_m,
             d_length: d * self.inv_h,

@@ -361,7 +361,10 @@ fn compute(
     let c_tension = t_c * cos_c;
     let c_grav = m_c * g * sin_g;
     let c_added = -m_xc_dot * vc;
-    let a_c = (c_tension - drag_c + c_grav + c_added) / (m_c + m_xc);
+    // The masses' reciprocals are ready long before the forces: multiplying by them
+    // takes the divisions off the end of the chain from the state to the accelerations.
+    let inv_m_axial_c = 1.0 / (m_c + m_xc);
+    let a_c = (c_tension - drag_c + c_grav + c_added) * inv_m_axial_c;
 
     // Acceleration (docs/full-open.md): the pressure on the crown is the canopy's net
     // axial air load, drag plus the acceleration reaction m_xc a_c of its apparent mass
@@ -369,7 +372,7 @@ fn compute(
     // drag alone. a_c does not depend on the radial force.
     let acceleration = match p.radial_pressure {
         RadialPressure::Unsteady { .. } if drag_c > 0.0 => {
-            ((drag_c + m_xc * a_c) / drag_c).max(0.0)
+            ((drag_c + m_xc * a_c) * (1.0 / drag_c)).max(0.0)
         }
         _ => 1.0,
     };
@@ -533,8 +536,8 @@ fn compute(
             }
         }
     };
-    let a_rs = (f_rs + c.con_rs) / m_rad_s;
-    let a_rc = (f_rc + c.con_rc) / m_rad_c;
+    let a_rs = (f_rs + c.con_rs) * (1.0 / m_rad_s);
+    let a_rc = (f_rc + c.con_rc) * (1.0 / m_rad_c);
 
     let mut dy = Y::zeros();
     dy[SF] = vf;
