@@ -87,14 +87,37 @@ impl Member {
     }
 }
 
-/// `tanh(x)` for `x > 0` from one `exp`: `(1 - e^-2x) / (1 + e^-2x)`. Written out because
-/// the library `tanh` goes through `expm1` for the relative accuracy of tiny arguments,
-/// which the switch does not need (its result scales a force difference: the absolute
-/// error here is a few ulp of 1), at twice the cost on the members' hot path.
+/// `tanh(x)` for `x > 0`. Written out because the library `tanh` goes through `expm1`
+/// (an exponential and more) for every argument, on the members' hot path, where most
+/// arguments are below 1 (a member unloading slowly: |eps_dot| < rate). Below 0.625 it is
+/// the rational form of the Cephes library (S. L. Moshier, `tanh.c`: `x + x^3 P(x^2) /
+/// Q(x^2)`, relative error ~2.5e-16), with no exponential; above, `(1 - e^-2x) / (1 +
+/// e^-2x)` from one `exp` (absolute error a few ulp of 1, which is what a weight on a force
+/// difference needs). Tested against the library's tanh and by the doubling identity.
 #[inline]
 fn tanh_of_positive(x: f64) -> f64 {
-    let e = (-2.0 * x).exp();
-    (1.0 - e) / (1.0 + e)
+    if x < 0.625 {
+        // Cephes's coefficients as published (Go's `math.Tanh` uses the same).
+        #[allow(clippy::excessive_precision)]
+        const P: [f64; 3] = [
+            -9.64399179425052238628e-1,
+            -9.92877231001918586564e1,
+            -1.61468768441708447952e3,
+        ];
+        #[allow(clippy::excessive_precision)]
+        const Q: [f64; 3] = [
+            1.12811678491632931402e2,
+            2.23548839060100448583e3,
+            4.84406305325125486048e3,
+        ];
+        let z = x * x;
+        let p = (P[0] * z + P[1]) * z + P[2];
+        let q = ((z + Q[0]) * z + Q[1]) * z + Q[2];
+        x + x * z * (p / q)
+    } else {
+        let e = (-2.0 * x).exp();
+        (1.0 - e) / (1.0 + e)
+    }
 }
 
 /// A one-step integration method (`ode`).
@@ -474,6 +497,10 @@ mod tests {
             let x = 1.2f64.powi(k);
             let t = tanh_of_positive(x);
             assert!((t - x.tanh()).abs() <= 4.0 * f64::EPSILON, "x = {x}");
+            // Relative accuracy below the rational form's bound (it is used for small x).
+            if x < 0.625 {
+                assert!((t / x.tanh() - 1.0).abs() <= 4.0 * f64::EPSILON, "x = {x}");
+            }
             let t2 = tanh_of_positive(2.0 * x);
             assert!(
                 (t2 - 2.0 * t / (1.0 + t * t)).abs() <= 8.0 * f64::EPSILON,
@@ -481,6 +508,12 @@ mod tests {
             );
         }
         assert_eq!(tanh_of_positive(1e3), 1.0);
+        // Both sides of the switch between the two forms, densely.
+        for i in 0..20_000 {
+            let x = 0.5 + 0.25 * i as f64 / 20_000.0;
+            let t = tanh_of_positive(x);
+            assert!((t - x.tanh()).abs() <= 2.0 * f64::EPSILON, "x = {x}");
+        }
     }
 
     #[test]
