@@ -27,8 +27,10 @@ pub enum Atmosphere {
 }
 
 impl Atmosphere {
-    /// Air at geometric altitude `h_m`.
-    #[inline]
+    /// Air at geometric altitude `h_m` (always inlined, with `Us76::at`: the right-hand
+    /// side's inner stages use density and its gradient only, and the rest is then not
+    /// computed; measured, `cargo bench --bench evaluation`).
+    #[inline(always)]
     pub fn at(&self, h_m: f64) -> Air {
         match self {
             Atmosphere::Standard1976(a) => a.at(h_m),
@@ -81,11 +83,13 @@ const INTERVALS: usize = (TABLE_TOP / TABLE_DH) as usize;
 /// a `powf` per row, about half a millisecond per process).
 const CHUNK: usize = 64;
 
-/// rho, d(rho)/dh and speed of sound at the `CHUNK + 1` nodes of a chunk of the table,
-/// and which of its intervals hold a layer boundary (evaluated in closed form there).
+/// Per interval of a chunk of the table: the cubic of density in the interval's local
+/// coordinate t in [0, 1] (Hermite: rho and d(rho)/dh of the nodes at its ends), lowest
+/// coefficient first, and the speed of sound at its start and its rise over it; and which
+/// intervals hold a layer boundary (evaluated in closed form there).
 #[derive(Debug)]
 struct Chunk {
-    rows: [[f64; 3]; CHUNK + 1],
+    rows: [[f64; 6]; CHUNK],
     kink: [bool; CHUNK],
 }
 
@@ -117,12 +121,22 @@ impl Us76 {
     #[cold]
     fn chunk(&self, k: usize) -> Chunk {
         let first = k * CHUNK;
+        let nodes: [Air; CHUNK + 1] =
+            std::array::from_fn(|j| self.exact((first + j) as f64 * TABLE_DH));
         let rows = std::array::from_fn(|j| {
-            let air = self.exact((first + j) as f64 * TABLE_DH);
+            let (a, b) = (nodes[j], nodes[j + 1]);
+            let (y0, y1) = (a.density_kg_m3, b.density_kg_m3);
+            let (m0, m1) = (
+                a.density_gradient_kg_m4 * TABLE_DH,
+                b.density_gradient_kg_m4 * TABLE_DH,
+            );
             [
-                air.density_kg_m3,
-                air.density_gradient_kg_m4,
-                air.speed_of_sound_m_s,
+                y0,
+                m0,
+                3.0 * (y1 - y0) - 2.0 * m0 - m1,
+                2.0 * (y0 - y1) + m0 + m1,
+                a.speed_of_sound_m_s,
+                b.speed_of_sound_m_s - a.speed_of_sound_m_s,
             ]
         });
         let kink = std::array::from_fn(|j| {
@@ -140,10 +154,8 @@ impl Us76 {
     /// Air at geometric altitude `h_m`: cubic Hermite interpolation of density (with its
     /// exact slope at the nodes; relative error below 1e-9, checked in the tests) and
     /// linear of the speed of sound inside 0-86 km; the closed form outside, and in the
-    /// intervals holding a layer boundary (where the gradient has a kink). Inlined: the
-    /// right-hand side's inner stages use density and its gradient only, and the rest
-    /// then costs nothing.
-    #[inline]
+    /// intervals holding a layer boundary (where the gradient has a kink).
+    #[inline(always)]
     pub fn at(&self, h_m: f64) -> Air {
         let x = h_m * (1.0 / TABLE_DH);
         if !(0.0..INTERVALS as f64).contains(&x) {
@@ -156,20 +168,10 @@ impl Us76 {
             return self.exact(h_m);
         }
         let t = x - i as f64;
-        let (p0, p1) = (chunk.rows[j], chunk.rows[j + 1]);
-        let (m0, m1) = (p0[1] * TABLE_DH, p1[1] * TABLE_DH);
-        let t2 = t * t;
-        let t3 = t2 * t;
-        let rho = (2.0 * t3 - 3.0 * t2 + 1.0) * p0[0]
-            + (t3 - 2.0 * t2 + t) * m0
-            + (-2.0 * t3 + 3.0 * t2) * p1[0]
-            + (t3 - t2) * m1;
-        let drho = ((6.0 * t2 - 6.0 * t) * p0[0]
-            + (3.0 * t2 - 4.0 * t + 1.0) * m0
-            + (-6.0 * t2 + 6.0 * t) * p1[0]
-            + (3.0 * t2 - 2.0 * t) * m1)
-            * (1.0 / TABLE_DH);
-        let a = p0[2] + t * (p1[2] - p0[2]);
+        let c = &chunk.rows[j];
+        let rho = c[0] + t * (c[1] + t * (c[2] + t * c[3]));
+        let drho = (c[1] + t * (2.0 * c[2] + t * 3.0 * c[3])) * (1.0 / TABLE_DH);
+        let a = c[4] + t * c[5];
         let temperature_k = a * a * (1.0 / (GAMMA * R_AIR));
         Air {
             density_kg_m3: rho,
