@@ -106,7 +106,7 @@ fn compute(
         });
     }
     let g = p.gravity_m_s2;
-    let (sin_g, cos_g) = y[GAM].sin_cos();
+    let (sin_g, cos_g) = super::elementary::sin_cos(y[GAM]);
     let air = p.atmosphere.at(y[H]);
     let rho = air.density_kg_m3;
     let (vf, vb) = (y[VF], y[VB]);

@@ -164,7 +164,7 @@ fn compute(
     let g = p.gravity_m_s2;
     let (sf, vf, ss, vs, rs, us) = (y[SF], y[VF], y[SS], y[VS], y[RS], y[US]);
     let (sc, vc, rc, uc) = (y[SC], y[VC], y[RC], y[UC]);
-    let (sin_g, cos_g) = y[GAM].sin_cos();
+    let (sin_g, cos_g) = super::elementary::sin_cos(y[GAM]);
     let r0 = p.nominal_radius_m();
     let rv = p.vent_radius_m;
     if not_above(rc, rv) {

@@ -75,6 +75,10 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
     ) -> Result<Accepted<N, O>, StepFailure<E>> {
         let tol = self.p.tol;
         let mut h = self.p.h.min(tol.max_step).min(h_limit);
+        // A step accepted after a rejection does not let the next one grow (Hairer's
+        // dopri5): at a stability limit the controller would otherwise step straight back
+        // over it, and be rejected again.
+        let mut rejected = false;
         loop {
             let t = self.p.t;
             let y = self.p.y;
@@ -122,6 +126,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     // stages may leave the physical domain when the step is far too long.
                     if h > 16.0 * tol.min_step {
                         self.p.counts.rejected += 1;
+                        rejected = true;
                         h *= 0.25;
                         continue;
                     }
@@ -150,6 +155,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     .find_map(|k| k.iter().position(|v| !v.is_finite()));
                 if h > 16.0 * tol.min_step {
                     self.p.counts.rejected += 1;
+                    rejected = true;
                     h *= 0.25;
                     continue;
                 }
@@ -192,8 +198,10 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                         .clamp(0.2, 5.0)
                 };
                 self.ln_err_old = ln_err.max(LN_ERR_FLOOR);
+                let fac = if rejected { fac.min(1.0) } else { fac };
                 return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }
+            rejected = true;
             self.p.counts.rejected += 1;
             if h <= tol.min_step {
                 return Err(StepFailure::StepTooSmall { t, h });
