@@ -185,11 +185,6 @@ impl CrownTable {
         }
     }
 
-    /// The vent radius the table was built for.
-    pub fn vent_radius_m(&self) -> f64 {
-        self.r_v
-    }
-
     /// The crown cap's area at `r_c`, as `cap_area`.
     #[inline]
     pub fn cap_area(&self, r_c: f64) -> f64 {
