@@ -12,7 +12,7 @@ use std::time::Instant;
 
 mod common;
 use common::median;
-#[path = "../tests/common/synthetic.rs"]
+#[path = "../tests/it/common/synthetic.rs"]
 mod synthetic;
 
 #[derive(Parser)]

@@ -33,26 +33,27 @@ pub(crate) struct FitArgs {
     cases: Vec<PathBuf>,
     #[command(flatten)]
     how: LogArgs,
-    /// What is minimised.
-    #[arg(long, value_enum, default_value = "nrmse")]
+    /// What is minimised (the likelihood gives intervals and the verdict its noise
+    /// model; replay's metrics give neither interval).
+    #[arg(long, value_enum, default_value = "likelihood")]
     objective: Objective,
     /// The part of each run that is compared.
     #[arg(long, value_enum, default_value = "all")]
     phase: PhaseChoice,
-    /// Seed of the exploration points (--explore).
+    /// Seed of the design points.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Points drawn in the bounds (Latin hypercube) and run in parallel before the
-    /// simplex starts from the best of them.
-    #[arg(long, default_value_t = 0)]
-    explore: usize,
+    /// Design points drawn in the bounds (maximin Latin hypercube) and run in parallel
+    /// before the local searches start from the best distinct ones (default: 10 + 12 per
+    /// free parameter).
+    #[arg(long)]
+    explore: Option<usize>,
     /// Nelder-Mead iterations allowed per round.
     #[arg(long, default_value_t = 300)]
     max_iter: u64,
-    /// Converged when the spread of the simplex's objectives is below this times the best
-    /// (below about 1e-5 it meets the roughness the adaptive integrator's step choices give
-    /// the objective).
-    #[arg(long, default_value_t = 1e-5)]
+    /// Converged when the spread (sd) of the simplex's objectives is below this, in the
+    /// objective's units (the likelihood's deviance: its 95 % intervals span a rise of 3.84).
+    #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
     /// Write the result as JSON.
     #[arg(long, value_name = "OUT.json")]
@@ -186,24 +187,33 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
                 )
             })
             .collect();
+        let fitted = prob
+            .source_at(0, &r.best_theta)
+            .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
         for (j, f) in prob.frees.iter().enumerate() {
             let par = &r.parameters[j];
-            let ci = match par.ci95_si {
-                Some([a, b]) if par.informed => {
-                    format!("95 % interval {} to {}", f.show(a), f.show(b))
-                }
-                _ => "not informed by the log".to_string(),
+            let ci = par.interval_text(&|v| f.show(v));
+            let (path, item) = free::fitted_entry(f, par.value_si, &fitted)
+                .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
+            let what = if path == f.path {
+                String::new()
+            } else {
+                format!("{} = {}, ", f.path, f.show(par.value_si))
             };
             entries.push((
-                f.path.clone(),
-                free::fitted_item(f, par.value_si),
-                format!("fitted by chutesim fit to {} ({ci})", logs.join(", ")),
+                path,
+                item,
+                format!(
+                    "fitted by chutesim fit to {} ({what}95 % interval {ci}; {})",
+                    logs.join(", "),
+                    if par.informed { "informed" } else { "NOT informed" }
+                ),
             ));
         }
         let mut header = String::new();
         let _ = writeln!(
             header,
-            "# Fitted by chutesim fit ({:?} over {:?}; objective {:.6} -> {:.6}; {}).",
+            "# Fitted by chutesim fit ({:?} over {:?}; objective {:.6} -> {:.6}; {}; {}).",
             r.objective.kind,
             r.objective.phase,
             r.objective.start,
@@ -212,6 +222,11 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
                 "converged"
             } else {
                 "NOT converged"
+            },
+            if r.explains_log {
+                "explains the log"
+            } else {
+                "does NOT explain the log"
             }
         );
         for c in &prob.cases {
@@ -251,15 +266,19 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             record_best(&prob, &r, k, &per_case(p, k))?;
         }
     }
-    if r.converged {
-        Ok(0)
-    } else {
+    if !r.converged {
         eprintln!(
             "error: the fit did not converge ({}); the best point found is reported and written",
             r.termination
         );
-        Ok(4)
     }
+    if !r.explains_log {
+        eprintln!(
+            "error: the best run does not explain the log: {}; the best point found is reported and written",
+            r.explains_reason
+        );
+    }
+    Ok(if r.converged && r.explains_log { 0 } else { 4 })
 }
 
 /// Records case `k`'s run at the best point, its metadata naming the fit.
@@ -337,33 +356,46 @@ fn text(prob: &Problem, r: &FitResult) -> String {
     );
     let _ = writeln!(
         o,
-        "  objective {:.6} at the start, {:.6} at the best point; {} evaluations ({} failed) in {:.1} s; converged: {} ({})",
+        "  objective {:.6} at the start, {:.6} at the best point; {} evaluations ({} failed; {} design points, {} local searches) in {:.1} s",
         r.objective.start,
         r.objective.end,
         r.evaluations,
         r.failed_evaluations,
+        r.design_points,
+        r.starts,
         r.wall_time_s,
+    );
+    let _ = writeln!(
+        o,
+        "  converged: {} ({})",
         if r.converged { "yes" } else { "NO" },
         r.termination
     );
     let _ = writeln!(
         o,
-        "  {:<36} {:>16} {:>36} {:>14}",
+        "  explains the log: {} ({})",
+        if r.explains_log { "yes" } else { "NO" },
+        r.explains_reason
+    );
+    let _ = writeln!(
+        o,
+        "  {:<36} {:>16} {:>44} {:>14}",
         "parameter", "best", "95 % interval", "start"
     );
     for (f, p) in prob.frees.iter().zip(&r.parameters) {
-        let ci = match p.ci95_si {
-            Some([a, b]) => format!("{} .. {}", f.show(a), f.show(b)),
-            None => "not informed".into(),
-        };
+        let ci = p.interval_text(&|v| f.show(v));
         let _ = writeln!(
             o,
-            "  {:<36} {:>16} {:>36} {:>14}{}",
+            "  {:<36} {:>16} {:>44} {:>14}{}",
             f.path,
             f.show(p.value_si),
             ci,
             f.show(p.start_si),
-            if p.informed { "" } else { "  (not informed)" }
+            match (p.informed, p.ci95_si.is_some()) {
+                (true, _) => "",
+                (false, true) => "  (not informed on both sides)",
+                (false, false) => "",
+            }
         );
     }
     if prob.frees.len() > 1 {
@@ -377,19 +409,26 @@ fn text(prob: &Problem, r: &FitResult) -> String {
         }
     }
     for c in &r.cases {
+        let off = match c.offset_ci95_s {
+            Some([a, b]) => format!("{:+.6} s (95 % {a:+.6} .. {b:+.6})", c.offset_s),
+            None => format!("{:+.6} s", c.offset_s),
+        };
         let _ = writeln!(
             o,
-            "  log {}: offset {:+.6} s, sign {:?}, correlation {:.4}, objective {:.6} -> {:.6}, window {:.3}-{:.3} s",
-            c.log, c.offset_s, c.polarity, c.correlation, c.objective_start, c.objective_end, c.window_s[0], c.window_s[1]
+            "  log {}: offset {off}{}, sign {:?}, correlation {:.4}, window {:.3}-{:.3} s, noise AR({}), residual rms {:.4} g against the log's noise {:.4} g",
+            c.log,
+            if c.offset_at_bound { " ON THE SEARCH WINDOW'S EDGE" } else { "" },
+            c.polarity,
+            c.correlation,
+            c.window_s[0],
+            c.window_s[1],
+            c.noise_order,
+            c.verdict.residual_rms,
+            c.verdict.noise.rms
         );
     }
-    let _ = writeln!(
-        o,
-        "  residuals: {} samples, lag-1 autocorrelation {:.3} (variance x{:.2}, {:.0} effective samples)",
-        r.residuals.samples,
-        r.residuals.lag1_autocorrelation,
-        r.residuals.variance_inflation,
-        r.residuals.effective_samples
-    );
+    for n in &r.notes {
+        let _ = writeln!(o, "  note: {n}");
+    }
     o
 }

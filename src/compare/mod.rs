@@ -234,6 +234,10 @@ pub struct Alignment {
     pub sim_onset_s: Option<f64>,
     pub log_onset_s: Option<f64>,
     pub log_peak_t_s: Option<f64>,
+    /// What the search was seeded on: the load onset (the first sustained rise) or the
+    /// onset of the largest excursion, of the log and of the run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<String>,
     /// The log's sign the comparison used.
     pub polarity: Polarity,
     /// How it was chosen.
@@ -398,6 +402,35 @@ pub fn onset(t: &[f64], v: &[f64], p: usize) -> f64 {
     }
 }
 
+/// The load onset of a log: the first sustained rise, the first stretch of at least
+/// 30 ms where the signal smoothed over 60 ms stands above its 1-s moving mean by a
+/// quarter of the largest such excursion; returns the index of the stretch's peak (for
+/// `onset`). A reefed opening's first load, where a later disreef or landing is larger.
+pub fn first_rise(t: &[f64], v: &[f64]) -> Option<usize> {
+    let s = moving_mean(t, v, 0.06);
+    let m = moving_mean(t, v, 1.0);
+    let e: Vec<f64> = (0..v.len()).map(|i| s[i] - m[i]).collect();
+    let big = e.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
+    if big <= 0.0 {
+        return None;
+    }
+    let thr = 0.25 * big;
+    let mut i = 0;
+    while i < v.len() {
+        if e[i] >= thr {
+            let a = i;
+            while i < v.len() && e[i] >= thr {
+                i += 1;
+            }
+            if t[i - 1] - t[a] >= 0.03 {
+                return (a..i).max_by(|&x, &y| v[x].total_cmp(&v[y]));
+            }
+        }
+        i += 1;
+    }
+    None
+}
+
 /// Pearson correlation of `template` against every full-overlap position of `series`
 /// (O((N + M) log) by FFT), as `(position, r)`.
 pub fn sliding_pearson(template: &[f64], series: &[f64]) -> Vec<f64> {
@@ -453,14 +486,29 @@ pub fn align(
     let sim_on = onset(&wt, &wv, sim_p);
     // The log's candidates for the same opening (auto: each seeds a search, the best
     // correlation wins).
-    let candidates: Vec<(usize, f64)> = match (method, seed_override) {
+    // Each candidate: (log peak index, log onset, run onset it is paired with, label).
+    let mut candidates: Vec<(usize, f64, f64, &str)> = match (method, seed_override) {
         (AlignMethod::Auto, None) => spike_peaks(lt, lv, 3, 0.9),
         _ => vec![spike_peak(lt, lv)],
     }
     .into_iter()
-    .map(|p| (p, onset(lt, lv, p)))
+    .map(|p| (p, onset(lt, lv, p), sim_on, "the onset of the largest excursion"))
     .collect();
-    let (mut log_p, mut log_on) = candidates[0];
+    if let (AlignMethod::Auto, None) = (method, seed_override) {
+        // The load onsets, first sustained rise against first sustained rise (a log
+        // whose largest excursion is not the run's largest).
+        if let (Some(lp), Some(sp)) = (first_rise(lt, lv), first_rise(&wt, &wv)) {
+            let lon = onset(lt, lv, lp);
+            let son = onset(&wt, &wv, sp);
+            if candidates
+                .iter()
+                .all(|c| (c.1 - lon).abs() > 0.05 || (c.2 - son).abs() > 0.05)
+            {
+                candidates.push((lp, lon, son, "the load onset (the first sustained rise)"));
+            }
+        }
+    }
+    let (mut log_p, mut log_on, _, mut label) = candidates[0];
     let mut seed = seed_override.unwrap_or(sim_on - log_on);
     let (lo, hi) = (lt[0], lt[lt.len() - 1]);
     // Correlation of the simulated curve with the log shifted by every offset in
@@ -518,12 +566,12 @@ pub fn align(
                 found
             };
             let mut best = search(seed);
-            for &(p, on) in candidates.iter().skip(1) {
-                let s = sim_on - on;
+            for &(p, on, son, what) in candidates.iter().skip(1) {
+                let s = son - on;
                 let f = search(s);
                 // Strictly better only: ties keep the largest opening.
                 if f.1 > best.1 || (best.1.is_nan() && !f.1.is_nan()) {
-                    (best, seed, log_p, log_on) = (f, s, p, on);
+                    (best, seed, log_p, log_on, label) = (f, s, p, on, what);
                 }
             }
             if best.1.is_nan() {
@@ -553,6 +601,14 @@ pub fn align(
         sim_onset_s: Some(sim_on),
         log_onset_s: Some(log_on),
         log_peak_t_s: Some(lt[log_p]),
+        seed: match (method, seed_override) {
+            (_, Some(_)) => Some("the given seed offset".into()),
+            (AlignMethod::Auto | AlignMethod::Event, None) => Some(format!(
+                "{label} (log {:.3} s)",
+                log_on
+            )),
+            _ => None,
+        },
         polarity: Polarity::AsLogged,
         polarity_choice: report::PolarityChoice::Auto,
         trusted: true,
@@ -566,8 +622,13 @@ pub struct PhasePeak {
     pub phase: String,
     pub t0_s: f64,
     pub t1_s: f64,
+    /// The simulated peak on the comparison grid (what the differences compare).
     pub simulated: f64,
     pub simulated_t_s: f64,
+    /// The run's own peak in the phase, at its integration steps (a grid coarser than
+    /// the load's rise can miss most of it: a 100-Hz grid reads a 2-g snatch as 0.17 g).
+    pub run_peak: f64,
+    pub run_peak_t_s: f64,
     pub measured: f64,
     pub measured_t_s: f64,
     pub difference: f64,
@@ -604,6 +665,7 @@ pub fn phase_windows(sim: &SimSignal) -> Vec<(String, f64, f64)> {
 
 /// Peak of each phase on the common grid.
 pub fn phase_peaks(
+    sim: &SimSignal,
     windows: &[(String, f64, f64)],
     grid_t: &[f64],
     c: &[f64],
@@ -619,12 +681,17 @@ pub fn phase_peaks(
         }
         let arg = |v: &[f64]| *idx.iter().max_by(|&&i, &&j| v[i].total_cmp(&v[j])).unwrap();
         let (i, j) = (arg(c), arg(m));
+        let own = (0..sim.t.len())
+            .filter(|&k| sim.t[k] >= *a && sim.t[k] <= *b)
+            .max_by(|&x, &y| sim.v[x].total_cmp(&sim.v[y]));
         out.push(PhasePeak {
             phase: name.clone(),
             t0_s: *a,
             t1_s: *b,
             simulated: c[i],
             simulated_t_s: grid_t[i],
+            run_peak: own.map_or(f64::NAN, |k| sim.v[k]),
+            run_peak_t_s: own.map_or(f64::NAN, |k| sim.t[k]),
             measured: m[j],
             measured_t_s: grid_t[j],
             difference: c[i] - m[j],

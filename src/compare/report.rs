@@ -201,6 +201,7 @@ fn attempt(
             sim_onset_s: None,
             log_onset_s: None,
             log_peak_t_s: None,
+            seed: None,
             polarity: Polarity::AsLogged,
             polarity_choice: o.polarity,
             trusted: true,
@@ -389,7 +390,7 @@ pub fn compare_with_log(
         russell: metrics::russell(&c, &m),
         iso18571: metrics::iso18571(&c, &m, dt),
     };
-    let peaks = phase_peaks(&phase_windows(&sim), &t, &c, &m);
+    let peaks = phase_peaks(&sim, &phase_windows(&sim), &t, &c, &m);
     let unit = if sim.accelerometer {
         "g".to_string()
     } else {
@@ -502,16 +503,18 @@ pub fn text(r: &Report) -> String {
     );
     let _ = writeln!(
         o,
-        "\npeaks\n  {:<16} {:>12} {:>11} {:>12} {:>11} {:>11} {:>9} {:>10}",
-        "phase", "simulated", "t (s)", "measured", "t (s)", "difference", "rel", "dt (s)"
+        "\npeaks (simulated: on the comparison grid; run: the run's own peak at its steps)\n  {:<16} {:>12} {:>11} {:>12} {:>11} {:>12} {:>11} {:>11} {:>9} {:>10}",
+        "phase", "simulated", "t (s)", "run", "t (s)", "measured", "t (s)", "difference", "rel", "dt (s)"
     );
     for p in &r.peaks {
         let _ = writeln!(
             o,
-            "  {:<16} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>+11.4} {:>+8.1}% {:>+10.5}",
+            "  {:<16} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>+11.4} {:>+8.1}% {:>+10.5}",
             p.phase,
             p.simulated,
             p.simulated_t_s,
+            p.run_peak,
+            p.run_peak_t_s,
             p.measured,
             p.measured_t_s,
             p.difference,

@@ -9,6 +9,7 @@ mod build;
 pub mod file;
 mod parts;
 pub mod quantity;
+pub mod path;
 mod source;
 
 pub use build::build;

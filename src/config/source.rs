@@ -3,6 +3,7 @@
 
 use std::collections::BTreeSet;
 use std::fmt;
+use super::path::FieldPath;
 use std::path::Path;
 
 /// A problem with an input file or an override.
@@ -86,78 +87,45 @@ impl Source {
             .split_once('=')
             .ok_or_else(|| err("expected PATH=VALUE".into()))?;
         let path = path.trim();
-        if path.is_empty() || path.split('.').any(|k| k.trim().is_empty()) {
-            return Err(err(
-                "the path must be dotted keys, e.g. bag.response_time".into()
-            ));
-        }
+        let fp = FieldPath::parse(path).map_err(err)?;
         let raw = raw.trim();
-        let value = match format!("v = {raw}").parse::<toml::Table>() {
+        let mut value = match format!("v = {raw}").parse::<toml::Table>() {
             Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
             Err(_) => toml::Value::String(raw.to_string()),
         };
-        // Segments: table keys, with `key[i]` (or a bare number) indexing an array.
-        let mut segs: Vec<Seg> = vec![];
-        for k in path.split('.').map(str::trim) {
-            match k.split_once('[') {
-                Some((name, rest)) => {
-                    let i = rest
-                        .strip_suffix(']')
-                        .and_then(|x| x.parse::<usize>().ok())
-                        .ok_or_else(|| err(format!("bad index in '{k}' (expected name[N])")))?;
-                    segs.push(Seg::Key(name.to_string()));
-                    segs.push(Seg::Index(i));
+        if fp.scale {
+            // `PATH*=F`: the table at PATH with its values multiplied by F.
+            let f = match &value {
+                toml::Value::Float(x) => *x,
+                toml::Value::Integer(i) => *i as f64,
+                _ => {
+                    return Err(err(format!(
+                        "a scale takes a plain number, e.g. {}*=1.1 (got {raw})",
+                        fp.body()
+                    )))
                 }
-                None => match k.parse::<usize>() {
-                    Ok(i) => segs.push(Seg::Index(i)),
-                    Err(_) => segs.push(Seg::Key(k.to_string())),
-                },
-            }
-        }
-        let Some(Seg::Key(last)) = segs.pop() else {
-            return Err(err("the path must end with a key name".into()));
-        };
-        let mut cur = &mut self.table;
-        let mut i = 0;
-        while i < segs.len() {
-            let Seg::Key(k) = &segs[i] else {
-                return Err(err("an index must follow an array name".into()));
             };
-            let entry = cur
-                .entry(k.clone())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            let mut v = entry;
-            while let Some(Seg::Index(n)) = segs.get(i + 1) {
-                let len = v.as_array().map(|a| a.len());
-                v = match v {
-                    toml::Value::Array(a) if *n < a.len() => &mut a[*n],
-                    _ => {
-                        return Err(err(format!(
-                            "'{k}' has no element {n} (it has {})",
-                            len.map_or("no elements: it is not a list".to_string(), |l| format!(
-                                "{l}"
-                            ))
-                        )))
-                    }
-                };
-                i += 1;
+            if !(f.is_finite() && f > 0.0) {
+                return Err(err(format!(
+                    "a scale must be a positive number (got {raw})"
+                )));
             }
-            cur = match v {
-                toml::Value::Table(tt) => tt,
-                _ => return Err(err(format!("'{k}' is not a table in the input"))),
-            };
-            i += 1;
+            let table = super::path::get(&self.table, &FieldPath { scale: false, ..fp.clone() })
+                .ok_or_else(|| err(format!("'{}' is not in the input, so it has no scale", fp.body())))?;
+            value = super::path::scaled(table, f, &fp.body()).map_err(&err)?;
         }
+        let target = FieldPath { scale: false, ..fp.clone() };
         // V_0 is given one way or the other: overriding one replaces the other.
-        if let Some(other) = match path {
+        let other = match target.body().as_str() {
             "deployment.velocity" => Some("dynamic_pressure"),
             "deployment.dynamic_pressure" => Some("velocity"),
             _ => None,
-        } {
-            cur.remove(other);
+        };
+        if let (Some(o), Some(toml::Value::Table(d))) = (other, self.table.get_mut("deployment")) {
+            d.remove(o);
         }
-        cur.insert(last, value);
-        self.overridden.insert(path.replace(' ', ""));
+        super::path::set(&mut self.table, &target, value).map_err(&err)?;
+        self.overridden.insert(target.body());
         self.overrides.push(format!("{path}={raw}"));
         Ok(())
     }
@@ -208,31 +176,23 @@ impl Source {
             return None;
         }
         let doc = toml_edit::Document::parse(self.text.as_str()).ok()?;
+        let fp = FieldPath::parse(path).ok()?;
         let mut item = doc.as_item();
         let mut best = None;
-        for key in path.split('.') {
-            let (k, idx) = match key.split_once('[') {
-                Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
-                None => (key, None),
+        for seg in &fp.segs {
+            let next = match seg {
+                super::path::Seg::Key(k) => item
+                    .as_table_like()
+                    .and_then(|tl| tl.get_key_value(k))
+                    .map(|(kk, it)| (kk.span().or(it.span()), it)),
+                super::path::Seg::Index(i) => item.get(*i).map(|it| (it.span(), it)),
             };
-            if let Some(tl) = item.as_table_like() {
-                if let Some((kk, it)) = tl.get_key_value(k) {
-                    best = kk.span().or(it.span()).or(best);
+            match next {
+                Some((span, it)) => {
+                    best = span.or(best);
                     item = it;
-                } else {
-                    break;
                 }
-            } else {
-                break;
-            }
-            if let Some(i) = idx {
-                match item.get(i) {
-                    Some(it) => {
-                        best = it.span().or(best);
-                        item = it;
-                    }
-                    None => break,
-                }
+                None => break,
             }
         }
         best.map(|s| line_of(&self.text, s.start))
@@ -259,7 +219,4 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
-enum Seg {
-    Key(String),
-    Index(usize),
-}
+

@@ -8,8 +8,11 @@ use crate::units::{parse_quantity, split_number, Dim};
 /// One input the fit may change, within `[lo, hi]` (SI).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Free {
-    /// Dotted path into the input file, e.g. `reefing.stage[0].line_length`.
+    /// Dotted path into the input file, e.g. `reefing.stage[0].line_length`, a point of
+    /// a table (`canopy.coefficients.drag[0][1]`), or a table's scale (`lines.load_strain*`).
     pub path: String,
+    /// The parameter is a scale factor on a table's values (the path ends in `*`).
+    pub scale: bool,
     pub lo: f64,
     pub hi: f64,
     /// Where the fit starts (the input's value there, else the middle of the bounds).
@@ -39,6 +42,11 @@ impl Free {
     pub fn si_unit(&self) -> String {
         self.dim.si_unit()
     }
+
+    /// The `--set` that puts the value `v` (SI) in the input.
+    pub fn assignment(&self, v: f64) -> String {
+        format!("{}={v:?}", self.path)
+    }
 }
 
 /// The unit text of a quantity string and the SI value of one of it ("0.05 s" -> "s").
@@ -61,6 +69,8 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
         .split_once('=')
         .ok_or_else(|| bad("expected PATH=LO..HI, e.g. 'bag.response_time=0 s..0.05 s'".into()))?;
     let path = path.trim().to_string();
+    let fp = crate::config::path::FieldPath::parse(&path).map_err(|m| bad(format!("'{path}': {m}")))?;
+    let scale = fp.scale;
     let (a, b) = range
         .split_once("..")
         .ok_or_else(|| bad("expected LO..HI after '=', e.g. '0 s..0.05 s'".into()))?;
@@ -87,14 +97,27 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
     } else {
         Dim::NONE
     };
+    if scale && (qa.has_unit || qb.has_unit || qa.si <= 0.0) {
+        return Err(bad(format!(
+            "a scale takes positive bare numbers as bounds, e.g. '{path}=0.8..1.2' (got {} .. {})",
+            a.trim(),
+            b.trim()
+        )));
+    }
+    if scale && crate::config::path::get(&src.table, &crate::config::path::FieldPath { scale: false, ..fp.clone() }).is_none() {
+        return Err(bad(format!("'{}' is not in the input, so it has no scale", fp.body())));
+    }
     let (unit, unit_si) = unit_of(if qa.has_unit { a } else { b }).map_err(bad)?;
     // Each bound is set where it goes and the input read: the field's own type checks the
     // dimension, and a bound the input refuses (a negative length...) is named.
     for (which, text) in [("lower", a.trim()), ("upper", b.trim())] {
         let mut trial = src.clone();
-        trial
-            .set(&format!("{path}={}", toml::Value::String(text.to_string())))
-            .map_err(|e| bad(e.message))?;
+        let assign = if scale {
+            format!("{path}={text}")
+        } else {
+            format!("{path}={}", toml::Value::String(text.to_string()))
+        };
+        trial.set(&assign).map_err(|e| bad(e.message))?;
         if let Err(e) = config::build(&trial) {
             if e.path == path && e.message.starts_with("unknown field") {
                 let hint = src
@@ -113,7 +136,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
             )));
         }
     }
-    let (start, start_note) = match value_at(src, &path) {
+    let (start, start_note) = match if scale { Some(&toml::Value::Float(1.0)) } else { value_at(src, &path) } {
         Some(toml::Value::Float(x)) => (*x, None),
         Some(toml::Value::Integer(i)) => (*i as f64, None),
         Some(toml::Value::String(s)) => {
@@ -142,6 +165,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
     }
     Ok(Free {
         path,
+        scale,
         lo: qa.si,
         hi: qb.si,
         start,
@@ -152,23 +176,10 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
     })
 }
 
-/// The value at a dotted path (`a.b[0].c`) of the input's table, if there is one.
+/// The value at a path (`a.b[0].c`, `t[0][1]`) of the input's table, if there is one.
 pub fn value_at<'a>(src: &'a Source, path: &str) -> Option<&'a toml::Value> {
-    let mut cur: Option<&toml::Value> = None;
-    let mut table = Some(&src.table);
-    for seg in path.split('.') {
-        let (name, idx) = match seg.split_once('[') {
-            Some((n, rest)) => (n, Some(rest.strip_suffix(']')?.parse::<usize>().ok()?)),
-            None => (seg, None),
-        };
-        let mut v = table?.get(name.trim())?;
-        if let Some(i) = idx {
-            v = v.as_array()?.get(i)?;
-        }
-        table = v.as_table();
-        cur = Some(v);
-    }
-    cur
+    let fp = crate::config::path::FieldPath::parse(path).ok()?;
+    crate::config::path::get(&src.table, &fp)
 }
 
 /// The value a `--set PATH=VALUE` override writes (a TOML value when it parses as one,
@@ -178,6 +189,30 @@ pub fn set_item(raw: &str) -> toml_edit::Item {
         Ok(d) => d.get("v").cloned().unwrap_or_else(|| toml_edit::value(raw)),
         Err(_) => toml_edit::value(raw),
     }
+}
+
+/// Where a fitted value goes in the input file and what is written there: the field
+/// itself in the bounds' unit, or for a point of a table or a table's scale the whole
+/// table as the fitted input `fitted` has it.
+pub fn fitted_entry(free: &Free, v: f64, fitted: &Source) -> Result<(String, toml_edit::Item), String> {
+    use crate::config::path::{FieldPath, Seg};
+    let fp = FieldPath::parse(&free.path)?;
+    let trailing = fp.segs.iter().rev().take_while(|s| matches!(s, Seg::Index(_))).count();
+    if !fp.scale && trailing == 0 {
+        return Ok((free.path.clone(), fitted_item(free, v)));
+    }
+    let table = FieldPath {
+        segs: fp.segs[..fp.segs.len() - trailing].to_vec(),
+        scale: false,
+    };
+    let value = crate::config::path::get(&fitted.table, &table)
+        .ok_or_else(|| format!("'{}' is not in the fitted input", table.body()))?;
+    let mut t = toml::Table::new();
+    t.insert("v".into(), value.clone());
+    let text = toml::to_string(&t).map_err(|e| e.to_string())?;
+    let doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("{e}"))?;
+    let item = doc.get("v").cloned().ok_or("no value")?;
+    Ok((table.body(), item))
 }
 
 /// A fitted value as the input file writes it: in the bounds' unit.

@@ -1,16 +1,25 @@
 //! `chutesim fit`: the inputs that explain a flight log. Free parameters (`--free
-//! PATH=LO..HI`) are varied within their bounds; each trial simulates without recording
-//! and is aligned, filtered and scored against the log with `replay compare`'s own code
-//! (`compare::report::compare_with_log`); the minimum is found with Nelder-Mead (argmin)
-//! on the unit box; confidence intervals come from the Jacobian of the residuals at the
-//! optimum (`stats`). Several logs (`--case`) share the parameters: their objectives are
-//! combined as a root mean square.
+//! PATH=LO..HI`) are varied within their bounds; each trial simulates without recording.
+//!
+//! The default objective is the likelihood of the log's own samples (`likelihood`):
+//! the run evaluated at the log's sample times shifted by a fitted clock offset, the
+//! log's noise an autoregressive process whose order is chosen by BIC. The search is
+//! global (`search`: a space-filling design sized to the parameters, then Nelder-Mead
+//! from the best distinct design points), the intervals are profile-likelihood
+//! intervals (`profile`), the offsets' from the curvature at the optimum, and the
+//! verdict (`verdict`) tests the residuals against the noise the log shows before the
+//! run starts. `replay compare`'s metrics (`nrmse`, `iso18571`, `peaks`) can be
+//! minimised instead; they have no noise model, so they give no interval.
+//! Several logs (`--case`) share the parameters: their deviances add.
 
+mod curvature;
 pub mod free;
-mod jacobian;
+pub mod likelihood;
+pub mod profile;
 mod result;
-mod search;
-pub mod stats;
+pub mod search;
+mod setup;
+pub mod verdict;
 
 use crate::compare::log::FlightLog;
 use crate::compare::report::{compare_with_log, read_log, CompareOptions, PolarityChoice, Report};
@@ -18,11 +27,13 @@ use crate::compare::{phase_windows, Polarity, SignalRecorder, SimSignal};
 use crate::config::{self, Source};
 use crate::sim;
 pub use free::Free;
+use likelihood::{select_order, CaseData, Curve, MAX_ORDER};
 use rayon::prelude::*;
-pub use result::{CaseOut, FitResult, ObjectiveOut, ParamOut, ResidualsOut};
+pub use result::{CaseOut, FitResult, ObjectiveOut, ParamOut};
 pub use search::{Settings, BAD_POINT};
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A fit that cannot be set up or finished; `code` is the exit code (2 bad input, 1 a
 /// file that could not be written).
@@ -46,6 +57,9 @@ impl FitError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum Objective {
+    /// Minus twice the log-likelihood of the log's samples (noise: AR by BIC), the clock
+    /// offset fitted; gives intervals.
+    Likelihood,
     /// RMSE over the peak of |measured|, over the aligned window (replay's `nrmse`).
     Nrmse,
     /// 1 - the ISO/TS 18571 overall rating R.
@@ -78,30 +92,24 @@ pub struct Case {
     raw: FlightLog,
 }
 
-/// The alignment held fixed for the intervals: offset, sign and grid of each case.
-#[derive(Debug, Clone)]
-struct Fixed {
-    offset_s: f64,
-    polarity: PolarityChoice,
-    window: (f64, f64),
-    t: Vec<f64>,
-    measured: Vec<f64>,
-    /// Residuals are divided by this (the peak of |measured|), as nrmse is.
-    scale: f64,
-}
-
-/// How a trial of one case is aligned: the sign, and the offset its search starts from
-/// (None: the start run, aligned as replay aligns).
+/// How a trial of one case is aligned by replay's comparison (the metric objectives):
+/// the sign, and the offset its search starts from (None: aligned as replay aligns).
 #[derive(Debug, Clone, Copy)]
-struct Hold {
+pub(crate) struct Hold {
     polarity: PolarityChoice,
     seed_s: Option<f64>,
 }
 
-/// Half-width of each trial's alignment search around the start run's offset, s (a
-/// parameter moves the run's timing by milliseconds; a wide search could lock on
-/// another feature of the log).
+/// Half-width of the clock offset's search around the start's alignment, s (a parameter
+/// moves the run's timing by milliseconds; a wide search could lock on another feature
+/// of the log). `--search` narrows it.
 pub const TRIAL_SEARCH_S: f64 = 0.1;
+
+/// Integrator tolerances of the fit's runs: tighter than the shipped inputs' (1e-8 /
+/// 1e-9), so that the objective is smooth in the parameters at the scale of its
+/// intervals (docs/fit.md, "Smoothness"). An input with tighter ones keeps its own.
+pub const FIT_RTOL: f64 = 1e-10;
+pub const FIT_ATOL: f64 = 1e-11;
 
 /// A fit problem: free parameters, cases, how they are compared.
 #[derive(Debug, Clone)]
@@ -111,14 +119,26 @@ pub struct Problem {
     pub compare: CompareOptions,
     pub objective: Objective,
     pub phase: PhaseChoice,
+    /// Integrator tolerances (rtol, atol) of the fit's runs (`FIT_RTOL`, `FIT_ATOL`; an
+    /// input with tighter ones keeps its own).
+    pub tolerances: (f64, f64),
 }
 
-/// The result of one case at one point.
+/// The result of one case at one point, as replay compares it.
 #[derive(Debug, Clone)]
 pub struct CaseRun {
     pub sim: SimSignal,
     pub report: Report,
     pub objective: f64,
+}
+
+/// One simulated run of a case, as the likelihood needs it.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    pub sim: SimSignal,
+    pub curve: Curve,
+    /// The flight-path angle (t, gamma), for replay's gravity restoration.
+    pub path: (Vec<f64>, Vec<f64>),
 }
 
 impl Problem {
@@ -191,6 +211,7 @@ impl Problem {
             compare,
             objective,
             phase,
+            tolerances: (FIT_RTOL, FIT_ATOL),
         })
     }
 
@@ -198,30 +219,42 @@ impl Problem {
     pub fn source_at(&self, k: usize, theta: &[f64]) -> Result<Source, String> {
         let mut s = self.cases[k].src.clone();
         for (f, v) in self.frees.iter().zip(theta) {
-            s.set(&format!("{}={v:?}", f.path))
-                .map_err(|e| e.to_string())?;
+            s.set(&f.assignment(*v)).map_err(|e| e.to_string())?;
         }
         Ok(s)
     }
 
-    /// Simulates case `k` at `theta` without recording: the accelerometer signal, the
-    /// flight path (for `--gravity remove`).
-    fn simulate(
-        &self,
-        k: usize,
-        theta: &[f64],
-    ) -> Result<(SimSignal, (Vec<f64>, Vec<f64>)), String> {
+    /// Simulates case `k` at `theta` without recording, at the fit's tolerances: the
+    /// accelerometer signal and the curve the log should read (gravity along the path
+    /// taken out for a log that had it removed).
+    pub fn simulate(&self, k: usize, theta: &[f64]) -> Result<Simulated, String> {
         let s = self.source_at(k, theta)?;
-        let p = config::build(&s).map_err(|e| e.to_string())?;
+        let mut p = config::build(&s).map_err(|e| e.to_string())?;
+        p.rtol = p.rtol.min(self.tolerances.0);
+        p.atol = p.atol.min(self.tolerances.1);
         let mut rec = SignalRecorder::default();
         let out = sim::run(&p, &mut rec, None);
         if let Some(e) = out.error {
             return Err(format!("the run failed: {e}"));
         }
-        Ok(rec.into_signal())
+        let (sim, (tg, gamma)) = rec.into_signal();
+        let v: Vec<f64> = if self.compare.gravity_removed {
+            sim.v
+                .iter()
+                .zip(&gamma)
+                .map(|(v, g)| v - g.sin())
+                .collect()
+        } else {
+            sim.v.clone()
+        };
+        Ok(Simulated {
+            curve: Curve::new(tg.clone(), v),
+            sim,
+            path: (tg, gamma),
+        })
     }
 
-    /// The compared window of a run, by `--phase`.
+    /// The compared window of a run, by `--phase` (None: the whole run).
     fn window(&self, sim: &SimSignal) -> Result<Option<(f64, f64)>, String> {
         let w = phase_windows(sim);
         let pick = |pred: &dyn Fn(&str) -> bool, what: &str| {
@@ -239,20 +272,24 @@ impl Problem {
         }
     }
 
-    /// Runs and scores case `k` at `theta` (alignment searched, or held as `fixed`).
-    fn run_case(
+    /// Runs case `k` at `theta` and compares it as replay does (alignment searched near
+    /// `hold`'s seed, or as replay aligns when it has none).
+    fn run_case(&self, k: usize, theta: &[f64], hold: &Hold) -> Result<CaseRun, String> {
+        let s = self.simulate(k, theta)?;
+        self.compare_run(k, s.sim, s.path, hold)
+    }
+
+    fn compare_run(
         &self,
         k: usize,
-        theta: &[f64],
+        sim: SimSignal,
+        path: (Vec<f64>, Vec<f64>),
         hold: &Hold,
-        fixed: Option<&Fixed>,
     ) -> Result<CaseRun, String> {
-        let (sim, path) = self.simulate(k, theta)?;
         let mut o = self.compare.clone();
         o.log = self.cases[k].log.clone();
         o.polarity = hold.polarity;
         match hold.seed_s {
-            // The start run: aligned over the whole run (or --window), as replay does.
             None => o.window = self.compare.window,
             Some(seed) => {
                 o.window = self.window(&sim)?;
@@ -260,14 +297,9 @@ impl Problem {
                 o.search_s = TRIAL_SEARCH_S.min(self.compare.search_s);
             }
         }
-        if let Some(f) = fixed {
-            o.offset_s = Some(f.offset_s);
-            o.polarity = f.polarity;
-            o.window = Some(f.window);
-        }
         let path = o.gravity_removed.then_some(path);
-        let report =
-            compare_with_log(&o, sim.clone(), path, &self.cases[k].raw).map_err(|e| e.message)?;
+        let report = compare_with_log(&o, sim.clone(), path, &self.cases[k].raw)
+            .map_err(|e| e.message)?;
         let objective = self.score(&report);
         if !objective.is_finite() {
             return Err("the objective is not a number (a flat curve?)".into());
@@ -279,10 +311,10 @@ impl Problem {
         })
     }
 
-    /// The objective of one comparison.
+    /// A metric objective of one comparison.
     fn score(&self, r: &Report) -> f64 {
         match self.objective {
-            Objective::Nrmse => r.metrics.nrmse,
+            Objective::Likelihood | Objective::Nrmse => r.metrics.nrmse,
             Objective::Iso18571 => 1.0 - r.metrics.iso18571.R,
             Objective::Peaks => {
                 let terms: Vec<f64> = r
@@ -305,27 +337,7 @@ impl Problem {
         }
     }
 
-    /// All cases at `theta` (in parallel), and the combined objective.
-    fn run_all(
-        &self,
-        theta: &[f64],
-        hold: &[Hold],
-        fixed: Option<&[Fixed]>,
-    ) -> Result<(f64, Vec<CaseRun>), String> {
-        let runs: Vec<Result<CaseRun, String>> = (0..self.cases.len())
-            .into_par_iter()
-            .map(|k| self.run_case(k, theta, &hold[k], fixed.map(|f| &f[k])))
-            .collect();
-        let runs: Vec<CaseRun> = runs
-            .into_iter()
-            .enumerate()
-            .map(|(k, r)| r.map_err(|e| format!("{}: {e}", self.cases[k].log.display())))
-            .collect::<Result<_, _>>()?;
-        let ms = runs.iter().map(|r| r.objective.powi(2)).sum::<f64>() / runs.len() as f64;
-        Ok((ms.sqrt(), runs))
-    }
-
-    fn theta_of(&self, u: &[f64]) -> Vec<f64> {
+    pub(crate) fn theta_of(&self, u: &[f64]) -> Vec<f64> {
         self.frees
             .iter()
             .zip(u)
@@ -333,12 +345,69 @@ impl Problem {
             .collect()
     }
 
-    fn u_of(&self, theta: &[f64]) -> Vec<f64> {
+    pub(crate) fn u_of(&self, theta: &[f64]) -> Vec<f64> {
         self.frees
             .iter()
             .zip(theta)
             .map(|(f, &x)| (x - f.lo) / (f.hi - f.lo))
             .collect()
+    }
+}
+
+/// The likelihood's state: each case's data and noise order.
+#[derive(Debug, Clone)]
+pub(crate) struct Lik {
+    pub data: Vec<CaseData>,
+    pub orders: Vec<usize>,
+}
+
+/// A point evaluated by the likelihood: total deviance, each case's offset and deviance.
+#[derive(Debug, Clone)]
+pub(crate) struct LikPoint {
+    pub deviance: f64,
+    pub offsets: Vec<f64>,
+    pub runs: Vec<Simulated>,
+}
+
+impl Problem {
+    /// The likelihood at `theta`: each case simulated, its offset profiled.
+    pub(crate) fn likelihood(&self, lik: &Lik, theta: &[f64]) -> Result<LikPoint, String> {
+        let per: Vec<Result<(f64, f64, Simulated), String>> = (0..self.cases.len())
+            .into_par_iter()
+            .map(|k| {
+                let s = self
+                    .simulate(k, theta)
+                    .map_err(|e| format!("{}: {e}", self.cases[k].log.display()))?;
+                let (off, dev) = lik.data[k].best_offset(&s.curve, lik.orders[k]);
+                Ok((off, dev, s))
+            })
+            .collect();
+        let mut out = LikPoint {
+            deviance: 0.0,
+            offsets: vec![],
+            runs: vec![],
+        };
+        for r in per {
+            let (off, dev, s) = r?;
+            out.deviance += dev;
+            out.offsets.push(off);
+            out.runs.push(s);
+        }
+        Ok(out)
+    }
+
+    /// The metric objective at `theta` (root mean square over the cases).
+    fn metric(&self, holds: &[Hold], theta: &[f64]) -> Result<(f64, Vec<CaseRun>), String> {
+        let runs: Vec<Result<CaseRun, String>> = (0..self.cases.len())
+            .into_par_iter()
+            .map(|k| {
+                self.run_case(k, theta, &holds[k])
+                    .map_err(|e| format!("{}: {e}", self.cases[k].log.display()))
+            })
+            .collect();
+        let runs: Vec<CaseRun> = runs.into_iter().collect::<Result<_, _>>()?;
+        let ms = runs.iter().map(|r| r.objective.powi(2)).sum::<f64>() / runs.len() as f64;
+        Ok((ms.sqrt(), runs))
     }
 
     /// Runs the fit. `progress(evaluations, best objective)` is called after each
@@ -349,27 +418,28 @@ impl Problem {
         progress: &(dyn Fn(usize, f64) + Sync),
     ) -> Result<FitResult, FitError> {
         let t_wall = std::time::Instant::now();
+        let p = self.frees.len();
         let start: Vec<f64> = self.frees.iter().map(|f| f.start).collect();
-        // The start, aligned over the whole run with the sign choice asked for; its sign
-        // and offset then hold every trial (each trial searches near that offset only).
-        let auto = vec![
+        let mut warnings: Vec<String> = self
+            .frees
+            .iter()
+            .filter_map(|f| f.start_note.clone())
+            .collect();
+        let mut notes: Vec<String> = vec![];
+        // The start, aligned as replay aligns (its sign and offset seed everything after).
+        let auto: Vec<Hold> = vec![
             Hold {
                 polarity: self.compare.polarity,
                 seed_s: None
             };
             self.cases.len()
         ];
-        let (_, aligned) = self.run_all(&start, &auto, None).map_err(|e| {
+        let (_, aligned) = self.metric(&auto, &start).map_err(|e| {
             FitError::input(format!(
                 "the run at the start point cannot be compared: {e}"
             ))
         })?;
-        let mut warnings: Vec<String> = self
-            .frees
-            .iter()
-            .filter_map(|f| f.start_note.clone())
-            .collect();
-        let polarity: Vec<Hold> = aligned
+        let holds: Vec<Hold> = aligned
             .iter()
             .zip(&self.cases)
             .map(|(r, c)| {
@@ -385,108 +455,431 @@ impl Problem {
                 }
             })
             .collect();
-        let (f_start, start_runs) = self.run_all(&start, &polarity, None).map_err(|e| {
-            FitError::input(format!(
-                "the run at the start point cannot be compared: {e}"
-            ))
-        })?;
-        let found = search::minimise(
-            self,
-            &polarity,
-            &self.u_of(&start),
-            f_start,
-            settings,
-            progress,
-        )?;
-        let (f_best, u_best) = (found.objective, found.u.clone());
-        let best = self.theta_of(&u_best);
-        let (_, best_runs) = self
-            .run_all(&best, &polarity, None)
-            .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
-        let (evaluations, failed) = (found.evaluations, found.failed);
-        let (converged, termination) = (found.converged, found.termination);
+        for (r, c) in aligned.iter().zip(&self.cases) {
+            if let Some(seed) = &r.report.alignment.seed {
+                notes.push(format!("{}: aligned from {seed}", c.log.display()));
+            }
+        }
+        let evaluations = AtomicUsize::new(0);
+        let failed = AtomicUsize::new(0);
+        let best_seen = std::sync::Mutex::new(f64::INFINITY);
+        let tick = |f: f64| {
+            let n = evaluations.fetch_add(1, Ordering::Relaxed) + 1;
+            let mut b = best_seen.lock().expect("best");
+            if f < *b {
+                *b = f;
+            }
+            progress(n, *b);
+        };
+        let likelihood = self.objective == Objective::Likelihood;
 
-        let iv = self.intervals(&best, &polarity, &best_runs, &mut warnings);
-        warnings.extend(iv.warnings.iter().cloned());
+        // The likelihood's data from the start run and its alignment.
+        let start_sims: Vec<Simulated> = (0..self.cases.len())
+            .map(|k| self.simulate(k, &start))
+            .collect::<Result<_, _>>()
+            .map_err(|e| FitError::input(format!("the run at the start point failed: {e}")))?;
+        let mut lik = self
+            .prepare(&start_sims, &aligned.iter().map(|r| r.report.alignment.offset_s).collect::<Vec<_>>(), &holds, None)
+            .map_err(FitError::input)?;
+
+        // The objective on the unit box.
+        let objective_at = |lik: &Lik, u: &[f64]| -> f64 {
+            let theta = self.theta_of(u);
+            let f = if likelihood {
+                self.likelihood(lik, &theta).map(|x| x.deviance)
+            } else {
+                self.metric(&holds, &theta).map(|x| x.0)
+            };
+            let f = match f {
+                Ok(f) if f.is_finite() => f,
+                _ => {
+                    failed.fetch_add(1, Ordering::Relaxed);
+                    BAD_POINT
+                }
+            };
+            tick(f);
+            f
+        };
+
+        // 1. The design: white noise, offsets searched in the start's window.
+        let n_design = search::design_size(p, settings);
+        let mut pts = search::design(p, n_design, settings.seed);
+        let u_start = self.u_of(&start);
+        pts.push(u_start.clone());
+        let f_design = {
+            let g = |u: &[f64]| objective_at(&lik, u);
+            let cost = search::Cost::new(&g);
+            cost.eval_many(&pts)
+        };
+        let f_start = *f_design.last().expect("start");
+        let i_best = (0..pts.len())
+            .min_by(|&a, &b| f_design[a].total_cmp(&f_design[b]))
+            .expect("design");
+        if f_design[i_best] >= BAD_POINT {
+            return Err(FitError::input(
+                "no run of the design could be compared with the log",
+            ));
+        }
+
+        // 2. Re-centred on the best design point: its window and offsets; the noise's
+        // order by BIC on its residuals.
+        if likelihood {
+            let at = self
+                .likelihood(&lik, &self.theta_of(&pts[i_best]))
+                .map_err(FitError::input)?;
+            lik = self
+                .prepare(&at.runs, &at.offsets, &holds, Some(&lik))
+                .map_err(FitError::input)?;
+            lik.orders = self.orders_at(&lik, &at);
+        }
+
+        // 3. Local searches from the best distinct design points (re-scored).
+        let g = |u: &[f64]| objective_at(&lik, u);
+        let cost = search::Cost::new(&g);
+        let f_now = cost.eval_many(&pts);
+        let starts = search::distinct_starts(&pts, &f_now, search::STARTS);
+        let mut locals: Vec<search::Local> = vec![];
+        for &i in &starts {
+            let l = search::nelder_mead(&cost, &pts[i], 0.1, settings.tolerance, settings.max_iter)?;
+            if l.flat {
+                notes.push(format!(
+                    "the design point {} lies on a plateau (the objective does not change around it): left for the next start",
+                    self.show_point(&self.theta_of(&pts[i]))
+                ));
+            }
+            locals.push(l);
+        }
+        let mut best = locals
+            .iter()
+            .filter(|l| !l.flat || locals.iter().all(|m| m.flat))
+            .min_by(|a, b| a.f.total_cmp(&b.f))
+            .cloned()
+            .expect("a start");
+        drop(cost);
+
+        // 4. The noise's order again at the optimum; once more from there if it moved.
+        if likelihood {
+            let at = self
+                .likelihood(&lik, &self.theta_of(&best.u))
+                .map_err(FitError::input)?;
+            let orders = self.orders_at(&lik, &at);
+            if orders != lik.orders {
+                lik.orders = orders;
+                let g = |u: &[f64]| objective_at(&lik, u);
+                let cost = search::Cost::new(&g);
+                best = search::nelder_mead(&cost, &best.u, 0.05, settings.tolerance, settings.max_iter)?;
+            }
+        }
+
+        // 5. Intervals: profiles of the likelihood (restarted once if a profile finds a
+        // lower point than the search did).
+        let mut profiles: Vec<Option<profile::Profile>> = vec![None; p];
+        let mut curv = None;
+        if likelihood {
+            for attempt in 0..2 {
+                let at = self
+                    .likelihood(&lik, &self.theta_of(&best.u))
+                    .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+                let c = curvature::at(self, &lik, &best.u, &at);
+                let g = |u: &[f64]| objective_at(&lik, u);
+                let ps: Vec<profile::Profile> = (0..p)
+                    .into_par_iter()
+                    .map(|j| {
+                        let step = c
+                            .sd_u
+                            .get(j)
+                            .copied()
+                            .flatten()
+                            .map_or(0.02, |s| (1.5 * s).clamp(1e-3, 0.1));
+                        profile::profile(
+                            &g,
+                            j,
+                            &best.u,
+                            best.f,
+                            &profile::ProfileSettings {
+                                step,
+                                inner_tolerance: 1e-2,
+                                inner_iter: 150,
+                                refine: 4,
+                            },
+                        )
+                    })
+                    .collect();
+                let lower = ps
+                    .iter()
+                    .filter_map(|x| x.better.clone())
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                match lower {
+                    Some((fb, ub)) if attempt == 0 => {
+                        notes.push(format!(
+                            "a profile found a lower objective ({fb:.3} below {:.3}) at {}: the search went on from there",
+                            best.f,
+                            self.show_point(&self.theta_of(&ub))
+                        ));
+                        let g = |u: &[f64]| objective_at(&lik, u);
+                        let cost = search::Cost::new(&g);
+                        best = search::nelder_mead(&cost, &ub, 0.05, settings.tolerance, settings.max_iter)?;
+                    }
+                    _ => {
+                        profiles = ps.into_iter().map(Some).collect();
+                        curv = Some(c);
+                        break;
+                    }
+                }
+            }
+        }
+
+        // 6. The best point once more: runs, offsets, residuals, verdict.
+        let theta_best = self.theta_of(&best.u);
+        let (_, best_runs) = self
+            .metric(&holds, &theta_best)
+            .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+        let (_, start_runs) = self
+            .metric(&holds, &start)
+            .map_err(|e| FitError::input(format!("the start point does not run again: {e}")))?;
+        let at = self
+            .likelihood(&lik, &theta_best)
+            .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+        // For the metric objectives, the offset is replay's.
+        let offsets: Vec<f64> = if likelihood {
+            at.offsets.clone()
+        } else {
+            best_runs.iter().map(|r| r.report.alignment.offset_s).collect()
+        };
+        let verdicts: Vec<verdict::CaseVerdict> = (0..self.cases.len())
+            .map(|k| {
+                let mut buf = vec![];
+                let r = lik.data[k].residuals(&at.runs[k].curve, offsets[k], &mut buf);
+                let quiet = setup::quiet_range(&lik.data[k], offsets[k], at.runs[k].curve.start());
+                verdict::judge(&r, verdict::noise_floor(&lik.data[k], quiet))
+            })
+            .collect();
+        let explains = verdicts.iter().all(|v| v.explains_log);
+
+        let mut parameters = vec![];
         for (j, f) in self.frees.iter().enumerate() {
+            let v = theta_best[j];
             let tol = 1e-6 * (f.hi - f.lo);
-            if iv.informed[j] && (best[j] - f.lo < tol || f.hi - best[j] < tol) {
+            let at_bound = v - f.lo < tol || f.hi - v < tol;
+            let (ci, resolved, kind, sd) = match &profiles[j] {
+                Some(pr) => {
+                    let lo = f.lo + (f.hi - f.lo) * pr.lo.u;
+                    let hi = f.lo + (f.hi - f.lo) * pr.hi.u;
+                    let kind = match (pr.lo.resolved, pr.hi.resolved) {
+                        (true, true) => "two-sided",
+                        (true, false) => "lower limit only",
+                        (false, true) => "upper limit only",
+                        (false, false) => "unbounded",
+                    };
+                    let sd = (pr.lo.resolved && pr.hi.resolved)
+                        .then(|| (hi - lo) / (2.0 * profile::threshold_95().sqrt()));
+                    (Some([lo, hi]), [pr.lo.resolved, pr.hi.resolved], kind, sd)
+                }
+                None => (None, [false, false], "not computed", None),
+            };
+            let informed = resolved[0] && resolved[1];
+            if at_bound {
                 warnings.push(format!(
                     "{}: the best value {} lies on a bound: the log may want it beyond [{}, {}]",
                     f.path,
-                    f.show(best[j]),
+                    f.show(v),
                     f.show(f.lo),
                     f.show(f.hi)
                 ));
             }
-        }
-        if failed > 0 {
-            warnings.push(format!(
-                "{failed} of {evaluations} trial runs failed or could not be compared (taken as bad points)"
-            ));
-        }
-        let parameters = self
-            .frees
-            .iter()
-            .enumerate()
-            .map(|(j, f)| ParamOut {
+            if likelihood {
+                match kind {
+                    "lower limit only" => warnings.push(format!(
+                        "{}: the log resolves it only from below: above {} (95 %), not resolved up to the bound {}",
+                        f.path,
+                        f.show(ci.expect("interval")[0]),
+                        f.show(f.hi)
+                    )),
+                    "upper limit only" => warnings.push(format!(
+                        "{}: the log resolves it only from above: below {} (95 %), not resolved down to the bound {}",
+                        f.path,
+                        f.show(ci.expect("interval")[1]),
+                        f.show(f.lo)
+                    )),
+                    "unbounded" => warnings.push(format!(
+                        "{}: the log does not inform it: every value in its bounds explains the log as well (95 %)",
+                        f.path
+                    )),
+                    _ => {}
+                }
+            }
+            parameters.push(ParamOut {
                 path: f.path.clone(),
-                value_si: best[j],
+                value_si: v,
                 unit: f.si_unit(),
-                value: f.show(best[j]),
+                value: f.show(v),
                 start_si: f.start,
                 bounds_si: [f.lo, f.hi],
-                ci95_si: iv.ci95[j].filter(|_| iv.informed[j] || iv.ci95[j].is_some()),
-                sd_si: iv.sd[j],
-                informed: iv.informed[j],
-                at_bound: best[j] - f.lo < 1e-6 * (f.hi - f.lo)
-                    || f.hi - best[j] < 1e-6 * (f.hi - f.lo),
-            })
-            .collect();
+                ci95_si: ci,
+                ci95_resolved: resolved,
+                interval: kind.to_string(),
+                sd_si: sd,
+                informed,
+                at_bound,
+            });
+        }
+        if !likelihood {
+            notes.push(format!(
+                "no intervals: the {:?} objective has no noise model (--objective likelihood gives them)",
+                self.objective
+            ));
+        }
         let cases = self
             .cases
             .iter()
             .enumerate()
             .map(|(k, c)| {
                 let r = &best_runs[k].report;
+                let window = lik.data[k].window;
+                let off = offsets[k];
+                let sd = curv.as_ref().and_then(|c: &curvature::Curvature| c.offset_sd[k]);
+                let edge = likelihood
+                    && window.1 > window.0
+                    && (off - window.0 < 0.5 * lik.data[k].step || window.1 - off < 0.5 * lik.data[k].step);
+                if edge {
+                    warnings.push(format!(
+                        "{}: the clock offset {off:+.6} s lies on the edge of its search window [{:+.6}, {:+.6}] s: the alignment may be wrong (give --offset, or widen --search)",
+                        c.log.display(),
+                        window.0,
+                        window.1
+                    ));
+                }
                 CaseOut {
                     log: c.log.display().to_string(),
                     sets: c.sets.clone(),
-                    offset_s: r.alignment.offset_s,
+                    offset_s: off,
+                    offset_sd_s: sd,
+                    offset_ci95_s: sd.map(|s| [off - 1.959_963_984_540_054 * s, off + 1.959_963_984_540_054 * s]),
+                    offset_window_s: [window.0, window.1],
+                    offset_at_bound: edge,
                     polarity: r.alignment.polarity,
                     correlation: r.alignment.correlation,
                     objective_start: start_runs[k].objective,
                     objective_end: best_runs[k].objective,
                     nrmse_end: r.metrics.nrmse,
-                    window_s: [r.grid.t0_s, r.grid.t1_s],
+                    window_s: {
+                        let d = &lik.data[k];
+                        [d.t[d.idx.start] + off, d.t[d.idx.end - 1] + off]
+                    },
+                    noise_order: lik.orders[k],
+                    verdict: verdicts[k].clone(),
                 }
             })
             .collect();
+        let converged = best.converged;
+        let termination = best.termination.clone();
+        if failed.load(Ordering::Relaxed) > 0 {
+            warnings.push(format!(
+                "{} of {} trial runs failed or could not be compared (taken as bad points)",
+                failed.load(Ordering::Relaxed),
+                evaluations.load(Ordering::Relaxed)
+            ));
+        }
+        let reason = if explains {
+            verdicts
+                .iter()
+                .map(|v| v.reason.clone())
+                .collect::<Vec<_>>()
+                .join("; ")
+        } else {
+            verdicts
+                .iter()
+                .zip(&self.cases)
+                .filter(|(v, _)| !v.explains_log)
+                .map(|(v, c)| format!("{}: {}", c.log.display(), v.reason))
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
         Ok(FitResult {
             parameters,
             objective: ObjectiveOut {
                 kind: self.objective,
                 phase: self.phase,
                 start: f_start,
-                end: f_best,
+                end: best.f,
             },
-            evaluations,
-            failed_evaluations: failed,
+            evaluations: evaluations.load(Ordering::Relaxed),
+            failed_evaluations: failed.load(Ordering::Relaxed),
             wall_time_s: t_wall.elapsed().as_secs_f64(),
             converged,
             termination,
-            correlation: iv.correlation.clone(),
+            explains_log: explains,
+            explains_reason: reason,
+            correlation: curv.map(|c| c.correlation).unwrap_or_else(|| vec![vec![None; p]; p]),
+            design_points: n_design,
+            starts: starts.len(),
             cases,
-            residuals: ResidualsOut {
-                samples: iv.samples,
-                effective_samples: iv.effective_samples,
-                lag1_autocorrelation: iv.autocorrelation,
-                variance_inflation: iv.inflation,
-            },
             warnings,
+            notes,
             start_runs,
             best_runs,
-            best_theta: best,
+            best_theta: theta_best,
         })
+    }
+
+    /// The likelihood's deviance at each of `points` (SI values of the free parameters),
+    /// each case's offset profiled, with noise of order `order` in every case; the data
+    /// as the fit's start sets them up (for studies of the objective's shape).
+    pub fn deviances(&self, points: &[Vec<f64>], order: usize) -> Result<Vec<(f64, Vec<f64>)>, FitError> {
+        let start: Vec<f64> = self.frees.iter().map(|f| f.start).collect();
+        let auto: Vec<Hold> = vec![
+            Hold {
+                polarity: self.compare.polarity,
+                seed_s: None
+            };
+            self.cases.len()
+        ];
+        let (_, aligned) = self.metric(&auto, &start).map_err(FitError::input)?;
+        let holds: Vec<Hold> = aligned
+            .iter()
+            .map(|r| Hold {
+                polarity: match r.report.alignment.polarity {
+                    Polarity::Inverted => PolarityChoice::Inverted,
+                    Polarity::AsLogged => PolarityChoice::AsLogged,
+                },
+                seed_s: Some(r.report.alignment.offset_s),
+            })
+            .collect();
+        let sims: Vec<Simulated> = (0..self.cases.len())
+            .map(|k| self.simulate(k, &start))
+            .collect::<Result<_, _>>()
+            .map_err(FitError::input)?;
+        let offs: Vec<f64> = aligned.iter().map(|r| r.report.alignment.offset_s).collect();
+        let mut lik = self.prepare(&sims, &offs, &holds, None).map_err(FitError::input)?;
+        lik.orders = vec![order; self.cases.len()];
+        points
+            .par_iter()
+            .map(|th| {
+                self.likelihood(&lik, th)
+                    .map(|x| (x.deviance, x.offsets))
+                    .map_err(FitError::input)
+            })
+            .collect()
+    }
+
+    /// The noise order of each case by BIC on its residuals at `at`.
+    fn orders_at(&self, lik: &Lik, at: &LikPoint) -> Vec<usize> {
+        (0..self.cases.len())
+            .map(|k| {
+                let mut buf = vec![];
+                let r = lik.data[k].residuals(&at.runs[k].curve, at.offsets[k], &mut buf);
+                select_order(&r, MAX_ORDER)
+            })
+            .collect()
+    }
+
+    /// `theta` as `path=value, ...` in the bounds' units.
+    pub fn show_point(&self, theta: &[f64]) -> String {
+        self.frees
+            .iter()
+            .zip(theta)
+            .map(|(f, v)| format!("{}={}", f.path, f.show(*v)))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }

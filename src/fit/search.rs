@@ -1,26 +1,27 @@
-//! The minimiser of `fit`: Nelder-Mead (argmin) on the unit box of the bounds, in two
-//! rounds, with a cache of evaluated points (the simplex vertices and the exploration
-//! points are run in parallel first; argmin's Nelder-Mead then finds them cached).
+//! The minimiser of `fit`, on the unit box of the bounds: a space-filling design (a
+//! maximin Latin hypercube, seeded, sized to the number of parameters) evaluated in
+//! parallel, then Nelder-Mead (argmin) from the best distinct design points. A start
+//! whose neighbourhood is flat (a plateau: the objective does not change across the
+//! first simplex) is reported and left for the next.
 
-use super::{FitError, Hold, Problem};
+use super::FitError;
 use argmin::core::{CostFunction, Executor, State, TerminationReason, TerminationStatus};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// How the minimiser runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// Nelder-Mead iterations per round (two rounds).
+    /// Nelder-Mead iterations per round (two rounds per start).
     pub max_iter: u64,
-    /// Converged when the spread (sd) of the simplex's objectives falls below this times
-    /// the best objective.
+    /// Converged when the spread (sd) of the simplex's objectives falls below this, in
+    /// the objective's units (deviance for the likelihood: its intervals' threshold is
+    /// 3.84, so 1e-3 is far finer than any interval).
     pub tolerance: f64,
-    /// Points drawn (Latin hypercube, seeded) and evaluated in parallel before the
-    /// simplex starts from the best of them and the start.
-    pub explore: usize,
+    /// Design points; None: `DESIGN_BASE + DESIGN_PER_PARAMETER x` the parameters.
+    pub explore: Option<usize>,
     pub seed: u64,
 }
 
@@ -28,64 +29,48 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             max_iter: 300,
-            tolerance: 1e-5,
-            explore: 0,
+            tolerance: 1e-3,
+            explore: None,
             seed: 1,
         }
     }
 }
 
-/// Objective of a point that could not be run (the run failed or could not be
-/// compared): far above any real objective, so the simplex moves away from it.
-pub const BAD_POINT: f64 = 1e3;
+/// The default design: 22 points for one parameter, 34 for two, 58 for four.
+pub const DESIGN_BASE: usize = 10;
+pub const DESIGN_PER_PARAMETER: usize = 12;
+/// Nelder-Mead starts from at most this many distinct design points.
+pub const STARTS: usize = 3;
+/// Design points closer than this (unit box, Euclidean) are one basin.
+pub const DISTINCT: f64 = 0.15;
+/// A first simplex whose objectives differ by less than this is flat.
+pub const FLAT: f64 = 1e-3;
 
-/// What the search found.
-#[derive(Debug, Clone)]
-pub(super) struct Found {
-    pub objective: f64,
-    /// The best point on the unit box.
-    pub u: Vec<f64>,
-    pub evaluations: usize,
-    pub failed: usize,
-    pub converged: bool,
-    pub termination: String,
+/// Objective of a point that could not be run: above any real objective.
+pub const BAD_POINT: f64 = 1e30;
+
+/// The design size for `p` parameters under `settings`.
+pub fn design_size(p: usize, settings: &Settings) -> usize {
+    settings
+        .explore
+        .unwrap_or(DESIGN_BASE + DESIGN_PER_PARAMETER * p)
 }
 
-/// Minimises the problem's objective from `u_start` (objective `f_start`, already run).
-pub(super) fn minimise(
-    prob: &Problem,
-    polarity: &[Hold],
-    u_start: &[f64],
-    f_start: f64,
-    settings: &Settings,
-    progress: &(dyn Fn(usize, f64) + Sync),
-) -> Result<Found, FitError> {
-    let cost = Cost {
-        prob,
-        polarity,
-        evaluations: AtomicUsize::new(1),
-        failed: AtomicUsize::new(0),
-        cache: Mutex::new(HashMap::new()),
-        best: Mutex::new((f_start, u_start.to_vec())),
-        progress,
-    };
-    cost.cache
-        .lock()
-        .expect("cache")
-        .insert(key(u_start), f_start);
-    progress(1, f_start);
-    let p = prob.frees.len();
-    // Exploration: a seeded Latin hypercube in the box, in parallel.
-    if settings.explore > 0 {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
-        let n = settings.explore;
-        let mut cols: Vec<Vec<f64>> = (0..p)
+/// A maximin Latin hypercube of `n` points in `[0, 1]^p`: the best (largest smallest
+/// distance) of 32 seeded draws.
+pub fn design(p: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut best: (f64, Vec<Vec<f64>>) = (-1.0, vec![]);
+    if n == 0 || p == 0 {
+        return vec![];
+    }
+    for _ in 0..32 {
+        let cols: Vec<Vec<f64>> = (0..p)
             .map(|_| {
                 let mut c: Vec<f64> = (0..n)
                     .map(|i| (i as f64 + rng.random::<f64>()) / n as f64)
                     .collect();
-                // Fisher-Yates with the seeded generator.
                 for i in (1..n).rev() {
                     let j = rng.random_range(0..=i);
                     c.swap(i, j);
@@ -93,60 +78,95 @@ pub(super) fn minimise(
                 c
             })
             .collect();
-        let pts: Vec<Vec<f64>> = (0..n)
-            .map(|i| cols.iter_mut().map(|c| c[i]).collect())
-            .collect();
-        pts.par_iter().for_each(|u| {
-            let _ = cost.eval(u);
-        });
-    }
-    // Two rounds of Nelder-Mead: the second restarts from the best point with a
-    // smaller simplex (a simplex that collapsed early is not taken for convergence).
-    let mut converged = true;
-    let mut termination = String::new();
-    for (round, step) in [(0, 0.1), (1, 0.02)] {
-        let u0 = cost.best.lock().expect("best").1.clone();
-        let f0 = cost.best.lock().expect("best").0;
-        let simplex = simplex_around(&u0, step);
-        // The vertices in parallel first (the solver then finds them cached).
-        simplex.par_iter().for_each(|u| {
-            let _ = cost.eval(u);
-        });
-        let tol = settings.tolerance * f0.max(1e-12);
-        let solver = NelderMead::new(simplex)
-            .with_sd_tolerance(tol)
-            .map_err(|e| FitError::input(e.to_string()))?;
-        let res = Executor::new(&cost, solver)
-            .configure(|s| s.max_iters(settings.max_iter))
-            .run()
-            .map_err(|e| FitError::input(format!("the minimiser failed: {e}")))?;
-        let status = res.state().get_termination_status().clone();
-        let ok = matches!(
-            status,
-            TerminationStatus::Terminated(TerminationReason::SolverConverged)
-        );
-        converged &= ok;
-        termination = format!(
-            "round {}: {}",
-            round + 1,
-            match status {
-                TerminationStatus::Terminated(r) => r.text().to_string(),
-                TerminationStatus::NotTerminated => "not terminated".into(),
+        let pts: Vec<Vec<f64>> = (0..n).map(|i| cols.iter().map(|c| c[i]).collect()).collect();
+        let mut dmin = f64::INFINITY;
+        for a in 0..n {
+            for b in a + 1..n {
+                dmin = dmin.min(dist(&pts[a], &pts[b]));
             }
-        );
-        if !ok {
-            break;
+        }
+        if dmin > best.0 {
+            best = (dmin, pts);
         }
     }
-    let (objective, u) = cost.best.lock().expect("best").clone();
-    Ok(Found {
-        objective,
-        u,
-        evaluations: cost.evaluations.load(Ordering::Relaxed),
-        failed: cost.failed.load(Ordering::Relaxed),
-        converged,
-        termination,
-    })
+    best.1
+}
+
+pub fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// An objective on the unit box: cached (Nelder-Mead revisits points; its vertices are
+/// run in parallel before the solver asks for them), with the best point seen.
+pub struct Cost<'a> {
+    f: &'a (dyn Fn(&[f64]) -> f64 + Sync),
+    cache: Mutex<HashMap<Vec<u64>, f64>>,
+    /// Best objective and point (ties: the lexicographically smaller point, so that the
+    /// order of parallel evaluation does not change the result).
+    best: Mutex<(f64, Vec<f64>)>,
+}
+
+impl<'a> Cost<'a> {
+    pub fn new(f: &'a (dyn Fn(&[f64]) -> f64 + Sync)) -> Cost<'a> {
+        Cost {
+            f,
+            cache: Mutex::new(HashMap::new()),
+            best: Mutex::new((f64::INFINITY, vec![])),
+        }
+    }
+
+    /// The objective at `u` projected on the box, plus a penalty growing with the
+    /// distance outside it (Nelder-Mead has no bounds of its own).
+    pub fn eval(&self, u: &[f64]) -> f64 {
+        let uc: Vec<f64> = u.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+        let d = dist(u, &uc);
+        let k: Vec<u64> = uc.iter().map(|x| x.to_bits()).collect();
+        let cached = self.cache.lock().expect("cache").get(&k).copied();
+        let f = match cached {
+            Some(f) => f,
+            None => {
+                let f = (self.f)(&uc);
+                let f = if f.is_finite() { f } else { BAD_POINT };
+                self.cache.lock().expect("cache").insert(k, f);
+                let mut b = self.best.lock().expect("best");
+                if f < b.0
+                    || (f == b.0 && uc.partial_cmp(&b.1) == Some(std::cmp::Ordering::Less))
+                {
+                    *b = (f, uc.clone());
+                }
+                f
+            }
+        };
+        f + d * (1.0 + f.abs())
+    }
+
+    /// Many points in parallel.
+    pub fn eval_many(&self, pts: &[Vec<f64>]) -> Vec<f64> {
+        pts.par_iter().map(|u| self.eval(u)).collect()
+    }
+
+    pub fn best(&self) -> (f64, Vec<f64>) {
+        self.best.lock().expect("best").clone()
+    }
+}
+
+impl CostFunction for &Cost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, u: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.eval(u))
+    }
+}
+
+/// What one local search found.
+#[derive(Debug, Clone)]
+pub struct Local {
+    pub u: Vec<f64>,
+    pub f: f64,
+    pub converged: bool,
+    pub termination: String,
+    /// The first simplex was flat: the start lies on a plateau.
+    pub flat: bool,
 }
 
 /// The simplex: `u0` and one vertex `step` along each axis (inward at the upper bound).
@@ -164,67 +184,121 @@ fn simplex_around(u0: &[f64], step: f64) -> Vec<Vec<f64>> {
     s
 }
 
-fn key(u: &[f64]) -> Vec<u64> {
-    u.iter().map(|x| x.to_bits()).collect()
+/// Nelder-Mead from `u0` in two rounds (the second restarts from the first's best with a
+/// smaller simplex, so that a simplex collapsed early is not taken for convergence).
+pub fn nelder_mead(
+    cost: &Cost,
+    u0: &[f64],
+    step: f64,
+    tolerance: f64,
+    max_iter: u64,
+) -> Result<Local, FitError> {
+    let mut u = u0.to_vec();
+    let mut converged = true;
+    let mut termination = String::new();
+    let mut flat = false;
+    for (round, s) in [(0, step), (1, 0.2 * step)] {
+        let simplex = simplex_around(&u, s);
+        let f = cost.eval_many(&simplex);
+        let spread = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - f.iter().cloned().fold(f64::INFINITY, f64::min);
+        if round == 0 && spread < FLAT {
+            flat = true;
+        }
+        let solver = NelderMead::new(simplex)
+            .with_sd_tolerance(tolerance)
+            .map_err(|e| FitError::input(e.to_string()))?;
+        let res = Executor::new(cost, solver)
+            .configure(|st| st.max_iters(max_iter))
+            .run()
+            .map_err(|e| FitError::input(format!("the minimiser failed: {e}")))?;
+        let status = res.state().get_termination_status().clone();
+        let ok = matches!(
+            status,
+            TerminationStatus::Terminated(TerminationReason::SolverConverged)
+        );
+        if let Some(b) = res.state().get_best_param() {
+            let fb = cost.eval(b);
+            if fb <= cost.eval(&u) {
+                u = b.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+            }
+        }
+        converged = ok;
+        termination = format!(
+            "round {}: {}",
+            round + 1,
+            match status {
+                TerminationStatus::Terminated(r) => r.text().to_string(),
+                TerminationStatus::NotTerminated => "not terminated".into(),
+            }
+        );
+        if !ok {
+            break;
+        }
+    }
+    let f = cost.eval(&u);
+    Ok(Local {
+        u,
+        f,
+        converged,
+        termination,
+        flat,
+    })
 }
 
-/// The objective on the unit box, for argmin: points outside are evaluated at their
-/// projection on the box, plus a penalty growing with the distance (Nelder-Mead has no
-/// bounds of its own).
-struct Cost<'a> {
-    prob: &'a Problem,
-    polarity: &'a [Hold],
-    evaluations: AtomicUsize,
-    failed: AtomicUsize,
-    cache: Mutex<HashMap<Vec<u64>, f64>>,
-    /// Best objective and its point (ties: the lexicographically smaller point, so that
-    /// parallel evaluation order does not change the result).
-    best: Mutex<(f64, Vec<f64>)>,
-    progress: &'a (dyn Fn(usize, f64) + Sync),
+/// Up to `k` starts among `pts` (objectives `f`): the best, then the next best at least
+/// `DISTINCT` from every start already taken.
+pub fn distinct_starts(pts: &[Vec<f64>], f: &[f64], k: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..pts.len()).filter(|&i| f[i] < BAD_POINT).collect();
+    order.sort_by(|&a, &b| f[a].total_cmp(&f[b]).then(a.cmp(&b)));
+    let mut out: Vec<usize> = vec![];
+    for i in order {
+        if out.len() >= k {
+            break;
+        }
+        if out.iter().all(|&j| dist(&pts[i], &pts[j]) >= DISTINCT) {
+            out.push(i);
+        }
+    }
+    out
 }
 
-impl Cost<'_> {
-    fn eval(&self, u: &[f64]) -> f64 {
-        let uc: Vec<f64> = u.iter().map(|x| x.clamp(0.0, 1.0)).collect();
-        let dist = u
-            .iter()
-            .zip(&uc)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt();
-        let k = key(&uc);
-        let cached = self.cache.lock().expect("cache").get(&k).copied();
-        let f = match cached {
-            Some(f) => f,
-            None => {
-                let theta = self.prob.theta_of(&uc);
-                let f = match self.prob.run_all(&theta, self.polarity, None) {
-                    Ok((f, _)) => f,
-                    Err(_) => {
-                        self.failed.fetch_add(1, Ordering::Relaxed);
-                        BAD_POINT
-                    }
-                };
-                self.cache.lock().expect("cache").insert(k, f);
-                let n = self.evaluations.fetch_add(1, Ordering::Relaxed) + 1;
-                let mut b = self.best.lock().expect("best");
-                let better =
-                    f < b.0 || (f == b.0 && uc.partial_cmp(&b.1) == Some(std::cmp::Ordering::Less));
-                if better {
-                    *b = (f, uc.clone());
-                }
-                (self.progress)(n, b.0);
-                f
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_design_is_a_latin_hypercube() {
+        let d = design(3, 20, 7);
+        assert_eq!(d.len(), 20);
+        for j in 0..3 {
+            let mut bins: Vec<usize> = d.iter().map(|u| (u[j] * 20.0) as usize).collect();
+            bins.sort();
+            assert_eq!(bins, (0..20).collect::<Vec<_>>());
+        }
+        assert_eq!(d, design(3, 20, 7));
+    }
+
+    #[test]
+    fn a_narrow_basin_beside_a_plateau_is_found() {
+        // Flat above 0.35 (a plateau at 1), a narrow well at 0.2 - what a start in the
+        // middle of the bounds would miss.
+        let f = |u: &[f64]| -> f64 {
+            let x = u[0];
+            let y = u[1];
+            if x > 0.35 {
+                1.0
+            } else {
+                1.0 - (-((x - 0.2) / 0.05).powi(2)).exp() + 0.1 * (y - 0.6).powi(2)
             }
         };
-        f + dist * (1.0 + f)
-    }
-}
-
-impl CostFunction for &Cost<'_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-    fn cost(&self, u: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(self.eval(u))
+        let cost = Cost::new(&f);
+        let pts = design(2, design_size(2, &Settings::default()), 1);
+        let fs = cost.eval_many(&pts);
+        let starts = distinct_starts(&pts, &fs, STARTS);
+        let l = nelder_mead(&cost, &pts[starts[0]], 0.1, 1e-10, 500).unwrap();
+        assert!((l.u[0] - 0.2).abs() < 1e-3 && (l.u[1] - 0.6).abs() < 1e-2, "{:?}", l.u);
+        let flat = nelder_mead(&cost, &[0.7, 0.5], 0.1, 1e-10, 50).unwrap();
+        assert!(flat.flat);
     }
 }

@@ -2,7 +2,7 @@
 //! the Foxglove layout is a topic and numeric field of a real recording (read back with
 //! the schema the file carries), and every topic a panel shows is one of its channels.
 
-mod common;
+use crate::common;
 
 use common::{bin, tmp};
 

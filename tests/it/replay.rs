@@ -2,12 +2,13 @@
 //! a real recording (known offset, another rate with jitter, m/s2, gravity, noise, bad
 //! rows), every output, and every class of malformed input.
 
+use crate::common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("chutesim-replay-{}", std::process::id()));
+    let d = common::root().join("replay");
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -57,7 +58,7 @@ fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Valu
 }
 
 fn flightlog(name: &str) -> PathBuf {
-    let p = Path::new("../shared/flightlogs").join(name);
+    let p = Path::new("tests/data/flightlogs").join(name);
     assert!(p.exists(), "{} missing", p.display());
     p
 }

@@ -4,7 +4,7 @@
 //! Debian's packages, starts a single-node cluster on this machine and submits the
 //! shipped array job to it.
 
-mod common;
+use crate::common;
 
 use common::{bin, tmp};
 use std::path::{Path, PathBuf};
@@ -256,7 +256,7 @@ struct Cluster {
 impl Drop for Cluster {
     fn drop(&mut self) {
         let _ = Command::new("bash")
-            .arg("tests/slurm/cluster.sh")
+            .arg("tests/it/slurm/cluster.sh")
             .arg("stop")
             .arg(&self.dir)
             .status();
@@ -268,7 +268,7 @@ impl Drop for Cluster {
 fn interop_slurm_array_job_merges_to_the_unsharded_sweep() {
     let sh = |args: &[&str]| {
         Command::new("bash")
-            .arg("tests/slurm/cluster.sh")
+            .arg("tests/it/slurm/cluster.sh")
             .args(args)
             .output()
             .unwrap()

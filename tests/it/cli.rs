@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::Output;
 
-mod common;
+use crate::common;
 use common::bin;
 
 fn run(args: &[&str]) -> Output {
@@ -19,7 +19,7 @@ fn stderr(o: &Output) -> String {
 fn variant(name: &str, from: &str, to: &str) -> PathBuf {
     let text = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
     assert!(text.contains(from), "fixture line not found: {from}");
-    let out = std::env::temp_dir().join(format!("chutesim-cli-{}-{name}.toml", std::process::id()));
+    let out = common::tmp("cli", &format!("{name}.toml"));
     std::fs::write(&out, text.replacen(from, to, 1)).unwrap();
     out
 }
@@ -339,7 +339,7 @@ fn check_accepts_the_shipped_inputs() {
 /// Appends `extra` to the shipped 23-ft input, as file `name`.
 fn with_tables(name: &str, extra: &str) -> PathBuf {
     let text = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
-    let out = std::env::temp_dir().join(format!("chutesim-cli-{}-{name}.toml", std::process::id()));
+    let out = common::tmp("cli", &format!("{name}.toml"));
     std::fs::write(&out, format!("{text}\n{extra}")).unwrap();
     out
 }

@@ -2,7 +2,7 @@
 //! a noisy, shifted, resampled accelerometer log; the fit, started elsewhere, must give
 //! the hidden values back inside its own intervals.
 
-mod common;
+use crate::common;
 
 use common::{bin, tmp};
 use std::path::{Path, PathBuf};

@@ -68,7 +68,7 @@ fn equation_1(p: &Params) -> Option<f64> {
     Some(rc / p.nominal_radius_m())
 }
 
-mod common;
+use crate::common;
 use common::MODEL_MD_RADIAL_FORCE as PAPER;
 const C23: &str = "configs/23ft-ribbon.toml";
 const C76: &str = "configs/76ft-ribbon.toml";

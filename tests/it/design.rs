@@ -4,7 +4,7 @@
 //! member rated below its peak shows a negative margin; the sweep has the columns; bad
 //! strengths are refused.
 
-mod common;
+use crate::common;
 
 use chutesim::pb;
 use common::{bin, tmp};

@@ -1,10 +1,10 @@
-//! Helpers shared by the integration tests (each test file is its own crate and uses
-//! what it needs).
+//! Helpers shared by the integration tests, and their scratch folder.
 #![allow(dead_code)]
 
 pub mod synthetic;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 /// `--set`s for MODEL.md's radial force (area 2 S_c sin cos, steady pressure) with the
 /// k_R line the 23-ft input carried with it (that form needs k_R above 0.5); the
@@ -21,9 +21,33 @@ pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_chutesim"))
 }
 
-/// A file in this test process's own scratch folder (`tag` keeps test files apart).
+/// This test process's scratch folder: one temporary directory (under the system's
+/// temporary directory), removed when the process ends.
+pub fn root() -> &'static Path {
+    SCRATCH
+        .get_or_init(|| {
+            tempfile::Builder::new()
+                .prefix("chutesim-tests-")
+                .tempdir()
+                .expect("a scratch folder for the tests")
+        })
+        .path()
+}
+
+static SCRATCH: OnceLock<tempfile::TempDir> = OnceLock::new();
+
+/// Statics are never dropped: the scratch folder goes when the process exits (after the
+/// test harness has run every test and before the exit status is returned).
+#[dtor::dtor]
+unsafe fn remove_scratch() {
+    if let Some(d) = SCRATCH.get() {
+        let _ = std::fs::remove_dir_all(d.path());
+    }
+}
+
+/// A file in this test process's scratch folder (`tag` keeps test files apart).
 pub fn tmp(tag: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("chutesim-{tag}-{}", std::process::id()));
+    let d = root().join(tag);
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }

@@ -2,11 +2,12 @@
 //! reproducible (also across thread counts), shards are disjoint and their merge equals
 //! the unsharded run, and a failing case does not stop the sweep.
 
+use crate::common;
 use std::path::PathBuf;
 use std::process::Command;
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("chutesim-sweep-{}", std::process::id()));
+    let d = common::root().join("sweep");
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -129,7 +129,7 @@ fn a_full_open_canopy_falling_vertically_reaches_the_speed_where_weight_equals_d
     );
 }
 
-mod common;
+use crate::common;
 use common::MODEL_MD_RADIAL_FORCE as PAPER_FORM;
 
 #[test]

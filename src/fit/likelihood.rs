@@ -1,0 +1,464 @@
+//! The fit's objective: the Gaussian likelihood of a log's own samples given a run.
+//!
+//! The log reads `y_i = s(t_i + c) + e_i`: `s` the run's signal, `c` the clock offset
+//! (a fitted parameter), `e` the log's noise, an autoregressive process of order `p`,
+//! `e_i = sum_k phi_k e_{i-k} + w_i` with white innovations `w ~ N(0, sigma^2)`. The
+//! simulated signal is evaluated at the log's own sample times shifted by the offset
+//! (a C1 cubic through the run's accepted steps), never the log resampled: resampling a
+//! noisy log averages its noise unevenly between samples, which biases the offset.
+//!
+//! For fixed `p`, the innovation variance and the coefficients are profiled out
+//! (conditional least squares on the residuals), so that the objective
+//!
+//! ```text
+//!     D(theta, c) = (n - p) ln sigma_hat^2(theta, c)        (+ a constant)
+//! ```
+//!
+//! is minus twice the log-likelihood, profiled over the noise. Differences of `D` are
+//! likelihood-ratio statistics: the fit's intervals are where `D` rises by the chi-square
+//! quantile (`profile`). The order `p` is chosen by BIC on the residuals (up to
+//! `MAX_ORDER`), and the offset is profiled for every trial (coarse grid, then Brent).
+
+use nalgebra::{DMatrix, DVector};
+use std::ops::Range;
+
+/// Highest autoregressive order tried for the noise.
+pub const MAX_ORDER: usize = 8;
+
+/// A run's signal as the log should read it, between the run's accepted steps by a
+/// cubic Hermite interpolant with three-point slopes (C1; exact for quadratics). Held
+/// at its end values outside the run (before first motion a drop test reads its steady
+/// deceleration; after the end, the run's last).
+#[derive(Debug, Clone)]
+pub struct Curve {
+    t: Vec<f64>,
+    v: Vec<f64>,
+    m: Vec<f64>,
+}
+
+impl Curve {
+    pub fn new(t: Vec<f64>, v: Vec<f64>) -> Curve {
+        let n = t.len();
+        let mut m = vec![0.0; n];
+        for k in 0..n {
+            let left = (k > 0 && t[k] > t[k - 1])
+                .then(|| ((v[k] - v[k - 1]) / (t[k] - t[k - 1]), t[k] - t[k - 1]));
+            let right = (k + 1 < n && t[k + 1] > t[k])
+                .then(|| ((v[k + 1] - v[k]) / (t[k + 1] - t[k]), t[k + 1] - t[k]));
+            m[k] = match (left, right) {
+                (Some((sl, hl)), Some((sr, hr))) => (hr * sl + hl * sr) / (hl + hr),
+                (Some((s, _)), None) | (None, Some((s, _))) => s,
+                _ => 0.0,
+            };
+        }
+        Curve { t, v, m }
+    }
+
+    pub fn start(&self) -> f64 {
+        self.t[0]
+    }
+
+    pub fn end(&self) -> f64 {
+        self.t[self.t.len() - 1]
+    }
+
+    /// The curve at the sorted times `x`, into `out` (cleared first).
+    pub fn eval_sorted(&self, x: impl Iterator<Item = f64>, out: &mut Vec<f64>) {
+        out.clear();
+        let n = self.t.len();
+        let mut x = x.peekable();
+        // The walk starts at the first time's interval (found by bisection).
+        let mut j = x
+            .peek()
+            .map_or(0, |&x0| self.t.partition_point(|&t| t <= x0).saturating_sub(1))
+            .min(n.saturating_sub(2));
+        for xi in x {
+            if n == 1 || xi <= self.t[0] {
+                out.push(self.v[0]);
+                continue;
+            }
+            if xi >= self.t[n - 1] {
+                out.push(self.v[n - 1]);
+                continue;
+            }
+            while j + 2 < n && self.t[j + 1] <= xi {
+                j += 1;
+            }
+            let (a, b) = (self.t[j], self.t[j + 1]);
+            let h = b - a;
+            if h <= 0.0 {
+                out.push(self.v[j + 1]);
+                continue;
+            }
+            let s = (xi - a) / h;
+            let s2 = s * s;
+            let s3 = s2 * s;
+            out.push(
+                (2.0 * s3 - 3.0 * s2 + 1.0) * self.v[j]
+                    + (s3 - 2.0 * s2 + s) * h * self.m[j]
+                    + (-2.0 * s3 + 3.0 * s2) * self.v[j + 1]
+                    + (s3 - s2) * h * self.m[j + 1],
+            );
+        }
+    }
+}
+
+/// The noise model fitted to residuals: order, coefficients, innovation variance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArFit {
+    pub phi: Vec<f64>,
+    pub sigma2: f64,
+    /// Samples the conditional likelihood uses (n - p).
+    pub used: usize,
+}
+
+impl ArFit {
+    /// Minus twice the log-likelihood, profiled over the noise (up to a constant).
+    pub fn deviance(&self) -> f64 {
+        self.used as f64 * self.sigma2.max(f64::MIN_POSITIVE).ln()
+    }
+
+    /// Lag-1 autocorrelation of the fitted process.
+    pub fn rho1(&self) -> f64 {
+        autocorrelations(&self.phi, 1)[1]
+    }
+
+    /// Variance of the process over that of its innovations (`gamma_0 / sigma^2`).
+    pub fn variance_ratio(&self) -> f64 {
+        let acf = autocorrelations(&self.phi, self.phi.len());
+        let s: f64 = self.phi.iter().zip(&acf[1..]).map(|(p, r)| p * r).sum();
+        if s < 1.0 {
+            1.0 / (1.0 - s)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Long-run variance over the innovations' (`1 / (1 - sum phi)^2`).
+    pub fn long_run_ratio(&self) -> f64 {
+        let s: f64 = self.phi.iter().sum();
+        1.0 / ((1.0 - s) * (1.0 - s)).max(1e-12)
+    }
+
+    /// The innovations of `r` under this model (the first `p` samples dropped).
+    pub fn whiten(&self, r: &[f64]) -> Vec<f64> {
+        let p = self.phi.len();
+        (p..r.len())
+            .map(|t| r[t] - (0..p).map(|k| self.phi[k] * r[t - 1 - k]).sum::<f64>())
+            .collect()
+    }
+}
+
+/// Autocorrelations up to lag `lags` of the AR process `phi` (Yule-Walker, solved for
+/// the autocorrelations; lags beyond p by the recursion).
+pub fn autocorrelations(phi: &[f64], lags: usize) -> Vec<f64> {
+    let p = phi.len();
+    let mut rho = vec![0.0; lags.max(p) + 1];
+    rho[0] = 1.0;
+    if p > 0 {
+        // rho_k = sum_j phi_j rho_{|k-j|}, k = 1..p: a linear system in rho_1..rho_p.
+        let a = DMatrix::from_fn(p, p, |k, j| {
+            let (k, j) = (k + 1, j + 1);
+            let mut c = if k == j { 1.0 } else { 0.0 };
+            // Terms phi_i rho_{|k-i|} with |k-i| == j.
+            for (i, ph) in phi.iter().enumerate().map(|(i, x)| (i + 1, x)) {
+                if k.abs_diff(i) == j {
+                    c -= ph;
+                }
+            }
+            c
+        });
+        let b = DVector::from_fn(p, |k, _| phi[k]);
+        if let Some(x) = a.lu().solve(&b) {
+            for k in 0..p {
+                rho[k + 1] = x[k];
+            }
+        }
+        for k in p + 1..rho.len() {
+            rho[k] = (0..p).map(|j| phi[j] * rho[k - 1 - j]).sum();
+        }
+    }
+    rho.truncate(lags + 1);
+    rho
+}
+
+/// Conditional least-squares AR(`p`) fit of `r` on the samples from `skip` on (`skip` >= p,
+/// so that fits of several orders can share their samples).
+pub fn ar_fit(r: &[f64], p: usize, skip: usize) -> ArFit {
+    let n = r.len();
+    let skip = skip.max(p).min(n);
+    let used = n - skip;
+    if p == 0 {
+        let ss: f64 = r[skip..].iter().map(|x| x * x).sum();
+        return ArFit {
+            phi: vec![],
+            sigma2: ss / used.max(1) as f64,
+            used,
+        };
+    }
+    let mut a = DMatrix::<f64>::zeros(p, p);
+    let mut b = DVector::<f64>::zeros(p);
+    let mut yy = 0.0;
+    for t in skip..n {
+        yy += r[t] * r[t];
+        for i in 0..p {
+            let xi = r[t - 1 - i];
+            b[i] += xi * r[t];
+            for j in 0..=i {
+                a[(i, j)] += xi * r[t - 1 - j];
+            }
+        }
+    }
+    for i in 0..p {
+        for j in i + 1..p {
+            a[(i, j)] = a[(j, i)];
+        }
+    }
+    let phi = a
+        .clone()
+        .cholesky()
+        .map(|c| c.solve(&b))
+        .or_else(|| a.lu().solve(&b))
+        .unwrap_or_else(|| DVector::zeros(p));
+    let sse = (yy - phi.dot(&b)).max(0.0);
+    ArFit {
+        phi: phi.iter().copied().collect(),
+        sigma2: sse / used.max(1) as f64,
+        used,
+    }
+}
+
+/// The order of `r`'s noise by BIC, `n ln sigma^2 + p ln n` on a common sample set.
+pub fn select_order(r: &[f64], max: usize) -> usize {
+    let max = max.min(r.len() / 20);
+    let n = (r.len() - max) as f64;
+    (0..=max)
+        .map(|p| {
+            let f = ar_fit(r, p, max);
+            (p, n * f.sigma2.max(f64::MIN_POSITIVE).ln() + p as f64 * n.ln())
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |x| x.0)
+}
+
+/// One log as the likelihood sees it: its samples (sign applied, in g; on a uniform grid
+/// when filtered), the compared ones, and the search window of its clock offset.
+#[derive(Debug, Clone)]
+pub struct CaseData {
+    pub t: Vec<f64>,
+    pub y: Vec<f64>,
+    /// The compared samples (held fixed while the parameters move, so that the
+    /// objective does not jump as samples enter or leave a moving window).
+    pub idx: Range<usize>,
+    /// Samples evaluated for a filtered model (`idx` with room for the filter's start).
+    pub span: Range<usize>,
+    /// SAE J211 filter class applied to the model on the log's grid, and its step.
+    pub filter: Option<(u32, f64)>,
+    /// The log itself was filtered (on its uniform grid).
+    pub log_filtered: bool,
+    /// Where the offset is searched.
+    pub window: (f64, f64),
+    /// Grid step of the offset's coarse search (half the log's median step).
+    pub step: f64,
+}
+
+/// Residuals of one case at one offset.
+impl CaseData {
+    /// `model(t_i + offset) - y_i` over the compared samples.
+    pub fn residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
+        match self.filter {
+            None => {
+                curve.eval_sorted(self.t[self.idx.clone()].iter().map(|t| t + offset), buf);
+                buf.iter()
+                    .zip(&self.y[self.idx.clone()])
+                    .map(|(m, y)| m - y)
+                    .collect()
+            }
+            Some((class, dt)) => {
+                curve.eval_sorted(self.t[self.span.clone()].iter().map(|t| t + offset), buf);
+                let f = crate::compare::cfc::cfc_filter(buf, dt, class).unwrap_or_else(|_| buf.clone());
+                let a = self.idx.start - self.span.start;
+                f[a..a + self.idx.len()]
+                    .iter()
+                    .zip(&self.y[self.idx.clone()])
+                    .map(|(m, y)| m - y)
+                    .collect()
+            }
+        }
+    }
+
+    /// The deviance at `offset` with noise order `p`.
+    pub fn deviance_at(&self, curve: &Curve, offset: f64, p: usize, buf: &mut Vec<f64>) -> f64 {
+        let r = self.residuals(curve, offset, buf);
+        ar_fit(&r, p, p).deviance()
+    }
+
+    /// The offset that minimises the deviance (order `p`) within the window: a coarse
+    /// grid of the sum of squares (every few samples), then Brent's method around its
+    /// best node. Returns (offset, deviance).
+    pub fn best_offset(&self, curve: &Curve, p: usize) -> (f64, f64) {
+        let mut buf = vec![];
+        let (lo, hi) = self.window;
+        let nodes = (((hi - lo) / self.step).ceil() as usize).max(1);
+        let stride = (self.idx.len() / 400).max(1);
+        // Every few compared samples, the model unfiltered (a filtered model moves its
+        // minimum by far less than a node): only the node nearest the minimum is wanted.
+        let coarse = |c: f64, buf: &mut Vec<f64>| -> f64 {
+            let ts = self.t[self.idx.clone()].iter().step_by(stride);
+            curve.eval_sorted(ts.map(|t| t + c), buf);
+            buf.iter()
+                .zip(self.y[self.idx.clone()].iter().step_by(stride))
+                .map(|(m, y)| (m - y) * (m - y))
+                .sum::<f64>()
+        };
+        let mut best = (lo, f64::INFINITY);
+        for k in 0..=nodes {
+            let c = lo + (hi - lo) * k as f64 / nodes as f64;
+            let f = coarse(c, &mut buf);
+            if f < best.1 {
+                best = (c, f);
+            }
+        }
+        let a = (best.0 - self.step).max(lo);
+        let b = (best.0 + self.step).min(hi);
+        brent(|c| self.deviance_at(curve, c, p, &mut buf), a, b, 1e-7)
+    }
+}
+
+/// Brent's minimisation of `f` on [a, b] to absolute tolerance `tol` (golden sections
+/// with parabolic steps). Hand-written: it runs inside every evaluation of the fit's
+/// objective, on a closure that borrows scratch space, which argmin's solver state and
+/// its `CostFunction` trait (shared `&self`) would make us clone per call.
+pub fn brent(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64) -> (f64, f64) {
+    const CG: f64 = 0.381_966_011_250_105_1;
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let mut x = a + CG * (b - a);
+    let (mut w, mut v) = (x, x);
+    let mut fx = f(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..100 {
+        let xm = 0.5 * (a + b);
+        let tol1 = tol + 1e-10 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            if p.abs() < (0.5 * q * e).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = if xm >= x { tol1 } else { -tol1 };
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = CG * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv, w, fw) = (w, fw, u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
+        }
+    }
+    // The ends are candidates too (a minimum on the window's edge).
+    for end in [a, b] {
+        let fe = f(end);
+        if fe < fx {
+            (x, fx) = (end, fe);
+        }
+    }
+    (x, fx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_curve_reproduces_a_quadratic_and_holds_its_ends() {
+        let t: Vec<f64> = [0.0, 0.1, 0.25, 0.3, 0.7, 1.0].to_vec();
+        let q = |x: f64| 2.0 - x + 3.0 * x * x;
+        let c = Curve::new(t.clone(), t.iter().map(|&x| q(x)).collect());
+        let mut out = vec![];
+        let xs = [-1.0, 0.05, 0.2, 0.28, 0.5, 0.9, 2.0];
+        c.eval_sorted(xs.iter().copied(), &mut out);
+        assert_eq!(out[0], q(0.0));
+        assert_eq!(out[6], q(1.0));
+        // Interior intervals (both slopes three-point) are exact for a quadratic.
+        for k in 2..5 {
+            assert!((out[k] - q(xs[k])).abs() < 1e-12, "{} {}", out[k], q(xs[k]));
+        }
+    }
+
+    #[test]
+    fn ar_fit_recovers_a_known_process() {
+        // AR(2) with phi = (0.6, -0.3), unit innovations, from a fixed generator.
+        let mut s = 12345u64;
+        let mut g = || {
+            let mut u = || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (a, b) = (u().max(1e-300), u());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let mut x = vec![0.0f64; 40_000];
+        for t in 2..x.len() {
+            x[t] = 0.6 * x[t - 1] - 0.3 * x[t - 2] + g();
+        }
+        let f = ar_fit(&x, 2, 2);
+        assert!((f.phi[0] - 0.6).abs() < 0.02 && (f.phi[1] + 0.3).abs() < 0.02, "{:?}", f.phi);
+        assert!((f.sigma2 - 1.0).abs() < 0.03);
+        assert_eq!(select_order(&x, MAX_ORDER), 2);
+        // The fitted process's lag-1 autocorrelation: phi1 / (1 - phi2) = 0.4615.
+        let r1 = autocorrelations(&[0.6, -0.3], 1)[1];
+        assert!((r1 - 0.6 / 1.3).abs() < 1e-12);
+        // Variance ratio of AR(1): 1 / (1 - phi^2).
+        let a1 = ArFit { phi: vec![0.8], sigma2: 1.0, used: 1 };
+        assert!((a1.variance_ratio() - 1.0 / 0.36).abs() < 1e-9);
+    }
+
+    #[test]
+    fn brent_finds_a_minimum_and_the_edge() {
+        let (x, f) = brent(|x| (x - 0.3).powi(2) + 1.0, 0.0, 1.0, 1e-9);
+        assert!((x - 0.3).abs() < 1e-7 && (f - 1.0).abs() < 1e-12);
+        let (x, _) = brent(|x| x, 0.2, 1.0, 1e-9);
+        assert_eq!(x, 0.2);
+    }
+}

@@ -1,0 +1,120 @@
+//! Synthetic flight logs made from runs with known inputs (tests and benchmarks of
+//! `replay` and `fit`).
+#![allow(dead_code)]
+
+use chutesim::record::MemoryRecorder;
+use std::path::Path;
+
+/// How a synthetic log is sampled and what noise it carries.
+#[derive(Debug, Clone, Copy)]
+pub struct LogSpec {
+    /// The log's clock runs this much later than the run's, s.
+    pub shift_s: f64,
+    pub rate_hz: f64,
+    /// Standard deviation of the noise (its marginal one for AR(1)), g.
+    pub noise_g: f64,
+    /// Lag-1 coefficient of AR(1) noise (0: white).
+    pub rho: f64,
+    /// Sample-time jitter, as a fraction of the sample period (uniform, +-half).
+    pub jitter: f64,
+    /// Log before the run's first motion, s (it reads what the run reads at 0).
+    pub lead_s: f64,
+    pub seed: u64,
+}
+
+impl Default for LogSpec {
+    fn default() -> Self {
+        LogSpec {
+            shift_s: 0.0,
+            rate_hz: 1000.0,
+            noise_g: 0.3,
+            rho: 0.0,
+            jitter: 0.2,
+            lead_s: 0.2,
+            seed: 0x9e37_79b9_7f4a_7c15,
+        }
+    }
+}
+
+/// Writes to `out` a log of the run of `config` with `sets` (the hidden truth): its
+/// accelerometer signal on another clock (`shift_s` later), at `rate` Hz with jitter,
+/// with Gaussian noise of `noise_g`, in m/s^2, from 0.2 s before first motion (where it
+/// reads what the run reads at 0).
+pub fn accelerometer_log(
+    config: &Path,
+    sets: &[&str],
+    shift_s: f64,
+    rate: f64,
+    noise_g: f64,
+    out: &Path,
+) {
+    accelerometer_log_with(
+        config,
+        sets,
+        &LogSpec {
+            shift_s,
+            rate_hz: rate,
+            noise_g,
+            ..LogSpec::default()
+        },
+        out,
+    )
+}
+
+/// The run of `config` with `sets`, as the accelerometer reads it: (t, g) at its steps,
+/// integrated more tightly than any fit's runs and with steps of at most 0.5 ms (the
+/// log is interpolated linearly between them), so that the truth is the model's.
+pub fn run_signal(config: &Path, sets: &[&str]) -> (Vec<f64>, Vec<f64>) {
+    let mut src = chutesim::config::Source::from_file(config).unwrap();
+    for s in ["integrator.rtol=1e-11", "integrator.atol=1e-12", "integrator.max_step=0.0005 s"] {
+        src.set(s).unwrap();
+    }
+    for s in sets {
+        src.set(s).unwrap();
+    }
+    let p = chutesim::config::build(&src).unwrap();
+    let mut rec = MemoryRecorder::default();
+    let run = chutesim::sim::run(&p, &mut rec, None);
+    assert!(run.error.is_none(), "{:?}", run.error);
+    let s = chutesim::compare::SimSignal::from_run(&rec.steps, &rec.events);
+    (s.t, s.v)
+}
+
+/// `accelerometer_log` with every property of the log given (`spec`).
+pub fn accelerometer_log_with(config: &Path, sets: &[&str], spec: &LogSpec, out: &Path) {
+    let (t, v) = run_signal(config, sets);
+    write_log(&t, &v, spec, out);
+}
+
+/// Writes the log of the signal (t, v) (g) under `spec`: m/s^2, a header, one row per
+/// sample.
+pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
+    let mut seed = spec.seed | 1;
+    let mut rnd = || {
+        // xorshift64*, uniform in [0, 1)
+        seed ^= seed >> 12;
+        seed ^= seed << 25;
+        seed ^= seed >> 27;
+        (seed.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let t1 = *st.last().unwrap();
+    let mut text = String::from("time_s,accel_m_s2\n");
+    let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
+    // AR(1) with marginal sd noise_g: innovations of sd noise_g sqrt(1 - rho^2), the
+    // first sample drawn from the stationary distribution.
+    let innov = spec.noise_g * (1.0 - spec.rho * spec.rho).sqrt();
+    let mut e = f64::NAN;
+    for i in 0..n {
+        let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
+        let v = chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[0]);
+        // Box-Muller.
+        let z = (-2.0 * rnd().max(1e-12).ln()).sqrt() * (2.0 * std::f64::consts::PI * rnd()).cos();
+        e = if e.is_nan() {
+            spec.noise_g * z
+        } else {
+            spec.rho * e + innov * z
+        };
+        text.push_str(&format!("{:.6},{:.5}\n", t + spec.shift_s, (v + e) * 9.80665));
+    }
+    std::fs::write(out, text).unwrap();
+}

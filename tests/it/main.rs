@@ -1,0 +1,17 @@
+//! The integration tests, as one test binary (the library, with the Rerun SDK, is linked
+//! once rather than once per file). Each module is one area; `common` holds the helpers
+//! and the scratch folder every test writes into (removed when the test process ends).
+
+mod common;
+
+mod cli;
+mod design;
+mod fit;
+mod full_open;
+mod layouts;
+mod physics;
+mod recording;
+mod replay;
+mod scheduler;
+mod sweep;
+mod viewer;
