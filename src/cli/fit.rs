@@ -53,7 +53,7 @@ pub(crate) struct FitArgs {
     max_iter: u64,
     /// Converged when the spread (sd) of the simplex's objectives is below this, in the
     /// objective's units (the likelihood's deviance: its 95 % intervals span a rise of 3.84).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-2)]
     tolerance: f64,
     /// Write the result as JSON.
     #[arg(long, value_name = "OUT.json")]

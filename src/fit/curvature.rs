@@ -20,6 +20,36 @@ pub struct Curvature {
     pub offset_sd: Vec<Option<f64>>,
     /// Correlation of the parameters.
     pub correlation: Vec<Vec<Option<f64>>>,
+    /// Covariance of the parameters, unit box.
+    pub cov_u: Vec<Vec<Option<f64>>>,
+}
+
+impl Curvature {
+    /// For a profile of parameter `j`: how the others' optimum moves with it (the
+    /// regression slope) and their spread with it held (conditional sd), unit box.
+    pub fn conditional(&self, j: usize) -> (Vec<f64>, Vec<f64>) {
+        let p = self.cov_u.len();
+        let vjj = self.cov_u[j][j].filter(|v| *v > 0.0);
+        let mut slope = vec![];
+        let mut sd = vec![];
+        for i in (0..p).filter(|&i| i != j) {
+            match (vjj, self.cov_u[i][j], self.cov_u[i][i]) {
+                (Some(vjj), Some(vij), Some(vii)) => {
+                    slope.push(vij / vjj);
+                    sd.push((vii - vij * vij / vjj).max(0.0).sqrt().max(1e-4));
+                }
+                (_, _, Some(vii)) if vii > 0.0 => {
+                    slope.push(0.0);
+                    sd.push(vii.sqrt());
+                }
+                _ => {
+                    slope.push(0.0);
+                    sd.push(0.02);
+                }
+            }
+        }
+        (slope, sd)
+    }
 }
 
 /// The curvature at `u` (unit box), whose evaluation is `at`.
@@ -126,6 +156,7 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
         }
     }
     Curvature {
+        cov_u: (0..p).map(|a| (0..p).map(|b| cov_full[a][b]).collect()).collect(),
         sd_u: sd[..p].to_vec(),
         offset_sd: sd[p..].to_vec(),
         correlation,

@@ -15,6 +15,7 @@
 mod curvature;
 pub mod free;
 pub mod likelihood;
+mod polish;
 pub mod profile;
 mod result;
 pub mod search;
@@ -110,6 +111,10 @@ pub const TRIAL_SEARCH_S: f64 = 0.1;
 /// intervals (docs/fit.md, "Smoothness"). An input with tighter ones keeps its own.
 pub const FIT_RTOL: f64 = 1e-10;
 pub const FIT_ATOL: f64 = 1e-11;
+
+/// Nelder-Mead's spread tolerance before Levenberg-Marquardt takes over (deviance: far
+/// above the objective's roughness, far below the differences between basins).
+pub const NM_TOLERANCE: f64 = 0.5;
 
 /// A fit problem: free parameters, cases, how they are compared.
 #[derive(Debug, Clone)]
@@ -228,10 +233,22 @@ impl Problem {
     /// accelerometer signal and the curve the log should read (gravity along the path
     /// taken out for a log that had it removed).
     pub fn simulate(&self, k: usize, theta: &[f64]) -> Result<Simulated, String> {
+        self.simulate_at(k, theta, Some(self.tolerances))
+    }
+
+    /// `simulate` at the tolerances `tol` (None: the input's own).
+    fn simulate_at(
+        &self,
+        k: usize,
+        theta: &[f64],
+        tol: Option<(f64, f64)>,
+    ) -> Result<Simulated, String> {
         let s = self.source_at(k, theta)?;
         let mut p = config::build(&s).map_err(|e| e.to_string())?;
-        p.rtol = p.rtol.min(self.tolerances.0);
-        p.atol = p.atol.min(self.tolerances.1);
+        if let Some((rtol, atol)) = tol {
+            p.rtol = p.rtol.min(rtol);
+            p.atol = p.atol.min(atol);
+        }
         let mut rec = SignalRecorder::default();
         let out = sim::run(&p, &mut rec, None);
         if let Some(e) = out.error {
@@ -359,6 +376,9 @@ impl Problem {
 pub(crate) struct Lik {
     pub data: Vec<CaseData>,
     pub orders: Vec<usize>,
+    /// Integrator tolerances of the runs (None: the input's own, for the design, where
+    /// the objective's differences are far above the roughness they leave).
+    pub tolerances: Option<(f64, f64)>,
 }
 
 /// A point evaluated by the likelihood: total deviance, each case's offset and deviance.
@@ -376,7 +396,7 @@ impl Problem {
             .into_par_iter()
             .map(|k| {
                 let s = self
-                    .simulate(k, theta)
+                    .simulate_at(k, theta, lik.tolerances)
                     .map_err(|e| format!("{}: {e}", self.cases[k].log.display()))?;
                 let (off, dev) = lik.data[k].best_offset(&s.curve, lik.orders[k]);
                 Ok((off, dev, s))
@@ -501,7 +521,9 @@ impl Problem {
             f
         };
 
-        // 1. The design: white noise, offsets searched in the start's window.
+        // 1. The design: white noise, offsets searched in the start's window, the
+        // input's own tolerances.
+        lik.tolerances = None;
         let n_design = search::design_size(p, settings);
         let mut pts = search::design(p, n_design, settings.seed);
         let u_start = self.u_of(&start);
@@ -512,6 +534,13 @@ impl Problem {
             cost.eval_many(&pts)
         };
         let f_start = *f_design.last().expect("start");
+        let mut stages: Vec<(String, usize)> = vec![];
+        let mark = |name: &str, stages: &mut Vec<(String, usize)>| {
+            let now = evaluations.load(Ordering::Relaxed);
+            let before: usize = stages.iter().map(|x| x.1).sum();
+            stages.push((name.to_string(), now - before));
+        };
+        mark("design", &mut stages);
         let i_best = (0..pts.len())
             .min_by(|&a, &b| f_design[a].total_cmp(&f_design[b]))
             .expect("design");
@@ -532,15 +561,43 @@ impl Problem {
                 .map_err(FitError::input)?;
             lik.orders = self.orders_at(&lik, &at);
         }
+        lik.tolerances = Some(self.tolerances);
 
-        // 3. Local searches from the best distinct design points (re-scored).
+        // 3. Local searches from the best distinct design points (the best few re-scored
+        // on the re-centred data).
         let g = |u: &[f64]| objective_at(&lik, u);
         let cost = search::Cost::new(&g);
-        let f_now = cost.eval_many(&pts);
+        let firsts = search::distinct_starts(&pts, &f_design, 2 * search::STARTS + 2);
+        let cand: Vec<Vec<f64>> = firsts.iter().map(|&i| pts[i].clone()).collect();
+        let f_now = cost.eval_many(&cand);
+        let pts = cand;
         let starts = search::distinct_starts(&pts, &f_now, search::STARTS);
+        // Nelder-Mead, then (the likelihood) Levenberg-Marquardt to the optimum.
+        let count = |n: usize| {
+            for _ in 0..n {
+                tick(f64::INFINITY);
+            }
+        };
+        let local = |cost: &search::Cost, lik: &Lik, u0: &[f64], step: f64| -> Result<search::Local, FitError> {
+            if !likelihood {
+                return search::nelder_mead(cost, u0, step, settings.tolerance, settings.max_iter);
+            }
+            let nm = search::nelder_mead(cost, u0, step, settings.tolerance.max(NM_TOLERANCE), settings.max_iter)?;
+            if nm.flat {
+                return Ok(nm);
+            }
+            let g = |u: &[f64]| objective_at(lik, u);
+            let lm = polish::polish(self, lik, &nm.u, &g, &count, settings.tolerance, settings.max_iter as usize);
+            Ok(search::Local {
+                converged: nm.converged && lm.converged,
+                first_converged: nm.converged,
+                termination: format!("Nelder-Mead {}; {}", nm.termination, lm.termination),
+                ..lm
+            })
+        };
         let mut locals: Vec<search::Local> = vec![];
         for &i in &starts {
-            let l = search::nelder_mead(&cost, &pts[i], 0.1, settings.tolerance, settings.max_iter)?;
+            let l = local(&cost, &lik, &pts[i], 0.1)?;
             if l.flat {
                 notes.push(format!(
                     "the design point {} lies on a plateau (the objective does not change around it): left for the next start",
@@ -557,6 +614,7 @@ impl Problem {
             .expect("a start");
         drop(cost);
 
+        mark("local searches", &mut stages);
         // 4. The noise's order again at the optimum; once more from there if it moved.
         if likelihood {
             let at = self
@@ -566,11 +624,17 @@ impl Problem {
             if orders != lik.orders {
                 lik.orders = orders;
                 let g = |u: &[f64]| objective_at(&lik, u);
-                let cost = search::Cost::new(&g);
-                best = search::nelder_mead(&cost, &best.u, 0.05, settings.tolerance, settings.max_iter)?;
+                let lm = polish::polish(self, &lik, &best.u, &g, &count, settings.tolerance, settings.max_iter as usize);
+                best = search::Local {
+                    converged: best.first_converged && lm.converged,
+                    first_converged: best.first_converged,
+                    termination: format!("{}; noise order changed: {}", best.termination, lm.termination),
+                    ..lm
+                };
             }
         }
 
+        mark("noise order", &mut stages);
         // 5. Intervals: profiles of the likelihood (restarted once if a profile finds a
         // lower point than the search did).
         let mut profiles: Vec<Option<profile::Profile>> = vec![None; p];
@@ -585,22 +649,28 @@ impl Problem {
                 let ps: Vec<profile::Profile> = (0..p)
                     .into_par_iter()
                     .map(|j| {
+                        // The first step out: where a quadratic profile would cross.
                         let step = c
                             .sd_u
                             .get(j)
                             .copied()
                             .flatten()
-                            .map_or(0.02, |s| (1.5 * s).clamp(1e-3, 0.1));
+                            .map_or(0.02, |s| (profile::threshold_95().sqrt() * s).clamp(1e-3, 0.1));
+                        let (slope, inner_sd) = c.conditional(j);
                         profile::profile(
                             &g,
                             j,
                             &best.u,
                             best.f,
                             &profile::ProfileSettings {
+                                slope,
+                                inner_sd,
                                 step,
                                 inner_tolerance: 1e-2,
                                 inner_iter: 150,
-                                refine: 4,
+                                inner_xtol: 1e-4,
+                                refine: 16,
+                                xtol: 2e-4,
                             },
                         )
                     })
@@ -618,7 +688,7 @@ impl Problem {
                         ));
                         let g = |u: &[f64]| objective_at(&lik, u);
                         let cost = search::Cost::new(&g);
-                        best = search::nelder_mead(&cost, &ub, 0.05, settings.tolerance, settings.max_iter)?;
+                        best = local(&cost, &lik, &ub, 0.02)?;
                     }
                     _ => {
                         profiles = ps.into_iter().map(Some).collect();
@@ -629,6 +699,7 @@ impl Problem {
             }
         }
 
+        mark("profiles", &mut stages);
         // 6. The best point once more: runs, offsets, residuals, verdict.
         let theta_best = self.theta_of(&best.u);
         let (_, best_runs) = self
@@ -812,6 +883,7 @@ impl Problem {
             explains_reason: reason,
             correlation: curv.map(|c| c.correlation).unwrap_or_else(|| vec![vec![None; p]; p]),
             design_points: n_design,
+            evaluations_by_stage: stages,
             starts: starts.len(),
             cases,
             warnings,

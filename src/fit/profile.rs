@@ -8,6 +8,7 @@
 //! that side of the interval at the bound, marked unresolved: a flat direction gives a
 //! one-sided or unbounded interval, never a narrow one. Intervals never leave the bounds.
 
+use super::likelihood::brent;
 use super::search::{nelder_mead, Cost};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
@@ -38,14 +39,24 @@ pub struct Profile {
 }
 
 /// How the profile's inner minimisations run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct ProfileSettings {
+    /// How the other parameters' optimum moves with the profiled one (unit box, from
+    /// the curvature; zeros when unknown): the warm start of each inner minimisation.
+    pub slope: Vec<f64>,
+    /// Their spread at a fixed value of the profiled one (unit box; the step of the
+    /// inner search).
+    pub inner_sd: Vec<f64>,
     /// Initial step out from the best value (unit box).
     pub step: f64,
     pub inner_tolerance: f64,
     pub inner_iter: u64,
-    /// Interpolation steps on the bracket of a crossing.
+    /// Tolerance on the other parameter when there is one (unit box; Brent).
+    pub inner_xtol: f64,
+    /// Most steps on the bracket of a crossing.
     pub refine: usize,
+    /// A bracket narrower than this (unit box) is closed.
+    pub xtol: f64,
 }
 
 /// The profile of parameter `j` about the minimum `(u_best, f_best)` of `f` (unit box).
@@ -67,18 +78,64 @@ pub fn profile(
         }
         u
     };
-    // P(v): the other parameters minimised from `w0` (warm start from the last point).
-    let prof = |v: f64, w0: &[f64]| -> (f64, Vec<f64>) {
+    // P(v): the other parameters minimised from `w0` (the optimum at the last point,
+    // moved along the curvature's slope).
+    let prof = |v: f64, v0: f64, w0: &[f64]| -> (f64, Vec<f64>) {
         if others.is_empty() {
             return (f(&[v]), vec![]);
         }
+        let wp: Vec<f64> = w0
+            .iter()
+            .enumerate()
+            .map(|(k, w)| (w + s.slope.get(k).copied().unwrap_or(0.0) * (v - v0)).clamp(0.0, 1.0))
+            .collect();
+        if others.len() == 1 {
+            // One other parameter: a parabola through three points about the predicted
+            // optimum (run in parallel; exact where the deviance is quadratic), checked
+            // at its vertex; Brent's method on a wider bracket where it is not convex.
+            let h = s.inner_sd.first().copied().unwrap_or(0.01).clamp(1e-4, 0.05);
+            let g = |x: f64| f(&full(v, &[x]));
+            let x0 = wp[0].clamp(h, 1.0 - h);
+            let ((fm, f0), fp) = rayon::join(|| rayon::join(|| g(x0 - h), || g(x0)), || g(x0 + h));
+            let den = fm - 2.0 * f0 + fp;
+            let mut best = [(x0 - h, fm), (x0, f0), (x0 + h, fp)]
+                .into_iter()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("three");
+            if den > 0.0 {
+                let xs = x0 + 0.5 * h * (fm - fp) / den;
+                if (xs - x0).abs() <= 3.0 * h && (0.0..=1.0).contains(&xs) {
+                    let fs = g(xs);
+                    if fs < best.1 {
+                        best = (xs, fs);
+                    }
+                    return (best.1, vec![best.0]);
+                }
+            }
+            let mut half = 5.0 * h;
+            loop {
+                let (a, b) = ((best.0 - half).max(0.0), (best.0 + half).min(1.0));
+                let (x, fx) = brent(g, a, b, s.inner_xtol);
+                let edge = (x - a < 1e-6 && a > 0.0) || (b - x < 1e-6 && b < 1.0);
+                if !edge || half >= 1.0 {
+                    return (fx, vec![x]);
+                }
+                half *= 4.0;
+            }
+        }
         let g = |w: &[f64]| f(&full(v, w));
         let cost = Cost::new(&g);
-        match nelder_mead(&cost, w0, 0.05, s.inner_tolerance, s.inner_iter) {
+        let step = s
+            .inner_sd
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max)
+            .clamp(1e-3, 0.05);
+        match nelder_mead(&cost, &wp, step, s.inner_tolerance, s.inner_iter) {
             Ok(l) => (l.f, l.u),
             Err(_) => {
                 let (fb, wb) = cost.best();
-                (fb, if wb.is_empty() { w0.to_vec() } else { wb })
+                (fb, if wb.is_empty() { wp.to_vec() } else { wb })
             }
         }
     };
@@ -97,7 +154,7 @@ pub fn profile(
         }
         let b = loop {
             let v = (a.0 + dir * step).clamp(0.0, 1.0);
-            let (pv, w) = prof(v, &a.2);
+            let (pv, w) = prof(v, a.0, &a.2);
             let d = pv - f_best;
             points.push((v, d));
             if d < -0.5 && better.as_ref().is_none_or(|b| pv < b.0) {
@@ -117,17 +174,19 @@ pub fn profile(
             }
             step *= 2.0;
         };
-        // Close in on the crossing between a (below) and b (above).
+        // Close in on the crossing between a (below) and b (above): interpolation on
+        // sqrt(P - D_min) where the bracket looks quadratic, bisection where it does not
+        // (a cliff: the run changes regime between a and b).
         let (mut a, mut b) = (a, b);
         for _ in 0..s.refine {
             let (ra, rb) = (a.1.max(0.0).sqrt(), b.1.sqrt());
-            let t = if rb > ra {
+            let t = if rb > ra && b.1 < 9.0 * c {
                 ((c.sqrt() - ra) / (rb - ra)).clamp(0.1, 0.9)
             } else {
                 0.5
             };
             let v = a.0 + t * (b.0 - a.0);
-            let (pv, w) = prof(v, &a.2);
+            let (pv, w) = prof(v, a.0, &a.2);
             let d = pv - f_best;
             points.push((v, d));
             if d < -0.5 && better.as_ref().is_none_or(|b| pv < b.0) {
@@ -144,10 +203,13 @@ pub fn profile(
             } else {
                 b = (v, d, w);
             }
+            if (b.0 - a.0).abs() < s.xtol {
+                break;
+            }
         }
-        // The crossing by the last interpolation.
+        // The crossing by the last interpolation (the middle of a cliff's bracket).
         let (ra, rb) = (a.1.max(0.0).sqrt(), b.1.sqrt());
-        let t = if rb > ra {
+        let t = if rb > ra && b.1 < 9.0 * c {
             ((c.sqrt() - ra) / (rb - ra)).clamp(0.0, 1.0)
         } else {
             0.5
@@ -174,10 +236,14 @@ mod tests {
 
     fn settings() -> ProfileSettings {
         ProfileSettings {
+            slope: vec![],
+            inner_sd: vec![0.02],
             step: 0.02,
             inner_tolerance: 1e-6,
             inner_iter: 300,
-            refine: 6,
+            inner_xtol: 1e-6,
+            refine: 30,
+            xtol: 1e-5,
         }
     }
 

@@ -84,6 +84,9 @@ pub struct FitResult {
     /// Correlation matrix of the parameters, in their order (null where not informed).
     pub correlation: Vec<Vec<Option<f64>>>,
     pub design_points: usize,
+    /// Evaluations of the objective by stage (design, local searches, noise order,
+    /// profiles).
+    pub evaluations_by_stage: Vec<(String, usize)>,
     pub starts: usize,
     pub cases: Vec<CaseOut>,
     pub warnings: Vec<String>,

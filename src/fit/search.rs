@@ -18,7 +18,9 @@ pub struct Settings {
     pub max_iter: u64,
     /// Converged when the spread (sd) of the simplex's objectives falls below this, in
     /// the objective's units (deviance for the likelihood: its intervals' threshold is
-    /// 3.84, so 1e-3 is far finer than any interval).
+    /// 3.84, so 1e-2 is far finer than any interval, and about the objective's roughness
+    /// at the fit's tolerances, docs/fit.md). For the likelihood it is Levenberg-
+    /// Marquardt's: converged when a Gauss-Newton step would gain less.
     pub tolerance: f64,
     /// Design points; None: `DESIGN_BASE + DESIGN_PER_PARAMETER x` the parameters.
     pub explore: Option<usize>,
@@ -29,7 +31,7 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             max_iter: 300,
-            tolerance: 1e-3,
+            tolerance: 1e-2,
             explore: None,
             seed: 1,
         }
@@ -40,7 +42,7 @@ impl Default for Settings {
 pub const DESIGN_BASE: usize = 10;
 pub const DESIGN_PER_PARAMETER: usize = 12;
 /// Nelder-Mead starts from at most this many distinct design points.
-pub const STARTS: usize = 3;
+pub const STARTS: usize = 2;
 /// Design points closer than this (unit box, Euclidean) are one basin.
 pub const DISTINCT: f64 = 0.15;
 /// A first simplex whose objectives differ by less than this is flat.
@@ -167,6 +169,8 @@ pub struct Local {
     pub termination: String,
     /// The first simplex was flat: the start lies on a plateau.
     pub flat: bool,
+    /// Nelder-Mead (the first stage) converged.
+    pub first_converged: bool,
 }
 
 /// The simplex: `u0` and one vertex `step` along each axis (inward at the upper bound).
@@ -243,6 +247,7 @@ pub fn nelder_mead(
         converged,
         termination,
         flat,
+        first_converged: converged,
     })
 }
 

@@ -98,7 +98,11 @@ impl Problem {
             Some(l) => l.orders.clone(),
             None => vec![0; self.cases.len()],
         };
-        Ok(Lik { data, orders })
+        Ok(Lik {
+            data,
+            orders,
+            tolerances: prev.map_or(Some(self.tolerances), |l| l.tolerances),
+        })
     }
 }
 

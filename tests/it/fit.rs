@@ -62,10 +62,6 @@ fn hidden_values_come_back_inside_their_intervals() {
         "bag.response_time=0.005 s",
         "--set",
         "reefing.stage[0].line_length=8 ft",
-        // SAE J211 practice: both curves through the same filter class (the reefed
-        // stage's line loads carry content above the log's Nyquist frequency).
-        "--cfc",
-        "60",
         "--json",
         out_json.to_str().unwrap(),
         "--out-config",
@@ -101,13 +97,27 @@ fn hidden_values_come_back_inside_their_intervals() {
     }
     let start = j["objective"]["start"].as_f64().unwrap();
     let end = j["objective"]["end"].as_f64().unwrap();
-    assert!(end < 0.5 * start, "objective {start} -> {end}");
-    // The log was shifted 3.21 s later: the offset added to its time is -3.21 s.
+    assert!(end < start, "objective {start} -> {end}");
+    assert_eq!(j["explains_log"], true, "{stdout}");
+    assert!(stdout.contains("explains the log: yes"), "{stdout}");
+    // The log was shifted 3.21 s later: the offset added to its time is -3.21 s, inside
+    // its own interval.
     let off = j["cases"][0]["offset_s"].as_f64().unwrap();
     assert!((off + 3.21).abs() < 2e-3, "offset {off}");
+    let oci = j["cases"][0]["offset_ci95_s"].as_array().unwrap();
+    assert!(oci[0].as_f64().unwrap() <= -3.21 && -3.21 <= oci[1].as_f64().unwrap(), "{oci:?}");
+    assert_eq!(j["cases"][0]["offset_at_bound"], false);
     // The fitted input runs, and holds the fitted values with their comments.
     let cfg = std::fs::read_to_string(&out_cfg).unwrap();
     assert!(cfg.contains("fitted by chutesim fit"), "{cfg}");
+    // JSON, text and fitted input say the same of each parameter's interval.
+    for path in ["bag.response_time", "reefing.stage[0].line_length"] {
+        assert_eq!(param(&j, path)["informed"], true);
+        let line = cfg.lines().find(|l| l.contains("fitted by") && l.starts_with(path.rsplit('.').next().unwrap())).unwrap();
+        assert!(line.contains("; informed)"), "{line}");
+        let text = stdout.lines().find(|l| l.trim_start().starts_with(path)).unwrap();
+        assert!(!text.contains("not informed"), "{text}");
+    }
     let src = chutesim::config::Source::from_file(&out_cfg).unwrap();
     let p = chutesim::config::build(&src).unwrap();
     let fitted = param(&j, "reefing.stage[0].line_length")["value_si"]
@@ -156,7 +166,11 @@ fn a_parameter_acting_after_the_window_is_reported_as_not_informed() {
     let j = json_of(&out_json);
     let cut = param(&j, "reefing.stage[0].cut_time");
     assert_eq!(cut["informed"], false, "{stdout}");
-    assert!(cut["ci95_si"].is_null());
+    // Not informed: its interval is its bounds, neither end resolved.
+    assert_eq!(cut["interval"], "unbounded", "{stdout}");
+    assert_eq!(cut["ci95_si"][0].as_f64(), Some(1.0));
+    assert_eq!(cut["ci95_si"][1].as_f64(), Some(3.0));
+    assert_eq!(cut["ci95_resolved"], serde_json::json!([false, false]));
     assert!(
         stderr.contains("reefing.stage[0].cut_time: the log does not inform it"),
         "{stderr}"

@@ -7,6 +7,7 @@ mod common;
 mod cli;
 mod design;
 mod fit;
+mod fit_coverage;
 mod full_open;
 mod layouts;
 mod physics;

@@ -1,0 +1,199 @@
+//! The last part of the likelihood's local search: Levenberg-Marquardt on the whitened
+//! residuals, in the free parameters (unit box) and the clock offsets together. Near
+//! the optimum the deviance is a sum of squares of nearly linear residuals, where
+//! Nelder-Mead needs hundreds of runs to shrink its simplex down a narrow, correlated
+//! valley and Levenberg-Marquardt a handful of Jacobians. Each trial step is accepted
+//! on the objective itself (offsets and noise profiled again), so the step can only
+//! lower it; a bound is held by projection.
+
+use super::likelihood::{ar_fit, ArFit, Curve};
+use super::search::Local;
+use super::{Lik, Problem};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+/// Step of the parameters' central differences (unit box).
+const H_U: f64 = 1e-3;
+/// A Gauss-Newton gain no step can realise below this is the objective's roughness, not
+/// a better point (deviance; the intervals' threshold is 3.84, docs/fit.md).
+const ROUGH_GAIN: f64 = 0.5;
+
+/// Levenberg-Marquardt from `u0` (a point Nelder-Mead reached): converged when a step
+/// lowers the objective by less than `tolerance` and the model predicts no more.
+/// `objective(u)` is the fit's objective; `count(n)` is told of runs made for Jacobians.
+pub(crate) fn polish(
+    prob: &Problem,
+    lik: &Lik,
+    u0: &[f64],
+    objective: &(dyn Fn(&[f64]) -> f64 + Sync),
+    count: &(dyn Fn(usize) + Sync),
+    tolerance: f64,
+    max_iter: usize,
+) -> Local {
+    let p = u0.len();
+    let nc = prob.cases.len();
+    let mut u = u0.to_vec();
+    let mut f = objective(&u);
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    let mut why = String::from("iteration limit");
+    for _ in 0..max_iter {
+        let Ok(at) = prob.likelihood(lik, &prob.theta_of(&u)) else {
+            why = "the run at the current point failed".into();
+            break;
+        };
+        count(nc);
+        let noise: Vec<ArFit> = (0..nc)
+            .map(|k| {
+                let mut buf = vec![];
+                let r = lik.data[k].residuals(&at.runs[k].curve, at.offsets[k], &mut buf);
+                ar_fit(&r, lik.orders[k], lik.orders[k])
+            })
+            .collect();
+        let stacked = |curves: &[&Curve], offs: &[f64]| -> Vec<f64> {
+            let mut e = vec![];
+            for k in 0..nc {
+                let mut buf = vec![];
+                let r = lik.data[k].residuals(curves[k], offs[k], &mut buf);
+                let s = noise[k].sigma2.max(f64::MIN_POSITIVE).sqrt();
+                e.extend(noise[k].whiten(&r).into_iter().map(|x| x / s));
+            }
+            e
+        };
+        let base: Vec<&Curve> = at.runs.iter().map(|r| &r.curve).collect();
+        let e0 = stacked(&base, &at.offsets);
+        let m = e0.len();
+        // Jacobian columns: parameters by central differences (runs in parallel),
+        // offsets by differences of the curves.
+        let jobs: Vec<(usize, f64)> = (0..p).flat_map(|j| [(j, 1.0), (j, -1.0)]).collect();
+        let shifted: Vec<(usize, f64, Option<Vec<f64>>)> = jobs
+            .par_iter()
+            .map(|&(j, sign)| {
+                let mut v = u.clone();
+                v[j] = (v[j] + sign * H_U).clamp(0.0, 1.0);
+                let d = v[j] - u[j];
+                let th = prob.theta_of(&v);
+                let runs: Option<Vec<_>> = (0..nc).map(|k| prob.simulate(k, &th).ok()).collect();
+                let e = runs.map(|rs| {
+                    let cs: Vec<&Curve> = rs.iter().map(|r| &r.curve).collect();
+                    stacked(&cs, &at.offsets)
+                });
+                (j, d, e)
+            })
+            .collect();
+        count(2 * p * nc);
+        let q = p + nc;
+        let mut jac = DMatrix::<f64>::zeros(m, q);
+        for j in 0..p {
+            let ok: Vec<(f64, &Vec<f64>)> = shifted
+                .iter()
+                .filter(|s| s.0 == j && s.1 != 0.0)
+                .filter_map(|s| s.2.as_ref().map(|e| (s.1, e)))
+                .collect();
+            if let [(d1, e1), (d2, e2)] = ok.as_slice() {
+                for i in 0..m {
+                    jac[(i, j)] = (e1[i] - e2[i]) / (d1 - d2);
+                }
+            } else if let [(d, e)] = ok.as_slice() {
+                for i in 0..m {
+                    jac[(i, j)] = (e[i] - e0[i]) / d;
+                }
+            }
+        }
+        for k in 0..nc {
+            let h = 0.2 * lik.data[k].step;
+            let mut plus = at.offsets.clone();
+            let mut minus = at.offsets.clone();
+            plus[k] += h;
+            minus[k] -= h;
+            let (a, b) = (stacked(&base, &plus), stacked(&base, &minus));
+            for i in 0..m {
+                jac[(i, p + k)] = (a[i] - b[i]) / (2.0 * h);
+            }
+        }
+        let jtj = jac.transpose() * &jac;
+        let g = jac.transpose() * DVector::from_column_slice(&e0);
+        let ss0: f64 = e0.iter().map(|x| x * x).sum();
+        // What a full Gauss-Newton step would still gain (the deviance's fall, g'A^-1 g
+        // for the sum of squares): nothing worth a step, converged.
+        let gain = jtj
+            .clone()
+            .pseudo_inverse(1e-12)
+            .map(|inv| g.dot(&(&inv * &g)) / ss0.max(1e-300) * m as f64)
+            .unwrap_or(f64::INFINITY);
+        if gain < tolerance {
+            converged = true;
+            why = format!(
+                "Levenberg-Marquardt: a Gauss-Newton step would lower the objective by {gain:.1e} (< {tolerance:.0e})"
+            );
+            break;
+        }
+        let mut accepted = false;
+        for _ in 0..8 {
+            let mut a = jtj.clone();
+            for i in 0..q {
+                a[(i, i)] += lambda * jtj[(i, i)].max(1e-12);
+            }
+            let Some(delta) = a.clone().cholesky().map(|c| c.solve(&(-&g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let v: Vec<f64> = (0..p).map(|j| (u[j] + delta[j]).clamp(0.0, 1.0)).collect();
+            let step: f64 = (0..p).map(|j| (v[j] - u[j]).abs()).fold(0.0, f64::max);
+            // Predicted fall of the sum of squares, as a fall of the deviance.
+            let pred = -(2.0 * g.dot(&delta) + delta.dot(&(&jtj * &delta)));
+            let pred_dev = pred / ss0.max(1e-300) * m as f64;
+            if step < 1e-9 {
+                converged = true;
+                why = "Levenberg-Marquardt: step below 1e-9 of the bounds".into();
+                accepted = true;
+                break;
+            }
+            let fv = objective(&v);
+            if fv < f {
+                let fall = f - fv;
+                u = v;
+                f = fv;
+                lambda = (lambda / 3.0).max(1e-9);
+                accepted = true;
+                if fall < tolerance && pred_dev < 10.0 * tolerance {
+                    converged = true;
+                    why = format!(
+                        "Levenberg-Marquardt: the last step lowered the objective by {fall:.2e} (< {tolerance:.0e})"
+                    );
+                }
+                break;
+            }
+            if pred_dev.abs() < tolerance {
+                converged = true;
+                why = format!(
+                    "Levenberg-Marquardt: no step lowers the objective and the model predicts less than {tolerance:.0e}"
+                );
+                accepted = true;
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if converged {
+            break;
+        }
+        if !accepted {
+            // Every damped step was refused: at the objective's roughness, if a full
+            // step would gain little, this is the optimum.
+            converged = gain < ROUGH_GAIN;
+            why = format!(
+                "Levenberg-Marquardt: no step lowers the objective; a Gauss-Newton step would gain {gain:.1e} ({} {ROUGH_GAIN})",
+                if converged { "below" } else { "NOT below" }
+            );
+            break;
+        }
+    }
+    Local {
+        u,
+        f,
+        converged,
+        termination: why,
+        flat: false,
+        first_converged: true,
+    }
+}
