@@ -1,8 +1,12 @@
-//! `chutesim fit` speed: two free parameters (bag response time, reefing line length) on
-//! the 23-ft input against a 1 kHz synthetic log, from a start away from the truth.
+//! `chutesim fit` speed with the default flags on the 23-ft input against 1 kHz
+//! synthetic logs (0.3 g white noise, a 50-s clock offset), started where the shipped
+//! input starts a user (the response time is a table there: the middle of the bounds).
+//! - 2 free parameters: bag response time, first reefing line (goal <= 30 s);
+//! - 4 free parameters: those, a point of the drag table and the lines' stiffness as a
+//!   scale of their load-strain curve (goal <= 120 s).
 //!
-//! `cargo bench --bench fit` prints the median wall time over repeated fits, the
-//! evaluations, the objective and the values found (goal: <= 30 s on 2 cores).
+//! `cargo bench --bench fit` prints, per case, the wall time of each repetition, the
+//! evaluations by stage, the values found against the truth, and the median.
 use chutesim::compare::args::LogArgs;
 use chutesim::config::Source;
 use chutesim::fit::{Objective, PhaseChoice, Problem, Settings};
@@ -26,61 +30,88 @@ fn main() {
     let config = Path::new("configs/23ft-ribbon.toml");
     let dir = std::env::temp_dir().join(format!("chutesim-bench-fit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let log = dir.join("truth.csv");
-    synthetic::accelerometer_log(
-        config,
-        &[
-            "bag.response_time=0.011 s",
-            "reefing.stage[0].line_length=9 ft",
-        ],
-        3.21,
-        1000.0,
-        0.3,
-        &log,
-    );
-    let mut src = Source::from_file(config).unwrap();
-    src.set("bag.response_time=0.005 s").unwrap();
-    src.set("reefing.stage[0].line_length=8 ft").unwrap();
-    let opts = How::parse_from(["fit", "--cfc", "60"])
-        .how
-        .options(Default::default(), log.clone(), None)
-        .unwrap();
-    let prob = Problem::new(
-        &src,
-        &[
-            "bag.response_time=0 s..0.05 s".into(),
-            "reefing.stage[0].line_length=6 ft..12 ft".into(),
-        ],
-        &[(log, vec![])],
-        opts,
-        Objective::Nrmse,
-        PhaseChoice::All,
-    )
-    .unwrap();
-    println!(
-        "2 free parameters, 23-ft, 1 kHz log, threads {}",
-        rayon::current_num_threads()
-    );
-    println!(
-        "{:>6} {:>12} {:>10} {:>12} {:>14} {:>14}",
-        "rep", "wall s", "evals", "objective", "response s", "reef line ft"
-    );
-    let mut times = vec![];
-    for i in 0..reps {
-        let t0 = Instant::now();
-        let r = prob.fit(&Settings::default(), &|_, _| {}).unwrap();
-        let dt = t0.elapsed().as_secs_f64();
-        times.push(dt);
-        println!(
-            "{:>6} {:>12.2} {:>10} {:>12.6} {:>14.6} {:>14.4}",
-            i,
-            dt,
-            r.evaluations,
-            r.objective.end,
-            r.parameters[0].value_si,
-            r.parameters[1].value_si / 0.3048
+    println!("threads {}", rayon::current_num_threads());
+    let cases: [(&str, Vec<(&str, &str, f64)>); 2] = [
+        (
+            "2 free",
+            vec![
+                ("bag.response_time=0 s..0.03 s", "bag.response_time=0.0107 s", 0.0107),
+                (
+                    "reefing.stage[0].line_length=6 ft..12 ft",
+                    "reefing.stage[0].line_length=9.03 ft",
+                    9.03 * 0.3048,
+                ),
+            ],
+        ),
+        (
+            "4 free",
+            vec![
+                ("bag.response_time=0 s..0.03 s", "bag.response_time=0.0107 s", 0.0107),
+                (
+                    "reefing.stage[0].line_length=6 ft..12 ft",
+                    "reefing.stage[0].line_length=9.03 ft",
+                    9.03 * 0.3048,
+                ),
+                (
+                    "canopy.coefficients.drag[1][1]=0.8..1.3",
+                    "canopy.coefficients.drag[1][1]=1.1",
+                    1.1,
+                ),
+                ("lines.load_strain*=0.8..1.3", "lines.load_strain*=1.12", 1.12),
+            ],
+        ),
+    ];
+    for (name, frees) in cases {
+        let log = dir.join(format!("{}.csv", name.replace(' ', "-")));
+        let sets: Vec<&str> = frees.iter().map(|f| f.1).collect();
+        synthetic::accelerometer_log_with(
+            config,
+            &sets,
+            &synthetic::LogSpec {
+                shift_s: 50.0,
+                seed: 7,
+                ..Default::default()
+            },
+            &log,
         );
+        let src = Source::from_file(config).unwrap();
+        let opts = How::parse_from(["fit"])
+            .how
+            .options(Default::default(), log.clone(), None)
+            .unwrap();
+        let specs: Vec<String> = frees.iter().map(|f| f.0.to_string()).collect();
+        let prob = Problem::new(
+            &src,
+            &specs,
+            &[(log, vec![])],
+            opts,
+            Objective::Likelihood,
+            PhaseChoice::All,
+        )
+        .unwrap();
+        println!("\n{name}: {}", specs.join(", "));
+        let mut times = vec![];
+        for i in 0..reps {
+            let t0 = Instant::now();
+            let r = prob.fit(&Settings::default(), &|_, _| {}).unwrap();
+            let dt = t0.elapsed().as_secs_f64();
+            times.push(dt);
+            let found: Vec<String> = r
+                .parameters
+                .iter()
+                .zip(&frees)
+                .map(|(p, f)| format!("{} {:.5} (truth {:.5})", p.path, p.value_si, f.2))
+                .collect();
+            println!(
+                "  rep {i}: {dt:.2} s, {} evaluations {:?}, converged {}, explains {}\n    {}",
+                r.evaluations,
+                r.evaluations_by_stage,
+                r.converged,
+                r.explains_log,
+                found.join("; ")
+            );
+        }
+        println!("  {name}: median wall time {:.2} s", median(&mut times));
     }
-    println!("median wall time {:.2} s", median(&mut times));
     let _ = std::fs::remove_dir_all(&dir);
 }

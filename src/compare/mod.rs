@@ -402,19 +402,25 @@ pub fn onset(t: &[f64], v: &[f64], p: usize) -> f64 {
     }
 }
 
-/// The load onset of a log: the first sustained rise, the first stretch of at least
-/// 30 ms where the signal smoothed over 60 ms stands above its 1-s moving mean by a
-/// quarter of the largest such excursion; returns the index of the stretch's peak (for
-/// `onset`). A reefed opening's first load, where a later disreef or landing is larger.
-pub fn first_rise(t: &[f64], v: &[f64]) -> Option<usize> {
+/// The excursion of a signal: smoothed over 60 ms, above its 1-s moving mean (what
+/// `spike_peaks` ranks).
+pub fn excursion(t: &[f64], v: &[f64]) -> Vec<f64> {
     let s = moving_mean(t, v, 0.06);
     let m = moving_mean(t, v, 1.0);
-    let e: Vec<f64> = (0..v.len()).map(|i| s[i] - m[i]).collect();
+    (0..v.len()).map(|i| s[i] - m[i]).collect()
+}
+
+/// The load onset: the first sustained rise, the first stretch of at least 30 ms where
+/// the excursion stands above `threshold` (None: a quarter of the signal's largest);
+/// returns the index of the stretch's peak (for `onset`). A reefed opening's first load,
+/// where a later disreef or a landing is larger.
+pub fn first_rise(t: &[f64], v: &[f64], threshold: Option<f64>) -> Option<usize> {
+    let e = excursion(t, v);
     let big = e.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
-    if big <= 0.0 {
+    let thr = threshold.unwrap_or(0.25 * big);
+    if !(thr > 0.0) {
         return None;
     }
-    let thr = 0.25 * big;
     let mut i = 0;
     while i < v.len() {
         if e[i] >= thr {
@@ -497,7 +503,14 @@ pub fn align(
     if let (AlignMethod::Auto, None) = (method, seed_override) {
         // The load onsets, first sustained rise against first sustained rise (a log
         // whose largest excursion is not the run's largest).
-        if let (Some(lp), Some(sp)) = (first_rise(lt, lv), first_rise(&wt, &wv)) {
+        // One threshold for both, from the run's own largest excursion (the log's may
+        // be a landing or a pyrotechnic event several times the opening).
+        let big = excursion(&wt, &wv)
+            .into_iter()
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let thr = Some(0.25 * big);
+        if let (Some(lp), Some(sp)) = (first_rise(lt, lv, thr), first_rise(&wt, &wv, thr)) {
             let lon = onset(lt, lv, lp);
             let son = onset(&wt, &wv, sp);
             if candidates

@@ -139,8 +139,14 @@ impl Source {
     /// An error at `path`: the file (marked when the value came from `--set`) and the
     /// line it is on.
     pub fn error(&self, path: &str, message: impl Into<String>) -> ConfigError {
+        // A point of a table set by --set makes the table's value an override too.
+        let set_here = self.overridden.contains(path)
+            || self.overridden.iter().any(|o| {
+                o.strip_prefix(path)
+                    .is_some_and(|rest| rest.starts_with('[') || rest.starts_with('.'))
+            });
         ConfigError {
-            file: if self.overridden.contains(path) {
+            file: if set_here {
                 format!("{} (--set)", self.file)
             } else {
                 self.file.clone()

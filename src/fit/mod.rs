@@ -533,7 +533,7 @@ impl Problem {
             let cost = search::Cost::new(&g);
             cost.eval_many(&pts)
         };
-        let f_start = *f_design.last().expect("start");
+        // (The design's value at the start is on other data: the start is scored again at the end.)
         let mut stages: Vec<(String, usize)> = vec![];
         let mark = |name: &str, stages: &mut Vec<(String, usize)>| {
             let now = evaluations.load(Ordering::Relaxed);
@@ -700,7 +700,9 @@ impl Problem {
         }
 
         mark("profiles", &mut stages);
-        // 6. The best point once more: runs, offsets, residuals, verdict.
+        // 6. The best point once more: runs, offsets, residuals, verdict; the start's
+        // objective on the same footing as the best's (the final data and noise order).
+        let f_start = objective_at(&lik, &u_start);
         let theta_best = self.theta_of(&best.u);
         let (_, best_runs) = self
             .metric(&holds, &theta_best)

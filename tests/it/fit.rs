@@ -226,6 +226,29 @@ fn bad_fit_input_is_refused_with_the_reason() {
         &[l, "--free", "bag.response_time"],
         &["expected PATH=LO..HI"],
     );
+    // Points of tables and scales of tables: a missing point names the table's size, a
+    // bad index what was expected, a scale what it applies to; bounds that break a
+    // table's order name it.
+    refused(
+        &[l, "--free", "canopy.coefficients.drag[5][1]=1..2"],
+        &["canopy.coefficients.drag", "has no element 5 (it has 2"],
+    );
+    refused(
+        &[l, "--free", "canopy.coefficients.drag[0][x]=1..2"],
+        &["bad index 'x'", "expected a whole number"],
+    );
+    refused(
+        &[l, "--free", "lines.count*=0.9..1.1"],
+        &["lines.count", "not a table"],
+    );
+    refused(
+        &[l, "--free", "lines.load_strain*=0.9 lbf..1.1 lbf"],
+        &["lines.load_strain*", "positive bare numbers"],
+    );
+    refused(
+        &[l, "--free", "lines.load_strain[3][1]=2000 lbf..6000 lbf"],
+        &["lower bound 2000 lbf", "lines.load_strain", "must not decrease"],
+    );
     let junk = tmp("fit", "junk.csv");
     std::fs::write(&junk, "no numbers here\nat all\n").unwrap();
     refused(
@@ -352,4 +375,85 @@ fn a_fit_that_runs_out_of_iterations_exits_4_and_still_writes_its_best_point() {
     assert!(std::fs::read_to_string(&out_cfg)
         .unwrap()
         .contains("NOT converged"));
+}
+
+#[test]
+fn a_point_of_a_table_and_a_table_scale_are_fitted_and_written_back() {
+    // The paper's unknowns: a drag coefficient of the porosity table and the stiffness of
+    // the suspension lines (their load-strain curve scaled).
+    let log = synthetic_log(
+        "tables.csv",
+        &["canopy.coefficients.drag[1][1]=1.1", "lines.load_strain*=1.12"],
+        0.7,
+        1000.0,
+        0.3,
+    );
+    let out_json = tmp("fit", "tables.json");
+    let out_cfg = tmp("fit", "tables.toml");
+    let o = fit(&[
+        log.to_str().unwrap(),
+        "--free",
+        "canopy.coefficients.drag[1][1]=0.8..1.3",
+        "--free",
+        "lines.load_strain*=0.8..1.3",
+        "--json",
+        out_json.to_str().unwrap(),
+        "--out-config",
+        out_cfg.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
+    let j = json_of(&out_json);
+    for (path, want) in [("canopy.coefficients.drag[1][1]", 1.1), ("lines.load_strain*", 1.12)] {
+        let p = param(&j, path);
+        let v = p["value_si"].as_f64().unwrap();
+        let ci = p["ci95_si"].as_array().unwrap();
+        assert!((v - want).abs() < 0.02 * want, "{path}: {v} vs {want}\n{stdout}");
+        assert!(
+            ci[0].as_f64().unwrap() <= want && want <= ci[1].as_f64().unwrap(),
+            "{path}: {ci:?} misses {want}\n{stdout}"
+        );
+    }
+    // The fitted input carries both tables, and reads back with the fitted values.
+    let src = chutesim::config::Source::from_file(&out_cfg).unwrap();
+    let p = chutesim::config::build(&src).unwrap();
+    let fitted = chutesim::fit::free::value_at(&src, "canopy.coefficients.drag[1][1]").unwrap();
+    let drag = param(&j, "canopy.coefficients.drag[1][1]")["value_si"].as_f64().unwrap();
+    assert!((fitted.as_float().unwrap() - drag).abs() < 1e-5, "{fitted}");
+    let base = chutesim::config::build(&chutesim::config::Source::from_file(Path::new(CONFIG)).unwrap()).unwrap();
+    let scale = param(&j, "lines.load_strain*")["value_si"].as_f64().unwrap();
+    // Every load of the fitted line curve is the input's times the scale.
+    for &e in p.lines.curve.strains() {
+        let (fitted, _) = p.lines.curve.load(e);
+        let (orig, _) = base.lines.curve.load(e);
+        assert!((fitted - scale * orig).abs() <= 1e-4 * orig.abs().max(1.0), "{e}: {fitted} vs {scale} x {orig}");
+    }
+    let cfg = std::fs::read_to_string(&out_cfg).unwrap();
+    let line = cfg.lines().find(|l| l.starts_with("load_strain") && l.contains("lines.load_strain* =")).unwrap_or_else(|| panic!("{cfg}"));
+    assert!(line.contains("fitted by chutesim fit"), "{line}");
+}
+
+#[test]
+fn a_log_the_model_cannot_explain_exits_4_with_everything_written() {
+    // A heavier forebody than the input's, not freed: the snatch and the reefed stage
+    // are off whatever the response time.
+    let log = synthetic_log("heavy.csv", &["forebody.mass=2900 lb"], 0.4, 1000.0, 0.3);
+    let out_json = tmp("fit", "heavy.json");
+    let o = fit(&[
+        log.to_str().unwrap(),
+        "--free",
+        "bag.response_time=0 s..0.03 s",
+        "--json",
+        out_json.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(4), "{stdout}\n{stderr}");
+    assert!(stdout.contains("explains the log: NO"), "{stdout}");
+    assert!(stderr.contains("does not explain the log"), "{stderr}");
+    let j = json_of(&out_json);
+    assert_eq!(j["explains_log"], false);
+    assert_eq!(j["converged"], true, "{stdout}");
+    assert!(j["cases"][0]["verdict"]["z_magnitude"].as_f64().unwrap() > 3.0);
 }

@@ -619,3 +619,54 @@ fn a_run_in_memory_compares_as_its_recording_does() {
     assert!((a.metrics.iso18571.R - b.metrics.iso18571.R).abs() < 1e-6);
     assert_eq!(a.peaks.len(), b.peaks.len());
 }
+
+#[test]
+fn phase_peaks_give_the_runs_own_peak_beside_the_grids() {
+    // At 200 Hz the comparison grid steps over most of the snatch's rise: the run's own
+    // peak (at its steps) is reported beside the grid's, and is the recording's maximum
+    // in the phase.
+    let log = synthetic("peaks-200hz.csv", 0.0, 200.0, false);
+    let j = compare_json(&log, &[]);
+    let rec = chutesim::reading::Recording::read(recording()).unwrap();
+    let s = chutesim::compare::sim_signal(&rec, None).unwrap();
+    let windows = chutesim::compare::phase_windows(&s);
+    for p in j["peaks"].as_array().unwrap() {
+        let name = p["phase"].as_str().unwrap();
+        let (_, a, b) = windows.iter().find(|w| w.0 == name).unwrap().clone();
+        let max = (0..s.t.len())
+            .filter(|&k| s.t[k] >= a && s.t[k] <= b)
+            .map(|k| s.v[k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let own = p["run_peak"].as_f64().unwrap();
+        assert_eq!(own, max, "{name}");
+        assert!(own >= p["simulated"].as_f64().unwrap() - 1e-12, "{name}: {p}");
+    }
+}
+
+#[test]
+fn a_log_whose_largest_excursion_comes_after_the_opening_aligns_on_its_load_onset() {
+    // The log of the run with a landing-like bump three times the run's largest load,
+    // 1.1 s after the run ends: the largest excursion is not the opening. The alignment
+    // seeds on the load onsets as well, and says which it used.
+    let rec = chutesim::reading::Recording::read(recording()).unwrap();
+    let s = chutesim::compare::sim_signal(&rec, None).unwrap();
+    let (t0, t1) = (s.t[0], *s.t.last().unwrap());
+    let peak = s.v.iter().cloned().fold(0.0, f64::max);
+    let shift = 2.5;
+    let mut text = String::from("time_s,accel_g\n");
+    let rate = 500.0;
+    let n = ((t1 - t0 + 2.5) * rate) as usize;
+    for i in 0..n {
+        let t = t0 + i as f64 / rate;
+        let v = chutesim::compare::log::interp(&s.t, &s.v, t.min(t1)).unwrap();
+        let bump = 3.0 * peak * (-((t - t1 - 1.1) / 0.05).powi(2)).exp();
+        text.push_str(&format!("{:.6},{:.6}\n", t + shift, v + bump));
+    }
+    let log = dir().join("landing.csv");
+    std::fs::write(&log, text).unwrap();
+    let j = compare_json(&log, &["--accel-unit", "g"]);
+    let off = j["alignment"]["offset_s"].as_f64().unwrap();
+    assert!((off + shift).abs() < 2e-3, "offset {off}: {}", j["alignment"]);
+    let seed = j["alignment"]["seed"].as_str().unwrap();
+    assert!(seed.contains("load onset"), "{seed}");
+}

@@ -303,3 +303,51 @@ fn a_table_valued_input_is_a_sweep_axis() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("canopy.coefficients.drag"));
 }
+
+#[test]
+fn a_point_of_a_table_and_a_table_scale_vary_as_the_single_runs_set_them() {
+    // The scale multiplies every load of the lines' curve: the same run as the table
+    // written out scaled by hand; the point sets one coefficient of the drag table.
+    let (_, text) = sweep(
+        &[
+            "--vary",
+            "canopy.coefficients.drag[0][1]=1.2,1.5",
+            "--vary",
+            "lines.load_strain*=0.9,1.1",
+        ],
+        "table-points.csv",
+    );
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let h = rd.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    let single = |sets: &[String]| -> f64 {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_chutesim"));
+        c.args(["simulate", "configs/23ft-ribbon.toml", "--no-record", "--json"])
+            .args(["--set", "simulation.end_time=0.6 s"]);
+        for s in sets {
+            c.arg("--set").arg(s);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        s["stages"][0]["peak_load_n"].as_f64().unwrap()
+    };
+    for row in &rows {
+        assert_eq!(&row[col("status")], "ok", "{text}");
+        let cd: f64 = row[col("canopy.coefficients.drag[0][1]")].parse().unwrap();
+        let k: f64 = row[col("lines.load_strain*")].parse().unwrap();
+        let peak: f64 = row[col("stage1_peak_load_n")].parse().unwrap();
+        let by_hand = format!(
+            "lines.load_strain=[[0, \"0 lbf\"], [\"5 %\", \"{} lbf\"], [\"10 %\", \"{} lbf\"], [\"15 %\", \"{} lbf\"], [\"20 %\", \"{} lbf\"], [\"25 %\", \"{} lbf\"]]",
+            1350.0 * k,
+            3150.0 * k,
+            5130.0 * k,
+            7200.0 * k,
+            9000.0 * k
+        );
+        let alone = single(&[format!("canopy.coefficients.drag=[[\"10 %\", {cd}], [\"30 %\", 1.0]]"), by_hand]);
+        assert!((peak / alone - 1.0).abs() < 1e-9, "{cd} {k}: {peak} vs {alone}");
+    }
+}

@@ -89,7 +89,13 @@ pub fn accelerometer_log_with(config: &Path, sets: &[&str], spec: &LogSpec, out:
 /// Writes the log of the signal (t, v) (g) under `spec`: m/s^2, a header, one row per
 /// sample.
 pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
-    let mut seed = spec.seed | 1;
+    // splitmix64 of the seed: distinct seeds give distinct, non-zero generator states.
+    let mut seed = {
+        let mut z = spec.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) | 1
+    };
     let mut rnd = || {
         // xorshift64*, uniform in [0, 1)
         seed ^= seed >> 12;
