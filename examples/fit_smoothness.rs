@@ -38,6 +38,9 @@ fn main() {
     let mut src = Source::from_file(config).unwrap();
     src.set("bag.response_time=0.011 s").unwrap();
     src.set("reefing.stage[0].line_length=9 ft").unwrap();
+    if let Ok(m) = std::env::var("MAX_STEP") {
+        src.set(&format!("integrator.max_step={m} s")).unwrap();
+    }
     let opts = How::parse_from(["fit"])
         .how
         .options(Default::default(), log.clone(), None)

@@ -26,14 +26,17 @@ use std::ops::Range;
 pub const MAX_ORDER: usize = 8;
 
 /// A run's signal as the log should read it, between the run's accepted steps by a
-/// cubic Hermite interpolant with three-point slopes (C1; exact for quadratics). Held
+/// monotone cubic Hermite interpolant (PCHIP: C1, no overshoot between steps). Held
 /// at its end values outside the run (before first motion a drop test reads its steady
-/// deceleration; after the end, the run's last).
+/// deceleration; after the end, the run's last). Its running integral gives the
+/// signal's mean over a sample period (`mean_sorted`).
 #[derive(Debug, Clone)]
 pub struct Curve {
     t: Vec<f64>,
     v: Vec<f64>,
     m: Vec<f64>,
+    /// Integral of the curve from `t[0]` to `t[k]`.
+    cum: Vec<f64>,
 }
 
 impl Curve {
@@ -46,12 +49,79 @@ impl Curve {
             let right = (k + 1 < n && t[k + 1] > t[k])
                 .then(|| ((v[k + 1] - v[k]) / (t[k + 1] - t[k]), t[k + 1] - t[k]));
             m[k] = match (left, right) {
-                (Some((sl, hl)), Some((sr, hr))) => (hr * sl + hl * sr) / (hl + hr),
+                // Fritsch-Carlson with Fritsch-Butland weights (PCHIP): no overshoot
+                // where a short step holds a sharp transient beside a long one (the
+                // centred three-point slope takes the short step's secant there and
+                // bulges the long interval by its ratio: a bump of several g whose area
+                // changes with the step pattern), zero at a local extremum.
+                (Some((sl, hl)), Some((sr, hr))) => {
+                    if sl * sr <= 0.0 {
+                        0.0
+                    } else {
+                        let (w1, w2) = (2.0 * hr + hl, hr + 2.0 * hl);
+                        (w1 + w2) / (w1 / sl + w2 / sr)
+                    }
+                }
                 (Some((s, _)), None) | (None, Some((s, _))) => s,
                 _ => 0.0,
             };
         }
-        Curve { t, v, m }
+        let mut cum = vec![0.0; n];
+        for k in 1..n {
+            let h = t[k] - t[k - 1];
+            cum[k] = cum[k - 1] + h * (0.5 * (v[k - 1] + v[k]) + h * (m[k - 1] - m[k]) / 12.0);
+        }
+        Curve { t, v, m, cum }
+    }
+
+    /// The integral of the curve from `t[0]` to `x` (`j`: a hint of x's interval,
+    /// advanced in place; the queries of one call come in increasing order).
+    fn integral(&self, x: f64, j: &mut usize) -> f64 {
+        let n = self.t.len();
+        if n == 1 || x <= self.t[0] {
+            return (x - self.t[0]) * self.v[0];
+        }
+        if x >= self.t[n - 1] {
+            return self.cum[n - 1] + (x - self.t[n - 1]) * self.v[n - 1];
+        }
+        while *j + 2 < n && self.t[*j + 1] <= x {
+            *j += 1;
+        }
+        let k = *j;
+        let h = self.t[k + 1] - self.t[k];
+        if h <= 0.0 {
+            return self.cum[k + 1];
+        }
+        let s = (x - self.t[k]) / h;
+        let (s2, s3, s4) = (s * s, s * s * s, s * s * s * s);
+        self.cum[k]
+            + h * (self.v[k] * (s - s3 + 0.5 * s4)
+                + h * self.m[k] * (0.5 * s2 - 2.0 * s3 / 3.0 + 0.25 * s4)
+                + self.v[k + 1] * (s3 - 0.5 * s4)
+                + h * self.m[k + 1] * (0.25 * s4 - s3 / 3.0))
+    }
+
+    /// The curve's mean over `[x - w/2, x + w/2]` at the sorted times `x`, into `out`
+    /// (cleared first): what a sensor that averages over its sample period `w` reads.
+    pub fn mean_sorted(&self, x: impl Iterator<Item = f64>, w: f64, out: &mut Vec<f64>) {
+        out.clear();
+        let n = self.t.len();
+        let mut x = x.peekable();
+        let start = |x0: f64| {
+            self.t
+                .partition_point(|&t| t <= x0)
+                .saturating_sub(1)
+                .min(n.saturating_sub(2))
+        };
+        let (mut ja, mut jb) = match x.peek() {
+            Some(&x0) => (start(x0 - 0.5 * w), start(x0 + 0.5 * w)),
+            None => return,
+        };
+        for xi in x {
+            let a = self.integral(xi - 0.5 * w, &mut ja);
+            let b = self.integral(xi + 0.5 * w, &mut jb);
+            out.push((b - a) / w);
+        }
     }
 
     pub fn start(&self) -> f64 {
@@ -260,6 +330,12 @@ pub struct CaseData {
     pub window: (f64, f64),
     /// Grid step of the offset's coarse search (half the log's median step).
     pub step: f64,
+    /// Each sample is the model's mean over this period around its time (the log's
+    /// median sample period): a sensor's anti-aliasing or an integrating converter. A
+    /// run's signal steps at some events (the bag's release); a point sample of a step
+    /// makes the likelihood jump as a parameter moves the step across a sample time,
+    /// an average over the period makes it continuous.
+    pub width: f64,
 }
 
 /// Residuals of one case at one offset.
@@ -268,14 +344,14 @@ impl CaseData {
     pub fn residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
         match self.filter {
             None => {
-                curve.eval_sorted(self.t[self.idx.clone()].iter().map(|t| t + offset), buf);
+                curve.mean_sorted(self.t[self.idx.clone()].iter().map(|t| t + offset), self.width, buf);
                 buf.iter()
                     .zip(&self.y[self.idx.clone()])
                     .map(|(m, y)| m - y)
                     .collect()
             }
             Some((class, dt)) => {
-                curve.eval_sorted(self.t[self.span.clone()].iter().map(|t| t + offset), buf);
+                curve.mean_sorted(self.t[self.span.clone()].iter().map(|t| t + offset), self.width, buf);
                 let f = crate::compare::cfc::cfc_filter(buf, dt, class).unwrap_or_else(|_| buf.clone());
                 let a = self.idx.start - self.span.start;
                 f[a..a + self.idx.len()]
@@ -305,7 +381,7 @@ impl CaseData {
         // minimum by far less than a node): only the node nearest the minimum is wanted.
         let coarse = |c: f64, buf: &mut Vec<f64>| -> f64 {
             let ts = self.t[self.idx.clone()].iter().step_by(stride);
-            curve.eval_sorted(ts.map(|t| t + c), buf);
+            curve.mean_sorted(ts.map(|t| t + c), self.width, buf);
             buf.iter()
                 .zip(self.y[self.idx.clone()].iter().step_by(stride))
                 .map(|(m, y)| (m - y) * (m - y))
@@ -319,9 +395,28 @@ impl CaseData {
                 best = (c, f);
             }
         }
-        let a = (best.0 - self.step).max(lo);
-        let b = (best.0 + self.step).min(hi);
-        brent(|c| self.deviance_at(curve, c, p, &mut buf), a, b, 1e-7)
+        // The deviance at nine points across the node's neighbours (it can have more
+        // than one dip there), then Brent's method about the best of them.
+        let (a, b) = ((best.0 - self.step).max(lo), (best.0 + self.step).min(hi));
+        if b <= a {
+            return (a, self.deviance_at(curve, a, p, &mut buf));
+        }
+        let k = 8;
+        let fine = (0..=k)
+            .map(|i| {
+                let c = a + (b - a) * i as f64 / k as f64;
+                (c, self.deviance_at(curve, c, p, &mut buf))
+            })
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .expect("nine points");
+        let h = (b - a) / k as f64;
+        let (a, b) = ((fine.0 - h).max(lo), (fine.0 + h).min(hi));
+        let r = brent(|c| self.deviance_at(curve, c, p, &mut buf), a, b, 1e-7);
+        if r.1 <= fine.1 {
+            r
+        } else {
+            fine
+        }
     }
 }
 
@@ -409,19 +504,68 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_curve_reproduces_a_quadratic_and_holds_its_ends() {
-        let t: Vec<f64> = [0.0, 0.1, 0.25, 0.3, 0.7, 1.0].to_vec();
-        let q = |x: f64| 2.0 - x + 3.0 * x * x;
-        let c = Curve::new(t.clone(), t.iter().map(|&x| q(x)).collect());
+    fn the_curve_is_accurate_monotone_and_holds_its_ends() {
+        // A smooth monotone function on uneven steps: the interpolant converges at
+        // third order (error / 8 per halving of the steps, at least / 6 measured here),
+        // stays within each interval's end values, and holds the ends outside.
+        let q = |x: f64| (2.0 * x).exp() - 1.0;
+        let err = |n: usize| {
+            let t: Vec<f64> = (0..=n)
+                .map(|i| {
+                    let u = i as f64 / n as f64;
+                    u + 0.3 * u * (1.0 - u) * (7.0 * u).sin() / 7.0
+                })
+                .collect();
+            let c = Curve::new(t.clone(), t.iter().map(|&x| q(x)).collect());
+            let xs: Vec<f64> = (0..1000).map(|i| 0.1 + 0.8 * i as f64 / 1000.0).collect();
+            let mut out = vec![];
+            c.eval_sorted(xs.iter().copied(), &mut out);
+            for (k, &x) in xs.iter().enumerate() {
+                let j = t.partition_point(|&a| a <= x) - 1;
+                assert!(out[k] >= q(t[j]) - 1e-12 && out[k] <= q(t[j + 1]) + 1e-12);
+            }
+            xs.iter()
+                .zip(&out)
+                .map(|(&x, v)| (v - q(x)).abs())
+                .fold(0.0, f64::max)
+        };
+        let (e1, e2) = (err(40), err(80));
+        assert!(e2 < e1 / 6.0, "{e1} {e2}");
+        // A sharp transient in a short step beside a long one: no bulge in the long one.
+        let t = vec![0.0, 1.0, 1.001, 2.0];
+        let v = vec![0.0, 1.0, 2.0, 2.1];
+        let c = Curve::new(t, v);
         let mut out = vec![];
-        let xs = [-1.0, 0.05, 0.2, 0.28, 0.5, 0.9, 2.0];
-        c.eval_sorted(xs.iter().copied(), &mut out);
-        assert_eq!(out[0], q(0.0));
-        assert_eq!(out[6], q(1.0));
-        // Interior intervals (both slopes three-point) are exact for a quadratic.
-        for k in 2..5 {
-            assert!((out[k] - q(xs[k])).abs() < 1e-12, "{} {}", out[k], q(xs[k]));
+        c.eval_sorted((0..100).map(|i| i as f64 / 100.0), &mut out);
+        assert!(out.iter().all(|&y| (-1e-12..=1.0 + 1e-12).contains(&y)), "{out:?}");
+        c.eval_sorted([-1.0, 3.0].into_iter(), &mut out);
+        assert_eq!(out, vec![0.0, 2.1]);
+    }
+
+    #[test]
+    fn the_mean_over_a_period_is_the_integral_of_the_curve() {
+        // A cubic's interpolant (three-point slopes) is not exact, but its running mean
+        // must equal the average of finely sampled values of the interpolant, across
+        // knots, a duplicated knot (a step) and the ends.
+        let t = vec![0.0, 0.1, 0.25, 0.25, 0.4, 0.7, 1.0];
+        let v = vec![1.0, 2.0, 1.5, 3.0, 2.5, 0.5, 0.7];
+        let c = Curve::new(t, v);
+        let w = 0.08;
+        let xs = [-0.1, 0.02, 0.13, 0.24, 0.26, 0.5, 0.97, 1.2];
+        let mut out = vec![];
+        c.mean_sorted(xs.iter().copied(), w, &mut out);
+        for (k, &x) in xs.iter().enumerate() {
+            let m = 20_000;
+            let pts: Vec<f64> = (0..m).map(|i| x - 0.5 * w + w * (i as f64 + 0.5) / m as f64).collect();
+            let mut vals = vec![];
+            c.eval_sorted(pts.iter().copied(), &mut vals);
+            let want = vals.iter().sum::<f64>() / m as f64;
+            assert!((out[k] - want).abs() < 1e-6, "{x}: {} vs {want}", out[k]);
         }
+        // Across a step the mean moves continuously with the time.
+        let mut a = vec![];
+        c.mean_sorted([0.25 - 1e-9, 0.25 + 1e-9].into_iter(), w, &mut a);
+        assert!((a[1] - a[0]).abs() < 1e-6, "{a:?}");
     }
 
     #[test]

@@ -109,8 +109,8 @@ pub const TRIAL_SEARCH_S: f64 = 0.1;
 /// Integrator tolerances of the fit's runs: tighter than the shipped inputs' (1e-8 /
 /// 1e-9), so that the objective is smooth in the parameters at the scale of its
 /// intervals (docs/fit.md, "Smoothness"). An input with tighter ones keeps its own.
-pub const FIT_RTOL: f64 = 1e-10;
-pub const FIT_ATOL: f64 = 1e-11;
+pub const FIT_RTOL: f64 = 1e-9;
+pub const FIT_ATOL: f64 = 1e-10;
 
 /// Nelder-Mead's spread tolerance before Levenberg-Marquardt takes over (deviance: far
 /// above the objective's roughness, far below the differences between basins).

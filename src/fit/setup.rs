@@ -92,6 +92,7 @@ impl Problem {
                 log_filtered: self.compare.cfc.is_some(),
                 window,
                 step: 0.5 * median_dt,
+                width: dt,
             });
         }
         let orders = match prev {

@@ -87,7 +87,8 @@ pub fn accelerometer_log_with(config: &Path, sets: &[&str], spec: &LogSpec, out:
 }
 
 /// Writes the log of the signal (t, v) (g) under `spec`: m/s^2, a header, one row per
-/// sample.
+/// sample, each the signal's mean over the sample period about its time (a sensor's
+/// anti-aliasing; the fit's model of a sample).
 pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
     // splitmix64 of the seed: distinct seeds give distinct, non-zero generator states.
     let mut seed = {
@@ -112,7 +113,14 @@ pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
     let mut e = f64::NAN;
     for i in 0..n {
         let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
-        let v = chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[0]);
+        // The sensor averages the signal over its sample period (16 points of it).
+        let v = (0..16)
+            .map(|k| {
+                let tk = t + ((k as f64 + 0.5) / 16.0 - 0.5) / spec.rate_hz;
+                chutesim::compare::log::interp(st, sv, tk.max(0.0)).unwrap_or(sv[0])
+            })
+            .sum::<f64>()
+            / 16.0;
         // Box-Muller.
         let z = (-2.0 * rnd().max(1e-12).ln()).sqrt() * (2.0 * std::f64::consts::PI * rnd()).cos();
         e = if e.is_nan() {
