@@ -116,11 +116,34 @@ pub(crate) fn polish(
         let ss0: f64 = e0.iter().map(|x| x * x).sum();
         // What a full Gauss-Newton step would still gain (the deviance's fall, g'A^-1 g
         // for the sum of squares): nothing worth a step, converged.
-        let gain = jtj
-            .clone()
-            .pseudo_inverse(1e-12)
-            .map(|inv| g.dot(&(&inv * &g)) / ss0.max(1e-300) * m as f64)
-            .unwrap_or(f64::INFINITY);
+        // A parameter on a bound that the step would push out of it is held there, and
+        // a direction the residuals barely see (a plateau: its column is the objective's
+        // roughness) gains nothing: both leave the system.
+        let norms: Vec<f64> = (0..q).map(|i| jtj[(i, i)].sqrt()).collect();
+        let big = norms.iter().cloned().fold(0.0, f64::max);
+        let mut free: Vec<usize> = (0..q).filter(|&i| norms[i] > 1e-6 * big).collect();
+        let gain = loop {
+            let k = free.len();
+            if k == 0 {
+                break 0.0;
+            }
+            let a = DMatrix::from_fn(k, k, |x, y| jtj[(free[x], free[y])]);
+            let b = DVector::from_fn(k, |x, _| g[free[x]]);
+            let Ok(inv) = a.pseudo_inverse(1e-12) else {
+                break f64::INFINITY;
+            };
+            let d = -(&inv * &b);
+            let out: Vec<usize> = (0..k)
+                .filter(|&x| {
+                    let i = free[x];
+                    i < p && ((u[i] <= 1e-12 && d[x] < 0.0) || (u[i] >= 1.0 - 1e-12 && d[x] > 0.0))
+                })
+                .collect();
+            if out.is_empty() {
+                break b.dot(&(&inv * &b)) / ss0.max(1e-300) * m as f64;
+            }
+            free = (0..k).filter(|x| !out.contains(x)).map(|x| free[x]).collect();
+        };
         if gain < tolerance {
             converged = true;
             why = format!(
