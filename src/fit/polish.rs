@@ -17,6 +17,8 @@ const H_U: f64 = 1e-3;
 /// A Gauss-Newton gain no step can realise below this is the objective's roughness, not
 /// a better point (deviance; the intervals' threshold is 3.84, docs/fit.md).
 const ROUGH_GAIN: f64 = 0.5;
+/// The probe steps that confirm a minimum where the Gauss-Newton model is poor (unit box).
+const PROBE_U: f64 = 1e-4;
 
 /// Levenberg-Marquardt from `u0` (a point Nelder-Mead reached): converged when a step
 /// lowers the objective by less than `tolerance` and the model predicts no more.
@@ -201,13 +203,45 @@ pub(crate) fn polish(
             break;
         }
         if !accepted {
-            // Every damped step was refused: at the objective's roughness, if a full
-            // step would gain little, this is the optimum.
+            // Every damped step was refused. At the objective's roughness, a full step
+            // that would gain little means the optimum; otherwise the linear model is
+            // poor (large residuals: a misfit), and the point is a minimum when no small
+            // step along any parameter lowers the objective (2p runs).
             converged = gain < ROUGH_GAIN;
-            why = format!(
-                "Levenberg-Marquardt: no step lowers the objective; a Gauss-Newton step would gain {gain:.1e} ({} {ROUGH_GAIN})",
-                if converged { "below" } else { "NOT below" }
-            );
+            if converged {
+                why = format!(
+                    "Levenberg-Marquardt: no step lowers the objective; a Gauss-Newton step would gain {gain:.1e} (below {ROUGH_GAIN})"
+                );
+            } else {
+                let probes: Vec<Vec<f64>> = (0..p)
+                    .flat_map(|j| {
+                        [1.0, -1.0].map(|sgn| {
+                            let mut v = u.clone();
+                            v[j] = (v[j] + sgn * PROBE_U).clamp(0.0, 1.0);
+                            v
+                        })
+                    })
+                    .filter(|v| v != &u)
+                    .collect();
+                let fs: Vec<f64> = probes.par_iter().map(|v| objective(v)).collect();
+                let (i, fb) = fs
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap_or((0, f64::INFINITY));
+                if fb < f - tolerance {
+                    // Not a minimum: go on from the better probe.
+                    u = probes[i].clone();
+                    f = fb;
+                    lambda = 1e-3;
+                    continue;
+                }
+                converged = true;
+                why = format!(
+                    "Levenberg-Marquardt: no step lowers the objective, nor a step of {PROBE_U:.0e} of the bounds along any parameter (the Gauss-Newton model, which would gain {gain:.1e}, is poor here)"
+                );
+            }
             break;
         }
     }

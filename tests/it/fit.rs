@@ -175,15 +175,14 @@ fn a_parameter_acting_after_the_window_is_reported_as_not_informed() {
         stderr.contains("reefing.stage[0].cut_time: the log does not inform it"),
         "{stderr}"
     );
-    // The snatch alone pins the bag response time.
+    // The snatch alone pins the bag response time: two-sided, the truth within 3.29
+    // of its standard errors (a 99.9 % interval: one seed is one draw; the 95 %
+    // intervals' coverage is fit_coverage's).
     let rt = param(&j, "bag.response_time");
     let v = rt["value_si"].as_f64().unwrap();
-    let ci = rt["ci95_si"].as_array().unwrap();
-    assert!((v - 0.011).abs() < 1e-3, "{stdout}");
-    assert!(
-        ci[0].as_f64().unwrap() <= 0.011 && 0.011 <= ci[1].as_f64().unwrap(),
-        "{stdout}"
-    );
+    let sd = rt["sd_si"].as_f64().unwrap();
+    assert_eq!(rt["interval"], "two-sided", "{stdout}");
+    assert!((v - 0.011).abs() < 3.29 * sd, "{v} +- {sd}\n{stdout}");
 }
 
 fn refused(args: &[&str], words: &[&str]) {

@@ -21,6 +21,9 @@ const FREES: [&str; 2] = [
     "reefing.stage[0].line_length=6 ft..12 ft",
 ];
 const FT: f64 = 0.3048;
+/// Log before the run's first motion, s: the verdict's noise floor comes from it (1 s,
+/// the most it takes; a drop-test record has seconds of it).
+const LEAD_S: f64 = 1.0;
 
 #[derive(Parser)]
 struct How {
@@ -85,6 +88,7 @@ fn study(truth: (f64, f64), rho: f64, seeds: std::ops::Range<u64>, frees: &[&str
             shift_s: 50.0,
             rho,
             seed: 1000 + seed,
+            lead_s: LEAD_S,
             ..LogSpec::default()
         };
         let log = log_of(&format!("cov-{rho}-{seed}.csv"), truth, &spec);
@@ -117,7 +121,7 @@ fn study(truth: (f64, f64), rho: f64, seeds: std::ops::Range<u64>, frees: &[&str
                 ))
                 .collect::<Vec<_>>()
                 .join("; "),
-            r.explains_log,
+            if r.explains_log { "true".to_string() } else { format!("false: {}", r.explains_reason) },
             r.wall_time_s,
             r.evaluations
         );
@@ -202,8 +206,10 @@ fn coverage_of_the_intervals_in_ar1_noise() {
 fn coverage_short_version() {
     // Eight seeds, one parameter each way of noise: a correct 95 % interval covers all
     // eight with probability 0.66 and at least 6 with 0.994.
-    let s = study(TRUTH, 0.0, 101..105, &FREES[..1]);
-    let a = study(TRUTH, 0.6, 105..109, &FREES[..1]);
+    // The line length held at the input's own 8 ft, as the one-parameter fit holds it.
+    let truth = (TRUTH.0, 8.0);
+    let s = study(truth, 0.0, 101..105, &FREES[..1]);
+    let a = study(truth, 0.6, 105..109, &FREES[..1]);
     let both = Study {
         covered: vec![s.covered[0] + a.covered[0]],
         estimates: vec![],
@@ -257,6 +263,7 @@ fn recovery(truths: &[(f64, f64)]) -> usize {
         let spec = LogSpec {
             shift_s: 50.0,
             seed: 500 + i as u64,
+            lead_s: LEAD_S,
             ..LogSpec::default()
         };
         let log = log_of(&format!("truth-{i}.csv"), truth, &spec);
