@@ -587,7 +587,7 @@ impl Problem {
                 return Ok(nm);
             }
             let g = |u: &[f64]| objective_at(lik, u);
-            let lm = polish::polish(self, lik, &nm.u, &g, &count, settings.tolerance, settings.max_iter as usize);
+            let lm = polish::polish(self, lik, &nm.u, &g, &count, settings.tolerance, settings.max_iter as usize, &[]);
             Ok(search::Local {
                 converged: nm.converged && lm.converged,
                 first_converged: nm.converged,
@@ -624,7 +624,7 @@ impl Problem {
             if orders != lik.orders {
                 lik.orders = orders;
                 let g = |u: &[f64]| objective_at(&lik, u);
-                let lm = polish::polish(self, &lik, &best.u, &g, &count, settings.tolerance, settings.max_iter as usize);
+                let lm = polish::polish(self, &lik, &best.u, &g, &count, settings.tolerance, settings.max_iter as usize, &[]);
                 best = search::Local {
                     converged: best.first_converged && lm.converged,
                     first_converged: best.first_converged,
@@ -657,8 +657,15 @@ impl Problem {
                             .flatten()
                             .map_or(0.02, |s| (profile::threshold_95().sqrt() * s).clamp(1e-3, 0.1));
                         let (slope, inner_sd) = c.conditional(j);
+                        // Two or more others: Levenberg-Marquardt with j held.
+                        let held: Vec<bool> = (0..p).map(|i| i == j).collect();
+                        let inner = |u0: &[f64]| -> (f64, Vec<f64>) {
+                            let l = polish::polish(self, &lik, u0, &g, &count, 0.05, 20, &held);
+                            (l.f, l.u)
+                        };
                         profile::profile(
                             &g,
+                            Some(&inner),
                             j,
                             &best.u,
                             best.f,

@@ -31,7 +31,9 @@ pub(crate) fn polish(
     count: &(dyn Fn(usize) + Sync),
     tolerance: f64,
     max_iter: usize,
+    fixed: &[bool],
 ) -> Local {
+    let held = |j: usize| fixed.get(j).copied().unwrap_or(false);
     let p = u0.len();
     let nc = prob.cases.len();
     let mut u = u0.to_vec();
@@ -67,7 +69,10 @@ pub(crate) fn polish(
         let m = e0.len();
         // Jacobian columns: parameters by central differences (runs in parallel),
         // offsets by differences of the curves.
-        let jobs: Vec<(usize, f64)> = (0..p).flat_map(|j| [(j, 1.0), (j, -1.0)]).collect();
+        let jobs: Vec<(usize, f64)> = (0..p)
+            .filter(|&j| !held(j))
+            .flat_map(|j| [(j, 1.0), (j, -1.0)])
+            .collect();
         let shifted: Vec<(usize, f64, Option<Vec<f64>>)> = jobs
             .par_iter()
             .map(|&(j, sign)| {
@@ -83,7 +88,7 @@ pub(crate) fn polish(
                 (j, d, e)
             })
             .collect();
-        count(2 * p * nc);
+        count(jobs.len() * nc);
         let q = p + nc;
         let mut jac = DMatrix::<f64>::zeros(m, q);
         for j in 0..p {
@@ -163,7 +168,9 @@ pub(crate) fn polish(
                 lambda *= 10.0;
                 continue;
             };
-            let v: Vec<f64> = (0..p).map(|j| (u[j] + delta[j]).clamp(0.0, 1.0)).collect();
+            let v: Vec<f64> = (0..p)
+                .map(|j| if held(j) { u[j] } else { (u[j] + delta[j]).clamp(0.0, 1.0) })
+                .collect();
             let step: f64 = (0..p).map(|j| (v[j] - u[j]).abs()).fold(0.0, f64::max);
             // Predicted fall of the sum of squares, as a fall of the deviance.
             let pred = -(2.0 * g.dot(&delta) + delta.dot(&(&jtj * &delta)));
@@ -214,6 +221,7 @@ pub(crate) fn polish(
                 );
             } else {
                 let probes: Vec<Vec<f64>> = (0..p)
+                    .filter(|&j| !held(j))
                     .flat_map(|j| {
                         [1.0, -1.0].map(|sgn| {
                             let mut v = u.clone();

@@ -62,6 +62,7 @@ pub struct ProfileSettings {
 /// The profile of parameter `j` about the minimum `(u_best, f_best)` of `f` (unit box).
 pub fn profile(
     f: &(dyn Fn(&[f64]) -> f64 + Sync),
+    inner: Option<&(dyn Fn(&[f64]) -> (f64, Vec<f64>) + Sync)>,
     j: usize,
     u_best: &[f64],
     f_best: f64,
@@ -122,6 +123,12 @@ pub fn profile(
                 }
                 half *= 4.0;
             }
+        }
+        if let Some(min) = inner {
+            // The caller's minimiser over the full point, j held at v.
+            let (fb, ub) = min(&full(v, &wp));
+            let wb: Vec<f64> = others.iter().map(|&i| ub[i]).collect();
+            return (fb, wb);
         }
         let g = |w: &[f64]| f(&full(v, w));
         let cost = Cost::new(&g);
@@ -257,7 +264,7 @@ mod tests {
             let (a, b) = ((u[0] - 0.5) / sd0, (u[1] - 0.4) / sd1);
             (a * a - 2.0 * r * a * b + b * b) / (1.0 - r * r)
         };
-        let pr = profile(&f, 0, &[0.5, 0.4], 0.0, &settings());
+        let pr = profile(&f, None, 0, &[0.5, 0.4], 0.0, &settings());
         let z = threshold_95().sqrt();
         assert!(pr.lo.resolved && pr.hi.resolved);
         assert!((pr.lo.u - (0.5 - z * sd0)).abs() < 2e-3, "{:?}", pr.lo);
@@ -275,7 +282,7 @@ mod tests {
                 0.0
             }
         };
-        let pr = profile(&f, 0, &[0.4], 0.0, &settings());
+        let pr = profile(&f, None, 0, &[0.4], 0.0, &settings());
         assert!(!pr.hi.resolved && pr.hi.u == 1.0);
         assert!(pr.lo.resolved);
         let want = 0.3 - 0.02 * threshold_95().sqrt();
