@@ -35,7 +35,11 @@ fn main() {
         (
             "2 free",
             vec![
-                ("bag.response_time=0 s..0.03 s", "bag.response_time=0.0107 s", 0.0107),
+                (
+                    "bag.response_time=0 s..0.03 s",
+                    "bag.response_time=0.0107 s",
+                    0.0107,
+                ),
                 (
                     "reefing.stage[0].line_length=6 ft..12 ft",
                     "reefing.stage[0].line_length=9.03 ft",
@@ -46,7 +50,11 @@ fn main() {
         (
             "4 free",
             vec![
-                ("bag.response_time=0 s..0.03 s", "bag.response_time=0.0107 s", 0.0107),
+                (
+                    "bag.response_time=0 s..0.03 s",
+                    "bag.response_time=0.0107 s",
+                    0.0107,
+                ),
                 (
                     "reefing.stage[0].line_length=6 ft..12 ft",
                     "reefing.stage[0].line_length=9.03 ft",
@@ -57,7 +65,11 @@ fn main() {
                     "canopy.coefficients.drag[1][1]=1.1",
                     1.1,
                 ),
-                ("lines.load_strain*=0.8..1.3", "lines.load_strain*=1.12", 1.12),
+                (
+                    "lines.load_strain*=0.8..1.3",
+                    "lines.load_strain*=1.12",
+                    1.12,
+                ),
             ],
         ),
     ];

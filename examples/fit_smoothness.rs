@@ -28,7 +28,10 @@ fn main() {
     let log = dir.join("truth.csv");
     synthetic::accelerometer_log_with(
         config,
-        &["bag.response_time=0.011 s", "reefing.stage[0].line_length=9 ft"],
+        &[
+            "bag.response_time=0.011 s",
+            "reefing.stage[0].line_length=9 ft",
+        ],
         &synthetic::LogSpec {
             shift_s: 1.0,
             ..Default::default()
@@ -55,7 +58,9 @@ fn main() {
     )
     .unwrap();
     // 81 points 0.0025 ms apart across +-0.1 ms (about +-5 standard errors).
-    let pts: Vec<Vec<f64>> = (0..81).map(|i| vec![0.0109 + 0.0002 * i as f64 / 80.0]).collect();
+    let pts: Vec<Vec<f64>> = (0..81)
+        .map(|i| vec![0.0109 + 0.0002 * i as f64 / 80.0])
+        .collect();
     println!("deviance along bag.response_time 10.9-11.1 ms (81 points), white noise");
     println!(
         "{:>8} {:>8} {:>12} {:>12} {:>12} {:>14} {:>10}",
@@ -65,19 +70,25 @@ fn main() {
         prob.tolerances = (rtol, atol);
         let t0 = Instant::now();
         let d = prob.deviances(&pts, 0).unwrap();
-        let ms = t0.elapsed().as_secs_f64() * 1e3 / pts.len() as f64 * rayon::current_num_threads() as f64;
+        let ms = t0.elapsed().as_secs_f64() * 1e3 / pts.len() as f64
+            * rayon::current_num_threads() as f64;
         let x: Vec<f64> = pts.iter().map(|p| (p[0] - 0.011) * 1e3).collect();
         let y: Vec<f64> = d.iter().map(|p| p.0).collect();
         let (c, res) = quadratic(&x, &y);
         let rms = (res.iter().map(|r| r * r).sum::<f64>() / res.len() as f64).sqrt();
         let max = res.iter().cloned().fold(0.0, |m: f64, r| m.max(r.abs()));
         // sd from the curvature: D = D0 + (x - x0)^2 / sd^2, in ms.
-        let sd = if c[2] > 0.0 { 1.0 / c[2].sqrt() } else { f64::NAN };
+        let sd = if c[2] > 0.0 {
+            1.0 / c[2].sqrt()
+        } else {
+            f64::NAN
+        };
         // Roughness from second differences: a smooth curve's are nearly constant over so
         // fine a grid; independent roughness e gives sd(d2) = sqrt(6) sd(e).
         let d2: Vec<f64> = y.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0]).collect();
         let m = d2.iter().sum::<f64>() / d2.len() as f64;
-        let rough = (d2.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / d2.len() as f64 / 6.0).sqrt();
+        let rough =
+            (d2.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / d2.len() as f64 / 6.0).sqrt();
         println!("{rtol:>8.0e} {atol:>8.0e} {rough:>12.4} {rms:>12.4} {max:>12.4} {sd:>11.4} ms {ms:>10.1}");
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -206,7 +206,11 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
                 format!(
                     "fitted by chutesim fit to {} ({what}95 % interval {ci}; {})",
                     logs.join(", "),
-                    if par.informed { "informed" } else { "NOT informed" }
+                    if par.informed {
+                        "informed"
+                    } else {
+                        "NOT informed"
+                    }
                 ),
             ));
         }

@@ -416,7 +416,11 @@ pub fn excursion(t: &[f64], v: &[f64]) -> Vec<f64> {
 /// where a later disreef or a landing is larger.
 pub fn first_rise(t: &[f64], v: &[f64], threshold: Option<f64>) -> Option<usize> {
     let e = excursion(t, v);
-    let big = e.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
+    let big = e
+        .iter()
+        .cloned()
+        .filter(|x| x.is_finite())
+        .fold(0.0, f64::max);
     let thr = threshold.unwrap_or(0.25 * big);
     if !(thr > 0.0) {
         return None;
@@ -498,7 +502,14 @@ pub fn align(
         _ => vec![spike_peak(lt, lv)],
     }
     .into_iter()
-    .map(|p| (p, onset(lt, lv, p), sim_on, "the onset of the largest excursion"))
+    .map(|p| {
+        (
+            p,
+            onset(lt, lv, p),
+            sim_on,
+            "the onset of the largest excursion",
+        )
+    })
     .collect();
     if let (AlignMethod::Auto, None) = (method, seed_override) {
         // The load onsets, first sustained rise against first sustained rise (a log
@@ -616,10 +627,9 @@ pub fn align(
         log_peak_t_s: Some(lt[log_p]),
         seed: match (method, seed_override) {
             (_, Some(_)) => Some("the given seed offset".into()),
-            (AlignMethod::Auto | AlignMethod::Event, None) => Some(format!(
-                "{label} (log {:.3} s)",
-                log_on
-            )),
+            (AlignMethod::Auto | AlignMethod::Event, None) => {
+                Some(format!("{label} (log {:.3} s)", log_on))
+            }
             _ => None,
         },
         polarity: Polarity::AsLogged,

@@ -8,8 +8,8 @@
 mod build;
 pub mod file;
 mod parts;
-pub mod quantity;
 pub mod path;
+pub mod quantity;
 mod source;
 
 pub use build::build;

@@ -39,7 +39,9 @@ impl FieldPath {
             };
             let name = name.trim();
             if name.is_empty() {
-                return Err(format!("bad index in '{k}' (expected name[N], e.g. drag[0][1])"));
+                return Err(format!(
+                    "bad index in '{k}' (expected name[N], e.g. drag[0][1])"
+                ));
             }
             match name.parse::<usize>() {
                 // A bare number indexes the list before it (`stage.0.line_length`).
@@ -180,7 +182,10 @@ pub fn scaled(table: &toml::Value, factor: f64, at: &str) -> Result<toml::Value,
     }
     let mut out = vec![];
     for (i, row) in rows.iter().enumerate() {
-        let r = row.as_array().filter(|r| r.len() == 2).ok_or_else(not_table)?;
+        let r = row
+            .as_array()
+            .filter(|r| r.len() == 2)
+            .ok_or_else(not_table)?;
         let y = match &r[1] {
             toml::Value::Float(x) => toml::Value::Float(x * factor),
             toml::Value::Integer(x) => toml::Value::Float(*x as f64 * factor),

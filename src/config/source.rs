@@ -1,9 +1,9 @@
 //! An input file as read: its text, the TOML table with `--set` overrides applied,
 //! and the errors that name a file, line and field.
 
+use super::path::FieldPath;
 use std::collections::BTreeSet;
 use std::fmt;
-use super::path::FieldPath;
 use std::path::Path;
 
 /// A problem with an input file or an override.
@@ -110,11 +110,25 @@ impl Source {
                     "a scale must be a positive number (got {raw})"
                 )));
             }
-            let table = super::path::get(&self.table, &FieldPath { scale: false, ..fp.clone() })
-                .ok_or_else(|| err(format!("'{}' is not in the input, so it has no scale", fp.body())))?;
+            let table = super::path::get(
+                &self.table,
+                &FieldPath {
+                    scale: false,
+                    ..fp.clone()
+                },
+            )
+            .ok_or_else(|| {
+                err(format!(
+                    "'{}' is not in the input, so it has no scale",
+                    fp.body()
+                ))
+            })?;
             value = super::path::scaled(table, f, &fp.body()).map_err(&err)?;
         }
-        let target = FieldPath { scale: false, ..fp.clone() };
+        let target = FieldPath {
+            scale: false,
+            ..fp.clone()
+        };
         // V_0 is given one way or the other: overriding one replaces the other.
         let other = match target.body().as_str() {
             "deployment.velocity" => Some("dynamic_pressure"),
@@ -224,5 +238,3 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
-
-

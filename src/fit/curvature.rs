@@ -122,7 +122,9 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
         .map(|c| c.iter().map(|x| x * x).sum::<f64>().sqrt())
         .collect();
     let big = norms.iter().cloned().fold(0.0, f64::max);
-    let keep: Vec<usize> = (0..q).filter(|&i| norms[i] > 1e-9 * big && norms[i].is_finite()).collect();
+    let keep: Vec<usize> = (0..q)
+        .filter(|&i| norms[i] > 1e-9 * big && norms[i].is_finite())
+        .collect();
     let mut sd = vec![None; q];
     let mut cov_full = vec![vec![None; q]; q];
     if !keep.is_empty() {
@@ -156,7 +158,9 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
         }
     }
     Curvature {
-        cov_u: (0..p).map(|a| (0..p).map(|b| cov_full[a][b]).collect()).collect(),
+        cov_u: (0..p)
+            .map(|a| (0..p).map(|b| cov_full[a][b]).collect())
+            .collect(),
         sd_u: sd[..p].to_vec(),
         offset_sd: sd[p..].to_vec(),
         correlation,

@@ -69,7 +69,8 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
         .split_once('=')
         .ok_or_else(|| bad("expected PATH=LO..HI, e.g. 'bag.response_time=0 s..0.05 s'".into()))?;
     let path = path.trim().to_string();
-    let fp = crate::config::path::FieldPath::parse(&path).map_err(|m| bad(format!("'{path}': {m}")))?;
+    let fp =
+        crate::config::path::FieldPath::parse(&path).map_err(|m| bad(format!("'{path}': {m}")))?;
     let scale = fp.scale;
     let (a, b) = range
         .split_once("..")
@@ -104,8 +105,20 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
             b.trim()
         )));
     }
-    if scale && crate::config::path::get(&src.table, &crate::config::path::FieldPath { scale: false, ..fp.clone() }).is_none() {
-        return Err(bad(format!("'{}' is not in the input, so it has no scale", fp.body())));
+    if scale
+        && crate::config::path::get(
+            &src.table,
+            &crate::config::path::FieldPath {
+                scale: false,
+                ..fp.clone()
+            },
+        )
+        .is_none()
+    {
+        return Err(bad(format!(
+            "'{}' is not in the input, so it has no scale",
+            fp.body()
+        )));
     }
     let (unit, unit_si) = unit_of(if qa.has_unit { a } else { b }).map_err(bad)?;
     // Each bound is set where it goes and the input read: the field's own type checks the
@@ -194,10 +207,19 @@ pub fn set_item(raw: &str) -> toml_edit::Item {
 /// Where a fitted value goes in the input file and what is written there: the field
 /// itself in the bounds' unit, or for a point of a table or a table's scale the whole
 /// table as the fitted input `fitted` has it.
-pub fn fitted_entry(free: &Free, v: f64, fitted: &Source) -> Result<(String, toml_edit::Item), String> {
+pub fn fitted_entry(
+    free: &Free,
+    v: f64,
+    fitted: &Source,
+) -> Result<(String, toml_edit::Item), String> {
     use crate::config::path::{FieldPath, Seg};
     let fp = FieldPath::parse(&free.path)?;
-    let trailing = fp.segs.iter().rev().take_while(|s| matches!(s, Seg::Index(_))).count();
+    let trailing = fp
+        .segs
+        .iter()
+        .rev()
+        .take_while(|s| matches!(s, Seg::Index(_)))
+        .count();
     if !fp.scale && trailing == 0 {
         return Ok((free.path.clone(), fitted_item(free, v)));
     }

@@ -140,7 +140,9 @@ impl Curve {
         // The walk starts at the first time's interval (found by bisection).
         let mut j = x
             .peek()
-            .map_or(0, |&x0| self.t.partition_point(|&t| t <= x0).saturating_sub(1))
+            .map_or(0, |&x0| {
+                self.t.partition_point(|&t| t <= x0).saturating_sub(1)
+            })
             .min(n.saturating_sub(2));
         for xi in x {
             if n == 1 || xi <= self.t[0] {
@@ -305,7 +307,10 @@ pub fn select_order(r: &[f64], max: usize) -> usize {
     (0..=max)
         .map(|p| {
             let f = ar_fit(r, p, max);
-            (p, n * f.sigma2.max(f64::MIN_POSITIVE).ln() + p as f64 * n.ln())
+            (
+                p,
+                n * f.sigma2.max(f64::MIN_POSITIVE).ln() + p as f64 * n.ln(),
+            )
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map_or(0, |x| x.0)
@@ -344,15 +349,24 @@ impl CaseData {
     pub fn residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
         match self.filter {
             None => {
-                curve.mean_sorted(self.t[self.idx.clone()].iter().map(|t| t + offset), self.width, buf);
+                curve.mean_sorted(
+                    self.t[self.idx.clone()].iter().map(|t| t + offset),
+                    self.width,
+                    buf,
+                );
                 buf.iter()
                     .zip(&self.y[self.idx.clone()])
                     .map(|(m, y)| m - y)
                     .collect()
             }
             Some((class, dt)) => {
-                curve.mean_sorted(self.t[self.span.clone()].iter().map(|t| t + offset), self.width, buf);
-                let f = crate::compare::cfc::cfc_filter(buf, dt, class).unwrap_or_else(|_| buf.clone());
+                curve.mean_sorted(
+                    self.t[self.span.clone()].iter().map(|t| t + offset),
+                    self.width,
+                    buf,
+                );
+                let f =
+                    crate::compare::cfc::cfc_filter(buf, dt, class).unwrap_or_else(|_| buf.clone());
                 let a = self.idx.start - self.span.start;
                 f[a..a + self.idx.len()]
                     .iter()
@@ -537,7 +551,10 @@ mod tests {
         let c = Curve::new(t, v);
         let mut out = vec![];
         c.eval_sorted((0..100).map(|i| i as f64 / 100.0), &mut out);
-        assert!(out.iter().all(|&y| (-1e-12..=1.0 + 1e-12).contains(&y)), "{out:?}");
+        assert!(
+            out.iter().all(|&y| (-1e-12..=1.0 + 1e-12).contains(&y)),
+            "{out:?}"
+        );
         c.eval_sorted([-1.0, 3.0].into_iter(), &mut out);
         assert_eq!(out, vec![0.0, 2.1]);
     }
@@ -556,7 +573,9 @@ mod tests {
         c.mean_sorted(xs.iter().copied(), w, &mut out);
         for (k, &x) in xs.iter().enumerate() {
             let m = 20_000;
-            let pts: Vec<f64> = (0..m).map(|i| x - 0.5 * w + w * (i as f64 + 0.5) / m as f64).collect();
+            let pts: Vec<f64> = (0..m)
+                .map(|i| x - 0.5 * w + w * (i as f64 + 0.5) / m as f64)
+                .collect();
             let mut vals = vec![];
             c.eval_sorted(pts.iter().copied(), &mut vals);
             let want = vals.iter().sum::<f64>() / m as f64;
@@ -587,14 +606,22 @@ mod tests {
             x[t] = 0.6 * x[t - 1] - 0.3 * x[t - 2] + g();
         }
         let f = ar_fit(&x, 2, 2);
-        assert!((f.phi[0] - 0.6).abs() < 0.02 && (f.phi[1] + 0.3).abs() < 0.02, "{:?}", f.phi);
+        assert!(
+            (f.phi[0] - 0.6).abs() < 0.02 && (f.phi[1] + 0.3).abs() < 0.02,
+            "{:?}",
+            f.phi
+        );
         assert!((f.sigma2 - 1.0).abs() < 0.03);
         assert_eq!(select_order(&x, MAX_ORDER), 2);
         // The fitted process's lag-1 autocorrelation: phi1 / (1 - phi2) = 0.4615.
         let r1 = autocorrelations(&[0.6, -0.3], 1)[1];
         assert!((r1 - 0.6 / 1.3).abs() < 1e-12);
         // Variance ratio of AR(1): 1 / (1 - phi^2).
-        let a1 = ArFit { phi: vec![0.8], sigma2: 1.0, used: 1 };
+        let a1 = ArFit {
+            phi: vec![0.8],
+            sigma2: 1.0,
+            used: 1,
+        };
         assert!((a1.variance_ratio() - 1.0 / 0.36).abs() < 1e-9);
     }
 

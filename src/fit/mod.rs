@@ -256,11 +256,7 @@ impl Problem {
         }
         let (sim, (tg, gamma)) = rec.into_signal();
         let v: Vec<f64> = if self.compare.gravity_removed {
-            sim.v
-                .iter()
-                .zip(&gamma)
-                .map(|(v, g)| v - g.sin())
-                .collect()
+            sim.v.iter().zip(&gamma).map(|(v, g)| v - g.sin()).collect()
         } else {
             sim.v.clone()
         };
@@ -315,8 +311,8 @@ impl Problem {
             }
         }
         let path = o.gravity_removed.then_some(path);
-        let report = compare_with_log(&o, sim.clone(), path, &self.cases[k].raw)
-            .map_err(|e| e.message)?;
+        let report =
+            compare_with_log(&o, sim.clone(), path, &self.cases[k].raw).map_err(|e| e.message)?;
         let objective = self.score(&report);
         if !objective.is_finite() {
             return Err("the objective is not a number (a flat curve?)".into());
@@ -499,7 +495,15 @@ impl Problem {
             .collect::<Result<_, _>>()
             .map_err(|e| FitError::input(format!("the run at the start point failed: {e}")))?;
         let mut lik = self
-            .prepare(&start_sims, &aligned.iter().map(|r| r.report.alignment.offset_s).collect::<Vec<_>>(), &holds, None)
+            .prepare(
+                &start_sims,
+                &aligned
+                    .iter()
+                    .map(|r| r.report.alignment.offset_s)
+                    .collect::<Vec<_>>(),
+                &holds,
+                None,
+            )
             .map_err(FitError::input)?;
 
         // The objective on the unit box.
@@ -578,16 +582,35 @@ impl Problem {
                 tick(f64::INFINITY);
             }
         };
-        let local = |cost: &search::Cost, lik: &Lik, u0: &[f64], step: f64| -> Result<search::Local, FitError> {
+        let local = |cost: &search::Cost,
+                     lik: &Lik,
+                     u0: &[f64],
+                     step: f64|
+         -> Result<search::Local, FitError> {
             if !likelihood {
                 return search::nelder_mead(cost, u0, step, settings.tolerance, settings.max_iter);
             }
-            let nm = search::nelder_mead(cost, u0, step, settings.tolerance.max(NM_TOLERANCE), settings.max_iter)?;
+            let nm = search::nelder_mead(
+                cost,
+                u0,
+                step,
+                settings.tolerance.max(NM_TOLERANCE),
+                settings.max_iter,
+            )?;
             if nm.flat {
                 return Ok(nm);
             }
             let g = |u: &[f64]| objective_at(lik, u);
-            let lm = polish::polish(self, lik, &nm.u, &g, &count, settings.tolerance, settings.max_iter as usize, &[]);
+            let lm = polish::polish(
+                self,
+                lik,
+                &nm.u,
+                &g,
+                &count,
+                settings.tolerance,
+                settings.max_iter as usize,
+                &[],
+            );
             Ok(search::Local {
                 converged: nm.converged && lm.converged,
                 first_converged: nm.converged,
@@ -624,11 +647,23 @@ impl Problem {
             if orders != lik.orders {
                 lik.orders = orders;
                 let g = |u: &[f64]| objective_at(&lik, u);
-                let lm = polish::polish(self, &lik, &best.u, &g, &count, settings.tolerance, settings.max_iter as usize, &[]);
+                let lm = polish::polish(
+                    self,
+                    &lik,
+                    &best.u,
+                    &g,
+                    &count,
+                    settings.tolerance,
+                    settings.max_iter as usize,
+                    &[],
+                );
                 best = search::Local {
                     converged: best.first_converged && lm.converged,
                     first_converged: best.first_converged,
-                    termination: format!("{}; noise order changed: {}", best.termination, lm.termination),
+                    termination: format!(
+                        "{}; noise order changed: {}",
+                        best.termination, lm.termination
+                    ),
                     ..lm
                 };
             }
@@ -643,19 +678,18 @@ impl Problem {
             for attempt in 0..2 {
                 let at = self
                     .likelihood(&lik, &self.theta_of(&best.u))
-                    .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+                    .map_err(|e| {
+                        FitError::input(format!("the best point does not run again: {e}"))
+                    })?;
                 let c = curvature::at(self, &lik, &best.u, &at);
                 let g = |u: &[f64]| objective_at(&lik, u);
                 let ps: Vec<profile::Profile> = (0..p)
                     .into_par_iter()
                     .map(|j| {
                         // The first step out: where a quadratic profile would cross.
-                        let step = c
-                            .sd_u
-                            .get(j)
-                            .copied()
-                            .flatten()
-                            .map_or(0.02, |s| (profile::threshold_95().sqrt() * s).clamp(1e-3, 0.1));
+                        let step = c.sd_u.get(j).copied().flatten().map_or(0.02, |s| {
+                            (profile::threshold_95().sqrt() * s).clamp(1e-3, 0.1)
+                        });
                         let (slope, inner_sd) = c.conditional(j);
                         // Two or more others: Levenberg-Marquardt with j held.
                         let held: Vec<bool> = (0..p).map(|i| i == j).collect();
@@ -724,7 +758,10 @@ impl Problem {
         let offsets: Vec<f64> = if likelihood {
             at.offsets.clone()
         } else {
-            best_runs.iter().map(|r| r.report.alignment.offset_s).collect()
+            best_runs
+                .iter()
+                .map(|r| r.report.alignment.offset_s)
+                .collect()
         };
         let verdicts: Vec<verdict::CaseVerdict> = (0..self.cases.len())
             .map(|k| {
@@ -890,7 +927,9 @@ impl Problem {
             termination,
             explains_log: explains,
             explains_reason: reason,
-            correlation: curv.map(|c| c.correlation).unwrap_or_else(|| vec![vec![None; p]; p]),
+            correlation: curv
+                .map(|c| c.correlation)
+                .unwrap_or_else(|| vec![vec![None; p]; p]),
             design_points: n_design,
             evaluations_by_stage: stages,
             starts: starts.len(),
@@ -906,7 +945,11 @@ impl Problem {
     /// The likelihood's deviance at each of `points` (SI values of the free parameters),
     /// each case's offset profiled, with noise of order `order` in every case; the data
     /// as the fit's start sets them up (for studies of the objective's shape).
-    pub fn deviances(&self, points: &[Vec<f64>], order: usize) -> Result<Vec<(f64, Vec<f64>)>, FitError> {
+    pub fn deviances(
+        &self,
+        points: &[Vec<f64>],
+        order: usize,
+    ) -> Result<Vec<(f64, Vec<f64>)>, FitError> {
         let start: Vec<f64> = self.frees.iter().map(|f| f.start).collect();
         let auto: Vec<Hold> = vec![
             Hold {
@@ -930,8 +973,13 @@ impl Problem {
             .map(|k| self.simulate(k, &start))
             .collect::<Result<_, _>>()
             .map_err(FitError::input)?;
-        let offs: Vec<f64> = aligned.iter().map(|r| r.report.alignment.offset_s).collect();
-        let mut lik = self.prepare(&sims, &offs, &holds, None).map_err(FitError::input)?;
+        let offs: Vec<f64> = aligned
+            .iter()
+            .map(|r| r.report.alignment.offset_s)
+            .collect();
+        let mut lik = self
+            .prepare(&sims, &offs, &holds, None)
+            .map_err(FitError::input)?;
         lik.orders = vec![order; self.cases.len()];
         points
             .par_iter()

@@ -149,7 +149,10 @@ pub(crate) fn polish(
             if out.is_empty() {
                 break b.dot(&(&inv * &b)) / ss0.max(1e-300) * m as f64;
             }
-            free = (0..k).filter(|x| !out.contains(x)).map(|x| free[x]).collect();
+            free = (0..k)
+                .filter(|x| !out.contains(x))
+                .map(|x| free[x])
+                .collect();
         };
         if gain < tolerance {
             converged = true;
@@ -169,7 +172,13 @@ pub(crate) fn polish(
                 continue;
             };
             let v: Vec<f64> = (0..p)
-                .map(|j| if held(j) { u[j] } else { (u[j] + delta[j]).clamp(0.0, 1.0) })
+                .map(|j| {
+                    if held(j) {
+                        u[j]
+                    } else {
+                        (u[j] + delta[j]).clamp(0.0, 1.0)
+                    }
+                })
                 .collect();
             let step: f64 = (0..p).map(|j| (v[j] - u[j]).abs()).fold(0.0, f64::max);
             // Predicted fall of the sum of squares, as a fall of the deviance.

@@ -94,7 +94,12 @@ pub fn profile(
             // One other parameter: a parabola through three points about the predicted
             // optimum (run in parallel; exact where the deviance is quadratic), checked
             // at its vertex; Brent's method on a wider bracket where it is not convex.
-            let h = s.inner_sd.first().copied().unwrap_or(0.01).clamp(1e-4, 0.05);
+            let h = s
+                .inner_sd
+                .first()
+                .copied()
+                .unwrap_or(0.01)
+                .clamp(1e-4, 0.05);
             let g = |x: f64| f(&full(v, &[x]));
             let x0 = wp[0].clamp(h, 1.0 - h);
             let ((fm, f0), fp) = rayon::join(|| rayon::join(|| g(x0 - h), || g(x0)), || g(x0 + h));

@@ -108,10 +108,18 @@ impl ParamOut {
         match (self.ci95_si, self.interval.as_str()) {
             (Some([a, b]), "two-sided") => format!("{} .. {}", show(a), show(b)),
             (Some([a, _]), "lower limit only") => {
-                format!("above {} (not resolved up to the bound {})", show(a), show(hi))
+                format!(
+                    "above {} (not resolved up to the bound {})",
+                    show(a),
+                    show(hi)
+                )
             }
             (Some([_, b]), "upper limit only") => {
-                format!("below {} (not resolved down to the bound {})", show(b), show(lo))
+                format!(
+                    "below {} (not resolved down to the bound {})",
+                    show(b),
+                    show(lo)
+                )
             }
             (Some(_), _) => format!("not informed: anywhere in {} .. {}", show(lo), show(hi)),
             (None, _) => "no interval (objective without a noise model)".into(),

@@ -80,7 +80,9 @@ pub fn design(p: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
                 c
             })
             .collect();
-        let pts: Vec<Vec<f64>> = (0..n).map(|i| cols.iter().map(|c| c[i]).collect()).collect();
+        let pts: Vec<Vec<f64>> = (0..n)
+            .map(|i| cols.iter().map(|c| c[i]).collect())
+            .collect();
         let mut dmin = f64::INFINITY;
         for a in 0..n {
             for b in a + 1..n {
@@ -95,7 +97,11 @@ pub fn design(p: usize, n: usize, seed: u64) -> Vec<Vec<f64>> {
 }
 
 pub fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// An objective on the unit box: cached (Nelder-Mead revisits points; its vertices are
@@ -131,9 +137,7 @@ impl<'a> Cost<'a> {
                 let f = if f.is_finite() { f } else { BAD_POINT };
                 self.cache.lock().expect("cache").insert(k, f);
                 let mut b = self.best.lock().expect("best");
-                if f < b.0
-                    || (f == b.0 && uc.partial_cmp(&b.1) == Some(std::cmp::Ordering::Less))
-                {
+                if f < b.0 || (f == b.0 && uc.partial_cmp(&b.1) == Some(std::cmp::Ordering::Less)) {
                     *b = (f, uc.clone());
                 }
                 f
@@ -302,7 +306,11 @@ mod tests {
         let fs = cost.eval_many(&pts);
         let starts = distinct_starts(&pts, &fs, STARTS);
         let l = nelder_mead(&cost, &pts[starts[0]], 0.1, 1e-10, 500).unwrap();
-        assert!((l.u[0] - 0.2).abs() < 1e-3 && (l.u[1] - 0.6).abs() < 1e-2, "{:?}", l.u);
+        assert!(
+            (l.u[0] - 0.2).abs() < 1e-3 && (l.u[1] - 0.6).abs() < 1e-2,
+            "{:?}",
+            l.u
+        );
         let flat = nelder_mead(&cost, &[0.7, 0.5], 0.1, 1e-10, 50).unwrap();
         assert!(flat.flat);
     }

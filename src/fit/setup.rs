@@ -112,13 +112,11 @@ impl Problem {
 /// compared ones.
 pub fn quiet_range(d: &CaseData, offset: f64, run_start: f64) -> Range<usize> {
     let step = 2.0 * d.step;
-    let end = d
-        .t
-        .partition_point(|&x| x + offset < run_start - 2.0 * step)
-        .min(d.idx.start);
-    let begin = d
-        .t
-        .partition_point(|&x| x + offset < run_start - QUIET_MAX_S);
+    let end =
+        d.t.partition_point(|&x| x + offset < run_start - 2.0 * step)
+            .min(d.idx.start);
+    let begin =
+        d.t.partition_point(|&x| x + offset < run_start - QUIET_MAX_S);
     // A filtered log needs no margin at its head: the filter's ends are extended by
     // odd reflection (`cfc_filter`), so the start-up transient is of the noise's size.
     begin.min(end)..end

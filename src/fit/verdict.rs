@@ -96,7 +96,11 @@ pub fn noise_floor(case: &CaseData, quiet: Range<usize>) -> NoiseFloor {
         let stt: f64 = t.iter().map(|x| (x - tm) * (x - tm)).sum();
         let sty: f64 = t.iter().zip(y).map(|(x, v)| (x - tm) * (v - ym)).sum();
         let b = if stt > 0.0 { sty / stt } else { 0.0 };
-        let d: Vec<f64> = t.iter().zip(y).map(|(x, v)| v - ym - b * (x - tm)).collect();
+        let d: Vec<f64> = t
+            .iter()
+            .zip(y)
+            .map(|(x, v)| v - ym - b * (x - tm))
+            .collect();
         let var = d.iter().map(|x| x * x).sum::<f64>() / (n - 2.0).max(1.0);
         let order = select_order(&d, MAX_ORDER);
         let rho = if order == 0 {
@@ -247,9 +251,17 @@ mod tests {
             .map(|(i, x)| 0.3 * x + 0.4 * (i as f64 / 300.0).sin())
             .collect();
         let v = judge(&r, floor(0.3, 0.0, 200));
-        assert!(!v.explains_log && v.reason.contains("structure"), "{}", v.reason);
+        assert!(
+            !v.explains_log && v.reason.contains("structure"),
+            "{}",
+            v.reason
+        );
         let r: Vec<f64> = gauss(2, 3000).iter().map(|x| 0.6 * x).collect();
         let v = judge(&r, floor(0.3, 0.0, 200));
-        assert!(!v.explains_log && v.reason.contains("times the log's own noise"), "{}", v.reason);
+        assert!(
+            !v.explains_log && v.reason.contains("times the log's own noise"),
+            "{}",
+            v.reason
+        );
     }
 }

@@ -105,7 +105,10 @@ fn hidden_values_come_back_inside_their_intervals() {
     let off = j["cases"][0]["offset_s"].as_f64().unwrap();
     assert!((off + 3.21).abs() < 2e-3, "offset {off}");
     let oci = j["cases"][0]["offset_ci95_s"].as_array().unwrap();
-    assert!(oci[0].as_f64().unwrap() <= -3.21 && -3.21 <= oci[1].as_f64().unwrap(), "{oci:?}");
+    assert!(
+        oci[0].as_f64().unwrap() <= -3.21 && -3.21 <= oci[1].as_f64().unwrap(),
+        "{oci:?}"
+    );
     assert_eq!(j["cases"][0]["offset_at_bound"], false);
     // The fitted input runs, and holds the fitted values with their comments.
     let cfg = std::fs::read_to_string(&out_cfg).unwrap();
@@ -113,9 +116,15 @@ fn hidden_values_come_back_inside_their_intervals() {
     // JSON, text and fitted input say the same of each parameter's interval.
     for path in ["bag.response_time", "reefing.stage[0].line_length"] {
         assert_eq!(param(&j, path)["informed"], true);
-        let line = cfg.lines().find(|l| l.contains("fitted by") && l.starts_with(path.rsplit('.').next().unwrap())).unwrap();
+        let line = cfg
+            .lines()
+            .find(|l| l.contains("fitted by") && l.starts_with(path.rsplit('.').next().unwrap()))
+            .unwrap();
         assert!(line.contains("; informed)"), "{line}");
-        let text = stdout.lines().find(|l| l.trim_start().starts_with(path)).unwrap();
+        let text = stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(path))
+            .unwrap();
         assert!(!text.contains("not informed"), "{text}");
     }
     let src = chutesim::config::Source::from_file(&out_cfg).unwrap();
@@ -246,7 +255,11 @@ fn bad_fit_input_is_refused_with_the_reason() {
     );
     refused(
         &[l, "--free", "lines.load_strain[3][1]=2000 lbf..6000 lbf"],
-        &["lower bound 2000 lbf", "lines.load_strain", "must not decrease"],
+        &[
+            "lower bound 2000 lbf",
+            "lines.load_strain",
+            "must not decrease",
+        ],
     );
     let junk = tmp("fit", "junk.csv");
     std::fs::write(&junk, "no numbers here\nat all\n").unwrap();
@@ -382,7 +395,10 @@ fn a_point_of_a_table_and_a_table_scale_are_fitted_and_written_back() {
     // the suspension lines (their load-strain curve scaled).
     let log = synthetic_log(
         "tables.csv",
-        &["canopy.coefficients.drag[1][1]=1.1", "lines.load_strain*=1.12"],
+        &[
+            "canopy.coefficients.drag[1][1]=1.1",
+            "lines.load_strain*=1.12",
+        ],
         0.7,
         1000.0,
         0.3,
@@ -404,11 +420,17 @@ fn a_point_of_a_table_and_a_table_scale_are_fitted_and_written_back() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
     let j = json_of(&out_json);
-    for (path, want) in [("canopy.coefficients.drag[1][1]", 1.1), ("lines.load_strain*", 1.12)] {
+    for (path, want) in [
+        ("canopy.coefficients.drag[1][1]", 1.1),
+        ("lines.load_strain*", 1.12),
+    ] {
         let p = param(&j, path);
         let v = p["value_si"].as_f64().unwrap();
         let ci = p["ci95_si"].as_array().unwrap();
-        assert!((v - want).abs() < 0.02 * want, "{path}: {v} vs {want}\n{stdout}");
+        assert!(
+            (v - want).abs() < 0.02 * want,
+            "{path}: {v} vs {want}\n{stdout}"
+        );
         assert!(
             ci[0].as_f64().unwrap() <= want && want <= ci[1].as_f64().unwrap(),
             "{path}: {ci:?} misses {want}\n{stdout}"
@@ -418,18 +440,30 @@ fn a_point_of_a_table_and_a_table_scale_are_fitted_and_written_back() {
     let src = chutesim::config::Source::from_file(&out_cfg).unwrap();
     let p = chutesim::config::build(&src).unwrap();
     let fitted = chutesim::fit::free::value_at(&src, "canopy.coefficients.drag[1][1]").unwrap();
-    let drag = param(&j, "canopy.coefficients.drag[1][1]")["value_si"].as_f64().unwrap();
+    let drag = param(&j, "canopy.coefficients.drag[1][1]")["value_si"]
+        .as_f64()
+        .unwrap();
     assert!((fitted.as_float().unwrap() - drag).abs() < 1e-5, "{fitted}");
-    let base = chutesim::config::build(&chutesim::config::Source::from_file(Path::new(CONFIG)).unwrap()).unwrap();
-    let scale = param(&j, "lines.load_strain*")["value_si"].as_f64().unwrap();
+    let base =
+        chutesim::config::build(&chutesim::config::Source::from_file(Path::new(CONFIG)).unwrap())
+            .unwrap();
+    let scale = param(&j, "lines.load_strain*")["value_si"]
+        .as_f64()
+        .unwrap();
     // Every load of the fitted line curve is the input's times the scale.
     for &e in p.lines.curve.strains() {
         let (fitted, _) = p.lines.curve.load(e);
         let (orig, _) = base.lines.curve.load(e);
-        assert!((fitted - scale * orig).abs() <= 1e-4 * orig.abs().max(1.0), "{e}: {fitted} vs {scale} x {orig}");
+        assert!(
+            (fitted - scale * orig).abs() <= 1e-4 * orig.abs().max(1.0),
+            "{e}: {fitted} vs {scale} x {orig}"
+        );
     }
     let cfg = std::fs::read_to_string(&out_cfg).unwrap();
-    let line = cfg.lines().find(|l| l.starts_with("load_strain") && l.contains("lines.load_strain* =")).unwrap_or_else(|| panic!("{cfg}"));
+    let line = cfg
+        .lines()
+        .find(|l| l.starts_with("load_strain") && l.contains("lines.load_strain* ="))
+        .unwrap_or_else(|| panic!("{cfg}"));
     assert!(line.contains("fitted by chutesim fit"), "{line}");
 }
 

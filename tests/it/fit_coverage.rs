@@ -121,7 +121,11 @@ fn study(truth: (f64, f64), rho: f64, seeds: std::ops::Range<u64>, frees: &[&str
                 ))
                 .collect::<Vec<_>>()
                 .join("; "),
-            if r.explains_log { "true".to_string() } else { format!("false: {}", r.explains_reason) },
+            if r.explains_log {
+                "true".to_string()
+            } else {
+                format!("false: {}", r.explains_reason)
+            },
             r.wall_time_s,
             r.evaluations
         );
@@ -217,8 +221,18 @@ fn coverage_short_version() {
         explained: s.explained + a.explained,
         fits: s.fits + a.fits,
     };
-    assert!(both.covered[0] >= 6, "covered {} of {}", both.covered[0], both.fits);
-    assert!(both.explained >= 7, "explained {} of {}", both.explained, both.fits);
+    assert!(
+        both.covered[0] >= 6,
+        "covered {} of {}",
+        both.covered[0],
+        both.fits
+    );
+    assert!(
+        both.explained >= 7,
+        "explained {} of {}",
+        both.explained,
+        both.fits
+    );
 }
 
 /// Ten truths across the response time's plateau edge (about 17 ms: above it the run no
@@ -245,7 +259,10 @@ fn recovered(r: &FitResult, truth: (f64, f64)) -> Result<(), String> {
         let [lo, hi] = p.ci95_si.ok_or("no interval")?;
         if p.informed {
             if (p.value_si - want[j]).abs() > 0.05 * want[j] {
-                return Err(format!("{}: {} against the truth {}", p.path, p.value_si, want[j]));
+                return Err(format!(
+                    "{}: {} against the truth {}",
+                    p.path, p.value_si, want[j]
+                ));
             }
         } else if !(lo <= want[j] && want[j] <= hi) {
             return Err(format!(
@@ -276,7 +293,11 @@ fn recovery(truths: &[(f64, f64)]) -> usize {
                 .map(|p| format!("{} {} {:?} {}", p.path, p.value, p.ci95_si, p.interval))
                 .collect::<Vec<_>>()
                 .join("; "),
-            verdict.as_ref().err().cloned().unwrap_or("recovered".into()),
+            verdict
+                .as_ref()
+                .err()
+                .cloned()
+                .unwrap_or("recovered".into()),
             r.explains_log,
             r.termination,
             r.wall_time_s,

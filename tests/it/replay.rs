@@ -639,7 +639,10 @@ fn phase_peaks_give_the_runs_own_peak_beside_the_grids() {
             .fold(f64::NEG_INFINITY, f64::max);
         let own = p["run_peak"].as_f64().unwrap();
         assert_eq!(own, max, "{name}");
-        assert!(own >= p["simulated"].as_f64().unwrap() - 1e-12, "{name}: {p}");
+        assert!(
+            own >= p["simulated"].as_f64().unwrap() - 1e-12,
+            "{name}: {p}"
+        );
     }
 }
 
@@ -666,7 +669,11 @@ fn a_log_whose_largest_excursion_comes_after_the_opening_aligns_on_its_load_onse
     std::fs::write(&log, text).unwrap();
     let j = compare_json(&log, &["--accel-unit", "g"]);
     let off = j["alignment"]["offset_s"].as_f64().unwrap();
-    assert!((off + shift).abs() < 2e-3, "offset {off}: {}", j["alignment"]);
+    assert!(
+        (off + shift).abs() < 2e-3,
+        "offset {off}: {}",
+        j["alignment"]
+    );
     let seed = j["alignment"]["seed"].as_str().unwrap();
     assert!(seed.contains("load onset"), "{seed}");
 }

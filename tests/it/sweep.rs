@@ -324,8 +324,13 @@ fn a_point_of_a_table_and_a_table_scale_vary_as_the_single_runs_set_them() {
     assert_eq!(rows.len(), 4, "{text}");
     let single = |sets: &[String]| -> f64 {
         let mut c = Command::new(env!("CARGO_BIN_EXE_chutesim"));
-        c.args(["simulate", "configs/23ft-ribbon.toml", "--no-record", "--json"])
-            .args(["--set", "simulation.end_time=0.6 s"]);
+        c.args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--no-record",
+            "--json",
+        ])
+        .args(["--set", "simulation.end_time=0.6 s"]);
         for s in sets {
             c.arg("--set").arg(s);
         }
@@ -347,7 +352,13 @@ fn a_point_of_a_table_and_a_table_scale_vary_as_the_single_runs_set_them() {
             7200.0 * k,
             9000.0 * k
         );
-        let alone = single(&[format!("canopy.coefficients.drag=[[\"10 %\", {cd}], [\"30 %\", 1.0]]"), by_hand]);
-        assert!((peak / alone - 1.0).abs() < 1e-9, "{cd} {k}: {peak} vs {alone}");
+        let alone = single(&[
+            format!("canopy.coefficients.drag=[[\"10 %\", {cd}], [\"30 %\", 1.0]]"),
+            by_hand,
+        ]);
+        assert!(
+            (peak / alone - 1.0).abs() < 1e-9,
+            "{cd} {k}: {peak} vs {alone}"
+        );
     }
 }

@@ -66,7 +66,11 @@ pub fn accelerometer_log(
 /// log is interpolated linearly between them), so that the truth is the model's.
 pub fn run_signal(config: &Path, sets: &[&str]) -> (Vec<f64>, Vec<f64>) {
     let mut src = chutesim::config::Source::from_file(config).unwrap();
-    for s in ["integrator.rtol=1e-11", "integrator.atol=1e-12", "integrator.max_step=0.0005 s"] {
+    for s in [
+        "integrator.rtol=1e-11",
+        "integrator.atol=1e-12",
+        "integrator.max_step=0.0005 s",
+    ] {
         src.set(s).unwrap();
     }
     for s in sets {
@@ -128,7 +132,11 @@ pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
         } else {
             spec.rho * e + innov * z
         };
-        text.push_str(&format!("{:.6},{:.5}\n", t + spec.shift_s, (v + e) * 9.80665));
+        text.push_str(&format!(
+            "{:.6},{:.5}\n",
+            t + spec.shift_s,
+            (v + e) * 9.80665
+        ));
     }
     std::fs::write(out, text).unwrap();
 }
