@@ -10,7 +10,7 @@ use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 /// Step of the parameters' differences (unit box).
-const H_U: f64 = 1e-3;
+pub(crate) const H_U: f64 = 1e-3;
 
 #[derive(Debug, Clone)]
 pub struct Curvature {
@@ -52,11 +52,20 @@ impl Curvature {
     }
 }
 
-/// The curvature at `u` (unit box), whose evaluation is `at`.
-pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
+/// The whitened, scaled residuals of every case at the point `u` (evaluated as `at`) and
+/// their Jacobian in the parameters (unit box; central differences of step `H_U`, the
+/// runs in parallel; a column of zeros for a parameter in `fixed`) and in the offsets
+/// (differences of the curves), with each case's noise held at its fit to the residuals
+/// at `u`. Returns (residuals, columns: the parameters', then one per case's offset).
+pub(crate) fn jacobian(
+    prob: &Problem,
+    lik: &Lik,
+    u: &[f64],
+    at: &LikPoint,
+    fixed: &[bool],
+) -> (Vec<f64>, Vec<Vec<f64>>) {
     let p = u.len();
     let nc = prob.cases.len();
-    // The noise of each case at the optimum, held.
     let noise: Vec<_> = (0..nc)
         .map(|k| {
             let mut buf = vec![];
@@ -64,7 +73,6 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
             ar_fit(&r, lik.orders[k], lik.orders[k])
         })
         .collect();
-    // Whitened, scaled residuals of every case at `theta` (runs given) and offsets.
     let stacked = |curves: &[&super::likelihood::Curve], offs: &[f64]| -> Vec<f64> {
         let mut e = vec![];
         for k in 0..nc {
@@ -78,7 +86,11 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
     let base_curves: Vec<&_> = at.runs.iter().map(|r| &r.curve).collect();
     let e0 = stacked(&base_curves, &at.offsets);
     let m = e0.len();
-    let jobs: Vec<(usize, f64)> = (0..p).flat_map(|j| [(j, 1.0), (j, -1.0)]).collect();
+    let held = |j: usize| fixed.get(j).copied().unwrap_or(false);
+    let jobs: Vec<(usize, f64)> = (0..p)
+        .filter(|&j| !held(j))
+        .flat_map(|j| [(j, 1.0), (j, -1.0)])
+        .collect();
     let shifted: Vec<(usize, f64, Option<Vec<f64>>)> = jobs
         .par_iter()
         .map(|&(j, sign)| {
@@ -116,6 +128,14 @@ pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
         let (a, b) = (stacked(&base_curves, &plus), stacked(&base_curves, &minus));
         cols.push((0..m).map(|i| (a[i] - b[i]) / (2.0 * h)).collect());
     }
+    (e0, cols)
+}
+
+/// The curvature at `u` (unit box), whose evaluation is `at`.
+pub fn at(prob: &Problem, lik: &Lik, u: &[f64], at: &LikPoint) -> Curvature {
+    let p = u.len();
+    let (e0, cols) = jacobian(prob, lik, u, at, &[]);
+    let m = e0.len();
     let q = cols.len();
     let norms: Vec<f64> = cols
         .iter()

@@ -6,14 +6,11 @@
 //! on the objective itself (offsets and noise profiled again), so the step can only
 //! lower it; a bound is held by projection.
 
-use super::likelihood::{ar_fit, ArFit, Curve};
 use super::search::Local;
 use super::{Lik, Problem};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
-/// Step of the parameters' central differences (unit box).
-const H_U: f64 = 1e-3;
 /// A Gauss-Newton gain no step can realise below this is the objective's roughness, not
 /// a better point (deviance; the intervals' threshold is 3.84, docs/fit.md).
 const ROUGH_GAIN: f64 = 0.5;
@@ -47,77 +44,11 @@ pub(crate) fn polish(
             break;
         };
         count(nc);
-        let noise: Vec<ArFit> = (0..nc)
-            .map(|k| {
-                let mut buf = vec![];
-                let r = lik.data[k].residuals(&at.runs[k].curve, at.offsets[k], &mut buf);
-                ar_fit(&r, lik.orders[k], lik.orders[k])
-            })
-            .collect();
-        let stacked = |curves: &[&Curve], offs: &[f64]| -> Vec<f64> {
-            let mut e = vec![];
-            for k in 0..nc {
-                let mut buf = vec![];
-                let r = lik.data[k].residuals(curves[k], offs[k], &mut buf);
-                let s = noise[k].sigma2.max(f64::MIN_POSITIVE).sqrt();
-                e.extend(noise[k].whiten(&r).into_iter().map(|x| x / s));
-            }
-            e
-        };
-        let base: Vec<&Curve> = at.runs.iter().map(|r| &r.curve).collect();
-        let e0 = stacked(&base, &at.offsets);
+        let (e0, cols) = super::curvature::jacobian(prob, lik, &u, &at, fixed);
+        count((0..p).filter(|&j| !held(j)).count() * 2 * nc);
         let m = e0.len();
-        // Jacobian columns: parameters by central differences (runs in parallel),
-        // offsets by differences of the curves.
-        let jobs: Vec<(usize, f64)> = (0..p)
-            .filter(|&j| !held(j))
-            .flat_map(|j| [(j, 1.0), (j, -1.0)])
-            .collect();
-        let shifted: Vec<(usize, f64, Option<Vec<f64>>)> = jobs
-            .par_iter()
-            .map(|&(j, sign)| {
-                let mut v = u.clone();
-                v[j] = (v[j] + sign * H_U).clamp(0.0, 1.0);
-                let d = v[j] - u[j];
-                let th = prob.theta_of(&v);
-                let runs: Option<Vec<_>> = (0..nc).map(|k| prob.simulate(k, &th).ok()).collect();
-                let e = runs.map(|rs| {
-                    let cs: Vec<&Curve> = rs.iter().map(|r| &r.curve).collect();
-                    stacked(&cs, &at.offsets)
-                });
-                (j, d, e)
-            })
-            .collect();
-        count(jobs.len() * nc);
-        let q = p + nc;
-        let mut jac = DMatrix::<f64>::zeros(m, q);
-        for j in 0..p {
-            let ok: Vec<(f64, &Vec<f64>)> = shifted
-                .iter()
-                .filter(|s| s.0 == j && s.1 != 0.0)
-                .filter_map(|s| s.2.as_ref().map(|e| (s.1, e)))
-                .collect();
-            if let [(d1, e1), (d2, e2)] = ok.as_slice() {
-                for i in 0..m {
-                    jac[(i, j)] = (e1[i] - e2[i]) / (d1 - d2);
-                }
-            } else if let [(d, e)] = ok.as_slice() {
-                for i in 0..m {
-                    jac[(i, j)] = (e[i] - e0[i]) / d;
-                }
-            }
-        }
-        for k in 0..nc {
-            let h = 0.2 * lik.data[k].step;
-            let mut plus = at.offsets.clone();
-            let mut minus = at.offsets.clone();
-            plus[k] += h;
-            minus[k] -= h;
-            let (a, b) = (stacked(&base, &plus), stacked(&base, &minus));
-            for i in 0..m {
-                jac[(i, p + k)] = (a[i] - b[i]) / (2.0 * h);
-            }
-        }
+        let q = cols.len();
+        let jac = DMatrix::from_fn(m, q, |i, c| cols[c][i]);
         let jtj = jac.transpose() * &jac;
         let g = jac.transpose() * DVector::from_column_slice(&e0);
         let ss0: f64 = e0.iter().map(|x| x * x).sum();
