@@ -13,7 +13,8 @@
 //! - `record` (the recorder trait) and the recorders: `recording` (MCAP), `viewer`
 //!   (Rerun), with `scene` and `fields`;
 //! - the commands' library side: `reading`, `report`, `check`, `calibrate`, `sweep`,
-//!   `compare`, `fit`; the binaries are `src/main.rs` (with `src/cli/`) and `src/bin/replay.rs`.
+//!   `compare`, `fit`, `campaign` (with `dist`, the distributions it fits and the Monte
+//!   Carlo draws); the binaries are `src/main.rs` (with `src/cli/`) and `src/bin/replay.rs`.
 
 pub mod atmosphere;
 pub mod calibrate;
@@ -21,6 +22,7 @@ pub mod check;
 pub mod compare;
 pub mod config;
 pub mod design;
+pub mod dist;
 pub mod events;
 pub mod fields;
 pub mod fit;

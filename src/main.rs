@@ -136,7 +136,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
             // The anchors' overrides and the Monte Carlo distributions are part of the
             // input: check them too.
             calibrate::check_anchors(&src)?;
-            chutesim::sweep::randoms(&src)?;
+            chutesim::sweep::draws(&src)?;
             for w in chutesim::check::warnings(&p) {
                 eprintln!("warning: {w}");
             }

@@ -16,6 +16,10 @@ pub(crate) struct SweepArgs {
     /// N random cases from the [[sweep.random]] distributions of the input file.
     #[arg(long, value_name = "N", conflicts_with = "vary")]
     monte_carlo: Option<usize>,
+    /// A file of [[sweep.random]] and [[sweep.copula]] blocks drawn besides the input
+    /// file's own (e.g. a campaign's dispersions.toml; repeatable).
+    #[arg(long = "random", value_name = "FILE", requires = "monte_carlo")]
+    random: Vec<PathBuf>,
     /// Seed of the Monte Carlo cases.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -51,6 +55,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         input,
         vary,
         monte_carlo,
+        random,
         seed,
         output,
         record,
@@ -68,14 +73,19 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     let (src, p) = config::load(&input.config, &input.sets)?;
     let cases = match monte_carlo {
         Some(n) => {
-            let r = sw::randoms(&src)?;
-            if r.is_empty() {
+            let mut d = sw::draws(&src)?;
+            for f in &random {
+                let more = sw::random::read_file(f, &src)?;
+                d.extend(more, &f.display().to_string())?;
+            }
+            d.resolve_conditions(&src)?;
+            if d.randoms.is_empty() {
                 return Err(bad(format!(
-                    "{}: --monte-carlo needs [[sweep.random]] entries in the input file",
+                    "{}: --monte-carlo needs [[sweep.random]] entries in the input file or a --random file",
                     input.config.display()
                 )));
             }
-            Cases::monte_carlo(n, seed, r)
+            Cases::monte_carlo_draws(n, seed, d)
         }
         None => {
             if vary.is_empty() {

@@ -251,6 +251,8 @@ tables! {
     pub struct Sweep {
         #[serde(default)]
         pub random: Vec<RandomSpec>,
+        #[serde(default)]
+        pub copula: Vec<CopulaSpec>,
     }
 
     /// One `[[sweep.random]]`: a distribution of the input at `path`. Its values take the
@@ -263,7 +265,42 @@ tables! {
         pub mode: Option<Untyped>,
         pub min: Option<Untyped>,
         pub max: Option<Untyped>,
+        /// A lognormal's median, and the sd of the value's natural log.
+        pub median: Option<Untyped>,
+        pub log_sd: Option<f64>,
+        /// About a trend: a uniform's half width, a triangular's reach below and above
+        /// its mode.
+        pub half_width: Option<Untyped>,
+        pub below: Option<Untyped>,
+        pub above: Option<Untyped>,
+        /// The location (mean, median, centre or mode) as a line in another input.
+        pub trend: Option<TrendSpec>,
     }
+
+    /// A location that follows another input: the line through two points, in the values
+    /// (`space = "linear"`) or in their logarithms (`"log"`: a power law).
+    pub struct TrendSpec {
+        pub condition: String,
+        #[serde(default)]
+        pub space: TrendSpace,
+        pub through: [[Untyped; 2]; 2],
+    }
+
+    /// `[[sweep.copula]]`: the draws of the inputs at `paths` joined by a Gaussian copula
+    /// with this correlation matrix (of their normal scores).
+    pub struct CopulaSpec {
+        pub paths: Vec<String>,
+        pub correlation: Vec<Vec<f64>>,
+    }
+}
+
+/// Whether a trend is a line in the values or in their logarithms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrendSpace {
+    #[default]
+    Linear,
+    Log,
 }
 
 member_tables! {
@@ -326,6 +363,7 @@ impl<'de> Deserialize<'de> for ResponseTimeSpec {
 #[serde(rename_all = "lowercase")]
 pub enum DistributionKind {
     Normal,
+    Lognormal,
     Uniform,
     Triangular,
 }

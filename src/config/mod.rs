@@ -21,6 +21,12 @@ use std::path::Path;
 
 /// Reads a source (file plus overrides) into the file's typed layout.
 pub fn read(src: &Source) -> Result<InputFile, ConfigError> {
+    deserialize(src)
+}
+
+/// Reads a source into any serde layout, errors naming the file, line and field (the
+/// campaign file, a file of Monte Carlo draws).
+pub fn deserialize<T: serde::de::DeserializeOwned>(src: &Source) -> Result<T, ConfigError> {
     let value = toml::Value::Table(src.table.clone());
     serde_path_to_error::deserialize(value).map_err(|e| serde_error(src, e))
 }

@@ -8,18 +8,17 @@
 
 mod merge;
 mod plot;
+pub mod random;
 mod shard;
 mod table;
 
 pub use merge::merge;
 pub use plot::plot;
+pub use random::{draws, randoms, Draws, Random, RandomKind};
 pub use shard::{parse_shard, SHARD_ENV};
 pub use table::{header, row_cells, run_case, run_cases, Row, Sink, SweepId};
 
-use crate::config::{self, ConfigError, Source};
 use crate::units::parse_quantity;
-use rand::SeedableRng;
-use rand_distr::Distribution;
 
 /// One varied input and its values (as strings the input reader takes).
 #[derive(Debug, Clone, PartialEq)]
@@ -131,127 +130,6 @@ fn split_values(list: &str) -> Result<Vec<&str>, String> {
     Ok(out)
 }
 
-/// A distribution of one input for Monte Carlo cases (`[[sweep.random]]`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Random {
-    pub path: String,
-    pub kind: RandomKind,
-    pub min: f64,
-    pub max: f64,
-}
-
-/// The distributions offered.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RandomKind {
-    Normal { mean: f64, sd: f64 },
-    Uniform,
-    Triangular { mode: f64 },
-}
-
-/// Reads `[[sweep.random]]` entries: `path`, `distribution` (normal, uniform,
-/// triangular), `mean` + `sd`, `mode`, and the bounds `min`, `max` (required for uniform
-/// and triangular; a normal is truncated to them when given). Values are quantities with
-/// units, like the input file's, and must have the dimension of the field at `path`.
-pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
-    use crate::config::file::{DistributionKind, Untyped};
-    let specs = config::read(src)?.sweep.random;
-    let mut out = vec![];
-    for (i, r) in specs.iter().enumerate() {
-        let at = |k: &str| format!("sweep.random[{i}].{k}");
-        // A value with a unit is checked against the field it draws for, by setting it
-        // there and reading the input: the field's own type checks the dimension.
-        let q = |k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
-            let text = match v {
-                None => return Ok(None),
-                Some(Untyped::Number(x)) => return Ok(Some(*x)),
-                Some(Untyped::Text(t)) => t,
-            };
-            let si = parse_quantity(text)
-                .map_err(|e| src.error(&at(k), e.to_string()))?
-                .si;
-            let mut trial = src.clone();
-            trial.set(&format!("{}={}", r.path, toml::Value::String(text.clone())))?;
-            if let Err(e) = config::build(&trial) {
-                if e.path == r.path {
-                    if e.message.starts_with("unknown field") {
-                        return Err(src.error(
-                            &at("path"),
-                            format!("'{}' is not a field of the input file", r.path),
-                        ));
-                    }
-                    if e.message.starts_with("expected ") {
-                        return Err(src.error(
-                            &at(k),
-                            format!("{} (the field {} takes it)", e.message, r.path),
-                        ));
-                    }
-                }
-            }
-            Ok(Some(si))
-        };
-        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
-        let kind = match r.distribution {
-            DistributionKind::Normal => {
-                let mean = q("mean", &r.mean)?.ok_or_else(|| {
-                    src.error(&at("mean"), "missing (a normal needs mean and sd)")
-                })?;
-                let sd = q("sd", &r.sd)?
-                    .ok_or_else(|| src.error(&at("sd"), "missing (a normal needs mean and sd)"))?;
-                if sd <= 0.0 {
-                    return Err(src.error(&at("sd"), "must be positive"));
-                }
-                RandomKind::Normal { mean, sd }
-            }
-            DistributionKind::Uniform => RandomKind::Uniform,
-            DistributionKind::Triangular => RandomKind::Triangular {
-                mode: q("mode", &r.mode)?.ok_or_else(|| {
-                    src.error(
-                        &at("mode"),
-                        "missing (a triangular needs min, mode and max)",
-                    )
-                })?,
-            },
-        };
-        for (k, v) in [("mean", &r.mean), ("sd", &r.sd), ("mode", &r.mode)] {
-            let used = match kind {
-                RandomKind::Normal { .. } => k != "mode",
-                RandomKind::Uniform => false,
-                RandomKind::Triangular { .. } => k == "mode",
-            };
-            if v.is_some() && !used {
-                return Err(src.error(
-                    &at(k),
-                    format!("not a parameter of a {:?} distribution", r.distribution)
-                        .to_lowercase(),
-                ));
-            }
-        }
-        let bounded = !matches!(kind, RandomKind::Normal { .. });
-        let (min, max) = match (min, max) {
-            (Some(a), Some(b)) if a < b => (a, b),
-            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
-            _ => {
-                return Err(src.error(
-                    &format!("sweep.random[{i}]"),
-                    "needs min < max (for a normal, both or neither)",
-                ))
-            }
-        };
-        if let RandomKind::Triangular { mode } = kind {
-            if !(min..=max).contains(&mode) {
-                return Err(src.error(&at("mode"), "must lie between min and max"));
-            }
-        }
-        out.push(Random {
-            path: r.path.clone(),
-            kind,
-            min,
-            max,
-        });
-    }
-    Ok(out)
-}
-
 /// The case list: what each case sets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cases {
@@ -263,7 +141,7 @@ pub struct Cases {
 #[derive(Debug, Clone, PartialEq)]
 enum CaseKind {
     Factorial(Vec<Axis>),
-    MonteCarlo { seed: u64, randoms: Vec<Random> },
+    MonteCarlo { seed: u64, draws: Draws },
 }
 
 impl Cases {
@@ -277,13 +155,25 @@ impl Cases {
         }
     }
 
-    /// `n` random cases; case `i` draws from its own generator seeded by (seed, i), so
-    /// the list is the same whatever the thread count or shard.
+    /// `n` random cases of independent `randoms` (as `monte_carlo_draws`).
     pub fn monte_carlo(n: usize, seed: u64, randoms: Vec<Random>) -> Cases {
+        Cases::monte_carlo_draws(
+            n,
+            seed,
+            Draws {
+                randoms,
+                ..Default::default()
+            },
+        )
+    }
+
+    /// `n` random cases; case `i` draws from its own generators seeded by (seed, i), so
+    /// the list is the same whatever the thread count or shard.
+    pub fn monte_carlo_draws(n: usize, seed: u64, draws: Draws) -> Cases {
         Cases {
-            columns: randoms.iter().map(|r| r.path.clone()).collect(),
+            columns: draws.randoms.iter().map(|r| r.path.clone()).collect(),
             count: n,
-            kind: CaseKind::MonteCarlo { seed, randoms },
+            kind: CaseKind::MonteCarlo { seed, draws },
         }
     }
 
@@ -299,41 +189,12 @@ impl Cases {
                 }
                 out
             }
-            CaseKind::MonteCarlo { seed, randoms } => {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-                    seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64,
-                );
-                randoms
-                    .iter()
-                    .map(|r| {
-                        let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
-                            match r.kind {
-                                RandomKind::Normal { mean, sd } => {
-                                    rand_distr::Normal::new(mean, sd)
-                                        .expect("sd > 0")
-                                        .sample(rng)
-                                }
-                                RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max)
-                                    .expect("min < max")
-                                    .sample(rng),
-                                RandomKind::Triangular { mode } => {
-                                    rand_distr::Triangular::new(r.min, r.max, mode)
-                                        .expect("bounds checked")
-                                        .sample(rng)
-                                }
-                            }
-                        };
-                        // Truncation by rejection (bounded distributions never reject).
-                        let mut v = draw(&mut rng);
-                        let mut tries = 0;
-                        while !(r.min..=r.max).contains(&v) && tries < 1000 {
-                            v = draw(&mut rng);
-                            tries += 1;
-                        }
-                        (r.path.clone(), format!("{}", v.clamp(r.min, r.max)))
-                    })
-                    .collect()
-            }
+            CaseKind::MonteCarlo { seed, draws } => draws
+                .randoms
+                .iter()
+                .zip(draws.case(*seed, i))
+                .map(|(r, v)| (r.path.clone(), format!("{v}")))
+                .collect(),
         }
     }
 
@@ -348,17 +209,8 @@ impl Cases {
                 }
                 d
             }
-            CaseKind::MonteCarlo { randoms, .. } => {
-                let mut d = format!("monte-carlo; {} cases", self.count);
-                for r in randoms {
-                    let kind = match r.kind {
-                        RandomKind::Normal { mean, sd } => format!("normal({mean:e},{sd:e})"),
-                        RandomKind::Uniform => "uniform".to_string(),
-                        RandomKind::Triangular { mode } => format!("triangular({mode:e})"),
-                    };
-                    d.push_str(&format!("; {}~{kind}[{:e},{:e}]", r.path, r.min, r.max));
-                }
-                d
+            CaseKind::MonteCarlo { draws, .. } => {
+                format!("monte-carlo; {} cases{}", self.count, draws.describe())
             }
         }
     }

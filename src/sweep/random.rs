@@ -1,0 +1,747 @@
+//! What a Monte Carlo case draws: `[[sweep.random]]` distributions of inputs (normal,
+//! lognormal, uniform, triangular; a location fixed or following a trend in another
+//! input) and `[[sweep.copula]]` groups of them drawn jointly through a Gaussian copula.
+//!
+//! The entries come from the input file, from a file of its own (`sweep --random FILE`,
+//! e.g. a campaign's `dispersions.toml`), or from a campaign file's
+//! `[[monte_carlo.random]]`: errors name the file, line and field they were read from,
+//! and every value is checked against the dimension of the field it draws for.
+
+use crate::config::file::{CopulaSpec, DistributionKind, RandomSpec, TrendSpace, Untyped};
+use crate::config::{self, ConfigError, Source};
+use crate::dist::{Dist, Family};
+use crate::units::parse_quantity;
+use rand::{RngExt, SeedableRng};
+use rand_distr::Distribution;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A distribution of one input for Monte Carlo cases (`[[sweep.random]]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Random {
+    pub path: String,
+    pub kind: RandomKind,
+    /// Bounds the draw is truncated to (the support for uniform and triangular).
+    pub min: f64,
+    pub max: f64,
+}
+
+/// The distributions offered. The first three are drawn as they always were (a sweep's
+/// cases do not change); `Located` by inverse transform of a uniform draw.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RandomKind {
+    Normal { mean: f64, sd: f64 },
+    Uniform,
+    Triangular { mode: f64 },
+    /// A family about a location (the one in `dist`, or the trend's at the case's value
+    /// of its condition).
+    Located { dist: Dist, trend: Option<Trend> },
+}
+
+/// A location that follows another input (SI values): the line through two points, in
+/// the values or in their logarithms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trend {
+    pub condition: String,
+    pub space: TrendSpace,
+    /// `[[c1, m1], [c2, m2]]`.
+    pub through: [[f64; 2]; 2],
+}
+
+impl Trend {
+    /// The location at condition `c`.
+    pub fn at(&self, c: f64) -> f64 {
+        let [[c1, m1], [c2, m2]] = self.through;
+        match self.space {
+            TrendSpace::Linear => m1 + (m2 - m1) * (c - c1) / (c2 - c1),
+            TrendSpace::Log => {
+                let b = (m2.ln() - m1.ln()) / (c2.ln() - c1.ln());
+                (m1.ln() + b * (c.ln() - c1.ln())).exp()
+            }
+        }
+    }
+}
+
+/// A group of inputs drawn jointly: their normal scores have this correlation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Copula {
+    pub paths: Vec<String>,
+    /// Indices of the group's inputs among the randoms.
+    pub members: Vec<usize>,
+    pub correlation: Vec<Vec<f64>>,
+    /// Its Cholesky factor (lower triangle, row-major).
+    chol: Vec<Vec<f64>>,
+}
+
+/// Everything a Monte Carlo case draws.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Draws {
+    pub randoms: Vec<Random>,
+    pub copulas: Vec<Copula>,
+    /// The value (SI) of each trend's condition that is not drawn: from the input.
+    pub conditions: BTreeMap<String, f64>,
+}
+
+impl Random {
+    /// The distribution at the case's value `cond` of the trend's condition (ignored
+    /// without a trend), as a `Dist` for the inverse transform.
+    pub fn dist_at(&self, cond: Option<f64>) -> Dist {
+        match &self.kind {
+            RandomKind::Normal { mean, sd } => Dist::new(Family::Normal, *mean, *sd, 0.0),
+            RandomKind::Uniform => Dist::new(
+                Family::Uniform,
+                0.5 * (self.min + self.max),
+                0.5 * (self.max - self.min),
+                0.0,
+            ),
+            RandomKind::Triangular { mode } => {
+                Dist::new(Family::Triangular, *mode, mode - self.min, self.max - mode)
+            }
+            RandomKind::Located { dist, trend } => {
+                let mut d = *dist;
+                if let (Some(t), Some(c)) = (trend, cond) {
+                    d.loc = t.at(c);
+                }
+                d
+            }
+        }
+    }
+
+    pub fn trend(&self) -> Option<&Trend> {
+        match &self.kind {
+            RandomKind::Located { trend, .. } => trend.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// One independent draw from `rng`.
+    fn draw(&self, rng: &mut rand_chacha::ChaCha8Rng, cond: Option<f64>) -> f64 {
+        let r = self;
+        let once = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
+            match r.kind {
+                RandomKind::Normal { mean, sd } => rand_distr::Normal::new(mean, sd)
+                    .expect("sd > 0")
+                    .sample(rng),
+                RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max)
+                    .expect("min < max")
+                    .sample(rng),
+                RandomKind::Triangular { mode } => {
+                    rand_distr::Triangular::new(r.min, r.max, mode)
+                        .expect("bounds checked")
+                        .sample(rng)
+                }
+                RandomKind::Located { .. } => f64::NAN,
+            }
+        };
+        if let RandomKind::Located { .. } = self.kind {
+            let u: f64 = rng.random();
+            return self.dist_at(cond).quantile_truncated(u, r.min, r.max);
+        }
+        // Truncation by rejection (bounded distributions never reject).
+        let mut v = once(rng);
+        let mut tries = 0;
+        while !(r.min..=r.max).contains(&v) && tries < 1000 {
+            v = once(rng);
+            tries += 1;
+        }
+        v.clamp(r.min, r.max)
+    }
+
+    /// A canonical text of the distribution (part of the sweep's identity).
+    pub fn describe(&self) -> String {
+        let kind = match &self.kind {
+            RandomKind::Normal { mean, sd } => format!("normal({mean:e},{sd:e})"),
+            RandomKind::Uniform => "uniform".to_string(),
+            RandomKind::Triangular { mode } => format!("triangular({mode:e})"),
+            RandomKind::Located { dist, trend } => {
+                let mut k = format!(
+                    "{}({:e},{:e},{:e})",
+                    dist.family.name(),
+                    dist.loc,
+                    dist.a,
+                    dist.b
+                );
+                if let Some(t) = trend {
+                    let [[c1, m1], [c2, m2]] = t.through;
+                    k.push_str(&format!(
+                        "@{}:{:?}[{c1:e},{m1:e};{c2:e},{m2:e}]",
+                        t.condition, t.space
+                    ));
+                }
+                k
+            }
+        };
+        format!("{}~{kind}[{:e},{:e}]", self.path, self.min, self.max)
+    }
+}
+
+/// The generator of case `i`'s independent draws (as it always was).
+fn case_rng(seed: u64, i: usize) -> rand_chacha::ChaCha8Rng {
+    rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64)
+}
+
+impl Draws {
+    /// The values of case `i` of the Monte Carlo with `seed`, in the order of
+    /// `randoms` (SI). Independent draws without a trend come first, from the case's
+    /// generator; then each copula group, from a second generator of the case; then the
+    /// independent draws that follow a trend (their conditions known by then).
+    pub fn case(&self, seed: u64, i: usize) -> Vec<f64> {
+        let n = self.randoms.len();
+        let mut vals = vec![f64::NAN; n];
+        let mut in_copula = vec![false; n];
+        for c in &self.copulas {
+            for &k in &c.members {
+                in_copula[k] = true;
+            }
+        }
+        let mut rng = case_rng(seed, i);
+        for (k, r) in self.randoms.iter().enumerate() {
+            if !in_copula[k] && r.trend().is_none() {
+                vals[k] = r.draw(&mut rng, None);
+            }
+        }
+        let cond = |vals: &[f64], r: &Random| -> Option<f64> {
+            let t = r.trend()?;
+            match self.randoms.iter().position(|x| x.path == t.condition) {
+                Some(j) => Some(vals[j]),
+                None => self.conditions.get(&t.condition).copied(),
+            }
+        };
+        if !self.copulas.is_empty() {
+            let mut crng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ i as u64)
+                    .wrapping_add(0xC0B0_1A5E_ED00_0001)
+                    .rotate_left(17),
+            );
+            for c in &self.copulas {
+                let e: Vec<f64> = (0..c.members.len())
+                    .map(|_| rand_distr::StandardNormal.sample(&mut crng))
+                    .collect();
+                for (j, &k) in c.members.iter().enumerate() {
+                    let z: f64 = (0..=j).map(|l| c.chol[j][l] * e[l]).sum();
+                    let r = &self.randoms[k];
+                    let u = crate::dist::big_phi(z);
+                    vals[k] = r.dist_at(cond(&vals, r)).quantile_truncated(u, r.min, r.max);
+                }
+            }
+        }
+        for (k, r) in self.randoms.iter().enumerate() {
+            if !in_copula[k] && r.trend().is_some() {
+                let c = cond(&vals, r);
+                vals[k] = r.draw(&mut rng, c);
+            }
+        }
+        vals
+    }
+
+    /// A canonical text of the draws (the case list's meaning, without the seed). A
+    /// list of independent draws without trends reads as it always did.
+    pub fn describe(&self) -> String {
+        let mut d = String::new();
+        for r in &self.randoms {
+            d.push_str(&format!("; {}", r.describe()));
+        }
+        for c in &self.copulas {
+            d.push_str(&format!("; copula({})={:?}", c.paths.join(","), c.correlation));
+        }
+        for (k, v) in &self.conditions {
+            d.push_str(&format!("; {k}={v:e}"));
+        }
+        d
+    }
+
+    /// Adds the draws of `other` (read from another file); an input drawn twice is an
+    /// error naming it.
+    pub fn extend(&mut self, other: Draws, file: &str) -> Result<(), ConfigError> {
+        for r in &other.randoms {
+            if self.randoms.iter().any(|x| x.path == r.path) {
+                return Err(ConfigError {
+                    file: file.to_string(),
+                    line: None,
+                    path: r.path.clone(),
+                    message: "drawn twice (it has a [[sweep.random]] in another file too)"
+                        .into(),
+                });
+            }
+        }
+        let shift = self.randoms.len();
+        self.randoms.extend(other.randoms);
+        for mut c in other.copulas {
+            for k in &mut c.members {
+                *k += shift;
+            }
+            self.copulas.push(c);
+        }
+        self.conditions.extend(other.conditions);
+        Ok(())
+    }
+
+    /// Resolves the value of each trend's condition that no entry draws, from `input`.
+    pub fn resolve_conditions(&mut self, input: &Source) -> Result<(), ConfigError> {
+        self.conditions.clear();
+        for r in &self.randoms {
+            let Some(t) = r.trend() else { continue };
+            if self.randoms.iter().any(|x| x.path == t.condition) {
+                continue;
+            }
+            let v = value_si(input, &t.condition).ok_or_else(|| {
+                input.error(
+                    &t.condition,
+                    format!(
+                        "the trend of {} follows this input, which has no value here: set it (or draw it)",
+                        r.path
+                    ),
+                )
+            })?;
+            self.conditions.insert(t.condition.clone(), v);
+        }
+        Ok(())
+    }
+}
+
+/// The SI value of the input at `path` (a number, or text with a unit).
+pub fn value_si(src: &Source, path: &str) -> Option<f64> {
+    match crate::fit::free::value_at(src, path)? {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::String(s) => parse_quantity(s).ok().map(|q| q.si),
+        _ => None,
+    }
+}
+
+/// Reads the input file's own `[[sweep.random]]` and `[[sweep.copula]]`.
+pub fn draws(src: &Source) -> Result<Draws, ConfigError> {
+    let sweep = config::read(src)?.sweep;
+    let mut d = parse(&sweep.random, &sweep.copula, "sweep", src, src)?;
+    d.resolve_conditions(src)?;
+    Ok(d)
+}
+
+/// The input's `[[sweep.random]]` entries alone (as `draws`).
+pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
+    Ok(draws(src)?.randoms)
+}
+
+/// Reads a file of `[[sweep.random]]` and `[[sweep.copula]]` blocks (nothing else), its
+/// values checked against the fields of `input`.
+pub fn read_file(path: &Path, input: &Source) -> Result<Draws, ConfigError> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        sweep: crate::config::file::Sweep,
+    }
+    let src = Source::from_file(path)?;
+    let f: File = config::deserialize(&src)?;
+    parse(&f.sweep.random, &f.sweep.copula, "sweep", &src, input)
+}
+
+/// Checks and converts `[[<prefix>.random]]` and `[[<prefix>.copula]]` entries read
+/// from `errs` (which errors name), their values checked against `input`'s fields.
+pub fn parse(
+    specs: &[RandomSpec],
+    copulas: &[CopulaSpec],
+    prefix: &str,
+    errs: &Source,
+    input: &Source,
+) -> Result<Draws, ConfigError> {
+    let mut out = vec![];
+    for (i, r) in specs.iter().enumerate() {
+        let at = |k: &str| format!("{prefix}.random[{i}].{k}");
+        if out.iter().any(|x: &Random| x.path == r.path) {
+            return Err(errs.error(&at("path"), format!("'{}' is drawn twice", r.path)));
+        }
+        // A value with a unit is checked against the field it draws for, by setting it
+        // there and reading the input: the field's own type checks the dimension.
+        let check = |field: &str, k: &str, text: &str| -> Result<(), ConfigError> {
+            let mut trial = input.clone();
+            trial.set(&format!("{}={}", field, toml::Value::String(text.to_string())))?;
+            if let Err(e) = config::build(&trial) {
+                if e.path == field {
+                    if e.message.starts_with("unknown field") {
+                        let key = if field == r.path { at("path") } else { at(k) };
+                        return Err(errs.error(
+                            &key,
+                            format!("'{field}' is not a field of the input file"),
+                        ));
+                    }
+                    if e.message.starts_with("expected ") {
+                        return Err(errs.error(
+                            &at(k),
+                            format!("{} (the field {field} takes it)", e.message),
+                        ));
+                    }
+                }
+            }
+            Ok(())
+        };
+        let q_of = |field: &str, k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
+            let text = match v {
+                None => return Ok(None),
+                Some(Untyped::Number(x)) => return Ok(Some(*x)),
+                Some(Untyped::Text(t)) => t,
+            };
+            let si = parse_quantity(text)
+                .map_err(|e| errs.error(&at(k), e.to_string()))?
+                .si;
+            check(field, k, text)?;
+            Ok(Some(si))
+        };
+        let q = |k: &str, v: &Option<Untyped>| q_of(&r.path, k, v);
+        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
+        let trend = match &r.trend {
+            None => None,
+            Some(t) => {
+                if matches!(r.distribution, DistributionKind::Normal) && r.mean.is_some()
+                    || r.median.is_some()
+                    || r.mode.is_some()
+                {
+                    return Err(errs.error(
+                        &at("trend"),
+                        "a trend gives the location: leave out mean, median and mode",
+                    ));
+                }
+                if t.condition == r.path {
+                    return Err(errs.error(&at("trend.condition"), "a trend cannot follow its own input"));
+                }
+                let mut through = [[0.0; 2]; 2];
+                for (j, pt) in t.through.iter().enumerate() {
+                    let c = q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?
+                        .expect("given");
+                    let m = q("trend.through", &Some(pt[1].clone()))?.expect("given");
+                    through[j] = [c, m];
+                }
+                if through[0][0] == through[1][0] {
+                    return Err(errs.error(&at("trend.through"), "the two points need different conditions"));
+                }
+                if t.space == TrendSpace::Log
+                    && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
+                {
+                    return Err(errs.error(
+                        &at("trend.through"),
+                        "a trend in log space needs positive conditions and values",
+                    ));
+                }
+                Some(Trend {
+                    condition: t.condition.clone(),
+                    space: t.space,
+                    through,
+                })
+            }
+        };
+        let missing = |k: &str, what: &str| errs.error(&at(k), format!("missing ({what})"));
+        let positive = |k: &str, v: f64| -> Result<f64, ConfigError> {
+            if v > 0.0 && v.is_finite() {
+                Ok(v)
+            } else {
+                Err(errs.error(&at(k), "must be positive"))
+            }
+        };
+        let loc0 = trend.as_ref().map(|t| t.through[0][1]);
+        // Which keys each kind takes.
+        let takes: &[&str] = match (r.distribution, trend.is_some()) {
+            (DistributionKind::Normal, false) => &["mean", "sd"],
+            (DistributionKind::Normal, true) => &["sd"],
+            (DistributionKind::Lognormal, false) => &["median", "log_sd"],
+            (DistributionKind::Lognormal, true) => &["log_sd"],
+            (DistributionKind::Uniform, false) => &[],
+            (DistributionKind::Uniform, true) => &["half_width"],
+            (DistributionKind::Triangular, false) => &["mode"],
+            (DistributionKind::Triangular, true) => &["below", "above"],
+        };
+        let given = [
+            ("mean", r.mean.is_some()),
+            ("sd", r.sd.is_some()),
+            ("mode", r.mode.is_some()),
+            ("median", r.median.is_some()),
+            ("log_sd", r.log_sd.is_some()),
+            ("half_width", r.half_width.is_some()),
+            ("below", r.below.is_some()),
+            ("above", r.above.is_some()),
+        ];
+        let name = format!("{:?}", r.distribution).to_lowercase();
+        for (k, g) in given {
+            if g && !takes.contains(&k) {
+                return Err(errs.error(
+                    &at(k),
+                    format!(
+                        "not a parameter of a {name} distribution{} (it takes {})",
+                        if trend.is_some() { " about a trend" } else { "" },
+                        if takes.is_empty() { "min and max".to_string() } else { takes.join(", ") }
+                    ),
+                ));
+            }
+        }
+        let kind = match (r.distribution, loc0) {
+            (DistributionKind::Normal, None) => {
+                let mean = q("mean", &r.mean)?
+                    .ok_or_else(|| missing("mean", "a normal needs mean and sd"))?;
+                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs mean and sd"))?;
+                RandomKind::Normal {
+                    mean,
+                    sd: positive("sd", sd)?,
+                }
+            }
+            (DistributionKind::Normal, Some(l)) => {
+                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs sd"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Normal, l, positive("sd", sd)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Lognormal, l) => {
+                let median = match l {
+                    Some(l) => l,
+                    None => q("median", &r.median)?
+                        .ok_or_else(|| missing("median", "a lognormal needs median and log_sd"))?,
+                };
+                let s = r
+                    .log_sd
+                    .ok_or_else(|| missing("log_sd", "a lognormal needs log_sd, the sd of the value's natural log"))?;
+                if trend.is_none() {
+                    positive("median", median)?;
+                }
+                RandomKind::Located {
+                    dist: Dist::new(Family::Lognormal, median, positive("log_sd", s)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Uniform, None) => RandomKind::Uniform,
+            (DistributionKind::Uniform, Some(l)) => {
+                let h = q("half_width", &r.half_width)?
+                    .ok_or_else(|| missing("half_width", "a uniform about a trend needs half_width"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Uniform, l, positive("half_width", h)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Triangular, None) => RandomKind::Triangular {
+                mode: q("mode", &r.mode)?.ok_or_else(|| {
+                    missing("mode", "a triangular needs min, mode and max")
+                })?,
+            },
+            (DistributionKind::Triangular, Some(l)) => {
+                let lo = q("below", &r.below)?
+                    .ok_or_else(|| missing("below", "a triangular about a trend needs below and above"))?;
+                let hi = q("above", &r.above)?
+                    .ok_or_else(|| missing("above", "a triangular about a trend needs below and above"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Triangular, l, positive("below", lo)?, positive("above", hi)?),
+                    trend: trend.clone(),
+                }
+            }
+        };
+        // min and max define uniform and triangular without a trend; otherwise they are
+        // optional truncation bounds.
+        let bounded = matches!(kind, RandomKind::Uniform | RandomKind::Triangular { .. });
+        let (min, max) = match (min, max) {
+            (Some(a), Some(b)) if a < b => (a, b),
+            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
+            (Some(a), None) if !bounded => (a, f64::INFINITY),
+            (None, Some(b)) if !bounded => (f64::NEG_INFINITY, b),
+            _ => {
+                return Err(errs.error(
+                    &format!("{prefix}.random[{i}]"),
+                    if bounded {
+                        "needs min < max"
+                    } else {
+                        "needs min < max where both are given"
+                    },
+                ))
+            }
+        };
+        if let RandomKind::Triangular { mode } = kind {
+            if !(min..=max).contains(&mode) {
+                return Err(errs.error(&at("mode"), "must lie between min and max"));
+            }
+        }
+        out.push(Random {
+            path: r.path.clone(),
+            kind,
+            min,
+            max,
+        });
+    }
+    // A trend's condition is fixed, or drawn independently and without a trend itself.
+    for (i, r) in out.iter().enumerate() {
+        if let Some(t) = r.trend() {
+            if let Some(c) = out.iter().find(|x| x.path == t.condition) {
+                if c.trend().is_some() {
+                    return Err(errs.error(
+                        &format!("{prefix}.random[{i}].trend.condition"),
+                        format!("'{}' follows a trend itself (a trend's condition must not)", t.condition),
+                    ));
+                }
+            }
+        }
+    }
+    let mut groups = vec![];
+    for (g, c) in copulas.iter().enumerate() {
+        let at = |k: &str| format!("{prefix}.copula[{g}].{k}");
+        let mut members = vec![];
+        for p in &c.paths {
+            let k = out.iter().position(|r| r.path == *p).ok_or_else(|| {
+                errs.error(&at("paths"), format!("'{p}' has no [[{prefix}.random]] entry"))
+            })?;
+            if members.contains(&k) || groups.iter().any(|x: &Copula| x.members.contains(&k)) {
+                return Err(errs.error(&at("paths"), format!("'{p}' is in a copula twice")));
+            }
+            members.push(k);
+        }
+        let n = members.len();
+        if n < 2 {
+            return Err(errs.error(&at("paths"), "a copula joins at least two inputs"));
+        }
+        let m = &c.correlation;
+        if m.len() != n || m.iter().any(|row| row.len() != n) {
+            return Err(errs.error(
+                &at("correlation"),
+                format!("expected a {n} x {n} matrix (one row and column per path)"),
+            ));
+        }
+        for a in 0..n {
+            if (m[a][a] - 1.0).abs() > 1e-12 {
+                return Err(errs.error(&at("correlation"), "the diagonal must be 1"));
+            }
+            for b in 0..n {
+                if (m[a][b] - m[b][a]).abs() > 1e-12 || !(m[a][b].abs() <= 1.0) {
+                    return Err(errs.error(
+                        &at("correlation"),
+                        "must be symmetric with entries in -1..1",
+                    ));
+                }
+            }
+        }
+        let mat = nalgebra::DMatrix::from_fn(n, n, |a, b| m[a][b]);
+        let chol = nalgebra::Cholesky::new(mat).ok_or_else(|| {
+            errs.error(&at("correlation"), "is not positive definite (not a correlation matrix)")
+        })?;
+        let l = chol.l();
+        for &k in &members {
+            if out.iter().any(|r| r.trend().is_some_and(|t| t.condition == out[k].path)) {
+                return Err(errs.error(
+                    &at("paths"),
+                    format!("'{}' is a trend's condition: draw it independently", out[k].path),
+                ));
+            }
+        }
+        groups.push(Copula {
+            paths: c.paths.clone(),
+            members,
+            correlation: m.clone(),
+            chol: (0..n).map(|a| (0..n).map(|b| l[(a, b)]).collect()).collect(),
+        });
+    }
+    Ok(Draws {
+        randoms: out,
+        copulas: groups,
+        conditions: BTreeMap::new(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn located(path: &str, d: Dist) -> Random {
+        Random {
+            path: path.into(),
+            kind: RandomKind::Located { dist: d, trend: None },
+            min: f64::NEG_INFINITY,
+            max: f64::INFINITY,
+        }
+    }
+
+    fn copula(members: Vec<usize>, r: f64) -> Copula {
+        let m = vec![vec![1.0, r], vec![r, 1.0]];
+        let l = nalgebra::DMatrix::from_fn(2, 2, |a, b| m[a][b]);
+        let l = nalgebra::Cholesky::new(l).unwrap().l();
+        Copula {
+            paths: vec!["a".into(), "b".into()],
+            members,
+            correlation: m,
+            chol: (0..2).map(|a| (0..2).map(|b| l[(a, b)]).collect()).collect(),
+        }
+    }
+
+    /// Pearson correlation.
+    fn corr(x: &[f64], y: &[f64]) -> f64 {
+        let n = x.len() as f64;
+        let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+        let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+        let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+        sxy / (sxx * syy).sqrt()
+    }
+
+    #[test]
+    fn copula_draws_reproduce_the_target_correlation_and_keep_the_marginals() {
+        // Normal scores of a lognormal and a triangular joined at rho: their correlation
+        // is rho within its sampling error (sd (1 - rho^2)/sqrt(n)); each marginal's
+        // distribution function at the draws is uniform (Kolmogorov-Smirnov).
+        let a = Dist::new(Family::Lognormal, 0.012, 0.3, 0.0);
+        let b = Dist::new(Family::Triangular, 2.5, 0.5, 1.0);
+        for rho in [-0.7, 0.0, 0.4, 0.9] {
+            let d = Draws {
+                randoms: vec![located("a", a), located("b", b)],
+                copulas: vec![copula(vec![0, 1], rho)],
+                conditions: BTreeMap::new(),
+            };
+            let n = 20_000;
+            let (mut za, mut zb, mut ua, mut ub) = (vec![], vec![], vec![], vec![]);
+            for i in 0..n {
+                let v = d.case(7, i);
+                ua.push(a.cdf(v[0]));
+                ub.push(b.cdf(v[1]));
+                za.push(crate::dist::inv_phi(a.cdf(v[0])));
+                zb.push(crate::dist::inv_phi(b.cdf(v[1])));
+            }
+            let r = corr(&za, &zb);
+            let se = (1.0 - rho * rho).max(0.05) / (n as f64).sqrt();
+            assert!((r - rho).abs() < 4.0 * se, "rho {rho}: {r}");
+            for u in [&mut ua, &mut ub] {
+                u.sort_by(f64::total_cmp);
+                let ks = u
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &x)| ((i + 1) as f64 / n as f64 - x).abs().max((x - i as f64 / n as f64).abs()))
+                    .fold(0.0, f64::max);
+                // The 0.1 % critical value of the KS statistic: 1.95 / sqrt(n).
+                assert!(ks < 1.95 / (n as f64).sqrt(), "rho {rho}: KS {ks}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_trend_moves_the_location_with_its_condition() {
+        let t = Trend {
+            condition: "q".into(),
+            space: TrendSpace::Log,
+            through: [[300.0, 0.020], [2500.0, 0.008]],
+        };
+        assert!((t.at(300.0) - 0.020).abs() < 1e-15);
+        assert!((t.at(2500.0) - 0.008).abs() < 1e-15);
+        // A power law: equal ratios of condition give equal ratios of location.
+        assert!((t.at(600.0) / t.at(300.0) - t.at(1200.0) / t.at(600.0)).abs() < 1e-12);
+        let lin = Trend { space: TrendSpace::Linear, ..t };
+        assert!((lin.at(1400.0) - 0.014).abs() < 1e-15);
+    }
+
+    #[test]
+    fn independent_draws_are_as_before() {
+        // The generator and order of the draws without trend or copula are unchanged:
+        // case i's first draw is the first normal of ChaCha8 seeded by (seed, i).
+        let r = Random {
+            path: "x".into(),
+            kind: RandomKind::Normal { mean: 1.0, sd: 0.1 },
+            min: f64::NEG_INFINITY,
+            max: f64::INFINITY,
+        };
+        let d = Draws {
+            randoms: vec![r],
+            ..Default::default()
+        };
+        let mut rng = case_rng(3, 5);
+        let want: f64 = rand_distr::Normal::new(1.0, 0.1).unwrap().sample(&mut rng);
+        assert_eq!(d.case(3, 5)[0], want);
+    }
+}
