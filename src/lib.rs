@@ -18,6 +18,7 @@
 
 pub mod atmosphere;
 pub mod calibrate;
+pub mod campaign;
 pub mod check;
 pub mod compare;
 pub mod config;

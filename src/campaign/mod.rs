@@ -1,0 +1,2 @@
+//! `chutesim campaign`.
+pub mod dispersion;
