@@ -5,6 +5,8 @@
 //! calibration anchor outside its tolerance; 4 a fit that did not converge (its best
 //! point is still reported and written); 130 interrupted (the recording is finished).
 
+#[path = "cli/campaign.rs"]
+mod campaign;
 #[path = "cli/fit.rs"]
 mod fit;
 #[path = "cli/simulate.rs"]
@@ -65,6 +67,10 @@ enum Cmd {
     Fit(fit::FitArgs),
     /// Run a full-factorial sweep (--vary) or Monte Carlo cases, in parallel.
     Sweep(SweepArgs),
+    /// Reduce a test campaign to dispersions and design loads: fit every test, fit the
+    /// parameters' dispersions, fly them in a Monte Carlo, give the loads at a stated
+    /// confidence.
+    Campaign(campaign::CampaignArgs),
     /// Join shard outputs of a sweep into one table in case order.
     SweepMerge {
         /// Shard outputs (CSV).
@@ -179,6 +185,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
             }
         }
         Cmd::Sweep(args) => sweep(args),
+        Cmd::Campaign(args) => campaign::campaign(args),
         #[cfg(feature = "rerun")]
         Cmd::View(args) => view::view(args),
         #[cfg(not(feature = "rerun"))]

@@ -1,2 +1,472 @@
-//! `chutesim campaign`.
+//! `chutesim campaign`: a test campaign reduced to dispersions and design loads.
+//!
+//! 1. Every test is fitted (`fit`, likelihood objective, in parallel); a test that does
+//!    not converge or does not explain its log stays in `estimates.csv`, flagged, and
+//!    out of the dispersions. The fits are kept in `fits.json`, keyed by the digests of
+//!    everything they depend on, and reused by a later run of the same campaign.
+//! 2. Each free parameter's dispersion is fitted (`dispersion`): the families about a
+//!    constant or a trend in a condition, measurement-error aware, chosen by AIC; the
+//!    parameters' correlation is carried by a Gaussian copula when enough tests inform
+//!    all of them. `dispersions.toml` holds them as `[[sweep.random]]` blocks.
+//! 3. The Monte Carlo flies them with the sweep's machinery (`montecarlo.csv`), the
+//!    draws read back from `dispersions.toml` itself.
+//! 4. `loads` gives each stage's and member's percentiles and the tolerance bound;
+//!    `loads.json`, `loads.txt`, `exceedance.svg`, `dispersions.svg`.
+//!
+//! Everything the campaign read is copied into `DIR/inputs/` with its sha256 in
+//! `DIR/manifest.json`; `chutesim campaign DIR/inputs/campaign.toml` repeats it.
+
 pub mod dispersion;
+pub mod file;
+pub mod loads;
+mod output;
+mod plot;
+
+use crate::config::ConfigError;
+use crate::fit::{Objective, PhaseChoice, Problem, Settings};
+use dispersion::{Fitted, Location, Sample};
+pub use file::Campaign;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Why a campaign stopped: bad input (exit 2) or a file that could not be written (1).
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum CampaignError {
+    #[error("{0}")]
+    Input(String),
+    #[error("{0}")]
+    Io(String),
+}
+
+impl CampaignError {
+    pub fn code(&self) -> u8 {
+        match self {
+            CampaignError::Input(_) => 2,
+            CampaignError::Io(_) => 1,
+        }
+    }
+}
+
+impl From<ConfigError> for CampaignError {
+    fn from(e: ConfigError) -> Self {
+        CampaignError::Input(e.to_string())
+    }
+}
+
+pub(crate) fn io(what: &Path, e: impl std::fmt::Display) -> CampaignError {
+    CampaignError::Io(format!("{}: {e}", what.display()))
+}
+
+/// One parameter of one test's fit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ParamEstimate {
+    pub path: String,
+    pub value_si: f64,
+    /// The 95 % profile interval's ends (the bounds where not resolved).
+    pub lo_si: f64,
+    pub hi_si: f64,
+    pub informed: bool,
+    pub at_bound: bool,
+    pub interval: String,
+}
+
+/// One test's fit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TestEstimate {
+    pub name: String,
+    pub log: String,
+    /// The test's own settings, as written, and their SI values where numeric.
+    pub conditions: Vec<(String, String)>,
+    pub condition_si: BTreeMap<String, f64>,
+    pub params: Vec<ParamEstimate>,
+    pub converged: bool,
+    pub explains_log: bool,
+    pub explains_reason: String,
+    pub objective: f64,
+    pub offset_s: f64,
+    pub noise_order: usize,
+    pub evaluations: usize,
+    pub wall_time_s: f64,
+    pub warnings: Vec<String>,
+}
+
+impl TestEstimate {
+    /// Whether the fit may enter the dispersions.
+    pub fn usable(&self) -> bool {
+        self.converged && self.explains_log
+    }
+}
+
+/// One parameter's dispersion and the tests behind it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamDispersion {
+    pub path: String,
+    pub location: Location,
+    pub condition: Option<String>,
+    pub fitted: Fitted,
+    pub tests: Vec<String>,
+    /// Tests left out, with why.
+    pub excluded: Vec<(String, String)>,
+    /// The estimates used: (condition SI, value SI, interval SI).
+    pub points: Vec<(f64, f64, [f64; 2])>,
+    pub unit: String,
+}
+
+/// The parameters' dependence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Dependence {
+    /// Carried into the Monte Carlo (a copula) or assumed independent.
+    pub carried: bool,
+    pub reason: String,
+    pub tests: usize,
+    /// Correlation of the normal scores, with 95 % intervals (Fisher's z).
+    pub correlation: Vec<Vec<f64>>,
+    pub ci95: Vec<Vec<[f64; 2]>>,
+}
+
+/// Options of a run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Fit again even where `fits.json` holds the same campaign's fits.
+    pub refit: bool,
+    /// Replaces the campaign's Monte Carlo case count.
+    pub cases: Option<usize>,
+    pub command_line: String,
+}
+
+/// What a campaign came to.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub estimates: Vec<TestEstimate>,
+    pub dispersions: Vec<ParamDispersion>,
+    pub dependence: Dependence,
+    pub loads: output::Loads,
+    pub warnings: Vec<String>,
+    pub reused_fits: bool,
+    pub fit_time_s: f64,
+    pub mc_time_s: f64,
+}
+
+/// Correlations are carried when this many tests inform every parameter.
+pub const MIN_CORRELATION_TESTS: usize = 10;
+
+/// Fits every test of `c` in parallel; `done` is called as each finishes.
+pub fn fit_tests(c: &Campaign, done: &(dyn Fn() + Sync)) -> Result<Vec<TestEstimate>, CampaignError> {
+    let frees: Vec<String> = c.frees.iter().map(|f| f.spec.clone()).collect();
+    let settings = Settings {
+        max_iter: 300,
+        tolerance: 1e-2,
+        explore: c.explore,
+        seed: c.fit_seed,
+    };
+    let results: Vec<Result<TestEstimate, CampaignError>> = (0..c.tests.len())
+        .into_par_iter()
+        .map(|k| {
+            let t = &c.tests[k];
+            let at = |m: String| CampaignError::Input(c.src.error(&format!("test[{k}]"), format!("test '{}': {m}", t.name)).to_string());
+            let src = c.test_source(k)?;
+            let opts = file::log_args(&t.options)
+                .and_then(|a| a.options(PathBuf::new(), PathBuf::new(), None))
+                .map_err(&at)?;
+            let prob = Problem::new(&src, &frees, &[(t.log.clone(), vec![])], opts, Objective::Likelihood, PhaseChoice::All)
+                .map_err(|e| at(e.message))?;
+            let r = prob.fit(&settings, &|_, _| {}).map_err(|e| at(e.message))?;
+            done();
+            let conditions: Vec<(String, String)> = t
+                .set
+                .iter()
+                .filter_map(|a| a.split_once('='))
+                .map(|(p, v)| (p.trim().to_string(), v.trim().to_string()))
+                .collect();
+            let condition_si = conditions
+                .iter()
+                .filter_map(|(p, _)| crate::sweep::random::value_si(&src, p).map(|v| (p.clone(), v)))
+                .collect();
+            let case = &r.cases[0];
+            Ok(TestEstimate {
+                name: t.name.clone(),
+                log: t.log_text.clone(),
+                conditions,
+                condition_si,
+                params: r
+                    .parameters
+                    .iter()
+                    .map(|p| {
+                        let [lo, hi] = p.ci95_si.unwrap_or(p.bounds_si);
+                        ParamEstimate {
+                            path: p.path.clone(),
+                            value_si: p.value_si,
+                            lo_si: lo,
+                            hi_si: hi,
+                            informed: p.informed,
+                            at_bound: p.at_bound,
+                            interval: p.interval.clone(),
+                        }
+                    })
+                    .collect(),
+                converged: r.converged,
+                explains_log: r.explains_log,
+                explains_reason: r.explains_reason.clone(),
+                objective: r.objective.end,
+                offset_s: case.offset_s,
+                noise_order: case.noise_order,
+                evaluations: r.evaluations,
+                wall_time_s: r.wall_time_s,
+                warnings: r.warnings.clone(),
+            })
+        })
+        .collect();
+    results.into_iter().collect()
+}
+
+/// z of a two-sided 95 % interval.
+const Z95: f64 = 1.959_963_984_540_054;
+
+/// Each free parameter's dispersion from the estimates.
+pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) -> Result<Vec<ParamDispersion>, CampaignError> {
+    let mut out = vec![];
+    for (j, f) in c.frees.iter().enumerate() {
+        let (mut x, mut s, mut s_log, mut cs, mut names, mut excluded, mut points) = (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        for t in est {
+            let p = &t.params[j];
+            let why = if !t.converged {
+                Some("the fit did not converge".to_string())
+            } else if !t.explains_log {
+                Some(format!("the fit does not explain its log ({})", t.explains_reason))
+            } else if !p.informed {
+                Some(format!("the log does not inform it ({})", p.interval))
+            } else {
+                None
+            };
+            if let Some(w) = why {
+                warnings.push(format!("{}: test '{}' left out: {w}", f.path, t.name));
+                excluded.push((t.name.clone(), w));
+                continue;
+            }
+            let cond = match &f.condition {
+                Some(cp) => *t.condition_si.get(cp).ok_or_else(|| {
+                    CampaignError::Input(format!("test '{}': no value of {cp}", t.name))
+                })?,
+                None => 0.0,
+            };
+            x.push(p.value_si);
+            s.push((p.hi_si - p.lo_si) / (2.0 * Z95));
+            s_log.push(if p.lo_si > 0.0 {
+                (p.hi_si.ln() - p.lo_si.ln()) / (2.0 * Z95)
+            } else {
+                f64::NAN
+            });
+            cs.push(cond);
+            names.push(t.name.clone());
+            points.push((cond, p.value_si, [p.lo_si, p.hi_si]));
+        }
+        if x.len() < file::MIN_USABLE {
+            return Err(CampaignError::Input(c.src.error("test", format!(
+                "{} usable test(s) for {} ({} left out: {}): the dispersion needs at least {}",
+                x.len(), f.path, excluded.len(),
+                excluded.iter().map(|(n, w)| format!("{n}: {w}")).collect::<Vec<_>>().join("; "),
+                file::MIN_USABLE
+            )).to_string()));
+        }
+        let sample = Sample { x, s, s_log, c: cs };
+        let fitted = dispersion::disperse(&sample, f.location, &f.families, c.seed.wrapping_add(j as u64 * 7919));
+        if fitted.candidates.is_empty() {
+            warnings.push(format!("{}: {}", f.path, fitted.method));
+        }
+        let free = crate::fit::free::parse(&f.spec, &c.base).map_err(|e| CampaignError::Input(e.message))?;
+        out.push(ParamDispersion {
+            path: f.path.clone(),
+            location: f.location,
+            condition: f.condition.clone(),
+            fitted,
+            tests: names,
+            excluded,
+            points,
+            unit: free.si_unit(),
+        });
+    }
+    Ok(out)
+}
+
+/// The parameters' correlation (normal scores of the tests that inform all of them).
+pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence {
+    let p = disp.len();
+    let common: Vec<&TestEstimate> = est
+        .iter()
+        .filter(|t| disp.iter().all(|d| d.tests.contains(&t.name)))
+        .collect();
+    let n = common.len();
+    let identity: Vec<Vec<f64>> = (0..p).map(|a| (0..p).map(|b| f64::from(u8::from(a == b))).collect()).collect();
+    let none = |reason: String| Dependence {
+        carried: false,
+        reason,
+        tests: n,
+        correlation: identity.clone(),
+        ci95: vec![vec![[f64::NAN; 2]; p]; p],
+    };
+    if p < 2 {
+        return none("one free parameter".into());
+    }
+    let scores: Vec<Vec<f64>> = disp
+        .iter()
+        .map(|d| {
+            let j = disp.iter().position(|x| x.path == d.path).expect("own");
+            let _ = j;
+            let k: Vec<usize> = common.iter().map(|t| d.tests.iter().position(|n| *n == t.name).expect("common")).collect();
+            let s = Sample {
+                x: k.iter().map(|&i| d.points[i].1).collect(),
+                s: k.iter().map(|&i| (d.points[i].2[1] - d.points[i].2[0]) / (2.0 * Z95)).collect(),
+                s_log: k
+                    .iter()
+                    .map(|&i| {
+                        let [lo, hi] = d.points[i].2;
+                        if lo > 0.0 { (hi.ln() - lo.ln()) / (2.0 * Z95) } else { f64::NAN }
+                    })
+                    .collect(),
+                c: k.iter().map(|&i| d.points[i].0).collect(),
+            };
+            dispersion::normal_scores(&d.fitted.model, &s)
+        })
+        .collect();
+    let mut r = identity.clone();
+    let mut ci = vec![vec![[1.0, 1.0]; p]; p];
+    if n >= 4 {
+        for a in 0..p {
+            for b in 0..p {
+                if a != b {
+                    let (rr, c) = dispersion::correlation(&scores[a], &scores[b]);
+                    r[a][b] = rr;
+                    ci[a][b] = c;
+                }
+            }
+        }
+    }
+    if n < MIN_CORRELATION_TESTS {
+        let mut d = none(format!(
+            "{n} tests inform every parameter, fewer than the {MIN_CORRELATION_TESTS} a correlation is carried from: the parameters are assumed independent"
+        ));
+        if n >= 4 {
+            d.correlation = r;
+            d.ci95 = ci;
+        }
+        return d;
+    }
+    let m = nalgebra::DMatrix::from_fn(p, p, |a, b| r[a][b]);
+    if nalgebra::Cholesky::new(m).is_none() {
+        return Dependence {
+            correlation: r,
+            ci95: ci,
+            ..none("the estimated correlation matrix is not positive definite: the parameters are assumed independent".into())
+        };
+    }
+    Dependence {
+        carried: true,
+        reason: format!("estimated from the normal scores of the {n} tests that inform every parameter; carried by a Gaussian copula"),
+        tests: n,
+        correlation: r,
+        ci95: ci,
+    }
+}
+
+/// The digest that keys the fits: the campaign file, the input, every log, the program.
+fn fits_key(c: &Campaign) -> Result<String, CampaignError> {
+    use sha2::Digest;
+    let mut h = sha2::Sha256::new();
+    h.update(c.src.text.as_bytes());
+    h.update(c.input_text.as_bytes());
+    for t in &c.tests {
+        h.update(std::fs::read(&t.log).map_err(|e| io(&t.log, e))?);
+    }
+    h.update(env!("CARGO_PKG_VERSION").as_bytes());
+    h.update(crate::GIT_COMMIT.as_bytes());
+    Ok(format!("{:x}", h.finalize()))
+}
+
+#[derive(Serialize, Deserialize)]
+struct FitsFile {
+    key: String,
+    tests: Vec<TestEstimate>,
+}
+
+/// Runs the whole campaign into `opts.out`. `progress(stage, done, total)` reports
+/// the tests fitted and the cases flown.
+pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usize) + Sync)) -> Result<Outcome, CampaignError> {
+    let dir = &opts.out;
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    output::copy_inputs(c, dir, &opts.command_line)?;
+    let mut warnings = vec![];
+    let t0 = std::time::Instant::now();
+    let key = fits_key(c)?;
+    let fits_path = dir.join("fits.json");
+    let cached = if opts.refit {
+        None
+    } else {
+        std::fs::read_to_string(&fits_path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<FitsFile>(&t).ok())
+            .filter(|f| f.key == key)
+    };
+    let reused = cached.is_some();
+    let estimates = match cached {
+        Some(f) => f.tests,
+        None => {
+            let n = c.tests.len();
+            let count = std::sync::atomic::AtomicUsize::new(0);
+            progress("tests fitted", 0, n);
+            let est = fit_tests(c, &|| {
+                let k = count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress("tests fitted", k, n);
+            })?;
+            let text = serde_json::to_string_pretty(&FitsFile { key, tests: est.clone() }).map_err(|e| io(&fits_path, e))?;
+            std::fs::write(&fits_path, text).map_err(|e| io(&fits_path, e))?;
+            est
+        }
+    };
+    let fit_time_s = t0.elapsed().as_secs_f64();
+    for t in &estimates {
+        for w in &t.warnings {
+            warnings.push(format!("test '{}': {w}", t.name));
+        }
+    }
+    let disp = match disperse(c, &estimates, &mut warnings) {
+        Ok(d) => d,
+        Err(e) => {
+            // The table is written whatever the dispersions come to.
+            output::write_estimates(c, &estimates, &[], &dir.join("estimates.csv"))?;
+            return Err(e);
+        }
+    };
+    output::write_estimates(c, &estimates, &disp, &dir.join("estimates.csv"))?;
+    let dep = dependence(&estimates, &disp);
+    if !dep.carried && disp.len() > 1 {
+        warnings.push(dep.reason.clone());
+    }
+    let disp_path = dir.join("dispersions.toml");
+    output::write_dispersions(c, &disp, &dep, &disp_path)?;
+    let t1 = std::time::Instant::now();
+    let cases = opts.cases.unwrap_or(c.cases);
+    let loads = output::monte_carlo(c, &disp_path, cases, dir, progress, &mut warnings)?;
+    let mc_time_s = t1.elapsed().as_secs_f64();
+    plot::dispersions(&disp, &dir.join("dispersions.svg"))?;
+    plot::exceedance(&loads, &dir.join("exceedance.svg"))?;
+    let outcome = Outcome {
+        estimates,
+        dispersions: disp,
+        dependence: dep,
+        loads,
+        warnings,
+        reused_fits: reused,
+        fit_time_s,
+        mc_time_s,
+    };
+    output::write_loads(c, &outcome, dir)?;
+    Ok(outcome)
+}
+
+/// The loads and dispersions as a table (what `loads.txt` holds).
+pub fn output_text(c: &Campaign, o: &Outcome) -> String {
+    output::text(c, o)
+}

@@ -1,0 +1,403 @@
+//! The campaign file: the input, the free parameters with their bounds and dispersion
+//! models, the log options, the tests and the Monte Carlo. Read with the input file's
+//! machinery, so every error names the campaign file's line and field.
+
+use super::dispersion::Location;
+use super::CampaignError;
+use crate::compare::args::LogArgs;
+use crate::config::file::{CopulaSpec, RandomSpec, TrendSpace};
+use crate::config::{self, Source};
+use crate::dist::Family;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The log options, as replay's flags (`accel_col` for `--accel-col`...).
+#[derive(Debug, Clone, Default, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogSpec {
+    pub time_col: Option<String>,
+    pub accel_col: Option<OneOrMany>,
+    pub time_unit: Option<String>,
+    pub accel_unit: Option<String>,
+    pub gravity: Option<String>,
+    pub invert: Option<bool>,
+    pub no_invert: Option<bool>,
+    pub align: Option<String>,
+    pub offset: Option<f64>,
+    pub search: Option<f64>,
+    pub window: Option<String>,
+    pub rate: Option<f64>,
+    pub cfc: Option<u32>,
+    pub cfc_log_only: Option<bool>,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(untagged)]
+pub enum OneOrMany {
+    One(String),
+    Many(Vec<String>),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileSpec {
+    input: String,
+    #[serde(default)]
+    set: Vec<String>,
+    #[serde(default)]
+    log: LogSpec,
+    #[serde(default)]
+    fit: FitSpec,
+    #[serde(default)]
+    free: Vec<FreeSpec>,
+    #[serde(default)]
+    test: Vec<TestSpec>,
+    monte_carlo: McSpec,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FitSpec {
+    seed: Option<u64>,
+    explore: Option<usize>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FreeSpec {
+    path: String,
+    bounds: String,
+    dispersion: DispersionSpec,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum ModelKind {
+    Constant,
+    Trend,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DispersionSpec {
+    model: ModelKind,
+    condition: Option<String>,
+    space: Option<TrendSpace>,
+    families: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TestSpec {
+    name: String,
+    log: String,
+    #[serde(default)]
+    set: Vec<String>,
+    log_options: Option<LogSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct McSpec {
+    cases: usize,
+    #[serde(default = "one")]
+    seed: u64,
+    #[serde(default)]
+    set: Vec<String>,
+    #[serde(default)]
+    random: Vec<RandomSpec>,
+    #[serde(default)]
+    copula: Vec<CopulaSpec>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// A free parameter and how it disperses.
+#[derive(Debug, Clone)]
+pub struct FreeParam {
+    pub path: String,
+    /// `PATH=LO..HI`, as `fit --free`.
+    pub spec: String,
+    pub location: Location,
+    /// The trend's condition (an input path).
+    pub condition: Option<String>,
+    pub families: Vec<Family>,
+}
+
+/// One test.
+#[derive(Debug, Clone)]
+pub struct Test {
+    pub name: String,
+    pub log: PathBuf,
+    /// As written in the campaign file (for the copy).
+    pub log_text: String,
+    pub set: Vec<String>,
+    pub options: LogSpec,
+}
+
+/// The campaign as read.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    pub path: PathBuf,
+    pub src: Source,
+    pub input: PathBuf,
+    pub input_text: String,
+    /// The input with the campaign's `set` applied.
+    pub base: Source,
+    pub set: Vec<String>,
+    pub frees: Vec<FreeParam>,
+    pub tests: Vec<Test>,
+    pub fit_seed: u64,
+    pub explore: Option<usize>,
+    pub cases: usize,
+    pub seed: u64,
+    pub mc_set: Vec<String>,
+    pub mc_random: Vec<RandomSpec>,
+    pub mc_copula: Vec<CopulaSpec>,
+}
+
+/// Fewest tests a campaign may have.
+pub const MIN_USABLE: usize = 3;
+
+impl Campaign {
+    /// Reads and checks a campaign file: every path a field of the input, every log
+    /// present, each trend's condition set by every test.
+    pub fn read(path: &Path) -> Result<Campaign, CampaignError> {
+        let src = Source::from_file(path)?;
+        let f: FileSpec = config::deserialize(&src)?;
+        let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let err = |at: &str, m: String| CampaignError::Input(src.error(at, m).to_string());
+        let input = dir.join(&f.input);
+        let mut base = Source::from_file(&input).map_err(|e| err("input", e.to_string()))?;
+        for (i, s) in f.set.iter().enumerate() {
+            base.set(s).map_err(|e| err(&format!("set[{i}]"), e.to_string()))?;
+        }
+        config::build(&base).map_err(|e| err("input", e.to_string()))?;
+        if f.free.is_empty() {
+            return Err(err("free", "missing: the campaign needs at least one [[free]] parameter".into()));
+        }
+        // Whether `path` is a field of the input: set it and see if the reader knows it.
+        let is_field = |p: &str| -> bool {
+            let value = crate::fit::free::value_at(&base, p)
+                .cloned()
+                .unwrap_or(toml::Value::Float(1.0));
+            let mut t = base.clone();
+            if t.set(&format!("{p}={value}")).is_err() {
+                return false;
+            }
+            !matches!(config::build(&t), Err(e) if e.path == p && e.message.starts_with("unknown field"))
+        };
+        let mut frees = vec![];
+        for (j, fr) in f.free.iter().enumerate() {
+            let at = |k: &str| format!("free[{j}].{k}");
+            if !is_field(&fr.path) {
+                return Err(err(&at("path"), format!("'{}' is not a field of the input file", fr.path)));
+            }
+            let spec = format!("{}={}", fr.path, fr.bounds);
+            crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.message))?;
+            let d = &fr.dispersion;
+            let location = match d.model {
+                ModelKind::Constant => {
+                    if d.condition.is_some() || d.space.is_some() {
+                        return Err(err(&at("dispersion"), "a constant model takes no condition or space (model = \"trend\" does)".into()));
+                    }
+                    Location::Constant
+                }
+                ModelKind::Trend => {
+                    let c = d.condition.as_ref().ok_or_else(|| {
+                        err(&at("dispersion"), "a trend needs its condition, e.g. condition = \"deployment.dynamic_pressure\"".into())
+                    })?;
+                    if !is_field(c) {
+                        return Err(err(&at("dispersion.condition"), format!("'{c}' is not a field of the input file")));
+                    }
+                    if c == &fr.path {
+                        return Err(err(&at("dispersion.condition"), "a parameter cannot trend in itself".into()));
+                    }
+                    Location::Trend {
+                        space: d.space.unwrap_or_default(),
+                    }
+                }
+            };
+            let families = match &d.families {
+                None => Family::ALL.to_vec(),
+                Some(names) => {
+                    let mut v = vec![];
+                    for n in names {
+                        v.push(n.parse::<Family>().map_err(|e| err(&at("dispersion.families"), e))?);
+                    }
+                    if v.is_empty() {
+                        return Err(err(&at("dispersion.families"), "give at least one family".into()));
+                    }
+                    v
+                }
+            };
+            if frees.iter().any(|x: &FreeParam| x.path == fr.path) {
+                return Err(err(&at("path"), format!("'{}' is free twice", fr.path)));
+            }
+            frees.push(FreeParam {
+                path: fr.path.clone(),
+                spec,
+                location,
+                condition: d.condition.clone(),
+                families,
+            });
+        }
+        if f.test.len() < MIN_USABLE {
+            return Err(err(
+                "test",
+                format!("{} test(s): a campaign needs at least {MIN_USABLE} ([[test]] entries)", f.test.len()),
+            ));
+        }
+        let mut tests = vec![];
+        for (k, t) in f.test.iter().enumerate() {
+            let at = |x: &str| format!("test[{k}].{x}");
+            if tests.iter().any(|x: &Test| x.name == t.name) {
+                return Err(err(&at("name"), format!("'{}' names two tests", t.name)));
+            }
+            let log = dir.join(&t.log);
+            if !log.is_file() {
+                return Err(err(&at("log"), format!("{}: no such file", log.display())));
+            }
+            let mut s = base.clone();
+            for (i, a) in t.set.iter().enumerate() {
+                s.set(a).map_err(|e| err(&format!("test[{k}].set[{i}]"), e.to_string()))?;
+            }
+            config::build(&s).map_err(|e| err(&at("set"), e.to_string()))?;
+            for fr in &frees {
+                if let Some(c) = &fr.condition {
+                    let sets_it = t.set.iter().any(|a| a.split_once('=').is_some_and(|(p, _)| p.trim() == c));
+                    if !sets_it {
+                        return Err(err(
+                            &if t.set.is_empty() { format!("test[{k}]") } else { at("set") },
+                            format!("test '{}' does not set {c}, the condition {}'s trend follows", t.name, fr.path),
+                        ));
+                    }
+                }
+            }
+            let mut options = f.log.clone();
+            if let Some(o) = &t.log_options {
+                merge(&mut options, o);
+            }
+            log_args(&options).map_err(|e| err(&if t.log_options.is_some() { at("log_options") } else { "log".into() }, e))?;
+            tests.push(Test {
+                name: t.name.clone(),
+                log,
+                log_text: t.log.clone(),
+                set: t.set.clone(),
+                options,
+            });
+        }
+        if f.monte_carlo.cases == 0 {
+            return Err(err("monte_carlo.cases", "must be at least 1".into()));
+        }
+        let mut mc = base.clone();
+        for (i, s) in f.monte_carlo.set.iter().enumerate() {
+            mc.set(s).map_err(|e| err(&format!("monte_carlo.set[{i}]"), e.to_string()))?;
+        }
+        config::build(&mc).map_err(|e| err("monte_carlo.set", e.to_string()))?;
+        // The Monte Carlo's own draws, checked now rather than after the fits.
+        mc.table.remove("sweep");
+        let own = crate::sweep::random::parse(&f.monte_carlo.random, &f.monte_carlo.copula, "monte_carlo", &src, &mc)?;
+        for r in &own.randoms {
+            if frees.iter().any(|x| x.path == r.path) {
+                return Err(err("monte_carlo.random", format!("'{}' is a free parameter: its dispersion is the campaign's", r.path)));
+            }
+        }
+        let input_text = base.text.clone();
+        Ok(Campaign {
+            path: path.to_path_buf(),
+            input,
+            input_text,
+            base,
+            set: f.set,
+            frees,
+            tests,
+            fit_seed: f.fit.seed.unwrap_or(1),
+            explore: f.fit.explore,
+            cases: f.monte_carlo.cases,
+            seed: f.monte_carlo.seed,
+            mc_set: f.monte_carlo.set,
+            mc_random: f.monte_carlo.random,
+            mc_copula: f.monte_carlo.copula,
+            src,
+        })
+    }
+
+    /// The input of test `k` (the campaign's and the test's `set` applied).
+    pub fn test_source(&self, k: usize) -> Result<Source, CampaignError> {
+        let mut s = self.base.clone();
+        for a in &self.tests[k].set {
+            s.set(a)?;
+        }
+        Ok(s)
+    }
+
+    /// The input the Monte Carlo flies (the campaign's and the Monte Carlo's `set`),
+    /// without the input file's own [sweep] draws.
+    pub fn mc_source(&self) -> Result<Source, CampaignError> {
+        let mut s = self.base.clone();
+        for a in &self.mc_set {
+            s.set(a)?;
+        }
+        s.table.remove("sweep");
+        Ok(s)
+    }
+}
+
+/// `o`'s options over `base`'s.
+fn merge(base: &mut LogSpec, o: &LogSpec) {
+    macro_rules! m {
+        ($($f:ident),*) => { $( if o.$f.is_some() { base.$f = o.$f.clone(); } )* };
+    }
+    m!(time_col, accel_col, time_unit, accel_unit, gravity, invert, no_invert, align, offset, search, window, rate, cfc, cfc_log_only);
+}
+
+/// The options as replay's flags (parsed by them, so that the values mean the same).
+pub fn log_args(o: &LogSpec) -> Result<LogArgs, String> {
+    #[derive(clap::Parser)]
+    struct W {
+        #[command(flatten)]
+        a: LogArgs,
+    }
+    use clap::Parser;
+    let mut argv: Vec<String> = vec!["campaign".into()];
+    let mut opt = |k: &str, v: Option<String>| {
+        if let Some(v) = v {
+            argv.push(format!("--{k}"));
+            argv.push(v);
+        }
+    };
+    opt("time-col", o.time_col.clone());
+    match &o.accel_col {
+        Some(OneOrMany::One(c)) => opt("accel-col", Some(c.clone())),
+        Some(OneOrMany::Many(cs)) => {
+            for c in cs {
+                opt("accel-col", Some(c.clone()));
+            }
+        }
+        None => {}
+    }
+    opt("time-unit", o.time_unit.clone());
+    opt("accel-unit", o.accel_unit.clone());
+    opt("gravity", o.gravity.clone());
+    opt("align", o.align.clone());
+    opt("offset", o.offset.map(|v| v.to_string()));
+    opt("search", o.search.map(|v| v.to_string()));
+    opt("window", o.window.clone());
+    opt("rate", o.rate.map(|v| v.to_string()));
+    opt("cfc", o.cfc.map(|v| v.to_string()));
+    for (flag, on) in [("invert", o.invert), ("no-invert", o.no_invert), ("cfc-log-only", o.cfc_log_only)] {
+        if on == Some(true) {
+            argv.push(format!("--{flag}"));
+        }
+    }
+    W::try_parse_from(&argv)
+        .map(|w| w.a)
+        .map_err(|e| {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("").trim_start_matches("error: ");
+            format!("{first} (the log options are replay's flags: accel_col for --accel-col ...)")
+        })
+}
