@@ -148,7 +148,10 @@ mod tests {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + k);
                 let v: Vec<f64> = (0..3000)
                     .map(|_| match law {
-                        "lognormal" => (0.3 * rand_distr::StandardNormal.sample(&mut rng) as f64).exp(),
+                        "lognormal" => {
+                            let z: f64 = rand_distr::StandardNormal.sample(&mut rng);
+                            (0.3 * z).exp()
+                        }
                         _ => rand_distr::Uniform::new(0.0, 1.0).unwrap().sample(&mut rng),
                     })
                     .collect();

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests, and their scratch folder.
 #![allow(dead_code)]
 
+pub mod campaign;
 pub mod synthetic;
 
 use std::path::{Path, PathBuf};
