@@ -31,14 +31,41 @@ pub enum Location {
     Trend { space: TrendSpace },
 }
 
+/// What an estimate says of its test's true value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Limit {
+    /// An estimate with its measurement error (a two-sided interval).
+    Observed,
+    /// Only that it lies below this value (an interval resolved on its upper side
+    /// alone: the log says "below", and no more).
+    Below(f64),
+    /// Only that it lies above this value.
+    Above(f64),
+}
+
 /// The estimates of one parameter: values, their measurement sds (in the value and in
-/// its log; NaN where not known), and the tests' conditions (for a trend).
+/// its log; NaN where not known), the tests' conditions (for a trend), and what each
+/// estimate says (a censored one's `x` is its limit).
 #[derive(Debug, Clone)]
 pub struct Sample {
     pub x: Vec<f64>,
     pub s: Vec<f64>,
     pub s_log: Vec<f64>,
     pub c: Vec<f64>,
+    pub lim: Vec<Limit>,
+}
+
+impl Sample {
+    /// A sample of observed estimates only.
+    pub fn observed(x: Vec<f64>, s: Vec<f64>, s_log: Vec<f64>, c: Vec<f64>) -> Sample {
+        let n = x.len();
+        Sample { x, s, s_log, c, lim: vec![Limit::Observed; n] }
+    }
+
+    /// How many estimates are observed (not censored).
+    pub fn observed_count(&self) -> usize {
+        self.lim.iter().filter(|l| **l == Limit::Observed).count()
+    }
 }
 
 /// A fitted dispersion: the family, its location function and scatter.
@@ -95,7 +122,12 @@ impl Model {
             if !d.valid() {
                 return f64::INFINITY;
             }
-            let p = d.pdf_observed(s.x[i], self.err(s, i));
+            // A censored estimate: the probability of its side of the limit.
+            let p = match s.lim[i] {
+                Limit::Observed => d.pdf_observed(s.x[i], self.err(s, i)),
+                Limit::Below(u) => d.cdf(u),
+                Limit::Above(l) => 1.0 - d.cdf(l),
+            };
             if !(p > 0.0) {
                 return f64::INFINITY;
             }
@@ -104,10 +136,24 @@ impl Model {
         t
     }
 
-    /// Each estimate's distribution function at itself (uniform under the model).
+    /// Each estimate's distribution function at itself (uniform under the model). A
+    /// censored estimate's is drawn uniformly over its side of the limit (the randomised
+    /// transform, uniform under the model too), from a fixed sequence.
     pub fn pit(&self, s: &Sample) -> Vec<f64> {
         (0..s.x.len())
-            .map(|i| self.at(s.c[i]).cdf_observed(s.x[i], self.err(s, i)))
+            .map(|i| {
+                let d = self.at(s.c[i]);
+                // A fixed low-discrepancy fraction per estimate (golden ratio).
+                let v = ((i as f64 + 1.0) * 0.618_033_988_749_894_9).fract();
+                match s.lim[i] {
+                    Limit::Observed => d.cdf_observed(s.x[i], self.err(s, i)),
+                    Limit::Below(u) => v * d.cdf(u),
+                    Limit::Above(l) => {
+                        let f = d.cdf(l);
+                        f + v * (1.0 - f)
+                    }
+                }
+            })
             .collect()
     }
 
@@ -210,10 +256,14 @@ pub fn fit(family: Family, location: Location, s: &Sample) -> Option<Model> {
     if n < 2 {
         return None;
     }
+    let obs: Vec<usize> = (0..n).filter(|&i| s.lim[i] == Limit::Observed).collect();
+    if obs.len() < 2 {
+        return None;
+    }
     if family.log_space() && s.x.iter().any(|&x| !(x > 0.0)) {
         return None;
     }
-    if family.log_space() && s.s_log.iter().any(|v| v.is_nan()) {
+    if family.log_space() && obs.iter().any(|&i| s.s_log[i].is_nan()) {
         return None;
     }
     let log_loc = matches!(
@@ -344,18 +394,37 @@ pub fn anderson_darling(u: &[f64]) -> f64 {
     -(n as f64) - s / n as f64
 }
 
-/// A draw of a sample like `s` (same conditions and measurement errors) from `m`.
+/// A draw of a sample like `s` (same conditions and measurement errors) from `m`. A
+/// censored estimate stays censored at its limit when the draw falls on that side;
+/// otherwise it is observed with the median error of the observed ones.
 fn simulate(m: &Model, s: &Sample, rng: &mut rand_chacha::ChaCha8Rng) -> Sample {
     let mut out = s.clone();
+    let median = |v: Vec<f64>| -> f64 {
+        let mut v: Vec<f64> = v.into_iter().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        if v.is_empty() { 0.0 } else { v[v.len() / 2] }
+    };
+    let obs = |v: &Vec<f64>| (0..s.x.len()).filter(|&i| s.lim[i] == Limit::Observed).map(|i| v[i]).collect::<Vec<f64>>();
+    let (s_med, sl_med) = (median(obs(&s.s)), median(obs(&s.s_log)));
     for i in 0..s.x.len() {
         let d = m.at(s.c[i]);
         let u: f64 = rand_distr::Uniform::new(0.0, 1.0).expect("unit").sample(rng);
         let theta = d.quantile(u);
         let z: f64 = rand_distr::StandardNormal.sample(rng);
+        match s.lim[i] {
+            Limit::Below(l) if theta < l => continue,
+            Limit::Above(l) if theta > l => continue,
+            Limit::Observed => {}
+            _ => {
+                out.lim[i] = Limit::Observed;
+                out.s[i] = s_med;
+                out.s_log[i] = sl_med;
+            }
+        }
         out.x[i] = if m.family.log_space() {
-            theta * (s.s_log[i] * z).exp()
+            theta * (out.s_log[i] * z).exp()
         } else {
-            theta + s.s[i].max(0.0) * z
+            theta + out.s[i].max(0.0) * z
         };
     }
     out
@@ -457,10 +526,14 @@ pub const MIN_TESTS: usize = 5;
 /// With fewer estimates than `MIN_TESTS` (+1 for a trend), a uniform over the observed
 /// range (about the least-squares line for a trend).
 pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) -> Fitted {
-    let n = s.x.len();
     let need = MIN_TESTS + usize::from(location != Location::Constant);
     let refs = reference_conditions(s);
-    if n < need {
+    if s.x.len() < need || s.observed_count() < 3 {
+        // The fallback describes the observed estimates alone.
+        let keep: Vec<usize> = (0..s.x.len()).filter(|&i| s.lim[i] == Limit::Observed).collect();
+        let pick = |v: &Vec<f64>| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let s = &Sample::observed(pick(&s.x), pick(&s.s), pick(&s.s_log), pick(&s.c));
+        let n = s.x.len();
         // CPAS's fallback: uniform over what was seen.
         let log_loc = matches!(location, Location::Trend { space: TrendSpace::Log });
         let u: Vec<f64> = s.c.iter().map(|&c| coord(location, c)).collect();
@@ -498,7 +571,7 @@ pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) 
             family: Family::Uniform,
             model,
             method: format!(
-                "{n} usable estimates, fewer than the {need} a fit of the families needs: uniform over the observed range{} (as CPAS did), no intervals",
+                "{n} usable estimates, fewer than the {need} a fit of the families needs (or than 3 observed): uniform over the observed range{} (as CPAS did), no intervals",
                 if location == Location::Constant { "" } else { " about the least-squares line" }
             ),
             candidates: vec![],
@@ -506,6 +579,7 @@ pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) 
             n,
         };
     }
+    let n = s.x.len();
     let candidates: Vec<Candidate> = families
         .iter()
         .map(|&f| candidate(f, location, s, seed))
@@ -651,15 +725,7 @@ mod tests {
             x.push(th + err * z);
         }
         let s_log = x.iter().map(|v: &f64| err / v.abs()).collect();
-        (
-            Sample {
-                s: vec![err; n],
-                s_log,
-                x,
-                c,
-            },
-            truth,
-        )
+        (Sample::observed(x, vec![err; n], s_log, c), truth)
     }
 
     #[test]
@@ -735,13 +801,35 @@ mod tests {
     }
 
     #[test]
+    fn censored_estimates_are_taken_for_what_they_say() {
+        // A lognormal (median 10 ms, log sd 0.3) whose values below a detection limit
+        // of 9 ms are known only to lie below it (a third of them): the censored
+        // likelihood recovers the median and scatter; leaving them out does not.
+        let d = Dist::new(Family::Lognormal, 0.010, 0.3, 0.0);
+        let (mut s, _) = sample(&|_| d, 3000, 21, 0.0);
+        let (x, c) = (s.x.clone(), s.c.clone());
+        let limit = 0.009;
+        for i in 0..s.x.len() {
+            s.s_log[i] = 1e-4;
+            if s.x[i] < limit {
+                s.lim[i] = Limit::Below(limit);
+                s.x[i] = limit;
+            }
+        }
+        assert!(s.observed_count() < 2400);
+        let m = fit(Family::Lognormal, Location::Constant, &s).unwrap();
+        assert!((m.line[0] / 0.010 - 1.0).abs() < 0.03, "{:?}", m.line);
+        assert!((m.scatter[0] / 0.3 - 1.0).abs() < 0.06, "{:?}", m.scatter);
+        let keep: Vec<usize> = (0..x.len()).filter(|&i| x[i] >= limit).collect();
+        let pick = |v: &Vec<f64>| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let dropped = Sample::observed(pick(&x), vec![0.0; keep.len()], vec![1e-4; keep.len()], pick(&c));
+        let b = fit(Family::Lognormal, Location::Constant, &dropped).unwrap();
+        assert!(b.line[0] / 0.010 - 1.0 > 0.05, "{:?}", b.line);
+    }
+
+    #[test]
     fn few_estimates_fall_back_to_the_observed_range() {
-        let s = Sample {
-            x: vec![1.0, 2.0, 4.0],
-            s: vec![0.1; 3],
-            s_log: vec![0.1; 3],
-            c: vec![0.0; 3],
-        };
+        let s = Sample::observed(vec![1.0, 2.0, 4.0], vec![0.1; 3], vec![0.1; 3], vec![0.0; 3]);
         let f = disperse(&s, Location::Constant, &Family::ALL, 1);
         assert_eq!(f.family, Family::Uniform);
         let d = f.model.at(0.0);

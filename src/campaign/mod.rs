@@ -24,7 +24,7 @@ mod plot;
 
 use crate::config::ConfigError;
 use crate::fit::{Objective, PhaseChoice, Problem, Settings};
-use dispersion::{Fitted, Location, Sample};
+use dispersion::{Fitted, Limit, Location, Sample};
 pub use file::Campaign;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -109,8 +109,10 @@ pub struct ParamDispersion {
     pub tests: Vec<String>,
     /// Tests left out, with why.
     pub excluded: Vec<(String, String)>,
-    /// The estimates used: (condition SI, value SI, interval SI).
+    /// The estimates used: (condition SI, value SI, interval SI), and what each says
+    /// (a censored one's value is its limit).
     pub points: Vec<(f64, f64, [f64; 2])>,
+    pub limits: Vec<Limit>,
     pub unit: String,
 }
 
@@ -229,14 +231,15 @@ const Z95: f64 = 1.959_963_984_540_054;
 pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) -> Result<Vec<ParamDispersion>, CampaignError> {
     let mut out = vec![];
     for (j, f) in c.frees.iter().enumerate() {
-        let (mut x, mut s, mut s_log, mut cs, mut names, mut excluded, mut points) = (vec![], vec![], vec![], vec![], vec![], vec![], vec![]);
+        let (mut x, mut s, mut s_log, mut cs, mut lim) = (vec![], vec![], vec![], vec![], vec![]);
+        let (mut names, mut excluded, mut points) = (vec![], vec![], vec![]);
         for t in est {
             let p = &t.params[j];
             let why = if !t.converged {
                 Some("the fit did not converge".to_string())
             } else if !t.explains_log {
                 Some(format!("the fit does not explain its log ({})", t.explains_reason))
-            } else if !p.informed {
+            } else if !p.informed && !matches!(p.interval.as_str(), "upper limit only" | "lower limit only") {
                 Some(format!("the log does not inform it ({})", p.interval))
             } else {
                 None
@@ -252,7 +255,24 @@ pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) 
                 })?,
                 None => 0.0,
             };
-            x.push(p.value_si);
+            // A side the log does not resolve: the estimate says only "below" (or
+            // "above") the resolved end, and enters the likelihood as censored there.
+            let (value, l) = match p.interval.as_str() {
+                "upper limit only" if !p.informed => (p.hi_si, Limit::Below(p.hi_si)),
+                "lower limit only" if !p.informed => (p.lo_si, Limit::Above(p.lo_si)),
+                _ => (p.value_si, Limit::Observed),
+            };
+            if l != Limit::Observed {
+                warnings.push(format!(
+                    "{}: test '{}' enters as censored: its log says only that the value lies {} {} ({})",
+                    f.path,
+                    t.name,
+                    if matches!(l, Limit::Below(_)) { "below" } else { "above" },
+                    value,
+                    p.interval
+                ));
+            }
+            x.push(value);
             s.push((p.hi_si - p.lo_si) / (2.0 * Z95));
             s_log.push(if p.lo_si > 0.0 {
                 (p.hi_si.ln() - p.lo_si.ln()) / (2.0 * Z95)
@@ -260,18 +280,21 @@ pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) 
                 f64::NAN
             });
             cs.push(cond);
+            lim.push(l);
             names.push(t.name.clone());
-            points.push((cond, p.value_si, [p.lo_si, p.hi_si]));
+            points.push((cond, value, [p.lo_si, p.hi_si]));
         }
-        if x.len() < file::MIN_USABLE {
+        let observed = lim.iter().filter(|l| **l == Limit::Observed).count();
+        if observed < file::MIN_USABLE {
             return Err(CampaignError::Input(c.src.error("test", format!(
-                "{} usable test(s) for {} ({} left out: {}): the dispersion needs at least {}",
-                x.len(), f.path, excluded.len(),
+                "{observed} usable test(s) resolve {} on both sides ({} more censored, {} left out: {}): the dispersion needs at least {}",
+                f.path, x.len() - observed, excluded.len(),
                 excluded.iter().map(|(n, w)| format!("{n}: {w}")).collect::<Vec<_>>().join("; "),
                 file::MIN_USABLE
             )).to_string()));
         }
-        let sample = Sample { x, s, s_log, c: cs };
+        let sample = Sample { x, s, s_log, c: cs, lim: lim.clone() };
+        let sample_limits = lim;
         let fitted = dispersion::disperse(&sample, f.location, &f.families, c.seed.wrapping_add(j as u64 * 7919));
         if fitted.candidates.is_empty() {
             warnings.push(format!("{}: {}", f.path, fitted.method));
@@ -285,6 +308,7 @@ pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) 
             tests: names,
             excluded,
             points,
+            limits: sample_limits,
             unit: free.si_unit(),
         });
     }
@@ -296,7 +320,14 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
     let p = disp.len();
     let common: Vec<&TestEstimate> = est
         .iter()
-        .filter(|t| disp.iter().all(|d| d.tests.contains(&t.name)))
+        .filter(|t| {
+            disp.iter().all(|d| {
+                d.tests
+                    .iter()
+                    .position(|n| *n == t.name)
+                    .is_some_and(|i| d.limits[i] == Limit::Observed)
+            })
+        })
         .collect();
     let n = common.len();
     let identity: Vec<Vec<f64>> = (0..p).map(|a| (0..p).map(|b| f64::from(u8::from(a == b))).collect()).collect();
@@ -317,6 +348,7 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
             let _ = j;
             let k: Vec<usize> = common.iter().map(|t| d.tests.iter().position(|n| *n == t.name).expect("common")).collect();
             let s = Sample {
+                lim: vec![Limit::Observed; k.len()],
                 x: k.iter().map(|&i| d.points[i].1).collect(),
                 s: k.iter().map(|&i| (d.points[i].2[1] - d.points[i].2[0]) / (2.0 * Z95)).collect(),
                 s_log: k

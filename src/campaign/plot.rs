@@ -129,9 +129,17 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                     for p in &d.points {
                         ch.draw_series(std::iter::once(PathElement::new(vec![(p.0, p.2[0]), (p.0, p.2[1])], BLACK)))?;
                     }
-                    ch.draw_series(d.points.iter().map(|p| Circle::new((p.0, p.1), 3, BLACK.filled())))?
+                    let observed = |i: usize| d.limits.get(i).is_none_or(|l| *l == super::dispersion::Limit::Observed);
+                    ch.draw_series(d.points.iter().enumerate().filter(|(i, _)| observed(*i)).map(|(_, p)| Circle::new((p.0, p.1), 3, BLACK.filled())))?
                         .label("estimates, 95 % intervals")
                         .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
+                    if (0..d.points.len()).any(|i| !observed(i)) {
+                        ch.draw_series(
+                            d.points.iter().enumerate().filter(|(i, _)| !observed(*i)).map(|(_, p)| Circle::new((p.0, p.1), 4, BLACK.stroke_width(1))),
+                        )?
+                        .label("censored: only a limit resolved (open)")
+                        .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.stroke_width(1)));
+                    }
                     ch.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
                 }
             }
