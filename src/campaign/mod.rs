@@ -136,6 +136,12 @@ pub struct RunOptions {
     pub refit: bool,
     /// Replaces the campaign's Monte Carlo case count.
     pub cases: Option<usize>,
+    /// Fly only slice (I, N) of the Monte Carlo (1-based), into
+    /// `montecarlo-shard-I-of-N.csv`, the fits reused from `fits.json`.
+    pub shard: Option<(usize, usize)>,
+    /// Stop after the dispersions (the fits and `dispersions.toml`: what the shards of a
+    /// job array need first).
+    pub no_monte_carlo: bool,
     pub command_line: String,
 }
 
@@ -145,7 +151,10 @@ pub struct Outcome {
     pub estimates: Vec<TestEstimate>,
     pub dispersions: Vec<ParamDispersion>,
     pub dependence: Dependence,
-    pub loads: output::Loads,
+    /// The loads (None: a shard's run, or `no_monte_carlo`).
+    pub loads: Option<output::Loads>,
+    /// What the Monte Carlo did, in words.
+    pub monte_carlo: String,
     pub warnings: Vec<String>,
     pub reused_fits: bool,
     pub fit_time_s: f64,
@@ -442,6 +451,14 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
             .filter(|f| f.key == key)
     };
     let reused = cached.is_some();
+    if opts.shard.is_some() && !reused {
+        return Err(CampaignError::Input(format!(
+            "--shard: {} holds no fits of this campaign; fit first (once, not in every task): chutesim campaign {} --out {} --no-monte-carlo",
+            fits_path.display(),
+            c.path.display(),
+            dir.display()
+        )));
+    }
     let estimates = match cached {
         Some(f) => f.tests,
         None => {
@@ -480,22 +497,88 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
     output::write_dispersions(c, &disp, &dep, &disp_path)?;
     let t1 = std::time::Instant::now();
     let cases = opts.cases.unwrap_or(c.cases);
-    let loads = output::monte_carlo(c, &disp_path, cases, dir, progress, &mut warnings)?;
+    let table = dir.join("montecarlo.csv");
+    let (loads, said) = if opts.no_monte_carlo {
+        (None, "not flown (--no-monte-carlo)".to_string())
+    } else if let Some((i, n)) = opts.shard {
+        let r = (cases * (i - 1) / n)..(cases * i / n);
+        let out = dir.join(format!("montecarlo-shard-{i}-of-{n}.csv"));
+        let said = format!("shard {i} of {n}: cases {}..{} -> {}", r.start, r.end, out.display());
+        output::fly(c, &disp_path, cases, r, &out, progress)?;
+        (None, said)
+    } else {
+        // A complete set of this Monte Carlo's shards is merged rather than flown again.
+        let said = match complete_shards(c, &disp_path, cases, dir)? {
+            Some(files) => {
+                let notes = crate::sweep::merge(&files, &table).map_err(|e| io(&table, e))?;
+                warnings.extend(notes.into_iter().filter(|n| n.starts_with("warning")));
+                format!("merged from {} shards", files.len())
+            }
+            None => {
+                output::fly(c, &disp_path, cases, 0..cases, &table, progress)?;
+                format!("{cases} cases flown")
+            }
+        };
+        (Some(output::loads_from_table(c, &table, &mut warnings)?), said)
+    };
     let mc_time_s = t1.elapsed().as_secs_f64();
     plot::dispersions(&disp, &dir.join("dispersions.svg"))?;
-    plot::exceedance(&loads, &dir.join("exceedance.svg"))?;
+    if let Some(l) = &loads {
+        plot::exceedance(l, &dir.join("exceedance.svg"))?;
+    }
     let outcome = Outcome {
         estimates,
         dispersions: disp,
         dependence: dep,
         loads,
+        monte_carlo: said,
         warnings,
         reused_fits: reused,
         fit_time_s,
         mc_time_s,
     };
+    if outcome.loads.is_none() {
+        return Ok(outcome);
+    }
     output::write_loads(c, &outcome, dir)?;
     Ok(outcome)
+}
+
+/// The shard tables `montecarlo-shard-I-of-N.csv` in `dir` that make up this Monte
+/// Carlo (every I of one N, each of this campaign's sweep identity), if there are.
+fn complete_shards(c: &Campaign, disp_path: &Path, cases: usize, dir: &Path) -> Result<Option<Vec<PathBuf>>, CampaignError> {
+    let mut by_n: BTreeMap<usize, Vec<(usize, PathBuf)>> = BTreeMap::new();
+    let Ok(rd) = std::fs::read_dir(dir) else { return Ok(None) };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix("montecarlo-shard-").and_then(|r| r.strip_suffix(".csv")) else { continue };
+        if let Some((i, n)) = rest.split_once("-of-") {
+            if let (Ok(i), Ok(n)) = (i.parse::<usize>(), n.parse::<usize>()) {
+                by_n.entry(n).or_default().push((i, e.path()));
+            }
+        }
+    }
+    let id = output::identity(c, disp_path, cases)?;
+    for (n, mut files) in by_n.into_iter().rev() {
+        files.sort();
+        if files.len() != n || files.iter().enumerate().any(|(k, f)| f.0 != k + 1) {
+            continue;
+        }
+        // Of this Monte Carlo: the identity cells end the first row.
+        let same = files.iter().all(|(_, f)| {
+            csv::Reader::from_path(f)
+                .ok()
+                .and_then(|mut r| r.records().next().and_then(|x| x.ok()))
+                .is_some_and(|row| {
+                    let cells: Vec<&str> = row.iter().collect();
+                    cells.len() >= id.len() && cells[cells.len() - id.len()..].iter().zip(&id).all(|(a, b)| a == b)
+                })
+        });
+        if same {
+            return Ok(Some(files.into_iter().map(|f| f.1).collect()));
+        }
+    }
+    Ok(None)
 }
 
 /// The loads and dispersions as a table (what `loads.txt` holds).

@@ -310,63 +310,90 @@ pub struct Loads {
     pub samples: Vec<(String, Vec<f64>)>,
 }
 
-/// Flies the dispersions (read back from `disp_path`) and the Monte Carlo's own draws
-/// over the Monte Carlo's input: `montecarlo.csv` and the loads.
-pub fn monte_carlo(
-    c: &Campaign,
-    disp_path: &Path,
-    n: usize,
-    dir: &Path,
-    progress: &(dyn Fn(&str, usize, usize) + Sync),
-    warnings: &mut Vec<String>,
-) -> Result<Loads, CampaignError> {
+/// The Monte Carlo's cases: the dispersions (read back from `disp_path`, so that what
+/// is flown is what was written) and the Monte Carlo's own draws, over its input.
+pub fn cases(c: &Campaign, disp_path: &Path, n: usize) -> Result<(crate::config::Source, Cases), CampaignError> {
     let src = c.mc_source()?;
     let mut draws = sweep::random::read_file(disp_path, &src)?;
     let own = sweep::random::parse(&c.mc_random, &c.mc_copula, "monte_carlo", &c.src, &src)?;
     draws.extend(own, &c.src.file)?;
     draws.resolve_conditions(&src)?;
-    let cases = Cases::monte_carlo_draws(n, c.seed, draws);
+    Ok((src, Cases::monte_carlo_draws(n, c.seed, draws)))
+}
+
+/// Flies cases `range` of the Monte Carlo into the table `out` (the sweep's columns and
+/// identity).
+pub fn fly(
+    c: &Campaign,
+    disp_path: &Path,
+    n: usize,
+    range: std::ops::Range<usize>,
+    out: &Path,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<(), CampaignError> {
+    let (src, cases) = cases(c, disp_path, n)?;
     let p = crate::config::build(&src)?;
     let stages = p.stages.len() + 1;
     let header = sweep::header(&cases, stages);
-    let out = dir.join("montecarlo.csv");
-    let mut sink = Sink::create(&out, &header, &SweepId::new(&src, &cases)).map_err(|e| io(&out, e))?;
+    let mut sink = Sink::create(out, &header, &SweepId::new(&src, &cases)).map_err(|e| io(out, e))?;
+    let (total, mut done) = (range.len(), 0usize);
+    progress("cases flown", 0, total);
+    sweep::run_cases(&src, &cases, range, stages, &mut sink, None, |_| {
+        done += 1;
+        progress("cases flown", done, total);
+    })
+    .map_err(|e| io(out, e))?;
+    sink.finish().map_err(|e| io(out, e))
+}
+
+/// The identity cells every row of this Monte Carlo's table ends with.
+pub fn identity(c: &Campaign, disp_path: &Path, n: usize) -> Result<Vec<String>, CampaignError> {
+    let (src, cases) = cases(c, disp_path, n)?;
+    Ok(SweepId::new(&src, &cases).0.to_vec())
+}
+
+/// The loads of a Monte Carlo's table (`montecarlo.csv`, flown or merged from shards):
+/// each stage's and member's peaks over the ok cases.
+pub fn loads_from_table(c: &Campaign, table: &Path, warnings: &mut Vec<String>) -> Result<Loads, CampaignError> {
+    let src = c.mc_source()?;
+    let p = crate::config::build(&src)?;
+    let stages = p.stages.len() + 1;
     let mut stage_names = vec!["snatch".to_string()];
     stage_names.extend((1..stages).map(|k| format!("stage{k}")));
     stage_names.push("full_open".into());
     let mut member_names = vec!["suspension_line".to_string(), "radial".to_string()];
     member_names.extend((1..stages).map(|k| format!("reefing_line_{k}")));
+    let mut rd = csv::Reader::from_path(table).map_err(|e| io(table, e))?;
+    let h = rd.headers().map_err(|e| io(table, e))?.clone();
+    let col = |name: &str| -> Result<usize, CampaignError> {
+        h.iter().position(|x| x == name).ok_or_else(|| io(table, format!("no column {name}")))
+    };
+    let (status, reason) = (col("status")?, col("reason")?);
+    let sc: Vec<usize> = stage_names.iter().map(|s| col(&format!("{s}_peak_load_n"))).collect::<Result<_, _>>()?;
+    let mc: Vec<usize> = member_names.iter().map(|m| col(&format!("{m}_peak_tension_n"))).collect::<Result<_, _>>()?;
     let mut st: Vec<Vec<f64>> = vec![vec![]; stage_names.len()];
     let mut mb: Vec<Vec<f64>> = vec![vec![]; member_names.len()];
-    let (mut ok, mut done) = (0usize, 0usize);
+    let (mut ok, mut n) = (0usize, 0usize);
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
-    progress("cases flown", 0, n);
-    sweep::run_cases(&src, &cases, 0..n, stages, &mut sink, None, |r| {
-        done += 1;
-        progress("cases flown", done, n);
-        if r.status != "ok" {
-            *failures.entry(format!("{}: {}", r.status, r.reason.lines().next().unwrap_or(""))).or_default() += 1;
-            return;
+    for r in rd.records() {
+        let r = r.map_err(|e| io(table, e))?;
+        n += 1;
+        if &r[status] != "ok" {
+            *failures.entry(format!("{}: {}", &r[status], r[reason].lines().next().unwrap_or(""))).or_default() += 1;
+            continue;
         }
         ok += 1;
-        if let Some(v) = r.snatch_peak_load_n {
-            st[0].push(v);
-        }
-        for (k, s) in r.stages.iter().enumerate() {
-            // The run's last stage is full open.
-            let name = if k + 1 == r.stages.len() && r.stages.len() == stages { stages } else { k + 1 };
-            if let Some(v) = st.get_mut(name) {
-                v.push(s.0);
+        for (k, &i) in sc.iter().enumerate() {
+            if let Ok(v) = r[i].parse::<f64>() {
+                st[k].push(v);
             }
         }
-        for (k, m) in r.members.iter().enumerate() {
-            if let Some(v) = mb.get_mut(k) {
-                v.push(m.0);
+        for (k, &i) in mc.iter().enumerate() {
+            if let Ok(v) = r[i].parse::<f64>() {
+                mb[k].push(v);
             }
         }
-    })
-    .map_err(|e| io(&out, e))?;
-    sink.finish().map_err(|e| io(&out, e))?;
+    }
     let failed = n - ok;
     if failed > 0 {
         warnings.push(format!(
@@ -439,15 +466,16 @@ pub fn monte_carlo(
 
 /// `loads.json` (the loads, the dispersions and the dependence) and `loads.txt`.
 pub fn write_loads(c: &Campaign, o: &Outcome, dir: &Path) -> Result<(), CampaignError> {
+    let Some(loads) = &o.loads else { return Ok(()) };
     let json = serde_json::json!({
         "campaign": c.path.display().to_string(),
         "input": c.input.display().to_string(),
-        "monte_carlo": { "cases": o.loads.cases, "ok_cases": o.loads.ok_cases, "failed_cases": o.loads.failed_cases, "failures": o.loads.failures, "seed": c.seed, "set": c.mc_set },
+        "monte_carlo": { "cases": loads.cases, "ok_cases": loads.ok_cases, "failed_cases": loads.failed_cases, "failures": loads.failures, "seed": c.seed, "set": c.mc_set },
         "percentile": loads::DESIGN_PERCENTILE,
         "confidence": loads::CONFIDENCE,
-        "bound_method": o.loads.bound_method,
-        "stages": o.loads.stages.iter().map(|r| { let mut v = serde_json::to_value(r).unwrap_or_default(); if let Some(m) = v.as_object_mut() { m.insert("stage".into(), serde_json::json!(r.name)); m.remove("name"); } v }).collect::<Vec<_>>(),
-        "members": o.loads.members.iter().map(|r| { let mut v = serde_json::to_value(r).unwrap_or_default(); if let Some(m) = v.as_object_mut() { m.insert("member".into(), serde_json::json!(r.name)); m.remove("name"); } v }).collect::<Vec<_>>(),
+        "bound_method": loads.bound_method,
+        "stages": loads.stages.iter().map(|r| { let mut v = serde_json::to_value(r).unwrap_or_default(); if let Some(m) = v.as_object_mut() { m.insert("stage".into(), serde_json::json!(r.name)); m.remove("name"); } v }).collect::<Vec<_>>(),
+        "members": loads.members.iter().map(|r| { let mut v = serde_json::to_value(r).unwrap_or_default(); if let Some(m) = v.as_object_mut() { m.insert("member".into(), serde_json::json!(r.name)); m.remove("name"); } v }).collect::<Vec<_>>(),
         "dispersions": o.dispersions,
         "dependence": o.dependence,
         "warnings": o.warnings,
@@ -461,8 +489,16 @@ pub fn write_loads(c: &Campaign, o: &Outcome, dir: &Path) -> Result<(), Campaign
 /// The loads as a table (also printed).
 pub fn text(c: &Campaign, o: &Outcome) -> String {
     let mut s = String::new();
-    let l = &o.loads;
-    let _ = writeln!(s, "campaign {}: {} tests, {} usable; Monte Carlo {} cases ({} ok), seed {}", c.path.display(), o.estimates.len(), o.estimates.iter().filter(|t| t.usable()).count(), l.cases, l.ok_cases, c.seed);
+    let _ = writeln!(
+        s,
+        "campaign {}: {} tests, {} usable; Monte Carlo: {}{}, seed {}",
+        c.path.display(),
+        o.estimates.len(),
+        o.estimates.iter().filter(|t| t.usable()).count(),
+        o.monte_carlo,
+        o.loads.as_ref().map_or(String::new(), |l| format!(" ({} of {} ok)", l.ok_cases, l.cases)),
+        c.seed
+    );
     for d in &o.dispersions {
         let show = |v: f64| q(crate::recording::significant(v, 5).parse().unwrap_or(v), &d.unit);
         let dist = match &d.condition {
@@ -479,6 +515,7 @@ pub fn text(c: &Campaign, o: &Outcome) -> String {
         }
     }
     let _ = writeln!(s, "  dependence: {}", o.dependence.reason);
+    let Some(l) = &o.loads else { return s };
     let _ = writeln!(
         s,
         "\n  {:<18} {:>11} {:>11} {:>11} {:>11} {:>11} {:>13} {:>9}",

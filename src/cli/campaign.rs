@@ -23,6 +23,19 @@ pub(crate) struct CampaignArgs {
     /// Monte Carlo cases (replaces monte_carlo.cases).
     #[arg(long, value_name = "N")]
     cases: Option<usize>,
+    /// Fit the tests and their dispersions only (fits.json, estimates.csv,
+    /// dispersions.toml): the first step before the Monte Carlo's shards.
+    #[arg(long, conflicts_with = "shard")]
+    no_monte_carlo: bool,
+    /// Fly only slice I of N of the Monte Carlo (I/N, or `auto` from a Slurm array or
+    /// Kubernetes Indexed Job, as `sweep --shard`) into montecarlo-shard-I-of-N.csv,
+    /// reusing DIR/fits.json. A later run without --shard merges the complete set and
+    /// gives the loads.
+    #[arg(long, value_name = "I/N|auto")]
+    shard: Option<String>,
+    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions).
+    #[arg(long, value_name = "N", requires = "shard")]
+    shard_count: Option<usize>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -48,6 +61,20 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
             err: anyhow!("--cases: must be at least 1"),
         });
     }
+    let shard = match &args.shard {
+        None => None,
+        Some(spec) => {
+            let s = chutesim::sweep::parse_shard(spec, args.shard_count, &|k| std::env::var(k).ok())
+                .map_err(|e| Failure {
+                    code: 2,
+                    err: anyhow!("{}", e.0),
+                })?;
+            if spec == "auto" {
+                eprintln!("shard {} of {} (from the scheduler's environment)", s.0, s.1);
+            }
+            Some(s)
+        }
+    };
     let c = Campaign::read(&args.campaign).map_err(fail)?;
     let bar = indicatif::ProgressBar::new(c.tests.len() as u64);
     bar.set_style(
@@ -69,6 +96,8 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
         out: args.out.clone(),
         refit: args.refit,
         cases: args.cases,
+        shard,
+        no_monte_carlo: args.no_monte_carlo,
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     };
     let r = campaign::run(&c, &opts, &progress);
@@ -79,11 +108,11 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
         eprintln!("warning: {w}");
     }
     eprintln!(
-        "{} tests {} in {:.1} s, {} cases in {:.1} s -> {}",
+        "{} tests {} in {:.1} s; Monte Carlo {} in {:.1} s -> {}",
         o.estimates.len(),
         if o.reused_fits { "reused from fits.json" } else { "fitted" },
         o.fit_time_s,
-        o.loads.cases,
+        o.monte_carlo,
         o.mc_time_s,
         args.out.display()
     );

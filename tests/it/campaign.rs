@@ -165,6 +165,24 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("reused from fits.json"), "{err}");
     assert!(t.elapsed().as_secs_f64() < 60.0);
+    // Shards: the fits and dispersions first, then two slices of the Monte Carlo, then
+    // the merge and the loads: the same table as the Monte Carlo flown whole.
+    let whole = std::fs::read_to_string(o.join("montecarlo.csv")).unwrap();
+    for extra in [&["--no-monte-carlo"][..], &["--shard", "2/2"], &["--shard", "1/2"], &[]] {
+        let mut args = vec!["--cases", "20"];
+        args.extend_from_slice(extra);
+        let (code, err, _) = campaign_with(&dir, "short", &text, &args);
+        assert_eq!(code, 0, "{extra:?}: {err}");
+        if extra.is_empty() {
+            assert!(err.contains("merged from 2 shards"), "{err}");
+        }
+    }
+    let rows = |t: &str| csv::Reader::from_reader(t.as_bytes()).records().map(|r| r.unwrap()).collect::<Vec<_>>();
+    assert_eq!(rows(&std::fs::read_to_string(o.join("montecarlo.csv")).unwrap()), rows(&whole));
+    // A shard without the fits is refused (every task of an array would fit).
+    let (code, err, _) = campaign_with(&dir, "unfitted", &text, &["--shard", "1/2"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--no-monte-carlo"), "{err}");
     // dispersions.toml is what `sweep --random` flies.
     let cases = tmp("campaign-short", "cases.csv");
     let s = bin()
