@@ -475,10 +475,18 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
         }
     };
     let fit_time_s = t0.elapsed().as_secs_f64();
+    // The fits' warnings, each once with the tests it came from.
+    let mut seen: Vec<(String, Vec<String>)> = vec![];
     for t in &estimates {
         for w in &t.warnings {
-            warnings.push(format!("test '{}': {w}", t.name));
+            match seen.iter_mut().find(|(x, _)| x == w) {
+                Some((_, names)) => names.push(t.name.clone()),
+                None => seen.push((w.clone(), vec![t.name.clone()])),
+            }
         }
+    }
+    for (w, names) in seen {
+        warnings.push(format!("test{} {}: {w}", if names.len() > 1 { "s" } else { "" }, names.join(", ")));
     }
     let disp = match disperse(c, &estimates, &mut warnings) {
         Ok(d) => d,

@@ -192,7 +192,7 @@ pub fn exceedance(l: &Loads, path: &Path) -> Result<(), CampaignError> {
             .draw()?;
         let p_design = 1.0 - super::loads::DESIGN_PERCENTILE / 100.0;
         ch.draw_series(std::iter::once(PathElement::new(vec![(x0, p_design), (x1, p_design)], BLACK.mix(0.4))))?
-            .label(format!("{} % exceedance ({}th percentile)", 100.0 * p_design, super::loads::DESIGN_PERCENTILE))
+            .label(format!("{:.3} % exceedance ({}th percentile)", 100.0 * p_design, super::loads::DESIGN_PERCENTILE))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
         for (k, (name, v)) in l.samples.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();

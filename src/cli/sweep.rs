@@ -17,7 +17,8 @@ pub(crate) struct SweepArgs {
     #[arg(long, value_name = "N", conflicts_with = "vary")]
     monte_carlo: Option<usize>,
     /// A file of [[sweep.random]] and [[sweep.copula]] blocks drawn besides the input
-    /// file's own (e.g. a campaign's dispersions.toml; repeatable).
+    /// file's own (e.g. a campaign's dispersions.toml; repeatable). Its draw of an input
+    /// replaces an earlier one of the same input.
     #[arg(long = "random", value_name = "FILE", requires = "monte_carlo")]
     random: Vec<PathBuf>,
     /// Seed of the Monte Carlo cases.
@@ -76,7 +77,12 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             let mut d = sw::draws(&src)?;
             for f in &random {
                 let more = sw::random::read_file(f, &src)?;
-                d.extend(more, &f.display().to_string())?;
+                for p in d.extend_replacing(more, &f.display().to_string())? {
+                    eprintln!(
+                        "note: {p}: drawn from {} (it replaces the draw before it)",
+                        f.display()
+                    );
+                }
             }
             d.resolve_conditions(&src)?;
             if d.randoms.is_empty() {

@@ -276,6 +276,30 @@ impl Draws {
         Ok(())
     }
 
+    /// Adds the draws of `other`, which replace these draws of the same inputs (and any
+    /// copula joining one of them). Returns the inputs replaced.
+    pub fn extend_replacing(&mut self, other: Draws, file: &str) -> Result<Vec<String>, ConfigError> {
+        let gone: Vec<String> = self
+            .randoms
+            .iter()
+            .filter(|r| other.randoms.iter().any(|o| o.path == r.path))
+            .map(|r| r.path.clone())
+            .collect();
+        if !gone.is_empty() {
+            let keep: Vec<usize> = (0..self.randoms.len()).filter(|&k| !gone.contains(&self.randoms[k].path)).collect();
+            let new_index = |k: usize| keep.iter().position(|&x| x == k);
+            self.copulas.retain(|c| c.members.iter().all(|&k| new_index(k).is_some()));
+            for c in &mut self.copulas {
+                for k in &mut c.members {
+                    *k = new_index(*k).expect("kept");
+                }
+            }
+            self.randoms = keep.iter().map(|&k| self.randoms[k].clone()).collect();
+        }
+        self.extend(other, file)?;
+        Ok(gone)
+    }
+
     /// Resolves the value of each trend's condition that no entry draws, from `input`.
     pub fn resolve_conditions(&mut self, input: &Source) -> Result<(), ConfigError> {
         self.conditions.clear();
@@ -724,6 +748,30 @@ mod tests {
         assert!((t.at(600.0) / t.at(300.0) - t.at(1200.0) / t.at(600.0)).abs() < 1e-12);
         let lin = Trend { space: TrendSpace::Linear, ..t };
         assert!((lin.at(1400.0) - 0.014).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_later_file_replaces_a_draw_of_the_same_input() {
+        let n = |p: &str, m: f64| Random {
+            path: p.into(),
+            kind: RandomKind::Normal { mean: m, sd: 0.1 },
+            min: f64::NEG_INFINITY,
+            max: f64::INFINITY,
+        };
+        let mut a = Draws {
+            randoms: vec![n("a", 1.0), n("b", 2.0), n("c", 3.0)],
+            copulas: vec![copula(vec![0, 2], 0.5)],
+            ..Default::default()
+        };
+        let b = Draws {
+            randoms: vec![n("a", 10.0)],
+            ..Default::default()
+        };
+        assert_eq!(a.extend_replacing(b, "f").unwrap(), ["a"]);
+        let paths: Vec<&str> = a.randoms.iter().map(|r| r.path.as_str()).collect();
+        assert_eq!(paths, ["b", "c", "a"]);
+        assert!(a.copulas.is_empty(), "the copula joined the replaced draw");
+        assert!(a.extend(Draws { randoms: vec![n("b", 0.0)], ..Default::default() }, "g").is_err());
     }
 
     #[test]

@@ -183,6 +183,28 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     let (code, err, _) = campaign_with(&dir, "unfitted", &text, &["--shard", "1/2"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--no-monte-carlo"), "{err}");
+    // The campaign again from its folder's copies alone: the same estimates and cases.
+    let again = dir.join("out-again");
+    let r = bin()
+        .arg("campaign")
+        .arg(o.join("inputs/campaign.toml"))
+        .arg("--out")
+        .arg(&again)
+        .args(["--cases", "20"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let cells = |p: &Path, skip: &[&str]| {
+        let mut rd = csv::Reader::from_path(p).unwrap();
+        let h = rd.headers().unwrap().clone();
+        let keep: Vec<usize> = (0..h.len()).filter(|&i| !skip.contains(&&h[i])).collect();
+        rd.records().map(|r| { let r = r.unwrap(); keep.iter().map(|&i| r[i].to_string()).collect::<Vec<_>>() }).collect::<Vec<_>>()
+    };
+    // (The log column names the copy; the fit's wall time is the machine's; the
+    // objective's last digit follows the order its parallel sums end in.)
+    let skip = ["log", "wall_time_s", "explains_reason", "objective"];
+    assert_eq!(cells(&o.join("estimates.csv"), &skip), cells(&again.join("estimates.csv"), &skip));
+    assert_eq!(cells(&o.join("montecarlo.csv"), &[]), cells(&again.join("montecarlo.csv"), &[]));
     // dispersions.toml is what `sweep --random` flies.
     let cases = tmp("campaign-short", "cases.csv");
     let s = bin()
@@ -216,8 +238,8 @@ fn p99865(path: &Path, col: &str) -> f64 {
 }
 
 #[test]
-#[ignore = "a study (minutes): fails today on the trend's high end, see docs/campaign.md, Known limits; run with --ignored study_"]
-fn study_campaign_recovers_its_hidden_distribution() {
+#[ignore = "a study: 12 fits and two Monte Carlos of 2000 cases (minutes); run by .ci/run"]
+fn coverage_campaign_recovers_its_hidden_distribution() {
     let truth = Truth::default();
     let dir = synthetic("campaign-study", 12, 2000);
     let out = dir.join("out");
