@@ -19,6 +19,7 @@
 pub mod dispersion;
 pub mod file;
 pub mod loads;
+mod mle;
 mod output;
 mod plot;
 

@@ -9,6 +9,7 @@
 mod merge;
 mod plot;
 pub mod random;
+mod random_spec;
 mod shard;
 mod table;
 

@@ -1,0 +1,352 @@
+//! Reading `[[sweep.random]]` and `[[sweep.copula]]` entries (`random` holds what they
+//! are): from the input file, from a file of their own (`sweep --random FILE`, e.g. a
+//! campaign's `dispersions.toml`), or from a campaign file's `[[monte_carlo.random]]`.
+//! Errors name the file, line and field they were read from, and every value is checked
+//! against the dimension of the field it draws for.
+
+use super::random::{Copula, Draws, Random, RandomKind, Trend};
+use crate::config::file::{CopulaSpec, DistributionKind, RandomSpec, TrendSpace, Untyped};
+use crate::config::{self, ConfigError, Source};
+use crate::dist::{Dist, Family};
+use crate::units::parse_quantity;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The SI value of the input at `path` (a number, or text with a unit).
+pub fn value_si(src: &Source, path: &str) -> Option<f64> {
+    match crate::fit::free::value_at(src, path)? {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        toml::Value::String(s) => parse_quantity(s).ok().map(|q| q.si),
+        _ => None,
+    }
+}
+
+/// Reads the input file's own `[[sweep.random]]` and `[[sweep.copula]]`.
+pub fn draws(src: &Source) -> Result<Draws, ConfigError> {
+    let sweep = config::read(src)?.sweep;
+    let mut d = parse(&sweep.random, &sweep.copula, "sweep", src, src)?;
+    d.resolve_conditions(src)?;
+    Ok(d)
+}
+
+/// The input's `[[sweep.random]]` entries alone (as `draws`).
+pub fn randoms(src: &Source) -> Result<Vec<Random>, ConfigError> {
+    Ok(draws(src)?.randoms)
+}
+
+/// Reads a file of `[[sweep.random]]` and `[[sweep.copula]]` blocks (nothing else), its
+/// values checked against the fields of `input`.
+pub fn read_file(path: &Path, input: &Source) -> Result<Draws, ConfigError> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        sweep: crate::config::file::Sweep,
+    }
+    let src = Source::from_file(path)?;
+    let f: File = config::deserialize(&src)?;
+    parse(&f.sweep.random, &f.sweep.copula, "sweep", &src, input)
+}
+
+/// Checks and converts `[[<prefix>.random]]` and `[[<prefix>.copula]]` entries read
+/// from `errs` (which errors name), their values checked against `input`'s fields.
+pub fn parse(
+    specs: &[RandomSpec],
+    copulas: &[CopulaSpec],
+    prefix: &str,
+    errs: &Source,
+    input: &Source,
+) -> Result<Draws, ConfigError> {
+    let mut out = vec![];
+    for (i, r) in specs.iter().enumerate() {
+        let at = |k: &str| format!("{prefix}.random[{i}].{k}");
+        if out.iter().any(|x: &Random| x.path == r.path) {
+            return Err(errs.error(&at("path"), format!("'{}' is drawn twice", r.path)));
+        }
+        // A value with a unit is checked against the field it draws for, by setting it
+        // there and reading the input: the field's own type checks the dimension.
+        let check = |field: &str, k: &str, text: &str| -> Result<(), ConfigError> {
+            let mut trial = input.clone();
+            trial.set(&format!("{}={}", field, toml::Value::String(text.to_string())))?;
+            if let Err(e) = config::build(&trial) {
+                if e.path == field {
+                    if e.message.starts_with("unknown field") {
+                        let key = if field == r.path { at("path") } else { at(k) };
+                        return Err(errs.error(
+                            &key,
+                            format!("'{field}' is not a field of the input file"),
+                        ));
+                    }
+                    if e.message.starts_with("expected ") {
+                        return Err(errs.error(
+                            &at(k),
+                            format!("{} (the field {field} takes it)", e.message),
+                        ));
+                    }
+                }
+            }
+            Ok(())
+        };
+        let q_of = |field: &str, k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
+            let text = match v {
+                None => return Ok(None),
+                Some(Untyped::Number(x)) => return Ok(Some(*x)),
+                Some(Untyped::Text(t)) => t,
+            };
+            let si = parse_quantity(text)
+                .map_err(|e| errs.error(&at(k), e.to_string()))?
+                .si;
+            check(field, k, text)?;
+            Ok(Some(si))
+        };
+        let q = |k: &str, v: &Option<Untyped>| q_of(&r.path, k, v);
+        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
+        let trend = match &r.trend {
+            None => None,
+            Some(t) => {
+                if matches!(r.distribution, DistributionKind::Normal) && r.mean.is_some()
+                    || r.median.is_some()
+                    || r.mode.is_some()
+                {
+                    return Err(errs.error(
+                        &at("trend"),
+                        "a trend gives the location: leave out mean, median and mode",
+                    ));
+                }
+                if t.condition == r.path {
+                    return Err(errs.error(&at("trend.condition"), "a trend cannot follow its own input"));
+                }
+                let mut through = [[0.0; 2]; 2];
+                for (j, pt) in t.through.iter().enumerate() {
+                    let c = q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?
+                        .expect("given");
+                    let m = q("trend.through", &Some(pt[1].clone()))?.expect("given");
+                    through[j] = [c, m];
+                }
+                if through[0][0] == through[1][0] {
+                    return Err(errs.error(&at("trend.through"), "the two points need different conditions"));
+                }
+                if t.space == TrendSpace::Log
+                    && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
+                {
+                    return Err(errs.error(
+                        &at("trend.through"),
+                        "a trend in log space needs positive conditions and values",
+                    ));
+                }
+                Some(Trend {
+                    condition: t.condition.clone(),
+                    space: t.space,
+                    through,
+                })
+            }
+        };
+        let missing = |k: &str, what: &str| errs.error(&at(k), format!("missing ({what})"));
+        let positive = |k: &str, v: f64| -> Result<f64, ConfigError> {
+            if v > 0.0 && v.is_finite() {
+                Ok(v)
+            } else {
+                Err(errs.error(&at(k), "must be positive"))
+            }
+        };
+        let loc0 = trend.as_ref().map(|t| t.through[0][1]);
+        // Which keys each kind takes.
+        let takes: &[&str] = match (r.distribution, trend.is_some()) {
+            (DistributionKind::Normal, false) => &["mean", "sd"],
+            (DistributionKind::Normal, true) => &["sd"],
+            (DistributionKind::Lognormal, false) => &["median", "log_sd"],
+            (DistributionKind::Lognormal, true) => &["log_sd"],
+            (DistributionKind::Uniform, false) => &[],
+            (DistributionKind::Uniform, true) => &["half_width"],
+            (DistributionKind::Triangular, false) => &["mode"],
+            (DistributionKind::Triangular, true) => &["below", "above"],
+        };
+        let given = [
+            ("mean", r.mean.is_some()),
+            ("sd", r.sd.is_some()),
+            ("mode", r.mode.is_some()),
+            ("median", r.median.is_some()),
+            ("log_sd", r.log_sd.is_some()),
+            ("half_width", r.half_width.is_some()),
+            ("below", r.below.is_some()),
+            ("above", r.above.is_some()),
+        ];
+        let name = format!("{:?}", r.distribution).to_lowercase();
+        for (k, g) in given {
+            if g && !takes.contains(&k) {
+                return Err(errs.error(
+                    &at(k),
+                    format!(
+                        "not a parameter of a {name} distribution{} (it takes {})",
+                        if trend.is_some() { " about a trend" } else { "" },
+                        if takes.is_empty() { "min and max".to_string() } else { takes.join(", ") }
+                    ),
+                ));
+            }
+        }
+        let kind = match (r.distribution, loc0) {
+            (DistributionKind::Normal, None) => {
+                let mean = q("mean", &r.mean)?
+                    .ok_or_else(|| missing("mean", "a normal needs mean and sd"))?;
+                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs mean and sd"))?;
+                RandomKind::Normal {
+                    mean,
+                    sd: positive("sd", sd)?,
+                }
+            }
+            (DistributionKind::Normal, Some(l)) => {
+                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs sd"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Normal, l, positive("sd", sd)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Lognormal, l) => {
+                let median = match l {
+                    Some(l) => l,
+                    None => q("median", &r.median)?
+                        .ok_or_else(|| missing("median", "a lognormal needs median and log_sd"))?,
+                };
+                let s = r
+                    .log_sd
+                    .ok_or_else(|| missing("log_sd", "a lognormal needs log_sd, the sd of the value's natural log"))?;
+                if trend.is_none() {
+                    positive("median", median)?;
+                }
+                RandomKind::Located {
+                    dist: Dist::new(Family::Lognormal, median, positive("log_sd", s)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Uniform, None) => RandomKind::Uniform,
+            (DistributionKind::Uniform, Some(l)) => {
+                let h = q("half_width", &r.half_width)?
+                    .ok_or_else(|| missing("half_width", "a uniform about a trend needs half_width"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Uniform, l, positive("half_width", h)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Triangular, None) => RandomKind::Triangular {
+                mode: q("mode", &r.mode)?.ok_or_else(|| {
+                    missing("mode", "a triangular needs min, mode and max")
+                })?,
+            },
+            (DistributionKind::Triangular, Some(l)) => {
+                let lo = q("below", &r.below)?
+                    .ok_or_else(|| missing("below", "a triangular about a trend needs below and above"))?;
+                let hi = q("above", &r.above)?
+                    .ok_or_else(|| missing("above", "a triangular about a trend needs below and above"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Triangular, l, positive("below", lo)?, positive("above", hi)?),
+                    trend: trend.clone(),
+                }
+            }
+        };
+        // min and max define uniform and triangular without a trend; otherwise they are
+        // optional truncation bounds.
+        let bounded = matches!(kind, RandomKind::Uniform | RandomKind::Triangular { .. });
+        let (min, max) = match (min, max) {
+            (Some(a), Some(b)) if a < b => (a, b),
+            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
+            (Some(a), None) if !bounded => (a, f64::INFINITY),
+            (None, Some(b)) if !bounded => (f64::NEG_INFINITY, b),
+            _ => {
+                return Err(errs.error(
+                    &format!("{prefix}.random[{i}]"),
+                    if bounded {
+                        "needs min < max"
+                    } else {
+                        "needs min < max where both are given"
+                    },
+                ))
+            }
+        };
+        if let RandomKind::Triangular { mode } = kind {
+            if !(min..=max).contains(&mode) {
+                return Err(errs.error(&at("mode"), "must lie between min and max"));
+            }
+        }
+        out.push(Random {
+            path: r.path.clone(),
+            kind,
+            min,
+            max,
+        });
+    }
+    // A trend's condition is fixed, or drawn independently and without a trend itself.
+    for (i, r) in out.iter().enumerate() {
+        if let Some(t) = r.trend() {
+            if let Some(c) = out.iter().find(|x| x.path == t.condition) {
+                if c.trend().is_some() {
+                    return Err(errs.error(
+                        &format!("{prefix}.random[{i}].trend.condition"),
+                        format!("'{}' follows a trend itself (a trend's condition must not)", t.condition),
+                    ));
+                }
+            }
+        }
+    }
+    let mut groups = vec![];
+    for (g, c) in copulas.iter().enumerate() {
+        let at = |k: &str| format!("{prefix}.copula[{g}].{k}");
+        let mut members = vec![];
+        for p in &c.paths {
+            let k = out.iter().position(|r| r.path == *p).ok_or_else(|| {
+                errs.error(&at("paths"), format!("'{p}' has no [[{prefix}.random]] entry"))
+            })?;
+            if members.contains(&k) || groups.iter().any(|x: &Copula| x.members.contains(&k)) {
+                return Err(errs.error(&at("paths"), format!("'{p}' is in a copula twice")));
+            }
+            members.push(k);
+        }
+        let n = members.len();
+        if n < 2 {
+            return Err(errs.error(&at("paths"), "a copula joins at least two inputs"));
+        }
+        let m = &c.correlation;
+        if m.len() != n || m.iter().any(|row| row.len() != n) {
+            return Err(errs.error(
+                &at("correlation"),
+                format!("expected a {n} x {n} matrix (one row and column per path)"),
+            ));
+        }
+        for a in 0..n {
+            if (m[a][a] - 1.0).abs() > 1e-12 {
+                return Err(errs.error(&at("correlation"), "the diagonal must be 1"));
+            }
+            for b in 0..n {
+                if (m[a][b] - m[b][a]).abs() > 1e-12 || !(m[a][b].abs() <= 1.0) {
+                    return Err(errs.error(
+                        &at("correlation"),
+                        "must be symmetric with entries in -1..1",
+                    ));
+                }
+            }
+        }
+        let mat = nalgebra::DMatrix::from_fn(n, n, |a, b| m[a][b]);
+        let chol = nalgebra::Cholesky::new(mat).ok_or_else(|| {
+            errs.error(&at("correlation"), "is not positive definite (not a correlation matrix)")
+        })?;
+        let l = chol.l();
+        for &k in &members {
+            if out.iter().any(|r| r.trend().is_some_and(|t| t.condition == out[k].path)) {
+                return Err(errs.error(
+                    &at("paths"),
+                    format!("'{}' is a trend's condition: draw it independently", out[k].path),
+                ));
+            }
+        }
+        groups.push(Copula {
+            paths: c.paths.clone(),
+            members,
+            correlation: m.clone(),
+            chol: (0..n).map(|a| (0..n).map(|b| l[(a, b)]).collect()).collect(),
+        });
+    }
+    Ok(Draws {
+        randoms: out,
+        copulas: groups,
+        conditions: BTreeMap::new(),
+    })
+}
