@@ -1,6 +1,7 @@
 //! Sweep throughput: cases per second of the 23-ft input (full cases, no per-case
-//! recording) on 1 and 2 threads, the scaling ratio, and the peak memory (VmHWM) after
-//! sweeps of growing size (results stream to disk, so it should not grow).
+//! recording) on 1 and 2 threads, the scaling ratio; on 2 threads with every case
+//! recorded (`sweep --record DIR`) against without, paired; and the peak memory (VmHWM)
+//! after sweeps of growing size (results stream to disk, so it should not grow).
 use chutesim::config::Source;
 use chutesim::sweep::{self, Cases, Sink};
 use std::path::Path;
@@ -17,11 +18,22 @@ fn vm_hwm_kb() -> u64 {
         .unwrap_or(0)
 }
 
-/// Runs all `cases` into the table `out`; returns (cases, failed).
+/// Runs all `cases` into the table `out` (each case's recording into `record`, if
+/// given); returns (cases, failed).
 fn sweep_all(src: &Source, cases: &Cases, stages: usize, out: &Path) -> (usize, usize) {
+    sweep_rec(src, cases, stages, out, None)
+}
+
+fn sweep_rec(
+    src: &Source,
+    cases: &Cases,
+    stages: usize,
+    out: &Path,
+    record: Option<&Path>,
+) -> (usize, usize) {
     let id = sweep::SweepId::new(src, cases);
     let mut sink = Sink::create(out, &sweep::header(cases, stages), &id).unwrap();
-    let r = sweep::run_cases(src, cases, 0..cases.count, stages, &mut sink, None, |_| {});
+    let r = sweep::run_cases(src, cases, 0..cases.count, stages, &mut sink, record, |_| {});
     sink.finish().unwrap();
     r.unwrap()
 }
@@ -65,6 +77,31 @@ fn main() {
         rates.push(best[1]);
     }
     println!("scaling 1 -> 2 threads: {:.2}x", rates[1] / rates[0]);
+    // With and without recording every case, on 2 threads, paired (alternating).
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let cases = make(40);
+    let (mut plain, mut rec, mut ratios) = (vec![], vec![], vec![]);
+    for rep in 0..5 {
+        let rdir = dir.join(format!("rec-{rep}"));
+        std::fs::create_dir_all(&rdir).unwrap();
+        let t0 = Instant::now();
+        pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("p.csv"), None));
+        let a = cases.count as f64 / t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("r.csv"), Some(&rdir)));
+        let b = cases.count as f64 / t0.elapsed().as_secs_f64();
+        std::fs::remove_dir_all(&rdir).ok();
+        plain.push(a);
+        rec.push(b);
+        ratios.push(a / b);
+    }
+    for v in [&mut plain, &mut rec, &mut ratios] {
+        v.sort_by(|a, b| a.total_cmp(b));
+    }
+    println!(
+        "2 threads, 40 cases: median {:.1} cases/s without recording, {:.1} with --record (each case's MCAP); paired slowdown median {:.2}x",
+        plain[2], rec[2], ratios[2]
+    );
     for n in [200usize, 1200] {
         let cases = make(n);
         let out = dir.join(format!("mem-{n}.csv"));

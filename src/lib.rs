@@ -16,6 +16,7 @@
 //!   `compare`, `fit`, `campaign` (with `dist`, the distributions it fits and the Monte
 //!   Carlo draws); the binaries are `src/main.rs` (with `src/cli/`) and `src/bin/replay.rs`.
 
+pub mod archive;
 pub mod atmosphere;
 pub mod calibrate;
 pub mod campaign;

@@ -3,12 +3,17 @@
 //! Exit codes: 0 success; 1 a run that failed part-way (what it recorded is kept) or a
 //! file that could not be written or read; 2 bad input (file, field or flag); 3 a
 //! calibration anchor outside its tolerance; 4 a fit that did not converge (its best
-//! point is still reported and written); 130 interrupted (the recording is finished).
+//! point is still reported and written); 5 `diff --fail-above` with a difference beyond
+//! the tolerances; 130 interrupted (the recording is finished).
 
 #[path = "cli/campaign.rs"]
 mod campaign;
+#[path = "cli/diff.rs"]
+mod diff;
 #[path = "cli/fit.rs"]
 mod fit;
+#[path = "cli/runs.rs"]
+mod runs;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/sweep.rs"]
@@ -71,6 +76,11 @@ enum Cmd {
     /// parameters' dispersions, fly them in a Monte Carlo, give the loads at a stated
     /// confidence.
     Campaign(campaign::CampaignArgs),
+    /// List the recorded runs under folders (default recordings/), filter (--where) and
+    /// sort them.
+    Runs(runs::RunsArgs),
+    /// How two recorded runs differ: inputs, program, summaries, traces.
+    Diff(diff::DiffArgs),
     /// Join shard outputs of a sweep into one table in case order.
     SweepMerge {
         /// Shard outputs (CSV).
@@ -186,6 +196,8 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
         }
         Cmd::Sweep(args) => sweep(args),
         Cmd::Campaign(args) => campaign::campaign(args),
+        Cmd::Runs(args) => runs::runs(args),
+        Cmd::Diff(args) => diff::diff(args),
         #[cfg(feature = "rerun")]
         Cmd::View(args) => view::view(args),
         #[cfg(not(feature = "rerun"))]

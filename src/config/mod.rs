@@ -14,6 +14,7 @@ mod source;
 
 pub use build::build;
 pub use file::InputFile;
+pub(crate) use source::edit_distance;
 pub use source::{ConfigError, Source};
 
 use serde_path_to_error::Segment;

@@ -4,6 +4,7 @@
 
 mod common;
 
+mod archive;
 mod campaign;
 mod cli;
 mod design;
@@ -12,8 +13,11 @@ mod fit_coverage;
 mod full_open;
 mod layouts;
 mod physics;
+mod physics_stages;
 mod recording;
 mod replay;
+mod replay_input;
 mod scheduler;
 mod sweep;
 mod viewer;
+mod viewer_interop;

@@ -7,14 +7,14 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-fn dir() -> PathBuf {
+pub(crate) fn dir() -> PathBuf {
     let d = common::root().join("replay");
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
 /// One 23-ft recording shared by the tests.
-fn recording() -> &'static Path {
+pub(crate) fn recording() -> &'static Path {
     static R: OnceLock<PathBuf> = OnceLock::new();
     R.get_or_init(|| {
         let p = dir().join("sim.mcap");
@@ -28,18 +28,18 @@ fn recording() -> &'static Path {
     })
 }
 
-fn replay(args: &[&str]) -> Output {
+pub(crate) fn replay(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_replay"))
         .args(args)
         .output()
         .unwrap()
 }
 
-fn compare_json(log: &Path, extra: &[&str]) -> serde_json::Value {
+pub(crate) fn compare_json(log: &Path, extra: &[&str]) -> serde_json::Value {
     compare_json_with(recording(), log, extra)
 }
 
-fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Value {
+pub(crate) fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Value {
     let j = dir().join(format!(
         "{}.json",
         log.file_stem().unwrap().to_string_lossy()
@@ -57,7 +57,7 @@ fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Valu
     serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap()
 }
 
-fn flightlog(name: &str) -> PathBuf {
+pub(crate) fn flightlog(name: &str) -> PathBuf {
     let p = Path::new("tests/data/flightlogs").join(name);
     assert!(p.exists(), "{} missing", p.display());
     p
@@ -117,13 +117,13 @@ fn the_four_real_logs_are_read_and_their_opening_found_where_their_readme_says()
 
 /// A log made from the recording: the simulated accelerometer, shifted, resampled with
 /// jitter, in m/s2, with gravity removed or kept, noisy, with bad rows.
-fn synthetic(name: &str, shift_s: f64, rate: f64, remove_gravity: bool) -> PathBuf {
+pub(crate) fn synthetic(name: &str, shift_s: f64, rate: f64, remove_gravity: bool) -> PathBuf {
     synthetic_from(recording(), name, shift_s, rate, remove_gravity, 1.0)
 }
 
 /// A log made from recording `from`: on another clock (`shift_s` earlier), at `rate`
 /// with jitter, noisy, in m/s^2, with its sign multiplied by `sign`, and bad rows.
-fn synthetic_from(
+pub(crate) fn synthetic_from(
     from: &Path,
     name: &str,
     shift_s: f64,
@@ -290,138 +290,6 @@ fn outputs_json_plot_mcap_and_fail_bounds() {
     let o = replay(&a);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown metric 'bogus'"));
-}
-
-fn refused(args: &[&str], words: &[&str]) {
-    let o = replay(args);
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
-    assert!(!e.contains("panicked"), "{e}");
-    for w in words {
-        assert!(e.contains(w), "{args:?}: no '{w}' in {e}");
-    }
-}
-
-#[test]
-fn malformed_inputs_are_refused_with_a_message_naming_them() {
-    let rec = recording().to_str().unwrap();
-    let good = synthetic("good.csv", 0.0, 200.0, false);
-    let good = good.to_str().unwrap();
-    let write = |name: &str, text: &str| {
-        let p = dir().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    };
-    refused(
-        &["compare", "/nonexistent.mcap", good],
-        &["/nonexistent.mcap", "cannot read"],
-    );
-    refused(
-        &["compare", "configs/23ft-ribbon.toml", good],
-        &["not an MCAP file"],
-    );
-    refused(
-        &["compare", rec, "/nonexistent.csv"],
-        &["/nonexistent.csv", "cannot open"],
-    );
-    refused(
-        &["compare", rec, good, "--signal", "/nope.field"],
-        &["no topic '/nope'", "/derived"],
-    );
-    refused(
-        &["compare", rec, good, "--signal", "/derived.nope"],
-        &["no numeric field 'nope'", "parachute_load_n"],
-    );
-    refused(
-        &["compare", rec, good, "--accel-col", "pressure"],
-        &["no column 'pressure'", "time_s"],
-    );
-    let no_time = write("notime.csv", "a;b\n1;2\n3;4\n");
-    refused(
-        &["compare", rec, no_time.to_str().unwrap()],
-        &["notime.csv", "no time column"],
-    );
-    let empty = write("empty.csv", "");
-    refused(&["compare", rec, empty.to_str().unwrap()], &["empty"]);
-    let few = write("few.csv", "time,accel\n0,1\n0.1,x\n");
-    refused(&["compare", rec, few.to_str().unwrap()], &["usable rows"]);
-    refused(
-        &["compare", rec, good, "--window", "5"],
-        &["--window", "T0:T1"],
-    );
-    refused(
-        &["compare", rec, good, "--window", "50:60"],
-        &["--window", "overlapping the recording"],
-    );
-    refused(&["compare", rec, good, "--cfc", "1000"], &["Nyquist"]);
-    refused(&["compare", rec, good, "--cfc", "77"], &["CFC"]);
-    refused(
-        &["compare", rec, good, "--fail-above", "rmse"],
-        &["METRIC=VALUE"],
-    );
-    refused(
-        &["compare", rec, good, "--plot", "x.gif"],
-        &[".svg or .png"],
-    );
-    refused(
-        &["compare", rec, good, "--offset", "1000"],
-        &["does not overlap"],
-    );
-}
-
-#[test]
-fn delimiters_quotes_bom_and_whitespace_are_read() {
-    let rec = recording().to_str().unwrap();
-    let s = chutesim::compare::sim_signal(
-        &chutesim::reading::Recording::read(recording()).unwrap(),
-        None,
-    )
-    .unwrap();
-    let body = |sep: &str, quote: bool| -> String {
-        let mut o = String::new();
-        for i in 0..2000 {
-            let t = i as f64 * 0.002;
-            let v = chutesim::compare::log::interp(&s.t, &s.v, t).unwrap_or(1.0);
-            if quote {
-                o.push_str(&format!("\"{t:.4}\"{sep}\"{v:.5}\"\n"));
-            } else {
-                o.push_str(&format!("{t:.4}{sep}{v:.5}\n"));
-            }
-        }
-        o
-    };
-    for (name, text) in [
-        (
-            "comma.csv",
-            format!("\u{feff}time,deceleration_g\n{}", body(",", true)),
-        ),
-        (
-            "tab.csv",
-            format!("time\tdeceleration_g\n{}", body("\t", false)),
-        ),
-        (
-            "ws.txt",
-            format!(
-                "# comment\n   time     deceleration_g\n{}",
-                body("     ", false)
-            ),
-        ),
-    ] {
-        let p = dir().join(name);
-        std::fs::write(&p, text).unwrap();
-        let j = compare_json(&p, &[]);
-        assert!(
-            j["metrics"]["correlation"].as_f64().unwrap() > 0.999,
-            "{name}: {}",
-            j["metrics"]
-        );
-        assert!(
-            j["alignment"]["offset_s"].as_f64().unwrap().abs() < 0.003,
-            "{name}"
-        );
-        assert_eq!(j["log"]["accel_unit"], "G", "{name}");
-        let _ = rec;
-    }
 }
 
 #[test]

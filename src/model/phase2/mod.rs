@@ -1,111 +1,20 @@
 //! Phase II: inflation with two lumped canopy masses (MODEL.md section 4; paper eqs
 //! 9-14), reefing, and the unilateral shape constraints.
 
+mod initial;
+mod mode;
+mod state;
+
+pub use initial::initial_state;
+pub use mode::{Guards, Mode, Solver, ENGAGE_SLACK};
+use mode::Constrained;
+pub use state::*;
+
 use super::{crown, ModelError, Outputs};
 use crate::params::{Params, RadialPressure};
 use crate::units::G0;
-use nalgebra::{Matrix3, SVector, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
-
-/// State vector length.
-pub const N: usize = 13;
-/// State vector of phase II.
-pub type Y = SVector<f64, N>;
-pub const SF: usize = 0;
-pub const VF: usize = 1;
-pub const SS: usize = 2;
-pub const VS: usize = 3;
-pub const RS: usize = 4;
-pub const US: usize = 5;
-pub const SC: usize = 6;
-pub const VC: usize = 7;
-pub const RC: usize = 8;
-pub const UC: usize = 9;
-pub const GAM: usize = 10;
-pub const H: usize = 11;
-pub const R: usize = 12;
-/// Names of the state components, for error messages.
-pub const STATE_NAMES: [&str; N] = [
-    "forebody position s_f",
-    "forebody velocity v_f",
-    "skirt position s_s",
-    "skirt velocity v_s",
-    "skirt radius R_s",
-    "skirt radial velocity u_s",
-    "canopy position s_c",
-    "canopy velocity v_c",
-    "canopy radius R_c",
-    "canopy radial velocity u_c",
-    "flight path angle gamma",
-    "altitude h",
-    "downrange r",
-];
-
-/// Unilateral constraints: over-inflation, skirt floor, crown limit.
-pub const C_OVER: usize = 0;
-pub const C_FLOOR: usize = 1;
-pub const C_CROWN: usize = 2;
-/// Names of the constraints, as recorded in `constraint_engaged` events.
-pub const CONSTRAINT_NAMES: [&str; 3] = ["over-inflation", "skirt floor", "crown limit"];
-
-/// The event functions of phase II at one point; `None` where not watched in the mode.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Guards {
-    /// Strains of the suspension lines, the radials and the reefing line (slack/taut).
-    pub line_strain: f64,
-    pub canopy_strain: f64,
-    pub reef_strain: f64,
-    /// The canopy's radial velocity u_c, while full open is watched (its first maximum
-    /// of R_c after the last disreef).
-    pub full_open: Option<f64>,
-    /// Distance of L_u inside its mass-distribution interval (`Mode::mass_span`).
-    pub mass_span: f64,
-    /// The forebody's velocity along its path: through 0 it comes to rest (apogee), where
-    /// the model ends.
-    pub forebody_velocity: f64,
-    /// `g_i + slack_i` of each constraint while it is inactive (engages falling through 0).
-    pub engage: [Option<f64>; 3],
-    /// The multiplier of each constraint while active (releases falling through 0); while
-    /// inactive, the multiplier it would have (engages rising through 0 when violated).
-    pub multiplier: [f64; 3],
-}
-
-/// What the run loop needs of one evaluation besides the recorded outputs: the event
-/// functions and the constraint data it settles the active set and impacts with.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Solver {
-    pub guards: Guards,
-    /// Constraint functions g_i, their rates and multipliers.
-    pub constraint_g: [f64; 3],
-    pub constraint_g_dot: [f64; 3],
-    pub constraint_lambda: [f64; 3],
-    pub constraint_lambda_candidate: [f64; 3],
-    /// Gradients (dg/dR_s, dg/dR_c) of the constraints, where computed.
-    pub constraint_grad: [(f64, f64); 3],
-    /// Right sides -(g'' + 2 w g' + w^2 g) of the constraints with no constraint force.
-    pub constraint_b: [f64; 3],
-    /// Radial inertias (m_s + m'_Rs, m_c + m'_Rc).
-    pub radial_masses: (f64, f64),
-}
-
-/// An inactive constraint engages when its function falls to `-slack`, not 0: a
-/// constraint just released sits at g = 0 to rounding, and must not re-engage at once
-/// (rad for over-inflation, m for the other two). The engagement point is then pulled
-/// back to g = 0 by the stabilisation.
-pub const ENGAGE_SLACK: [f64; 3] = [1e-6, 1e-7, 1e-7];
-
-/// Discrete mode of phase II.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mode {
-    /// Reefing stage in force, 0-based; `stages.len()` is full open.
-    pub stage: usize,
-    pub active: [bool; 3],
-    /// Watch for the first maximum of R_c (after the last disreef).
-    pub watch_full_open: bool,
-    /// The interval of the canopy mass distribution's breakpoints that L_u is in (its
-    /// density jumps or kinks at the ends: leaving it is an event).
-    pub mass_span: (f64, f64),
-}
 
 /// `atan2(y, x)`: by `atan(y / x)` when `x > 0` (the usual quadrant here), which costs
 /// half as much.
@@ -125,34 +34,6 @@ fn not_above(x: f64, limit: f64) -> bool {
 }
 
 entry_points!(Solver);
-
-/// The unilateral constraints at one evaluation: functions, rates, multipliers (of the
-/// active set, and the candidates of violated inactive ones), gradients, right sides,
-/// and the constraint forces on the two radial coordinates.
-struct Constrained {
-    g_val: [f64; 3],
-    g_dot: [f64; 3],
-    lambda: [f64; 3],
-    lambda_cand: [f64; 3],
-    grad: [(f64, f64); 3],
-    b_out: [f64; 3],
-    con_rs: f64,
-    con_rc: f64,
-}
-
-impl Constrained {
-    /// None active and none asked for.
-    const NONE: Constrained = Constrained {
-        g_val: [f64::NAN; 3],
-        g_dot: [f64::NAN; 3],
-        lambda: [0.0; 3],
-        lambda_cand: [f64::NAN; 3],
-        grad: [(f64::NAN, f64::NAN); 3],
-        b_out: [f64::NAN; 3],
-        con_rs: 0.0,
-        con_rc: 0.0,
-    };
-}
 
 fn compute(
     p: &Params,
@@ -694,47 +575,6 @@ fn compute(
         radial_masses: (m_rad_s, m_rad_c),
     };
     Ok(dy)
-}
-
-/// Phase II state at full extension: velocities equal the forebody's, radii the initial
-/// ones, and the skirt and canopy points placed so that line and canopy strains equal
-/// the phase I column strain `eps` (continuous load).
-pub fn initial_state(p: &Params, y1: &super::phase1::Y, eps: f64) -> Result<Y, ModelError> {
-    use super::phase1 as p1;
-    let rs = p.initial_skirt_radius_m;
-    let rc = p.initial_canopy_radius_m;
-    let ell_l = p.line_length_m * (1.0 + eps);
-    let dl2 = ell_l * ell_l - rs * rs;
-    if not_above(dl2, 0.0) {
-        return Err(ModelError::Domain {
-            quantity: "initial skirt radius R_s0",
-            value: rs,
-            why: "longer than the stretched suspension lines",
-        });
-    }
-    let l_u = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-    let ell_c = l_u * (1.0 + eps);
-    let dc2 = ell_c * ell_c - (rc - rs) * (rc - rs);
-    if not_above(dc2, 0.0) {
-        return Err(ModelError::Domain {
-            quantity: "initial canopy radius R_c0",
-            value: rc,
-            why: "R_c0 - R_s0 exceeds the stretched uninflated canopy length",
-        });
-    }
-    let mut y = Y::zeros();
-    y[SF] = y1[p1::SF];
-    y[VF] = y1[p1::VF];
-    y[SS] = y[SF] - dl2.sqrt();
-    y[VS] = y[VF];
-    y[RS] = rs;
-    y[SC] = y[SS] - dc2.sqrt();
-    y[VC] = y[VF];
-    y[RC] = rc;
-    y[GAM] = y1[p1::GAM];
-    y[H] = y1[p1::H];
-    y[R] = y1[p1::R];
-    Ok(y)
 }
 
 pub use super::constraints::{impact, settle_constraints};

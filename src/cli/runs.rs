@@ -1,0 +1,171 @@
+//! `chutesim runs`: the recordings under folders, one row per run (see
+//! `chutesim::archive`).
+
+use crate::Failure;
+use anyhow::anyhow;
+use chutesim::archive::{self, filter, RunRow};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub(crate) struct RunsArgs {
+    /// Folders (searched recursively) or files (default: recordings/).
+    dirs: Vec<PathBuf>,
+    /// Keep the runs that satisfy an expression over the columns, e.g.
+    /// 'snatch_deceleration_g > 25 and input ~ 76ft' (and, or, not, brackets; < <= > >=
+    /// == != ~; numbers may carry units: 'snatch_load_n > 100 kN').
+    #[arg(long = "where", value_name = "EXPR")]
+    filter: Option<String>,
+    /// Sort by these columns (comma-separated; a leading '-' sorts descending).
+    #[arg(long, value_name = "COL[,COL]")]
+    sort: Option<String>,
+    /// Print JSON (one object per run).
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// Print CSV.
+    #[arg(long)]
+    csv: bool,
+}
+
+pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
+    let bad = |m: String| Failure { code: 2, err: anyhow!(m) };
+    let dirs = if a.dirs.is_empty() { vec![PathBuf::from("recordings")] } else { a.dirs.clone() };
+    for d in &dirs {
+        if !d.exists() {
+            return Err(bad(format!("{}: no such folder or file", d.display())));
+        }
+    }
+    let expr = match &a.filter {
+        Some(t) => Some(filter::parse(t).map_err(|e| bad(e.to_string()))?),
+        None => None,
+    };
+    let (mut rows, warnings) = archive::list(&dirs);
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    // The columns: the union over the rows, in the order they first appear.
+    let mut names: Vec<String> = RunRow::default().columns().into_iter().map(|c| c.0).collect();
+    for r in &rows {
+        for (k, _) in r.columns() {
+            if !names.contains(&k) {
+                names.push(k);
+            }
+        }
+    }
+    // A stage column any run may have is known even where no listed run has it.
+    for k in 1..=4 {
+        for s in [format!("stage{k}"), "full_open".to_string()] {
+            for c in [format!("{s}_load_n"), format!("{s}_deceleration_g")] {
+                if !names.contains(&c) {
+                    names.push(c);
+                }
+            }
+        }
+    }
+    if let Some(e) = &expr {
+        let sample = rows.first().map(|r| r.columns()).unwrap_or_default();
+        let e = filter::check(e, &sample, &names).map_err(|e| bad(e.to_string()))?;
+        rows.retain(|r| filter::eval(&e, &r.columns()));
+    }
+    if let Some(s) = &a.sort {
+        let keys: Vec<(String, bool)> = s
+            .split(',')
+            .map(|k| k.trim())
+            .filter(|k| !k.is_empty())
+            .map(|k| match k.strip_prefix('-') {
+                Some(k) => (k.to_string(), true),
+                None => (k.to_string(), false),
+            })
+            .collect();
+        for (k, _) in &keys {
+            if !names.contains(k) {
+                return Err(bad(format!("--sort {k}: no such column ({})", names.join(", "))));
+            }
+        }
+        rows.sort_by(|x, y| {
+            let (cx, cy) = (x.columns(), y.columns());
+            for (k, desc) in &keys {
+                let get = |c: &Vec<(String, filter::Value)>| c.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).unwrap_or(filter::Value::Missing);
+                let o = match (get(&cx), get(&cy)) {
+                    (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
+                    (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
+                    (filter::Value::Missing, filter::Value::Missing) => std::cmp::Ordering::Equal,
+                    (filter::Value::Missing, _) => std::cmp::Ordering::Greater,
+                    (_, filter::Value::Missing) => std::cmp::Ordering::Less,
+                    _ => std::cmp::Ordering::Equal,
+                };
+                let o = if *desc { o.reverse() } else { o };
+                if o != std::cmp::Ordering::Equal {
+                    return o;
+                }
+            }
+            std::cmp::Ordering::Equal
+        });
+    }
+    let cell = |v: &filter::Value| match v {
+        filter::Value::Num(x) => format!("{x}"),
+        filter::Value::Text(t) => t.clone(),
+        filter::Value::Missing => String::new(),
+    };
+    let used: Vec<&String> = names
+        .iter()
+        .filter(|n| rows.iter().any(|r| r.columns().iter().any(|(k, _)| k == *n)))
+        .collect();
+    if a.json {
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| {
+                serde_json::Value::Object(
+                    r.columns()
+                        .into_iter()
+                        .map(|(k, v)| {
+                            let j = match v {
+                                filter::Value::Num(x) => serde_json::json!(x),
+                                filter::Value::Text(t) => serde_json::json!(t),
+                                filter::Value::Missing => serde_json::Value::Null,
+                            };
+                            (k, j)
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else if a.csv {
+        let mut w = csv::Writer::from_writer(std::io::stdout());
+        let _ = w.write_record(used.iter().map(|s| s.as_str()));
+        for r in &rows {
+            let c = r.columns();
+            let _ = w.write_record(used.iter().map(|n| c.iter().find(|(k, _)| k == *n).map_or(String::new(), |(_, v)| cell(v))));
+        }
+        let _ = w.flush();
+    } else {
+        println!(
+            "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
+            "file", "utc", "status", "input", "end (s)", "snatch (N)", "(g)", "stage1 (N)", "(g)", "D_p/D_0"
+        );
+        for r in &rows {
+            let c = r.columns();
+            let get = |n: &str| c.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| match v {
+                filter::Value::Num(x) => format!("{x:.4}"),
+                other => cell(other),
+            });
+            let short = |s: String, n: usize| if s.chars().count() > n { format!("...{}", s.chars().rev().take(n - 3).collect::<Vec<_>>().into_iter().rev().collect::<String>()) } else { s };
+            println!(
+                "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
+                short(r.file.clone(), 44),
+                short(r.utc.clone(), 20),
+                r.status,
+                short(format!("{} {}", r.input, r.input_sha256.chars().take(8).collect::<String>()), 28),
+                r.end_time_s.map_or(String::new(), |v| format!("{v:.3}")),
+                r.snatch_load_n.map_or(String::new(), |v| format!("{v:.0}")),
+                r.snatch_deceleration_g.map_or(String::new(), |v| format!("{v:.2}")),
+                get("stage1_load_n").split('.').next().unwrap_or("").to_string(),
+                get("stage1_deceleration_g").chars().take(6).collect::<String>(),
+                r.dp_d0.map_or(String::new(), |v| format!("{v:.3}")),
+            );
+        }
+        eprintln!("{} run(s)", rows.len());
+    }
+    Ok(0)
+}

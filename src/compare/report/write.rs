@@ -1,0 +1,213 @@
+//! The report's files: the MCAP of the aligned series on one time base, the plots.
+
+use super::*;
+
+/// Writes the aligned series and residual into an MCAP file on one time base.
+pub fn write_mcap(r: &Report, path: &Path) -> Result<(), CompareError> {
+    use prost::Message;
+    let f = std::fs::File::create(path)
+        .map_err(|e| fail(format!("{}: cannot create: {e}", path.display())))?;
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(f))
+        .map_err(|e| fail(format!("{}: {e}", path.display())))?;
+    let e = |x: mcap::McapError| fail(format!("{}: write failed: {x}", path.display()));
+    let sid = w
+        .add_schema("chutesim.v1.Comparison", "protobuf", crate::DESCRIPTOR_SET)
+        .map_err(e)?;
+    let ch = w
+        .add_channel(sid, "/comparison", "protobuf", &Default::default())
+        .map_err(e)?;
+    let s = &r.series;
+    let mut buf = vec![];
+    for i in 0..s.t.len() {
+        buf.clear();
+        crate::pb::Comparison {
+            t_s: s.t[i],
+            simulated: s.simulated[i],
+            measured: s.measured[i],
+            residual: s.simulated[i] - s.measured[i],
+        }
+        .encode(&mut buf)
+        .expect("encode");
+        let ns = crate::recording::to_ns(s.t[i]);
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: i as u32,
+                log_time: ns,
+                publish_time: ns,
+            },
+            &buf,
+        )
+        .map_err(e)?;
+    }
+    w.write_metadata(&mcap::records::Metadata {
+        name: "replay.compare".into(),
+        metadata: [(
+            "report_json".to_string(),
+            serde_json::to_string(r).unwrap_or_default(),
+        )]
+        .into(),
+    })
+    .map_err(e)?;
+    w.finish().map_err(e)?;
+    Ok(())
+}
+
+/// Overlay of both curves with event markers, and the residual below (SVG or PNG by
+/// the file's extension).
+pub fn plot(r: &Report, path: &Path) -> Result<(), CompareError> {
+    plot_overlay(r, &[], path)
+}
+
+/// `plot` with further curves on the report's grid (name, values), drawn thin and grey
+/// behind the simulated one (`fit` shows its start run this way).
+pub fn plot_overlay(
+    r: &Report,
+    extra: &[(String, Vec<f64>)],
+    path: &Path,
+) -> Result<(), CompareError> {
+    use plotters::prelude::*;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let res = match ext.as_str() {
+        "svg" => draw(
+            r,
+            extra,
+            SVGBackend::new(path, (1200, 800)).into_drawing_area(),
+        ),
+        "png" => draw(
+            r,
+            extra,
+            BitMapBackend::new(path, (1200, 800)).into_drawing_area(),
+        ),
+        other => {
+            return Err(fail(format!(
+                "--plot {}: expected a .svg or .png file, not '.{other}'",
+                path.display()
+            )))
+        }
+    };
+    res.map_err(|e| fail(format!("--plot {}: {e}", path.display())))
+}
+
+fn draw<DB: plotters::prelude::DrawingBackend>(
+    r: &Report,
+    extra: &[(String, Vec<f64>)],
+    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::prelude::*;
+    {
+        root.fill(&WHITE)?;
+        let (top, bottom) = root.split_vertically((68).percent());
+        let s = &r.series;
+        let (t0, t1) = (s.t[0], *s.t.last().unwrap());
+        let lo = s
+            .simulated
+            .iter()
+            .chain(&s.measured)
+            .chain(extra.iter().flat_map(|e| e.1.iter()))
+            .cloned()
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let hi = s
+            .simulated
+            .iter()
+            .chain(&s.measured)
+            .chain(extra.iter().flat_map(|e| e.1.iter()))
+            .cloned()
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let pad = 0.05 * (hi - lo).max(1e-9);
+        let mut ch = ChartBuilder::on(&top)
+            .caption(
+                format!(
+                    "{}: simulated (blue) and measured (red), aligned by {:+.4} s",
+                    r.signal, r.alignment.offset_s
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))?;
+        ch.configure_mesh()
+            .x_desc("recording time (s)")
+            .y_desc(r.unit.as_str())
+            .draw()?;
+        ch.draw_series(LineSeries::new(
+            s.t.iter().cloned().zip(s.measured.iter().cloned()),
+            RED.stroke_width(1),
+        ))?
+        .label("measured")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        for (name, v) in extra {
+            let grey = RGBColor(110, 110, 110);
+            ch.draw_series(LineSeries::new(
+                s.t.iter()
+                    .cloned()
+                    .zip(v.iter().cloned())
+                    .filter(|(_, y)| y.is_finite()),
+                grey.stroke_width(1),
+            ))?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
+        }
+        ch.draw_series(LineSeries::new(
+            s.t.iter().cloned().zip(s.simulated.iter().cloned()),
+            BLUE.stroke_width(2),
+        ))?
+        .label("simulated")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+        for (name, te) in &s.events {
+            if *te >= t0
+                && *te <= t1
+                && !matches!(
+                    name.as_str(),
+                    "first_motion" | "end" | "stage_peak" | "snatch_peak"
+                )
+            {
+                ch.draw_series(std::iter::once(PathElement::new(
+                    vec![(*te, lo - pad), (*te, hi + pad)],
+                    BLACK.mix(0.3),
+                )))?;
+                ch.draw_series(std::iter::once(Text::new(
+                    name.clone(),
+                    (*te, hi),
+                    ("sans-serif", 12).into_font(),
+                )))?;
+            }
+        }
+        ch.configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+        let res: Vec<f64> = s
+            .simulated
+            .iter()
+            .zip(&s.measured)
+            .map(|(a, b)| a - b)
+            .collect();
+        let rl = res.iter().cloned().fold(f64::INFINITY, f64::min);
+        let rh = res.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let rp = 0.05 * (rh - rl).max(1e-9);
+        let mut ch2 = ChartBuilder::on(&bottom)
+            .caption("residual: simulated - measured", ("sans-serif", 14))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, (rl - rp)..(rh + rp))?;
+        ch2.configure_mesh()
+            .x_desc("recording time (s)")
+            .y_desc(r.unit.as_str())
+            .draw()?;
+        ch2.draw_series(LineSeries::new(s.t.iter().cloned().zip(res), BLACK))?;
+        root.present()?;
+        Ok(())
+    }
+}

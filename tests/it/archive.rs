@@ -1,0 +1,155 @@
+//! `chutesim runs`: an archive made here (two inputs, a failed run, a run killed
+//! part-way, a file that is not a recording) listed with the right statuses from the
+//! files' summary sections, filtered by `--where`, sorted; bad expressions refused with
+//! the position of the error.
+
+use crate::common::{self, bin, root};
+use std::path::{Path, PathBuf};
+
+/// The archive, made once per test process.
+fn archive() -> PathBuf {
+    let dir = root().join("archive");
+    if dir.join("done").exists() {
+        return dir;
+    }
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let sim = |input: &str, out: &str, extra: &[&str]| {
+        let o = bin()
+            .args(["simulate", input, "--force", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        o.status.code()
+    };
+    assert_eq!(sim("configs/23ft-ribbon.toml", "a23.mcap", &[]), Some(0));
+    assert_eq!(sim("configs/76ft-ribbon.toml", "sub/b76.mcap", &[]), Some(0));
+    assert_eq!(sim("configs/23ft-ribbon.toml", "c-failed.mcap", &common::FAILING_RUN), Some(1));
+    // Killed part-way: no summary section.
+    let killed = dir.join("d-killed.mcap");
+    let mut child = bin()
+        .args(["simulate", "configs/23ft-ribbon.toml", "--force"])
+        .args(common::LONG_RUN)
+        .arg("-o")
+        .arg(&killed)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    common::wait_for_size(&killed, 200_000, std::time::Duration::from_secs(60));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    std::fs::write(dir.join("notes.mcap"), "not a recording").unwrap();
+    std::fs::write(dir.join("readme.txt"), "ignored").unwrap();
+    std::fs::write(dir.join("done"), "").unwrap();
+    dir
+}
+
+fn runs(args: &[&str], dir: &Path) -> (i32, serde_json::Value, String) {
+    let o = bin().arg("runs").arg(dir).args(args).arg("--json").output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (o.status.code().unwrap_or(-1), v, err)
+}
+
+#[test]
+fn an_archive_is_listed_with_each_runs_status_and_results() {
+    let dir = archive();
+    let (code, v, err) = runs(&[], &dir);
+    assert_eq!(code, 0, "{err}");
+    let rows = v.as_array().unwrap();
+    let by = |name: &str| rows.iter().find(|r| r["file"].as_str().unwrap().ends_with(name)).unwrap_or_else(|| panic!("{name}: {v}"));
+    assert_eq!(rows.len(), 4, "{v}");
+    assert_eq!(by("a23.mcap")["status"], "complete");
+    assert_eq!(by("b76.mcap")["status"], "complete");
+    assert_eq!(by("c-failed.mcap")["status"], "failed");
+    assert!(!by("c-failed.mcap")["reason"].as_str().unwrap().is_empty());
+    assert_eq!(by("d-killed.mcap")["status"], "truncated");
+    // What a truncated file can tell: its input and program, from the run metadata.
+    assert!(by("d-killed.mcap")["input"].as_str().unwrap().ends_with("23ft-ribbon.toml"));
+    assert!(by("d-killed.mcap")["snatch_load_n"].is_null());
+    assert!(err.contains("notes.mcap") && err.contains("not an MCAP file"), "{err}");
+    // The results are the summary's (as `inspect` reads it from the whole file).
+    let a = by("a23.mcap");
+    let s = chutesim::reading::Recording::read(&dir.join("a23.mcap")).unwrap();
+    let sum: chutesim::summary::Summary = serde_json::from_str(
+        s.metadata(chutesim::recording::SUMMARY_METADATA).unwrap().get("summary_json").unwrap(),
+    )
+    .unwrap();
+    assert_eq!(a["snatch_load_n"].as_f64(), sum.snatch.map(|p| p.peak_load_n));
+    assert_eq!(a["stage1_load_n"].as_f64(), Some(sum.stages[0].peak_load_n));
+    assert_eq!(a["end_time_s"].as_f64(), Some(sum.end_t_s));
+    assert_eq!(a["input_sha256"].as_str().unwrap().len(), 12);
+    assert!(a["utc"].as_str().unwrap().starts_with("20"));
+}
+
+#[test]
+fn where_filters_and_sort_orders() {
+    let dir = archive();
+    let (code, v, err) = runs(&["--where", "snatch_deceleration_g > 1 and input ~ 76ft"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let files: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["file"].as_str().unwrap()).collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    assert!(files[0].ends_with("b76.mcap"));
+    let (_, v, _) = runs(&["--where", "status == truncated or status = failed"], &dir);
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    // Units: the 23-ft's snatch is above 100 kN and below 100 000 lbf... as the summary says.
+    let (_, v, _) = runs(&["--where", "snatch_load_n > 1 kN and snatch_load_n < 1e6 lbf", "--sort", "-snatch_load_n"], &dir);
+    let loads: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["snatch_load_n"].as_f64().unwrap()).collect();
+    assert!(loads.len() >= 2 && loads.windows(2).all(|w| w[0] >= w[1]), "{loads:?}");
+}
+
+#[test]
+fn bad_where_expressions_exit_2_with_the_position() {
+    let dir = archive();
+    for (expr, pos) in [
+        ("snatch_deceleration_g >", 24),
+        ("snatch_deceleration_g > 25 andd input ~ 76ft", 28),
+        ("snatch_decel > 25", 1),
+        ("snatch_load_n > 25 s", 17),
+    ] {
+        let o = bin().arg("runs").arg(&dir).args(["--where", expr]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{expr}: {err}");
+        assert!(err.contains(&format!("at character {pos}:")), "{expr}: {err}");
+    }
+}
+
+#[test]
+fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence_otherwise() {
+    let dir = root().join("diff");
+    std::fs::create_dir_all(&dir).unwrap();
+    let sim = |out: &str, extra: &[&str]| {
+        let o = bin()
+            .args(["simulate", "configs/23ft-ribbon.toml", "--force", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    sim("a.mcap", &[]);
+    sim("b.mcap", &[]);
+    sim("c.mcap", &["--set", "bag.response_time=0.015 s"]);
+    let diff = |x: &str, y: &str, extra: &[&str]| {
+        let o = bin().arg("diff").arg(dir.join(x)).arg(dir.join(y)).args(extra).output().unwrap();
+        (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (code, out, err) = diff("a.mcap", "b.mcap", &["--fail-above"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.starts_with("identical: every message"), "{out}");
+    assert!(out.contains("inputs: the same") && out.contains("0 exceed"), "{out}");
+    let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-above"]);
+    assert_eq!(code, 5, "{out}");
+    assert!(!out.contains("identical"), "{out}");
+    assert!(out.contains("inputs: 1 differ") && out.contains("bag.response_time"), "{out}");
+    // The runs are the same until the bag's response: the first divergence is after
+    // first motion, and is named.
+    let o = bin().args(["diff", "--json"]).arg(dir.join("a.mcap")).arg(dir.join("c.mcap")).output().unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (field, t) = (j["earliest"][0].as_str().unwrap(), j["earliest"][1].as_f64().unwrap());
+    assert!(t > 0.0, "{field} at {t}");
+    assert!(out.contains(&format!("earliest divergence: {field}")), "{out}");
+    // Without --fail-above a difference is a report, exit 0.
+    assert_eq!(diff("a.mcap", "c.mcap", &[]).0, 0);
+}
