@@ -184,8 +184,15 @@ impl P<'_> {
         if num.is_some() {
             let save = *i;
             let _ = multispace0::<_, ContextError>.parse_next(i);
+            // Only a word that reads as a unit ("kN", "ms", "g"): anything else is left
+            // for the next token (a misspelt keyword is then named where it stands).
             match word(i) {
-                Ok(w) if !KEYWORDS.contains(&w.to_ascii_lowercase().as_str()) => unit = Some(w.to_string()),
+                Ok(w)
+                    if !KEYWORDS.contains(&w.to_ascii_lowercase().as_str())
+                        && (w == "g" || parse_quantity(&format!("1 {w}")).is_ok()) =>
+                {
+                    unit = Some(w.to_string())
+                }
                 _ => *i = save,
             }
         }

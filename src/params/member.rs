@@ -93,7 +93,7 @@ impl Member {
 /// e^-2x)` from one `exp` (absolute error a few ulp of 1, which is what a weight on a force
 /// difference needs). Tested against the library's tanh and by the doubling identity.
 #[inline]
-fn tanh_of_positive(x: f64) -> f64 {
+pub(super) fn tanh_of_positive(x: f64) -> f64 {
     if x < 0.625 {
         // Cephes's coefficients as published (Go's `math.Tanh` uses the same).
         #[allow(clippy::excessive_precision)]

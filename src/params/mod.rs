@@ -6,6 +6,8 @@ mod member;
 
 pub use mass::{MassLine, Segment};
 pub use member::{Member, Unloading};
+#[cfg(test)]
+use member::tanh_of_positive;
 
 use crate::atmosphere::Atmosphere;
 use crate::table::{Line, LoadStrain, Table1};

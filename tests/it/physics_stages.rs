@@ -4,6 +4,7 @@
 
 #![allow(unused_imports)]
 use super::physics::{event_t, last_disreef_t, run, C23, C76};
+use crate::common::MODEL_MD_RADIAL_FORCE as PAPER_FORM;
 use chutesim::config::{self, Source};
 use chutesim::record::MemoryRecorder;
 use chutesim::sim::{self, Outcome};

@@ -63,7 +63,7 @@ pub(crate) fn read_rrd(path: &Path) -> Rrd {
 
 impl Rrd {
     /// Temporal rows per entity path.
-    fn rows(&self) -> BTreeMap<String, usize> {
+    pub(crate) fn rows(&self) -> BTreeMap<String, usize> {
         let mut m = BTreeMap::new();
         for c in self.chunks.iter().filter(|c| !c.is_static()) {
             *m.entry(c.entity_path().to_string()).or_default() += c.num_rows();
