@@ -17,7 +17,7 @@ pub(crate) struct RunsArgs {
     #[arg(long = "where", value_name = "EXPR")]
     filter: Option<String>,
     /// Sort by these columns (comma-separated; a leading '-' sorts descending).
-    #[arg(long, value_name = "COL[,COL]")]
+    #[arg(long, value_name = "COL[,COL]", allow_hyphen_values = true)]
     sort: Option<String>,
     /// Print JSON (one object per run).
     #[arg(long, conflicts_with = "csv")]

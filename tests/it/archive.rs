@@ -6,12 +6,15 @@
 use crate::common::{self, bin, root};
 use std::path::{Path, PathBuf};
 
-/// The archive, made once per test process.
+/// The archive, made once per test process (the tests run in parallel: one makes it,
+/// the others wait).
 fn archive() -> PathBuf {
+    static ONCE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    ONCE.get_or_init(make_archive).clone()
+}
+
+fn make_archive() -> PathBuf {
     let dir = root().join("archive");
-    if dir.join("done").exists() {
-        return dir;
-    }
     std::fs::create_dir_all(dir.join("sub")).unwrap();
     let sim = |input: &str, out: &str, extra: &[&str]| {
         let o = bin()
@@ -142,7 +145,14 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
     let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-above"]);
     assert_eq!(code, 5, "{out}");
     assert!(!out.contains("identical"), "{out}");
-    assert!(out.contains("inputs: 1 differ") && out.contains("bag.response_time"), "{out}");
+    // Every input that differs is the response time (a table in the input, a value in
+    // the override: its points are named too).
+    let j: serde_json::Value = serde_json::from_slice(
+        &bin().args(["diff", "--json"]).arg(dir.join("a.mcap")).arg(dir.join("c.mcap")).output().unwrap().stdout,
+    )
+    .unwrap();
+    let inputs = j["inputs"].as_array().unwrap();
+    assert!(!inputs.is_empty() && inputs.iter().all(|v| v["path"].as_str().unwrap().starts_with("bag.response_time")), "{out}");
     // The runs are the same until the bag's response: the first divergence is after
     // first motion, and is named.
     let o = bin().args(["diff", "--json"]).arg(dir.join("a.mcap")).arg(dir.join("c.mcap")).output().unwrap();
