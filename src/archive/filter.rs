@@ -1,9 +1,11 @@
 //! `--where`: a small expression language over an archive's named columns.
 //!
-//!     expr := or ;  or := and ("or" and)* ;  and := not ("and" not)* ;
-//!     not  := "not" not | "(" expr ")" | column op value
-//!     op   := < <= > >= == = != ~        (~: contains, case-insensitive)
-//!     value:= number [unit] | "quoted" | 'quoted' | word
+//! ```text
+//! expr := or ;  or := and ("or" and)* ;  and := not ("and" not)* ;
+//! not  := "not" not | "(" expr ")" | column op value
+//! op   := < <= > >= == = != ~        (~: contains, case-insensitive)
+//! value:= number [unit] | "quoted" | 'quoted' | word
+//! ```
 //!
 //! A number with a unit is converted to the column's unit (the unit its name ends in:
 //! `_n` N, `_s` s, `_pa` Pa, `_m_s` m/s; `_g` columns take `g` or no unit), and a unit
