@@ -68,7 +68,7 @@ impl Diff {
 }
 
 /// Flattens a TOML or JSON tree into `path = value` text.
-fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+pub(super) fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
     match v {
         serde_json::Value::Object(m) => {
             for (k, x) in m {
@@ -120,13 +120,13 @@ fn differ(a: &BTreeMap<String, String>, b: &BTreeMap<String, String>) -> Vec<Val
 }
 
 /// Each per-step topic's numeric fields as columns over its times.
-struct Trace {
-    fields: Vec<String>,
-    t: Vec<f64>,
-    cols: Vec<Vec<f64>>,
+pub(super) struct Trace {
+    pub(super) fields: Vec<String>,
+    pub(super) t: Vec<f64>,
+    pub(super) cols: Vec<Vec<f64>>,
 }
 
-fn traces(r: &Recording) -> BTreeMap<String, Trace> {
+pub(super) fn traces(r: &Recording) -> BTreeMap<String, Trace> {
     let pool = DescriptorPool::decode(crate::DESCRIPTOR_SET).expect("the schema");
     let mut out: BTreeMap<String, Trace> = BTreeMap::new();
     for (id, ch) in &r.channels {
@@ -172,7 +172,7 @@ fn traces(r: &Recording) -> BTreeMap<String, Trace> {
 
 /// The value of a column at `x`: linear between the steps around it; at a time the run
 /// has, the `k`-th of its values there (`k` clamped).
-fn at(t: &[f64], v: &[f64], x: f64, k: usize) -> f64 {
+pub(super) fn at(t: &[f64], v: &[f64], x: f64, k: usize) -> f64 {
     let i = t.partition_point(|&s| s < x);
     if i < t.len() && t[i] == x {
         let mut j = i;

@@ -10,6 +10,7 @@
 
 pub mod diff;
 pub mod filter;
+pub mod reference;
 
 use crate::recording::{RUN_METADATA, SUMMARY_METADATA};
 use crate::summary::Summary;

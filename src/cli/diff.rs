@@ -10,11 +10,20 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub(crate) struct DiffArgs {
+    /// A recording.
     a: PathBuf,
-    b: PathBuf,
-    /// Relative tolerance of the traces and summary values.
-    #[arg(long, default_value_t = 1e-9)]
-    rtol: f64,
+    /// Another recording, or a reference of one (.json, from --write-reference): then
+    /// the summary, events and per-field statistics are compared.
+    #[arg(required_unless_present = "write_reference")]
+    b: Option<PathBuf>,
+    /// Write A's reference (its summary, events, and per field the time-weighted mean,
+    /// extremes and values at the events) to this .json instead of comparing.
+    #[arg(long, value_name = "REF.json")]
+    write_reference: Option<PathBuf>,
+    /// Relative tolerance (default 1e-9 between recordings, 1e-3 against a reference:
+    /// see `chutesim::archive::reference` for why).
+    #[arg(long)]
+    rtol: Option<f64>,
     /// Absolute tolerance of the traces (in each field's unit).
     #[arg(long, default_value_t = 1e-12)]
     atol: f64,
@@ -27,23 +36,57 @@ pub(crate) struct DiffArgs {
 }
 
 pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
-    if !(a.rtol >= 0.0 && a.atol >= 0.0) {
-        return Err(Failure { code: 2, err: anyhow!("--rtol and --atol: expected non-negative numbers") });
+    use chutesim::archive::reference;
+    let bad = |m: String| Failure { code: 2, err: anyhow!(m) };
+    if !(a.rtol.unwrap_or(0.0) >= 0.0 && a.atol >= 0.0) {
+        return Err(bad("--rtol and --atol: expected non-negative numbers".into()));
     }
     let read = |p: &PathBuf| {
         Recording::read(p).map_err(|e| Failure { code: 2, err: anyhow!("{}: {e}", p.display()) })
     };
-    let (ra, rb) = (read(&a.a)?, read(&a.b)?);
-    for (r, p) in [(&ra, &a.a), (&rb, &a.b)] {
+    let ra = read(&a.a)?;
+    if let Some(out) = &a.write_reference {
+        let r = reference::make(&ra);
+        std::fs::write(out, serde_json::to_string_pretty(&r).unwrap_or_default() + "\n")
+            .map_err(|e| Failure { code: 1, err: anyhow!("{}: {e}", out.display()) })?;
+        eprintln!("{}: the reference of {} ({} fields, {} events)", out.display(), a.a.display(), r.fields.len(), r.events.len());
+        return Ok(0);
+    }
+    let b = a.b.clone().expect("required");
+    if b.extension().is_some_and(|x| x == "json") {
+        let text = std::fs::read_to_string(&b).map_err(|e| bad(format!("{}: {e}", b.display())))?;
+        let kept: reference::Reference = serde_json::from_str(&text)
+            .map_err(|e| bad(format!("{}: not a reference of a run (made by --write-reference): {e}", b.display())))?;
+        let rtol = a.rtol.unwrap_or(1e-3);
+        let d = reference::compare(&reference::make(&ra), &kept, rtol);
+        if d.is_empty() {
+            println!("{} matches the reference {} within rtol {rtol} ({} fields, {} events, the summary)", a.a.display(), b.display(), kept.fields.len(), kept.events.len());
+            return Ok(0);
+        }
+        use std::io::Write;
+        // A closed pipe (`| head`) ends the listing, not the program.
+        let mut o = std::io::stdout().lock();
+        let _ = writeln!(o, "{} differs from the reference {} beyond rtol {rtol} in {} place(s):", a.a.display(), b.display(), d.len());
+        for l in d.iter().take(100) {
+            let _ = writeln!(o, "  {l}");
+        }
+        return Ok(if a.fail_above { 5 } else { 0 });
+    }
+    let rb = read(&b)?;
+    let a = DiffArgs { b: Some(b), ..a };
+    let rtol = a.rtol.unwrap_or(1e-9);
+    for (r, p) in [(&ra, &a.a), (&rb, a.b.as_ref().expect("given"))] {
         if !r.complete {
             eprintln!("warning: {}: incomplete ({}); what could be read is compared", p.display(), r.problem.clone().unwrap_or_default());
         }
     }
-    let d = diff::diff(&ra, &rb, a.rtol, a.atol);
+    let d = diff::diff(&ra, &rb, rtol, a.atol);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
     } else {
-        print!("{}", diff::text(&d, &a.a.display().to_string(), &a.b.display().to_string()));
+        use std::io::Write;
+        let bn = a.b.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let _ = write!(std::io::stdout().lock(), "{}", diff::text(&d, &a.a.display().to_string(), &bn));
     }
     Ok(if a.fail_above && d.exceeds() { 5 } else { 0 })
 }

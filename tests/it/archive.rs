@@ -163,3 +163,33 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
     // Without --fail-above a difference is a report, exit 0.
     assert_eq!(diff("a.mcap", "c.mcap", &[]).0, 0);
 }
+
+#[test]
+fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
+    let dir = root().join("reference");
+    std::fs::create_dir_all(&dir).unwrap();
+    let sim = |out: &str, extra: &[&str]| {
+        let o = bin()
+            .args(["simulate", "configs/76ft-ribbon.toml", "--force", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+    };
+    sim("a.mcap", &[]);
+    sim("b.mcap", &["--set", "bag.response_time=0.06 s"]);
+    let r = bin().args(["diff"]).arg(dir.join("a.mcap")).arg("--write-reference").arg(dir.join("a.json")).output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let check = |run: &str| {
+        let o = bin().args(["diff"]).arg(dir.join(run)).arg(dir.join("a.json")).arg("--fail-above").output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned())
+    };
+    let (code, out) = check("a.mcap");
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("matches the reference"), "{out}");
+    // Another response time: the events and peaks after it move, and are named.
+    let (code, out) = check("b.mcap");
+    assert_eq!(code, Some(5), "{out}");
+    assert!(out.contains("differs from the reference") && out.contains("event ") && out.contains("summary "), "{out}");
+}
