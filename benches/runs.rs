@@ -50,7 +50,12 @@ fn main() {
         let mut t = vec![];
         for _ in 0..3 {
             let t0 = Instant::now();
-            let o = std::process::Command::new(&exe).arg("runs").arg(&arch).arg("--csv").output().unwrap();
+            let o = std::process::Command::new(&exe)
+                .arg("runs")
+                .arg(&arch)
+                .arg("--csv")
+                .output()
+                .unwrap();
             assert!(o.status.success());
             t.push(t0.elapsed().as_secs_f64());
         }

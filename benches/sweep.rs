@@ -33,7 +33,15 @@ fn sweep_rec(
 ) -> (usize, usize) {
     let id = sweep::SweepId::new(src, cases);
     let mut sink = Sink::create(out, &sweep::header(cases, stages), &id).unwrap();
-    let r = sweep::run_cases(src, cases, 0..cases.count, stages, &mut sink, record, |_| {});
+    let r = sweep::run_cases(
+        src,
+        cases,
+        0..cases.count,
+        stages,
+        &mut sink,
+        record,
+        |_| {},
+    );
     sink.finish().unwrap();
     r.unwrap()
 }
@@ -78,7 +86,10 @@ fn main() {
     }
     println!("scaling 1 -> 2 threads: {:.2}x", rates[1] / rates[0]);
     // With and without recording every case, on 2 threads, paired (alternating).
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let cases = make(40);
     let (mut plain, mut rec, mut ratios) = (vec![], vec![], vec![]);
     for rep in 0..5 {

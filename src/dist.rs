@@ -61,7 +61,9 @@ impl std::str::FromStr for Family {
         Family::ALL
             .into_iter()
             .find(|f| f.name() == s)
-            .ok_or_else(|| format!("'{s}' is not a known family (normal, lognormal, uniform, triangular)"))
+            .ok_or_else(|| {
+                format!("'{s}' is not a known family (normal, lognormal, uniform, triangular)")
+            })
     }
 }
 
@@ -342,11 +344,9 @@ impl Dist {
     pub fn describe(&self, show: &dyn Fn(f64) -> String) -> String {
         match self.family {
             Family::Normal => format!("normal: mean {}, sd {}", show(self.loc), show(self.a)),
-            Family::Lognormal => format!(
-                "lognormal: median {}, log sd {:.4}",
-                show(self.loc),
-                self.a
-            ),
+            Family::Lognormal => {
+                format!("lognormal: median {}, log sd {:.4}", show(self.loc), self.a)
+            }
             Family::Uniform => format!(
                 "uniform: {} .. {}",
                 show(self.loc - self.a),
@@ -412,7 +412,10 @@ mod tests {
         // Against the convolution integral by Simpson's rule, and integrating to 1.
         for d in all() {
             let s = 0.2;
-            let (lo, hi) = (d.quantile(1e-15).max(-50.0), d.quantile(1.0 - 1e-15).min(50.0));
+            let (lo, hi) = (
+                d.quantile(1e-15).max(-50.0),
+                d.quantile(1.0 - 1e-15).min(50.0),
+            );
             for x in [lo - 0.3, d.quantile(0.2), d.loc, d.quantile(0.7), hi + 0.1] {
                 let conv = if d.family.log_space() {
                     // ln x = ln theta + e.

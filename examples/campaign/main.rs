@@ -33,7 +33,10 @@ fn main() {
         dir.display()
     );
     for (q, t, l) in &drawn {
-        eprintln!("  q {q:6.0} psf: bag response time {:.4} s, reefing line {l:.3} ft", t);
+        eprintln!(
+            "  q {q:6.0} psf: bag response time {:.4} s, reefing line {l:.3} ft",
+            t
+        );
     }
     let c = match chutesim::campaign::Campaign::read(&dir.join("campaign.toml")) {
         Ok(c) => c,
@@ -50,7 +53,10 @@ fn main() {
     let t1 = std::time::Instant::now();
     let progress = |what: &str, done: usize, total: usize| {
         if done == total || done % 500 == 0 && done > 0 {
-            eprintln!("  {what}: {done}/{total} ({:.0} s)", t1.elapsed().as_secs_f64());
+            eprintln!(
+                "  {what}: {done}/{total} ({:.0} s)",
+                t1.elapsed().as_secs_f64()
+            );
         }
     };
     match chutesim::campaign::run(&c, &opts, &progress) {

@@ -63,16 +63,27 @@ impl Diff {
     /// Whether anything but the inputs and metadata differs beyond the tolerances.
     pub fn exceeds(&self) -> bool {
         self.fields.iter().any(|f| f.first_exceeds_s.is_some())
-            || self.summary.iter().any(|v| v.rel.is_none_or(|r| r > self.rtol))
+            || self
+                .summary
+                .iter()
+                .any(|v| v.rel.is_none_or(|r| r > self.rtol))
     }
 }
 
 /// Flattens a TOML or JSON tree into `path = value` text.
-pub(super) fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+pub(super) fn flatten_json(
+    prefix: &str,
+    v: &serde_json::Value,
+    out: &mut BTreeMap<String, String>,
+) {
     match v {
         serde_json::Value::Object(m) => {
             for (k, x) in m {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten_json(&p, x, out);
             }
         }
@@ -82,7 +93,10 @@ pub(super) fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeM
             }
         }
         other => {
-            out.insert(prefix.to_string(), other.to_string().trim_matches('"').to_string());
+            out.insert(
+                prefix.to_string(),
+                other.to_string().trim_matches('"').to_string(),
+            );
         }
     }
 }
@@ -114,7 +128,12 @@ fn differ(a: &BTreeMap<String, String>, b: &BTreeMap<String, String>) -> Vec<Val
                 (Ok(p), Ok(q)) => Some((p - q).abs() / p.abs().max(q.abs()).max(f64::MIN_POSITIVE)),
                 _ => None,
             };
-            Some(ValueDiff { path: k.clone(), a: xs, b: ys, rel })
+            Some(ValueDiff {
+                path: k.clone(),
+                a: xs,
+                b: ys,
+                rel,
+            })
         })
         .collect()
 }
@@ -130,14 +149,27 @@ pub(super) fn traces(r: &Recording) -> BTreeMap<String, Trace> {
     let pool = DescriptorPool::decode(crate::DESCRIPTOR_SET).expect("the schema");
     let mut out: BTreeMap<String, Trace> = BTreeMap::new();
     for (id, ch) in &r.channels {
-        let Some(desc) = pool.get_message_by_name(&ch.schema) else { continue };
+        let Some(desc) = pool.get_message_by_name(&ch.schema) else {
+            continue;
+        };
         if desc.get_field_by_name("t_s").is_none() {
             continue;
         }
         let numeric: Vec<prost_reflect::FieldDescriptor> = desc
             .fields()
             .filter(|f| f.name() != "t_s" && !f.is_list() && !f.is_map())
-            .filter(|f| matches!(f.kind(), prost_reflect::Kind::Double | prost_reflect::Kind::Float | prost_reflect::Kind::Uint32 | prost_reflect::Kind::Int32 | prost_reflect::Kind::Uint64 | prost_reflect::Kind::Int64 | prost_reflect::Kind::Bool))
+            .filter(|f| {
+                matches!(
+                    f.kind(),
+                    prost_reflect::Kind::Double
+                        | prost_reflect::Kind::Float
+                        | prost_reflect::Kind::Uint32
+                        | prost_reflect::Kind::Int32
+                        | prost_reflect::Kind::Uint64
+                        | prost_reflect::Kind::Int64
+                        | prost_reflect::Kind::Bool
+                )
+            })
             .collect();
         let mut tr = Trace {
             fields: numeric.iter().map(|f| f.name().to_string()).collect(),
@@ -145,7 +177,9 @@ pub(super) fn traces(r: &Recording) -> BTreeMap<String, Trace> {
             cols: vec![vec![]; numeric.len()],
         };
         for m in r.messages.iter().filter(|m| m.channel == *id) {
-            let Ok(d) = DynamicMessage::decode(desc.clone(), m.data.as_slice()) else { continue };
+            let Ok(d) = DynamicMessage::decode(desc.clone(), m.data.as_slice()) else {
+                continue;
+            };
             let t = match d.get_field_by_name("t_s").as_deref() {
                 Some(PValue::F64(t)) => *t,
                 _ => m.log_time_ns as f64 * 1e-9,
@@ -194,22 +228,37 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
         && a.messages.iter().zip(&b.messages).all(|(x, y)| {
             x.log_time_ns == y.log_time_ns
                 && x.data == y.data
-                && a.channels.get(&x.channel).map(|c| &c.topic) == b.channels.get(&y.channel).map(|c| &c.topic)
+                && a.channels.get(&x.channel).map(|c| &c.topic)
+                    == b.channels.get(&y.channel).map(|c| &c.topic)
         });
     let meta = |r: &Recording, name: &str| r.metadata(name).cloned().unwrap_or_default();
     let (ra, rb) = (meta(a, RUN_METADATA), meta(b, RUN_METADATA));
-    let mut metadata_differs: Vec<String> = ra.keys().chain(rb.keys()).filter(|k| ra.get(*k) != rb.get(*k)).cloned().collect();
+    let mut metadata_differs: Vec<String> = ra
+        .keys()
+        .chain(rb.keys())
+        .filter(|k| ra.get(*k) != rb.get(*k))
+        .cloned()
+        .collect();
     metadata_differs.sort();
     metadata_differs.dedup();
     let get = |m: &BTreeMap<String, String>, k: &str| m.get(k).cloned().unwrap_or_default();
-    let inputs = differ(&flatten_toml(&get(&ra, "resolved_input_toml")), &flatten_toml(&get(&rb, "resolved_input_toml")));
+    let inputs = differ(
+        &flatten_toml(&get(&ra, "resolved_input_toml")),
+        &flatten_toml(&get(&rb, "resolved_input_toml")),
+    );
     let prog = |m: &BTreeMap<String, String>| -> BTreeMap<String, String> {
-        ["version", "git_commit"].iter().map(|k| (k.to_string(), get(m, k))).collect()
+        ["version", "git_commit"]
+            .iter()
+            .map(|k| (k.to_string(), get(m, k)))
+            .collect()
     };
     let program = differ(&prog(&ra), &prog(&rb));
     let sum = |r: &Recording| {
         let mut out = BTreeMap::new();
-        if let Some(j) = meta(r, SUMMARY_METADATA).get("summary_json").and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok()) {
+        if let Some(j) = meta(r, SUMMARY_METADATA)
+            .get("summary_json")
+            .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
+        {
             flatten_json("", &j, &mut out);
         }
         out
@@ -226,11 +275,19 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
         if x.t.is_empty() || y.t.is_empty() {
             continue;
         }
-        let (lo, hi) = (x.t[0].max(y.t[0]), x.t[x.t.len() - 1].min(y.t[y.t.len() - 1]));
+        let (lo, hi) = (
+            x.t[0].max(y.t[0]),
+            x.t[x.t.len() - 1].min(y.t[y.t.len() - 1]),
+        );
         span = [span[0].max(lo), span[1].min(hi)];
         // The dense union of both grids over the common span, with the multiplicity of
         // each time (the larger of the two runs').
-        let mut grid: Vec<f64> = x.t.iter().chain(&y.t).cloned().filter(|t| (lo..=hi).contains(t)).collect();
+        let mut grid: Vec<f64> =
+            x.t.iter()
+                .chain(&y.t)
+                .cloned()
+                .filter(|t| (lo..=hi).contains(t))
+                .collect();
         grid.sort_by(f64::total_cmp);
         let mut points: Vec<(f64, usize)> = vec![];
         for t in grid {
@@ -239,7 +296,8 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
                 _ => points.push((t, 0)),
             }
         }
-        let mult = |ts: &[f64], t: f64| ts.partition_point(|&s| s <= t) - ts.partition_point(|&s| s < t);
+        let mult =
+            |ts: &[f64], t: f64| ts.partition_point(|&s| s <= t) - ts.partition_point(|&s| s < t);
         let expanded: Vec<(f64, usize)> = points
             .iter()
             .flat_map(|&(t, _)| {
@@ -248,7 +306,9 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
             })
             .collect();
         for (k, name) in x.fields.iter().enumerate() {
-            let Some(j) = y.fields.iter().position(|f| f == name) else { continue };
+            let Some(j) = y.fields.iter().position(|f| f == name) else {
+                continue;
+            };
             let (mut max_abs, mut max_at, mut max_rel, mut first) = (0.0f64, lo, 0.0f64, None);
             for &(t, m) in &expanded {
                 let (p, q) = (at(&x.t, &x.cols[k], t, m), at(&y.t, &y.cols[j], t, m));
@@ -281,7 +341,10 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
     }
     let earliest = fields
         .iter()
-        .filter_map(|f| f.first_exceeds_s.map(|t| (format!("{}.{}", f.topic, f.field), t)))
+        .filter_map(|f| {
+            f.first_exceeds_s
+                .map(|t| (format!("{}.{}", f.topic, f.field), t))
+        })
         .min_by(|p, q| p.1.total_cmp(&q.1));
     Diff {
         identical_messages: identical,
@@ -302,9 +365,16 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
     use std::fmt::Write;
     let mut o = String::new();
     if d.identical_messages {
-        let _ = writeln!(o, "identical: every message of {a} and {b} is the same byte for byte");
+        let _ = writeln!(
+            o,
+            "identical: every message of {a} and {b} is the same byte for byte"
+        );
         if !d.metadata_differs.is_empty() {
-            let _ = writeln!(o, "  (metadata differs in: {})", d.metadata_differs.join(", "));
+            let _ = writeln!(
+                o,
+                "  (metadata differs in: {})",
+                d.metadata_differs.join(", ")
+            );
         }
     }
     let section = |o: &mut String, title: &str, v: &[ValueDiff]| {
@@ -314,7 +384,9 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
         }
         let _ = writeln!(o, "{title}: {} differ", v.len());
         for x in v.iter().take(60) {
-            let rel = x.rel.map_or(String::new(), |r| format!("  ({:+.3e} relative)", r));
+            let rel = x
+                .rel
+                .map_or(String::new(), |r| format!("  ({:+.3e} relative)", r));
             let _ = writeln!(o, "  {}: {} -> {}{rel}", x.path, x.a, x.b);
         }
         if v.len() > 60 {
@@ -324,7 +396,11 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
     section(&mut o, "inputs", &d.inputs);
     section(&mut o, "program", &d.program);
     section(&mut o, "summary", &d.summary);
-    let over: Vec<&FieldDiff> = d.fields.iter().filter(|f| f.first_exceeds_s.is_some()).collect();
+    let over: Vec<&FieldDiff> = d
+        .fields
+        .iter()
+        .filter(|f| f.first_exceeds_s.is_some())
+        .collect();
     let _ = writeln!(
         o,
         "traces: {} fields compared over {:.6}-{:.6} s; {} exceed the tolerance (rtol {}, atol {})",
@@ -339,7 +415,11 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
         let _ = writeln!(o, "  earliest divergence: {f} at {t:.6} s");
     }
     let mut sorted = over.clone();
-    sorted.sort_by(|x, y| x.first_exceeds_s.unwrap_or(0.0).total_cmp(&y.first_exceeds_s.unwrap_or(0.0)));
+    sorted.sort_by(|x, y| {
+        x.first_exceeds_s
+            .unwrap_or(0.0)
+            .total_cmp(&y.first_exceeds_s.unwrap_or(0.0))
+    });
     for f in sorted.iter().take(30) {
         let _ = writeln!(
             o,

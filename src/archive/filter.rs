@@ -67,8 +67,10 @@ pub struct FilterError {
 const KEYWORDS: [&str; 3] = ["and", "or", "not"];
 
 fn word<'i>(i: &mut &'i str) -> PResult<&'i str> {
-    take_while(1.., |c: char| !c.is_whitespace() && !matches!(c, '(' | ')' | '<' | '>' | '=' | '!' | '~' | '"' | '\''))
-        .parse_next(i)
+    take_while(1.., |c: char| {
+        !c.is_whitespace() && !matches!(c, '(' | ')' | '<' | '>' | '=' | '!' | '~' | '"' | '\'')
+    })
+    .parse_next(i)
 }
 
 /// The keyword `kw` as a whole word (after spaces); the input is left as it was if not.
@@ -159,7 +161,10 @@ impl P<'_> {
             ("~", Op::Contains),
         ];
         let Some((text, op)) = ops.iter().find(|(t, _)| i.starts_with(t)) else {
-            return self.fail(i, format!("expected a comparison after '{column}' (< <= > >= == != ~)"));
+            return self.fail(
+                i,
+                format!("expected a comparison after '{column}' (< <= > >= == != ~)"),
+            );
         };
         *i = &i[text.len()..];
         let _ = multispace0::<_, ContextError>.parse_next(i);
@@ -224,7 +229,10 @@ pub fn parse(text: &str) -> Result<Expr, FilterError> {
         (Ok(e), _) if i.is_empty() => Ok(e),
         (Ok(_), _) => Err(FilterError {
             position: text.len() - i.len() + 1,
-            message: format!("unexpected '{}' (expected 'and', 'or' or the end)", i.chars().take(12).collect::<String>()),
+            message: format!(
+                "unexpected '{}' (expected 'and', 'or' or the end)",
+                i.chars().take(12).collect::<String>()
+            ),
         }),
         (Err(_), Some((position, message))) => Err(FilterError { position, message }),
         (Err(_), None) => Err(FilterError {
@@ -236,10 +244,16 @@ pub fn parse(text: &str) -> Result<Expr, FilterError> {
 
 /// The unit a column's values are in, from its name (None: a plain number).
 pub fn column_unit(name: &str) -> Option<&'static str> {
-    [("_m_s", "m/s"), ("_n", "N"), ("_pa", "Pa"), ("_s", "s"), ("_g", "g")]
-        .iter()
-        .find(|(s, _)| name.ends_with(s))
-        .map(|(_, u)| *u)
+    [
+        ("_m_s", "m/s"),
+        ("_n", "N"),
+        ("_pa", "Pa"),
+        ("_s", "s"),
+        ("_g", "g"),
+    ]
+    .iter()
+    .find(|(s, _)| name.ends_with(s))
+    .map(|(_, u)| *u)
 }
 
 /// Checks `e` against the columns (`sample` gives each column's kind): unknown
@@ -247,10 +261,24 @@ pub fn column_unit(name: &str) -> Option<&'static str> {
 /// the expression with every number in its column's unit.
 pub fn check(e: &Expr, sample: &[(String, Value)], known: &[String]) -> Result<Expr, FilterError> {
     Ok(match e {
-        Expr::And(a, b) => Expr::And(Box::new(check(a, sample, known)?), Box::new(check(b, sample, known)?)),
-        Expr::Or(a, b) => Expr::Or(Box::new(check(a, sample, known)?), Box::new(check(b, sample, known)?)),
+        Expr::And(a, b) => Expr::And(
+            Box::new(check(a, sample, known)?),
+            Box::new(check(b, sample, known)?),
+        ),
+        Expr::Or(a, b) => Expr::Or(
+            Box::new(check(a, sample, known)?),
+            Box::new(check(b, sample, known)?),
+        ),
         Expr::Not(a) => Expr::Not(Box::new(check(a, sample, known)?)),
-        Expr::Cmp { column, op, raw, num, unit, at, value_at } => {
+        Expr::Cmp {
+            column,
+            op,
+            raw,
+            num,
+            unit,
+            at,
+            value_at,
+        } => {
             if !known.contains(column) {
                 let near = known
                     .iter()
@@ -258,7 +286,10 @@ pub fn check(e: &Expr, sample: &[(String, Value)], known: &[String]) -> Result<E
                     .map_or(String::new(), |k| format!(" (did you mean '{k}'?)"));
                 return Err(FilterError {
                     position: *at,
-                    message: format!("no column '{column}'{near}; the columns: {}", known.join(", ")),
+                    message: format!(
+                        "no column '{column}'{near}; the columns: {}",
+                        known.join(", ")
+                    ),
                 });
             }
             let numeric = sample
@@ -287,12 +318,18 @@ pub fn check(e: &Expr, sample: &[(String, Value)], known: &[String]) -> Result<E
                             v
                         }
                         Some(w) => {
-                            let q = parse_quantity(&format!("{v} {u}")).map_err(|e| FilterError { position: *value_at, message: e.to_string() })?;
+                            let q =
+                                parse_quantity(&format!("{v} {u}")).map_err(|e| FilterError {
+                                    position: *value_at,
+                                    message: e.to_string(),
+                                })?;
                             let one = parse_quantity(&format!("1 {w}")).expect("a column's unit");
                             if q.dim != one.dim {
                                 return Err(FilterError {
                                     position: *value_at,
-                                    message: format!("'{column}' is in {w}; '{v} {u}' is not of that dimension"),
+                                    message: format!(
+                                        "'{column}' is in {w}; '{v} {u}' is not of that dimension"
+                                    ),
                                 });
                             }
                             q.si / one.si
@@ -300,7 +337,9 @@ pub fn check(e: &Expr, sample: &[(String, Value)], known: &[String]) -> Result<E
                         None => {
                             return Err(FilterError {
                                 position: *value_at,
-                                message: format!("'{column}' has no unit; '{u}' cannot be converted"),
+                                message: format!(
+                                    "'{column}' has no unit; '{u}' cannot be converted"
+                                ),
                             })
                         }
                     });
@@ -325,7 +364,14 @@ pub fn eval(e: &Expr, row: &[(String, Value)]) -> bool {
         Expr::And(a, b) => eval(a, row) && eval(b, row),
         Expr::Or(a, b) => eval(a, row) || eval(b, row),
         Expr::Not(a) => !eval(a, row),
-        Expr::Cmp { column, op, raw, num, unit, .. } => {
+        Expr::Cmp {
+            column,
+            op,
+            raw,
+            num,
+            unit,
+            ..
+        } => {
             let Some((_, v)) = row.iter().find(|(k, _)| k == column) else {
                 return false;
             };
@@ -380,7 +426,10 @@ mod tests {
         vec![
             ("snatch_deceleration_g".into(), Value::Num(27.5)),
             ("snatch_load_n".into(), Value::Num(120_000.0)),
-            ("input".into(), Value::Text("configs/76ft-ribbon.toml".into())),
+            (
+                "input".into(),
+                Value::Text("configs/76ft-ribbon.toml".into()),
+            ),
             ("full_open_t_s".into(), Value::Missing),
             ("status".into(), Value::Text("complete".into())),
         ]

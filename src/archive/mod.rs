@@ -69,7 +69,10 @@ impl RunRow {
             ("overrides".into(), Text(self.overrides.clone())),
             ("end_time_s".into(), num(self.end_time_s)),
             ("snatch_load_n".into(), num(self.snatch_load_n)),
-            ("snatch_deceleration_g".into(), num(self.snatch_deceleration_g)),
+            (
+                "snatch_deceleration_g".into(),
+                num(self.snatch_deceleration_g),
+            ),
         ];
         for (name, n, g) in &self.stages {
             c.push((format!("{name}_load_n"), Num(*n)));
@@ -80,9 +83,18 @@ impl RunRow {
             ("dp_d0".into(), num(self.dp_d0)),
             ("q_line_stretch_pa".into(), num(self.q_line_stretch_pa)),
             ("final_velocity_m_s".into(), num(self.final_velocity_m_s)),
-            ("steady_descent_rate_m_s".into(), num(self.steady_descent_rate_m_s)),
-            ("min_margin_of_safety".into(), num(self.min_margin_of_safety)),
-            ("min_margin_member".into(), Text(self.min_margin_member.clone())),
+            (
+                "steady_descent_rate_m_s".into(),
+                num(self.steady_descent_rate_m_s),
+            ),
+            (
+                "min_margin_of_safety".into(),
+                num(self.min_margin_of_safety),
+            ),
+            (
+                "min_margin_member".into(),
+                Text(self.min_margin_member.clone()),
+            ),
         ]);
         c
     }
@@ -115,14 +127,18 @@ fn record_at(f: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<(u
 }
 
 /// The run's metadata maps by name and its statistics, from the summary section.
-type Found = (BTreeMap<String, BTreeMap<String, String>>, Option<(u64, u64)>);
+type Found = (
+    BTreeMap<String, BTreeMap<String, String>>,
+    Option<(u64, u64)>,
+);
 
 fn from_summary(f: &mut std::fs::File, size: u64) -> Result<Option<Found>, String> {
     if size < 8 + FOOTER_LEN {
         return Ok(None);
     }
     let mut tail = [0u8; FOOTER_LEN as usize];
-    f.seek(SeekFrom::Start(size - FOOTER_LEN)).map_err(|e| e.to_string())?;
+    f.seek(SeekFrom::Start(size - FOOTER_LEN))
+        .map_err(|e| e.to_string())?;
     f.read_exact(&mut tail).map_err(|e| e.to_string())?;
     if &tail[FOOTER_LEN as usize - 8..] != MAGIC || tail[0] != 0x02 {
         return Ok(None);
@@ -132,15 +148,20 @@ fn from_summary(f: &mut std::fs::File, size: u64) -> Result<Option<Found>, Strin
         return Ok(None);
     }
     let mut sec = vec![0u8; (size - FOOTER_LEN - summary_start) as usize];
-    f.seek(SeekFrom::Start(summary_start)).map_err(|e| e.to_string())?;
+    f.seek(SeekFrom::Start(summary_start))
+        .map_err(|e| e.to_string())?;
     f.read_exact(&mut sec).map_err(|e| e.to_string())?;
     let mut meta = BTreeMap::new();
     let mut stats = None;
     let mut wanted = vec![];
     for r in mcap::read::LinearReader::sans_magic(&sec) {
         match r {
-            Ok(mcap::records::Record::MetadataIndex(m)) => wanted.push((m.offset, m.length, m.name.clone())),
-            Ok(mcap::records::Record::Statistics(s)) => stats = Some((s.message_count, s.message_end_time)),
+            Ok(mcap::records::Record::MetadataIndex(m)) => {
+                wanted.push((m.offset, m.length, m.name.clone()))
+            }
+            Ok(mcap::records::Record::Statistics(s)) => {
+                stats = Some((s.message_count, s.message_end_time))
+            }
             Ok(_) => {}
             Err(e) => return Err(format!("its summary section cannot be read: {e}")),
         }
@@ -169,7 +190,9 @@ fn from_head(f: &mut std::fs::File, size: u64) -> BTreeMap<String, BTreeMap<Stri
             Ok(mcap::records::Record::Metadata(m)) => {
                 meta.insert(m.name.clone(), m.metadata.clone());
             }
-            Ok(mcap::records::Record::Chunk { .. }) | Ok(mcap::records::Record::Message { .. }) => break,
+            Ok(mcap::records::Record::Chunk { .. }) | Ok(mcap::records::Record::Message { .. }) => {
+                break
+            }
             Ok(_) => {}
             Err(_) => break,
         }
@@ -195,9 +218,9 @@ pub fn read_row(path: &Path) -> Result<RunRow, Skip> {
         Some(x) => x,
         None => (from_head(&mut f, size), None),
     };
-    let run = meta
-        .get(RUN_METADATA)
-        .ok_or_else(|| skip("an MCAP file without chutesim's run metadata: not a recording of chutesim".into()))?;
+    let run = meta.get(RUN_METADATA).ok_or_else(|| {
+        skip("an MCAP file without chutesim's run metadata: not a recording of chutesim".into())
+    })?;
     let get = |k: &str| run.get(k).cloned().unwrap_or_default();
     let mut row = RunRow {
         file: path.display().to_string(),
@@ -226,7 +249,11 @@ pub fn read_row(path: &Path) -> Result<RunRow, Skip> {
             row.reason = "finished without a run summary".into();
         }
         (false, Some(s)) => {
-            row.status = if s.status == "ok" { "complete".into() } else { "failed".into() };
+            row.status = if s.status == "ok" {
+                "complete".into()
+            } else {
+                "failed".into()
+            };
             row.reason = s.error.clone().unwrap_or_default();
             row.end_time_s = Some(s.end_t_s);
             if let Some(p) = s.snatch {
@@ -239,7 +266,11 @@ pub fn read_row(path: &Path) -> Result<RunRow, Skip> {
                 .iter()
                 .enumerate()
                 .map(|(k, p)| {
-                    let name = if k + 1 == n && s.full_open_t_s.is_some() { "full_open".to_string() } else { format!("stage{}", k + 1) };
+                    let name = if k + 1 == n && s.full_open_t_s.is_some() {
+                        "full_open".to_string()
+                    } else {
+                        format!("stage{}", k + 1)
+                    };
                     (name, p.peak_load_n, p.deceleration_g)
                 })
                 .collect();

@@ -61,7 +61,9 @@ pub struct Reference {
     pub fields: BTreeMap<String, FieldStats>,
 }
 
-fn events_from_json<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<(String, f64)>, D::Error> {
+fn events_from_json<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Vec<(String, f64)>, D::Error> {
     Ok(Vec::<(String, Option<f64>)>::deserialize(d)?
         .into_iter()
         .map(|(n, t)| (n, t.unwrap_or(f64::NAN)))
@@ -78,7 +80,10 @@ const COUNTERS: [&str; 3] = ["steps", "rhs_evals", "rejected_steps"];
 
 /// The reference of a recording.
 pub fn make(r: &Recording) -> Reference {
-    let run = r.metadata(crate::recording::RUN_METADATA).cloned().unwrap_or_default();
+    let run = r
+        .metadata(crate::recording::RUN_METADATA)
+        .cloned()
+        .unwrap_or_default();
     let mut summary = BTreeMap::new();
     let mut events = vec![];
     if let Some(j) = r
@@ -90,7 +95,11 @@ pub fn make(r: &Recording) -> Reference {
         if let Some(ev) = j.get("events").and_then(|e| e.as_array()) {
             for e in ev {
                 let t = e.get("t_s").and_then(|t| t.as_f64()).unwrap_or(f64::NAN);
-                let name = e.get("name").and_then(|n| n.as_str()).map(String::from).unwrap_or_else(|| e.to_string().chars().take(40).collect());
+                let name = e
+                    .get("name")
+                    .and_then(|n| n.as_str())
+                    .map(String::from)
+                    .unwrap_or_else(|| e.to_string().chars().take(40).collect());
                 events.push((name, t));
             }
         }
@@ -150,15 +159,23 @@ pub fn compare(run: &Reference, kept: &Reference, rtol: f64) -> Vec<String> {
             "events: {} now, {} in the reference ({})",
             run.events.len(),
             kept.events.len(),
-            run.events.iter().map(|e| e.0.as_str()).collect::<Vec<_>>().join(", ")
+            run.events
+                .iter()
+                .map(|e| e.0.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
     }
     for (a, b) in run.events.iter().zip(&kept.events) {
         if a.0 == b.0 && !close(a.1, b.1, 1e-9) {
-            out.push(format!("event {} at {:.9} s, {:.9} s in the reference", a.0, a.1, b.1));
+            out.push(format!(
+                "event {} at {:.9} s, {:.9} s in the reference",
+                a.0, a.1, b.1
+            ));
         }
     }
-    let keys: std::collections::BTreeSet<&String> = run.summary.keys().chain(kept.summary.keys()).collect();
+    let keys: std::collections::BTreeSet<&String> =
+        run.summary.keys().chain(kept.summary.keys()).collect();
     for k in keys {
         match (run.summary.get(k), kept.summary.get(k)) {
             (Some(a), Some(b)) if a == b => {}
@@ -179,7 +196,11 @@ pub fn compare(run: &Reference, kept: &Reference, rtol: f64) -> Vec<String> {
             continue;
         };
         let floor = 1e-6 * (b.max - b.min).abs().max(f64::MIN_POSITIVE);
-        for (what, x, y) in [("min", a.min, b.min), ("max", a.max, b.max), ("mean", a.mean, b.mean)] {
+        for (what, x, y) in [
+            ("min", a.min, b.min),
+            ("max", a.max, b.max),
+            ("mean", a.mean, b.mean),
+        ] {
             if !close(x, y, floor) {
                 out.push(format!("field {k}: {what} {x:e}, {y:e} in the reference"));
             }
@@ -187,7 +208,9 @@ pub fn compare(run: &Reference, kept: &Reference, rtol: f64) -> Vec<String> {
         for (i, (x, y)) in a.at_events.iter().zip(&b.at_events).enumerate() {
             if !close(*x, *y, floor) {
                 let ev = kept.events.get(i).map_or("?", |e| e.0.as_str());
-                out.push(format!("field {k}: at event {i} ({ev}) {x:e}, {y:e} in the reference"));
+                out.push(format!(
+                    "field {k}: at event {i} ({ev}) {x:e}, {y:e} in the reference"
+                ));
             }
         }
     }

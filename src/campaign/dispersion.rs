@@ -9,8 +9,8 @@
 //! parametric bootstrap (twice the estimate less the replicates' mean, in log scale).
 //! The intervals are the bootstrap's basic intervals in the same scales.
 
-use super::mle::{coord, line_fit};
 pub use super::mle::{anderson_darling, fit, Limit, Location, Model, Sample};
+use super::mle::{coord, line_fit};
 use crate::config::file::TrendSpace;
 use crate::dist::{inv_phi, Family};
 use rand::SeedableRng;
@@ -25,13 +25,24 @@ fn simulate(m: &Model, s: &Sample, rng: &mut rand_chacha::ChaCha8Rng) -> Sample 
     let median = |v: Vec<f64>| -> f64 {
         let mut v: Vec<f64> = v.into_iter().filter(|x| x.is_finite()).collect();
         v.sort_by(f64::total_cmp);
-        if v.is_empty() { 0.0 } else { v[v.len() / 2] }
+        if v.is_empty() {
+            0.0
+        } else {
+            v[v.len() / 2]
+        }
     };
-    let obs = |v: &Vec<f64>| (0..s.x.len()).filter(|&i| s.lim[i] == Limit::Observed).map(|i| v[i]).collect::<Vec<f64>>();
+    let obs = |v: &Vec<f64>| {
+        (0..s.x.len())
+            .filter(|&i| s.lim[i] == Limit::Observed)
+            .map(|i| v[i])
+            .collect::<Vec<f64>>()
+    };
     let (s_med, sl_med) = (median(obs(&s.s)), median(obs(&s.s_log)));
     for i in 0..s.x.len() {
         let d = m.at(s.c[i]);
-        let u: f64 = rand_distr::Uniform::new(0.0, 1.0).expect("unit").sample(rng);
+        let u: f64 = rand_distr::Uniform::new(0.0, 1.0)
+            .expect("unit")
+            .sample(rng);
         let theta = d.quantile(u);
         let z: f64 = rand_distr::StandardNormal.sample(rng);
         match s.lim[i] {
@@ -153,19 +164,30 @@ pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) 
     let refs = reference_conditions(s);
     if s.x.len() < need || s.observed_count() < 3 {
         // The fallback describes the observed estimates alone.
-        let keep: Vec<usize> = (0..s.x.len()).filter(|&i| s.lim[i] == Limit::Observed).collect();
+        let keep: Vec<usize> = (0..s.x.len())
+            .filter(|&i| s.lim[i] == Limit::Observed)
+            .collect();
         let pick = |v: &Vec<f64>| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
         let s = &Sample::observed(pick(&s.x), pick(&s.s), pick(&s.s_log), pick(&s.c));
         let n = s.x.len();
         // CPAS's fallback: uniform over what was seen.
-        let log_loc = matches!(location, Location::Trend { space: TrendSpace::Log });
+        let log_loc = matches!(
+            location,
+            Location::Trend {
+                space: TrendSpace::Log
+            }
+        );
         let u: Vec<f64> = s.c.iter().map(|&c| coord(location, c)).collect();
         let c0 = match location {
             Location::Constant => 0.0,
             _ => u.iter().sum::<f64>() / n as f64,
         };
         let uc: Vec<f64> = u.iter().map(|a| a - c0).collect();
-        let y: Vec<f64> = if log_loc { s.x.iter().map(|x| x.ln()).collect() } else { s.x.clone() };
+        let y: Vec<f64> = if log_loc {
+            s.x.iter().map(|x| x.ln()).collect()
+        } else {
+            s.x.clone()
+        };
         let line = match location {
             Location::Constant => {
                 let lo = s.x.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -262,8 +284,16 @@ fn describe(m: &Model, refs: &[f64; 2], reps: &[Model]) -> Vec<Estimate> {
         Location::Constant => qs.push(("location".into(), Box::new(|m: &Model| m.loc(0.0)), false)),
         Location::Trend { .. } => {
             let (a, b) = (refs[0], refs[1]);
-            qs.push(("location_at_lowest_condition".into(), Box::new(move |m: &Model| m.loc(a)), false));
-            qs.push(("location_at_highest_condition".into(), Box::new(move |m: &Model| m.loc(b)), false));
+            qs.push((
+                "location_at_lowest_condition".into(),
+                Box::new(move |m: &Model| m.loc(a)),
+                false,
+            ));
+            qs.push((
+                "location_at_highest_condition".into(),
+                Box::new(move |m: &Model| m.loc(b)),
+                false,
+            ));
             qs.push(("slope".into(), Box::new(|m: &Model| m.line[1]), false));
         }
     }
@@ -282,7 +312,11 @@ fn describe(m: &Model, refs: &[f64; 2], reps: &[Model]) -> Vec<Estimate> {
             let ci95 = if reps.len() >= 20 {
                 let t = |x: f64| if log { x.ln() } else { x };
                 let back = |x: f64| if log { x.exp() } else { x };
-                let mut r: Vec<f64> = reps.iter().map(|r| t(f(r))).filter(|x| x.is_finite()).collect();
+                let mut r: Vec<f64> = reps
+                    .iter()
+                    .map(|r| t(f(r)))
+                    .filter(|x| x.is_finite())
+                    .collect();
                 r.sort_by(f64::total_cmp);
                 let q = |p: f64| {
                     let h = p * (r.len() - 1) as f64;
@@ -298,7 +332,11 @@ fn describe(m: &Model, refs: &[f64; 2], reps: &[Model]) -> Vec<Estimate> {
             } else {
                 [f64::NAN, f64::NAN]
             };
-            Estimate { name, value: v, ci95 }
+            Estimate {
+                name,
+                value: v,
+                ci95,
+            }
         })
         .collect()
 }
@@ -332,7 +370,9 @@ mod tests {
 
     fn sample(d: &dyn Fn(f64) -> Dist, n: usize, seed: u64, err: f64) -> (Sample, Vec<f64>) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let c: Vec<f64> = (0..n).map(|i| 300.0 + 2200.0 * i as f64 / (n - 1) as f64).collect();
+        let c: Vec<f64> = (0..n)
+            .map(|i| 300.0 + 2200.0 * i as f64 / (n - 1) as f64)
+            .collect();
         let mut x = vec![];
         let mut truth = vec![];
         for &ci in &c {
@@ -360,7 +400,8 @@ mod tests {
             let fits: Vec<(Family, f64)> = Family::ALL
                 .iter()
                 .filter_map(|&f| {
-                    fit(f, Location::Constant, &s).map(|m| (f, 2.0 * m.parameters() as f64 + 2.0 * m.nll(&s)))
+                    fit(f, Location::Constant, &s)
+                        .map(|m| (f, 2.0 * m.parameters() as f64 + 2.0 * m.nll(&s)))
                 })
                 .collect();
             let best = fits.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
@@ -387,8 +428,20 @@ mod tests {
         // lognormal scatter of log sd 0.15.
         let b = (0.008f64 / 0.020).ln() / (2500f64 / 300.0).ln();
         let law = move |c: f64| 0.020 * (c / 300.0).powf(b);
-        let (s, _) = sample(&|c| Dist::new(Family::Lognormal, law(c), 0.15, 0.0), 800, 5, 0.0);
-        let m = fit(Family::Lognormal, Location::Trend { space: TrendSpace::Log }, &s).unwrap();
+        let (s, _) = sample(
+            &|c| Dist::new(Family::Lognormal, law(c), 0.15, 0.0),
+            800,
+            5,
+            0.0,
+        );
+        let m = fit(
+            Family::Lognormal,
+            Location::Trend {
+                space: TrendSpace::Log,
+            },
+            &s,
+        )
+        .unwrap();
         assert!((m.line[1] - b).abs() < 0.03, "{:?}", m.line);
         assert!((m.loc(1000.0) / law(1000.0) - 1.0).abs() < 0.02);
         assert!((m.scatter[0] - 0.15).abs() < 0.01);
@@ -404,8 +457,20 @@ mod tests {
         let mut cover = [0usize; 2];
         let studies = 40;
         for k in 0..studies {
-            let (s, _) = sample(&|c| Dist::new(Family::Normal, law(c), 0.002, 0.0), 12, 100 + k, 0.001);
-            let f = disperse(&s, Location::Trend { space: TrendSpace::Linear }, &[Family::Normal], 7 + k);
+            let (s, _) = sample(
+                &|c| Dist::new(Family::Normal, law(c), 0.002, 0.0),
+                12,
+                100 + k,
+                0.001,
+            );
+            let f = disperse(
+                &s,
+                Location::Trend {
+                    space: TrendSpace::Linear,
+                },
+                &[Family::Normal],
+                7 + k,
+            );
             let get = |n: &str| f.estimates.iter().find(|e| e.name == n).unwrap().clone();
             let sd = get("sd");
             let lo = get("location_at_lowest_condition");
@@ -441,14 +506,24 @@ mod tests {
         assert!((m.scatter[0] / 0.3 - 1.0).abs() < 0.06, "{:?}", m.scatter);
         let keep: Vec<usize> = (0..x.len()).filter(|&i| x[i] >= limit).collect();
         let pick = |v: &Vec<f64>| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-        let dropped = Sample::observed(pick(&x), vec![0.0; keep.len()], vec![1e-4; keep.len()], pick(&c));
+        let dropped = Sample::observed(
+            pick(&x),
+            vec![0.0; keep.len()],
+            vec![1e-4; keep.len()],
+            pick(&c),
+        );
         let b = fit(Family::Lognormal, Location::Constant, &dropped).unwrap();
         assert!(b.line[0] / 0.010 - 1.0 > 0.05, "{:?}", b.line);
     }
 
     #[test]
     fn few_estimates_fall_back_to_the_observed_range() {
-        let s = Sample::observed(vec![1.0, 2.0, 4.0], vec![0.1; 3], vec![0.1; 3], vec![0.0; 3]);
+        let s = Sample::observed(
+            vec![1.0, 2.0, 4.0],
+            vec![0.1; 3],
+            vec![0.1; 3],
+            vec![0.0; 3],
+        );
         let f = disperse(&s, Location::Constant, &Family::ALL, 1);
         assert_eq!(f.family, Family::Uniform);
         let d = f.model.at(0.0);

@@ -172,11 +172,15 @@ impl Campaign {
         let input = dir.join(&f.input);
         let mut base = Source::from_file(&input).map_err(|e| err("input", e.to_string()))?;
         for (i, s) in f.set.iter().enumerate() {
-            base.set(s).map_err(|e| err(&format!("set[{i}]"), e.to_string()))?;
+            base.set(s)
+                .map_err(|e| err(&format!("set[{i}]"), e.to_string()))?;
         }
         config::build(&base).map_err(|e| err("input", e.to_string()))?;
         if f.free.is_empty() {
-            return Err(err("free", "missing: the campaign needs at least one [[free]] parameter".into()));
+            return Err(err(
+                "free",
+                "missing: the campaign needs at least one [[free]] parameter".into(),
+            ));
         }
         // Whether `path` is a field of the input: set it and see if the reader knows it.
         let is_field = |p: &str| -> bool {
@@ -193,7 +197,10 @@ impl Campaign {
         for (j, fr) in f.free.iter().enumerate() {
             let at = |k: &str| format!("free[{j}].{k}");
             if !is_field(&fr.path) {
-                return Err(err(&at("path"), format!("'{}' is not a field of the input file", fr.path)));
+                return Err(err(
+                    &at("path"),
+                    format!("'{}' is not a field of the input file", fr.path),
+                ));
             }
             let spec = format!("{}={}", fr.path, fr.bounds);
             crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.message))?;
@@ -201,7 +208,11 @@ impl Campaign {
             let location = match d.model {
                 ModelKind::Constant => {
                     if d.condition.is_some() || d.space.is_some() {
-                        return Err(err(&at("dispersion"), "a constant model takes no condition or space (model = \"trend\" does)".into()));
+                        return Err(err(
+                            &at("dispersion"),
+                            "a constant model takes no condition or space (model = \"trend\" does)"
+                                .into(),
+                        ));
                     }
                     Location::Constant
                 }
@@ -210,10 +221,16 @@ impl Campaign {
                         err(&at("dispersion"), "a trend needs its condition, e.g. condition = \"deployment.dynamic_pressure\"".into())
                     })?;
                     if !is_field(c) {
-                        return Err(err(&at("dispersion.condition"), format!("'{c}' is not a field of the input file")));
+                        return Err(err(
+                            &at("dispersion.condition"),
+                            format!("'{c}' is not a field of the input file"),
+                        ));
                     }
                     if c == &fr.path {
-                        return Err(err(&at("dispersion.condition"), "a parameter cannot trend in itself".into()));
+                        return Err(err(
+                            &at("dispersion.condition"),
+                            "a parameter cannot trend in itself".into(),
+                        ));
                     }
                     Location::Trend {
                         space: d.space.unwrap_or_default(),
@@ -225,10 +242,16 @@ impl Campaign {
                 Some(names) => {
                     let mut v = vec![];
                     for n in names {
-                        v.push(n.parse::<Family>().map_err(|e| err(&at("dispersion.families"), e))?);
+                        v.push(
+                            n.parse::<Family>()
+                                .map_err(|e| err(&at("dispersion.families"), e))?,
+                        );
                     }
                     if v.is_empty() {
-                        return Err(err(&at("dispersion.families"), "give at least one family".into()));
+                        return Err(err(
+                            &at("dispersion.families"),
+                            "give at least one family".into(),
+                        ));
                     }
                     v
                 }
@@ -247,7 +270,10 @@ impl Campaign {
         if f.test.len() < MIN_USABLE {
             return Err(err(
                 "test",
-                format!("{} test(s): a campaign needs at least {MIN_USABLE} ([[test]] entries)", f.test.len()),
+                format!(
+                    "{} test(s): a campaign needs at least {MIN_USABLE} ([[test]] entries)",
+                    f.test.len()
+                ),
             ));
         }
         let mut tests = vec![];
@@ -262,16 +288,27 @@ impl Campaign {
             }
             let mut s = base.clone();
             for (i, a) in t.set.iter().enumerate() {
-                s.set(a).map_err(|e| err(&format!("test[{k}].set[{i}]"), e.to_string()))?;
+                s.set(a)
+                    .map_err(|e| err(&format!("test[{k}].set[{i}]"), e.to_string()))?;
             }
             config::build(&s).map_err(|e| err(&at("set"), e.to_string()))?;
             for fr in &frees {
                 if let Some(c) = &fr.condition {
-                    let sets_it = t.set.iter().any(|a| a.split_once('=').is_some_and(|(p, _)| p.trim() == c));
+                    let sets_it = t
+                        .set
+                        .iter()
+                        .any(|a| a.split_once('=').is_some_and(|(p, _)| p.trim() == c));
                     if !sets_it {
                         return Err(err(
-                            &if t.set.is_empty() { format!("test[{k}]") } else { at("set") },
-                            format!("test '{}' does not set {c}, the condition {}'s trend follows", t.name, fr.path),
+                            &if t.set.is_empty() {
+                                format!("test[{k}]")
+                            } else {
+                                at("set")
+                            },
+                            format!(
+                                "test '{}' does not set {c}, the condition {}'s trend follows",
+                                t.name, fr.path
+                            ),
                         ));
                     }
                 }
@@ -280,7 +317,16 @@ impl Campaign {
             if let Some(o) = &t.log_options {
                 merge(&mut options, o);
             }
-            log_args(&options).map_err(|e| err(&if t.log_options.is_some() { at("log_options") } else { "log".into() }, e))?;
+            log_args(&options).map_err(|e| {
+                err(
+                    &if t.log_options.is_some() {
+                        at("log_options")
+                    } else {
+                        "log".into()
+                    },
+                    e,
+                )
+            })?;
             tests.push(Test {
                 name: t.name.clone(),
                 log,
@@ -294,15 +340,28 @@ impl Campaign {
         }
         let mut mc = base.clone();
         for (i, s) in f.monte_carlo.set.iter().enumerate() {
-            mc.set(s).map_err(|e| err(&format!("monte_carlo.set[{i}]"), e.to_string()))?;
+            mc.set(s)
+                .map_err(|e| err(&format!("monte_carlo.set[{i}]"), e.to_string()))?;
         }
         config::build(&mc).map_err(|e| err("monte_carlo.set", e.to_string()))?;
         // The Monte Carlo's own draws, checked now rather than after the fits.
         mc.table.remove("sweep");
-        let own = crate::sweep::random::parse(&f.monte_carlo.random, &f.monte_carlo.copula, "monte_carlo", &src, &mc)?;
+        let own = crate::sweep::random::parse(
+            &f.monte_carlo.random,
+            &f.monte_carlo.copula,
+            "monte_carlo",
+            &src,
+            &mc,
+        )?;
         for r in &own.randoms {
             if frees.iter().any(|x| x.path == r.path) {
-                return Err(err("monte_carlo.random", format!("'{}' is a free parameter: its dispersion is the campaign's", r.path)));
+                return Err(err(
+                    "monte_carlo.random",
+                    format!(
+                        "'{}' is a free parameter: its dispersion is the campaign's",
+                        r.path
+                    ),
+                ));
             }
         }
         let input_text = base.text.clone();
@@ -351,7 +410,22 @@ fn merge(base: &mut LogSpec, o: &LogSpec) {
     macro_rules! m {
         ($($f:ident),*) => { $( if o.$f.is_some() { base.$f = o.$f.clone(); } )* };
     }
-    m!(time_col, accel_col, time_unit, accel_unit, gravity, invert, no_invert, align, offset, search, window, rate, cfc, cfc_log_only);
+    m!(
+        time_col,
+        accel_col,
+        time_unit,
+        accel_unit,
+        gravity,
+        invert,
+        no_invert,
+        align,
+        offset,
+        search,
+        window,
+        rate,
+        cfc,
+        cfc_log_only
+    );
 }
 
 /// The options as replay's flags (parsed by them, so that the values mean the same).
@@ -388,16 +462,22 @@ pub fn log_args(o: &LogSpec) -> Result<LogArgs, String> {
     opt("window", o.window.clone());
     opt("rate", o.rate.map(|v| v.to_string()));
     opt("cfc", o.cfc.map(|v| v.to_string()));
-    for (flag, on) in [("invert", o.invert), ("no-invert", o.no_invert), ("cfc-log-only", o.cfc_log_only)] {
+    for (flag, on) in [
+        ("invert", o.invert),
+        ("no-invert", o.no_invert),
+        ("cfc-log-only", o.cfc_log_only),
+    ] {
         if on == Some(true) {
             argv.push(format!("--{flag}"));
         }
     }
-    W::try_parse_from(&argv)
-        .map(|w| w.a)
-        .map_err(|e| {
-            let text = e.to_string();
-            let first = text.lines().next().unwrap_or("").trim_start_matches("error: ");
-            format!("{first} (the log options are replay's flags: accel_col for --accel-col ...)")
-        })
+    W::try_parse_from(&argv).map(|w| w.a).map_err(|e| {
+        let text = e.to_string();
+        let first = text
+            .lines()
+            .next()
+            .unwrap_or("")
+            .trim_start_matches("error: ");
+        format!("{first} (the log options are replay's flags: accel_col for --accel-col ...)")
+    })
 }

@@ -84,11 +84,7 @@ pub fn stats(values: &[f64]) -> LoadStats {
     let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64).sqrt();
     let p = DESIGN_PERCENTILE / 100.0;
     let rank = tolerance_rank(n, p, CONFIDENCE);
-    let achieved = rank.and_then(|r| {
-        Binomial::new(p, n as u64)
-            .ok()
-            .map(|b| b.cdf(r as u64 - 1))
-    });
+    let achieved = rank.and_then(|r| Binomial::new(p, n as u64).ok().map(|b| b.cdf(r as u64 - 1)));
     LoadStats {
         n,
         mean_n: mean,
@@ -138,10 +134,7 @@ mod tests {
         // and is distribution-free (the same for a heavy-tailed and a bounded law).
         let p = 0.99865;
         let z = crate::dist::inv_phi(p);
-        for (law, truth) in [
-            ("lognormal", (0.3 * z).exp()),
-            ("uniform", p),
-        ] {
+        for (law, truth) in [("lognormal", (0.3 * z).exp()), ("uniform", p)] {
             let mut above = 0;
             let studies = 400;
             for k in 0..studies {

@@ -53,7 +53,13 @@ impl Sample {
     /// A sample of observed estimates only.
     pub fn observed(x: Vec<f64>, s: Vec<f64>, s_log: Vec<f64>, c: Vec<f64>) -> Sample {
         let n = x.len();
-        Sample { x, s, s_log, c, lim: vec![Limit::Observed; n] }
+        Sample {
+            x,
+            s,
+            s_log,
+            c,
+            lim: vec![Limit::Observed; n],
+        }
     }
 
     /// How many estimates are observed (not censored).
@@ -325,10 +331,7 @@ pub fn fit(family: Family, location: Location, s: &Sample) -> Option<Model> {
             let v = lr.iter().map(|x| (x - m).powi(2)).sum::<f64>() / lr.len().max(1) as f64;
             vec![vec![v.sqrt().max(1e-3)]]
         }
-        Family::Uniform => [0.6, 0.9, 1.5]
-            .iter()
-            .map(|k| vec![k * spread.1])
-            .collect(),
+        Family::Uniform => [0.6, 0.9, 1.5].iter().map(|k| vec![k * spread.1]).collect(),
         Family::Triangular => {
             let mut v = vec![];
             for (kl, ku) in [(1.0, 1.0), (0.5, 1.5), (1.5, 0.5), (0.3, 0.3)] {
@@ -348,7 +351,13 @@ pub fn fit(family: Family, location: Location, s: &Sample) -> Option<Model> {
             let mut m = m0;
             if (0..n).any(|i| m.loc(s.c[i]) <= 0.0) {
                 m.line = match location {
-                    Location::Constant => vec![s.x.iter().map(|x| x.ln()).sum::<f64>().exp().powf(1.0 / n as f64)],
+                    Location::Constant => vec![s
+                        .x
+                        .iter()
+                        .map(|x| x.ln())
+                        .sum::<f64>()
+                        .exp()
+                        .powf(1.0 / n as f64)],
                     _ => vec![s.x.iter().sum::<f64>() / n as f64, 0.0],
                 };
             }

@@ -166,7 +166,10 @@ pub struct Outcome {
 pub const MIN_CORRELATION_TESTS: usize = 10;
 
 /// Fits every test of `c` in parallel; `done` is called as each finishes.
-pub fn fit_tests(c: &Campaign, done: &(dyn Fn() + Sync)) -> Result<Vec<TestEstimate>, CampaignError> {
+pub fn fit_tests(
+    c: &Campaign,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<TestEstimate>, CampaignError> {
     let frees: Vec<String> = c.frees.iter().map(|f| f.spec.clone()).collect();
     let settings = Settings {
         max_iter: 300,
@@ -178,13 +181,26 @@ pub fn fit_tests(c: &Campaign, done: &(dyn Fn() + Sync)) -> Result<Vec<TestEstim
         .into_par_iter()
         .map(|k| {
             let t = &c.tests[k];
-            let at = |m: String| CampaignError::Input(c.src.error(&format!("test[{k}]"), format!("test '{}': {m}", t.name)).to_string());
+            let at = |m: String| {
+                CampaignError::Input(
+                    c.src
+                        .error(&format!("test[{k}]"), format!("test '{}': {m}", t.name))
+                        .to_string(),
+                )
+            };
             let src = c.test_source(k)?;
             let opts = file::log_args(&t.options)
                 .and_then(|a| a.options(PathBuf::new(), PathBuf::new(), None))
                 .map_err(&at)?;
-            let prob = Problem::new(&src, &frees, &[(t.log.clone(), vec![])], opts, Objective::Likelihood, PhaseChoice::All)
-                .map_err(|e| at(e.message))?;
+            let prob = Problem::new(
+                &src,
+                &frees,
+                &[(t.log.clone(), vec![])],
+                opts,
+                Objective::Likelihood,
+                PhaseChoice::All,
+            )
+            .map_err(|e| at(e.message))?;
             let r = prob.fit(&settings, &|_, _| {}).map_err(|e| at(e.message))?;
             done();
             let conditions: Vec<(String, String)> = t
@@ -195,7 +211,9 @@ pub fn fit_tests(c: &Campaign, done: &(dyn Fn() + Sync)) -> Result<Vec<TestEstim
                 .collect();
             let condition_si = conditions
                 .iter()
-                .filter_map(|(p, _)| crate::sweep::random::value_si(&src, p).map(|v| (p.clone(), v)))
+                .filter_map(|(p, _)| {
+                    crate::sweep::random::value_si(&src, p).map(|v| (p.clone(), v))
+                })
                 .collect();
             let case = &r.cases[0];
             Ok(TestEstimate {
@@ -238,7 +256,11 @@ pub fn fit_tests(c: &Campaign, done: &(dyn Fn() + Sync)) -> Result<Vec<TestEstim
 const Z95: f64 = 1.959_963_984_540_054;
 
 /// Each free parameter's dispersion from the estimates.
-pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) -> Result<Vec<ParamDispersion>, CampaignError> {
+pub fn disperse(
+    c: &Campaign,
+    est: &[TestEstimate],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<ParamDispersion>, CampaignError> {
     let mut out = vec![];
     for (j, f) in c.frees.iter().enumerate() {
         let (mut x, mut s, mut s_log, mut cs, mut lim) = (vec![], vec![], vec![], vec![], vec![]);
@@ -248,8 +270,13 @@ pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) 
             let why = if !t.converged {
                 Some("the fit did not converge".to_string())
             } else if !t.explains_log {
-                Some(format!("the fit does not explain its log ({})", t.explains_reason))
-            } else if !p.informed && !matches!(p.interval.as_str(), "upper limit only" | "lower limit only") {
+                Some(format!(
+                    "the fit does not explain its log ({})",
+                    t.explains_reason
+                ))
+            } else if !p.informed
+                && !matches!(p.interval.as_str(), "upper limit only" | "lower limit only")
+            {
                 Some(format!("the log does not inform it ({})", p.interval))
             } else {
                 None
@@ -303,13 +330,25 @@ pub fn disperse(c: &Campaign, est: &[TestEstimate], warnings: &mut Vec<String>) 
                 file::MIN_USABLE
             )).to_string()));
         }
-        let sample = Sample { x, s, s_log, c: cs, lim: lim.clone() };
+        let sample = Sample {
+            x,
+            s,
+            s_log,
+            c: cs,
+            lim: lim.clone(),
+        };
         let sample_limits = lim;
-        let fitted = dispersion::disperse(&sample, f.location, &f.families, c.seed.wrapping_add(j as u64 * 7919));
+        let fitted = dispersion::disperse(
+            &sample,
+            f.location,
+            &f.families,
+            c.seed.wrapping_add(j as u64 * 7919),
+        );
         if fitted.candidates.is_empty() {
             warnings.push(format!("{}: {}", f.path, fitted.method));
         }
-        let free = crate::fit::free::parse(&f.spec, &c.base).map_err(|e| CampaignError::Input(e.message))?;
+        let free = crate::fit::free::parse(&f.spec, &c.base)
+            .map_err(|e| CampaignError::Input(e.message))?;
         out.push(ParamDispersion {
             path: f.path.clone(),
             location: f.location,
@@ -340,7 +379,9 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
         })
         .collect();
     let n = common.len();
-    let identity: Vec<Vec<f64>> = (0..p).map(|a| (0..p).map(|b| f64::from(u8::from(a == b))).collect()).collect();
+    let identity: Vec<Vec<f64>> = (0..p)
+        .map(|a| (0..p).map(|b| f64::from(u8::from(a == b))).collect())
+        .collect();
     let none = |reason: String| Dependence {
         carried: false,
         reason,
@@ -356,16 +397,25 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
         .map(|d| {
             let j = disp.iter().position(|x| x.path == d.path).expect("own");
             let _ = j;
-            let k: Vec<usize> = common.iter().map(|t| d.tests.iter().position(|n| *n == t.name).expect("common")).collect();
+            let k: Vec<usize> = common
+                .iter()
+                .map(|t| d.tests.iter().position(|n| *n == t.name).expect("common"))
+                .collect();
             let s = Sample {
                 lim: vec![Limit::Observed; k.len()],
                 x: k.iter().map(|&i| d.points[i].1).collect(),
-                s: k.iter().map(|&i| (d.points[i].2[1] - d.points[i].2[0]) / (2.0 * Z95)).collect(),
+                s: k.iter()
+                    .map(|&i| (d.points[i].2[1] - d.points[i].2[0]) / (2.0 * Z95))
+                    .collect(),
                 s_log: k
                     .iter()
                     .map(|&i| {
                         let [lo, hi] = d.points[i].2;
-                        if lo > 0.0 { (hi.ln() - lo.ln()) / (2.0 * Z95) } else { f64::NAN }
+                        if lo > 0.0 {
+                            (hi.ln() - lo.ln()) / (2.0 * Z95)
+                        } else {
+                            f64::NAN
+                        }
                     })
                     .collect(),
                 c: k.iter().map(|&i| d.points[i].0).collect(),
@@ -435,7 +485,11 @@ struct FitsFile {
 
 /// Runs the whole campaign into `opts.out`. `progress(stage, done, total)` reports
 /// the tests fitted and the cases flown.
-pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usize) + Sync)) -> Result<Outcome, CampaignError> {
+pub fn run(
+    c: &Campaign,
+    opts: &RunOptions,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<Outcome, CampaignError> {
     let dir = &opts.out;
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     output::copy_inputs(c, dir, &opts.command_line)?;
@@ -470,7 +524,11 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
                 let k = count.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 progress("tests fitted", k, n);
             })?;
-            let text = serde_json::to_string_pretty(&FitsFile { key, tests: est.clone() }).map_err(|e| io(&fits_path, e))?;
+            let text = serde_json::to_string_pretty(&FitsFile {
+                key,
+                tests: est.clone(),
+            })
+            .map_err(|e| io(&fits_path, e))?;
             std::fs::write(&fits_path, text).map_err(|e| io(&fits_path, e))?;
             est
         }
@@ -487,7 +545,11 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
         }
     }
     for (w, names) in seen {
-        warnings.push(format!("test{} {}: {w}", if names.len() > 1 { "s" } else { "" }, names.join(", ")));
+        warnings.push(format!(
+            "test{} {}: {w}",
+            if names.len() > 1 { "s" } else { "" },
+            names.join(", ")
+        ));
     }
     let disp = match disperse(c, &estimates, &mut warnings) {
         Ok(d) => d,
@@ -512,7 +574,12 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
     } else if let Some((i, n)) = opts.shard {
         let r = (cases * (i - 1) / n)..(cases * i / n);
         let out = dir.join(format!("montecarlo-shard-{i}-of-{n}.csv"));
-        let said = format!("shard {i} of {n}: cases {}..{} -> {}", r.start, r.end, out.display());
+        let said = format!(
+            "shard {i} of {n}: cases {}..{} -> {}",
+            r.start,
+            r.end,
+            out.display()
+        );
         output::fly(c, &disp_path, cases, r, &out, progress)?;
         (None, said)
     } else {
@@ -528,7 +595,10 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
                 format!("{cases} cases flown")
             }
         };
-        (Some(output::loads_from_table(c, &table, &mut warnings)?), said)
+        (
+            Some(output::loads_from_table(c, &table, &mut warnings)?),
+            said,
+        )
     };
     let mc_time_s = t1.elapsed().as_secs_f64();
     plot::dispersions(&disp, &dir.join("dispersions.svg"))?;
@@ -555,12 +625,24 @@ pub fn run(c: &Campaign, opts: &RunOptions, progress: &(dyn Fn(&str, usize, usiz
 
 /// The shard tables `montecarlo-shard-I-of-N.csv` in `dir` that make up this Monte
 /// Carlo (every I of one N, each of this campaign's sweep identity), if there are.
-fn complete_shards(c: &Campaign, disp_path: &Path, cases: usize, dir: &Path) -> Result<Option<Vec<PathBuf>>, CampaignError> {
+fn complete_shards(
+    c: &Campaign,
+    disp_path: &Path,
+    cases: usize,
+    dir: &Path,
+) -> Result<Option<Vec<PathBuf>>, CampaignError> {
     let mut by_n: BTreeMap<usize, Vec<(usize, PathBuf)>> = BTreeMap::new();
-    let Ok(rd) = std::fs::read_dir(dir) else { return Ok(None) };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return Ok(None);
+    };
     for e in rd.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name.strip_prefix("montecarlo-shard-").and_then(|r| r.strip_suffix(".csv")) else { continue };
+        let Some(rest) = name
+            .strip_prefix("montecarlo-shard-")
+            .and_then(|r| r.strip_suffix(".csv"))
+        else {
+            continue;
+        };
         if let Some((i, n)) = rest.split_once("-of-") {
             if let (Ok(i), Ok(n)) = (i.parse::<usize>(), n.parse::<usize>()) {
                 by_n.entry(n).or_default().push((i, e.path()));
@@ -580,7 +662,11 @@ fn complete_shards(c: &Campaign, disp_path: &Path, cases: usize, dir: &Path) -> 
                 .and_then(|mut r| r.records().next().and_then(|x| x.ok()))
                 .is_some_and(|row| {
                     let cells: Vec<&str> = row.iter().collect();
-                    cells.len() >= id.len() && cells[cells.len() - id.len()..].iter().zip(&id).all(|(a, b)| a == b)
+                    cells.len() >= id.len()
+                        && cells[cells.len() - id.len()..]
+                            .iter()
+                            .zip(&id)
+                            .all(|(a, b)| a == b)
                 })
         });
         if same {

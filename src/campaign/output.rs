@@ -20,7 +20,13 @@ fn sha256(bytes: &[u8]) -> String {
 /// A file name safe in a folder ("t01" from "t 01/").
 fn safe(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
@@ -48,7 +54,12 @@ pub fn copy_inputs(c: &Campaign, dir: &Path, command_line: &str) -> Result<(), C
     };
     let input_name = format!(
         "input/{}",
-        safe(&c.input.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or("input.toml".into()))
+        safe(
+            &c.input
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or("input.toml".into())
+        )
     );
     copy("input", &c.input, &input_name)?;
     doc["input"] = toml_edit::value(input_name);
@@ -56,7 +67,12 @@ pub fn copy_inputs(c: &Campaign, dir: &Path, command_line: &str) -> Result<(), C
         let name = format!(
             "logs/{}-{}",
             safe(&t.name),
-            safe(&t.log.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or("log.csv".into()))
+            safe(
+                &t.log
+                    .file_name()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or("log.csv".into())
+            )
         );
         copy(&format!("log of test {}", t.name), &t.log, &name)?;
         if let Some(tests) = doc.get_mut("test").and_then(|x| x.as_array_of_tables_mut()) {
@@ -88,12 +104,21 @@ pub fn copy_inputs(c: &Campaign, dir: &Path, command_line: &str) -> Result<(), C
         "files": files,
     });
     let path = dir.join("manifest.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&manifest).unwrap_or_default()).map_err(|e| io(&path, e))
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&manifest).unwrap_or_default(),
+    )
+    .map_err(|e| io(&path, e))
 }
 
 /// `estimates.csv`: one row per test; its conditions; per parameter its value, interval
 /// (SI), flags and whether the dispersion used it; the fit's objective and verdict.
-pub fn write_estimates(c: &Campaign, est: &[TestEstimate], disp: &[ParamDispersion], path: &Path) -> Result<(), CampaignError> {
+pub fn write_estimates(
+    c: &Campaign,
+    est: &[TestEstimate],
+    disp: &[ParamDispersion],
+    path: &Path,
+) -> Result<(), CampaignError> {
     let mut conds: Vec<String> = vec![];
     for t in est {
         for (p, _) in &t.conditions {
@@ -106,16 +131,41 @@ pub fn write_estimates(c: &Campaign, est: &[TestEstimate], disp: &[ParamDispersi
     let mut h = vec!["test".to_string(), "log".to_string()];
     h.extend(conds.iter().cloned());
     for f in &c.frees {
-        for suffix in ["", "_lo", "_hi", "_interval", "_informed", "_at_bound", "_used"] {
+        for suffix in [
+            "",
+            "_lo",
+            "_hi",
+            "_interval",
+            "_informed",
+            "_at_bound",
+            "_used",
+        ] {
             h.push(format!("{}{suffix}", f.path));
         }
     }
-    h.extend(["objective", "converged", "explains_log", "explains_reason", "offset_s", "noise_order", "evaluations", "wall_time_s"].map(String::from));
+    h.extend(
+        [
+            "objective",
+            "converged",
+            "explains_log",
+            "explains_reason",
+            "offset_s",
+            "noise_order",
+            "evaluations",
+            "wall_time_s",
+        ]
+        .map(String::from),
+    );
     w.write_record(&h).map_err(|e| io(path, e))?;
     for t in est {
         let mut r = vec![t.name.clone(), t.log.clone()];
         for p in &conds {
-            r.push(t.conditions.iter().find(|(k, _)| k == p).map_or(String::new(), |(_, v)| v.clone()));
+            r.push(
+                t.conditions
+                    .iter()
+                    .find(|(k, _)| k == p)
+                    .map_or(String::new(), |(_, v)| v.clone()),
+            );
         }
         for (j, p) in t.params.iter().enumerate() {
             let used = disp.get(j).is_some_and(|d| d.tests.contains(&t.name));
@@ -156,28 +206,61 @@ fn q(v: f64, unit: &str) -> String {
 /// `dispersions.toml`: a `[[sweep.random]]` block per parameter (truncated to the
 /// fit's bounds where the family is unbounded), a `[[sweep.copula]]` when the
 /// correlation is carried, each with comments naming the campaign and its tests.
-pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependence, path: &Path) -> Result<(), CampaignError> {
+pub fn write_dispersions(
+    c: &Campaign,
+    disp: &[ParamDispersion],
+    dep: &Dependence,
+    path: &Path,
+) -> Result<(), CampaignError> {
     let mut o = String::new();
-    let _ = writeln!(o, "# Dispersions of the campaign {} (chutesim campaign {}),", c.path.display(), env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        o,
+        "# Dispersions of the campaign {} (chutesim campaign {}),",
+        c.path.display(),
+        env!("CARGO_PKG_VERSION")
+    );
     let _ = writeln!(o, "# fitted to the estimates of its tests. Fly them with");
-    let _ = writeln!(o, "#   chutesim sweep INPUT --monte-carlo N --random {} -o cases.csv", path.display());
+    let _ = writeln!(
+        o,
+        "#   chutesim sweep INPUT --monte-carlo N --random {} -o cases.csv",
+        path.display()
+    );
     for (j, d) in disp.iter().enumerate() {
         let f = &d.fitted;
         let m = &f.model;
-        let free = crate::fit::free::parse(&c.frees[j].spec, &c.base).map_err(|e| CampaignError::Input(e.message))?;
+        let free = crate::fit::free::parse(&c.frees[j].spec, &c.base)
+            .map_err(|e| CampaignError::Input(e.message))?;
         let unit = &d.unit;
         let _ = writeln!(o);
         let what = match (&d.condition, d.location) {
             (Some(cond), super::Location::Trend { space }) => format!(
                 "{} about a trend in {cond} ({})",
                 f.family.name(),
-                if space == TrendSpace::Log { "a power law: a line in log space" } else { "a line" }
+                if space == TrendSpace::Log {
+                    "a power law: a line in log space"
+                } else {
+                    "a line"
+                }
             ),
             _ => format!("{} (constant)", f.family.name()),
         };
-        let _ = writeln!(o, "# {}: {what}; {} tests: {}.", d.path, f.n, d.tests.join(", "));
+        let _ = writeln!(
+            o,
+            "# {}: {what}; {} tests: {}.",
+            d.path,
+            f.n,
+            d.tests.join(", ")
+        );
         if !d.excluded.is_empty() {
-            let _ = writeln!(o, "#   left out: {}.", d.excluded.iter().map(|(n, w)| format!("{n} ({w})")).collect::<Vec<_>>().join("; "));
+            let _ = writeln!(
+                o,
+                "#   left out: {}.",
+                d.excluded
+                    .iter()
+                    .map(|(n, w)| format!("{n} ({w})"))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
         }
         let _ = writeln!(o, "#   {}.", f.method);
         for cand in &f.candidates {
@@ -185,14 +268,37 @@ pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependenc
                 o,
                 "#   {:<10} AIC {:>10}  Anderson-Darling {:>7} (bootstrap p {}){}",
                 cand.family.name(),
-                if cand.aic.is_finite() { format!("{:.2}", cand.aic) } else { "-".into() },
-                if cand.anderson_darling.is_finite() { format!("{:.3}", cand.anderson_darling) } else { "-".into() },
-                if cand.ad_p_value.is_finite() { format!("{:.3}", cand.ad_p_value) } else { "-".into() },
-                if cand.note.is_empty() { String::new() } else { format!("  {}", cand.note) }
+                if cand.aic.is_finite() {
+                    format!("{:.2}", cand.aic)
+                } else {
+                    "-".into()
+                },
+                if cand.anderson_darling.is_finite() {
+                    format!("{:.3}", cand.anderson_darling)
+                } else {
+                    "-".into()
+                },
+                if cand.ad_p_value.is_finite() {
+                    format!("{:.3}", cand.ad_p_value)
+                } else {
+                    "-".into()
+                },
+                if cand.note.is_empty() {
+                    String::new()
+                } else {
+                    format!("  {}", cand.note)
+                }
             );
         }
         for e in &f.estimates {
-            let _ = writeln!(o, "#   {} = {} (95 % {} .. {})", e.name, sig(e.value), sig(e.ci95[0]), sig(e.ci95[1]));
+            let _ = writeln!(
+                o,
+                "#   {} = {} (95 % {} .. {})",
+                e.name,
+                sig(e.value),
+                sig(e.ci95[0]),
+                sig(e.ci95[1])
+            );
         }
         let _ = writeln!(o, "[[sweep.random]]");
         let _ = writeln!(o, "path = {:?}", d.path);
@@ -201,13 +307,23 @@ pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependenc
         let (lo, hi) = (free.lo, free.hi);
         match (f.family, trend) {
             (Family::Normal, false) => {
-                let _ = writeln!(o, "mean = {:?}\nsd = {:?}", q(m.line[0], unit), q(m.scatter[0], unit));
+                let _ = writeln!(
+                    o,
+                    "mean = {:?}\nsd = {:?}",
+                    q(m.line[0], unit),
+                    q(m.scatter[0], unit)
+                );
             }
             (Family::Normal, true) => {
                 let _ = writeln!(o, "sd = {:?}", q(m.scatter[0], unit));
             }
             (Family::Lognormal, false) => {
-                let _ = writeln!(o, "median = {:?}\nlog_sd = {}", q(m.line[0], unit), m.scatter[0]);
+                let _ = writeln!(
+                    o,
+                    "median = {:?}\nlog_sd = {}",
+                    q(m.line[0], unit),
+                    m.scatter[0]
+                );
             }
             (Family::Lognormal, true) => {
                 let _ = writeln!(o, "log_sd = {}", m.scatter[0]);
@@ -221,10 +337,21 @@ pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependenc
             }
             (Family::Triangular, false) => {
                 let (a, b) = m.at(0.0).support();
-                let _ = writeln!(o, "min = {:?}\nmode = {:?}\nmax = {:?}", q(a, unit), q(m.line[0], unit), q(b, unit));
+                let _ = writeln!(
+                    o,
+                    "min = {:?}\nmode = {:?}\nmax = {:?}",
+                    q(a, unit),
+                    q(m.line[0], unit),
+                    q(b, unit)
+                );
             }
             (Family::Triangular, true) => {
-                let _ = writeln!(o, "below = {:?}\nabove = {:?}", q(m.scatter[0], unit), q(m.scatter[1], unit));
+                let _ = writeln!(
+                    o,
+                    "below = {:?}\nabove = {:?}",
+                    q(m.scatter[0], unit),
+                    q(m.scatter[1], unit)
+                );
             }
         }
         let defines_bounds = !trend && matches!(f.family, Family::Uniform | Family::Triangular);
@@ -234,7 +361,10 @@ pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependenc
         }
         if let (Some(cond), super::Location::Trend { space }) = (&d.condition, d.location) {
             let cs: Vec<f64> = d.points.iter().map(|p| p.0).collect();
-            let (c1, c2) = (cs.iter().cloned().fold(f64::INFINITY, f64::min), cs.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+            let (c1, c2) = (
+                cs.iter().cloned().fold(f64::INFINITY, f64::min),
+                cs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            );
             let cunit = condition_unit(c, cond);
             let _ = writeln!(
                 o,
@@ -251,11 +381,26 @@ pub fn write_dispersions(c: &Campaign, disp: &[ParamDispersion], dep: &Dependenc
         let _ = writeln!(o);
         let _ = writeln!(o, "# Correlation of the parameters: {}.", dep.reason);
         let _ = writeln!(o, "[[sweep.copula]]");
-        let _ = writeln!(o, "paths = [{}]", disp.iter().map(|d| format!("{:?}", d.path)).collect::<Vec<_>>().join(", "));
+        let _ = writeln!(
+            o,
+            "paths = [{}]",
+            disp.iter()
+                .map(|d| format!("{:?}", d.path))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
         let rows: Vec<String> = dep
             .correlation
             .iter()
-            .map(|r| format!("[{}]", r.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ")))
+            .map(|r| {
+                format!(
+                    "[{}]",
+                    r.iter()
+                        .map(|v| format!("{v:?}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })
             .collect();
         let _ = writeln!(o, "correlation = [{}]", rows.join(", "));
     } else if disp.len() > 1 {
@@ -312,7 +457,11 @@ pub struct Loads {
 
 /// The Monte Carlo's cases: the dispersions (read back from `disp_path`, so that what
 /// is flown is what was written) and the Monte Carlo's own draws, over its input.
-pub fn cases(c: &Campaign, disp_path: &Path, n: usize) -> Result<(crate::config::Source, Cases), CampaignError> {
+pub fn cases(
+    c: &Campaign,
+    disp_path: &Path,
+    n: usize,
+) -> Result<(crate::config::Source, Cases), CampaignError> {
     let src = c.mc_source()?;
     let mut draws = sweep::random::read_file(disp_path, &src)?;
     let own = sweep::random::parse(&c.mc_random, &c.mc_copula, "monte_carlo", &c.src, &src)?;
@@ -335,7 +484,8 @@ pub fn fly(
     let p = crate::config::build(&src)?;
     let stages = p.stages.len() + 1;
     let header = sweep::header(&cases, stages);
-    let mut sink = Sink::create(out, &header, &SweepId::new(&src, &cases)).map_err(|e| io(out, e))?;
+    let mut sink =
+        Sink::create(out, &header, &SweepId::new(&src, &cases)).map_err(|e| io(out, e))?;
     let (total, mut done) = (range.len(), 0usize);
     progress("cases flown", 0, total);
     sweep::run_cases(&src, &cases, range, stages, &mut sink, None, |_| {
@@ -354,7 +504,11 @@ pub fn identity(c: &Campaign, disp_path: &Path, n: usize) -> Result<Vec<String>,
 
 /// The loads of a Monte Carlo's table (`montecarlo.csv`, flown or merged from shards):
 /// each stage's and member's peaks over the ok cases.
-pub fn loads_from_table(c: &Campaign, table: &Path, warnings: &mut Vec<String>) -> Result<Loads, CampaignError> {
+pub fn loads_from_table(
+    c: &Campaign,
+    table: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Loads, CampaignError> {
     let src = c.mc_source()?;
     let p = crate::config::build(&src)?;
     let stages = p.stages.len() + 1;
@@ -366,11 +520,19 @@ pub fn loads_from_table(c: &Campaign, table: &Path, warnings: &mut Vec<String>) 
     let mut rd = csv::Reader::from_path(table).map_err(|e| io(table, e))?;
     let h = rd.headers().map_err(|e| io(table, e))?.clone();
     let col = |name: &str| -> Result<usize, CampaignError> {
-        h.iter().position(|x| x == name).ok_or_else(|| io(table, format!("no column {name}")))
+        h.iter()
+            .position(|x| x == name)
+            .ok_or_else(|| io(table, format!("no column {name}")))
     };
     let (status, reason) = (col("status")?, col("reason")?);
-    let sc: Vec<usize> = stage_names.iter().map(|s| col(&format!("{s}_peak_load_n"))).collect::<Result<_, _>>()?;
-    let mc: Vec<usize> = member_names.iter().map(|m| col(&format!("{m}_peak_tension_n"))).collect::<Result<_, _>>()?;
+    let sc: Vec<usize> = stage_names
+        .iter()
+        .map(|s| col(&format!("{s}_peak_load_n")))
+        .collect::<Result<_, _>>()?;
+    let mc: Vec<usize> = member_names
+        .iter()
+        .map(|m| col(&format!("{m}_peak_tension_n")))
+        .collect::<Result<_, _>>()?;
     let mut st: Vec<Vec<f64>> = vec![vec![]; stage_names.len()];
     let mut mb: Vec<Vec<f64>> = vec![vec![]; member_names.len()];
     let (mut ok, mut n) = (0usize, 0usize);
@@ -379,7 +541,13 @@ pub fn loads_from_table(c: &Campaign, table: &Path, warnings: &mut Vec<String>) 
         let r = r.map_err(|e| io(table, e))?;
         n += 1;
         if &r[status] != "ok" {
-            *failures.entry(format!("{}: {}", &r[status], r[reason].lines().next().unwrap_or(""))).or_default() += 1;
+            *failures
+                .entry(format!(
+                    "{}: {}",
+                    &r[status],
+                    r[reason].lines().next().unwrap_or("")
+                ))
+                .or_default() += 1;
             continue;
         }
         ok += 1;
@@ -443,7 +611,11 @@ pub fn loads_from_table(c: &Campaign, table: &Path, warnings: &mut Vec<String>) 
             }
         })
         .collect();
-    let mut samples: Vec<(String, Vec<f64>)> = stage_names.into_iter().zip(st).filter(|(_, v)| !v.is_empty()).collect();
+    let mut samples: Vec<(String, Vec<f64>)> = stage_names
+        .into_iter()
+        .zip(st)
+        .filter(|(_, v)| !v.is_empty())
+        .collect();
     for (_, v) in &mut samples {
         v.sort_by(f64::total_cmp);
     }
@@ -481,7 +653,8 @@ pub fn write_loads(c: &Campaign, o: &Outcome, dir: &Path) -> Result<(), Campaign
         "warnings": o.warnings,
     });
     let p = dir.join("loads.json");
-    std::fs::write(&p, serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(|e| io(&p, e))?;
+    std::fs::write(&p, serde_json::to_string_pretty(&json).unwrap_or_default())
+        .map_err(|e| io(&p, e))?;
     let p = dir.join("loads.txt");
     std::fs::write(&p, text(c, o)).map_err(|e| io(&p, e))
 }
@@ -496,22 +669,52 @@ pub fn text(c: &Campaign, o: &Outcome) -> String {
         o.estimates.len(),
         o.estimates.iter().filter(|t| t.usable()).count(),
         o.monte_carlo,
-        o.loads.as_ref().map_or(String::new(), |l| format!(" ({} of {} ok)", l.ok_cases, l.cases)),
+        o.loads.as_ref().map_or(String::new(), |l| format!(
+            " ({} of {} ok)",
+            l.ok_cases, l.cases
+        )),
         c.seed
     );
     for d in &o.dispersions {
-        let show = |v: f64| q(crate::recording::significant(v, 5).parse().unwrap_or(v), &d.unit);
+        let show = |v: f64| {
+            q(
+                crate::recording::significant(v, 5).parse().unwrap_or(v),
+                &d.unit,
+            )
+        };
         let dist = match &d.condition {
             Some(cond) => {
                 let cs: Vec<f64> = d.points.iter().map(|p| p.0).collect();
-                let (c1, c2) = (cs.iter().cloned().fold(f64::INFINITY, f64::min), cs.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
-                format!("{} about a trend in {cond}: {} .. {} over the tested {} .. {}", d.fitted.family.name(), show(d.fitted.model.loc(c1)), show(d.fitted.model.loc(c2)), sig(c1), sig(c2))
+                let (c1, c2) = (
+                    cs.iter().cloned().fold(f64::INFINITY, f64::min),
+                    cs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+                );
+                format!(
+                    "{} about a trend in {cond}: {} .. {} over the tested {} .. {}",
+                    d.fitted.family.name(),
+                    show(d.fitted.model.loc(c1)),
+                    show(d.fitted.model.loc(c2)),
+                    sig(c1),
+                    sig(c2)
+                )
             }
             None => d.fitted.model.at(0.0).describe(&show),
         };
         let _ = writeln!(s, "  {}: {dist} ({} tests)", d.path, d.fitted.n);
-        for e in d.fitted.estimates.iter().filter(|e| !e.name.starts_with("location")) {
-            let _ = writeln!(s, "      {} {} (95 % {} .. {})", e.name, sig(e.value), sig(e.ci95[0]), sig(e.ci95[1]));
+        for e in d
+            .fitted
+            .estimates
+            .iter()
+            .filter(|e| !e.name.starts_with("location"))
+        {
+            let _ = writeln!(
+                s,
+                "      {} {} (95 % {} .. {})",
+                e.name,
+                sig(e.value),
+                sig(e.ci95[0]),
+                sig(e.ci95[1])
+            );
         }
     }
     let _ = writeln!(s, "  dependence: {}", o.dependence.reason);
@@ -522,7 +725,12 @@ pub fn text(c: &Campaign, o: &Outcome) -> String {
         "peak load (N)", "mean", "p50", "p90", "p99", "p99.865", "bound (90 %)", "MS"
     );
     for r in l.stages.iter().chain(&l.members) {
-        let p = |k: &str| r.stats.percentiles.get(k).map_or("-".into(), |v| format!("{v:.0}"));
+        let p = |k: &str| {
+            r.stats
+                .percentiles
+                .get(k)
+                .map_or("-".into(), |v| format!("{v:.0}"))
+        };
         let _ = writeln!(
             s,
             "  {:<18} {:>11.0} {:>11} {:>11} {:>11} {:>11} {:>13} {:>9}",
@@ -532,10 +740,16 @@ pub fn text(c: &Campaign, o: &Outcome) -> String {
             p("90"),
             p("99"),
             p("99.865"),
-            r.stats.upper_bound_n.map_or("too few".into(), |v| format!("{v:.0}")),
-            r.margin_of_safety_at_bound.map_or(String::new(), |m| format!("{m:+.3}"))
+            r.stats
+                .upper_bound_n
+                .map_or("too few".into(), |v| format!("{v:.0}")),
+            r.margin_of_safety_at_bound
+                .map_or(String::new(), |m| format!("{m:+.3}"))
         );
     }
-    let _ = writeln!(s, "  (stages: forebody load; members: one member's tension; MS at the bound)");
+    let _ = writeln!(
+        s,
+        "  (stages: forebody load; members: one member's tension; MS at the bound)"
+    );
     s
 }

@@ -25,7 +25,9 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                 d.path,
                 d.fitted.family.name(),
                 d.fitted.n,
-                d.condition.as_deref().map_or("constant".to_string(), |c| format!("trend in {c}"))
+                d.condition
+                    .as_deref()
+                    .map_or("constant".to_string(), |c| format!("trend in {c}"))
             );
             match &d.condition {
                 None => {
@@ -43,7 +45,8 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                     let w = (x1 - x0) / bins as f64;
                     let mut counts = vec![0usize; bins];
                     for x in &xs {
-                        let b = (((x - x0) / w).floor() as isize).clamp(0, bins as isize - 1) as usize;
+                        let b =
+                            (((x - x0) / w).floor() as isize).clamp(0, bins as isize - 1) as usize;
                         counts[b] += 1;
                     }
                     let n = xs.len() as f64;
@@ -51,7 +54,10 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         .map(|i| dist.pdf(x0 + (x1 - x0) * i as f64 / 400.0))
                         .filter(|v| v.is_finite())
                         .fold(0.0, f64::max);
-                    let hist_max = counts.iter().map(|&c| c as f64 / (n * w)).fold(0.0, f64::max);
+                    let hist_max = counts
+                        .iter()
+                        .map(|&c| c as f64 / (n * w))
+                        .fold(0.0, f64::max);
                     let ymax = dens_max.max(hist_max) * 1.25;
                     let mut ch = ChartBuilder::on(&area)
                         .caption(title, ("sans-serif", 18))
@@ -59,13 +65,21 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         .x_label_area_size(40)
                         .y_label_area_size(70)
                         .build_cartesian_2d(x0..x1, (-0.15 * ymax)..ymax)?;
-                    ch.configure_mesh().x_desc(format!("{} ({})", d.path, d.unit)).y_desc("density").draw()?;
+                    ch.configure_mesh()
+                        .x_desc(format!("{} ({})", d.path, d.unit))
+                        .y_desc("density")
+                        .draw()?;
                     ch.draw_series(counts.iter().enumerate().map(|(b, &c)| {
                         let a = x0 + b as f64 * w;
-                        Rectangle::new([(a, 0.0), (a + w, c as f64 / (n * w))], BLUE.mix(0.3).filled())
+                        Rectangle::new(
+                            [(a, 0.0), (a + w, c as f64 / (n * w))],
+                            BLUE.mix(0.3).filled(),
+                        )
                     }))?
                     .label("estimates (histogram)")
-                    .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], BLUE.mix(0.3).filled()));
+                    .legend(|(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 20, y + 5)], BLUE.mix(0.3).filled())
+                    });
                     let curve: Vec<(f64, f64)> = (0..=400)
                         .map(|i| {
                             let x = x0 + (x1 - x0) * i as f64 / 400.0;
@@ -73,15 +87,25 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         })
                         .collect();
                     ch.draw_series(LineSeries::new(curve, RED.stroke_width(2)))?
-                        .label(format!("{} (the parameter's own scatter)", d.fitted.family.name()))
+                        .label(format!(
+                            "{} (the parameter's own scatter)",
+                            d.fitted.family.name()
+                        ))
                         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
                     // Each estimate's interval, stacked below the axis.
                     for (i, p) in d.points.iter().enumerate() {
-                        let y = -0.02 * ymax - 0.12 * ymax * i as f64 / d.points.len().max(1) as f64;
-                        ch.draw_series(std::iter::once(PathElement::new(vec![(p.2[0], y), (p.2[1], y)], BLACK)))?;
+                        let y =
+                            -0.02 * ymax - 0.12 * ymax * i as f64 / d.points.len().max(1) as f64;
+                        ch.draw_series(std::iter::once(PathElement::new(
+                            vec![(p.2[0], y), (p.2[1], y)],
+                            BLACK,
+                        )))?;
                         ch.draw_series(std::iter::once(Circle::new((p.1, y), 2, BLACK.filled())))?;
                     }
-                    ch.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
+                    ch.configure_series_labels()
+                        .border_style(BLACK)
+                        .background_style(WHITE.mix(0.8))
+                        .draw()?;
                 }
                 Some(cond) => {
                     let (mut c0, mut c1) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -112,35 +136,63 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         .x_label_area_size(40)
                         .y_label_area_size(80)
                         .build_cartesian_2d(c0..c1, (y0 - ypad)..(y1 + ypad))?;
-                    ch.configure_mesh().x_desc(format!("{cond} (SI)")).y_desc(format!("{} ({})", d.path, d.unit)).draw()?;
+                    ch.configure_mesh()
+                        .x_desc(format!("{cond} (SI)"))
+                        .y_desc(format!("{} ({})", d.path, d.unit))
+                        .draw()?;
                     let mut poly: Vec<(f64, f64)> = band.iter().map(|b| (b.0, b.3)).collect();
                     poly.extend(band.iter().rev().map(|b| (b.0, b.2)));
                     ch.draw_series(std::iter::once(Polygon::new(poly, RED.mix(0.15).filled())))?
                         .label("5 % .. 95 % of the dispersion")
-                        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], RED.mix(0.15).filled()));
+                        .legend(|(x, y)| {
+                            Rectangle::new([(x, y - 5), (x + 20, y + 5)], RED.mix(0.15).filled())
+                        });
                     let what = match d.fitted.family {
                         Family::Normal | Family::Uniform => "mean",
                         Family::Lognormal => "median",
                         Family::Triangular => "mode",
                     };
-                    ch.draw_series(LineSeries::new(band.iter().map(|b| (b.0, b.1)), RED.stroke_width(2)))?
-                        .label(format!("trend ({what})"))
-                        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+                    ch.draw_series(LineSeries::new(
+                        band.iter().map(|b| (b.0, b.1)),
+                        RED.stroke_width(2),
+                    ))?
+                    .label(format!("trend ({what})"))
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
                     for p in &d.points {
-                        ch.draw_series(std::iter::once(PathElement::new(vec![(p.0, p.2[0]), (p.0, p.2[1])], BLACK)))?;
+                        ch.draw_series(std::iter::once(PathElement::new(
+                            vec![(p.0, p.2[0]), (p.0, p.2[1])],
+                            BLACK,
+                        )))?;
                     }
-                    let observed = |i: usize| d.limits.get(i).is_none_or(|l| *l == super::dispersion::Limit::Observed);
-                    ch.draw_series(d.points.iter().enumerate().filter(|(i, _)| observed(*i)).map(|(_, p)| Circle::new((p.0, p.1), 3, BLACK.filled())))?
-                        .label("estimates, 95 % intervals")
-                        .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
+                    let observed = |i: usize| {
+                        d.limits
+                            .get(i)
+                            .is_none_or(|l| *l == super::dispersion::Limit::Observed)
+                    };
+                    ch.draw_series(
+                        d.points
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| observed(*i))
+                            .map(|(_, p)| Circle::new((p.0, p.1), 3, BLACK.filled())),
+                    )?
+                    .label("estimates, 95 % intervals")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 3, BLACK.filled()));
                     if (0..d.points.len()).any(|i| !observed(i)) {
                         ch.draw_series(
-                            d.points.iter().enumerate().filter(|(i, _)| !observed(*i)).map(|(_, p)| Circle::new((p.0, p.1), 4, BLACK.stroke_width(1))),
+                            d.points
+                                .iter()
+                                .enumerate()
+                                .filter(|(i, _)| !observed(*i))
+                                .map(|(_, p)| Circle::new((p.0, p.1), 4, BLACK.stroke_width(1))),
                         )?
                         .label("censored: only a limit resolved (open)")
                         .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.stroke_width(1)));
                     }
-                    ch.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw()?;
+                    ch.configure_series_labels()
+                        .border_style(BLACK)
+                        .background_style(WHITE.mix(0.8))
+                        .draw()?;
                 }
             }
         }
@@ -191,9 +243,16 @@ pub fn exceedance(l: &Loads, path: &Path) -> Result<(), CampaignError> {
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()?;
         let p_design = 1.0 - super::loads::DESIGN_PERCENTILE / 100.0;
-        ch.draw_series(std::iter::once(PathElement::new(vec![(x0, p_design), (x1, p_design)], BLACK.mix(0.4))))?
-            .label(format!("{:.3} % exceedance ({}th percentile)", 100.0 * p_design, super::loads::DESIGN_PERCENTILE))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
+        ch.draw_series(std::iter::once(PathElement::new(
+            vec![(x0, p_design), (x1, p_design)],
+            BLACK.mix(0.4),
+        )))?
+        .label(format!(
+            "{:.3} % exceedance ({}th percentile)",
+            100.0 * p_design,
+            super::loads::DESIGN_PERCENTILE
+        ))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
         for (k, (name, v)) in l.samples.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();
             let m = v.len() as f64;
@@ -207,11 +266,22 @@ pub fn exceedance(l: &Loads, path: &Path) -> Result<(), CampaignError> {
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             if let Some(r) = l.stages.iter().find(|r| &r.name == name) {
                 if let Some(p) = r.stats.percentiles.get("99.865") {
-                    ch.draw_series(std::iter::once(Circle::new((*p, p_design), 5, color.filled())))?;
+                    ch.draw_series(std::iter::once(Circle::new(
+                        (*p, p_design),
+                        5,
+                        color.filled(),
+                    )))?;
                 }
                 if let Some(b) = r.stats.upper_bound_n {
-                    ch.draw_series(std::iter::once(TriangleMarker::new((b, p_design), 7, color.filled())))?;
-                    ch.draw_series(std::iter::once(PathElement::new(vec![(b, pmin), (b, p_design)], color.mix(0.5))))?;
+                    ch.draw_series(std::iter::once(TriangleMarker::new(
+                        (b, p_design),
+                        7,
+                        color.filled(),
+                    )))?;
+                    ch.draw_series(std::iter::once(PathElement::new(
+                        vec![(b, pmin), (b, p_design)],
+                        color.mix(0.5),
+                    )))?;
                 }
             }
         }

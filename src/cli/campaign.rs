@@ -64,13 +64,17 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let shard = match &args.shard {
         None => None,
         Some(spec) => {
-            let s = chutesim::sweep::parse_shard(spec, args.shard_count, &|k| std::env::var(k).ok())
-                .map_err(|e| Failure {
-                    code: 2,
-                    err: anyhow!("{}", e.0),
-                })?;
+            let s =
+                chutesim::sweep::parse_shard(spec, args.shard_count, &|k| std::env::var(k).ok())
+                    .map_err(|e| Failure {
+                        code: 2,
+                        err: anyhow!("{}", e.0),
+                    })?;
             if spec == "auto" {
-                eprintln!("shard {} of {} (from the scheduler's environment)", s.0, s.1);
+                eprintln!(
+                    "shard {} of {} (from the scheduler's environment)",
+                    s.0, s.1
+                );
             }
             Some(s)
         }
@@ -78,8 +82,10 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let c = Campaign::read(&args.campaign).map_err(fail)?;
     let bar = indicatif::ProgressBar::new(c.tests.len() as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg:>14} {bar:40} {pos}/{len} [{elapsed}, eta {eta}]")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{msg:>14} {bar:40} {pos}/{len} [{elapsed}, eta {eta}]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let stage = std::sync::Mutex::new(String::new());
     let progress = |what: &str, done: usize, total: usize| {
@@ -110,7 +116,11 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     eprintln!(
         "{} tests {} in {:.1} s; Monte Carlo {} in {:.1} s -> {}",
         o.estimates.len(),
-        if o.reused_fits { "reused from fits.json" } else { "fitted" },
+        if o.reused_fits {
+            "reused from fits.json"
+        } else {
+            "fitted"
+        },
         o.fit_time_s,
         o.monte_carlo,
         o.mc_time_s,

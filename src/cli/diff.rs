@@ -37,26 +37,50 @@ pub(crate) struct DiffArgs {
 
 pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
     use chutesim::archive::reference;
-    let bad = |m: String| Failure { code: 2, err: anyhow!(m) };
+    let bad = |m: String| Failure {
+        code: 2,
+        err: anyhow!(m),
+    };
     if !(a.rtol.unwrap_or(0.0) >= 0.0 && a.atol >= 0.0) {
-        return Err(bad("--rtol and --atol: expected non-negative numbers".into()));
+        return Err(bad(
+            "--rtol and --atol: expected non-negative numbers".into()
+        ));
     }
     let read = |p: &PathBuf| {
-        Recording::read(p).map_err(|e| Failure { code: 2, err: anyhow!("{}: {e}", p.display()) })
+        Recording::read(p).map_err(|e| Failure {
+            code: 2,
+            err: anyhow!("{}: {e}", p.display()),
+        })
     };
     let ra = read(&a.a)?;
     if let Some(out) = &a.write_reference {
         let r = reference::make(&ra);
-        std::fs::write(out, serde_json::to_string_pretty(&r).unwrap_or_default() + "\n")
-            .map_err(|e| Failure { code: 1, err: anyhow!("{}: {e}", out.display()) })?;
-        eprintln!("{}: the reference of {} ({} fields, {} events)", out.display(), a.a.display(), r.fields.len(), r.events.len());
+        std::fs::write(
+            out,
+            serde_json::to_string_pretty(&r).unwrap_or_default() + "\n",
+        )
+        .map_err(|e| Failure {
+            code: 1,
+            err: anyhow!("{}: {e}", out.display()),
+        })?;
+        eprintln!(
+            "{}: the reference of {} ({} fields, {} events)",
+            out.display(),
+            a.a.display(),
+            r.fields.len(),
+            r.events.len()
+        );
         return Ok(0);
     }
     let b = a.b.clone().expect("required");
     if b.extension().is_some_and(|x| x == "json") {
         let text = std::fs::read_to_string(&b).map_err(|e| bad(format!("{}: {e}", b.display())))?;
-        let kept: reference::Reference = serde_json::from_str(&text)
-            .map_err(|e| bad(format!("{}: not a reference of a run (made by --write-reference): {e}", b.display())))?;
+        let kept: reference::Reference = serde_json::from_str(&text).map_err(|e| {
+            bad(format!(
+                "{}: not a reference of a run (made by --write-reference): {e}",
+                b.display()
+            ))
+        })?;
         let rtol = a.rtol.unwrap_or(1e-3);
         let d = reference::compare(&reference::make(&ra), &kept, rtol);
         if d.is_empty() {
@@ -66,7 +90,13 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         use std::io::Write;
         // A closed pipe (`| head`) ends the listing, not the program.
         let mut o = std::io::stdout().lock();
-        let _ = writeln!(o, "{} differs from the reference {} beyond rtol {rtol} in {} place(s):", a.a.display(), b.display(), d.len());
+        let _ = writeln!(
+            o,
+            "{} differs from the reference {} beyond rtol {rtol} in {} place(s):",
+            a.a.display(),
+            b.display(),
+            d.len()
+        );
         for l in d.iter().take(100) {
             let _ = writeln!(o, "  {l}");
         }
@@ -77,7 +107,11 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
     let rtol = a.rtol.unwrap_or(1e-9);
     for (r, p) in [(&ra, &a.a), (&rb, a.b.as_ref().expect("given"))] {
         if !r.complete {
-            eprintln!("warning: {}: incomplete ({}); what could be read is compared", p.display(), r.problem.clone().unwrap_or_default());
+            eprintln!(
+                "warning: {}: incomplete ({}); what could be read is compared",
+                p.display(),
+                r.problem.clone().unwrap_or_default()
+            );
         }
     }
     let d = diff::diff(&ra, &rb, rtol, a.atol);
@@ -85,8 +119,15 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         println!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
     } else {
         use std::io::Write;
-        let bn = a.b.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-        let _ = write!(std::io::stdout().lock(), "{}", diff::text(&d, &a.a.display().to_string(), &bn));
+        let bn =
+            a.b.as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default();
+        let _ = write!(
+            std::io::stdout().lock(),
+            "{}",
+            diff::text(&d, &a.a.display().to_string(), &bn)
+        );
     }
     Ok(if a.fail_above && d.exceeds() { 5 } else { 0 })
 }

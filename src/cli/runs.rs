@@ -28,8 +28,15 @@ pub(crate) struct RunsArgs {
 }
 
 pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
-    let bad = |m: String| Failure { code: 2, err: anyhow!(m) };
-    let dirs = if a.dirs.is_empty() { vec![PathBuf::from("recordings")] } else { a.dirs.clone() };
+    let bad = |m: String| Failure {
+        code: 2,
+        err: anyhow!(m),
+    };
+    let dirs = if a.dirs.is_empty() {
+        vec![PathBuf::from("recordings")]
+    } else {
+        a.dirs.clone()
+    };
     for d in &dirs {
         if !d.exists() {
             return Err(bad(format!("{}: no such folder or file", d.display())));
@@ -44,7 +51,11 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         eprintln!("warning: {w}");
     }
     // The columns: the union over the rows, in the order they first appear.
-    let mut names: Vec<String> = RunRow::default().columns().into_iter().map(|c| c.0).collect();
+    let mut names: Vec<String> = RunRow::default()
+        .columns()
+        .into_iter()
+        .map(|c| c.0)
+        .collect();
     for r in &rows {
         for (k, _) in r.columns() {
             if !names.contains(&k) {
@@ -79,13 +90,21 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
             .collect();
         for (k, _) in &keys {
             if !names.contains(k) {
-                return Err(bad(format!("--sort {k}: no such column ({})", names.join(", "))));
+                return Err(bad(format!(
+                    "--sort {k}: no such column ({})",
+                    names.join(", ")
+                )));
             }
         }
         rows.sort_by(|x, y| {
             let (cx, cy) = (x.columns(), y.columns());
             for (k, desc) in &keys {
-                let get = |c: &Vec<(String, filter::Value)>| c.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()).unwrap_or(filter::Value::Missing);
+                let get = |c: &Vec<(String, filter::Value)>| {
+                    c.iter()
+                        .find(|(n, _)| n == k)
+                        .map(|(_, v)| v.clone())
+                        .unwrap_or(filter::Value::Missing)
+                };
                 let o = match (get(&cx), get(&cy)) {
                     (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
                     (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
@@ -109,7 +128,10 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
     };
     let used: Vec<&String> = names
         .iter()
-        .filter(|n| rows.iter().any(|r| r.columns().iter().any(|(k, _)| k == *n)))
+        .filter(|n| {
+            rows.iter()
+                .any(|r| r.columns().iter().any(|(k, _)| k == *n))
+        })
         .collect();
     if a.json {
         let v: Vec<serde_json::Value> = rows
@@ -136,32 +158,79 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         let _ = w.write_record(used.iter().map(|s| s.as_str()));
         for r in &rows {
             let c = r.columns();
-            let _ = w.write_record(used.iter().map(|n| c.iter().find(|(k, _)| k == *n).map_or(String::new(), |(_, v)| cell(v))));
+            let _ = w.write_record(used.iter().map(|n| {
+                c.iter()
+                    .find(|(k, _)| k == *n)
+                    .map_or(String::new(), |(_, v)| cell(v))
+            }));
         }
         let _ = w.flush();
     } else {
         println!(
             "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
-            "file", "utc", "status", "input", "end (s)", "snatch (N)", "(g)", "stage1 (N)", "(g)", "D_p/D_0"
+            "file",
+            "utc",
+            "status",
+            "input",
+            "end (s)",
+            "snatch (N)",
+            "(g)",
+            "stage1 (N)",
+            "(g)",
+            "D_p/D_0"
         );
         for r in &rows {
             let c = r.columns();
-            let get = |n: &str| c.iter().find(|(k, _)| k == n).map_or(String::new(), |(_, v)| match v {
-                filter::Value::Num(x) => format!("{x:.4}"),
-                other => cell(other),
-            });
-            let short = |s: String, n: usize| if s.chars().count() > n { format!("...{}", s.chars().rev().take(n - 3).collect::<Vec<_>>().into_iter().rev().collect::<String>()) } else { s };
+            let get = |n: &str| {
+                c.iter()
+                    .find(|(k, _)| k == n)
+                    .map_or(String::new(), |(_, v)| match v {
+                        filter::Value::Num(x) => format!("{x:.4}"),
+                        other => cell(other),
+                    })
+            };
+            let short = |s: String, n: usize| {
+                if s.chars().count() > n {
+                    format!(
+                        "...{}",
+                        s.chars()
+                            .rev()
+                            .take(n - 3)
+                            .collect::<Vec<_>>()
+                            .into_iter()
+                            .rev()
+                            .collect::<String>()
+                    )
+                } else {
+                    s
+                }
+            };
             println!(
                 "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
                 short(r.file.clone(), 44),
                 short(r.utc.clone(), 20),
                 r.status,
-                short(format!("{} {}", r.input, r.input_sha256.chars().take(8).collect::<String>()), 28),
+                short(
+                    format!(
+                        "{} {}",
+                        r.input,
+                        r.input_sha256.chars().take(8).collect::<String>()
+                    ),
+                    28
+                ),
                 r.end_time_s.map_or(String::new(), |v| format!("{v:.3}")),
                 r.snatch_load_n.map_or(String::new(), |v| format!("{v:.0}")),
-                r.snatch_deceleration_g.map_or(String::new(), |v| format!("{v:.2}")),
-                get("stage1_load_n").split('.').next().unwrap_or("").to_string(),
-                get("stage1_deceleration_g").chars().take(6).collect::<String>(),
+                r.snatch_deceleration_g
+                    .map_or(String::new(), |v| format!("{v:.2}")),
+                get("stage1_load_n")
+                    .split('.')
+                    .next()
+                    .unwrap_or("")
+                    .to_string(),
+                get("stage1_deceleration_g")
+                    .chars()
+                    .take(6)
+                    .collect::<String>(),
                 r.dp_d0.map_or(String::new(), |v| format!("{v:.3}")),
             );
         }

@@ -5,9 +5,9 @@ mod mass;
 mod member;
 
 pub use mass::{MassLine, Segment};
-pub use member::{Member, Unloading};
 #[cfg(test)]
 use member::tanh_of_positive;
+pub use member::{Member, Unloading};
 
 use crate::atmosphere::Atmosphere;
 use crate::table::{Line, LoadStrain, Table1};

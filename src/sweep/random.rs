@@ -27,12 +27,20 @@ pub struct Random {
 /// cases do not change); `Located` by inverse transform of a uniform draw.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RandomKind {
-    Normal { mean: f64, sd: f64 },
+    Normal {
+        mean: f64,
+        sd: f64,
+    },
     Uniform,
-    Triangular { mode: f64 },
+    Triangular {
+        mode: f64,
+    },
     /// A family about a location (the one in `dist`, or the trend's at the case's value
     /// of its condition).
-    Located { dist: Dist, trend: Option<Trend> },
+    Located {
+        dist: Dist,
+        trend: Option<Trend>,
+    },
 }
 
 /// A location that follows another input (SI values): the line through two points, in
@@ -122,11 +130,9 @@ impl Random {
                 RandomKind::Uniform => rand_distr::Uniform::new(r.min, r.max)
                     .expect("min < max")
                     .sample(rng),
-                RandomKind::Triangular { mode } => {
-                    rand_distr::Triangular::new(r.min, r.max, mode)
-                        .expect("bounds checked")
-                        .sample(rng)
-                }
+                RandomKind::Triangular { mode } => rand_distr::Triangular::new(r.min, r.max, mode)
+                    .expect("bounds checked")
+                    .sample(rng),
                 RandomKind::Located { .. } => f64::NAN,
             }
         };
@@ -218,7 +224,9 @@ impl Draws {
                     let z: f64 = (0..=j).map(|l| c.chol[j][l] * e[l]).sum();
                     let r = &self.randoms[k];
                     let u = crate::dist::big_phi(z);
-                    vals[k] = r.dist_at(cond(&vals, r)).quantile_truncated(u, r.min, r.max);
+                    vals[k] = r
+                        .dist_at(cond(&vals, r))
+                        .quantile_truncated(u, r.min, r.max);
                 }
             }
         }
@@ -239,7 +247,11 @@ impl Draws {
             d.push_str(&format!("; {}", r.describe()));
         }
         for c in &self.copulas {
-            d.push_str(&format!("; copula({})={:?}", c.paths.join(","), c.correlation));
+            d.push_str(&format!(
+                "; copula({})={:?}",
+                c.paths.join(","),
+                c.correlation
+            ));
         }
         for (k, v) in &self.conditions {
             d.push_str(&format!("; {k}={v:e}"));
@@ -256,8 +268,7 @@ impl Draws {
                     file: file.to_string(),
                     line: None,
                     path: r.path.clone(),
-                    message: "drawn twice (it has a [[sweep.random]] in another file too)"
-                        .into(),
+                    message: "drawn twice (it has a [[sweep.random]] in another file too)".into(),
                 });
             }
         }
@@ -275,7 +286,11 @@ impl Draws {
 
     /// Adds the draws of `other`, which replace these draws of the same inputs (and any
     /// copula joining one of them). Returns the inputs replaced.
-    pub fn extend_replacing(&mut self, other: Draws, file: &str) -> Result<Vec<String>, ConfigError> {
+    pub fn extend_replacing(
+        &mut self,
+        other: Draws,
+        file: &str,
+    ) -> Result<Vec<String>, ConfigError> {
         let gone: Vec<String> = self
             .randoms
             .iter()
@@ -283,9 +298,12 @@ impl Draws {
             .map(|r| r.path.clone())
             .collect();
         if !gone.is_empty() {
-            let keep: Vec<usize> = (0..self.randoms.len()).filter(|&k| !gone.contains(&self.randoms[k].path)).collect();
+            let keep: Vec<usize> = (0..self.randoms.len())
+                .filter(|&k| !gone.contains(&self.randoms[k].path))
+                .collect();
             let new_index = |k: usize| keep.iter().position(|&x| x == k);
-            self.copulas.retain(|c| c.members.iter().all(|&k| new_index(k).is_some()));
+            self.copulas
+                .retain(|c| c.members.iter().all(|&k| new_index(k).is_some()));
             for c in &mut self.copulas {
                 for k in &mut c.members {
                     *k = new_index(*k).expect("kept");
@@ -327,7 +345,10 @@ mod tests {
     fn located(path: &str, d: Dist) -> Random {
         Random {
             path: path.into(),
-            kind: RandomKind::Located { dist: d, trend: None },
+            kind: RandomKind::Located {
+                dist: d,
+                trend: None,
+            },
             min: f64::NEG_INFINITY,
             max: f64::INFINITY,
         }
@@ -341,7 +362,9 @@ mod tests {
             paths: vec!["a".into(), "b".into()],
             members,
             correlation: m,
-            chol: (0..2).map(|a| (0..2).map(|b| l[(a, b)]).collect()).collect(),
+            chol: (0..2)
+                .map(|a| (0..2).map(|b| l[(a, b)]).collect())
+                .collect(),
         }
     }
 
@@ -385,7 +408,11 @@ mod tests {
                 let ks = u
                     .iter()
                     .enumerate()
-                    .map(|(i, &x)| ((i + 1) as f64 / n as f64 - x).abs().max((x - i as f64 / n as f64).abs()))
+                    .map(|(i, &x)| {
+                        ((i + 1) as f64 / n as f64 - x)
+                            .abs()
+                            .max((x - i as f64 / n as f64).abs())
+                    })
                     .fold(0.0, f64::max);
                 // The 0.1 % critical value of the KS statistic: 1.95 / sqrt(n).
                 assert!(ks < 1.95 / (n as f64).sqrt(), "rho {rho}: KS {ks}");
@@ -404,7 +431,10 @@ mod tests {
         assert!((t.at(2500.0) - 0.008).abs() < 1e-15);
         // A power law: equal ratios of condition give equal ratios of location.
         assert!((t.at(600.0) / t.at(300.0) - t.at(1200.0) / t.at(600.0)).abs() < 1e-12);
-        let lin = Trend { space: TrendSpace::Linear, ..t };
+        let lin = Trend {
+            space: TrendSpace::Linear,
+            ..t
+        };
         assert!((lin.at(1400.0) - 0.014).abs() < 1e-15);
     }
 
@@ -429,7 +459,15 @@ mod tests {
         let paths: Vec<&str> = a.randoms.iter().map(|r| r.path.as_str()).collect();
         assert_eq!(paths, ["b", "c", "a"]);
         assert!(a.copulas.is_empty(), "the copula joined the replaced draw");
-        assert!(a.extend(Draws { randoms: vec![n("b", 0.0)], ..Default::default() }, "g").is_err());
+        assert!(a
+            .extend(
+                Draws {
+                    randoms: vec![n("b", 0.0)],
+                    ..Default::default()
+                },
+                "g"
+            )
+            .is_err());
     }
 
     #[test]

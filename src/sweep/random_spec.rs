@@ -67,15 +67,18 @@ pub fn parse(
         // there and reading the input: the field's own type checks the dimension.
         let check = |field: &str, k: &str, text: &str| -> Result<(), ConfigError> {
             let mut trial = input.clone();
-            trial.set(&format!("{}={}", field, toml::Value::String(text.to_string())))?;
+            trial.set(&format!(
+                "{}={}",
+                field,
+                toml::Value::String(text.to_string())
+            ))?;
             if let Err(e) = config::build(&trial) {
                 if e.path == field {
                     if e.message.starts_with("unknown field") {
                         let key = if field == r.path { at("path") } else { at(k) };
-                        return Err(errs.error(
-                            &key,
-                            format!("'{field}' is not a field of the input file"),
-                        ));
+                        return Err(
+                            errs.error(&key, format!("'{field}' is not a field of the input file"))
+                        );
                     }
                     if e.message.starts_with("expected ") {
                         return Err(errs.error(
@@ -87,18 +90,19 @@ pub fn parse(
             }
             Ok(())
         };
-        let q_of = |field: &str, k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
-            let text = match v {
-                None => return Ok(None),
-                Some(Untyped::Number(x)) => return Ok(Some(*x)),
-                Some(Untyped::Text(t)) => t,
+        let q_of =
+            |field: &str, k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
+                let text = match v {
+                    None => return Ok(None),
+                    Some(Untyped::Number(x)) => return Ok(Some(*x)),
+                    Some(Untyped::Text(t)) => t,
+                };
+                let si = parse_quantity(text)
+                    .map_err(|e| errs.error(&at(k), e.to_string()))?
+                    .si;
+                check(field, k, text)?;
+                Ok(Some(si))
             };
-            let si = parse_quantity(text)
-                .map_err(|e| errs.error(&at(k), e.to_string()))?
-                .si;
-            check(field, k, text)?;
-            Ok(Some(si))
-        };
         let q = |k: &str, v: &Option<Untyped>| q_of(&r.path, k, v);
         let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
         let trend = match &r.trend {
@@ -114,20 +118,25 @@ pub fn parse(
                     ));
                 }
                 if t.condition == r.path {
-                    return Err(errs.error(&at("trend.condition"), "a trend cannot follow its own input"));
+                    return Err(errs.error(
+                        &at("trend.condition"),
+                        "a trend cannot follow its own input",
+                    ));
                 }
                 let mut through = [[0.0; 2]; 2];
                 for (j, pt) in t.through.iter().enumerate() {
-                    let c = q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?
-                        .expect("given");
+                    let c =
+                        q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?.expect("given");
                     let m = q("trend.through", &Some(pt[1].clone()))?.expect("given");
                     through[j] = [c, m];
                 }
                 if through[0][0] == through[1][0] {
-                    return Err(errs.error(&at("trend.through"), "the two points need different conditions"));
+                    return Err(errs.error(
+                        &at("trend.through"),
+                        "the two points need different conditions",
+                    ));
                 }
-                if t.space == TrendSpace::Log
-                    && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
+                if t.space == TrendSpace::Log && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
                 {
                     return Err(errs.error(
                         &at("trend.through"),
@@ -178,8 +187,16 @@ pub fn parse(
                     &at(k),
                     format!(
                         "not a parameter of a {name} distribution{} (it takes {})",
-                        if trend.is_some() { " about a trend" } else { "" },
-                        if takes.is_empty() { "min and max".to_string() } else { takes.join(", ") }
+                        if trend.is_some() {
+                            " about a trend"
+                        } else {
+                            ""
+                        },
+                        if takes.is_empty() {
+                            "min and max".to_string()
+                        } else {
+                            takes.join(", ")
+                        }
                     ),
                 ));
             }
@@ -188,7 +205,8 @@ pub fn parse(
             (DistributionKind::Normal, None) => {
                 let mean = q("mean", &r.mean)?
                     .ok_or_else(|| missing("mean", "a normal needs mean and sd"))?;
-                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs mean and sd"))?;
+                let sd =
+                    q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs mean and sd"))?;
                 RandomKind::Normal {
                     mean,
                     sd: positive("sd", sd)?,
@@ -207,9 +225,12 @@ pub fn parse(
                     None => q("median", &r.median)?
                         .ok_or_else(|| missing("median", "a lognormal needs median and log_sd"))?,
                 };
-                let s = r
-                    .log_sd
-                    .ok_or_else(|| missing("log_sd", "a lognormal needs log_sd, the sd of the value's natural log"))?;
+                let s = r.log_sd.ok_or_else(|| {
+                    missing(
+                        "log_sd",
+                        "a lognormal needs log_sd, the sd of the value's natural log",
+                    )
+                })?;
                 if trend.is_none() {
                     positive("median", median)?;
                 }
@@ -220,25 +241,32 @@ pub fn parse(
             }
             (DistributionKind::Uniform, None) => RandomKind::Uniform,
             (DistributionKind::Uniform, Some(l)) => {
-                let h = q("half_width", &r.half_width)?
-                    .ok_or_else(|| missing("half_width", "a uniform about a trend needs half_width"))?;
+                let h = q("half_width", &r.half_width)?.ok_or_else(|| {
+                    missing("half_width", "a uniform about a trend needs half_width")
+                })?;
                 RandomKind::Located {
                     dist: Dist::new(Family::Uniform, l, positive("half_width", h)?, 0.0),
                     trend: trend.clone(),
                 }
             }
             (DistributionKind::Triangular, None) => RandomKind::Triangular {
-                mode: q("mode", &r.mode)?.ok_or_else(|| {
-                    missing("mode", "a triangular needs min, mode and max")
-                })?,
+                mode: q("mode", &r.mode)?
+                    .ok_or_else(|| missing("mode", "a triangular needs min, mode and max"))?,
             },
             (DistributionKind::Triangular, Some(l)) => {
-                let lo = q("below", &r.below)?
-                    .ok_or_else(|| missing("below", "a triangular about a trend needs below and above"))?;
-                let hi = q("above", &r.above)?
-                    .ok_or_else(|| missing("above", "a triangular about a trend needs below and above"))?;
+                let lo = q("below", &r.below)?.ok_or_else(|| {
+                    missing("below", "a triangular about a trend needs below and above")
+                })?;
+                let hi = q("above", &r.above)?.ok_or_else(|| {
+                    missing("above", "a triangular about a trend needs below and above")
+                })?;
                 RandomKind::Located {
-                    dist: Dist::new(Family::Triangular, l, positive("below", lo)?, positive("above", hi)?),
+                    dist: Dist::new(
+                        Family::Triangular,
+                        l,
+                        positive("below", lo)?,
+                        positive("above", hi)?,
+                    ),
                     trend: trend.clone(),
                 }
             }
@@ -281,7 +309,10 @@ pub fn parse(
                 if c.trend().is_some() {
                     return Err(errs.error(
                         &format!("{prefix}.random[{i}].trend.condition"),
-                        format!("'{}' follows a trend itself (a trend's condition must not)", t.condition),
+                        format!(
+                            "'{}' follows a trend itself (a trend's condition must not)",
+                            t.condition
+                        ),
                     ));
                 }
             }
@@ -293,7 +324,10 @@ pub fn parse(
         let mut members = vec![];
         for p in &c.paths {
             let k = out.iter().position(|r| r.path == *p).ok_or_else(|| {
-                errs.error(&at("paths"), format!("'{p}' has no [[{prefix}.random]] entry"))
+                errs.error(
+                    &at("paths"),
+                    format!("'{p}' has no [[{prefix}.random]] entry"),
+                )
             })?;
             if members.contains(&k) || groups.iter().any(|x: &Copula| x.members.contains(&k)) {
                 return Err(errs.error(&at("paths"), format!("'{p}' is in a copula twice")));
@@ -326,14 +360,23 @@ pub fn parse(
         }
         let mat = nalgebra::DMatrix::from_fn(n, n, |a, b| m[a][b]);
         let chol = nalgebra::Cholesky::new(mat).ok_or_else(|| {
-            errs.error(&at("correlation"), "is not positive definite (not a correlation matrix)")
+            errs.error(
+                &at("correlation"),
+                "is not positive definite (not a correlation matrix)",
+            )
         })?;
         let l = chol.l();
         for &k in &members {
-            if out.iter().any(|r| r.trend().is_some_and(|t| t.condition == out[k].path)) {
+            if out
+                .iter()
+                .any(|r| r.trend().is_some_and(|t| t.condition == out[k].path))
+            {
                 return Err(errs.error(
                     &at("paths"),
-                    format!("'{}' is a trend's condition: draw it independently", out[k].path),
+                    format!(
+                        "'{}' is a trend's condition: draw it independently",
+                        out[k].path
+                    ),
                 ));
             }
         }
@@ -341,7 +384,9 @@ pub fn parse(
             paths: c.paths.clone(),
             members,
             correlation: m.clone(),
-            chol: (0..n).map(|a| (0..n).map(|b| l[(a, b)]).collect()).collect(),
+            chol: (0..n)
+                .map(|a| (0..n).map(|b| l[(a, b)]).collect())
+                .collect(),
         });
     }
     Ok(Draws {

@@ -26,8 +26,18 @@ fn make_archive() -> PathBuf {
         o.status.code()
     };
     assert_eq!(sim("configs/23ft-ribbon.toml", "a23.mcap", &[]), Some(0));
-    assert_eq!(sim("configs/76ft-ribbon.toml", "sub/b76.mcap", &[]), Some(0));
-    assert_eq!(sim("configs/23ft-ribbon.toml", "c-failed.mcap", &common::FAILING_RUN), Some(1));
+    assert_eq!(
+        sim("configs/76ft-ribbon.toml", "sub/b76.mcap", &[]),
+        Some(0)
+    );
+    assert_eq!(
+        sim(
+            "configs/23ft-ribbon.toml",
+            "c-failed.mcap",
+            &common::FAILING_RUN
+        ),
+        Some(1)
+    );
     // Killed part-way: no summary section.
     let killed = dir.join("d-killed.mcap");
     let mut child = bin()
@@ -49,7 +59,13 @@ fn make_archive() -> PathBuf {
 }
 
 fn runs(args: &[&str], dir: &Path) -> (i32, serde_json::Value, String) {
-    let o = bin().arg("runs").arg(dir).args(args).arg("--json").output().unwrap();
+    let o = bin()
+        .arg("runs")
+        .arg(dir)
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
     (o.status.code().unwrap_or(-1), v, err)
@@ -61,7 +77,11 @@ fn an_archive_is_listed_with_each_runs_status_and_results() {
     let (code, v, err) = runs(&[], &dir);
     assert_eq!(code, 0, "{err}");
     let rows = v.as_array().unwrap();
-    let by = |name: &str| rows.iter().find(|r| r["file"].as_str().unwrap().ends_with(name)).unwrap_or_else(|| panic!("{name}: {v}"));
+    let by = |name: &str| {
+        rows.iter()
+            .find(|r| r["file"].as_str().unwrap().ends_with(name))
+            .unwrap_or_else(|| panic!("{name}: {v}"))
+    };
     assert_eq!(rows.len(), 4, "{v}");
     assert_eq!(by("a23.mcap")["status"], "complete");
     assert_eq!(by("b76.mcap")["status"], "complete");
@@ -69,17 +89,29 @@ fn an_archive_is_listed_with_each_runs_status_and_results() {
     assert!(!by("c-failed.mcap")["reason"].as_str().unwrap().is_empty());
     assert_eq!(by("d-killed.mcap")["status"], "truncated");
     // What a truncated file can tell: its input and program, from the run metadata.
-    assert!(by("d-killed.mcap")["input"].as_str().unwrap().ends_with("23ft-ribbon.toml"));
+    assert!(by("d-killed.mcap")["input"]
+        .as_str()
+        .unwrap()
+        .ends_with("23ft-ribbon.toml"));
     assert!(by("d-killed.mcap")["snatch_load_n"].is_null());
-    assert!(err.contains("notes.mcap") && err.contains("not an MCAP file"), "{err}");
+    assert!(
+        err.contains("notes.mcap") && err.contains("not an MCAP file"),
+        "{err}"
+    );
     // The results are the summary's (as `inspect` reads it from the whole file).
     let a = by("a23.mcap");
     let s = chutesim::reading::Recording::read(&dir.join("a23.mcap")).unwrap();
     let sum: chutesim::summary::Summary = serde_json::from_str(
-        s.metadata(chutesim::recording::SUMMARY_METADATA).unwrap().get("summary_json").unwrap(),
+        s.metadata(chutesim::recording::SUMMARY_METADATA)
+            .unwrap()
+            .get("summary_json")
+            .unwrap(),
     )
     .unwrap();
-    assert_eq!(a["snatch_load_n"].as_f64(), sum.snatch.map(|p| p.peak_load_n));
+    assert_eq!(
+        a["snatch_load_n"].as_f64(),
+        sum.snatch.map(|p| p.peak_load_n)
+    );
     assert_eq!(a["stage1_load_n"].as_f64(), Some(sum.stages[0].peak_load_n));
     assert_eq!(a["end_time_s"].as_f64(), Some(sum.end_t_s));
     assert_eq!(a["input_sha256"].as_str().unwrap().len(), 12);
@@ -89,17 +121,41 @@ fn an_archive_is_listed_with_each_runs_status_and_results() {
 #[test]
 fn where_filters_and_sort_orders() {
     let dir = archive();
-    let (code, v, err) = runs(&["--where", "snatch_deceleration_g > 1 and input ~ 76ft"], &dir);
+    let (code, v, err) = runs(
+        &["--where", "snatch_deceleration_g > 1 and input ~ 76ft"],
+        &dir,
+    );
     assert_eq!(code, 0, "{err}");
-    let files: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["file"].as_str().unwrap()).collect();
+    let files: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["file"].as_str().unwrap())
+        .collect();
     assert_eq!(files.len(), 1, "{files:?}");
     assert!(files[0].ends_with("b76.mcap"));
     let (_, v, _) = runs(&["--where", "status == truncated or status = failed"], &dir);
     assert_eq!(v.as_array().unwrap().len(), 2);
     // Units: the 23-ft's snatch is above 100 kN and below 100 000 lbf... as the summary says.
-    let (_, v, _) = runs(&["--where", "snatch_load_n > 1 kN and snatch_load_n < 1e6 lbf", "--sort", "-snatch_load_n"], &dir);
-    let loads: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["snatch_load_n"].as_f64().unwrap()).collect();
-    assert!(loads.len() >= 2 && loads.windows(2).all(|w| w[0] >= w[1]), "{loads:?}");
+    let (_, v, _) = runs(
+        &[
+            "--where",
+            "snatch_load_n > 1 kN and snatch_load_n < 1e6 lbf",
+            "--sort",
+            "-snatch_load_n",
+        ],
+        &dir,
+    );
+    let loads: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["snatch_load_n"].as_f64().unwrap())
+        .collect();
+    assert!(
+        loads.len() >= 2 && loads.windows(2).all(|w| w[0] >= w[1]),
+        "{loads:?}"
+    );
 }
 
 #[test]
@@ -111,10 +167,18 @@ fn bad_where_expressions_exit_2_with_the_position() {
         ("snatch_decel > 25", 1),
         ("snatch_load_n > 25 s", 17),
     ] {
-        let o = bin().arg("runs").arg(&dir).args(["--where", expr]).output().unwrap();
+        let o = bin()
+            .arg("runs")
+            .arg(&dir)
+            .args(["--where", expr])
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{expr}: {err}");
-        assert!(err.contains(&format!("at character {pos}:")), "{expr}: {err}");
+        assert!(
+            err.contains(&format!("at character {pos}:")),
+            "{expr}: {err}"
+        );
     }
 }
 
@@ -135,31 +199,67 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
     sim("b.mcap", &[]);
     sim("c.mcap", &["--set", "bag.response_time=0.015 s"]);
     let diff = |x: &str, y: &str, extra: &[&str]| {
-        let o = bin().arg("diff").arg(dir.join(x)).arg(dir.join(y)).args(extra).output().unwrap();
-        (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+        let o = bin()
+            .arg("diff")
+            .arg(dir.join(x))
+            .arg(dir.join(y))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
     };
     let (code, out, err) = diff("a.mcap", "b.mcap", &["--fail-above"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.starts_with("identical: every message"), "{out}");
-    assert!(out.contains("inputs: the same") && out.contains("0 exceed"), "{out}");
+    assert!(
+        out.contains("inputs: the same") && out.contains("0 exceed"),
+        "{out}"
+    );
     let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-above"]);
     assert_eq!(code, 5, "{out}");
     assert!(!out.contains("identical"), "{out}");
     // Every input that differs is the response time (a table in the input, a value in
     // the override: its points are named too).
     let j: serde_json::Value = serde_json::from_slice(
-        &bin().args(["diff", "--json"]).arg(dir.join("a.mcap")).arg(dir.join("c.mcap")).output().unwrap().stdout,
+        &bin()
+            .args(["diff", "--json"])
+            .arg(dir.join("a.mcap"))
+            .arg(dir.join("c.mcap"))
+            .output()
+            .unwrap()
+            .stdout,
     )
     .unwrap();
     let inputs = j["inputs"].as_array().unwrap();
-    assert!(!inputs.is_empty() && inputs.iter().all(|v| v["path"].as_str().unwrap().starts_with("bag.response_time")), "{out}");
+    assert!(
+        !inputs.is_empty()
+            && inputs
+                .iter()
+                .all(|v| v["path"].as_str().unwrap().starts_with("bag.response_time")),
+        "{out}"
+    );
     // The runs are the same until the bag's response: the first divergence is after
     // first motion, and is named.
-    let o = bin().args(["diff", "--json"]).arg(dir.join("a.mcap")).arg(dir.join("c.mcap")).output().unwrap();
+    let o = bin()
+        .args(["diff", "--json"])
+        .arg(dir.join("a.mcap"))
+        .arg(dir.join("c.mcap"))
+        .output()
+        .unwrap();
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let (field, t) = (j["earliest"][0].as_str().unwrap(), j["earliest"][1].as_f64().unwrap());
+    let (field, t) = (
+        j["earliest"][0].as_str().unwrap(),
+        j["earliest"][1].as_f64().unwrap(),
+    );
     assert!(t > 0.0, "{field} at {t}");
-    assert!(out.contains(&format!("earliest divergence: {field}")), "{out}");
+    assert!(
+        out.contains(&format!("earliest divergence: {field}")),
+        "{out}"
+    );
     // Without --fail-above a difference is a report, exit 0.
     assert_eq!(diff("a.mcap", "c.mcap", &[]).0, 0);
 }
@@ -179,11 +279,26 @@ fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
     };
     sim("a.mcap", &[]);
     sim("b.mcap", &["--set", "bag.response_time=0.06 s"]);
-    let r = bin().args(["diff"]).arg(dir.join("a.mcap")).arg("--write-reference").arg(dir.join("a.json")).output().unwrap();
+    let r = bin()
+        .args(["diff"])
+        .arg(dir.join("a.mcap"))
+        .arg("--write-reference")
+        .arg(dir.join("a.json"))
+        .output()
+        .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let check = |run: &str| {
-        let o = bin().args(["diff"]).arg(dir.join(run)).arg(dir.join("a.json")).arg("--fail-above").output().unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned())
+        let o = bin()
+            .args(["diff"])
+            .arg(dir.join(run))
+            .arg(dir.join("a.json"))
+            .arg("--fail-above")
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
     };
     let (code, out) = check("a.mcap");
     assert_eq!(code, Some(0), "{out}");
@@ -191,5 +306,10 @@ fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
     // Another response time: the events and peaks after it move, and are named.
     let (code, out) = check("b.mcap");
     assert_eq!(code, Some(5), "{out}");
-    assert!(out.contains("differs from the reference") && out.contains("event ") && out.contains("summary "), "{out}");
+    assert!(
+        out.contains("differs from the reference")
+            && out.contains("event ")
+            && out.contains("summary "),
+        "{out}"
+    );
 }

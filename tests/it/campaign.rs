@@ -40,7 +40,8 @@ fn campaign_with(dir: &Path, name: &str, text: &str, extra: &[&str]) -> (i32, St
 fn bad_campaign_files_exit_2_naming_the_line_and_field() {
     let dir = synthetic("campaign-bad", 3, 10);
     let good = std::fs::read_to_string(dir.join("campaign.toml")).unwrap();
-    let line_of = |text: &str, needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    let line_of =
+        |text: &str, needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
     let cases: Vec<(&str, String, String)> = vec![
         (
             "missing-log",
@@ -100,7 +101,12 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     for (q, t, _) in &drawn {
         let at = format!("set = [\"deployment.dynamic_pressure={q} psf\"]");
         assert!(text.contains(&at));
-        text = text.replace(&at, &format!("set = [\"deployment.dynamic_pressure={q} psf\", \"bag.response_time={t} s\"]"));
+        text = text.replace(
+            &at,
+            &format!(
+                "set = [\"deployment.dynamic_pressure={q} psf\", \"bag.response_time={t} s\"]"
+            ),
+        );
     }
     let a = text.find("[[free]]\npath = \"bag.response_time\"").unwrap();
     let b = text.find("[[free]]\npath = \"reefing").unwrap();
@@ -108,57 +114,116 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     let (code, err, out) = campaign_with(&dir, "short", &text, &[]);
     assert_eq!(code, 0, "{err}");
     let o = dir.join("out-short");
-    for f in ["estimates.csv", "dispersions.toml", "montecarlo.csv", "loads.json", "loads.txt", "exceedance.svg", "dispersions.svg", "manifest.json", "fits.json", "inputs/campaign.toml"] {
+    for f in [
+        "estimates.csv",
+        "dispersions.toml",
+        "montecarlo.csv",
+        "loads.json",
+        "loads.txt",
+        "exceedance.svg",
+        "dispersions.svg",
+        "manifest.json",
+        "fits.json",
+        "inputs/campaign.toml",
+    ] {
         assert!(o.join(f).is_file(), "{f} missing: {err}");
     }
     assert!(out.contains("p99.865"), "{out}");
     // estimates.csv: a row per test, the parameter in SI with its interval around it.
     let mut rd = csv::Reader::from_path(o.join("estimates.csv")).unwrap();
     let h = rd.headers().unwrap().clone();
-    let col = |n: &str| h.iter().position(|x| x == n).unwrap_or_else(|| panic!("{n} in {h:?}"));
-    let (v, lo, hi) = (col("reefing.stage[0].line_length"), col("reefing.stage[0].line_length_lo"), col("reefing.stage[0].line_length_hi"));
+    let col = |n: &str| {
+        h.iter()
+            .position(|x| x == n)
+            .unwrap_or_else(|| panic!("{n} in {h:?}"))
+    };
+    let (v, lo, hi) = (
+        col("reefing.stage[0].line_length"),
+        col("reefing.stage[0].line_length_lo"),
+        col("reefing.stage[0].line_length_hi"),
+    );
     let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 4);
     for r in &rows {
-        let (x, a, b): (f64, f64, f64) = (r[v].parse().unwrap(), r[lo].parse().unwrap(), r[hi].parse().unwrap());
-        assert!(a <= x && x <= b && (6.0 * 0.3048..=12.0 * 0.3048).contains(&x), "{r:?}");
+        let (x, a, b): (f64, f64, f64) = (
+            r[v].parse().unwrap(),
+            r[lo].parse().unwrap(),
+            r[hi].parse().unwrap(),
+        );
+        assert!(
+            a <= x && x <= b && (6.0 * 0.3048..=12.0 * 0.3048).contains(&x),
+            "{r:?}"
+        );
     }
     assert!(h.iter().any(|c| c == "test") && h.iter().any(|c| c == "deployment.dynamic_pressure"));
     // loads.json: the stages and members with their percentiles and bounds (40 cases:
     // too few for the 99.865th percentile's bound, which is null and said).
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.join("loads.json")).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("loads.json")).unwrap()).unwrap();
     let stages = j["stages"].as_array().unwrap();
-    let names: Vec<&str> = stages.iter().map(|s| s["stage"].as_str().unwrap()).collect();
+    let names: Vec<&str> = stages
+        .iter()
+        .map(|s| s["stage"].as_str().unwrap())
+        .collect();
     assert_eq!(names, ["snatch", "stage1", "full_open"]);
     for s in stages {
         let p = &s["percentiles"];
-        let (p50, p90, p99) = (p["50"].as_f64().unwrap(), p["90"].as_f64().unwrap(), p["99"].as_f64().unwrap());
+        let (p50, p90, p99) = (
+            p["50"].as_f64().unwrap(),
+            p["90"].as_f64().unwrap(),
+            p["99"].as_f64().unwrap(),
+        );
         assert!(p50 > 0.0 && p50 <= p90 && p90 <= p99 && p99 <= p["99.865"].as_f64().unwrap());
         assert!(s["upper_bound_n"].is_null() && s["confidence"].as_f64() == Some(0.9));
     }
     assert!(err.contains("needs at least 1705"), "{err}");
-    assert!(j["members"].as_array().unwrap().iter().any(|m| m["member"] == "suspension_line"));
+    assert!(j["members"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|m| m["member"] == "suspension_line"));
     // The dispersion: with four tests, uniform over what was seen.
     let d = std::fs::read_to_string(o.join("dispersions.toml")).unwrap();
-    assert!(d.contains("distribution = \"uniform\"") && d.contains("fewer than the 5"), "{d}");
+    assert!(
+        d.contains("distribution = \"uniform\"") && d.contains("fewer than the 5"),
+        "{d}"
+    );
     // The manifest's digests are those of the files read.
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.join("manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("manifest.json")).unwrap()).unwrap();
     use sha2::Digest;
     for f in m["files"].as_array().unwrap().iter().skip(1) {
         let bytes = std::fs::read(f["original"].as_str().unwrap()).unwrap();
-        assert_eq!(f["sha256"].as_str().unwrap(), format!("{:x}", sha2::Sha256::digest(&bytes)));
+        assert_eq!(
+            f["sha256"].as_str().unwrap(),
+            format!("{:x}", sha2::Sha256::digest(&bytes))
+        );
         let copy = o.join(f["copy"].as_str().unwrap());
         assert_eq!(std::fs::read(copy).unwrap(), bytes);
     }
     // The Monte Carlo's cases are the line lengths of the dispersion, within its range.
     let mut mc = csv::Reader::from_path(o.join("montecarlo.csv")).unwrap();
     let mh = mc.headers().unwrap().clone();
-    let k = mh.iter().position(|x| x == "reefing.stage[0].line_length").unwrap();
-    let drawn: Vec<f64> = mc.records().map(|r| r.unwrap()[k].parse().unwrap()).collect();
+    let k = mh
+        .iter()
+        .position(|x| x == "reefing.stage[0].line_length")
+        .unwrap();
+    let drawn: Vec<f64> = mc
+        .records()
+        .map(|r| r.unwrap()[k].parse().unwrap())
+        .collect();
     let est: Vec<f64> = rows.iter().map(|r| r[v].parse().unwrap()).collect();
-    let (emin, emax) = (est.iter().cloned().fold(f64::INFINITY, f64::min), est.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+    let (emin, emax) = (
+        est.iter().cloned().fold(f64::INFINITY, f64::min),
+        est.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    );
     assert_eq!(drawn.len(), 40);
-    assert!(drawn.iter().all(|x| (emin - 1e-9..=emax + 1e-9).contains(x)), "{drawn:?} vs {emin}..{emax}");
+    assert!(
+        drawn
+            .iter()
+            .all(|x| (emin - 1e-9..=emax + 1e-9).contains(x)),
+        "{drawn:?} vs {emin}..{emax}"
+    );
     // The same campaign again with more cases: the fits are reused.
     let t = std::time::Instant::now();
     let (code, err, _) = campaign_with(&dir, "short", &text, &["--cases", "20"]);
@@ -168,7 +233,12 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     // Shards: the fits and dispersions first, then two slices of the Monte Carlo, then
     // the merge and the loads: the same table as the Monte Carlo flown whole.
     let whole = std::fs::read_to_string(o.join("montecarlo.csv")).unwrap();
-    for extra in [&["--no-monte-carlo"][..], &["--shard", "2/2"], &["--shard", "1/2"], &[]] {
+    for extra in [
+        &["--no-monte-carlo"][..],
+        &["--shard", "2/2"],
+        &["--shard", "1/2"],
+        &[],
+    ] {
         let mut args = vec!["--cases", "20"];
         args.extend_from_slice(extra);
         let (code, err, _) = campaign_with(&dir, "short", &text, &args);
@@ -177,8 +247,16 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
             assert!(err.contains("merged from 2 shards"), "{err}");
         }
     }
-    let rows = |t: &str| csv::Reader::from_reader(t.as_bytes()).records().map(|r| r.unwrap()).collect::<Vec<_>>();
-    assert_eq!(rows(&std::fs::read_to_string(o.join("montecarlo.csv")).unwrap()), rows(&whole));
+    let rows = |t: &str| {
+        csv::Reader::from_reader(t.as_bytes())
+            .records()
+            .map(|r| r.unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        rows(&std::fs::read_to_string(o.join("montecarlo.csv")).unwrap()),
+        rows(&whole)
+    );
     // A shard without the fits is refused (every task of an array would fit).
     let (code, err, _) = campaign_with(&dir, "unfitted", &text, &["--shard", "1/2"]);
     assert_eq!(code, 2, "{err}");
@@ -198,13 +276,24 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
         let mut rd = csv::Reader::from_path(p).unwrap();
         let h = rd.headers().unwrap().clone();
         let keep: Vec<usize> = (0..h.len()).filter(|&i| !skip.contains(&&h[i])).collect();
-        rd.records().map(|r| { let r = r.unwrap(); keep.iter().map(|&i| r[i].to_string()).collect::<Vec<_>>() }).collect::<Vec<_>>()
+        rd.records()
+            .map(|r| {
+                let r = r.unwrap();
+                keep.iter().map(|&i| r[i].to_string()).collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
     };
     // (The log column names the copy; the fit's wall time is the machine's; the
     // objective's last digit follows the order its parallel sums end in.)
     let skip = ["log", "wall_time_s", "explains_reason", "objective"];
-    assert_eq!(cells(&o.join("estimates.csv"), &skip), cells(&again.join("estimates.csv"), &skip));
-    assert_eq!(cells(&o.join("montecarlo.csv"), &[]), cells(&again.join("montecarlo.csv"), &[]));
+    assert_eq!(
+        cells(&o.join("estimates.csv"), &skip),
+        cells(&again.join("estimates.csv"), &skip)
+    );
+    assert_eq!(
+        cells(&o.join("montecarlo.csv"), &[]),
+        cells(&again.join("montecarlo.csv"), &[])
+    );
     // dispersions.toml is what `sweep --random` flies.
     let cases = tmp("campaign-short", "cases.csv");
     let s = bin()
@@ -218,15 +307,25 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     // The input's own [sweep.random] draws bag.response_time; the dispersions file the
     // line length: both are drawn.
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
-    let h = csv::Reader::from_path(&cases).unwrap().headers().unwrap().clone();
-    assert!(h.iter().any(|c| c == "reefing.stage[0].line_length"), "{h:?}");
+    let h = csv::Reader::from_path(&cases)
+        .unwrap()
+        .headers()
+        .unwrap()
+        .clone();
+    assert!(
+        h.iter().any(|c| c == "reefing.stage[0].line_length"),
+        "{h:?}"
+    );
 }
 
 /// The 99.865th percentile of a result column over a sweep table's ok cases.
 fn p99865(path: &Path, col: &str) -> f64 {
     let mut rd = csv::Reader::from_path(path).unwrap();
     let h = rd.headers().unwrap().clone();
-    let (k, st) = (h.iter().position(|x| x == col).unwrap(), h.iter().position(|x| x == "status").unwrap());
+    let (k, st) = (
+        h.iter().position(|x| x == col).unwrap(),
+        h.iter().position(|x| x == "status").unwrap(),
+    );
     let mut v: Vec<f64> = rd
         .records()
         .map(|r| r.unwrap())
@@ -243,26 +342,65 @@ fn coverage_campaign_recovers_its_hidden_distribution() {
     let truth = Truth::default();
     let dir = synthetic("campaign-study", 12, 2000);
     let out = dir.join("out");
-    let o = bin().arg("campaign").arg(dir.join("campaign.toml")).arg("--out").arg(&out).output().unwrap();
+    let o = bin()
+        .arg("campaign")
+        .arg(dir.join("campaign.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     eprintln!("{}{err}", String::from_utf8_lossy(&o.stdout));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("loads.json")).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("loads.json")).unwrap()).unwrap();
     let disp = j["dispersions"].as_array().unwrap();
     let est = |k: usize, name: &str| -> (f64, [f64; 2]) {
-        let e = disp[k]["fitted"]["estimates"].as_array().unwrap().iter().find(|e| e["name"] == name).unwrap_or_else(|| panic!("{name}: {}", disp[k]));
-        (e["value"].as_f64().unwrap(), [e["ci95"][0].as_f64().unwrap(), e["ci95"][1].as_f64().unwrap()])
+        let e = disp[k]["fitted"]["estimates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap_or_else(|| panic!("{name}: {}", disp[k]));
+        (
+            e["value"].as_f64().unwrap(),
+            [
+                e["ci95"][0].as_f64().unwrap(),
+                e["ci95"][1].as_f64().unwrap(),
+            ],
+        )
     };
     let within = |what: &str, (v, ci): (f64, [f64; 2]), truth: f64| {
-        assert!(ci[0] <= truth && truth <= ci[1], "{what}: truth {truth} outside {ci:?} (estimate {v})");
+        assert!(
+            ci[0] <= truth && truth <= ci[1],
+            "{what}: truth {truth} outside {ci:?} (estimate {v})"
+        );
     };
     // The trend (its ends, at the lowest and highest tested pressures) and the
     // scatter of whichever family was chosen: the truth's location within the
     // intervals; for a lognormal, its log sd too.
     let ft = 0.3048;
     let family = disp[0]["fitted"]["family"].as_str().unwrap().to_string();
-    within("response time at 300 psf", est(0, "location_at_lowest_condition"), truth.median_s(300.0) * if family == "normal" { (0.5 * truth.log_sd.powi(2)).exp() } else { 1.0 });
-    within("response time at 2500 psf", est(0, "location_at_highest_condition"), truth.median_s(2500.0) * if family == "normal" { (0.5 * truth.log_sd.powi(2)).exp() } else { 1.0 });
+    within(
+        "response time at 300 psf",
+        est(0, "location_at_lowest_condition"),
+        truth.median_s(300.0)
+            * if family == "normal" {
+                (0.5 * truth.log_sd.powi(2)).exp()
+            } else {
+                1.0
+            },
+    );
+    within(
+        "response time at 2500 psf",
+        est(0, "location_at_highest_condition"),
+        truth.median_s(2500.0)
+            * if family == "normal" {
+                (0.5 * truth.log_sd.powi(2)).exp()
+            } else {
+                1.0
+            },
+    );
     if family == "lognormal" {
         within("log sd", est(0, "log_sd"), truth.log_sd);
     }

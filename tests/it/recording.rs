@@ -229,10 +229,19 @@ fn a_recording_re_runs_to_identical_results() {
         assert_eq!(ta[topic], tb[topic], "{topic}");
     }
     // `chutesim diff` says the same: every message identical, the inputs the same.
-    let d = bin().arg("diff").arg(&first).arg(&second).arg("--fail-above").output().unwrap();
+    let d = bin()
+        .arg("diff")
+        .arg(&first)
+        .arg(&second)
+        .arg("--fail-above")
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&d.stdout);
     assert_eq!(d.status.code(), Some(0), "{text}");
-    assert!(text.starts_with("identical: every message") && text.contains("inputs: the same"), "{text}");
+    assert!(
+        text.starts_with("identical: every message") && text.contains("inputs: the same"),
+        "{text}"
+    );
 }
 
 #[test]

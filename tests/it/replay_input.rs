@@ -138,4 +138,3 @@ fn delimiters_quotes_bom_and_whitespace_are_read() {
         let _ = rec;
     }
 }
-

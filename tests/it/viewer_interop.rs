@@ -243,4 +243,3 @@ fn interop_rerun_spawn_starts_the_viewer_and_streams_to_it() {
     assert_eq!(rows["/derived/deceleration_g"], counts["/derived"]);
     assert_eq!(rows["/events"], counts["/events"]);
 }
-

@@ -6,8 +6,8 @@ mod mode;
 mod state;
 
 pub use initial::initial_state;
-pub use mode::{Guards, Mode, Solver, ENGAGE_SLACK};
 use mode::Constrained;
+pub use mode::{Guards, Mode, Solver, ENGAGE_SLACK};
 pub use state::*;
 
 use super::{crown, ModelError, Outputs};

@@ -1,7 +1,6 @@
 //! Phase II's discrete mode, the event functions and constraint data one evaluation
 //! hands the run loop, and the constraints' working values within an evaluation.
 
-
 /// The event functions of phase II at one point; `None` where not watched in the mode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Guards {
