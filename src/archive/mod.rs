@@ -68,6 +68,7 @@ impl RunRow {
             ("commit".into(), Text(self.commit.clone())),
             ("overrides".into(), Text(self.overrides.clone())),
             ("end_time_s".into(), num(self.end_time_s)),
+            ("messages".into(), num(self.messages.map(|m| m as f64))),
             ("snatch_load_n".into(), num(self.snatch_load_n)),
             (
                 "snatch_deceleration_g".into(),

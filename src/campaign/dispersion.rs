@@ -167,8 +167,7 @@ pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) 
         let keep: Vec<usize> = (0..s.x.len())
             .filter(|&i| s.lim[i] == Limit::Observed)
             .collect();
-        let pick = |v: &Vec<f64>| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-        let s = &Sample::observed(pick(&s.x), pick(&s.s), pick(&s.s_log), pick(&s.c));
+        let s = &s.subset(&keep);
         let n = s.x.len();
         // CPAS's fallback: uniform over what was seen.
         let log_loc = matches!(

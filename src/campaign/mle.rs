@@ -62,6 +62,18 @@ impl Sample {
         }
     }
 
+    /// The estimates at indices `k`, in that order.
+    pub fn subset(&self, k: &[usize]) -> Sample {
+        let pick = |v: &Vec<f64>| k.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        Sample {
+            x: pick(&self.x),
+            s: pick(&self.s),
+            s_log: pick(&self.s_log),
+            c: pick(&self.c),
+            lim: k.iter().map(|&i| self.lim[i]).collect(),
+        }
+    }
+
     /// How many estimates are observed (not censored).
     pub fn observed_count(&self) -> usize {
         self.lim.iter().filter(|l| **l == Limit::Observed).count()

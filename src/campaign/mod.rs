@@ -110,11 +110,15 @@ pub struct ParamDispersion {
     pub tests: Vec<String>,
     /// Tests left out, with why.
     pub excluded: Vec<(String, String)>,
-    /// The estimates used: (condition SI, value SI, interval SI), and what each says
-    /// (a censored one's value is its limit).
+    /// The estimates used: (condition SI, value SI, interval SI); a censored one's
+    /// value is its limit (`sample.lim` says which).
     pub points: Vec<(f64, f64, [f64; 2])>,
-    pub limits: Vec<Limit>,
     pub unit: String,
+    /// The fit's bounds (SI): the Monte Carlo's draws are truncated to them.
+    pub bounds_si: [f64; 2],
+    /// What the dispersion was fitted to (in the order of `tests`).
+    #[serde(skip)]
+    pub sample: Sample,
 }
 
 /// The parameters' dependence.
@@ -335,9 +339,8 @@ pub fn disperse(
             s,
             s_log,
             c: cs,
-            lim: lim.clone(),
+            lim,
         };
-        let sample_limits = lim;
         let fitted = dispersion::disperse(
             &sample,
             f.location,
@@ -357,8 +360,9 @@ pub fn disperse(
             tests: names,
             excluded,
             points,
-            limits: sample_limits,
             unit: free.si_unit(),
+            bounds_si: [free.lo, free.hi],
+            sample,
         });
     }
     Ok(out)
@@ -374,7 +378,7 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
                 d.tests
                     .iter()
                     .position(|n| *n == t.name)
-                    .is_some_and(|i| d.limits[i] == Limit::Observed)
+                    .is_some_and(|i| d.sample.lim[i] == Limit::Observed)
             })
         })
         .collect();
@@ -395,31 +399,11 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
     let scores: Vec<Vec<f64>> = disp
         .iter()
         .map(|d| {
-            let j = disp.iter().position(|x| x.path == d.path).expect("own");
-            let _ = j;
             let k: Vec<usize> = common
                 .iter()
                 .map(|t| d.tests.iter().position(|n| *n == t.name).expect("common"))
                 .collect();
-            let s = Sample {
-                lim: vec![Limit::Observed; k.len()],
-                x: k.iter().map(|&i| d.points[i].1).collect(),
-                s: k.iter()
-                    .map(|&i| (d.points[i].2[1] - d.points[i].2[0]) / (2.0 * Z95))
-                    .collect(),
-                s_log: k
-                    .iter()
-                    .map(|&i| {
-                        let [lo, hi] = d.points[i].2;
-                        if lo > 0.0 {
-                            (hi.ln() - lo.ln()) / (2.0 * Z95)
-                        } else {
-                            f64::NAN
-                        }
-                    })
-                    .collect(),
-                c: k.iter().map(|&i| d.points[i].0).collect(),
-            };
+            let s = d.sample.subset(&k);
             dispersion::normal_scores(&d.fitted.model, &s)
         })
         .collect();

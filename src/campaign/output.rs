@@ -225,11 +225,9 @@ pub fn write_dispersions(
         "#   chutesim sweep INPUT --monte-carlo N --random {} -o cases.csv",
         path.display()
     );
-    for (j, d) in disp.iter().enumerate() {
+    for d in disp {
         let f = &d.fitted;
         let m = &f.model;
-        let free = crate::fit::free::parse(&c.frees[j].spec, &c.base)
-            .map_err(|e| CampaignError::Input(e.message))?;
         let unit = &d.unit;
         let _ = writeln!(o);
         let what = match (&d.condition, d.location) {
@@ -304,7 +302,7 @@ pub fn write_dispersions(
         let _ = writeln!(o, "path = {:?}", d.path);
         let _ = writeln!(o, "distribution = {:?}", f.family.name());
         let trend = matches!(d.location, super::Location::Trend { .. });
-        let (lo, hi) = (free.lo, free.hi);
+        let [lo, hi] = d.bounds_si;
         match (f.family, trend) {
             (Family::Normal, false) => {
                 let _ = writeln!(

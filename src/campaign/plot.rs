@@ -165,7 +165,8 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         )))?;
                     }
                     let observed = |i: usize| {
-                        d.limits
+                        d.sample
+                            .lim
                             .get(i)
                             .is_none_or(|l| *l == super::dispersion::Limit::Observed)
                     };

@@ -103,9 +103,8 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         return Ok(if a.fail_above { 5 } else { 0 });
     }
     let rb = read(&b)?;
-    let a = DiffArgs { b: Some(b), ..a };
     let rtol = a.rtol.unwrap_or(1e-9);
-    for (r, p) in [(&ra, &a.a), (&rb, a.b.as_ref().expect("given"))] {
+    for (r, p) in [(&ra, &a.a), (&rb, &b)] {
         if !r.complete {
             eprintln!(
                 "warning: {}: incomplete ({}); what could be read is compared",
@@ -119,14 +118,10 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         println!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
     } else {
         use std::io::Write;
-        let bn =
-            a.b.as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default();
         let _ = write!(
             std::io::stdout().lock(),
             "{}",
-            diff::text(&d, &a.a.display().to_string(), &bn)
+            diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
         );
     }
     Ok(if a.fail_above && d.exceeds() { 5 } else { 0 })

@@ -46,20 +46,28 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         Some(t) => Some(filter::parse(t).map_err(|e| bad(e.to_string()))?),
         None => None,
     };
-    let (mut rows, warnings) = archive::list(&dirs);
+    let (rows, warnings) = archive::list(&dirs);
     for w in &warnings {
         eprintln!("warning: {w}");
     }
+    // Each row with its named columns, made once.
+    let mut rows: Vec<(RunRow, Vec<(String, filter::Value)>)> = rows
+        .into_iter()
+        .map(|r| {
+            let c = r.columns();
+            (r, c)
+        })
+        .collect();
     // The columns: the union over the rows, in the order they first appear.
     let mut names: Vec<String> = RunRow::default()
         .columns()
         .into_iter()
         .map(|c| c.0)
         .collect();
-    for r in &rows {
-        for (k, _) in r.columns() {
-            if !names.contains(&k) {
-                names.push(k);
+    for (_, c) in &rows {
+        for (k, _) in c {
+            if !names.contains(k) {
+                names.push(k.clone());
             }
         }
     }
@@ -74,9 +82,9 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(e) = &expr {
-        let sample = rows.first().map(|r| r.columns()).unwrap_or_default();
+        let sample = rows.first().map(|r| r.1.clone()).unwrap_or_default();
         let e = filter::check(e, &sample, &names).map_err(|e| bad(e.to_string()))?;
-        rows.retain(|r| filter::eval(&e, &r.columns()));
+        rows.retain(|r| filter::eval(&e, &r.1));
     }
     if let Some(s) = &a.sort {
         let keys: Vec<(String, bool)> = s
@@ -96,16 +104,15 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
                 )));
             }
         }
-        rows.sort_by(|x, y| {
-            let (cx, cy) = (x.columns(), y.columns());
+        rows.sort_by(|(_, cx), (_, cy)| {
             for (k, desc) in &keys {
-                let get = |c: &Vec<(String, filter::Value)>| {
+                let get = |c: &[(String, filter::Value)]| {
                     c.iter()
                         .find(|(n, _)| n == k)
                         .map(|(_, v)| v.clone())
                         .unwrap_or(filter::Value::Missing)
                 };
-                let o = match (get(&cx), get(&cy)) {
+                let o = match (get(cx), get(cy)) {
                     (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
                     (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
                     (filter::Value::Missing, filter::Value::Missing) => std::cmp::Ordering::Equal,
@@ -128,25 +135,21 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
     };
     let used: Vec<&String> = names
         .iter()
-        .filter(|n| {
-            rows.iter()
-                .any(|r| r.columns().iter().any(|(k, _)| k == *n))
-        })
+        .filter(|n| rows.iter().any(|(_, c)| c.iter().any(|(k, _)| k == *n)))
         .collect();
     if a.json {
         let v: Vec<serde_json::Value> = rows
             .iter()
-            .map(|r| {
+            .map(|(_, c)| {
                 serde_json::Value::Object(
-                    r.columns()
-                        .into_iter()
+                    c.iter()
                         .map(|(k, v)| {
                             let j = match v {
                                 filter::Value::Num(x) => serde_json::json!(x),
                                 filter::Value::Text(t) => serde_json::json!(t),
                                 filter::Value::Missing => serde_json::Value::Null,
                             };
-                            (k, j)
+                            (k.clone(), j)
                         })
                         .collect(),
                 )
@@ -156,8 +159,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
     } else if a.csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());
         let _ = w.write_record(used.iter().map(|s| s.as_str()));
-        for r in &rows {
-            let c = r.columns();
+        for (_, c) in &rows {
             let _ = w.write_record(used.iter().map(|n| {
                 c.iter()
                     .find(|(k, _)| k == *n)
@@ -179,8 +181,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
             "(g)",
             "D_p/D_0"
         );
-        for r in &rows {
-            let c = r.columns();
+        for (r, c) in &rows {
             let get = |n: &str| {
                 c.iter()
                     .find(|(k, _)| k == n)

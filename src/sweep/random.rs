@@ -122,6 +122,10 @@ impl Random {
     /// One independent draw from `rng`.
     fn draw(&self, rng: &mut rand_chacha::ChaCha8Rng, cond: Option<f64>) -> f64 {
         let r = self;
+        if let RandomKind::Located { .. } = self.kind {
+            let u: f64 = rng.random();
+            return self.dist_at(cond).quantile_truncated(u, r.min, r.max);
+        }
         let once = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
             match r.kind {
                 RandomKind::Normal { mean, sd } => rand_distr::Normal::new(mean, sd)
@@ -133,13 +137,9 @@ impl Random {
                 RandomKind::Triangular { mode } => rand_distr::Triangular::new(r.min, r.max, mode)
                     .expect("bounds checked")
                     .sample(rng),
-                RandomKind::Located { .. } => f64::NAN,
+                RandomKind::Located { .. } => unreachable!("drawn above"),
             }
         };
-        if let RandomKind::Located { .. } = self.kind {
-            let u: f64 = rng.random();
-            return self.dist_at(cond).quantile_truncated(u, r.min, r.max);
-        }
         // Truncation by rejection (bounded distributions never reject).
         let mut v = once(rng);
         let mut tries = 0;
