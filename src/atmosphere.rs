@@ -1,5 +1,7 @@
-//! US Standard Atmosphere 1976, 0-86 km geometric altitude (the seven lower layers,
-//! temperature linear in geopotential altitude), or a constant density.
+//! US Standard Atmosphere 1976, -5 km to 86 km geometric altitude (the seven lower
+//! layers, temperature linear in geopotential altitude; the standard's own tables start
+//! its lowest layer at -5 km), or a constant density. A run asking it outside that
+//! range is an error (`covers`), not an extrapolation.
 //!
 //! Hand-written: it is a seven-row table and two closed forms, and the model needs the
 //! density *gradient* (for the apparent-mass rates) which the atmosphere crates do not
@@ -26,7 +28,20 @@ pub enum Atmosphere {
     },
 }
 
+/// Geometric altitudes the 1976 standard is used over, m.
+pub const US76_RANGE_M: (f64, f64) = (-5_000.0, 86_000.0);
+
 impl Atmosphere {
+    /// Whether the atmosphere describes geometric altitude `h_m` (a constant density
+    /// describes every altitude).
+    #[inline(always)]
+    pub fn covers(&self, h_m: f64) -> bool {
+        match self {
+            Atmosphere::Standard1976(_) => (US76_RANGE_M.0..=US76_RANGE_M.1).contains(&h_m),
+            Atmosphere::Constant { .. } => true,
+        }
+    }
+
     /// Air at geometric altitude `h_m` (always inlined, with `Us76::at`: the right-hand
     /// side's inner stages use density and its gradient only, and the rest is then not
     /// computed; measured, `cargo bench --bench evaluation`).

@@ -22,12 +22,13 @@ pub enum EventKind {
     FullOpen,
     ConstraintEngaged,
     MemberOverRange,
+    Touchdown,
     End,
 }
 
 impl EventKind {
     /// Every kind, in the order a run can produce them.
-    pub const ALL: [EventKind; 15] = [
+    pub const ALL: [EventKind; 16] = [
         EventKind::FirstMotion,
         EventKind::StripStart,
         EventKind::Cutter,
@@ -42,6 +43,7 @@ impl EventKind {
         EventKind::FullOpen,
         EventKind::ConstraintEngaged,
         EventKind::MemberOverRange,
+        EventKind::Touchdown,
         EventKind::End,
     ];
 
@@ -62,6 +64,7 @@ impl EventKind {
             EventKind::FullOpen => "full_open",
             EventKind::ConstraintEngaged => "constraint_engaged",
             EventKind::MemberOverRange => "member_over_range",
+            EventKind::Touchdown => "touchdown",
             EventKind::End => "end",
         }
     }

@@ -16,6 +16,22 @@ pub struct Peak {
     pub deceleration_g: f64,
 }
 
+/// Where and how the forebody reached the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Touchdown {
+    pub t_s: f64,
+    /// Forebody speed along its path, m/s.
+    pub velocity_m_s: f64,
+    /// Its vertical component (positive descending), m/s.
+    pub vertical_velocity_m_s: f64,
+    pub altitude_m: f64,
+    /// Drag area of the whole system then (canopy, forebody, attached bag), m^2.
+    pub drag_area_m2: f64,
+    /// The canopy's alone (0 before phase II), m^2.
+    pub canopy_drag_area_m2: f64,
+    pub air_density_kg_m3: f64,
+}
+
 /// Peak load of one reefing stage, or of full open.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StagePeak {
@@ -73,4 +89,11 @@ pub struct Summary {
     pub members: Vec<MemberDesign>,
     /// Steady descent rate at the end conditions (after full open).
     pub steady_descent: Option<SteadyDescent>,
+    /// The ground reached (the run ended there).
+    pub touchdown: Option<Touchdown>,
+    /// What separated the bag from the forebody (pilot parachute, static line, mortar).
+    pub bag_launch: String,
+    /// Whether a canopy-flap cutter held the canopy in the bag (without one the bag
+    /// response time counts from line stretch).
+    pub cutter: bool,
 }

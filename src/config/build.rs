@@ -203,6 +203,34 @@ impl Check<'_> {
                 "must be between -90 deg and 90 deg (measured below the horizontal)",
             ));
         }
+        let ground_altitude_m = f.environment.ground_altitude.map_or(0.0, |g| g.si());
+        if ground_altitude_m >= deployment_altitude_m {
+            return Err(self.err(
+                "environment.ground_altitude",
+                format!(
+                    "{ground_altitude_m} m is not below deployment.altitude ({deployment_altitude_m} m)"
+                ),
+            ));
+        }
+        if let Atmosphere::Standard1976(_) = atmosphere {
+            let (lo, hi) = crate::atmosphere::US76_RANGE_M;
+            if ground_altitude_m < lo {
+                return Err(self.err(
+                    "environment.ground_altitude",
+                    format!(
+                        "{ground_altitude_m} m is below the US Standard Atmosphere 1976 ({lo} m to {hi} m)"
+                    ),
+                ));
+            }
+            if deployment_altitude_m > hi {
+                return Err(self.err(
+                    "deployment.altitude",
+                    format!(
+                        "{deployment_altitude_m} m is above the US Standard Atmosphere 1976 ({lo} m to {hi} m)"
+                    ),
+                ));
+            }
+        }
         let rho0 = atmosphere.at(deployment_altitude_m).density_kg_m3;
         let deployment_velocity_m_s = match (d.velocity, d.dynamic_pressure) {
             (Some(_), Some(_)) => {
@@ -241,7 +269,13 @@ impl Check<'_> {
         let forebody_mass_kg = self.positive("forebody.mass", f.forebody.mass.si())?;
         let forebody_drag_area_m2 =
             self.non_negative("forebody.drag_area", f.forebody.drag_area.si())?;
-        let pilot_drag_area_m2 = self.non_negative("pilot.drag_area", f.pilot.drag_area.si())?;
+        let pilot_drag_area_m2 = f
+            .pilot
+            .as_ref()
+            .map(|pl| self.non_negative("pilot.drag_area", pl.drag_area.si()))
+            .transpose()?
+            .unwrap_or(0.0);
+        let bag_launch = self.bag_launch(f, bag_ejection_velocity_m_s)?;
 
         let b = &f.bag;
         let bag_empty_mass_kg = self.positive("bag.mass", b.mass.si())?;
@@ -258,29 +292,20 @@ impl Check<'_> {
         let line_length_m = self.positive("lines.length", l.length.si())?;
         let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
         let lines = self.member("lines", n_lines, l)?;
-        let cutter_station_m = self.positive("bag.cutter_station", b.cutter_station.si())?;
-        if cutter_station_m > line_length_m {
-            return Err(self.err(
-                "bag.cutter_station",
-                format!(
-                    "the cutter ({cutter_station_m:.4} m) must be on the suspension lines (length {line_length_m:.4} m)"
-                ),
-            ));
-        }
-        if cutter_station_m <= initial_length_m {
-            return Err(self.err(
-                "bag.cutter_station",
-                "must lie beyond deployment.initial_length (the line already out at first motion)",
-            ));
+        let cutter_station_m = b
+            .cutter_station
+            .map(|c| self.positive("bag.cutter_station", c.si()))
+            .transpose()?;
+        if let Some(cutter_station_m) = cutter_station_m {
+            self.cutter(cutter_station_m, line_length_m, initial_length_m)?;
         }
 
         let c = &f.canopy;
-        let nominal_diameter_m =
-            self.positive("canopy.nominal_diameter", c.nominal_diameter.si())?;
+        let size = self.canopy_size(c)?;
+        let nominal_diameter_m = size.nominal_diameter_m;
+        let gore_length_m = size.gore_length_m;
+        let vent_radius_m = size.vent_radius_m;
         let gores = c.gores.0 as f64;
-        let gore_length_m = self.positive("canopy.gore_length", c.gore_length.si())?;
-        let vent_radius_m =
-            0.5 * self.non_negative("canopy.vent_diameter", c.vent_diameter.si())?;
         let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
         let radials = self.member("canopy.radials", gores, &c.radials)?;
         let cloth_kg = self.positive("canopy.cloth_mass", c.cloth_mass.si())?;
@@ -356,15 +381,14 @@ impl Check<'_> {
                 ))
             }
         };
-        let initial_skirt_radius_m =
-            self.positive("canopy.initial_skirt_radius", c.initial_skirt_radius.si())?;
-        let initial_canopy_radius_m =
-            self.positive("canopy.initial_canopy_radius", c.initial_canopy_radius.si())?;
-        let min_skirt_radius_m =
-            self.positive("canopy.min_skirt_radius", c.min_skirt_radius.si())?;
-        let min_uninflated_length_m =
-            self.positive("canopy.min_uninflated_length", c.min_uninflated_length.si())?;
+        let (min_skirt_radius_m, min_uninflated_length_m) = self.shape_limits(c, &size)?;
         let attach_bag = c.attach_bag.unwrap_or(false);
+        if attach_bag && bag_launch == BagLaunch::StaticLine {
+            return Err(self.err(
+                "canopy.attach_bag",
+                "cannot be true with deployment.static_line: the bag stays with the aircraft",
+            ));
+        }
 
         // Phase I distribution along sigma, and the phase II canopy distribution.
         let rho_lines = line_mass_kg / line_length_m;
@@ -498,6 +522,7 @@ impl Check<'_> {
             forebody_mass_kg,
             forebody_drag_area_m2,
             pilot_drag_area_m2,
+            bag_launch,
             bag_empty_mass_kg,
             bag_internal_force_n,
             bag_response_time,
@@ -525,8 +550,9 @@ impl Check<'_> {
             theta_r_line,
             radial_force_area,
             radial_pressure,
-            initial_skirt_radius_m,
-            initial_canopy_radius_m,
+            // Set by `initial_radii` below (their defaults follow from the rest).
+            initial_skirt_radius_m: 0.0,
+            initial_canopy_radius_m: 0.0,
             min_skirt_radius_m,
             min_uninflated_length_m,
             attach_bag,
@@ -536,6 +562,7 @@ impl Check<'_> {
             deployment_velocity_m_s,
             bag_ejection_velocity_m_s,
             deployment_altitude_m,
+            ground_altitude_m,
             flight_path_angle_rad,
             rtol,
             deployment_method,
@@ -549,6 +576,8 @@ impl Check<'_> {
             steady_descent_g,
             steady_hold_s,
         };
+        let mut p = p;
+        self.initial_radii(&f.canopy, &mut p)?;
         self.geometry(&p)?;
         Ok(p)
     }

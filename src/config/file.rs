@@ -90,7 +90,8 @@ tables! {
         #[serde(default)]
         pub atmosphere: AtmosphereSpec,
         pub forebody: Forebody,
-        pub pilot: Pilot,
+        /// The pilot parachute; absent where none pulls the bag (static line, mortar).
+        pub pilot: Option<Pilot>,
         pub bag: Bag,
         pub lines: Lines,
         pub canopy: Canopy,
@@ -114,11 +115,16 @@ tables! {
         pub flight_path_angle: Angle,
         pub initial_length: Length,
         pub bag_ejection_velocity: Option<Velocity>,
+        /// The bag is held by a static line to the aircraft, which flies on at the
+        /// first-motion velocity and flight-path angle.
+        pub static_line: Option<bool>,
     }
 
     #[derive(Default)]
     pub struct Environment {
         pub gravity: Option<Accel>,
+        /// Altitude of the ground, on the datum of `deployment.altitude`; default 0.
+        pub ground_altitude: Option<Length>,
     }
 
     #[derive(Default)]
@@ -139,26 +145,34 @@ tables! {
     pub struct Bag {
         pub mass: Mass,
         pub internal_force: Force,
-        pub cutter_station: Length,
+        /// Canopy-flap cutter on the lines; absent where none holds the canopy in.
+        pub cutter_station: Option<Length>,
         pub response_time: ResponseTimeSpec,
         pub strip_velocity_floor: Option<Velocity>,
     }
 
     pub struct Canopy {
-        pub nominal_diameter: Length,
+        /// D_0, the primary size; the gore length follows from it (or the other way
+        /// round when only the gore length is given).
+        pub nominal_diameter: Option<Length>,
         pub gores: Count,
-        pub gore_length: Length,
-        pub vent_diameter: Length,
+        /// Cone angle of a conical canopy (0 for a flat circular one).
+        pub cone_angle: Option<Angle>,
+        pub gore_length: Option<Length>,
+        /// A length, or a fraction of D_0.
+        pub vent_diameter: Relative,
         pub porosity: Ratio,
         pub cloth_mass: Mass,
         pub radial_mass: Mass,
         pub skirt_mass: Mass,
         pub mass_taper: Ratio,
         pub crown_eccentricity: Option<Ratio>,
-        pub initial_skirt_radius: Length,
-        pub initial_canopy_radius: Length,
-        pub min_skirt_radius: Length,
-        pub min_uninflated_length: Length,
+        /// Radii: a length, or a fraction of R_0 = D_0 / 2; defaults in `configs/README.md`.
+        pub initial_skirt_radius: Option<Relative>,
+        pub initial_canopy_radius: Option<Relative>,
+        pub min_skirt_radius: Option<Relative>,
+        /// A length, or a fraction of the gore length; default 5 %.
+        pub min_uninflated_length: Option<Relative>,
         pub attach_bag: Option<bool>,
         pub mass_distribution: MassDistribution,
         pub radials: Radials,

@@ -7,9 +7,11 @@
 
 mod build;
 pub mod file;
+mod hardware;
 mod parts;
 pub mod path;
 pub mod quantity;
+mod size;
 mod source;
 
 pub use build::build;

@@ -1,11 +1,9 @@
 //! The parts of the validation pass with their own rules: the bag response time, the
-//! stretched-out mass distribution, the reefing stages, the calibration anchors and the
-//! geometry of the initial shape.
+//! stretched-out mass distribution, the reefing stages and the calibration anchors.
 
 use super::build::Check;
 use super::file;
 use super::ConfigError;
-use crate::model::crown;
 use crate::params::*;
 use crate::table::Table1;
 
@@ -228,93 +226,6 @@ impl Check<'_> {
                     ))
                 }
             }
-        }
-        Ok(())
-    }
-
-    /// Geometric consistency of the initial shape (MODEL.md section 4).
-    pub(super) fn geometry(&self, p: &Params) -> Result<(), ConfigError> {
-        let (rs, rc) = (p.initial_skirt_radius_m, p.initial_canopy_radius_m);
-        if rc <= p.vent_radius_m {
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "R_c0 = {rc:.4} m must exceed the vent radius {:.4} m",
-                    p.vent_radius_m
-                ),
-            ));
-        }
-        if rs < p.min_skirt_radius_m {
-            return Err(self.err(
-                "canopy.initial_skirt_radius",
-                format!(
-                    "R_s0 = {rs:.4} m is below canopy.min_skirt_radius ({:.4} m)",
-                    p.min_skirt_radius_m
-                ),
-            ));
-        }
-        if p.min_uninflated_length_m >= p.gore_length_m {
-            return Err(self.err(
-                "canopy.min_uninflated_length",
-                "must be shorter than the gore",
-            ));
-        }
-        let l_u0 = p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-        if l_u0 < p.min_uninflated_length_m {
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "R_c0 = {rc:.4} m leaves an uninflated length {l_u0:.4} m, below canopy.min_uninflated_length ({:.4} m)",
-                    p.min_uninflated_length_m
-                ),
-            ));
-        }
-        if rs >= p.line_length_m {
-            return Err(self.err(
-                "canopy.initial_skirt_radius",
-                "must be shorter than the suspension lines",
-            ));
-        }
-        let margin = |rc: f64| -> Option<f64> {
-            let l_u =
-                p.gore_length_m - crown::arc(p.crown_eccentricity, p.vent_radius_m, rc).length_m;
-            let dc2 = l_u * l_u - (rc - rs) * (rc - rs);
-            if dc2 <= 0.0 || l_u <= 0.0 {
-                return None;
-            }
-            let theta_c = (rc - rs).atan2(dc2.sqrt());
-            let theta_l = rs.atan2((p.line_length_m.powi(2) - rs * rs).sqrt());
-            let theta_r = p.theta_r_line.at(p.stage_porosity(0)).max(0.0);
-            Some(theta_c - theta_l - theta_r)
-        };
-        let ok = |x: f64| margin(x).is_some_and(|m| m >= 0.0);
-        if !ok(rc) {
-            // Smallest R_c0 that satisfies the constraint (margin grows with R_c).
-            let (mut lo, mut hi) = (rs.max(p.vent_radius_m) * 1.000001, p.gore_length_m * 2.0);
-            let feasible_hi = (0..200)
-                .map(|i| lo + (hi - lo) * i as f64 / 199.0)
-                .find(|&x| ok(x));
-            let hint = match feasible_hi {
-                Some(h) => {
-                    hi = h;
-                    for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        if ok(mid) {
-                            hi = mid;
-                        } else {
-                            lo = mid;
-                        }
-                    }
-                    format!("the minimum R_c0 for this R_s0 is {hi:.4} m")
-                }
-                None => "no R_c0 satisfies it for this R_s0: reduce the skirt radius".into(),
-            };
-            return Err(self.err(
-                "canopy.initial_canopy_radius",
-                format!(
-                    "initial radii R_s0 = {rs:.4} m, R_c0 = {rc:.4} m violate the over-inflation constraint theta_c >= theta_l + theta_r; {hint}"
-                ),
-            ));
         }
         Ok(())
     }

@@ -94,6 +94,60 @@ impl<'de, const L: i8, const M: i8, const T: i8, const A: i8> Deserialize<'de>
     }
 }
 
+/// A length given outright, or as a fraction of a reference length of the canopy
+/// (`"10 %"`: which reference is the field's, `configs/README.md`): so that a field given
+/// relative to the canopy follows the canopy's size. A bare number is metres, as for
+/// every length; only a dimensionless value with a unit (`%`) is a fraction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Relative {
+    Length(f64),
+    Fraction(f64),
+}
+
+impl Relative {
+    /// The length in metres, a fraction taken of `reference_m`.
+    pub fn of(self, reference_m: f64) -> f64 {
+        match self {
+            Relative::Length(x) => x,
+            Relative::Fraction(f) => f * reference_m,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Relative {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Relative;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(
+                    f,
+                    "a length (a number in m or a string with a unit) or a fraction (\"10 %\")"
+                )
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Relative, E> {
+                finite(x).map(Relative::Length).map_err(E::custom)
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Relative, E> {
+                Ok(Relative::Length(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Relative, E> {
+                Ok(Relative::Length(x as f64))
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<Relative, E> {
+                let q = parse_quantity(s).map_err(|e| E::custom(e.to_string()))?;
+                if q.has_unit && q.dim == Dim::new(0, 0, 0, 0) {
+                    return finite(q.si).map(Relative::Fraction).map_err(E::custom);
+                }
+                parse_as(s, Length::DIM)
+                    .map(Relative::Length)
+                    .map_err(|e| E::custom(format!("{e}, or a fraction such as \"10 %\"")))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// A positive whole number (member and gore counts).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Count(pub u32);

@@ -1,7 +1,7 @@
 //! Phase I: deployment, bag strip and snatch (MODEL.md section 3; paper eqs 4-8).
 
 use super::{ModelError, Outputs};
-use crate::params::Params;
+use crate::params::{BagLaunch, Params};
 use crate::units::G0;
 use nalgebra::SVector;
 
@@ -49,6 +49,8 @@ pub struct Guards {
     /// The forebody's velocity along its path: through 0 it comes to rest (apogee), where
     /// the model ends.
     pub forebody_velocity: f64,
+    /// Altitude above the ground, h - h_ground: through 0 the run ends (touchdown).
+    pub height_above_ground: f64,
 }
 
 impl Default for Guards {
@@ -60,6 +62,7 @@ impl Default for Guards {
             station: f64::NAN,
             line_strain: f64::NAN,
             forebody_velocity: f64::NAN,
+            height_above_ground: f64::NAN,
         }
     }
 }
@@ -107,13 +110,27 @@ fn compute(
     }
     let g = p.gravity_m_s2;
     let (sin_g, cos_g) = super::elementary::sin_cos(y[GAM]);
+    if !p.atmosphere.covers(y[H]) {
+        return Err(ModelError::Domain {
+            quantity: "altitude h",
+            value: y[H],
+            why: "the US Standard Atmosphere 1976 covers -5 000 m to 86 000 m",
+        });
+    }
     let air = p.atmosphere.at(y[H]);
     let rho = air.density_kg_m3;
     let (vf, vb) = (y[VF], y[VB]);
-    let dv = vf - vb;
+    // A bag held by a static line moves with the aircraft: the column spans the distance
+    // from the forebody to it (`StaticLine`), computed from the trajectory rather than
+    // from the bag's states, whose derivatives follow it.
+    let held =
+        (p.bag_launch == BagLaunch::StaticLine).then(|| StaticLine::at(p, t, y, vf, sin_g, cos_g));
+    let (sep, dv) = match &held {
+        Some(h) => (h.distance_m, h.rate_m_s),
+        None => (y[SF] - y[SB], vf - vb),
+    };
 
     // Column strain and line tension (eqs 6-7).
-    let sep = y[SF] - y[SB];
     let eps = sep / l - 1.0;
     let (rho_l, m_dep) = p.deploy_mass.on_segment(mode.mass_segment, l);
 
@@ -160,8 +177,17 @@ fn compute(
     let grav_f = m1 * g * sin_g;
     let grav_b = m2 * g * sin_g;
     let af = (grav_f - drag_f - tension) / m1;
-    let ab = (grav_b - drag_p + tension - strip_flux) / m2;
     let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
+    let free_sum = grav_b - drag_p + tension - strip_flux;
+    // Held: the bag's acceleration is the forebody's less the separation's, and the
+    // static line supplies whatever the bag's own terms do not.
+    let (ab, static_line_n) = match &held {
+        Some(h) => {
+            let ab = af - h.acceleration_m_s2(af, vf, gamma_dot, sin_g, cos_g);
+            (ab, m2 * ab - free_sum)
+        }
+        None => (free_sum / m2, 0.0),
+    };
 
     let mut dy = Y::zeros();
     dy[SF] = vf;
@@ -197,6 +223,7 @@ fn compute(
     f.bag_pilot_drag_n = -drag_p;
     f.bag_line_n = tension;
     f.bag_strip_flux_n = -strip_flux;
+    f.bag_static_line_n = static_line_n;
     f.line_tension_n = tension;
 
     let k = &mut o.coef;
@@ -234,8 +261,55 @@ fn compute(
         station: l - mode.next_station_m,
         line_strain: eps,
         forebody_velocity: vf,
+        height_above_ground: y[H] - p.ground_altitude_m,
     };
     Ok(dy)
+}
+
+/// The static line's anchor: the aircraft flies on at the first-motion velocity V_0
+/// along the first-motion flight path, from a point `l_0` behind the forebody (so that
+/// the column's initial length is `l_0`), in the plane of downrange `r` and altitude `h`.
+/// The deployed column spans the distance `d` from the forebody to it; `d` and its
+/// rates follow from the two trajectories (the forebody's is the model's own).
+struct StaticLine {
+    /// Forebody less aircraft, (downrange, altitude), m.
+    rel: (f64, f64),
+    /// Its rate, m/s.
+    rel_v: (f64, f64),
+    distance_m: f64,
+    /// d(d)/dt, m/s.
+    rate_m_s: f64,
+}
+
+impl StaticLine {
+    fn at(p: &Params, t: f64, y: &Y, vf: f64, sin_g: f64, cos_g: f64) -> StaticLine {
+        let (s0, c0) = super::elementary::sin_cos(p.flight_path_angle_rad);
+        let (v0, l0) = (p.deployment_velocity_m_s, p.initial_length_m);
+        let aircraft = (
+            (v0 * t - l0) * c0,
+            p.deployment_altitude_m - (v0 * t - l0) * s0,
+        );
+        let rel = (y[R] - aircraft.0, y[H] - aircraft.1);
+        let rel_v = (vf * cos_g - v0 * c0, -vf * sin_g + v0 * s0);
+        let distance_m = rel.0.hypot(rel.1);
+        let rate_m_s = (rel.0 * rel_v.0 + rel.1 * rel_v.1) / distance_m;
+        StaticLine {
+            rel,
+            rel_v,
+            distance_m,
+            rate_m_s,
+        }
+    }
+
+    /// d^2(d)/dt^2 with the forebody's acceleration `af` along its path and its path
+    /// turning at `gamma_dot` (the aircraft does not accelerate).
+    fn acceleration_m_s2(&self, af: f64, vf: f64, gamma_dot: f64, sin_g: f64, cos_g: f64) -> f64 {
+        let turn = vf * gamma_dot;
+        let acc = (af * cos_g - turn * sin_g, -af * sin_g - turn * cos_g);
+        let (r, v) = (self.rel, self.rel_v);
+        (v.0 * v.0 + v.1 * v.1 + r.0 * acc.0 + r.1 * acc.1 - self.rate_m_s * self.rate_m_s)
+            / self.distance_m
+    }
 }
 
 /// State at first motion (MODEL.md section 3, initial state; the bag may leave with an

@@ -111,6 +111,31 @@ impl RadialPressure {
     }
 }
 
+/// What separates the bag from the forebody in phase I.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BagLaunch {
+    /// A pilot parachute's drag pulls the bag aft (MODEL.md section 3).
+    Pilot,
+    /// A static line holds the bag to the aircraft, which flies on at the first-motion
+    /// velocity along the first-motion flight path; the deployed column spans the
+    /// distance from the forebody to it (`model::phase1`).
+    StaticLine,
+    /// No pilot: the bag leaves with its ejection velocity (mortar, ejector) and no drag.
+    Ejection,
+}
+
+impl BagLaunch {
+    /// How the bag was separated, for the events and the summary.
+    pub fn describe(self) -> &'static str {
+        match self {
+            BagLaunch::Pilot => "pilot parachute",
+            BagLaunch::StaticLine => "static line to the aircraft",
+            BagLaunch::Ejection => "bag ejected (mortar), no pilot parachute",
+        }
+    }
+}
+
 /// The reference event that reefing cut times count from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -143,13 +168,18 @@ pub struct Params {
 
     pub forebody_mass_kg: f64,
     pub forebody_drag_area_m2: f64,
+    /// Drag area of the inflated pilot parachute; 0 without one.
     pub pilot_drag_area_m2: f64,
+    /// What separates the bag from the forebody.
+    pub bag_launch: BagLaunch,
 
     /// Mass of the bag and pilot parachute alone (empty), kg.
     pub bag_empty_mass_kg: f64,
     pub bag_internal_force_n: f64,
     pub bag_response_time: ResponseTime,
-    pub cutter_station_m: f64,
+    /// Canopy-flap cutter station on the lines; None without a cutter (the bag response
+    /// time then counts from line stretch).
+    pub cutter_station_m: Option<f64>,
     pub initial_length_m: f64,
     /// Floor on v_f - v_b in the strip-rate division, m/s.
     pub strip_velocity_floor_m_s: f64,
@@ -199,6 +229,8 @@ pub struct Params {
     /// ejector deployments), m/s. Zero by default.
     pub bag_ejection_velocity_m_s: f64,
     pub deployment_altitude_m: f64,
+    /// Altitude of the ground (same datum): a run that reaches it ends (`touchdown`).
+    pub ground_altitude_m: f64,
     pub flight_path_angle_rad: f64,
 
     /// Integrator of phase I (its strip law is stiff: `Method::Rodas4` by default).

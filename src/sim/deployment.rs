@@ -29,7 +29,9 @@ fn stations(p: &Params) -> Vec<(f64, Station)> {
         .into_iter()
         .map(|s| (s, Station::Breakpoint))
         .collect();
-    v.push((p.cutter_station_m, Station::Cutter));
+    if let Some(c) = p.cutter_station_m {
+        v.push((c, Station::Cutter));
+    }
     v.push((p.line_length_m, Station::LineStretch));
     v.push((p.total_length_m(), Station::FullExtension));
     // Several kinds at one sigma: keep the most significant (a breakpoint at line
@@ -55,6 +57,8 @@ pub(super) enum Guard {
     LineStrain,
     /// The forebody comes to rest along its path: the run ends (`super::APOGEE`).
     Apogee,
+    /// The forebody reaches the ground: the run ends (`super::touchdown`).
+    Ground,
 }
 
 /// What phase I's handlers work with.
@@ -101,8 +105,15 @@ impl<'a> Deployment<'a> {
                 phase: Self::LABEL,
             })?
             .1;
+        let cutter = match self.p.cutter_station_m {
+            Some(c) => format!("canopy-flap cutter at {c:.3} m"),
+            None => "no cutter: the bag response time counts from line stretch".into(),
+        };
+        r.s.bag_launch = self.p.bag_launch.describe().into();
+        r.s.cutter = self.p.cutter_station_m.is_some();
         r.emit(
             Event::new(EventKind::FirstMotion, 0.0)
+                .detail(format!("{}; {cutter}", self.p.bag_launch.describe()))
                 .with("velocity_m_s", o.state.forebody_velocity_m_s)
                 .with("dynamic_pressure_pa", o.derived.dynamic_pressure_pa)
                 .with("altitude_m", o.state.altitude_m)
@@ -118,20 +129,24 @@ impl<'a> Deployment<'a> {
     fn line_stretch(&mut self, r: &mut Run, at: &At<'_, { phase1::N }>) -> Result<(), SimError> {
         let t = at.t;
         let q = at.out.derived.dynamic_pressure_pa;
+        // Without a cutter the canopy is free once its lines are out: the response time
+        // counts from line stretch (as it does with a cutter the lines never reached).
         let tc = self.t_cut.unwrap_or(t);
         let tau = self.p.bag_response_time.table.eval(q);
         let t_rel = tc + tau;
         r.s.q_line_stretch_pa = Some(q);
         r.s.line_stretch_t_s = Some(t);
-        r.s.cut_delay_s = Some(t - tc);
+        r.s.cut_delay_s = self.t_cut.map(|tc| t - tc);
         r.s.bag_response_time_s = Some(tau);
         r.s.concentrated_interval_s = Some((t_rel - t).max(0.0));
+        let mut e = Event::new(EventKind::LineStretch, t)
+            .with("dynamic_pressure_pa", q)
+            .with("velocity_m_s", at.out.state.forebody_velocity_m_s);
+        if let Some(d) = r.s.cut_delay_s {
+            e = e.with("cut_delay_s", d);
+        }
         r.emit(
-            Event::new(EventKind::LineStretch, t)
-                .with("dynamic_pressure_pa", q)
-                .with("velocity_m_s", at.out.state.forebody_velocity_m_s)
-                .with("cut_delay_s", t - tc)
-                .with("bag_response_time_s", tau)
+            e.with("bag_response_time_s", tau)
                 .with("line_tension_n", at.out.forces.line_tension_n),
         )?;
         if t_rel <= t {
@@ -222,6 +237,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         Guard::Station,
         Guard::LineStrain,
         Guard::Apogee,
+        Guard::Ground,
     ];
 
     fn guard(s: &Guards, g: Guard) -> Option<f64> {
@@ -232,6 +248,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             Guard::Station => Some(s.station),
             Guard::LineStrain => Some(s.line_strain),
             Guard::Apogee => Some(s.forebody_velocity),
+            Guard::Ground => Some(s.height_above_ground),
         }
     }
     fn mode(&self) -> Mode {
@@ -253,6 +270,10 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         if g == Guard::Apogee && c.prev > 0.0 && c.now <= 0.0 {
             self.stopped(r, peaks)?;
             return Ok(Flow::Stop(Stop::Done(super::APOGEE.into())));
+        }
+        if g == Guard::Ground && c.prev > 0.0 && c.now <= 0.0 {
+            self.stopped(r, peaks)?;
+            return Ok(Flow::Stop(super::touchdown(r, at.t, at.out)?));
         }
         // The strip law's switches are settled at the restart.
         if g != Guard::Station {

@@ -29,6 +29,8 @@ pub(super) enum Guard {
     MassBreakpoint,
     /// The forebody comes to rest along its path: the run ends (`super::APOGEE`).
     Apogee,
+    /// The forebody reaches the ground: the run ends (`super::touchdown`).
+    Ground,
     /// Constraint `i` reached while inactive.
     Engage(usize),
     /// Constraint `i`'s multiplier through zero: it lets go (active) or would push
@@ -258,6 +260,7 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
         Guard::FullOpen,
         Guard::MassBreakpoint,
         Guard::Apogee,
+        Guard::Ground,
         Guard::Engage(0),
         Guard::Engage(1),
         Guard::Engage(2),
@@ -275,6 +278,7 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
             Guard::FullOpen => g_.full_open,
             Guard::MassBreakpoint => Some(g_.mass_span),
             Guard::Apogee => Some(g_.forebody_velocity),
+            Guard::Ground => Some(g_.height_above_ground),
             Guard::Engage(i) => g_.engage[i],
             Guard::Multiplier(i) => Some(g_.multiplier[i]),
         }
@@ -312,6 +316,10 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
             Guard::Apogee if falling => {
                 self.close_stage(r, peaks)?;
                 return Ok(Flow::Stop(Stop::Done(super::APOGEE.into())));
+            }
+            Guard::Ground if falling => {
+                self.close_stage(r, peaks)?;
+                return Ok(Flow::Stop(super::touchdown(r, at.t, at.out)?));
             }
             Guard::CanopyStrain if rising && !self.canopy_taut => {
                 self.canopy_taut = true;

@@ -71,6 +71,47 @@ pub(crate) struct Run<'a> {
 pub(crate) const APOGEE: &str = "apogee: the forebody came to rest along its flight path \
      (v_f = 0); past it the system falls back through its lines, which the model does not describe";
 
+/// The forebody reached the ground: the touchdown event and the summary's figures; the
+/// run ends there.
+pub(super) fn touchdown(r: &mut Run, t: f64, out: &Outputs) -> Result<Stop, SimError> {
+    let p = r.p;
+    let st = &out.state;
+    let vertical = st.forebody_velocity_m_s * st.flight_path_angle_rad.sin();
+    let canopy_cds = if st.phase == 2 {
+        out.derived.drag_area_m2
+    } else {
+        0.0
+    };
+    let td = crate::summary::Touchdown {
+        t_s: t,
+        velocity_m_s: st.forebody_velocity_m_s,
+        vertical_velocity_m_s: vertical,
+        altitude_m: st.altitude_m,
+        drag_area_m2: canopy_cds
+            + p.forebody_drag_area_m2
+            + if p.attach_bag && st.phase == 2 {
+                p.pilot_drag_area_m2
+            } else {
+                0.0
+            },
+        canopy_drag_area_m2: canopy_cds,
+        air_density_kg_m3: out.derived.air_density_kg_m3,
+    };
+    r.emit(
+        Event::new(EventKind::Touchdown, t)
+            .with("velocity_m_s", td.velocity_m_s)
+            .with("vertical_velocity_m_s", td.vertical_velocity_m_s)
+            .with("altitude_m", td.altitude_m)
+            .with("drag_area_m2", td.drag_area_m2)
+            .with("canopy_drag_area_m2", td.canopy_drag_area_m2),
+    )?;
+    r.s.touchdown = Some(td);
+    Ok(Stop::Done(format!(
+        "touchdown: the forebody reached the ground ({} m)",
+        p.ground_altitude_m
+    )))
+}
+
 pub(crate) enum Stop {
     Done(String),
     Interrupted,

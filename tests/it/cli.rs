@@ -140,7 +140,7 @@ fn a_negative_mass_is_refused() {
 fn initial_radii_that_violate_the_over_inflation_constraint_name_both_and_the_minimum() {
     refused(
         "radii",
-        r#"initial_skirt_radius = "0.3 ft""#,
+        r#"initial_skirt_radius = "2.6 %""#,
         r#"initial_skirt_radius = "1.4 ft""#,
         "canopy.initial_canopy_radius",
         &["R_s0", "R_c0", "minimum R_c0"],

@@ -242,13 +242,14 @@ fn full_open_is_the_first_maximum_of_the_canopy_radius_also_through_an_engagemen
 
 #[test]
 fn phase_two_masses_follow_the_chosen_distribution() {
-    // 23-ft: cloth 15 lb, radials 30.8 lb, skirt hardware 12 lb, taper 0.25, gore 10.71 ft,
-    // skirt width 0.6 ft, lines 68.4 lb; modified average with 2/3 of the cloth in the
-    // 2 ft after the skirt band.
+    // 23-ft: cloth 15 lb, radials 30.8 lb, skirt hardware 12 lb, taper 0.25, gore of a
+    // 20-deg cone of D_0 = 23 ft less the 2.3-ft vent's radius, skirt width 0.6 ft, lines
+    // 68.4 lb; modified average with 2/3 of the cloth in the 2 ft after the skirt band.
     let lb = 0.45359237;
     let ft = 0.3048;
     let (cloth, radial, skirt, taper) = (15.0 * lb, 30.8 * lb, 12.0 * lb, 0.25);
-    let (gore, w, ls, lines) = (10.71 * ft, 0.6 * ft, 2.0 * ft, 68.4 * lb);
+    let gore = (23.0 / (2.0 * 20f64.to_radians().cos().sqrt()) - 1.15) * ft;
+    let (w, ls, lines) = (0.6 * ft, 2.0 * ft, 68.4 * lb);
     // Mass from the skirt to arc length x, of each kind, computed here from its definition.
     let taper_mass = |a: f64, b: f64, m: f64, x: f64| {
         // Density d at a falling linearly to taper*d at b, total m.
@@ -358,6 +359,7 @@ fn equations_close(file: &str, sets: &[&str]) -> usize {
                 f.bag_pilot_drag_n,
                 f.bag_line_n,
                 f.bag_strip_flux_n,
+                f.bag_static_line_n,
             ];
             close("bag", t, &bag, k.bag_mass_kg * d.bag_acceleration_m_s2);
             continue;

@@ -64,6 +64,13 @@ fn compute(
         });
     }
 
+    if !p.atmosphere.covers(y[H]) {
+        return Err(ModelError::Domain {
+            quantity: "altitude h",
+            value: y[H],
+            why: "the US Standard Atmosphere 1976 covers -5 000 m to 86 000 m",
+        });
+    }
     let air = p.atmosphere.at(y[H]);
     let rho = air.density_kg_m3;
     let h_dot = -vf * sin_g;
@@ -563,6 +570,7 @@ fn compute(
             full_open: mode.watch_full_open.then_some(uc),
             mass_span: (l_u - mode.mass_span.0).min(mode.mass_span.1 - l_u),
             forebody_velocity: vf,
+            height_above_ground: y[H] - p.ground_altitude_m,
             engage,
             multiplier,
         },

@@ -16,6 +16,8 @@ pub struct Guards {
     /// The forebody's velocity along its path: through 0 it comes to rest (apogee), where
     /// the model ends.
     pub forebody_velocity: f64,
+    /// Altitude above the ground, h - h_ground: through 0 the run ends (touchdown).
+    pub height_above_ground: f64,
     /// `g_i + slack_i` of each constraint while it is inactive (engages falling through 0).
     pub engage: [Option<f64>; 3],
     /// The multiplier of each constraint while active (releases falling through 0); while
