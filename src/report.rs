@@ -161,6 +161,27 @@ fn design(o: &mut String, s: &Summary) {
             d.drag_area_m2
         );
     }
+    if let Some(td) = &s.touchdown {
+        let _ = writeln!(
+            o,
+            "touchdown at {:.3} s: {:.2} m/s ({:.1} ft/s; vertical {:.2} m/s) with a drag area of {:.2} m^2",
+            td.t_s,
+            td.velocity_m_s,
+            td.velocity_m_s / 0.3048,
+            td.vertical_velocity_m_s,
+            td.drag_area_m2
+        );
+    }
+    let _ = writeln!(
+        o,
+        "deployment: {}; {}",
+        s.bag_launch,
+        if s.cutter {
+            "canopy-flap cutter"
+        } else {
+            "no cutter (bag response time from line stretch)"
+        }
+    );
     let _ = writeln!(o);
 }
 

@@ -46,6 +46,7 @@ pub struct RunRow {
     pub q_line_stretch_pa: Option<f64>,
     pub final_velocity_m_s: Option<f64>,
     pub steady_descent_rate_m_s: Option<f64>,
+    pub touchdown_velocity_m_s: Option<f64>,
     /// The lowest margin of safety over the members, and which.
     pub min_margin_of_safety: Option<f64>,
     pub min_margin_member: String,
@@ -87,6 +88,10 @@ impl RunRow {
             (
                 "steady_descent_rate_m_s".into(),
                 num(self.steady_descent_rate_m_s),
+            ),
+            (
+                "touchdown_velocity_m_s".into(),
+                num(self.touchdown_velocity_m_s),
             ),
             (
                 "min_margin_of_safety".into(),
@@ -280,6 +285,7 @@ pub fn read_row(path: &Path) -> Result<RunRow, Skip> {
             row.q_line_stretch_pa = s.q_line_stretch_pa;
             row.final_velocity_m_s = Some(s.final_velocity_m_s);
             row.steady_descent_rate_m_s = s.steady_descent.map(|d| d.rate_m_s);
+            row.touchdown_velocity_m_s = s.touchdown.map(|d| d.velocity_m_s);
             if let Some(m) = s
                 .members
                 .iter()

@@ -33,9 +33,17 @@ pub(crate) struct SweepArgs {
     /// Plot a result column against the first varied input, one curve per value of the second (.svg or .png).
     #[arg(long)]
     plot: Option<PathBuf>,
-    /// Result column to plot.
-    #[arg(long, default_value = "snatch_deceleration_g")]
-    plot_y: String,
+    /// Result column to plot (repeatable: one curve per column, and per value of the
+    /// second varied input).
+    #[arg(long, default_values_t = ["snatch_deceleration_g".to_string()])]
+    plot_y: Vec<String>,
+    /// The plot's x axis: a result column (e.g. q_line_stretch_pa) instead of the first
+    /// varied input.
+    #[arg(long, value_name = "COLUMN")]
+    plot_x: Option<String>,
+    /// The unit --plot-x's SI column is shown in (e.g. psf).
+    #[arg(long, value_name = "UNIT", requires = "plot_x")]
+    plot_x_unit: Option<String>,
     /// Run only slice I of N of the case list (job arrays): I/N, 1-based; or `auto`, the
     /// slice from the scheduler: a Slurm array task (SLURM_ARRAY_TASK_ID relative to
     /// SLURM_ARRAY_TASK_MIN, of SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
@@ -62,6 +70,8 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         record,
         plot,
         plot_y,
+        plot_x,
+        plot_x_unit,
         shard,
         shard_count,
         threads,
@@ -115,8 +125,9 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
                     }
                 }
             }
-            // The plot's x axis is the first varied input: it must be a number.
-            if plot.is_some() {
+            // The plot's x axis is the first varied input, unless a result column: it must
+            // be a number.
+            if plot.is_some() && plot_x.is_none() {
                 let first = &axes[0];
                 if let Some(v) = first.values.iter().find(|v| !num_prefix(v).is_finite()) {
                     return Err(bad(format!(
@@ -154,12 +165,27 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     }
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
-    let y_col = header.iter().position(|h| *h == plot_y).ok_or_else(|| {
-        bad(format!(
-            "--plot-y {plot_y}: not a result column ({})",
-            header.join(", ")
-        ))
-    })?;
+    let column = |flag: &str, name: &str| {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            bad(format!(
+                "{flag} {name}: not a result column ({})",
+                header.join(", ")
+            ))
+        })
+    };
+    let y_cols = plot_y
+        .iter()
+        .map(|y| column("--plot-y", y))
+        .collect::<Result<Vec<_>, _>>()?;
+    let x_col = plot_x.as_deref().map(|x| column("--plot-x", x)).transpose()?;
+    // SI per shown unit of a result column on the x axis.
+    let x_factor = match &plot_x_unit {
+        None => 1.0,
+        Some(u) => match chutesim::units::parse_quantity(&format!("1 {u}")) {
+            Ok(q) if q.si > 0.0 => q.si,
+            _ => return Err(bad(format!("--plot-x-unit {u}: not a unit"))),
+        },
+    };
     let id = sw::SweepId::new(&src, &cases);
     let mut sink = Sink::create(&output, &header, &id).map_err(|e| Failure {
         code: 2,
@@ -183,13 +209,31 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         |r| {
             bar.inc(1);
             if plot.is_some() {
-                let x = r.inputs.first().map_or(f64::NAN, |v| num(v));
-                let series = r.inputs.get(1).cloned().unwrap_or_default();
-                // The plotted column as written to the table.
-                let y = sw::row_cells(r, stages)
-                    .get(y_col)
-                    .and_then(|c| c.parse::<f64>().ok());
-                points.push((x, series, y.unwrap_or(f64::NAN)));
+                // The plotted columns as written to the table.
+                let cells = sw::row_cells(r, stages);
+                let cell = |i: usize| {
+                    cells
+                        .get(i)
+                        .and_then(|c| c.parse::<f64>().ok())
+                        .unwrap_or(f64::NAN)
+                };
+                let x = match x_col {
+                    Some(i) => cell(i) / x_factor,
+                    None => r.inputs.first().map_or(f64::NAN, |v| num(v)),
+                };
+                let second = r.inputs.get(1).cloned().unwrap_or_default();
+                for (k, &yc) in y_cols.iter().enumerate() {
+                    let series = match (y_cols.len(), second.is_empty()) {
+                        (1, _) => second.clone(),
+                        (_, true) => plot_y[k].clone(),
+                        (_, false) => format!(
+                            "{}, {} = {second}",
+                            plot_y[k],
+                            cases.columns.get(1).map_or("", |c| c.as_str())
+                        ),
+                    };
+                    points.push((x, series, cell(yc)));
+                }
             }
         },
     )
@@ -221,13 +265,21 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             })
             .trim()
             .to_string();
-        let xl = match cases.columns.first() {
-            Some(c) if !unit.is_empty() => format!("{c} ({unit})"),
-            Some(c) => c.clone(),
-            None => String::new(),
+        let xl = match (&plot_x, cases.columns.first()) {
+            (Some(x), _) => match &plot_x_unit {
+                Some(u) => format!("{x} ({u})"),
+                None => x.clone(),
+            },
+            (None, Some(c)) if !unit.is_empty() => format!("{c} ({unit})"),
+            (None, Some(c)) => c.clone(),
+            (None, None) => String::new(),
         };
-        let sl = cases.columns.get(1).cloned().unwrap_or_default();
-        sw::plot(&points, &xl, &sl, &plot_y, &pl).map_err(|e| Failure {
+        let sl = if plot_y.len() == 1 {
+            cases.columns.get(1).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        };
+        sw::plot(&points, &xl, &sl, &plot_y.join(", "), &pl).map_err(|e| Failure {
             code: 1,
             err: e.into(),
         })?;

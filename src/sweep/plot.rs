@@ -3,7 +3,9 @@
 use super::SweepError;
 use std::path::Path;
 
-/// Plots `y` against the first varied input, one curve per value of the second.
+/// Plots `y` against `x` (the first varied input, or a result column), one curve per
+/// series: a value of the second varied input (labelled `series_label = value`), or a
+/// label of its own where `series_label` is empty (several plotted columns).
 pub fn plot(
     points: &[(f64, String, f64)],
     x_label: &str,
@@ -41,7 +43,11 @@ pub fn plot(
         let pad = 0.05 * (y1 - y0).max(1e-9);
         let mut ch = ChartBuilder::on(&root)
             .caption(
-                format!("{yl} against {xl}, one curve per {sl}"),
+                if sl.is_empty() {
+                    format!("{yl} against {xl}")
+                } else {
+                    format!("{yl} against {xl}, one curve per {sl}")
+                },
                 ("sans-serif", 20),
             )
             .margin(15)
@@ -66,6 +72,8 @@ pub fn plot(
             ch.draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))?
                 .label(if s.is_empty() {
                     yl.to_string()
+                } else if sl.is_empty() {
+                    s.clone()
                 } else {
                     format!("{sl} = {s}")
                 })

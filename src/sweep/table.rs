@@ -35,6 +35,8 @@ pub struct Row {
     /// Per member kind (lines, radials, each reefing line): (peak tension N, margin).
     pub members: Vec<(f64, Option<f64>)>,
     pub steady_descent_rate_m_s: Option<f64>,
+    /// Forebody speed at the ground, where the run reached it.
+    pub touchdown_velocity_m_s: Option<f64>,
 }
 
 /// Runs one case.
@@ -127,6 +129,7 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
         .map(|m| (m.peak_tension_n, m.margin_of_safety))
         .collect();
     row.steady_descent_rate_m_s = s.steady_descent.map(|d| d.rate_m_s);
+    row.touchdown_velocity_m_s = s.touchdown.map(|d| d.velocity_m_s);
     row
 }
 
@@ -182,6 +185,7 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
         h.push(format!("{m}_margin_of_safety"));
     }
     h.push("steady_descent_rate_m_s".into());
+    h.push("touchdown_velocity_m_s".into());
     h
 }
 
@@ -243,6 +247,7 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
         }
     }
     c.push(f(r.steady_descent_rate_m_s));
+    c.push(f(r.touchdown_velocity_m_s));
     c
 }
 
