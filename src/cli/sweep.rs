@@ -177,7 +177,10 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         .iter()
         .map(|y| column("--plot-y", y))
         .collect::<Result<Vec<_>, _>>()?;
-    let x_col = plot_x.as_deref().map(|x| column("--plot-x", x)).transpose()?;
+    let x_col = plot_x
+        .as_deref()
+        .map(|x| column("--plot-x", x))
+        .transpose()?;
     // SI per shown unit of a result column on the x axis.
     let x_factor = match &plot_x_unit {
         None => 1.0,

@@ -11,6 +11,7 @@ mod design;
 mod fit;
 mod fit_coverage;
 mod full_open;
+mod inputs;
 mod layouts;
 mod physics;
 mod physics_stages;
