@@ -287,25 +287,25 @@ impl Check<'_> {
             return Err(self.err("bag.strip_velocity_floor", "must be positive"));
         }
 
-        let l = &f.lines;
-        let n_lines = l.count.0 as f64;
-        let line_length_m = self.positive("lines.length", l.length.si())?;
-        let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
-        let lines = self.member("lines", n_lines, l)?;
-        let cutter_station_m = b
-            .cutter_station
-            .map(|c| self.positive("bag.cutter_station", c.si()))
-            .transpose()?;
-        if let Some(cutter_station_m) = cutter_station_m {
-            self.cutter(cutter_station_m, line_length_m, initial_length_m)?;
-        }
-
         let c = &f.canopy;
         let size = self.canopy_size(c)?;
         let nominal_diameter_m = size.nominal_diameter_m;
         let gore_length_m = size.gore_length_m;
         let vent_radius_m = size.vent_radius_m;
         let gores = c.gores.0 as f64;
+        let l = &f.lines;
+        let n_lines = l.count.0 as f64;
+        let line_length_m = self.positive("lines.length", l.length.of(nominal_diameter_m))?;
+        let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
+        let lines = self.member("lines", n_lines, l)?;
+        let cutter_station_m = b
+            .cutter_station
+            .map(|c| self.positive("bag.cutter_station", c.of(line_length_m)))
+            .transpose()?;
+        if let Some(cutter_station_m) = cutter_station_m {
+            self.cutter(cutter_station_m, line_length_m, initial_length_m)?;
+        }
+
         let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
         let radials = self.member("canopy.radials", gores, &c.radials)?;
         let cloth_kg = self.positive("canopy.cloth_mass", c.cloth_mass.si())?;
@@ -438,7 +438,14 @@ impl Check<'_> {
             .stage
             .iter()
             .enumerate()
-            .map(|(i, st)| self.reef_stage(&format!("reefing.stage[{i}]"), st, porosity))
+            .map(|(i, st)| {
+                self.reef_stage(
+                    &format!("reefing.stage[{i}]"),
+                    st,
+                    porosity,
+                    nominal_diameter_m,
+                )
+            })
             .collect::<Result<Vec<_>, _>>()?;
         for w in stages.windows(2) {
             if w[1].cut_time_s <= w[0].cut_time_s {

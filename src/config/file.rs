@@ -146,7 +146,8 @@ tables! {
         pub mass: Mass,
         pub internal_force: Force,
         /// Canopy-flap cutter on the lines; absent where none holds the canopy in.
-        pub cutter_station: Option<Length>,
+        /// A length, or a fraction of the line length.
+        pub cutter_station: Option<Relative>,
         pub response_time: ResponseTimeSpec,
         pub strip_velocity_floor: Option<Velocity>,
     }
@@ -320,7 +321,8 @@ pub enum TrendSpace {
 member_tables! {
     pub struct Lines {
         pub count: Count,
-        pub length: Length,
+        /// A length, or a fraction of D_0 (the line-length ratio L_s / D_0).
+        pub length: Relative,
         pub mass: Mass,
     }
 
@@ -330,7 +332,9 @@ member_tables! {
 
     /// One `[[reefing.stage]]`.
     pub struct Stage {
-        pub line_length: Length,
+        /// A length, or a fraction of the constructed skirt circumference pi D_0 (the
+        /// reefing ratio D_r / D_0).
+        pub line_length: Relative,
         pub count: Count,
         pub cut_time: Time,
         pub porosity: Option<Ratio>,

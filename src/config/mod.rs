@@ -12,6 +12,7 @@ mod parts;
 pub mod path;
 pub mod quantity;
 mod size;
+pub use size::resolved_length;
 mod source;
 
 pub use build::build;

@@ -180,9 +180,10 @@ impl Check<'_> {
         base: &str,
         st: &file::Stage,
         canopy_porosity: f64,
+        nominal_diameter_m: f64,
     ) -> Result<ReefStage, ConfigError> {
         let sub = |k: &str| format!("{base}.{k}");
-        let line_length_m = st.line_length.si();
+        let line_length_m = st.line_length.of(std::f64::consts::PI * nominal_diameter_m);
         if line_length_m <= 0.0 {
             return Err(self.err(&sub("line_length"), "must be positive"));
         }

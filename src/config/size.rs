@@ -267,3 +267,29 @@ impl Check<'_> {
         Ok(())
     }
 }
+
+/// The length in metres a field that may be given relative to the canopy resolves to
+/// (`"10 %"` of its reference), read from the built parameters; None for any other path
+/// or an input that does not build. For the readers of a field's value outside the
+/// validation pass (a fit's start, a trend's condition), which would otherwise take the
+/// fraction for a length.
+pub fn resolved_length(src: &super::Source, path: &str) -> Option<f64> {
+    let p = super::build(src).ok()?;
+    let stage = |k: &str| -> Option<usize> {
+        path.strip_prefix("reefing.stage[")?
+            .strip_suffix(k)?
+            .strip_suffix(']')?
+            .parse()
+            .ok()
+    };
+    Some(match path {
+        "lines.length" => p.line_length_m,
+        "bag.cutter_station" => p.cutter_station_m?,
+        "canopy.vent_diameter" => 2.0 * p.vent_radius_m,
+        "canopy.initial_skirt_radius" => p.initial_skirt_radius_m,
+        "canopy.initial_canopy_radius" => p.initial_canopy_radius_m,
+        "canopy.min_skirt_radius" => p.min_skirt_radius_m,
+        "canopy.min_uninflated_length" => p.min_uninflated_length_m,
+        _ => p.stages.get(stage(".line_length")?)?.line_length_m,
+    })
+}

@@ -17,7 +17,13 @@ pub fn value_si(src: &Source, path: &str) -> Option<f64> {
     match crate::fit::free::value_at(src, path)? {
         toml::Value::Float(x) => Some(*x),
         toml::Value::Integer(i) => Some(*i as f64),
-        toml::Value::String(s) => parse_quantity(s).ok().map(|q| q.si),
+        // A fraction where a length is read is relative to the canopy: its length.
+        toml::Value::String(s) => match parse_quantity(s).ok()? {
+            q if q.has_unit && q.dim == crate::units::Dim::new(0, 0, 0, 0) => {
+                config::resolved_length(src, path).or(Some(q.si))
+            }
+            q => Some(q.si),
+        },
         _ => None,
     }
 }

@@ -151,7 +151,7 @@ fn initial_radii_that_violate_the_over_inflation_constraint_name_both_and_the_mi
 fn a_cutter_beyond_the_lines_is_impossible_geometry() {
     refused(
         "cutter",
-        r#"cutter_station = "21.8 ft""#,
+        r#"cutter_station = "91.79 %""#,
         r#"cutter_station = "30 ft""#,
         "bag.cutter_station",
         &["on the suspension lines"],

@@ -3,8 +3,8 @@
 //! size, optional deployment hardware, the ground, and the README's input example.
 
 use chutesim::config::{self, Source};
-use chutesim::record::NullRecorder;
-use chutesim::sim;
+use chutesim::record::MemoryRecorder;
+use chutesim::sim::{self, Outcome};
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -132,5 +132,403 @@ fn every_key_the_reader_accepts_is_documented_and_every_documented_key_is_accept
     assert!(
         stale.is_empty(),
         "configs/README.md documents keys the reader refuses: {stale:?}"
+    );
+}
+
+const C23: &str = "configs/23ft-ribbon.toml";
+const C76: &str = "configs/76ft-ribbon.toml";
+
+fn run_text(name: &str, text: &str, sets: &[&str]) -> (Outcome, MemoryRecorder) {
+    let mut src = Source::from_text(name, text.to_string()).unwrap_or_else(|e| panic!("{e}"));
+    for s in sets {
+        src.set(s).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let p = config::build(&src).unwrap_or_else(|e| panic!("{e}"));
+    let mut rec = MemoryRecorder::default();
+    let out = sim::run(&p, &mut rec, None);
+    (out, rec)
+}
+
+fn shipped(file: &str) -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap()
+}
+
+/// The input without the lines of table `[name]` (up to the next table).
+fn without_table(text: &str, name: &str) -> String {
+    let mut out = String::new();
+    let mut skip = false;
+    for l in text.lines() {
+        if l.starts_with('[') {
+            skip = l.trim() == format!("[{name}]");
+        }
+        if !skip {
+            out.push_str(l);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+fn without_key(text: &str, key: &str) -> String {
+    text.lines()
+        .filter(|l| !l.starts_with(&format!("{key} =")))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
+fn full_open_drag_area(out: &Outcome) -> f64 {
+    let st = out.summary.stages.last().expect("a full-open stage");
+    assert_eq!(st.label, "full open", "{:?}", out.summary.end_reason);
+    st.design
+        .steady_drag_area_m2
+        .expect("a steady full-open drag area")
+}
+
+#[test]
+fn a_canopy_scaled_in_nominal_diameter_alone_scales_its_steady_drag_area_by_the_square() {
+    // The shipped 23-ft gives its gore length, vent, radii, crown limit and lines relative
+    // to the canopy (or not at all): D_0 alone resizes it. Geometrically similar systems
+    // have one steady full-open shape; what differs is the members' strain (the same
+    // webbing carries 1.5^2 the load), a small correction.
+    let text = shipped(C23);
+    let long = [
+        "simulation.end_time=20 s",
+        "simulation.after_full_open=12 s",
+    ];
+    let (a, _) = run_text(C23, &text, &long);
+    let mut sets = long.to_vec();
+    sets.push("canopy.nominal_diameter=34.5 ft");
+    let (b, _) = run_text(C23, &text, &sets);
+    let ratio = full_open_drag_area(&b) / full_open_drag_area(&a);
+    assert!(
+        (ratio / 2.25 - 1.0).abs() < 0.01,
+        "drag area ratio {ratio} for a canopy 1.5 times the size (2.25 expected within the strain correction)"
+    );
+    // And the canopy's own size: D_p/D_0 the same, so D_p scales with D_0.
+    let (da, db) = (a.summary.end_dp_d0.unwrap(), b.summary.end_dp_d0.unwrap());
+    assert!((da - db).abs() < 0.01, "D_p/D_0 {da} and {db}");
+
+    // A flat circular canopy with every derived field left out: the gore follows D_0.
+    let flat = without_key(&without_key(&text, "cone_angle"), "gore_length");
+    let src = Source::from_text("flat.toml", flat).unwrap();
+    let p = config::build(&src).unwrap();
+    let ft = 0.3048;
+    assert!(
+        (p.gore_length_m - (11.5 - 1.15) * ft).abs() < 1e-9,
+        "{}",
+        p.gore_length_m
+    );
+}
+
+#[test]
+fn a_gore_length_that_disagrees_with_the_nominal_diameter_names_both_and_the_implied_value() {
+    let text = shipped(C23).replacen(
+        "cone_angle = \"20 deg\"",
+        "cone_angle = \"20 deg\"\ngore_length = \"12 ft\"",
+        1,
+    );
+    let src = Source::from_text("gore.toml", text).unwrap();
+    let e = config::build(&src).unwrap_err().to_string();
+    assert!(
+        e.contains("canopy.gore_length") && e.contains("canopy.nominal_diameter"),
+        "{e}"
+    );
+    // The implied gore: D_0 / (2 sqrt(cos 20 deg)) less the 1.15-ft vent radius.
+    let implied = (23.0 / (2.0 * 20f64.to_radians().cos().sqrt()) - 1.15) * 0.3048;
+    assert!(e.contains(&format!("{implied:.4} m")), "{implied}: {e}");
+    // Within the tolerance the stated value is used.
+    let text = shipped(C23).replacen(
+        "cone_angle = \"20 deg\"",
+        "cone_angle = \"20 deg\"\ngore_length = \"10.71 ft\"",
+        1,
+    );
+    let p = config::build(&Source::from_text("gore.toml", text).unwrap()).unwrap();
+    assert!((p.gore_length_m - 10.71 * 0.3048).abs() < 1e-12);
+}
+
+#[test]
+fn changing_the_gore_alone_does_not_invalidate_the_initial_radii() {
+    // The radii were the complaint: an absolute R_c0 no longer fitted a changed gore. With
+    // the defaults (derived from the vent and the over-inflation constraint) every size
+    // builds and runs to full open.
+    let text = without_key(
+        &without_key(&shipped(C23), "initial_skirt_radius"),
+        "initial_canopy_radius",
+    );
+    for d in ["12 ft", "23 ft", "40 ft"] {
+        let sets = [format!("canopy.nominal_diameter={d}")];
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let (o, _) = run_text("defaults.toml", &text, &sets);
+        assert_eq!(o.summary.status, "ok", "{d}: {:?}", o.summary.error);
+        assert!(
+            o.summary.full_open_t_s.is_some(),
+            "{d}: {}",
+            o.summary.end_reason
+        );
+    }
+}
+
+#[test]
+fn a_run_to_the_ground_ends_there_at_the_steady_descent_rate() {
+    for ground in [0.0, 1200.0] {
+        let ground_set = format!("environment.ground_altitude={ground} m");
+        let (o, rec) = run_text(
+            C76,
+            &shipped(C76),
+            &[
+                "simulation.end_time=400 s",
+                "simulation.after_full_open=1000 s",
+                &ground_set,
+            ],
+        );
+        let s = &o.summary;
+        assert_eq!(s.status, "ok", "{:?}", s.error);
+        let td = s.touchdown.expect("a touchdown");
+        assert!(s.end_reason.starts_with("touchdown"), "{}", s.end_reason);
+        assert!(s.events.iter().any(|e| e.name() == "touchdown"));
+        // Within one step of the ground, and never below it.
+        let n = rec.steps.len();
+        let (last, before) = (&rec.steps[n - 1], &rec.steps[n - 2]);
+        let step = last.state.forebody_velocity_m_s * (last.state.t_s - before.state.t_s);
+        assert!(
+            (last.state.altitude_m - ground).abs() <= step.max(1e-6),
+            "ends at {} m",
+            last.state.altitude_m
+        );
+        let lowest = rec
+            .steps
+            .iter()
+            .map(|o| o.state.altitude_m)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            lowest >= ground - 1e-6,
+            "a state at {lowest} m below the ground"
+        );
+        // The terminal velocity at the ground's density: sqrt(2 m g / (rho C_D S)).
+        let sd = s.steady_descent.expect("a steady descent");
+        assert!((sd.air_density_kg_m3 - td.air_density_kg_m3).abs() < 1e-9);
+        assert!(
+            (td.velocity_m_s / sd.rate_m_s - 1.0).abs() < 0.02,
+            "touchdown {} m/s against steady descent {} m/s",
+            td.velocity_m_s,
+            sd.rate_m_s
+        );
+    }
+}
+
+/// The 76-ft as a static-line deployment from the aircraft, without a pilot chute or a
+/// canopy-flap cutter.
+fn static_line_76() -> String {
+    let t = without_table(&shipped(C76), "pilot");
+    let t = without_key(&t, "cutter_station");
+    t.replacen(
+        "initial_length = \"0.3 m\"",
+        "initial_length = \"0.3 m\"\nstatic_line = true",
+        1,
+    )
+}
+
+#[test]
+fn a_static_line_deployment_without_a_pilot_or_a_cutter_runs_to_full_open() {
+    let (o, rec) = run_text("static.toml", &static_line_76(), &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    assert!(s.full_open_t_s.is_some(), "{}", s.end_reason);
+    assert!(s.bag_launch.contains("static line"), "{}", s.bag_launch);
+    assert!(!s.cutter && s.cut_delay_s.is_none());
+    assert!(!s.events.iter().any(|e| e.name() == "cutter"));
+    // No cutter: the canopy is released a bag response time after line stretch.
+    let ls = s.line_stretch_t_s.unwrap();
+    let rel = s
+        .events
+        .iter()
+        .find(|e| e.name() == "canopy_release")
+        .unwrap();
+    assert!(
+        (rel.t_s - (ls + 0.050)).abs() < 1e-9,
+        "{} vs {}",
+        rel.t_s,
+        ls
+    );
+    // The column spans the forebody-to-aircraft distance, the aircraft flying on at V_0
+    // along the first-motion path from l_0 behind the forebody (computed here from the
+    // recorded trajectory), and the bag's force terms still close its equation.
+    let (v0, g0, l0) = (
+        rec.steps[0].state.forebody_velocity_m_s,
+        10f64.to_radians(),
+        0.3,
+    );
+    for o in rec.steps.iter().filter(|o| o.state.phase == 1) {
+        let st = &o.state;
+        let t = st.t_s;
+        let ax = (v0 * t - l0) * g0.cos();
+        let ah = 3000.0 - (v0 * t - l0) * g0.sin();
+        let d = (st.downrange_m - ax).hypot(st.altitude_m - ah);
+        let sep = st.forebody_position_m - st.bag_position_m;
+        assert!(
+            (sep - d).abs() < 1e-5 * d.max(1.0),
+            "t {t}: column {sep} m, distance {d} m"
+        );
+        let f = &o.forces;
+        let sum = f.bag_gravity_n
+            + f.bag_pilot_drag_n
+            + f.bag_line_n
+            + f.bag_strip_flux_n
+            + f.bag_static_line_n;
+        let ma = o.coef.bag_mass_kg * o.derived.bag_acceleration_m_s2;
+        assert!(
+            (sum - ma).abs() <= 1e-6 * ma.abs().max(1.0),
+            "t {t}: {sum} vs {ma}"
+        );
+        assert_eq!(f.bag_pilot_drag_n, 0.0);
+    }
+}
+
+#[test]
+fn an_ejected_bag_without_a_pilot_and_a_pilot_without_a_cutter_run_to_full_open() {
+    // Mortar: the bag's momentum carries the parachute out.
+    let t = without_table(&shipped(C76), "pilot");
+    let t = t.replacen(
+        "initial_length = \"0.3 m\"",
+        "initial_length = \"0.3 m\"\nbag_ejection_velocity = \"45 m/s\"",
+        1,
+    );
+    let (o, rec) = run_text("mortar.toml", &t, &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    assert!(s.full_open_t_s.is_some(), "{}", s.end_reason);
+    assert!(s.bag_launch.contains("ejected"), "{}", s.bag_launch);
+    assert!(rec.steps.iter().all(|o| o.forces.bag_pilot_drag_n == 0.0));
+    // A pilot and no cutter: released at line stretch plus the response time.
+    let t = without_key(&shipped(C23), "cutter_station");
+    let (o, _) = run_text("nocutter.toml", &t, &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    assert!(s.full_open_t_s.is_some(), "{}", s.end_reason);
+    let rel = s
+        .events
+        .iter()
+        .find(|e| e.name() == "canopy_release")
+        .unwrap();
+    let tau = s.bag_response_time_s.unwrap();
+    assert!((rel.t_s - (s.line_stretch_t_s.unwrap() + tau)).abs() < 1e-9);
+}
+
+/// `chutesim check` on `text` exits 2 naming `field` and `words`.
+fn refused(name: &str, text: &str, field: &str, words: &[&str]) {
+    let f = common::tmp("inputs", &format!("{name}.toml"));
+    std::fs::write(&f, text).unwrap();
+    let o = common::bin()
+        .args(["check", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+    assert!(e.contains(field), "{name}: no '{field}' in {e}");
+    for w in words {
+        assert!(e.contains(w), "{name}: no '{w}' in {e}");
+    }
+}
+
+#[test]
+fn bad_ground_radii_cutter_and_hardware_are_refused_naming_the_field() {
+    let c23 = shipped(C23);
+    let ground = c23.replacen(
+        "gravity = \"9.80665 m/s^2\"",
+        "gravity = \"9.80665 m/s^2\"\nground_altitude = \"2000 m\"",
+        1,
+    );
+    refused(
+        "ground",
+        &ground,
+        "environment.ground_altitude",
+        &["deployment.altitude"],
+    );
+    let neg = c23.replacen(
+        "initial_skirt_radius = \"2.6 %\"",
+        "initial_skirt_radius = \"-2.6 %\"",
+        1,
+    );
+    refused(
+        "negradius",
+        &neg,
+        "canopy.initial_skirt_radius",
+        &["positive"],
+    );
+    let cutter = c23.replacen(
+        "cutter_station = \"91.79 %\"",
+        "cutter_station = \"130 %\"",
+        1,
+    );
+    refused(
+        "cutter",
+        &cutter,
+        "bag.cutter_station",
+        &["on the suspension lines"],
+    );
+    let both = c23.replacen(
+        "initial_length = \"0.3 m\"",
+        "initial_length = \"0.3 m\"\nstatic_line = true",
+        1,
+    );
+    refused(
+        "pilot+static",
+        &both,
+        "deployment.static_line",
+        &["[pilot]"],
+    );
+    let nothing = without_table(&c23, "pilot");
+    refused(
+        "nothing",
+        &nothing,
+        "pilot",
+        &["static_line", "bag_ejection_velocity"],
+    );
+    let high = c23.replacen("altitude = \"1500 m\"", "altitude = \"90 km\"", 1);
+    refused("high", &high, "deployment.altitude", &["86000"]);
+}
+
+#[test]
+fn a_run_leaving_the_atmosphere_stops_with_an_error_naming_the_altitude() {
+    // Flown straight up from just below the top of the standard's range.
+    let (o, rec) = run_text(
+        C23,
+        &shipped(C23),
+        &[
+            "deployment.altitude=85.99 km",
+            "deployment.flight_path_angle=-90 deg",
+            "deployment.velocity=300 m/s",
+        ],
+    );
+    let e = o.summary.error.clone().expect("an error");
+    assert!(e.contains("altitude h") && e.contains("86 000 m"), "{e}");
+    assert!(
+        !rec.steps.is_empty() && rec.finished,
+        "what it recorded is kept"
+    );
+}
+
+/// The fenced TOML block of the README's "A new parachute" section.
+fn readme_example() -> String {
+    let readme = shipped("README.md");
+    let start = readme
+        .find("<!-- input example -->")
+        .expect("the README marks its input example");
+    let body = &readme[start..];
+    let open = body.find("```toml\n").unwrap() + "```toml\n".len();
+    let close = body[open..].find("```").unwrap();
+    body[open..open + close].to_string()
+}
+
+#[test]
+fn the_readme_input_example_runs_to_full_open() {
+    let (o, _) = run_text("readme.toml", &readme_example(), &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    assert!(s.full_open_t_s.is_some(), "{}", s.end_reason);
+    assert!(
+        s.touchdown.is_some(),
+        "the example flies to the ground: {}",
+        s.end_reason
     );
 }
