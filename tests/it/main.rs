@@ -13,6 +13,7 @@ mod fit_coverage;
 mod full_open;
 mod inputs;
 mod layouts;
+mod paper_figures;
 mod physics;
 mod physics_stages;
 mod recording;
