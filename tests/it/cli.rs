@@ -77,7 +77,7 @@ fn pound_mass_where_a_force_is_expected_is_explained() {
 fn an_unknown_unit_is_named() {
     refused(
         "unit",
-        r#"length = "23.75 ft""#,
+        r#"length = "103.2609 %""#,
         r#"length = "23.75 furlong""#,
         "lines.length",
         &["unknown unit 'furlong'"],

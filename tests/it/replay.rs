@@ -506,7 +506,11 @@ fn phase_peaks_give_the_runs_own_peak_beside_the_grids() {
             .map(|k| s.v[k])
             .fold(f64::NEG_INFINITY, f64::max);
         let own = p["run_peak"].as_f64().unwrap();
-        assert_eq!(own, max, "{name}");
+        // The same number, up to the last bit of a unit conversion on the way.
+        assert!(
+            (own - max).abs() <= 1e-12 * max.abs(),
+            "{name}: {own} vs {max}"
+        );
         assert!(
             own >= p["simulated"].as_f64().unwrap() - 1e-12,
             "{name}: {p}"
