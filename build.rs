@@ -16,6 +16,13 @@ fn main() {
         "schemas/foxglove/SceneUpdate.proto",
     ];
     println!("cargo:rerun-if-changed=schemas");
+    // The binaries' debug sections (this crate's line tables, and those of the generic
+    // code it instantiates) compressed by the linker: a third of their size, and the
+    // backtraces still name the functions and lines (the standard library's symboliser
+    // reads zlib-compressed sections). Linux linkers only.
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        println!("cargo:rustc-link-arg-bins=-Wl,--compress-debug-sections=zlib");
+    }
     let fds = protox::Compiler::new(["schemas"])
         .and_then(|mut c| {
             c.include_imports(true).include_source_info(false);

@@ -31,6 +31,7 @@ pub mod fit;
 pub mod model;
 pub mod ode;
 pub mod params;
+pub mod plotfont;
 pub mod reading;
 pub mod record;
 pub mod recording;

@@ -14,6 +14,7 @@ type Res = Result<(), Box<dyn std::error::Error>>;
 /// with their intervals, the location line and its 5-95 % band.
 pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), CampaignError> {
     let h = 420 * disp.len().max(1) as u32;
+    crate::plotfont::register();
     let root = SVGBackend::new(path, (1000, h)).into_drawing_area();
     let draw = || -> Res {
         root.fill(&WHITE)?;
@@ -207,6 +208,7 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
 /// a logarithmic probability axis, the 99.865th percentile and its tolerance bound
 /// marked.
 pub fn exceedance(l: &Loads, path: &Path) -> Result<(), CampaignError> {
+    crate::plotfont::register();
     let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
     let draw = || -> Res {
         root.fill(&WHITE)?;

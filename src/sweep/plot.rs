@@ -91,6 +91,7 @@ pub fn plot(
         root.present()?;
         Ok(())
     }
+    crate::plotfont::register();
     let r = match ext.as_str() {
         "svg" => draw(
             SVGBackend::new(path, (1000, 700)).into_drawing_area(),

@@ -72,6 +72,7 @@ pub fn plot_overlay(
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
+    crate::plotfont::register();
     let res = match ext.as_str() {
         "svg" => draw(
             r,
