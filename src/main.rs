@@ -157,6 +157,26 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
                 eprintln!("warning: {w}");
             }
             println!("{}: ok ({})", input.config.display(), p.name);
+            // The sizes as the model uses them (derived or relative ones resolved).
+            println!(
+                "canopy: D_0 = {:.4} m, gore length {:.4} m, vent radius {:.4} m, lines {:.4} m; initial radii R_s0 = {:.4} m, R_c0 = {:.4} m; skirt floor {:.4} m, crown limit {:.4} m",
+                p.nominal_diameter_m,
+                p.gore_length_m,
+                p.vent_radius_m,
+                p.line_length_m,
+                p.initial_skirt_radius_m,
+                p.initial_canopy_radius_m,
+                p.min_skirt_radius_m,
+                p.min_uninflated_length_m
+            );
+            println!(
+                "deployment: {}; {}",
+                p.bag_launch.describe(),
+                match p.cutter_station_m {
+                    Some(c) => format!("canopy-flap cutter at {c:.4} m"),
+                    None => "no cutter (bag response time from line stretch)".into(),
+                }
+            );
             if let Some(f) = chutesim::check::full_open_shape(&p) {
                 println!(
                     "steady full-open shape (descent, unstrained): D_p/D_0 = {:.3}, theta_c = {:.1} deg, theta_l = {:.1} deg, R_s/R_0 = {:.3}, L_u = {:.3} m",

@@ -18,16 +18,18 @@
 
 pub mod dispersion;
 pub mod file;
+mod fits;
 pub mod loads;
 mod mle;
+mod montecarlo;
 mod output;
 mod plot;
 
 use crate::config::ConfigError;
-use crate::fit::{Objective, PhaseChoice, Problem, Settings};
 use dispersion::{Fitted, Limit, Location, Sample};
 pub use file::Campaign;
-use rayon::prelude::*;
+pub use fits::fit_tests;
+use fits::{fits_key, FitsFile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -157,7 +159,7 @@ pub struct Outcome {
     pub dispersions: Vec<ParamDispersion>,
     pub dependence: Dependence,
     /// The loads (None: a shard's run, or `no_monte_carlo`).
-    pub loads: Option<output::Loads>,
+    pub loads: Option<montecarlo::Loads>,
     /// What the Monte Carlo did, in words.
     pub monte_carlo: String,
     pub warnings: Vec<String>,
@@ -168,93 +170,6 @@ pub struct Outcome {
 
 /// Correlations are carried when this many tests inform every parameter.
 pub const MIN_CORRELATION_TESTS: usize = 10;
-
-/// Fits every test of `c` in parallel; `done` is called as each finishes.
-pub fn fit_tests(
-    c: &Campaign,
-    done: &(dyn Fn() + Sync),
-) -> Result<Vec<TestEstimate>, CampaignError> {
-    let frees: Vec<String> = c.frees.iter().map(|f| f.spec.clone()).collect();
-    let settings = Settings {
-        max_iter: 300,
-        tolerance: 1e-2,
-        explore: c.explore,
-        seed: c.fit_seed,
-    };
-    let results: Vec<Result<TestEstimate, CampaignError>> = (0..c.tests.len())
-        .into_par_iter()
-        .map(|k| {
-            let t = &c.tests[k];
-            let at = |m: String| {
-                CampaignError::Input(
-                    c.src
-                        .error(&format!("test[{k}]"), format!("test '{}': {m}", t.name))
-                        .to_string(),
-                )
-            };
-            let src = c.test_source(k)?;
-            let opts = file::log_args(&t.options)
-                .and_then(|a| a.options(PathBuf::new(), PathBuf::new(), None))
-                .map_err(&at)?;
-            let prob = Problem::new(
-                &src,
-                &frees,
-                &[(t.log.clone(), vec![])],
-                opts,
-                Objective::Likelihood,
-                PhaseChoice::All,
-            )
-            .map_err(|e| at(e.message))?;
-            let r = prob.fit(&settings, &|_, _| {}).map_err(|e| at(e.message))?;
-            done();
-            let conditions: Vec<(String, String)> = t
-                .set
-                .iter()
-                .filter_map(|a| a.split_once('='))
-                .map(|(p, v)| (p.trim().to_string(), v.trim().to_string()))
-                .collect();
-            let condition_si = conditions
-                .iter()
-                .filter_map(|(p, _)| {
-                    crate::sweep::random::value_si(&src, p).map(|v| (p.clone(), v))
-                })
-                .collect();
-            let case = &r.cases[0];
-            Ok(TestEstimate {
-                name: t.name.clone(),
-                log: t.log_text.clone(),
-                conditions,
-                condition_si,
-                params: r
-                    .parameters
-                    .iter()
-                    .map(|p| {
-                        let [lo, hi] = p.ci95_si.unwrap_or(p.bounds_si);
-                        ParamEstimate {
-                            path: p.path.clone(),
-                            value_si: p.value_si,
-                            lo_si: lo,
-                            hi_si: hi,
-                            informed: p.informed,
-                            at_bound: p.at_bound,
-                            interval: p.interval.clone(),
-                        }
-                    })
-                    .collect(),
-                converged: r.converged,
-                explains_log: r.explains_log,
-                explains_reason: r.explains_reason.clone(),
-                objective: r.objective.end,
-                offset_s: case.offset_s,
-                noise_order: case.noise_order,
-                evaluations: r.evaluations,
-                wall_time_s: r.wall_time_s,
-                warnings: r.warnings.clone(),
-            })
-        })
-        .collect();
-    results.into_iter().collect()
-}
 
 /// z of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
@@ -447,26 +362,6 @@ pub fn dependence(est: &[TestEstimate], disp: &[ParamDispersion]) -> Dependence 
     }
 }
 
-/// The digest that keys the fits: the campaign file, the input, every log, the program.
-fn fits_key(c: &Campaign) -> Result<String, CampaignError> {
-    use sha2::Digest;
-    let mut h = sha2::Sha256::new();
-    h.update(c.src.text.as_bytes());
-    h.update(c.input_text.as_bytes());
-    for t in &c.tests {
-        h.update(std::fs::read(&t.log).map_err(|e| io(&t.log, e))?);
-    }
-    h.update(env!("CARGO_PKG_VERSION").as_bytes());
-    h.update(crate::GIT_COMMIT.as_bytes());
-    Ok(format!("{:x}", h.finalize()))
-}
-
-#[derive(Serialize, Deserialize)]
-struct FitsFile {
-    key: String,
-    tests: Vec<TestEstimate>,
-}
-
 /// Runs the whole campaign into `opts.out`. `progress(stage, done, total)` reports
 /// the tests fitted and the cases flown.
 pub fn run(
@@ -564,7 +459,7 @@ pub fn run(
             r.end,
             out.display()
         );
-        output::fly(c, &disp_path, cases, r, &out, progress)?;
+        montecarlo::fly(c, &disp_path, cases, r, &out, progress)?;
         (None, said)
     } else {
         // A complete set of this Monte Carlo's shards is merged rather than flown again.
@@ -575,12 +470,12 @@ pub fn run(
                 format!("merged from {} shards", files.len())
             }
             None => {
-                output::fly(c, &disp_path, cases, 0..cases, &table, progress)?;
+                montecarlo::fly(c, &disp_path, cases, 0..cases, &table, progress)?;
                 format!("{cases} cases flown")
             }
         };
         (
-            Some(output::loads_from_table(c, &table, &mut warnings)?),
+            Some(montecarlo::loads_from_table(c, &table, &mut warnings)?),
             said,
         )
     };
@@ -603,7 +498,7 @@ pub fn run(
     if outcome.loads.is_none() {
         return Ok(outcome);
     }
-    output::write_loads(c, &outcome, dir)?;
+    montecarlo::write_loads(c, &outcome, dir)?;
     Ok(outcome)
 }
 
@@ -633,7 +528,7 @@ fn complete_shards(
             }
         }
     }
-    let id = output::identity(c, disp_path, cases)?;
+    let id = montecarlo::identity(c, disp_path, cases)?;
     for (n, mut files) in by_n.into_iter().rev() {
         files.sort();
         if files.len() != n || files.iter().enumerate().any(|(k, f)| f.0 != k + 1) {
@@ -662,5 +557,5 @@ fn complete_shards(
 
 /// The loads and dispersions as a table (what `loads.txt` holds).
 pub fn output_text(c: &Campaign, o: &Outcome) -> String {
-    output::text(c, o)
+    montecarlo::text(c, o)
 }

@@ -1,7 +1,7 @@
 //! The campaign's figures: each parameter's estimates with the chosen dispersion
 //! (`dispersions.svg`), and each stage's exceedance curve (`exceedance.svg`).
 
-use super::output::Loads;
+use super::montecarlo::Loads;
 use super::{io, CampaignError, ParamDispersion};
 use crate::dist::Family;
 use plotters::prelude::*;
