@@ -532,3 +532,27 @@ fn the_readme_input_example_runs_to_full_open() {
         s.end_reason
     );
 }
+
+#[test]
+fn a_field_given_relative_to_the_canopy_reads_back_as_its_length() {
+    // A fit's start and a trend's condition read a field's value outside the validation
+    // pass: a fraction must come back as the length it stands for, not as the fraction.
+    let src = Source::from_text(C23, shipped(C23)).unwrap();
+    let ft = 0.3048;
+    for (path, want) in [
+        ("lines.length", 23.75 * ft),
+        ("bag.cutter_station", 21.8 * ft),
+        ("canopy.vent_diameter", 2.3 * ft),
+        ("canopy.initial_skirt_radius", 0.026 * 11.5 * ft),
+        ("reefing.stage[0].line_length", 8.0 * ft),
+    ] {
+        let got = config::resolved_length(&src, path).unwrap();
+        assert!(
+            (got - want).abs() < 2e-5 * want,
+            "{path}: {got} m, not {want} m"
+        );
+        let read = chutesim::sweep::random::value_si(&src, path).unwrap();
+        assert!((read - want).abs() < 2e-5 * want, "{path}: read as {read}");
+    }
+    assert_eq!(config::resolved_length(&src, "forebody.mass"), None);
+}
