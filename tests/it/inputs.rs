@@ -556,3 +556,24 @@ fn a_field_given_relative_to_the_canopy_reads_back_as_its_length() {
     }
     assert_eq!(config::resolved_length(&src, "forebody.mass"), None);
 }
+
+#[test]
+fn check_prints_the_sizes_the_model_uses_and_the_hardware() {
+    let o = common::bin().args(["check", C23]).output().unwrap();
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    let gore = (23.0 / (2.0 * 20f64.to_radians().cos().sqrt()) - 1.15) * 0.3048;
+    assert!(out.contains(&format!("gore length {gore:.4} m")), "{out}");
+    assert!(out.contains("pilot parachute; canopy-flap cutter"), "{out}");
+    let f = common::tmp("inputs", "static-check.toml");
+    std::fs::write(&f, static_line_76()).unwrap();
+    let o = common::bin()
+        .args(["check", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("static line to the aircraft; no cutter"),
+        "{out}"
+    );
+}
