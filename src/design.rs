@@ -292,13 +292,7 @@ impl DesignTracker {
     /// The steady descent rate at the end conditions, with the full-open steady drag
     /// area `full_open_cds` (None without it, or in a vacuum).
     pub fn steady_descent(&self, p: &Params, full_open_cds: Option<f64>) -> Option<SteadyDescent> {
-        let cds = full_open_cds?
-            + p.forebody_drag_area_m2
-            + if p.attach_bag {
-                p.pilot_drag_area_m2
-            } else {
-                0.0
-            };
+        let cds = p.system_drag_area_m2(full_open_cds?);
         let (m, rho) = (self.last_mass_kg, self.last_density);
         if !(rho > 0.0 && cds > 0.0 && m > 0.0) {
             return None;

@@ -169,14 +169,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
                 p.min_skirt_radius_m,
                 p.min_uninflated_length_m
             );
-            println!(
-                "deployment: {}; {}",
-                p.bag_launch.describe(),
-                match p.cutter_station_m {
-                    Some(c) => format!("canopy-flap cutter at {c:.4} m"),
-                    None => "no cutter (bag response time from line stretch)".into(),
-                }
-            );
+            println!("deployment: {}", p.deployment_description());
             if let Some(f) = chutesim::check::full_open_shape(&p) {
                 println!(
                     "steady full-open shape (descent, unstrained): D_p/D_0 = {:.3}, theta_c = {:.1} deg, theta_l = {:.1} deg, R_s/R_0 = {:.3}, L_u = {:.3} m",

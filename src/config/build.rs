@@ -521,7 +521,7 @@ impl Check<'_> {
         }
         self.anchors(&f.calibration.anchor)?;
 
-        let p = Params {
+        let mut p = Params {
             name,
             gravity_m_s2,
             atmosphere,
@@ -583,7 +583,6 @@ impl Check<'_> {
             steady_descent_g,
             steady_hold_s,
         };
-        let mut p = p;
         self.initial_radii(&f.canopy, &mut p)?;
         self.geometry(&p)?;
         Ok(p)

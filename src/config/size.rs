@@ -274,22 +274,31 @@ impl Check<'_> {
 /// validation pass (a fit's start, a trend's condition), which would otherwise take the
 /// fraction for a length.
 pub fn resolved_length(src: &super::Source, path: &str) -> Option<f64> {
-    let p = super::build(src).ok()?;
-    let stage = |k: &str| -> Option<usize> {
-        path.strip_prefix("reefing.stage[")?
-            .strip_suffix(k)?
-            .strip_suffix(']')?
-            .parse()
-            .ok()
+    type Get = fn(&Params) -> Option<f64>;
+    let fixed: Option<Get> = match path {
+        "lines.length" => Some(|p| Some(p.line_length_m)),
+        "bag.cutter_station" => Some(|p| p.cutter_station_m),
+        "canopy.vent_diameter" => Some(|p| Some(2.0 * p.vent_radius_m)),
+        "canopy.initial_skirt_radius" => Some(|p| Some(p.initial_skirt_radius_m)),
+        "canopy.initial_canopy_radius" => Some(|p| Some(p.initial_canopy_radius_m)),
+        "canopy.min_skirt_radius" => Some(|p| Some(p.min_skirt_radius_m)),
+        "canopy.min_uninflated_length" => Some(|p| Some(p.min_uninflated_length_m)),
+        _ => None,
     };
-    Some(match path {
-        "lines.length" => p.line_length_m,
-        "bag.cutter_station" => p.cutter_station_m?,
-        "canopy.vent_diameter" => 2.0 * p.vent_radius_m,
-        "canopy.initial_skirt_radius" => p.initial_skirt_radius_m,
-        "canopy.initial_canopy_radius" => p.initial_canopy_radius_m,
-        "canopy.min_skirt_radius" => p.min_skirt_radius_m,
-        "canopy.min_uninflated_length" => p.min_uninflated_length_m,
-        _ => p.stages.get(stage(".line_length")?)?.line_length_m,
-    })
+    // `reefing.stage[K].line_length`; any other path is not relative: nothing is built.
+    let stage = match fixed {
+        Some(_) => None,
+        None => Some(
+            path.strip_prefix("reefing.stage[")?
+                .strip_suffix("].line_length")?
+                .parse::<usize>()
+                .ok()?,
+        ),
+    };
+    let p = super::build(src).ok()?;
+    match (fixed, stage) {
+        (Some(get), _) => get(&p),
+        (None, Some(k)) => Some(p.stages.get(k)?.line_length_m),
+        (None, None) => None,
+    }
 }

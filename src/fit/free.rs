@@ -152,15 +152,15 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
     let (start, start_note) = match if scale { Some(&toml::Value::Float(1.0)) } else { value_at(src, &path) } {
         Some(toml::Value::Float(x)) => (*x, None),
         Some(toml::Value::Integer(i)) => (*i as f64, None),
-        Some(toml::Value::String(s)) if config::resolved_length(src, &path).is_some() => {
-            // A field given relative to the canopy starts at the length it resolves to.
-            (config::resolved_length(src, &path).unwrap_or_default(), None)
-        }
-        Some(toml::Value::String(s)) => {
-            let v = config::quantity::parse_as(s, dim)
-                .map_err(|e| bad(format!("its value in the input, \"{s}\": {e}")))?;
-            (v, None)
-        }
+        Some(toml::Value::String(s)) => match config::quantity::parse_as(s, dim) {
+            Ok(v) => (v, None),
+            // A field given relative to the canopy ("10 %") starts at the length it
+            // resolves to.
+            Err(e) => match config::resolved_length(src, &path) {
+                Some(v) => (v, None),
+                None => return Err(bad(format!("its value in the input, \"{s}\": {e}"))),
+            },
+        },
         Some(_) => (
             0.5 * (qa.si + qb.si),
             Some(format!(

@@ -36,6 +36,20 @@ pub mod phase2;
 
 use crate::records as rec;
 
+/// The air at altitude `h_m` for either phase's right-hand side: an altitude outside the
+/// atmosphere's range is a domain error (naming it), not an extrapolation.
+#[inline(always)]
+fn air(p: &crate::params::Params, h_m: f64) -> Result<crate::atmosphere::Air, ModelError> {
+    if !p.atmosphere.covers(h_m) {
+        return Err(ModelError::Domain {
+            quantity: "altitude h",
+            value: h_m,
+            why: "the US Standard Atmosphere 1976 covers -5 000 m to 86 000 m",
+        });
+    }
+    Ok(p.atmosphere.at(h_m))
+}
+
 /// Everything one evaluation of the right-hand side computed that is recorded: the
 /// plain structs of the schema's per-step messages (`records`), and which members are
 /// past their load-strain tables. What only the run loop needs (event functions,

@@ -110,14 +110,7 @@ fn compute(
     }
     let g = p.gravity_m_s2;
     let (sin_g, cos_g) = super::elementary::sin_cos(y[GAM]);
-    if !p.atmosphere.covers(y[H]) {
-        return Err(ModelError::Domain {
-            quantity: "altitude h",
-            value: y[H],
-            why: "the US Standard Atmosphere 1976 covers -5 000 m to 86 000 m",
-        });
-    }
-    let air = p.atmosphere.at(y[H]);
+    let air = super::air(p, y[H])?;
     let rho = air.density_kg_m3;
     let (vf, vb) = (y[VF], y[VB]);
     // A bag held by a static line moves with the aircraft: the column spans the distance

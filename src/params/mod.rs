@@ -271,6 +271,28 @@ impl Params {
         0.5 * self.nominal_diameter_m
     }
 
+    /// What separates the bag and whether a cutter holds the canopy in, for the
+    /// first-motion event and `check`.
+    pub fn deployment_description(&self) -> String {
+        let cutter = match self.cutter_station_m {
+            Some(c) => format!("canopy-flap cutter at {c:.3} m"),
+            None => "no cutter: the bag response time counts from line stretch".into(),
+        };
+        format!("{}; {cutter}", self.bag_launch.describe())
+    }
+
+    /// The system's drag area in phase II with the canopy's `canopy_m2`: canopy,
+    /// forebody, and the bag's pilot when attached to the canopy.
+    pub fn system_drag_area_m2(&self, canopy_m2: f64) -> f64 {
+        canopy_m2
+            + self.forebody_drag_area_m2
+            + if self.attach_bag {
+                self.pilot_drag_area_m2
+            } else {
+                0.0
+            }
+    }
+
     /// Porosity in force in reefing stage `k` (0-based; `k == stages.len()` is full open).
     pub fn stage_porosity(&self, k: usize) -> f64 {
         self.stages

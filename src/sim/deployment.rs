@@ -105,15 +105,11 @@ impl<'a> Deployment<'a> {
                 phase: Self::LABEL,
             })?
             .1;
-        let cutter = match self.p.cutter_station_m {
-            Some(c) => format!("canopy-flap cutter at {c:.3} m"),
-            None => "no cutter: the bag response time counts from line stretch".into(),
-        };
         r.s.bag_launch = self.p.bag_launch.describe().into();
         r.s.cutter = self.p.cutter_station_m.is_some();
         r.emit(
             Event::new(EventKind::FirstMotion, 0.0)
-                .detail(format!("{}; {cutter}", self.p.bag_launch.describe()))
+                .detail(self.p.deployment_description())
                 .with("velocity_m_s", o.state.forebody_velocity_m_s)
                 .with("dynamic_pressure_pa", o.derived.dynamic_pressure_pa)
                 .with("altitude_m", o.state.altitude_m)

@@ -87,13 +87,11 @@ pub(super) fn touchdown(r: &mut Run, t: f64, out: &Outputs) -> Result<Stop, SimE
         velocity_m_s: st.forebody_velocity_m_s,
         vertical_velocity_m_s: vertical,
         altitude_m: st.altitude_m,
-        drag_area_m2: canopy_cds
-            + p.forebody_drag_area_m2
-            + if p.attach_bag && st.phase == 2 {
-                p.pilot_drag_area_m2
-            } else {
-                0.0
-            },
+        drag_area_m2: if st.phase == 2 {
+            p.system_drag_area_m2(canopy_cds)
+        } else {
+            p.forebody_drag_area_m2
+        },
         canopy_drag_area_m2: canopy_cds,
         air_density_kg_m3: out.derived.air_density_kg_m3,
     };

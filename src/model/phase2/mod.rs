@@ -64,14 +64,7 @@ fn compute(
         });
     }
 
-    if !p.atmosphere.covers(y[H]) {
-        return Err(ModelError::Domain {
-            quantity: "altitude h",
-            value: y[H],
-            why: "the US Standard Atmosphere 1976 covers -5 000 m to 86 000 m",
-        });
-    }
-    let air = p.atmosphere.at(y[H]);
+    let air = super::air(p, y[H])?;
     let rho = air.density_kg_m3;
     let h_dot = -vf * sin_g;
     let rho_dot = air.density_gradient_kg_m4 * h_dot;
