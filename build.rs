@@ -82,6 +82,12 @@ fn plain_records(fds: &prost_types::FileDescriptorSet) -> String {
                 .collect();
             let Some(fields) = fields else { continue };
             let name = m.name();
+            let mut wire: Vec<_> = m
+                .field
+                .iter()
+                .map(|f| (f.number(), f.name().to_string(), f.r#type()))
+                .collect();
+            wire.sort_by_key(|w| w.0);
             let _ = writeln!(
                 s,
                 "/// `chutesim.v1.{name}` as a plain struct (see the schema for each field)."
@@ -104,8 +110,80 @@ fn plain_records(fds: &prost_types::FileDescriptorSet) -> String {
                 }
                 let _ = writeln!(s, "        }}\n    }}\n}}");
             }
+            let _ = write!(s, "{}", protobuf_encoder(name, &wire));
         }
     }
+    s
+}
+
+/// The protobuf encoding of a plain record, straight from its fields: the bytes prost
+/// writes for the generated type (proto3: fields in number order, zero values left out;
+/// a test compares the two), without building the generated type first or computing
+/// the length before writing. Keys are worked out here, as byte literals.
+fn protobuf_encoder(
+    name: &str,
+    fields: &[(i32, String, prost_types::field_descriptor_proto::Type)],
+) -> String {
+    use prost_types::field_descriptor_proto::Type;
+    use std::fmt::Write;
+    let varint = |mut v: u64| {
+        let mut b = vec![];
+        loop {
+            if v < 0x80 {
+                b.push(v as u8);
+                return b;
+            }
+            b.push((v as u8 & 0x7f) | 0x80);
+            v >>= 7;
+        }
+    };
+    let mut s = String::new();
+    let mut max = 0usize;
+    let mut body = String::new();
+    for (number, f, ty) in fields {
+        let (wire, len, put) = match ty {
+            Type::Double => (1, 8, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());")),
+            Type::Float => (5, 4, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());")),
+            Type::Fixed64 | Type::Sfixed64 => {
+                (1, 8, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());"))
+            }
+            Type::Fixed32 | Type::Sfixed32 => {
+                (5, 4, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());"))
+            }
+            Type::Uint32 | Type::Uint64 => {
+                (0, 10, format!("prost::encoding::encode_varint(self.{f} as u64, buf);"))
+            }
+            // Negative int32/int64 are ten-byte varints of the sign-extended value.
+            Type::Int32 | Type::Int64 => {
+                (0, 10, format!("prost::encoding::encode_varint(self.{f} as i64 as u64, buf);"))
+            }
+            Type::Sint32 => (0, 10, format!("prost::encoding::encode_varint(((self.{f} << 1) ^ (self.{f} >> 31)) as u32 as u64, buf);")),
+            Type::Sint64 => (0, 10, format!("prost::encoding::encode_varint(((self.{f} << 1) ^ (self.{f} >> 63)) as u64, buf);")),
+            Type::Bool => (0, 1, format!("buf.push(self.{f} as u8);")),
+            _ => unreachable!("plain records hold numeric scalars only"),
+        };
+        let key = varint(((*number as u64) << 3) | wire);
+        max += key.len() + len;
+        let zero = match ty {
+            Type::Double | Type::Float => "0.0",
+            Type::Bool => "false",
+            _ => "0",
+        };
+        let _ = writeln!(body, "        if self.{f} != {zero} {{");
+        let _ = writeln!(body, "            buf.extend_from_slice(&{key:?});");
+        let _ = writeln!(body, "            {put}");
+        let _ = writeln!(body, "        }}");
+    }
+    let _ = writeln!(s, "impl {name} {{");
+    let _ = writeln!(
+        s,
+        "    /// Appends this record's protobuf encoding (as `chutesim.v1.{name}`) to `buf`."
+    );
+    let _ = writeln!(s, "    #[inline]");
+    let _ = writeln!(s, "    pub fn encode_protobuf(&self, buf: &mut Vec<u8>) {{");
+    let _ = writeln!(s, "        buf.reserve({max});");
+    s.push_str(&body);
+    let _ = writeln!(s, "    }}\n}}");
     s
 }
 
