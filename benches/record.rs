@@ -17,13 +17,18 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("chutesim-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     println!(
-        "{:<8} {:>10} {:>10} {:>8} {:>10} {:>12} {:>9}",
+        "{:<9} {:>10} {:>10} {:>8} {:>10} {:>12} {:>9}",
         "chunks", "off ms", "on ms", "ratio", "MB", "bytes/step", "MB/s"
     );
-    for (name, c) in [
-        ("zstd", Compression::Zstd),
-        ("lz4", Compression::Lz4),
-        ("none", Compression::None),
+    // The default level of each, and zstd's levels either side of its default (what the
+    // default was chosen from).
+    for (name, c, level) in [
+        ("zstd", Compression::Zstd, None),
+        ("zstd -5", Compression::Zstd, Some(-5)),
+        ("zstd -40", Compression::Zstd, Some(-40)),
+        ("zstd 3", Compression::Zstd, Some(3)),
+        ("lz4", Compression::Lz4, None),
+        ("none", Compression::None, None),
     ] {
         let (mut off, mut on) = (vec![], vec![]);
         let mut last = (0u64, 0u64);
@@ -32,9 +37,10 @@ fn main() {
             let o = sim::run(&p, &mut NullRecorder, None);
             off.push(t0.elapsed().as_secs_f64() * 1e3);
             assert!(o.error.is_none());
-            let path = dir.join(format!("{name}-{i}.mcap"));
+            let path = dir.join(format!("{}-{i}.mcap", name.replace(' ', "")));
             let opts = RecordOptions {
                 compression: c,
+                level,
                 ..Default::default()
             };
             let t0 = Instant::now();
@@ -49,7 +55,7 @@ fn main() {
         }
         let (a, b) = (median(&mut off), median(&mut on));
         println!(
-            "{:<8} {:>10.2} {:>10.2} {:>8.2} {:>10.2} {:>12.0} {:>9.1}",
+            "{:<9} {:>10.2} {:>10.2} {:>8.2} {:>10.2} {:>12.0} {:>9.1}",
             name,
             a,
             b,

@@ -80,6 +80,17 @@ const AROUND: usize = 32;
 /// Points along the crown meridian.
 const CROWN: usize = 6;
 
+/// The cosine and sine of each of the `AROUND` angles, worked out once.
+fn around() -> &'static [(f64, f64); AROUND] {
+    static TABLE: std::sync::OnceLock<[(f64, f64); AROUND]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|j| {
+            let a = 2.0 * PI * j as f64 / AROUND as f64;
+            (a.cos(), a.sin())
+        })
+    })
+}
+
 /// Canopy surface of revolution: frustum from the skirt to the maximum radius, then the
 /// crown (half an oblate spheroid) to the vent. `None` in phase I.
 pub fn canopy_mesh(spec: &SceneSpec, o: &Outputs) -> Option<Mesh> {
@@ -100,11 +111,13 @@ pub fn canopy_mesh(spec: &SceneSpec, o: &Outputs) -> Option<Mesh> {
             rc * psi.cos(),
         ));
     }
-    let mut m = Mesh::default();
+    let mut m = Mesh {
+        vertices: Vec::with_capacity(profile.len() * AROUND),
+        triangles: Vec::with_capacity(2 * (profile.len() - 1) * AROUND),
+    };
     for &(x, r) in &profile {
-        for j in 0..AROUND {
-            let a = 2.0 * PI * j as f64 / AROUND as f64;
-            m.vertices.push([x, r * a.cos(), r * a.sin()]);
+        for &(cos, sin) in around() {
+            m.vertices.push([x, r * cos, r * sin]);
         }
     }
     for i in 0..profile.len() - 1 {
@@ -150,11 +163,9 @@ pub fn reefing_ring(spec: &SceneSpec, o: &Outputs) -> Option<Vec<[f64; 3]>> {
     }
     let x_s = s.skirt_position_m - s.forebody_position_m;
     Some(
-        (0..AROUND)
-            .map(|j| {
-                let a = 2.0 * PI * j as f64 / AROUND as f64;
-                [x_s, s.skirt_radius_m * a.cos(), s.skirt_radius_m * a.sin()]
-            })
+        around()
+            .iter()
+            .map(|&(cos, sin)| [x_s, s.skirt_radius_m * cos, s.skirt_radius_m * sin])
             .collect(),
     )
 }

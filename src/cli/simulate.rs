@@ -47,6 +47,10 @@ pub(crate) struct SimulateArgs {
     /// Chunk compression of the recording.
     #[arg(long, value_enum, default_value = "zstd")]
     compression: CompressionArg,
+    /// Compression level: zstd -100 to 22 (negative: zstd's fast levels; default -20),
+    /// lz4 0 to 12 (3 and up: high compression; default 0). Higher is smaller and slower.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    compression_level: Option<i32>,
     /// Rate of the recorded 3D view, per second of simulated time (0: none).
     #[arg(long, value_name = "HZ", default_value_t = 50.0)]
     scene_rate: f64,
@@ -113,6 +117,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         output,
         force,
         compression,
+        compression_level,
         scene_rate,
         rerun_save,
         rerun_connect,
@@ -134,6 +139,17 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         });
     }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
+    let compression = match compression {
+        CompressionArg::Zstd => Compression::Zstd,
+        CompressionArg::Lz4 => Compression::Lz4,
+        CompressionArg::None => Compression::None,
+    };
+    if let Some(level) = compression_level {
+        compression.check_level(level).map_err(|e| Failure {
+            code: 2,
+            err: anyhow::anyhow!("--compression-level: {e}"),
+        })?;
+    }
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {
             code: 2,
@@ -212,11 +228,8 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             ))
         });
         let opts = RecordOptions {
-            compression: match compression {
-                CompressionArg::Zstd => Compression::Zstd,
-                CompressionArg::Lz4 => Compression::Lz4,
-                CompressionArg::None => Compression::None,
-            },
+            compression,
+            level: compression_level,
             scene_rate_hz: scene_rate,
             ..Default::default()
         };

@@ -24,7 +24,7 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 use writer::{ChunkCompression, Writer};
 
-mod writer;
+pub mod writer;
 
 /// Per-step topics and the message type each carries.
 pub const STEP_TOPICS: [(&str, &str); 6] = [
@@ -53,14 +53,41 @@ pub enum Compression {
 }
 
 impl Compression {
-    /// zstd's fast level 5 (`--fast=5`): several times faster than level 1 on the
-    /// high-entropy doubles of a run for a tenth more bytes (measured: a 23-ft run's
-    /// 8.6 MB of chunks in 10 ms to 6.1 MB, against 32 ms to 5.6 MB at level 1), which
-    /// keeps the writer thread behind the model on the second core.
-    fn chunks(self) -> ChunkCompression {
+    /// The default level of each compressor, chosen by measurement (`docs/recording.md`):
+    /// zstd's fast level 20 (`--fast=20`) compresses a 23-ft run's chunks at about
+    /// 0.86 GB/s on this project's development machine to 79 % of their size, against
+    /// 0.45 GB/s and 65 % at the fast level 5 and 0.3 GB/s and 57 % at level 1; only the
+    /// fastest levels keep the writer thread within half again of the model on the
+    /// second core. lz4 (the frame format) at its default level.
+    pub fn default_level(self) -> i32 {
         match self {
-            Compression::Zstd => ChunkCompression::Zstd(-20),
-            Compression::Lz4 => ChunkCompression::Lz4(0),
+            Compression::Zstd => -20,
+            Compression::Lz4 | Compression::None => 0,
+        }
+    }
+
+    /// Whether `level` is one this compressor takes.
+    pub fn check_level(self, level: i32) -> Result<(), String> {
+        match self {
+            Compression::Zstd if (-100..=22).contains(&level) => Ok(()),
+            Compression::Zstd => Err(format!(
+                "zstd levels run from -100 (fastest) to 22 (smallest), got {level}"
+            )),
+            Compression::Lz4 if (0..=12).contains(&level) => Ok(()),
+            Compression::Lz4 => Err(format!(
+                "lz4 levels run from 0 (fastest) to 12 (smallest), got {level}"
+            )),
+            Compression::None => Err(format!(
+                "uncompressed chunks take no level (got {level}); give --compression zstd or lz4"
+            )),
+        }
+    }
+
+    fn chunks(self, level: Option<i32>) -> ChunkCompression {
+        let level = level.unwrap_or(self.default_level());
+        match self {
+            Compression::Zstd => ChunkCompression::Zstd(level),
+            Compression::Lz4 => ChunkCompression::Lz4(level.max(0) as u32),
             Compression::None => ChunkCompression::None,
         }
     }
@@ -70,6 +97,8 @@ impl Compression {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecordOptions {
     pub compression: Compression,
+    /// Its level (`None`: the compressor's default, `Compression::default_level`).
+    pub level: Option<i32>,
     /// Target uncompressed chunk size.
     pub chunk_size_bytes: u64,
     /// Longest stretch of simulated time between flushes.
@@ -82,6 +111,7 @@ impl Default for RecordOptions {
     fn default() -> Self {
         RecordOptions {
             compression: Compression::Zstd,
+            level: None,
             chunk_size_bytes: 1 << 20,
             flush_interval_s: 0.1,
             scene_rate_hz: 50.0,
@@ -218,7 +248,7 @@ impl McapRecorder {
             BufWriter::with_capacity(1 << 16, file),
             "",
             &format!("chutesim {}", env!("CARGO_PKG_VERSION")),
-            opts.compression.chunks(),
+            opts.compression.chunks(opts.level),
             opts.chunk_size_bytes as usize,
         )
         .map_err(|e| io_err(path, "cannot start the file", e))?;
@@ -461,20 +491,30 @@ fn writer_loop(
                     let t = o.state.t_s;
                     // Straight into the chunk, from the plain records (no protobuf
                     // structs built first, no length pass).
-                    put(&mut w, 0, ch.step[0], t, &mut stats, &|b| o.state.encode_protobuf(b))
-                        .map_err(err)?;
-                    put(&mut w, 1, ch.step[1], t, &mut stats, &|b| o.forces.encode_protobuf(b))
-                        .map_err(err)?;
-                    put(&mut w, 2, ch.step[2], t, &mut stats, &|b| o.coef.encode_protobuf(b))
-                        .map_err(err)?;
-                    put(&mut w, 3, ch.step[3], t, &mut stats, &|b| o.geom.encode_protobuf(b))
-                        .map_err(err)?;
+                    put(&mut w, 0, ch.step[0], t, &mut stats, &|b| {
+                        o.state.encode_protobuf(b)
+                    })
+                    .map_err(err)?;
+                    put(&mut w, 1, ch.step[1], t, &mut stats, &|b| {
+                        o.forces.encode_protobuf(b)
+                    })
+                    .map_err(err)?;
+                    put(&mut w, 2, ch.step[2], t, &mut stats, &|b| {
+                        o.coef.encode_protobuf(b)
+                    })
+                    .map_err(err)?;
+                    put(&mut w, 3, ch.step[3], t, &mut stats, &|b| {
+                        o.geom.encode_protobuf(b)
+                    })
+                    .map_err(err)?;
                     put(&mut w, 4, ch.step[4], t, &mut stats, &|b| {
                         o.derived.encode_protobuf(b)
                     })
                     .map_err(err)?;
-                    put(&mut w, 5, ch.step[5], t, &mut stats, &|b| d.encode_protobuf(b))
-                        .map_err(err)?;
+                    put(&mut w, 5, ch.step[5], t, &mut stats, &|b| {
+                        d.encode_protobuf(b)
+                    })
+                    .map_err(err)?;
                     stats.steps += 1;
                     if scene_clock.due(t) {
                         let u = scene::scene_update(&spec, o, timestamp(t));
@@ -504,8 +544,10 @@ fn writer_loop(
                     file: String::new(),
                     line: 0,
                 };
-                put(&mut w, 6, ch.events, e.t_s, &mut stats, &|b| log.encode_raw(b))
-                    .map_err(err)?;
+                put(&mut w, 6, ch.events, e.t_s, &mut stats, &|b| {
+                    log.encode_raw(b)
+                })
+                .map_err(err)?;
             }
             Msg::Finish(s) => {
                 summary = Some(s);

@@ -172,9 +172,9 @@ pub struct Writer<W: Write> {
     /// The open chunk's records, uncompressed.
     chunk: Vec<u8>,
     chunk_bounds: Option<(u64, u64)>,
-    /// The open chunk's message index entries (log time, offset in the chunk), by
-    /// channel id.
-    chunk_index: BTreeMap<u16, Vec<(u64, u64)>>,
+    /// The open chunk's message index entries (log time, offset in the chunk), indexed
+    /// by channel id.
+    chunk_index: Vec<Vec<(u64, u64)>>,
     compressed: Vec<u8>,
     scratch: Vec<u8>,
     schemas: Vec<Schema>,
@@ -184,7 +184,8 @@ pub struct Writer<W: Write> {
     attachments: Vec<Index>,
     message_count: u64,
     message_bounds: Option<(u64, u64)>,
-    channel_counts: BTreeMap<u16, u64>,
+    /// Messages per channel, indexed by channel id.
+    channel_counts: Vec<u64>,
 }
 
 impl<W: Write> Writer<W> {
@@ -211,7 +212,7 @@ impl<W: Write> Writer<W> {
             zstd,
             chunk: Vec::with_capacity(chunk_size + (64 << 10)),
             chunk_bounds: None,
-            chunk_index: BTreeMap::new(),
+            chunk_index: Vec::new(),
             compressed: Vec::new(),
             scratch: Vec::with_capacity(4096),
             schemas: Vec::new(),
@@ -221,7 +222,7 @@ impl<W: Write> Writer<W> {
             attachments: Vec::new(),
             message_count: 0,
             message_bounds: None,
-            channel_counts: BTreeMap::new(),
+            channel_counts: Vec::new(),
         };
         w.sink.emit(MAGIC)?;
         let at = begin_record(&mut w.scratch, op::HEADER);
@@ -267,7 +268,10 @@ impl<W: Write> Writer<W> {
         });
         self.close_chunk()?;
         self.scratch.clear();
-        put_channel(&mut self.scratch, self.channels.last().expect("just pushed"));
+        put_channel(
+            &mut self.scratch,
+            self.channels.last().expect("just pushed"),
+        );
         self.emit_scratch()?;
         Ok(id)
     }
@@ -282,27 +286,30 @@ impl<W: Write> Writer<W> {
         publish_time: u64,
         encode: impl FnOnce(&mut Vec<u8>),
     ) -> io::Result<()> {
+        // The record's opcode, length (filled in below) and header in one copy.
         let c = &mut self.chunk;
-        let at = begin_record(c, op::MESSAGE);
-        c.u16(channel_id);
-        c.u32(sequence);
-        c.u64(log_time);
-        c.u64(publish_time);
+        let at = c.len();
+        let mut head = [0u8; 31];
+        head[0] = op::MESSAGE;
+        head[9..11].copy_from_slice(&channel_id.to_le_bytes());
+        head[11..15].copy_from_slice(&sequence.to_le_bytes());
+        head[15..23].copy_from_slice(&log_time.to_le_bytes());
+        head[23..31].copy_from_slice(&publish_time.to_le_bytes());
+        c.extend_from_slice(&head);
         encode(c);
         end_record(c, at);
-        self.chunk_index
-            .entry(channel_id)
-            .or_default()
-            .push((log_time, at as u64));
-        let grow = |b: Option<(u64, u64)>| {
-            Some(b.map_or((log_time, log_time), |(s, e)| {
-                (s.min(log_time), e.max(log_time))
-            }))
-        };
-        self.chunk_bounds = grow(self.chunk_bounds);
-        self.message_bounds = grow(self.message_bounds);
+        let ch = channel_id as usize;
+        if ch >= self.chunk_index.len() {
+            self.chunk_index.resize(ch + 1, Vec::new());
+            self.channel_counts.resize(ch + 1, 0);
+        }
+        self.chunk_index[ch].push((log_time, at as u64));
+        self.channel_counts[ch] += 1;
+        self.chunk_bounds = Some(match self.chunk_bounds {
+            None => (log_time, log_time),
+            Some((s, e)) => (s.min(log_time), e.max(log_time)),
+        });
         self.message_count += 1;
-        *self.channel_counts.entry(channel_id).or_default() += 1;
         if self.chunk.len() >= self.chunk_size {
             self.close_chunk()?;
         }
@@ -399,6 +406,10 @@ impl<W: Write> Writer<W> {
             }
         };
         let (start_ns, end_ns) = self.chunk_bounds.unwrap_or((0, 0));
+        self.message_bounds = Some(match self.message_bounds {
+            None => (start_ns, end_ns),
+            Some((s, e)) => (s.min(start_ns), e.max(end_ns)),
+        });
         let name = self.compression.name();
         let b = &mut self.scratch;
         b.clear();
@@ -422,10 +433,11 @@ impl<W: Write> Writer<W> {
         let mut offsets = Vec::with_capacity(self.chunk_index.len());
         let b = &mut self.scratch;
         b.clear();
-        for (&channel, entries) in &self.chunk_index {
+        for (channel, entries) in self.chunk_index.iter().enumerate() {
             if entries.is_empty() {
                 continue;
             }
+            let channel = channel as u16;
             offsets.push((channel, index_start + b.len() as u64));
             let at = begin_record(b, op::MESSAGE_INDEX);
             b.u16(channel);
@@ -452,7 +464,7 @@ impl<W: Write> Writer<W> {
         self.chunk.clear();
         self.chunk_bounds = None;
         // Emptied, not dropped: the next chunk reuses the vectors.
-        for v in self.chunk_index.values_mut() {
+        for v in self.chunk_index.iter_mut() {
             v.clear();
         }
         Ok(())
@@ -504,9 +516,12 @@ impl<W: Write> Writer<W> {
             s.u32(self.chunks.len() as u32);
             s.u64(start);
             s.u64(end);
-            s.u32((self.channel_counts.len() * 10) as u32);
-            for (&c, &n) in &self.channel_counts {
-                s.u16(c);
+            let counts: Vec<_> = (self.channel_counts.iter().enumerate())
+                .filter(|c| *c.1 > 0)
+                .collect();
+            s.u32((counts.len() * 10) as u32);
+            for (c, &n) in counts {
+                s.u16(c as u16);
                 s.u64(n);
             }
             end_record(s, at);
@@ -619,7 +634,11 @@ mod tests {
             .unwrap();
         let mut written = vec![];
         for i in 0..3000u64 {
-            let (ch, len) = if i % 3 == 0 { (c2, 7) } else { (c1, 40 + i % 90) };
+            let (ch, len) = if i % 3 == 0 {
+                (c2, 7)
+            } else {
+                (c1, 40 + i % 90)
+            };
             let data: Vec<u8> = (0..len).map(|k| ((i * 31 + k * 7) % 251) as u8).collect();
             w.message(ch, i as u32 + 1, i * 1000, i * 1000 + 5, |buf| {
                 buf.extend_from_slice(&data)
@@ -655,7 +674,11 @@ mod tests {
                 })
                 .collect();
             assert_eq!(got, written, "{c:?}");
-            let m = mcap::MessageStream::new(&bytes).unwrap().next().unwrap().unwrap();
+            let m = mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .next()
+                .unwrap()
+                .unwrap();
             let s = m.channel.schema.as_ref().unwrap();
             assert_eq!((s.name.as_str(), &s.data[..]), ("test.B", &b"{}"[..]));
             assert_eq!((m.sequence, m.publish_time), (1, 5));
