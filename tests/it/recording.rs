@@ -405,26 +405,65 @@ fn existing_files_unwritable_paths_and_no_record_are_handled() {
 
 #[test]
 fn compression_choices_all_read_back() {
-    for c in ["zstd", "lz4", "none"] {
-        let f = tmp(&format!("c-{c}.mcap"));
+    let mut states = vec![];
+    for (c, level) in [
+        ("zstd", None),
+        ("zstd", Some("3")),
+        ("zstd", Some("-100")),
+        ("lz4", None),
+        ("lz4", Some("9")),
+        ("none", None),
+    ] {
+        let f = tmp(&format!("c-{c}-{}.mcap", level.unwrap_or("default")));
+        let mut cmd = bin();
+        cmd.args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--set",
+            "simulation.end_time=0.3 s",
+            "--compression",
+            c,
+        ]);
+        if let Some(l) = level {
+            cmd.arg(format!("--compression-level={l}"));
+        }
+        let o = cmd.arg("-o").arg(&f).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(&f).unwrap();
+        let rec = chutesim::reading::Recording::from_bytes(&bytes).unwrap();
+        assert!(rec.complete);
+        let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let name = if c == "none" { "" } else { c };
+        assert!(s.chunk_indexes.iter().all(|ci| ci.compression == name));
+        states.push(by_topic(&bytes).remove("/state").unwrap());
+    }
+    // The same messages whatever the compression.
+    assert!(states.len() == 6 && states[0].len() > 100);
+    assert!(states.iter().all(|s| *s == states[0]));
+}
+
+#[test]
+fn a_compression_level_out_of_range_is_refused() {
+    for (c, level, says) in [
+        ("zstd", "23", "zstd levels run from -100"),
+        ("zstd", "-101", "zstd levels run from -100"),
+        ("lz4", "-1", "lz4 levels run from 0"),
+        ("lz4", "13", "lz4 levels run from 0"),
+        ("none", "1", "uncompressed chunks take no level"),
+    ] {
+        let f = tmp(&format!("refused-{c}{level}.mcap"));
         let o = bin()
-            .args([
-                "simulate",
-                "configs/23ft-ribbon.toml",
-                "--force",
-                "--set",
-                "simulation.end_time=0.3 s",
-                "--compression",
-                c,
-                "-o",
-            ])
+            .args(["simulate", "configs/23ft-ribbon.toml", "--compression", c])
+            .arg(format!("--compression-level={level}"))
+            .arg("-o")
             .arg(&f)
             .output()
             .unwrap();
-        assert!(o.status.success());
-        let rec = chutesim::reading::Recording::read(&f).unwrap();
-        assert!(rec.complete);
-        assert!(rec.on_topic("/state").count() > 100);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("--compression-level") && err.contains(says), "{err}");
+        assert!(!f.exists(), "nothing written");
     }
 }
 
