@@ -462,7 +462,10 @@ fn a_compression_level_out_of_range_is_refused() {
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{err}");
-        assert!(err.contains("--compression-level") && err.contains(says), "{err}");
+        assert!(
+            err.contains("--compression-level") && err.contains(says),
+            "{err}"
+        );
         assert!(!f.exists(), "nothing written");
     }
 }
@@ -509,6 +512,79 @@ for k in sorted(counts):
         "/scene",
     ] {
         assert!(out.contains(t), "{t} not decoded: {out}");
+    }
+}
+
+/// Interop: Foxglove's own MCAP library (TypeScript `@mcap/core`, what the Foxglove
+/// app reads files with) opens each compression's file through its summary and reads
+/// every record with the chunk CRCs checked. `.ci/run` installs the pinned packages
+/// into `target/ci-node` (or `CHUTESIM_FOXGLOVE_NODE` names such a folder).
+#[test]
+#[ignore]
+fn interop_foxglove_reader_reads_every_record() {
+    let dir = std::env::var("CHUTESIM_FOXGLOVE_NODE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| PathBuf::from("target/ci-node"));
+    assert!(
+        dir.join("node_modules/@mcap/core").is_dir(),
+        "{}: no @mcap/core (.ci/run installs it)",
+        dir.display()
+    );
+    // The script beside its packages, so that node resolves them.
+    let script = dir.join("check.mjs");
+    std::fs::copy("tests/it/foxglove/check.mjs", &script).unwrap();
+    for c in ["zstd", "lz4", "none"] {
+        let f = tmp(&format!("fox-{c}.mcap"));
+        let o = bin()
+            .args([
+                "simulate",
+                "configs/23ft-ribbon.toml",
+                "--force",
+                "--set",
+                "simulation.end_time=0.6 s",
+                "--compression",
+                c,
+                "-o",
+            ])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let o = Command::new("node")
+            .arg(&script)
+            .arg(&f)
+            .output()
+            .expect("node");
+        assert!(
+            o.status.success(),
+            "{c}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        // What the mcap crate reads from the same file.
+        let bytes = std::fs::read(&f).unwrap();
+        let topics = by_topic(&bytes);
+        let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+        for (topic, msgs) in &topics {
+            assert_eq!(got["indexed"][topic], msgs.len(), "{c} {topic}: {got}");
+        }
+        let n: usize = topics.values().map(|m| m.len()).sum();
+        assert_eq!(got["message_count"], n);
+        assert_eq!(got["records"]["Message"], n, "{c}: {got}");
+        assert_eq!(got["chunks"], s.chunk_indexes.len());
+        assert!(s.chunk_indexes.len() > 1);
+        assert_eq!(
+            got["records"]["Chunk"],
+            serde_json::Value::Null,
+            "chunks are opened"
+        );
+        assert_eq!(got["ordered"], true);
+        assert_eq!(got["done"], true, "{c}: the stream reader reached the end");
+        assert_eq!(
+            got["metadata"],
+            serde_json::json!([RUN_METADATA, chutesim::recording::SUMMARY_METADATA])
+        );
+        assert_eq!(got["attachments"][0][0], "23ft-ribbon.toml");
     }
 }
 
