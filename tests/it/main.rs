@@ -17,6 +17,7 @@ mod paper_figures;
 mod physics;
 mod physics_stages;
 mod recording;
+mod recording_interop;
 mod replay;
 mod replay_input;
 mod scheduler;
