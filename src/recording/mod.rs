@@ -490,31 +490,18 @@ fn writer_loop(
                 for (o, d) in &batch {
                     let t = o.state.t_s;
                     // Straight into the chunk, from the plain records (no protobuf
-                    // structs built first, no length pass).
-                    put(&mut w, 0, ch.step[0], t, &mut stats, &|b| {
-                        o.state.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
-                    put(&mut w, 1, ch.step[1], t, &mut stats, &|b| {
-                        o.forces.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
-                    put(&mut w, 2, ch.step[2], t, &mut stats, &|b| {
-                        o.coef.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
-                    put(&mut w, 3, ch.step[3], t, &mut stats, &|b| {
-                        o.geom.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
-                    put(&mut w, 4, ch.step[4], t, &mut stats, &|b| {
-                        o.derived.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
-                    put(&mut w, 5, ch.step[5], t, &mut stats, &|b| {
-                        d.encode_protobuf(b)
-                    })
-                    .map_err(err)?;
+                    // structs built first, no length pass), in `STEP_TOPICS` order.
+                    let encoders: [&dyn Fn(&mut Vec<u8>); 6] = [
+                        &|b| o.state.encode_protobuf(b),
+                        &|b| o.forces.encode_protobuf(b),
+                        &|b| o.coef.encode_protobuf(b),
+                        &|b| o.geom.encode_protobuf(b),
+                        &|b| o.derived.encode_protobuf(b),
+                        &|b| d.encode_protobuf(b),
+                    ];
+                    for (i, encode) in encoders.into_iter().enumerate() {
+                        put(&mut w, i, ch.step[i], t, &mut stats, encode).map_err(err)?;
+                    }
                     stats.steps += 1;
                     if scene_clock.due(t) {
                         let u = scene::scene_update(&spec, o, timestamp(t));
