@@ -137,29 +137,41 @@ fn protobuf_encoder(
             v >>= 7;
         }
     };
+    // Written into a stack buffer with its cursor in a register, then appended in one
+    // copy: the vector's length is not updated field by field.
+    let fixed = |f: &str| format!("b[n..n + {{w}}].copy_from_slice(&self.{f}.to_le_bytes());");
+    let var = |expr: String| {
+        format!(
+            "let mut v = {expr}; while v >= 0x80 {{ b[n] = v as u8 | 0x80; v >>= 7; n += 1; }} b[n] = v as u8; n += 1;"
+        )
+    };
     let mut s = String::new();
     let mut max = 0usize;
     let mut body = String::new();
     for (number, f, ty) in fields {
         let (wire, len, put) = match ty {
-            Type::Double => (1, 8, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());")),
-            Type::Float => (5, 4, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());")),
-            Type::Fixed64 | Type::Sfixed64 => {
-                (1, 8, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());"))
+            Type::Double | Type::Fixed64 | Type::Sfixed64 => {
+                (1, 8, fixed(f).replace("{w}", "8") + " n += 8;")
             }
-            Type::Fixed32 | Type::Sfixed32 => {
-                (5, 4, format!("buf.extend_from_slice(&self.{f}.to_le_bytes());"))
+            Type::Float | Type::Fixed32 | Type::Sfixed32 => {
+                (5, 4, fixed(f).replace("{w}", "4") + " n += 4;")
             }
-            Type::Uint32 | Type::Uint64 => {
-                (0, 10, format!("prost::encoding::encode_varint(self.{f} as u64, buf);"))
-            }
+            Type::Uint32 | Type::Uint64 => (0, 10, var(format!("self.{f} as u64"))),
             // Negative int32/int64 are ten-byte varints of the sign-extended value.
-            Type::Int32 | Type::Int64 => {
-                (0, 10, format!("prost::encoding::encode_varint(self.{f} as i64 as u64, buf);"))
-            }
-            Type::Sint32 => (0, 10, format!("prost::encoding::encode_varint(((self.{f} << 1) ^ (self.{f} >> 31)) as u32 as u64, buf);")),
-            Type::Sint64 => (0, 10, format!("prost::encoding::encode_varint(((self.{f} << 1) ^ (self.{f} >> 63)) as u64, buf);")),
-            Type::Bool => (0, 1, format!("buf.push(self.{f} as u8);")),
+            Type::Int32 | Type::Int64 => (0, 10, var(format!("self.{f} as i64 as u64"))),
+            Type::Sint32 => (
+                0,
+                10,
+                var(format!(
+                    "((self.{f} << 1) ^ (self.{f} >> 31)) as u32 as u64"
+                )),
+            ),
+            Type::Sint64 => (
+                0,
+                10,
+                var(format!("((self.{f} << 1) ^ (self.{f} >> 63)) as u64")),
+            ),
+            Type::Bool => (0, 1, format!("b[n] = self.{f} as u8; n += 1;")),
             _ => unreachable!("plain records hold numeric scalars only"),
         };
         let key = varint(((*number as u64) << 3) | wire);
@@ -170,7 +182,12 @@ fn protobuf_encoder(
             _ => "0",
         };
         let _ = writeln!(body, "        if self.{f} != {zero} {{");
-        let _ = writeln!(body, "            buf.extend_from_slice(&{key:?});");
+        let _ = writeln!(
+            body,
+            "            b[n..n + {}].copy_from_slice(&{key:?}); n += {};",
+            key.len(),
+            key.len()
+        );
         let _ = writeln!(body, "            {put}");
         let _ = writeln!(body, "        }}");
     }
@@ -181,8 +198,10 @@ fn protobuf_encoder(
     );
     let _ = writeln!(s, "    #[inline]");
     let _ = writeln!(s, "    pub fn encode_protobuf(&self, buf: &mut Vec<u8>) {{");
-    let _ = writeln!(s, "        buf.reserve({max});");
+    let _ = writeln!(s, "        let mut b = [0u8; {max}];");
+    let _ = writeln!(s, "        let mut n = 0usize;");
     s.push_str(&body);
+    let _ = writeln!(s, "        buf.extend_from_slice(&b[..n]);");
     let _ = writeln!(s, "    }}\n}}");
     s
 }

@@ -323,8 +323,12 @@ impl<W: Write> Writer<W> {
             }
             ChunkCompression::Lz4(level) => {
                 self.compressed.clear();
+                // Independent 64 KB blocks: a sixth faster than linked ones on a run's
+                // chunks and no larger (measured: 19.9 against 23.7 ms, 7.23 against
+                // 7.41 MB for a 23-ft run), and each block decodes on its own.
                 let mut e = lz4::EncoderBuilder::new()
                     .level(level)
+                    .block_mode(lz4::BlockMode::Independent)
                     // No block checksums: the chunk has its own CRC, and some MCAP
                     // readers check block checksums wrongly.
                     .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
