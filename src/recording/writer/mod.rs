@@ -12,7 +12,8 @@
 //! indexes, metadata and attachments between chunks, then the data end and a summary
 //! (schemas, channels, statistics, metadata, attachment and chunk indexes, summary
 //! offsets) with every CRC the format defines computed. Tests read its files with the
-//! `mcap` crate's readers, linear and indexed, and the interop checks with Python's.
+//! `mcap` crate's readers, linear and indexed; the interop checks with Python's `mcap`,
+//! Foxglove's TypeScript `@mcap/core` and `rerun mcap convert`.
 
 use format::{begin_record, end_record, op, put_channel, put_schema, Put, MAGIC};
 use std::collections::BTreeMap;
@@ -54,7 +55,7 @@ struct Schema {
     data: Vec<u8>,
 }
 
-#[derive(Default)]
+/// What the summary's chunk index record says of a chunk.
 struct ChunkIndex {
     start_ns: u64,
     end_ns: u64,
@@ -67,6 +68,7 @@ struct ChunkIndex {
     uncompressed_size: u64,
 }
 
+/// Where a metadata or attachment record is, for the summary's index records.
 struct Index {
     offset: u64,
     length: u64,
