@@ -1,8 +1,9 @@
 //! Sweep throughput: cases per second of the 23-ft input (full cases, no per-case
 //! recording) on 1 and 2 threads, the scaling ratio; on 2 threads with every case
-//! recorded (`sweep --record DIR`) against without, paired; and the peak memory (VmHWM)
+//! recorded (`sweep --record DIR`, zstd and uncompressed) against without, paired; and the peak memory (VmHWM)
 //! after sweeps of growing size (results stream to disk, so it should not grow).
 use chutesim::config::Source;
+use chutesim::recording::Compression;
 use chutesim::sweep::{self, Cases, Sink};
 use std::path::Path;
 use std::time::Instant;
@@ -29,7 +30,7 @@ fn sweep_rec(
     cases: &Cases,
     stages: usize,
     out: &Path,
-    record: Option<&Path>,
+    record: Option<&sweep::CaseRecording>,
 ) -> (usize, usize) {
     let id = sweep::SweepId::new(src, cases);
     let mut sink = Sink::create(out, &sweep::header(cases, stages), &id).unwrap();
@@ -85,34 +86,41 @@ fn main() {
         rates.push(best[1]);
     }
     println!("scaling 1 -> 2 threads: {:.2}x", rates[1] / rates[0]);
-    // With and without recording every case, on 2 threads, paired (alternating).
+    // With and without recording every case, on 2 threads, paired (alternating): the
+    // default compression and none.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
     let cases = make(40);
-    let (mut plain, mut rec, mut ratios) = (vec![], vec![], vec![]);
-    for rep in 0..5 {
-        let rdir = dir.join(format!("rec-{rep}"));
-        std::fs::create_dir_all(&rdir).unwrap();
-        let t0 = Instant::now();
-        pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("p.csv"), None));
-        let a = cases.count as f64 / t0.elapsed().as_secs_f64();
-        let t0 = Instant::now();
-        pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("r.csv"), Some(&rdir)));
-        let b = cases.count as f64 / t0.elapsed().as_secs_f64();
-        std::fs::remove_dir_all(&rdir).ok();
-        plain.push(a);
-        rec.push(b);
-        ratios.push(a / b);
+    for (name, compression) in [
+        ("zstd, the default", Compression::Zstd),
+        ("--compression none", Compression::None),
+    ] {
+        let (mut plain, mut rec, mut ratios) = (vec![], vec![], vec![]);
+        for rep in 0..7 {
+            let mut to = sweep::CaseRecording::new(&dir.join(format!("rec-{rep}")));
+            to.options.compression = compression;
+            std::fs::create_dir_all(&to.dir).unwrap();
+            let t0 = Instant::now();
+            pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("p.csv"), None));
+            let a = cases.count as f64 / t0.elapsed().as_secs_f64();
+            let t0 = Instant::now();
+            pool.install(|| sweep_rec(&src, &cases, stages, &dir.join("r.csv"), Some(&to)));
+            let b = cases.count as f64 / t0.elapsed().as_secs_f64();
+            std::fs::remove_dir_all(&to.dir).ok();
+            plain.push(a);
+            rec.push(b);
+            ratios.push(a / b);
+        }
+        for v in [&mut plain, &mut rec, &mut ratios] {
+            v.sort_by(|a, b| a.total_cmp(b));
+        }
+        println!(
+            "2 threads, 40 cases: median {:.1} cases/s without recording, {:.1} with --record ({name}); paired slowdown median {:.2}x",
+            plain[3], rec[3], ratios[3]
+        );
     }
-    for v in [&mut plain, &mut rec, &mut ratios] {
-        v.sort_by(|a, b| a.total_cmp(b));
-    }
-    println!(
-        "2 threads, 40 cases: median {:.1} cases/s without recording, {:.1} with --record (each case's MCAP); paired slowdown median {:.2}x",
-        plain[2], rec[2], ratios[2]
-    );
     for n in [200usize, 1200] {
         let cases = make(n);
         let out = dir.join(format!("mem-{n}.csv"));

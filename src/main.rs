@@ -24,8 +24,9 @@ mod view;
 
 use anyhow::Context;
 use chutesim::config::{self, ConfigError};
+use chutesim::recording::Compression;
 use chutesim::{calibrate, reading};
-use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use simulate::{simulate, SimulateArgs};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,6 +50,48 @@ pub(crate) struct Input {
     /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE")]
     sets: Vec<String>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CompressionArg {
+    Zstd,
+    Lz4,
+    None,
+}
+
+/// How a recording's chunks are compressed (`simulate`, `sweep --record`).
+#[derive(Args, Clone, Copy)]
+pub(crate) struct CompressionArgs {
+    /// Chunk compression of the recording [default: zstd].
+    #[arg(long, value_enum)]
+    compression: Option<CompressionArg>,
+    /// Compression level: zstd -100 to 22 (negative: zstd's fast levels; default -20),
+    /// lz4 0 to 12 (3 and up: high compression; default 0). Higher is smaller and slower.
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    compression_level: Option<i32>,
+}
+
+impl CompressionArgs {
+    /// The compressor and its level, the level checked against the compressor (exit 2).
+    pub(crate) fn choice(self) -> Result<(Compression, Option<i32>), Failure> {
+        let compression = match self.compression {
+            None | Some(CompressionArg::Zstd) => Compression::Zstd,
+            Some(CompressionArg::Lz4) => Compression::Lz4,
+            Some(CompressionArg::None) => Compression::None,
+        };
+        if let Some(level) = self.compression_level {
+            compression.check_level(level).map_err(|e| Failure {
+                code: 2,
+                err: anyhow::anyhow!("--compression-level: {e}"),
+            })?;
+        }
+        Ok((compression, self.compression_level))
+    }
+
+    /// Whether either flag was given.
+    pub(crate) fn given(self) -> bool {
+        self.compression.is_some() || self.compression_level.is_some()
+    }
 }
 
 #[derive(Subcommand)]

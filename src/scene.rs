@@ -10,6 +10,9 @@ use crate::model::Outputs;
 use crate::params::Params;
 use std::f64::consts::PI;
 
+mod encode;
+pub use encode::encode_scene_update;
+
 /// What the scene needs to know about the article (fixed for a run).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneSpec {
@@ -345,5 +348,52 @@ mod tests {
         assert!(reefing_ring(&spec(), &o).is_some());
         o.state.reef_stage = 2;
         assert!(reefing_ring(&spec(), &o).is_none());
+    }
+
+    /// The hand-written encoder writes the bytes prost writes for `scene_update`'s
+    /// message: in phase I, reefed, disreefed, with the zeros and signs a run gives.
+    #[test]
+    fn the_direct_encoding_is_prosts() {
+        use prost::Message;
+        let mut cases = vec![];
+        let mut o = Outputs::default();
+        o.state.phase = 1;
+        o.state.forebody_position_m = 5.0;
+        o.state.bag_position_m = -2.5;
+        cases.push((o.clone(), (0, 0)));
+        o.state.bag_position_m = 5.0; // the bag on the forebody: a zero offset
+        cases.push((o.clone(), (0, 1)));
+        o.state.phase = 2;
+        o.state.reef_stage = 1;
+        o.state.skirt_position_m = -3.0;
+        o.state.skirt_radius_m = 0.5;
+        o.state.canopy_position_m = -4.0;
+        o.state.canopy_radius_m = 1.5;
+        cases.push((o.clone(), (1, 999_999_999)));
+        o.state.reef_stage = 2;
+        o.state.skirt_radius_m = -0.0;
+        cases.push((o.clone(), (3, 250_000_000)));
+        o.state.skirt_radius_m = 2.0e-300;
+        o.state.canopy_radius_m = 4.0;
+        cases.push((o.clone(), (123_456_789_012, 7)));
+        let mut big = spec();
+        big.lines = 400; // a line entity over 16 kB: a three-byte length
+        big.nominal_radius_m = 0.0;
+        for (o, (seconds, nanos)) in cases {
+            for sp in [spec(), big.clone()] {
+                let stamp = prost_types::Timestamp { seconds, nanos };
+                let want = scene_update(&sp, &o, stamp).encode_to_vec();
+                let mut got = vec![0xAA]; // appends to what is there
+                encode_scene_update(&sp, &o, (seconds, nanos), &mut got);
+                assert_eq!(got[0], 0xAA);
+                assert_eq!(
+                    got[1..],
+                    want[..],
+                    "phase {} stage {}",
+                    o.state.phase,
+                    o.state.reef_stage
+                );
+            }
+        }
     }
 }

@@ -1,23 +1,17 @@
 //! `chutesim simulate`: one run, its summary, its recordings and live view.
 
+use super::CompressionArgs;
 use super::{fail, Failure};
 use anyhow::Context;
 use chutesim::config::{self, Source};
 use chutesim::record::{Fanout, NullRecorder, Recorder};
-use chutesim::recording::{Compression, McapRecorder, RecordOptions, RunInfo};
+use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
 use chutesim::scene::SceneSpec;
 use chutesim::{reading, report, sim};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-#[derive(Clone, Copy, ValueEnum)]
-enum CompressionArg {
-    Zstd,
-    Lz4,
-    None,
-}
 
 /// Arguments of `simulate`.
 #[derive(Args)]
@@ -44,13 +38,8 @@ pub(crate) struct SimulateArgs {
     /// Overwrite an existing recording (and .rrd).
     #[arg(long)]
     force: bool,
-    /// Chunk compression of the recording.
-    #[arg(long, value_enum, default_value = "zstd")]
-    compression: CompressionArg,
-    /// Compression level: zstd -100 to 22 (negative: zstd's fast levels; default -20),
-    /// lz4 0 to 12 (3 and up: high compression; default 0). Higher is smaller and slower.
-    #[arg(long, value_name = "N", allow_hyphen_values = true)]
-    compression_level: Option<i32>,
+    #[command(flatten)]
+    compression: CompressionArgs,
     /// Rate of the recorded 3D view, per second of simulated time (0: none).
     #[arg(long, value_name = "HZ", default_value_t = 50.0)]
     scene_rate: f64,
@@ -117,7 +106,6 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         output,
         force,
         compression,
-        compression_level,
         scene_rate,
         rerun_save,
         rerun_connect,
@@ -139,17 +127,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         });
     }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
-    let compression = match compression {
-        CompressionArg::Zstd => Compression::Zstd,
-        CompressionArg::Lz4 => Compression::Lz4,
-        CompressionArg::None => Compression::None,
-    };
-    if let Some(level) = compression_level {
-        compression.check_level(level).map_err(|e| Failure {
-            code: 2,
-            err: anyhow::anyhow!("--compression-level: {e}"),
-        })?;
-    }
+    let (compression, compression_level) = compression.choice()?;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {
             code: 2,

@@ -1,6 +1,6 @@
 //! `chutesim sweep`: factorial or Monte Carlo cases in parallel, one row each.
 
-use super::{Failure, Input};
+use super::{CompressionArgs, Failure, Input};
 use chutesim::config;
 use clap::Args;
 use std::path::PathBuf;
@@ -27,9 +27,12 @@ pub(crate) struct SweepArgs {
     /// Result table, one row per case (.csv or .json).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     output: PathBuf,
-    /// Keep each case's recording in this folder.
+    /// Keep each case's recording in this folder (case-NNNNNN.mcap, NNNNNN the case).
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
+    /// How the recordings are compressed (with --record).
+    #[command(flatten)]
+    compression: CompressionArgs,
     /// Plot a result column against the first varied input, one curve per value of the second (.svg or .png).
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -68,6 +71,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         seed,
         output,
         record,
+        compression,
         plot,
         plot_y,
         plot_x,
@@ -157,7 +161,21 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             .build_global()
             .map_err(|e| bad(format!("--threads: {e}")))?;
     }
-    if let Some(d) = &record {
+    if record.is_none() && compression.given() {
+        return Err(bad(
+            "--compression and --compression-level apply to the cases' recordings: give --record DIR".into(),
+        ));
+    }
+    let (compression, level) = compression.choice()?;
+    let record = record.map(|dir| sw::CaseRecording {
+        options: chutesim::recording::RecordOptions {
+            compression,
+            level,
+            ..Default::default()
+        },
+        dir,
+    });
+    if let Some(d) = record.as_ref().map(|r| &r.dir) {
         std::fs::create_dir_all(d).map_err(|e| Failure {
             code: 1,
             err: anyhow::anyhow!("{}: cannot create: {e}", d.display()),
@@ -208,7 +226,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         range,
         stages,
         &mut sink,
-        record.as_deref(),
+        record.as_ref(),
         |r| {
             bar.inc(1);
             if plot.is_some() {

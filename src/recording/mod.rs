@@ -4,18 +4,18 @@
 //!
 //! Encoding, compression and writing happen on a writer thread fed through a bounded
 //! channel, so a run pays only for handing its outputs over; the channel's bound keeps
-//! memory bounded when the disk is slower than the model. Chunks are closed and flushed
+//! memory bounded when the disk is slower than the model. Where every core already runs
+//! a case (a sweep), they happen in the run's own thread instead (`run_writer`): the
+//! same records in the same order. Chunks are closed and flushed
 //! at least every `flush_interval_s` of simulated time, so a killed run leaves a file
 //! that streaming readers read up to the last flush.
 
 use crate::events::Event;
-use crate::foxglove as fg;
 use crate::model::Outputs;
 use crate::record::{RecordError, Recorder, StepView};
 use crate::records;
-use crate::scene::{self, SceneSpec};
+use crate::scene::SceneSpec;
 use crate::summary::Summary;
-use prost::Message;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -24,7 +24,10 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 use writer::{ChunkCompression, Writer};
 
+mod run_writer;
 pub mod writer;
+
+use run_writer::RunWriter;
 
 /// Per-step topics and the message type each carries.
 pub const STEP_TOPICS: [(&str, &str); 6] = [
@@ -105,6 +108,10 @@ pub struct RecordOptions {
     pub flush_interval_s: f64,
     /// Rate of the 3D view in simulated time.
     pub scene_rate_hz: f64,
+    /// Encode and write on a thread of the recording's own (a single run: the second
+    /// core overlaps it with the model), or in the run's thread (a sweep whose cases
+    /// already keep every core busy).
+    pub writer_thread: bool,
 }
 
 impl Default for RecordOptions {
@@ -115,6 +122,7 @@ impl Default for RecordOptions {
             chunk_size_bytes: 1 << 20,
             flush_interval_s: 0.1,
             scene_rate_hz: 50.0,
+            writer_thread: true,
         }
     }
 }
@@ -190,16 +198,26 @@ enum Msg {
 /// per step. A batch also goes when an event comes, and every flush interval.
 const BATCH: usize = 256;
 
+/// Where the encoding happens.
+enum Mode {
+    /// On a writer thread fed batches of steps through a bounded channel.
+    Thread {
+        batch: Batch,
+        /// Batches the writer has emptied, for reuse: no allocation (and no fresh pages
+        /// to fault in) per batch.
+        spare: Receiver<Batch>,
+        batch_until_s: f64,
+        tx: Option<SyncSender<Msg>>,
+        handle: Option<JoinHandle<Result<WriteStats, RecordError>>>,
+    },
+    /// In the run's own thread, each step as it comes (`None` once finished).
+    Inline(Option<Box<RunWriter>>),
+}
+
 /// Writes a run into an MCAP file (a `Recorder`).
 pub struct McapRecorder {
-    batch: Batch,
-    /// Batches the writer has emptied, for reuse: no allocation (and no fresh pages to
-    /// fault in) per batch.
-    spare: Receiver<Batch>,
-    batch_until_s: f64,
+    mode: Mode,
     flush_interval_s: f64,
-    tx: Option<SyncSender<Msg>>,
-    handle: Option<JoinHandle<Result<WriteStats, RecordError>>>,
     path: PathBuf,
     failed: bool,
     stats: Option<WriteStats>,
@@ -213,8 +231,8 @@ fn io_err(path: &Path, what: &str, e: impl std::fmt::Display) -> RecordError {
 }
 
 impl McapRecorder {
-    /// Creates the file (and its folder) and starts the writer. An existing file is
-    /// refused unless `force`.
+    /// Creates the file (and its folder) and starts the writer (its thread, if
+    /// `opts.writer_thread`). An existing file is refused unless `force`.
     pub fn create(
         path: &Path,
         force: bool,
@@ -244,7 +262,7 @@ impl McapRecorder {
                 io_err(path, "cannot create", e)
             }
         })?;
-        let mut w = Writer::new(
+        let w = Writer::new(
             BufWriter::with_capacity(1 << 16, file),
             "",
             &format!("chutesim {}", env!("CARGO_PKG_VERSION")),
@@ -252,8 +270,8 @@ impl McapRecorder {
             opts.chunk_size_bytes as usize,
         )
         .map_err(|e| io_err(path, "cannot start the file", e))?;
-        let channels =
-            add_channels(&mut w).map_err(|e| io_err(path, "cannot write the header", e))?;
+        let mut rw = RunWriter::new(w, &opts, spec, path.to_path_buf())?;
+        let w = rw.inner();
         w.metadata(RUN_METADATA, &info.metadata())
             .map_err(|e| io_err(path, "cannot write metadata", e))?;
         let name = Path::new(&info.input_file)
@@ -263,20 +281,26 @@ impl McapRecorder {
         w.attachment(0, 0, &name, "application/toml", info.input_text.as_bytes())
             .map_err(|e| io_err(path, "cannot write the input attachment", e))?;
         w.flush().map_err(|e| io_err(path, "cannot write", e))?;
-        let (tx, rx) = sync_channel::<Msg>(16);
-        let (spare_tx, spare) = sync_channel::<Batch>(16);
-        let p = path.to_path_buf();
-        let handle = std::thread::Builder::new()
-            .name("mcap-writer".into())
-            .spawn(move || writer_loop(w, channels, rx, spare_tx, opts, spec, p))
-            .map_err(|e| io_err(path, "cannot start the writer thread", e))?;
+        let mode = if opts.writer_thread {
+            let (tx, rx) = sync_channel::<Msg>(16);
+            let (spare_tx, spare) = sync_channel::<Batch>(16);
+            let handle = std::thread::Builder::new()
+                .name("mcap-writer".into())
+                .spawn(move || writer_loop(rw, rx, spare_tx))
+                .map_err(|e| io_err(path, "cannot start the writer thread", e))?;
+            Mode::Thread {
+                batch: Vec::with_capacity(BATCH),
+                spare,
+                batch_until_s: opts.flush_interval_s,
+                tx: Some(tx),
+                handle: Some(handle),
+            }
+        } else {
+            Mode::Inline(Some(Box::new(rw)))
+        };
         Ok(McapRecorder {
-            batch: Vec::with_capacity(BATCH),
-            spare,
-            batch_until_s: opts.flush_interval_s,
+            mode,
             flush_interval_s: opts.flush_interval_s,
-            tx: Some(tx),
-            handle: Some(handle),
             path: path.to_path_buf(),
             failed: false,
             stats: None,
@@ -293,60 +317,110 @@ impl McapRecorder {
         self.stats.as_ref()
     }
 
+    fn stopped(&self) -> Result<(), RecordError> {
+        if self.failed {
+            Err(io_err(&self.path, "stopped", "an earlier write failed"))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Hands the steps gathered so far to the writer thread (nothing inline).
     fn send_batch(&mut self) -> Result<(), RecordError> {
-        if self.batch.is_empty() {
+        let Mode::Thread { batch, spare, .. } = &mut self.mode else {
+            return Ok(());
+        };
+        if batch.is_empty() {
             return Ok(());
         }
-        let next = self
-            .spare
+        let next = spare
             .try_recv()
             .unwrap_or_else(|_| Vec::with_capacity(BATCH));
-        let b = std::mem::replace(&mut self.batch, next);
+        let b = std::mem::replace(batch, next);
         self.send(Msg::Steps(b))
     }
 
     fn send(&mut self, m: Msg) -> Result<(), RecordError> {
-        if self.failed {
-            return Err(io_err(&self.path, "stopped", "an earlier write failed"));
-        }
-        let ok = self.tx.as_ref().is_some_and(|tx| tx.send(m).is_ok());
-        if ok {
+        self.stopped()?;
+        let Mode::Thread { tx, handle, .. } = &mut self.mode else {
+            return Ok(());
+        };
+        if tx.as_ref().is_some_and(|tx| tx.send(m).is_ok()) {
             return Ok(());
         }
         // The writer stopped: it failed. Collect its error.
+        *tx = None;
+        let joined = handle.take().map(|h| h.join());
         self.failed = true;
-        self.tx = None;
-        match self.handle.take().map(|h| h.join()) {
+        match joined {
             Some(Ok(Err(e))) => Err(e),
             _ => Err(io_err(&self.path, "writer", "the writer thread stopped")),
         }
+    }
+
+    /// Runs `f` on the inline writer; a failure stops the recording.
+    fn inline(
+        &mut self,
+        f: impl FnOnce(&mut RunWriter) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        self.stopped()?;
+        let Mode::Inline(Some(w)) = &mut self.mode else {
+            return Err(io_err(&self.path, "stopped", "the recording is finished"));
+        };
+        let r = f(w);
+        self.failed = r.is_err();
+        r
     }
 }
 
 impl Recorder for McapRecorder {
     fn step(&mut self, s: StepView<'_>) -> Result<(), RecordError> {
-        if self.failed {
-            return Err(io_err(&self.path, "stopped", "an earlier write failed"));
-        }
+        self.stopped()?;
         let t = s.out.state.t_s;
-        self.batch.push((s.out.clone(), *s.diag));
-        if self.batch.len() >= BATCH || t >= self.batch_until_s {
-            self.batch_until_s = t + self.flush_interval_s;
-            self.send_batch()?;
+        match &mut self.mode {
+            Mode::Inline(_) => self.inline(|w| w.step(s.out, s.diag)),
+            Mode::Thread {
+                batch,
+                batch_until_s,
+                ..
+            } => {
+                batch.push((s.out.clone(), *s.diag));
+                if batch.len() >= BATCH || t >= *batch_until_s {
+                    *batch_until_s = t + self.flush_interval_s;
+                    self.send_batch()?;
+                }
+                Ok(())
+            }
         }
-        Ok(())
     }
 
     fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+        if let Mode::Inline(_) = self.mode {
+            return self.inline(|w| w.event(e));
+        }
         self.send_batch()?;
         self.send(Msg::Event(e.clone()))
     }
 
     fn finish(&mut self, summary: &Summary) -> Result<(), RecordError> {
+        if let Mode::Inline(w) = &mut self.mode {
+            let w = w.take();
+            self.stopped()?;
+            let Some(w) = w else {
+                return Err(io_err(&self.path, "stopped", "the recording is finished"));
+            };
+            let r = w.finish(Some(summary));
+            self.failed = r.is_err();
+            self.stats = Some(r?);
+            return Ok(());
+        }
         self.send_batch()?;
         self.send(Msg::Finish(Box::new(summary.clone())))?;
-        self.tx = None;
-        match self.handle.take().map(|h| h.join()) {
+        let Mode::Thread { tx, handle, .. } = &mut self.mode else {
+            unreachable!("the mode does not change")
+        };
+        *tx = None;
+        match handle.take().map(|h| h.join()) {
             Some(Ok(Ok(stats))) => {
                 self.stats = Some(stats);
                 Ok(())
@@ -358,47 +432,24 @@ impl Recorder for McapRecorder {
 }
 
 impl Drop for McapRecorder {
-    /// Best effort only: closing the channel makes the writer finish the file with what
-    /// it has. `finish` is the way to end a recording.
+    /// Best effort only: the writer finishes the file with what it has (without the
+    /// summary). `finish` is the way to end a recording.
     fn drop(&mut self) {
         let _ = self.send_batch();
-        self.tx = None;
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
+        match &mut self.mode {
+            Mode::Inline(w) => {
+                if let Some(w) = w.take() {
+                    let _ = w.finish(None);
+                }
+            }
+            Mode::Thread { tx, handle, .. } => {
+                *tx = None;
+                if let Some(h) = handle.take() {
+                    let _ = h.join();
+                }
+            }
         }
     }
-}
-
-struct Channels {
-    step: [u16; 6],
-    events: u16,
-    scene: u16,
-}
-
-fn add_channels<W: std::io::Write>(w: &mut Writer<W>) -> std::io::Result<Channels> {
-    let mut schema_ids = BTreeMap::new();
-    let mut schema = |w: &mut Writer<W>, name: &str| -> std::io::Result<u16> {
-        if let Some(id) = schema_ids.get(name) {
-            return Ok(*id);
-        }
-        let id = w.add_schema(name, "protobuf", crate::DESCRIPTOR_SET)?;
-        schema_ids.insert(name.to_string(), id);
-        Ok(id)
-    };
-    let mut step = [0u16; 6];
-    for (i, (topic, ty)) in STEP_TOPICS.iter().enumerate() {
-        let sid = schema(w, ty)?;
-        step[i] = w.add_channel(sid, topic, "protobuf")?;
-    }
-    let sid = schema(w, "foxglove.Log")?;
-    let events = w.add_channel(sid, EVENTS_TOPIC, "protobuf")?;
-    let sid = schema(w, "foxglove.SceneUpdate")?;
-    let scene = w.add_channel(sid, SCENE_TOPIC, "protobuf")?;
-    Ok(Channels {
-        step,
-        events,
-        scene,
-    })
 }
 
 /// Simulated seconds to nanoseconds since first motion.
@@ -446,117 +497,32 @@ pub fn significant(v: f64, digits: usize) -> String {
     }
 }
 
+/// The writer thread: batches of steps and events until the run finishes or drops its
+/// end of the channel (then the file is completed with what came).
 fn writer_loop(
-    mut w: Writer<BufWriter<File>>,
-    ch: Channels,
+    mut w: RunWriter,
     rx: Receiver<Msg>,
     spare: SyncSender<Batch>,
-    opts: RecordOptions,
-    spec: SceneSpec,
-    path: PathBuf,
 ) -> Result<WriteStats, RecordError> {
-    let mut seq = [0u32; 8];
-    let mut last_ns = [None::<u64>; 8];
-    let mut stats = WriteStats {
-        path: path.clone(),
-        ..Default::default()
-    };
-    let mut next_flush = opts.flush_interval_s;
-    let mut scene_clock = scene::SceneClock::new(opts.scene_rate_hz);
-    let err = |e: std::io::Error| io_err(&path, "write failed", e);
-    // One clock for every record; times on a channel strictly increase (a step shorter
-    // than 1 ns after a restart is moved on by 1 ns).
-    let mut put = |w: &mut Writer<BufWriter<File>>,
-                   slot: usize,
-                   id: u16,
-                   t: f64,
-                   stats: &mut WriteStats,
-                   encode: &dyn Fn(&mut Vec<u8>)| {
-        let mut ns = to_ns(t);
-        if let Some(l) = last_ns[slot] {
-            if ns <= l && slot < 6 {
-                ns = l + 1;
-            }
-        }
-        last_ns[slot] = Some(ns);
-        seq[slot] += 1;
-        stats.messages += 1;
-        w.message(id, seq[slot], ns, ns, encode)
-    };
     let mut summary = None;
     for m in rx.iter() {
         match m {
             Msg::Steps(mut batch) => {
                 for (o, d) in &batch {
-                    let t = o.state.t_s;
-                    // Straight into the chunk, from the plain records (no protobuf
-                    // structs built first, no length pass), in `STEP_TOPICS` order.
-                    let encoders: [&dyn Fn(&mut Vec<u8>); 6] = [
-                        &|b| o.state.encode_protobuf(b),
-                        &|b| o.forces.encode_protobuf(b),
-                        &|b| o.coef.encode_protobuf(b),
-                        &|b| o.geom.encode_protobuf(b),
-                        &|b| o.derived.encode_protobuf(b),
-                        &|b| d.encode_protobuf(b),
-                    ];
-                    for (i, encode) in encoders.into_iter().enumerate() {
-                        put(&mut w, i, ch.step[i], t, &mut stats, encode).map_err(err)?;
-                    }
-                    stats.steps += 1;
-                    if scene_clock.due(t) {
-                        let u = scene::scene_update(&spec, o, timestamp(t));
-                        put(&mut w, 7, ch.scene, t, &mut stats, &|b| u.encode_raw(b))
-                            .map_err(err)?;
-                    }
-                    if t >= next_flush {
-                        w.flush().map_err(err)?;
-                        next_flush = t + opts.flush_interval_s;
-                    }
+                    w.step(o, d)?;
                 }
                 // Back to the run for its next batch (dropped if the run has enough).
                 batch.clear();
                 let _ = spare.try_send(batch);
             }
-            Msg::Event(e) => {
-                let level = match e.severity() {
-                    crate::events::Severity::Error => fg::log::Level::Error,
-                    crate::events::Severity::Warning => fg::log::Level::Warning,
-                    crate::events::Severity::Info => fg::log::Level::Info,
-                };
-                let log = fg::Log {
-                    timestamp: Some(timestamp(e.t_s)),
-                    level: level as i32,
-                    message: event_text(&e),
-                    name: e.name().into(),
-                    file: String::new(),
-                    line: 0,
-                };
-                put(&mut w, 6, ch.events, e.t_s, &mut stats, &|b| {
-                    log.encode_raw(b)
-                })
-                .map_err(err)?;
-            }
+            Msg::Event(e) => w.event(&e)?,
             Msg::Finish(s) => {
                 summary = Some(s);
                 break;
             }
         }
     }
-    if let Some(s) = summary {
-        let json = serde_json::to_string(&*s).unwrap_or_default();
-        w.metadata(
-            SUMMARY_METADATA,
-            &BTreeMap::from([("summary_json".to_string(), json)]),
-        )
-        .map_err(err)?;
-    }
-    let mut inner = w.finish().map_err(err)?;
-    use std::io::Write;
-    inner
-        .flush()
-        .map_err(|e| io_err(&path, "write failed", e))?;
-    stats.bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-    Ok(stats)
+    w.finish(summary.as_deref())
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ pub use merge::merge;
 pub use plot::plot;
 pub use random::{draws, randoms, Draws, Random, RandomKind};
 pub use shard::{parse_shard, SHARD_ENV};
-pub use table::{header, row_cells, run_case, run_cases, Row, Sink, SweepId};
+pub use table::{header, row_cells, run_case, run_cases, CaseRecording, Row, Sink, SweepId};
 
 use crate::units::parse_quantity;
 

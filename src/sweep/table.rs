@@ -9,7 +9,7 @@ use crate::scene::SceneSpec;
 use crate::sim;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The result row of one case.
 #[derive(Debug, Clone, Serialize, Default)]
@@ -39,8 +39,26 @@ pub struct Row {
     pub touchdown_velocity_m_s: Option<f64>,
 }
 
+/// Where and how each case is recorded (`sweep --record DIR`): `case-NNNNNN.mcap` in
+/// `dir`, written as `options` say.
+#[derive(Debug, Clone)]
+pub struct CaseRecording {
+    pub dir: PathBuf,
+    pub options: RecordOptions,
+}
+
+impl CaseRecording {
+    /// Into `dir`, with the recorder's defaults.
+    pub fn new(dir: &Path) -> CaseRecording {
+        CaseRecording {
+            dir: dir.to_path_buf(),
+            options: RecordOptions::default(),
+        }
+    }
+}
+
 /// Runs one case.
-pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path>) -> Row {
+pub fn run_case(base: &Source, cases: &Cases, i: usize, record: Option<&CaseRecording>) -> Row {
     let assign = cases.case(i);
     let mut row = Row {
         case: i,
@@ -63,9 +81,9 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
             return row;
         }
     };
-    let out = match record_dir {
+    let out = match record {
         None => sim::run(&p, &mut NullRecorder, None),
-        Some(dir) => {
+        Some(rec) => {
             let info = RunInfo {
                 command_line: "chutesim sweep".into(),
                 input_file: src.file.clone(),
@@ -74,10 +92,18 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record_dir: Option<&Path
                 overrides: src.overrides.clone(),
                 ..Default::default()
             };
+            // When the cases keep every core busy, a writer thread per case would only
+            // take turns with them: each case writes its own file in its own thread
+            // (docs/recording.md).
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let options = RecordOptions {
+                writer_thread: rayon::current_num_threads() < cores,
+                ..rec.options
+            };
             match McapRecorder::create(
-                &dir.join(format!("case-{i:06}.mcap")),
+                &rec.dir.join(format!("case-{i:06}.mcap")),
                 true,
-                RecordOptions::default(),
+                options,
                 &info,
                 SceneSpec::new(&p),
             ) {
@@ -409,7 +435,7 @@ pub fn run_cases(
     range: std::ops::Range<usize>,
     stages: usize,
     sink: &mut Sink,
-    record_dir: Option<&Path>,
+    record: Option<&CaseRecording>,
     mut each: impl FnMut(&Row),
 ) -> Result<(usize, usize), SweepError> {
     let block = 64 * rayon::current_num_threads().max(1);
@@ -419,7 +445,7 @@ pub fn run_cases(
         let end = (start + block).min(range.end);
         let rows: Vec<Row> = (start..end)
             .into_par_iter()
-            .map(|i| run_case(base, cases, i, record_dir))
+            .map(|i| run_case(base, cases, i, record))
             .collect();
         for r in &rows {
             if r.status != "ok" {

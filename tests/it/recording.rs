@@ -468,3 +468,37 @@ fn a_compression_level_out_of_range_is_refused() {
         assert!(!f.exists(), "nothing written");
     }
 }
+
+#[test]
+fn a_run_written_in_its_own_thread_or_on_a_writer_thread_records_the_same() {
+    let (src, p) = config::load(Path::new("configs/23ft-ribbon.toml"), &[]).unwrap();
+    let info = RunInfo {
+        input_file: "configs/23ft-ribbon.toml".into(),
+        input_text: src.text.clone(),
+        ..Default::default()
+    };
+    let mut files = vec![];
+    for writer_thread in [true, false] {
+        let path = tmp(&format!("thread-{writer_thread}.mcap"));
+        let opts = RecordOptions {
+            writer_thread,
+            ..Default::default()
+        };
+        let mut rec = McapRecorder::create(&path, true, opts, &info, SceneSpec::new(&p)).unwrap();
+        let out = sim::run(&p, &mut rec, None);
+        assert!(out.error.is_none());
+        let steps = rec.stats().unwrap().steps as usize;
+        files.push(std::fs::read(&path).unwrap());
+        assert_eq!(by_topic(files.last().unwrap())["/state"].len(), steps);
+    }
+    // Every message on every topic, the metadata and the attachment alike.
+    let (a, b) = (by_topic(&files[0]), by_topic(&files[1]));
+    assert_eq!(a.len(), STEP_TOPICS.len() + 2);
+    assert_eq!(a, b);
+    let meta = |f: &[u8]| {
+        let r = chutesim::reading::Recording::from_bytes(f).unwrap();
+        assert!(r.complete);
+        (r.metadata.clone(), r.attachments.clone())
+    };
+    assert_eq!(meta(&files[0]), meta(&files[1]));
+}

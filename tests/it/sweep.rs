@@ -362,3 +362,95 @@ fn a_point_of_a_table_and_a_table_scale_vary_as_the_single_runs_set_them() {
         );
     }
 }
+
+/// `sweep --record DIR`: each case's file holds exactly what `simulate` of that case
+/// records (every message of every topic), complete, whichever thread wrote it.
+#[test]
+fn each_recorded_case_is_the_single_run_of_that_case() {
+    let rec = dir().join("recorded-cases");
+    let _ = std::fs::remove_dir_all(&rec);
+    let args = [
+        "--vary",
+        "deployment.dynamic_pressure=500 psf,2500 psf",
+        "--threads",
+        "2",
+        "--record",
+        rec.to_str().unwrap(),
+    ];
+    sweep(&args, "recorded.csv");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 2, "{files:?}");
+    for (q, file) in ["500 psf", "2500 psf"].iter().zip(&files) {
+        let single = dir().join(format!("single-{}.mcap", q.replace(' ', "")));
+        let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args(["simulate", "configs/23ft-ribbon.toml", "--force", "--set"])
+            .arg("simulation.end_time=0.6 s")
+            .arg("--set")
+            .arg(format!("deployment.dynamic_pressure={q}"))
+            .arg("-o")
+            .arg(&single)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let case = std::fs::read(file).unwrap();
+        let read = chutesim::reading::Recording::from_bytes(&case).unwrap();
+        assert!(read.complete, "{}", file.display());
+        let (a, b) = (
+            crate::recording::by_topic(&case),
+            crate::recording::by_topic(&std::fs::read(&single).unwrap()),
+        );
+        assert!(a["/state"].len() > 100 && a.contains_key("/scene"));
+        assert_eq!(a, b, "{} against simulate at {q}", file.display());
+    }
+    std::fs::remove_dir_all(&rec).ok();
+}
+
+/// The cases' recordings take the compression flags `simulate` takes; without
+/// `--record` the flags are refused rather than ignored.
+#[test]
+fn recorded_cases_take_the_compression_flags() {
+    let rec = dir().join("recorded-none");
+    let _ = std::fs::remove_dir_all(&rec);
+    let args = [
+        "--vary",
+        "deployment.dynamic_pressure=800 psf",
+        "--record",
+        rec.to_str().unwrap(),
+        "--compression",
+        "none",
+    ];
+    sweep(&args, "recorded-none.csv");
+    let bytes = std::fs::read(rec.join("case-000000.mcap")).unwrap();
+    let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(!s.chunk_indexes.is_empty());
+    assert!(s.chunk_indexes.iter().all(|c| c.compression.is_empty()));
+    std::fs::remove_dir_all(&rec).ok();
+    for bad in [
+        &["--compression", "lz4"][..],
+        &["--compression-level", "3"],
+        &[
+            "--record",
+            "x",
+            "--compression",
+            "none",
+            "--compression-level",
+            "1",
+        ],
+    ] {
+        let r = Command::new(env!("CARGO_BIN_EXE_chutesim"))
+            .args(["sweep", "configs/23ft-ribbon.toml", "--vary"])
+            .arg("deployment.dynamic_pressure=800 psf")
+            .args(bad)
+            .arg("-o")
+            .arg(dir().join("refused.csv"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{bad:?}: {err}");
+        assert!(err.contains("--compression"), "{err}");
+    }
+}
