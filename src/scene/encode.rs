@@ -85,13 +85,22 @@ fn message(buf: &mut Vec<u8>, field: u32, body: impl FnOnce(&mut Vec<u8>)) {
     buf[at..at + prefix.len()].copy_from_slice(&prefix);
 }
 
-/// `Vector3`, `Point3`: x, y, z.
+/// `Vector3`, `Point3`: x, y, z, as one append (the scene's most frequent message: its
+/// key and length are one byte each).
 fn xyz(buf: &mut Vec<u8>, field: u32, v: [f64; 3]) {
-    message(buf, field, |b| {
-        double(b, 1, v[0]);
-        double(b, 2, v[1]);
-        double(b, 3, v[2]);
-    });
+    debug_assert!(field < 16);
+    let mut m = [0u8; 29];
+    m[0] = ((field << 3) as u8) | LEN;
+    let mut n = 2;
+    for (i, x) in v.into_iter().enumerate() {
+        if x != 0.0 {
+            m[n] = (((i as u8) + 1) << 3) | FIXED64;
+            m[n + 1..n + 9].copy_from_slice(&x.to_le_bytes());
+            n += 9;
+        }
+    }
+    m[1] = (n - 2) as u8;
+    buf.extend_from_slice(&m[..n]);
 }
 
 /// `Quaternion` x, y, z, w or `Color` r, g, b, a.
