@@ -52,6 +52,9 @@ fn add_channels<W: std::io::Write>(w: &mut Writer<W>) -> std::io::Result<Channel
     })
 }
 
+/// Writes one message's payload at the end of the chunk.
+type Encode<'a> = &'a dyn Fn(&mut Vec<u8>);
+
 /// Channel slots: the six step topics, then the events, then the scene.
 const EVENT_SLOT: usize = 6;
 const SCENE_SLOT: usize = 7;
@@ -73,13 +76,7 @@ impl Out {
     /// One message at simulated time `t` on channel slot `slot`. One clock for every
     /// record; times on a step channel strictly increase (a step shorter than 1 ns after
     /// a restart is moved on by 1 ns).
-    fn put(
-        &mut self,
-        slot: usize,
-        id: u16,
-        t: f64,
-        encode: &dyn Fn(&mut Vec<u8>),
-    ) -> Result<(), RecordError> {
+    fn put(&mut self, slot: usize, id: u16, t: f64, encode: Encode<'_>) -> Result<(), RecordError> {
         let mut ns = to_ns(t);
         if let Some(l) = self.last_ns[slot] {
             if ns <= l && slot < EVENT_SLOT {
@@ -149,7 +146,7 @@ impl RunWriter {
         let t = o.state.t_s;
         // Straight into the chunk, from the plain records (no protobuf structs built
         // first, no length pass), in `STEP_TOPICS` order.
-        let encoders: [&dyn Fn(&mut Vec<u8>); 6] = [
+        let encoders: [Encode<'_>; 6] = [
             &|b| o.state.encode_protobuf(b),
             &|b| o.forces.encode_protobuf(b),
             &|b| o.coef.encode_protobuf(b),
