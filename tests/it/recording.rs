@@ -303,7 +303,12 @@ fn a_killed_run_leaves_a_readable_file() {
     assert!(!rec.complete);
     let states: Vec<pb::State> = rec.decode("/state");
     assert!(states.len() > 1000, "{}", states.len());
-    assert!(states.windows(2).all(|w| w[1].t_s > w[0].t_s));
+    // Simulated time never goes back (a velocity jump records the state after it at the
+    // same time); the log times, one per message, strictly increase.
+    assert!(states.windows(2).all(|w| w[1].t_s >= w[0].t_s));
+    let log: Vec<u64> = rec.on_topic("/state").map(|m| m.log_time_ns).collect();
+    assert_eq!(log.len(), states.len());
+    assert!(log.windows(2).all(|w| w[1] > w[0]));
     assert!(rec.metadata(RUN_METADATA).is_some());
 }
 
