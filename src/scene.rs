@@ -1,11 +1,11 @@
 //! The 3D view of the system (forebody, suspension lines, canopy as a surface of
-//! revolution of frustum and crown, reefing ring) as Foxglove scene entities, and the
+//! revolution of frustum and crown, reefing ring) as Foxglove scene entities
+//! (`encode.rs`, straight into a recording's chunk), and the
 //! same geometry as plain meshes for other viewers.
 //!
 //! Frame `chutesim`: x along the flight path (forward), y and z across it, origin on the
 //! forebody, so the view follows the system.
 
-use crate::foxglove as fg;
 use crate::model::Outputs;
 use crate::params::Params;
 use std::f64::consts::PI;
@@ -173,141 +173,145 @@ pub fn reefing_ring(spec: &SceneSpec, o: &Outputs) -> Option<Vec<[f64; 3]>> {
     )
 }
 
-fn p3(v: [f64; 3]) -> fg::Point3 {
-    fg::Point3 {
-        x: v[0],
-        y: v[1],
-        z: v[2],
-    }
-}
-
-fn color(r: f64, g: f64, b: f64, a: f64) -> Option<fg::Color> {
-    Some(fg::Color { r, g, b, a })
-}
-
-fn identity() -> Option<fg::Pose> {
-    Some(fg::Pose {
-        position: Some(fg::Vector3 {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        }),
-        orientation: Some(fg::Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
-        }),
-    })
-}
-
-/// One Foxglove scene update for a recorded step: every entity replaces the previous one
-/// with the same id.
-pub fn scene_update(
-    spec: &SceneSpec,
-    o: &Outputs,
-    stamp: prost_types::Timestamp,
-) -> fg::SceneUpdate {
-    let entity = |id: &str| fg::SceneEntity {
-        timestamp: Some(stamp),
-        frame_id: "chutesim".into(),
-        id: id.into(),
-        ..Default::default()
-    };
-    let r0 = spec.nominal_radius_m;
-    let mut forebody = entity("forebody");
-    // A store-like cylinder along x, scaled to the canopy for visibility.
-    forebody.cylinders.push(fg::CylinderPrimitive {
-        pose: Some(fg::Pose {
-            position: Some(fg::Vector3 {
-                x: 0.15 * r0,
-                y: 0.0,
-                z: 0.0,
-            }),
-            // Cylinders are along z: turn z onto x.
-            orientation: Some(fg::Quaternion {
-                x: 0.0,
-                y: (0.5f64).sqrt(),
-                z: 0.0,
-                w: (0.5f64).sqrt(),
-            }),
-        }),
-        size: Some(fg::Vector3 {
-            x: 0.08 * r0,
-            y: 0.08 * r0,
-            z: 0.3 * r0,
-        }),
-        bottom_scale: 1.0,
-        top_scale: 1.0,
-        color: color(0.25, 0.45, 0.85, 1.0),
-    });
-    let mut lines = entity("lines");
-    let segs = line_segments(spec, o);
-    lines.lines.push(fg::LinePrimitive {
-        r#type: fg::line_primitive::Type::LineList as i32,
-        pose: identity(),
-        thickness: 1.0,
-        scale_invariant: true,
-        points: segs.iter().flat_map(|s| [p3(s[0]), p3(s[1])]).collect(),
-        color: color(0.7, 0.7, 0.7, 1.0),
-        ..Default::default()
-    });
-    let mut entities = vec![forebody, lines];
-    if o.state.phase == 1 {
-        let mut bag = entity("bag");
-        let d = 0.06 * r0;
-        bag.spheres.push(fg::SpherePrimitive {
-            pose: Some(fg::Pose {
-                position: Some(fg::Vector3 {
-                    x: o.state.bag_position_m - o.state.forebody_position_m,
-                    y: 0.0,
-                    z: 0.0,
-                }),
-                orientation: Some(fg::Quaternion {
-                    x: 0.0,
-                    y: 0.0,
-                    z: 0.0,
-                    w: 1.0,
-                }),
-            }),
-            size: Some(fg::Vector3 { x: d, y: d, z: d }),
-            color: color(0.9, 0.6, 0.1, 1.0),
-        });
-        entities.push(bag);
-    }
-    let mut canopy = entity("canopy");
-    if let Some(m) = canopy_mesh(spec, o) {
-        canopy.triangles.push(fg::TriangleListPrimitive {
-            pose: identity(),
-            points: m.vertices.iter().map(|v| p3(*v)).collect(),
-            color: color(0.95, 0.45, 0.1, 0.85),
-            indices: m.triangles.iter().flatten().copied().collect(),
-            ..Default::default()
-        });
-    }
-    entities.push(canopy);
-    let mut ring = entity("reefing_ring");
-    if let Some(pts) = reefing_ring(spec, o) {
-        ring.lines.push(fg::LinePrimitive {
-            r#type: fg::line_primitive::Type::LineLoop as i32,
-            pose: identity(),
-            thickness: 3.0,
-            scale_invariant: true,
-            points: pts.into_iter().map(p3).collect(),
-            color: color(0.85, 0.1, 0.1, 1.0),
-            ..Default::default()
-        });
-    }
-    entities.push(ring);
-    fg::SceneUpdate {
-        deletions: vec![],
-        entities,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::foxglove as fg;
+
+    // The scene as prost's message struct, built field by field: the reference the
+    // direct encoder (`encode.rs`) is checked against.
+
+    fn p3(v: [f64; 3]) -> fg::Point3 {
+        fg::Point3 {
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        }
+    }
+
+    fn color(r: f64, g: f64, b: f64, a: f64) -> Option<fg::Color> {
+        Some(fg::Color { r, g, b, a })
+    }
+
+    fn identity() -> Option<fg::Pose> {
+        Some(fg::Pose {
+            position: Some(fg::Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            }),
+            orientation: Some(fg::Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }),
+        })
+    }
+
+    /// One Foxglove scene update for a recorded step: every entity replaces the previous one
+    /// with the same id.
+    fn scene_update(
+        spec: &SceneSpec,
+        o: &Outputs,
+        stamp: prost_types::Timestamp,
+    ) -> fg::SceneUpdate {
+        let entity = |id: &str| fg::SceneEntity {
+            timestamp: Some(stamp),
+            frame_id: "chutesim".into(),
+            id: id.into(),
+            ..Default::default()
+        };
+        let r0 = spec.nominal_radius_m;
+        let mut forebody = entity("forebody");
+        // A store-like cylinder along x, scaled to the canopy for visibility.
+        forebody.cylinders.push(fg::CylinderPrimitive {
+            pose: Some(fg::Pose {
+                position: Some(fg::Vector3 {
+                    x: 0.15 * r0,
+                    y: 0.0,
+                    z: 0.0,
+                }),
+                // Cylinders are along z: turn z onto x.
+                orientation: Some(fg::Quaternion {
+                    x: 0.0,
+                    y: (0.5f64).sqrt(),
+                    z: 0.0,
+                    w: (0.5f64).sqrt(),
+                }),
+            }),
+            size: Some(fg::Vector3 {
+                x: 0.08 * r0,
+                y: 0.08 * r0,
+                z: 0.3 * r0,
+            }),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: color(0.25, 0.45, 0.85, 1.0),
+        });
+        let mut lines = entity("lines");
+        let segs = line_segments(spec, o);
+        lines.lines.push(fg::LinePrimitive {
+            r#type: fg::line_primitive::Type::LineList as i32,
+            pose: identity(),
+            thickness: 1.0,
+            scale_invariant: true,
+            points: segs.iter().flat_map(|s| [p3(s[0]), p3(s[1])]).collect(),
+            color: color(0.7, 0.7, 0.7, 1.0),
+            ..Default::default()
+        });
+        let mut entities = vec![forebody, lines];
+        if o.state.phase == 1 {
+            let mut bag = entity("bag");
+            let d = 0.06 * r0;
+            bag.spheres.push(fg::SpherePrimitive {
+                pose: Some(fg::Pose {
+                    position: Some(fg::Vector3 {
+                        x: o.state.bag_position_m - o.state.forebody_position_m,
+                        y: 0.0,
+                        z: 0.0,
+                    }),
+                    orientation: Some(fg::Quaternion {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                        w: 1.0,
+                    }),
+                }),
+                size: Some(fg::Vector3 { x: d, y: d, z: d }),
+                color: color(0.9, 0.6, 0.1, 1.0),
+            });
+            entities.push(bag);
+        }
+        let mut canopy = entity("canopy");
+        if let Some(m) = canopy_mesh(spec, o) {
+            canopy.triangles.push(fg::TriangleListPrimitive {
+                pose: identity(),
+                points: m.vertices.iter().map(|v| p3(*v)).collect(),
+                color: color(0.95, 0.45, 0.1, 0.85),
+                indices: m.triangles.iter().flatten().copied().collect(),
+                ..Default::default()
+            });
+        }
+        entities.push(canopy);
+        let mut ring = entity("reefing_ring");
+        if let Some(pts) = reefing_ring(spec, o) {
+            ring.lines.push(fg::LinePrimitive {
+                r#type: fg::line_primitive::Type::LineLoop as i32,
+                pose: identity(),
+                thickness: 3.0,
+                scale_invariant: true,
+                points: pts.into_iter().map(p3).collect(),
+                color: color(0.85, 0.1, 0.1, 1.0),
+                ..Default::default()
+            });
+        }
+        entities.push(ring);
+        fg::SceneUpdate {
+            deletions: vec![],
+            entities,
+        }
+    }
 
     fn spec() -> SceneSpec {
         SceneSpec {

@@ -207,6 +207,7 @@ enum Mode {
         /// to fault in) per batch.
         spare: Receiver<Batch>,
         batch_until_s: f64,
+        flush_interval_s: f64,
         tx: Option<SyncSender<Msg>>,
         handle: Option<JoinHandle<Result<WriteStats, RecordError>>>,
     },
@@ -217,7 +218,6 @@ enum Mode {
 /// Writes a run into an MCAP file (a `Recorder`).
 pub struct McapRecorder {
     mode: Mode,
-    flush_interval_s: f64,
     path: PathBuf,
     failed: bool,
     stats: Option<WriteStats>,
@@ -292,6 +292,7 @@ impl McapRecorder {
                 batch: Vec::with_capacity(BATCH),
                 spare,
                 batch_until_s: opts.flush_interval_s,
+                flush_interval_s: opts.flush_interval_s,
                 tx: Some(tx),
                 handle: Some(handle),
             }
@@ -300,7 +301,6 @@ impl McapRecorder {
         };
         Ok(McapRecorder {
             mode,
-            flush_interval_s: opts.flush_interval_s,
             path: path.to_path_buf(),
             failed: false,
             stats: None,
@@ -382,11 +382,12 @@ impl Recorder for McapRecorder {
             Mode::Thread {
                 batch,
                 batch_until_s,
+                flush_interval_s,
                 ..
             } => {
                 batch.push((s.out.clone(), *s.diag));
                 if batch.len() >= BATCH || t >= *batch_until_s {
-                    *batch_until_s = t + self.flush_interval_s;
+                    *batch_until_s = t + *flush_interval_s;
                     self.send_batch()?;
                 }
                 Ok(())

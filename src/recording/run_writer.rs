@@ -64,13 +64,13 @@ struct Out {
     w: Writer<BufWriter<File>>,
     seq: [u32; 8],
     last_ns: [Option<u64>; 8],
+    /// What was written, and where.
     stats: WriteStats,
-    path: PathBuf,
 }
 
 impl Out {
     fn err(&self, e: std::io::Error) -> RecordError {
-        io_err(&self.path, "write failed", e)
+        io_err(&self.stats.path, "write failed", e)
     }
 
     /// One message at simulated time `t` on channel slot `slot`. One clock for every
@@ -118,10 +118,9 @@ impl RunWriter {
                 seq: [0; 8],
                 last_ns: [None; 8],
                 stats: WriteStats {
-                    path: path.clone(),
+                    path,
                     ..Default::default()
                 },
-                path,
             },
             ch,
             next_flush_s: opts.flush_interval_s,
@@ -196,11 +195,9 @@ impl RunWriter {
     /// last chunk, the summary section and the footer.
     pub(super) fn finish(self, summary: Option<&Summary>) -> Result<WriteStats, RecordError> {
         let Out {
-            mut w,
-            mut stats,
-            path,
-            ..
+            mut w, mut stats, ..
         } = self.out;
+        let path = stats.path.clone();
         let err = |e: std::io::Error| io_err(&path, "write failed", e);
         if let Some(s) = summary {
             let json = serde_json::to_string(s).unwrap_or_default();

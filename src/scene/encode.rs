@@ -1,6 +1,6 @@
 //! The scene update encoded straight into a buffer: the bytes prost writes for the
-//! `foxglove.SceneUpdate` that `scene_update` builds (a test compares them over every
-//! phase and stage), without building its vectors and strings first and without prost's
+//! `foxglove.SceneUpdate` of the scene's entities (a test builds that message with
+//! prost and compares the bytes over every phase and stage), without building its vectors and strings first and without prost's
 //! length pass at each level of nesting (prost works out a canopy vertex's length once
 //! per enclosing message). Hand-written because no protobuf crate encodes a nested
 //! message from borrowed geometry: each wants the message built.

@@ -40,7 +40,8 @@ pub struct Row {
 }
 
 /// Where and how each case is recorded (`sweep --record DIR`): `case-NNNNNN.mcap` in
-/// `dir`, written as `options` say.
+/// `dir`, written as `options` say (`run_cases` sets `writer_thread` from the threads
+/// and cores).
 #[derive(Debug, Clone)]
 pub struct CaseRecording {
     pub dir: PathBuf,
@@ -92,18 +93,10 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record: Option<&CaseReco
                 overrides: src.overrides.clone(),
                 ..Default::default()
             };
-            // When the cases keep every core busy, a writer thread per case would only
-            // take turns with them: each case writes its own file in its own thread
-            // (docs/recording.md).
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let options = RecordOptions {
-                writer_thread: rayon::current_num_threads() < cores,
-                ..rec.options
-            };
             match McapRecorder::create(
                 &rec.dir.join(format!("case-{i:06}.mcap")),
                 true,
-                options,
+                rec.options,
                 &info,
                 SceneSpec::new(&p),
             ) {
@@ -438,7 +431,20 @@ pub fn run_cases(
     record: Option<&CaseRecording>,
     mut each: impl FnMut(&Row),
 ) -> Result<(usize, usize), SweepError> {
-    let block = 64 * rayon::current_num_threads().max(1);
+    let threads = rayon::current_num_threads().max(1);
+    // When the cases keep every core busy, a writer thread per case would only take
+    // turns with them: each case then writes its file in its own thread
+    // (docs/recording.md).
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let record = record.map(|r| CaseRecording {
+        dir: r.dir.clone(),
+        options: RecordOptions {
+            writer_thread: threads < cores,
+            ..r.options
+        },
+    });
+    let record = record.as_ref();
+    let block = 64 * threads;
     let mut failed = 0;
     let mut start = range.start;
     while start < range.end {
