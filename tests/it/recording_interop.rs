@@ -2,7 +2,7 @@
 //! the tools and runs them): Python's `mcap` with protobuf decoding, Foxglove's
 //! TypeScript `@mcap/core`, and `rerun mcap convert`.
 
-use crate::common::bin;
+use crate::common::{bin, text};
 use crate::recording::{by_topic, record_both, tmp};
 use chutesim::recording::RUN_METADATA;
 use std::path::PathBuf;
@@ -141,22 +141,13 @@ fn interop_rerun_converts_the_recording() {
         .arg(&out)
         .output()
         .expect("rerun on PATH");
-    assert!(
-        o.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", text(&o));
     let o = Command::new("rerun")
         .args(["rrd", "stats"])
         .arg(&out)
         .output()
         .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let text = text(&o);
     assert!(o.status.success(), "{text}");
     // Decoded as protobuf messages (not raw bytes), events as text log entries.
     for w in [

@@ -16,18 +16,10 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use crate::common;
-use common::bin;
+pub(crate) use common::{bin, text};
 
 pub(crate) fn tmp(name: &str) -> PathBuf {
     common::tmp("rrd", name)
-}
-
-pub(crate) fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 /// What a `.rrd` holds, per store kind: the chunks of the recording and whether a

@@ -17,6 +17,15 @@ pub const MODEL_MD_RADIAL_FORCE: [&str; 3] = [
 ];
 use std::process::Command;
 
+/// A finished command's standard output followed by its standard error.
+pub fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 /// The `chutesim` binary under test.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_chutesim"))
