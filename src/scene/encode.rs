@@ -16,12 +16,21 @@ const VARINT: u8 = 0;
 const FIXED64: u8 = 1;
 const LEN: u8 = 2;
 
-fn varint(buf: &mut Vec<u8>, mut v: u64) {
+/// `v` as a protobuf varint: the bytes and how many.
+fn varint_bytes(mut v: u64) -> ([u8; 10], usize) {
+    let (mut b, mut n) = ([0u8; 10], 0);
     while v >= 0x80 {
-        buf.push((v as u8) | 0x80);
+        b[n] = (v as u8) | 0x80;
         v >>= 7;
+        n += 1;
     }
-    buf.push(v as u8);
+    b[n] = v as u8;
+    (b, n + 1)
+}
+
+fn varint(buf: &mut Vec<u8>, v: u64) {
+    let (b, n) = varint_bytes(v);
+    buf.extend_from_slice(&b[..n]);
 }
 
 fn key(buf: &mut Vec<u8>, field: u32, wire: u8) {
@@ -77,12 +86,10 @@ fn message(buf: &mut Vec<u8>, field: u32, body: impl FnOnce(&mut Vec<u8>)) {
         buf[at] = len as u8;
         return;
     }
-    let mut prefix = Vec::with_capacity(10);
-    varint(&mut prefix, len as u64);
-    let extra = prefix.len() - 1;
-    buf.resize(buf.len() + extra, 0);
-    buf.copy_within(at + 1..at + 1 + len, at + 1 + extra);
-    buf[at..at + prefix.len()].copy_from_slice(&prefix);
+    let (prefix, n) = varint_bytes(len as u64);
+    buf.resize(buf.len() + n - 1, 0);
+    buf.copy_within(at + 1..at + 1 + len, at + n);
+    buf[at..at + n].copy_from_slice(&prefix[..n]);
 }
 
 /// `Vector3`, `Point3`: x, y, z, as one append (the scene's most frequent message: its
@@ -163,9 +170,8 @@ pub fn encode_scene_update(spec: &SceneSpec, o: &Outputs, stamp: (i64, i32), buf
         });
     });
     let segs = line_segments(spec, o);
-    let points: Vec<[f64; 3]> = segs.iter().flatten().copied().collect();
     entity(buf, "lines", &|b| {
-        line(b, 2, 1.0, &points, [0.7, 0.7, 0.7, 1.0])
+        line(b, 2, 1.0, segs.as_flattened(), [0.7, 0.7, 0.7, 1.0])
     });
     if s.phase == 1 {
         entity(buf, "bag", &|b| {
