@@ -127,6 +127,14 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         });
     }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
+    if no_record && compression.given() {
+        return Err(Failure {
+            code: 2,
+            err: anyhow::anyhow!(
+                "--compression and --compression-level apply to the recording: drop --no-record or them"
+            ),
+        });
+    }
     let (compression, compression_level) = compression.choice()?;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {

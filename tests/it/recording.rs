@@ -448,6 +448,23 @@ fn compression_choices_all_read_back() {
 }
 
 #[test]
+fn compression_flags_without_a_recording_are_refused() {
+    for flags in [
+        &["--compression", "lz4"][..],
+        &["--compression-level", "-5"],
+    ] {
+        let o = bin()
+            .args(["simulate", "configs/23ft-ribbon.toml", "--no-record"])
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(err.contains("--no-record"), "{err}");
+    }
+}
+
+#[test]
 fn a_compression_level_out_of_range_is_refused() {
     for (c, level, says) in [
         ("zstd", "23", "zstd levels run from -100"),
