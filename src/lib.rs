@@ -32,6 +32,7 @@ pub mod model;
 pub mod ode;
 pub mod params;
 pub mod plotfont;
+pub mod out;
 pub mod reading;
 pub mod record;
 pub mod recording;

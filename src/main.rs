@@ -175,7 +175,7 @@ fn main() -> ExitCode {
         Err(e) => e.exit(),
     };
     match run(cli, &matches) {
-        Ok(code) => ExitCode::from(code),
+        Ok(code) => ExitCode::from(chutesim::out::status(code)),
         Err(f) => {
             eprintln!("error: {:#}", f.err);
             ExitCode::from(f.code)
@@ -199,9 +199,9 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
             for w in chutesim::check::warnings(&p) {
                 eprintln!("warning: {w}");
             }
-            println!("{}: ok ({})", input.config.display(), p.name);
+            chutesim::outln!("{}: ok ({})", input.config.display(), p.name);
             // The sizes as the model uses them (derived or relative ones resolved).
-            println!(
+            chutesim::outln!(
                 "canopy: D_0 = {:.4} m, gore length {:.4} m, vent radius {:.4} m, lines {:.4} m; initial radii R_s0 = {:.4} m, R_c0 = {:.4} m; skirt floor {:.4} m, crown limit {:.4} m",
                 p.nominal_diameter_m,
                 p.gore_length_m,
@@ -212,9 +212,9 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
                 p.min_skirt_radius_m,
                 p.min_uninflated_length_m
             );
-            println!("deployment: {}", p.deployment_description());
+            chutesim::outln!("deployment: {}", p.deployment_description());
             if let Some(f) = chutesim::check::full_open_shape(&p) {
-                println!(
+                chutesim::outln!(
                     "steady full-open shape (descent, unstrained): D_p/D_0 = {:.3}, theta_c = {:.1} deg, theta_l = {:.1} deg, R_s/R_0 = {:.3}, L_u = {:.3} m",
                     f.dp_d0,
                     f.theta_c_rad.to_degrees(),
@@ -229,14 +229,14 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
             let (src, _p) = config::load(&input.config, &input.sets)?;
             let rows = calibrate::run(&src)?;
             if json {
-                println!(
+                chutesim::outln!(
                     "{}",
                     serde_json::to_string_pretty(&rows)
                         .context("serialise")
                         .map_err(fail(1))?
                 );
             } else {
-                print!("{}", calibrate::table(&rows));
+                chutesim::out!("{}", calibrate::table(&rows));
             }
             if rows.iter().all(|r| r.pass) {
                 Ok(0)
@@ -282,7 +282,7 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
                 },
                 err: e.into(),
             })?;
-            print!("{text}");
+            chutesim::out!("{text}");
             Ok(0)
         }
     }

@@ -121,15 +121,20 @@ const FOOTER_LEN: u64 = 1 + 8 + 8 + 8 + 4 + 8;
 /// How much of a truncated file is read for its run metadata (written first).
 const HEAD_BYTES: u64 = 4 << 20;
 
-/// Reads one record at `offset` (opcode, u64 length, body).
-fn record_at(f: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<(u8, Vec<u8>)> {
-    f.seek(SeekFrom::Start(offset))?;
-    let mut buf = vec![0u8; len as usize];
-    f.read_exact(&mut buf)?;
-    if buf.len() < 9 {
-        return Err(std::io::Error::other("short record"));
+/// Reads `len` bytes at `offset`, both checked against the file's `size` first (a
+/// damaged index must not make the reader allocate what the file cannot hold).
+fn bytes_at(f: &mut std::fs::File, size: u64, offset: u64, len: u64) -> Result<Vec<u8>, String> {
+    if offset.checked_add(len).is_none_or(|e| e > size) {
+        return Err(format!(
+            "its index points at bytes {offset} to {} of a {size}-byte file",
+            offset.saturating_add(len)
+        ));
     }
-    Ok((buf[0], buf[9..].to_vec()))
+    let mut buf = vec![0u8; len as usize];
+    f.seek(SeekFrom::Start(offset))
+        .and_then(|_| f.read_exact(&mut buf))
+        .map_err(|e| format!("cannot read bytes {offset} to {}: {e}", offset + len))?;
+    Ok(buf)
 }
 
 /// The run's metadata maps by name and its statistics, from the summary section.
@@ -142,65 +147,66 @@ fn from_summary(f: &mut std::fs::File, size: u64) -> Result<Option<Found>, Strin
     if size < 8 + FOOTER_LEN {
         return Ok(None);
     }
-    let mut tail = [0u8; FOOTER_LEN as usize];
-    f.seek(SeekFrom::Start(size - FOOTER_LEN))
-        .map_err(|e| e.to_string())?;
-    f.read_exact(&mut tail).map_err(|e| e.to_string())?;
+    let tail = bytes_at(f, size, size - FOOTER_LEN, FOOTER_LEN)?;
     if &tail[FOOTER_LEN as usize - 8..] != MAGIC || tail[0] != 0x02 {
         return Ok(None);
     }
     let summary_start = u64::from_le_bytes(tail[9..17].try_into().expect("8 bytes"));
-    if summary_start == 0 || summary_start >= size - FOOTER_LEN {
+    if summary_start < 8 || summary_start >= size - FOOTER_LEN {
         return Ok(None);
     }
-    let mut sec = vec![0u8; (size - FOOTER_LEN - summary_start) as usize];
-    f.seek(SeekFrom::Start(summary_start))
-        .map_err(|e| e.to_string())?;
-    f.read_exact(&mut sec).map_err(|e| e.to_string())?;
+    let sec = bytes_at(f, size, summary_start, size - FOOTER_LEN - summary_start)?;
     let mut meta = BTreeMap::new();
     let mut stats = None;
     let mut wanted = vec![];
-    for r in mcap::read::LinearReader::sans_magic(&sec) {
-        match r {
-            Ok(mcap::records::Record::MetadataIndex(m)) => {
+    for r in crate::reading::Records::new(&sec, 0, summary_start) {
+        let (at, op, body) = r.map_err(|e| format!("its summary section is damaged: {e}"))?;
+        let bad = |e: String| format!("its summary section is damaged: the record at byte {at}: {e}");
+        match crate::reading::parse_record(op, body).map_err(bad)? {
+            mcap::records::Record::MetadataIndex(m) => {
                 wanted.push((m.offset, m.length, m.name.clone()))
             }
-            Ok(mcap::records::Record::Statistics(s)) => {
+            mcap::records::Record::Statistics(s) => {
                 stats = Some((s.message_count, s.message_end_time))
             }
-            Ok(_) => {}
-            Err(e) => return Err(format!("its summary section cannot be read: {e}")),
+            _ => {}
         }
     }
     for (offset, length, name) in wanted {
         if name != RUN_METADATA && name != SUMMARY_METADATA {
             continue;
         }
-        let (op, body) = record_at(f, offset, length).map_err(|e| e.to_string())?;
-        if let Ok(mcap::records::Record::Metadata(m)) = mcap::read::parse_record(op, &body) {
-            meta.insert(m.name.clone(), m.metadata.clone());
+        let record = bytes_at(f, size, offset, length)?;
+        if let Some(Ok((_, op, body))) = crate::reading::Records::new(&record, 0, offset).next() {
+            if op == mcap::records::op::METADATA {
+                if let Ok(mcap::records::Record::Metadata(m)) =
+                    crate::reading::parse_record(op, body)
+                {
+                    meta.insert(m.name.clone(), m.metadata.clone());
+                }
+            }
         }
     }
     Ok(Some((meta, stats)))
 }
 
-/// A truncated file's run metadata, from its head.
+/// A truncated file's run metadata, from its head (the records before the first chunk).
 fn from_head(f: &mut std::fs::File, size: u64) -> BTreeMap<String, BTreeMap<String, String>> {
-    let mut head = vec![0u8; size.min(HEAD_BYTES) as usize];
     let mut meta = BTreeMap::new();
-    if f.seek(SeekFrom::Start(0)).is_err() || f.read_exact(&mut head).is_err() {
+    let Ok(head) = bytes_at(f, size, 0, size.min(HEAD_BYTES)) else {
         return meta;
-    }
-    for r in mcap::read::LinearReader::sans_magic(&head[8..]) {
-        match r {
-            Ok(mcap::records::Record::Metadata(m)) => {
-                meta.insert(m.name.clone(), m.metadata.clone());
-            }
-            Ok(mcap::records::Record::Chunk { .. }) | Ok(mcap::records::Record::Message { .. }) => {
-                break
-            }
-            Ok(_) => {}
-            Err(_) => break,
+    };
+    for r in crate::reading::Records::new(&head, 8, 0) {
+        let Ok((_, op, body)) = r else { break };
+        match op {
+            mcap::records::op::CHUNK | mcap::records::op::MESSAGE => break,
+            mcap::records::op::METADATA => match crate::reading::parse_record(op, body) {
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    meta.insert(m.name.clone(), m.metadata.clone());
+                }
+                _ => break,
+            },
+            _ => {}
         }
     }
     meta

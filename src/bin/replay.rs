@@ -95,7 +95,7 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
             )));
         }
     }
-    print!("{}", report::text(&r));
+    chutesim::out!("{}", report::text(&r));
     if let Some(a) = &r.alignment.advice {
         eprintln!("warning: {a}");
     }
@@ -142,7 +142,7 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(c) => ExitCode::from(c),
+        Ok(c) => ExitCode::from(chutesim::out::status(c)),
         Err((code, m)) => {
             eprintln!("error: {m}");
             ExitCode::from(code)

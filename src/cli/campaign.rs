@@ -109,7 +109,7 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let r = campaign::run(&c, &opts, &progress);
     bar.finish_and_clear();
     let o = r.map_err(fail)?;
-    print!("{}", campaign::output_text(&c, &o));
+    chutesim::out!("{}", campaign::output_text(&c, &o));
     for w in &o.warnings {
         eprintln!("warning: {w}");
     }

@@ -84,21 +84,17 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         let rtol = a.rtol.unwrap_or(1e-3);
         let d = reference::compare(&reference::make(&ra), &kept, rtol);
         if d.is_empty() {
-            println!("{} matches the reference {} within rtol {rtol} ({} fields, {} events, the summary)", a.a.display(), b.display(), kept.fields.len(), kept.events.len());
+            chutesim::outln!("{} matches the reference {} within rtol {rtol} ({} fields, {} events, the summary)", a.a.display(), b.display(), kept.fields.len(), kept.events.len());
             return Ok(0);
         }
-        use std::io::Write;
-        // A closed pipe (`| head`) ends the listing, not the program.
-        let mut o = std::io::stdout().lock();
-        let _ = writeln!(
-            o,
+        chutesim::outln!(
             "{} differs from the reference {} beyond rtol {rtol} in {} place(s):",
             a.a.display(),
             b.display(),
             d.len()
         );
         for l in d.iter().take(100) {
-            let _ = writeln!(o, "  {l}");
+            chutesim::outln!("  {l}");
         }
         return Ok(if a.fail_above { 5 } else { 0 });
     }
@@ -115,11 +111,9 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
     }
     let d = diff::diff(&ra, &rb, rtol, a.atol);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
+        chutesim::outln!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
     } else {
-        use std::io::Write;
-        let _ = write!(
-            std::io::stdout().lock(),
+        chutesim::out!(
             "{}",
             diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
         );

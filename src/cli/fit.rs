@@ -161,7 +161,7 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
         err: anyhow!(e.message),
     })?;
     bar.finish_and_clear();
-    print!("{}", text(&prob, &r));
+    chutesim::out!("{}", text(&prob, &r));
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }

@@ -155,9 +155,9 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
                 )
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        chutesim::outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else if a.csv {
-        let mut w = csv::Writer::from_writer(std::io::stdout());
+        let mut w = csv::Writer::from_writer(chutesim::out::Stdout);
         let _ = w.write_record(used.iter().map(|s| s.as_str()));
         for (_, c) in &rows {
             let _ = w.write_record(used.iter().map(|n| {
@@ -168,7 +168,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         }
         let _ = w.flush();
     } else {
-        println!(
+        chutesim::outln!(
             "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
             "file",
             "utc",
@@ -206,7 +206,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
                     s
                 }
             };
-            println!(
+            chutesim::outln!(
                 "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
                 short(r.file.clone(), 44),
                 short(r.utc.clone(), 20),

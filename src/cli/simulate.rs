@@ -263,14 +263,14 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         }
     }
     if json {
-        println!(
+        chutesim::outln!(
             "{}",
             serde_json::to_string_pretty(&out.summary)
                 .context("serialise summary")
                 .map_err(fail(1))?
         );
     } else {
-        print!("{}", report::text(&out.summary));
+        chutesim::out!("{}", report::text(&out.summary));
     }
     if let Some(m) = &mcap {
         match m.stats() {

@@ -261,6 +261,19 @@ pub enum Polarity {
 }
 
 /// Resamples `(t, v)` on `n` points from `t0` with step `dt` (linear; NaN outside).
+/// The samples of a uniform grid of step `dt` over `span`, refused beyond
+/// [`log::MAX_GRID_SAMPLES`] (a rate that would make the grid too long to hold).
+pub fn grid_samples(span: f64, dt: f64) -> Result<usize, String> {
+    let n = span / dt;
+    if !(dt > 0.0 && n.is_finite() && n <= log::MAX_GRID_SAMPLES) {
+        return Err(format!(
+            "a grid at a step of {dt:.3e} s over {span:.6} s would have {n:.3e} samples, beyond the {:.0e} this holds",
+            log::MAX_GRID_SAMPLES
+        ));
+    }
+    Ok(n.floor() as usize + 1)
+}
+
 pub fn resample(t: &[f64], v: &[f64], t0: f64, dt: f64, n: usize) -> Vec<f64> {
     // Walk once: the grid and the samples are both sorted.
     let mut out = Vec::with_capacity(n);

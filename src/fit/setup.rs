@@ -43,7 +43,8 @@ impl Problem {
                 // on the same grid at every trial.
                 let dt = self.compare.rate_hz.map_or(median_dt, |r| 1.0 / r);
                 let (t0, t1) = (t[0], t[t.len() - 1]);
-                let n = ((t1 - t0) / dt).floor() as usize + 1;
+                let n = crate::compare::grid_samples(t1 - t0, dt)
+                    .map_err(|e| format!("{name}: --cfc: {e}"))?;
                 let u = resample(&t, &y, t0, dt, n);
                 y = crate::compare::cfc::cfc_filter(&u, dt, class)
                     .map_err(|e| format!("{name}: --cfc: {e}"))?;

@@ -10,6 +10,7 @@ mod cli;
 mod design;
 mod fit;
 mod fit_coverage;
+mod hostile;
 mod full_open;
 mod inputs;
 mod layouts;

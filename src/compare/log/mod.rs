@@ -43,6 +43,15 @@ pub enum AccelUnit {
 }
 
 impl AccelUnit {
+    /// The unit as written.
+    pub fn label(self) -> &'static str {
+        match self {
+            AccelUnit::G => "g",
+            AccelUnit::MS2 => "m/s2",
+            AccelUnit::FtS2 => "ft/s2",
+        }
+    }
+
     /// Factor to g.
     fn to_g(self) -> f64 {
         match self {
@@ -64,6 +73,17 @@ pub struct LogOptions {
     pub to_g: bool,
     pub invert: bool,
 }
+
+/// The largest acceleration a log may hold, g: beyond any accelerometer (shock sensors
+/// for pyrotechnic events read up to about 10^5 g). A larger value is a corrupt cell,
+/// not a measurement.
+pub const MAX_ABS_G: f64 = 1e6;
+/// The largest value of a raw (non-acceleration) signal: its square still fits an f64.
+pub const MAX_ABS_RAW: f64 = 1e150;
+/// The most samples a log may hold at its median rate over its span: the compared and
+/// filtered grids are that long (10^7 samples is 80 MB a grid; a 10-kHz logger's 16
+/// minutes).
+pub const MAX_GRID_SAMPLES: f64 = 1e7;
 
 /// A log read into time (s) and value (g, or raw).
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -273,6 +293,10 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
     // Stream the rows: the sniffed head first, then the rest of the file.
     let mut pairs: Vec<(f64, f64)> = vec![];
     let mut skipped = 0usize;
+    // Rows with an empty, NaN or infinite cell; the largest magnitude and its line.
+    let mut missing_rows = 0usize;
+    let mut infinite_rows = 0usize;
+    let mut largest = (0.0f64, 0usize);
     let mut bad: Vec<usize> = vec![];
     let mut rows = 0usize;
     let mut take_fields =
@@ -310,7 +334,12 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
                     None => Err(()),
                     Some("") => Ok(None),
                     Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
-                    Some(x) => x.parse::<f64>().map(Some).map_err(|_| ()),
+                    Some(x) => match x.parse::<f64>() {
+                        Ok(v) if v.is_finite() => Ok(Some(v)),
+                        // inf, 1e999: not a reading; counted and said like NaN.
+                        Ok(_) => Ok(Some(f64::INFINITY)),
+                        Err(_) => Err(()),
+                    },
                 }
             };
             let t = parse(tcol);
@@ -331,19 +360,25 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
             }
             if missing {
                 skipped += 1;
+                missing_rows += 1;
                 return;
             }
             let n = acols.len().min(3);
+            // The magnitude by hypot: no overflow on the way for any finite cells.
             let v = if n == 1 {
                 vals[0]
             } else {
-                vals[..n].iter().map(|x| x * x).sum::<f64>().sqrt()
+                vals[..n].iter().fold(0.0f64, |a, &x| a.hypot(x))
             };
             let t = t.unwrap().unwrap();
             if t.is_finite() && v.is_finite() {
+                if v.abs() > largest.0 {
+                    largest = (v.abs(), lineno);
+                }
                 pairs.push((t, v));
             } else {
                 skipped += 1;
+                infinite_rows += 1;
             }
         };
     // The rest streams through one reader (a line-by-line split is ten times slower).
@@ -403,6 +438,16 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
             if bad.len() > 5 { ", ..." } else { "" }
         ));
     }
+    if missing_rows > 0 {
+        notes.push(format!(
+            "skipped {missing_rows} row(s) with an empty or NaN cell"
+        ));
+    }
+    if infinite_rows > 0 {
+        notes.push(format!(
+            "skipped {infinite_rows} row(s) with an infinite cell (inf, or beyond the range of a number)"
+        ));
+    }
     if pairs.len() < 10 {
         return Err(err(None, format!("only {} usable rows (time and acceleration both numeric); check the columns and delimiter", pairs.len())));
     }
@@ -423,11 +468,30 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
             before - pairs.len()
         ));
     }
+    if pairs.len() < 10 {
+        return Err(err(
+            None,
+            format!(
+                "only {} distinct timestamp(s) among {before} usable rows: a log needs at least 10 samples at different times",
+                pairs.len()
+            ),
+        ));
+    }
     let tf = time_unit.factor();
     let mut dts: Vec<f64> = pairs.windows(2).map(|w| (w[1].0 - w[0].0) * tf).collect();
     let mut sorted_dts = dts.clone();
     sorted_dts.sort_by(|a, b| a.total_cmp(b));
     let median_dt = sorted_dts[sorted_dts.len() / 2];
+    let span = (pairs[pairs.len() - 1].0 - pairs[0].0) * tf;
+    let grid = span / median_dt;
+    if !(median_dt > 0.0 && grid.is_finite() && grid <= MAX_GRID_SAMPLES) {
+        return Err(err(
+            None,
+            format!(
+                "the log spans {span:.6e} s at a median sample period of {median_dt:.3e} s: {grid:.3e} samples on a uniform grid, beyond the {MAX_GRID_SAMPLES:.0e} this reads (check the time column and --time-unit, or cut the log)"
+            ),
+        ));
+    }
     let gaps: Vec<f64> = dts.drain(..).filter(|&d| d > 5.0 * median_dt).collect();
     if !gaps.is_empty() {
         notes.push(format!(
@@ -468,7 +532,23 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
             }
         })
     };
-    let scale = accel_unit.map_or(1.0, |u| u.to_g()) * if opts.invert { -1.0 } else { 1.0 };
+    let to_g = accel_unit.map_or(1.0, |u| u.to_g());
+    let (limit, what) = match accel_unit {
+        Some(_) => (MAX_ABS_G, "g, beyond any accelerometer"),
+        None => (MAX_ABS_RAW, "beyond any measurement"),
+    };
+    if largest.0 * to_g > limit {
+        return Err(err(
+            Some(largest.1),
+            format!(
+                "a value of {:.6e}{} ({:.3e} {what}): a corrupt cell, not a reading; remove the row or fix the column's unit",
+                largest.0,
+                accel_unit.map_or(String::new(), |u| format!(" {}", u.label())),
+                largest.0 * to_g
+            ),
+        ));
+    }
+    let scale = to_g * if opts.invert { -1.0 } else { 1.0 };
     let (t, v): (Vec<f64>, Vec<f64>) = pairs.into_iter().map(|(t, v)| (t * tf, v * scale)).unzip();
     Ok(FlightLog {
         t,

@@ -321,6 +321,8 @@ pub fn compare_with_log(
     }
     let dt = 1.0 / rate;
     let (s0, s1) = (sim.t[0], sim.t[sim.t.len() - 1]);
+    let span = (s1 - s0).max(raw.t[raw.t.len() - 1] - raw.t[0]);
+    super::grid_samples(span, dt).map_err(|e| fail(format!("--rate {rate} Hz: {e}")))?;
     let win = match o.window {
         Some((a, b)) => {
             if b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater) || b < s0 || a > s1 {

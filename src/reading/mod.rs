@@ -1,5 +1,10 @@
 //! Reading recordings back: complete files, and files cut short by a killed run or a
-//! full disk (read up to the last complete record, saying what is missing).
+//! full disk, or damaged (read up to the last sound record, saying where and what is
+//! missing), with every length the file declares checked against what it can hold.
+
+mod scan;
+
+pub use scan::{parse as parse_record, Framed, Records, MAX_CHUNK_BYTES};
 
 use crate::recording::{EVENTS_TOPIC, RUN_METADATA, SUMMARY_METADATA};
 use crate::units::n_to_lbf;
@@ -61,69 +66,11 @@ impl Recording {
         })
     }
 
-    /// Reads a recording from memory; `Err` only when it is not MCAP at all.
+    /// Reads a recording from memory; `Err` only when it is not MCAP at all (no magic, or
+    /// no header record after it). A damaged or cut file is read up to its first
+    /// malformed record, and `problem` names that record's byte offset and what is wrong.
     pub fn from_bytes(bytes: &[u8]) -> Result<Recording, String> {
-        if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
-            return Err("it does not start with the MCAP magic bytes".into());
-        }
-        let mut rec = Recording {
-            bytes: bytes.len(),
-            ..Default::default()
-        };
-        let opts = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
-        let reader =
-            mcap::read::ChunkFlattener::new_with_options(bytes, opts).map_err(|e| e.to_string())?;
-        let mut saw_footer = false;
-        for r in reader {
-            let r = match r {
-                Ok(r) => r,
-                Err(e) => {
-                    rec.problem = Some(format!("reading stopped: {e}"));
-                    break;
-                }
-            };
-            use mcap::records::Record;
-            match r {
-                Record::Schema { header, data } => {
-                    rec.schemas
-                        .insert(header.id, (header.name, data.into_owned()));
-                }
-                Record::Channel(c) => {
-                    let schema = rec
-                        .schemas
-                        .get(&c.schema_id)
-                        .map(|s| s.0.clone())
-                        .unwrap_or_default();
-                    rec.channels.insert(
-                        c.id,
-                        ChannelInfo {
-                            topic: c.topic,
-                            schema,
-                            encoding: c.message_encoding,
-                        },
-                    );
-                }
-                Record::Message { header, data } => rec.messages.push(RawMessage {
-                    channel: header.channel_id,
-                    log_time_ns: header.log_time,
-                    data: data.into_owned(),
-                }),
-                Record::Metadata(m) => rec.metadata.push((m.name, m.metadata)),
-                Record::Attachment { header, data, .. } => {
-                    rec.attachments
-                        .push((header.name, header.media_type, data.into_owned()))
-                }
-                Record::Footer(_) => saw_footer = true,
-                _ => {}
-            }
-        }
-        rec.complete = saw_footer && rec.problem.is_none();
-        if !saw_footer && rec.problem.is_none() {
-            rec.problem = Some(
-                "the file ends without its summary and footer (the writer did not finish)".into(),
-            );
-        }
-        Ok(rec)
+        scan::scan(bytes)
     }
 
     /// The id of the channel on `topic`.
@@ -301,7 +248,7 @@ pub fn inspect(path: &Path) -> Result<String, ReadError> {
     if !r.complete {
         let _ = writeln!(
             o,
-            "missing: the summary section and footer; message counts above are what was flushed"
+            "missing: what follows the cut or the damage; message counts above are what could be read"
         );
     }
     Ok(o)
