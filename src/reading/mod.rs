@@ -105,7 +105,11 @@ impl Recording {
 
 /// The report of `chutesim inspect`.
 pub fn inspect(path: &Path) -> Result<String, ReadError> {
-    let r = Recording::read(path)?;
+    Ok(describe(path, &Recording::read(path)?))
+}
+
+/// The report of `chutesim inspect` on a recording read from `path`.
+pub fn describe(path: &Path, r: &Recording) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -251,5 +255,5 @@ pub fn inspect(path: &Path) -> Result<String, ReadError> {
             "missing: what follows the cut or the damage; message counts above are what could be read"
         );
     }
-    Ok(o)
+    o
 }

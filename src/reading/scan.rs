@@ -56,24 +56,90 @@ fn size(n: u64) -> String {
     }
 }
 
-/// Whether an attachment's body holds the fields its lengths declare. `parse_record`
-/// slices an attachment's body without that check and panics on a short one.
-fn attachment_fits(body: &[u8]) -> bool {
-    let u32_at = |at: usize| -> Option<u64> {
-        body.get(at..at + 4)
-            .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as u64)
+/// A walk over a record body's fields, checking each declared length against what is
+/// left of the body.
+struct Fields<'a> {
+    body: &'a [u8],
+    at: usize,
+}
+
+impl Fields<'_> {
+    fn skip(&mut self, n: u64) -> Option<()> {
+        let left = (self.body.len() - self.at) as u64;
+        (n <= left).then(|| self.at += n as usize)
+    }
+
+    fn len32(&mut self) -> Option<u64> {
+        let b = self.body.get(self.at..self.at + 4)?;
+        self.at += 4;
+        Some(u32::from_le_bytes(b.try_into().expect("4 bytes")) as u64)
+    }
+
+    /// A u32-prefixed string or byte array.
+    fn string(&mut self) -> Option<()> {
+        let n = self.len32()?;
+        self.skip(n)
+    }
+
+    /// A map of strings to strings: a u32 byte length, then the pairs, filling it.
+    fn string_map(&mut self) -> Option<()> {
+        let n = self.len32()?;
+        let end = self.at as u64 + n;
+        if end > self.body.len() as u64 {
+            return None;
+        }
+        while (self.at as u64) < end {
+            self.string()?;
+            self.string()?;
+        }
+        (self.at as u64 == end).then_some(())
+    }
+}
+
+/// Whether every length-prefixed field of a record body (strings, maps, the byte arrays
+/// of schemas and attachments) fits in the body. The `mcap` crate reserves a string's
+/// declared length before reading it (a 4-byte length in a damaged schema record asked
+/// for 4 GiB) and slices an attachment's body without checking its length (a panic): a
+/// body is parsed only once its lengths are known to fit. Layouts: the MCAP spec's.
+fn fields_fit(opcode: u8, body: &[u8]) -> bool {
+    let mut f = Fields { body, at: 0 };
+    let ok = match opcode {
+        op::HEADER => f.string().and_then(|_| f.string()),
+        op::SCHEMA => f
+            .skip(2)
+            .and_then(|_| f.string())
+            .and_then(|_| f.string())
+            .and_then(|_| f.string()),
+        op::CHANNEL => f
+            .skip(4)
+            .and_then(|_| f.string())
+            .and_then(|_| f.string())
+            .and_then(|_| f.string_map()),
+        op::CHUNK => f.skip(28).and_then(|_| f.string()).and_then(|_| f.skip(8)),
+        op::CHUNK_INDEX => f
+            .skip(32)
+            .and_then(|_| f.string())
+            .and_then(|_| f.skip(8))
+            .and_then(|_| f.string())
+            .and_then(|_| f.skip(16)),
+        op::ATTACHMENT => f
+            .skip(16)
+            .and_then(|_| f.string())
+            .and_then(|_| f.string())
+            .and_then(|_| {
+                let b = f.body.get(f.at..f.at + 8)?;
+                f.at += 8;
+                f.skip(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+            })
+            .and_then(|_| f.skip(4)),
+        op::ATTACHMENT_INDEX => f.skip(40).and_then(|_| f.string()).and_then(|_| f.string()),
+        op::METADATA => f.string().and_then(|_| f.string_map()),
+        op::METADATA_INDEX => f.skip(16).and_then(|_| f.string()),
+        op::STATISTICS => f.skip(42).and_then(|_| f.string()),
+        op::MESSAGE_INDEX => f.skip(2).and_then(|_| f.string()),
+        _ => Some(()),
     };
-    // log_time, create_time, name, media_type, data_len (u64), data, crc (u32).
-    let name_at = 16usize;
-    let Some(name_len) = u32_at(name_at) else {
-        return false;
-    };
-    let media_at = name_at as u64 + 4 + name_len;
-    let Some(media_len) = usize::try_from(media_at).ok().and_then(u32_at) else {
-        return false;
-    };
-    let fixed = media_at + 4 + media_len + 8 + 4;
-    fixed <= body.len() as u64
+    ok.is_some()
 }
 
 /// The records of `bytes` from `pos` on (no magic expected there): each with its byte
@@ -139,8 +205,8 @@ impl<'a> Iterator for Records<'a> {
 
 /// Parses one record, turning the crate's error into text.
 pub fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
-    if opcode == op::ATTACHMENT && !attachment_fits(body) {
-        return Err("its fields run past its end".into());
+    if !fields_fit(opcode, body) {
+        return Err("a length inside it runs past its end".into());
     }
     mcap::read::parse_record(opcode, body).map_err(|e| e.to_string())
 }

@@ -266,6 +266,26 @@ fn a_chunk_whose_inner_length_is_huge_is_an_error_not_an_abort() {
 }
 
 #[test]
+fn a_string_longer_than_its_record_is_an_error_not_a_reservation() {
+    // What the fuzzer found: the `mcap` crate reserves a string's declared length before
+    // reading it, so a schema's name length of 0xfffffff0 asked for 4 GiB. The record
+    // is refused first, at its offset.
+    let mut d = recordings()[0].1.clone();
+    let at = boundaries(&d)
+        .into_iter()
+        .find(|&b| b < d.len() && d[b] == 0x03)
+        .unwrap();
+    // Schema body: id (u16), then the name's u32 length.
+    d[at + 9 + 2..at + 9 + 6].copy_from_slice(&0xffff_fff0u32.to_le_bytes());
+    let r = Recording::from_bytes(&d).unwrap();
+    let problem = r.problem.unwrap();
+    assert!(
+        problem.contains(&format!("schema record at byte {at}")) && problem.contains("runs past its end"),
+        "{problem}"
+    );
+}
+
+#[test]
 fn a_file_that_is_not_a_recording_exits_2_from_every_reader() {
     let p = tmp("not-a-recording.mcap");
     std::fs::write(&p, b"\x89MCAP0\r\n\xff\xff\xff\xff\xff\xff\xff\xff\xff garbage").unwrap();
