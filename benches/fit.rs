@@ -87,7 +87,7 @@ fn main() {
             &log,
         );
         let src = Source::from_file(config).unwrap();
-        let opts = How::parse_from(["fit"])
+        let opts = How::parse_from(["fit", "--sampling", "mean"])
             .how
             .options(Default::default(), log.clone(), None)
             .unwrap();

@@ -63,6 +63,10 @@ fn main() {
         rate_hz: None,
         cfc: None,
         cfc_simulated: true,
+        sampling: chutesim::compare::logger::Sampling::Point,
+        anti_alias: chutesim::compare::logger::AntiAliasSpec::None,
+        range: None,
+        log_window: None,
     };
     let mut times = vec![];
     let mut last = None;

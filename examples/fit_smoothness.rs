@@ -44,7 +44,7 @@ fn main() {
     if let Ok(m) = std::env::var("MAX_STEP") {
         src.set(&format!("integrator.max_step={m} s")).unwrap();
     }
-    let opts = How::parse_from(["fit"])
+    let opts = How::parse_from(["fit", "--sampling", "mean"])
         .how
         .options(Default::default(), log.clone(), None)
         .unwrap();

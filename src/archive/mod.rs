@@ -161,7 +161,8 @@ fn from_summary(f: &mut std::fs::File, size: u64) -> Result<Option<Found>, Strin
     let mut wanted = vec![];
     for r in crate::reading::Records::new(&sec, 0, summary_start) {
         let (at, op, body) = r.map_err(|e| format!("its summary section is damaged: {e}"))?;
-        let bad = |e: String| format!("its summary section is damaged: the record at byte {at}: {e}");
+        let bad =
+            |e: String| format!("its summary section is damaged: the record at byte {at}: {e}");
         match crate::reading::parse_record(op, body).map_err(bad)? {
             mcap::records::Record::MetadataIndex(m) => {
                 wanted.push((m.offset, m.length, m.name.clone()))

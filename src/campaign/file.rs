@@ -29,6 +29,10 @@ pub struct LogSpec {
     pub rate: Option<f64>,
     pub cfc: Option<u32>,
     pub cfc_log_only: Option<bool>,
+    pub sampling: Option<String>,
+    pub anti_alias: Option<String>,
+    pub range: Option<f64>,
+    pub log_window: Option<String>,
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
@@ -424,7 +428,11 @@ fn merge(base: &mut LogSpec, o: &LogSpec) {
         window,
         rate,
         cfc,
-        cfc_log_only
+        cfc_log_only,
+        sampling,
+        anti_alias,
+        range,
+        log_window
     );
 }
 
@@ -462,6 +470,10 @@ pub fn log_args(o: &LogSpec) -> Result<LogArgs, String> {
     opt("window", o.window.clone());
     opt("rate", o.rate.map(|v| v.to_string()));
     opt("cfc", o.cfc.map(|v| v.to_string()));
+    opt("sampling", o.sampling.clone());
+    opt("anti-alias", o.anti_alias.clone());
+    opt("range", o.range.map(|v| v.to_string()));
+    opt("log-window", o.log_window.clone());
     for (flag, on) in [
         ("invert", o.invert),
         ("no-invert", o.no_invert),

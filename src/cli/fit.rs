@@ -191,6 +191,10 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             .source_at(0, &r.best_theta)
             .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
         for (j, f) in prob.frees.iter().enumerate() {
+            if f.logger_of.is_some() {
+                // The logger's cutoff is not an input of the run.
+                continue;
+            }
             let par = &r.parameters[j];
             let ci = par.interval_text(&|v| f.show(v));
             let (path, item) = free::fitted_entry(f, par.value_si, &fitted)

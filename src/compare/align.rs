@@ -340,6 +340,31 @@ pub fn align(
             }
         }
     };
+    // Several excursions of about one size: which was taken is a choice to state. And
+    // the taken one's duration against the run's largest (a burn or a landing lasts
+    // far longer than an opening).
+    let excursions_s: Vec<f64> = match method {
+        AlignMethod::Auto | AlignMethod::Event => {
+            let mut p: Vec<f64> = spike_peaks(lt, lv, 6, 0.7)
+                .into_iter()
+                .map(|i| lt[i])
+                .collect();
+            p.sort_by(|a, b| a.total_cmp(b));
+            if p.len() > 1 {
+                p
+            } else {
+                vec![]
+            }
+        }
+        _ => vec![],
+    };
+    let widths_s = match method {
+        AlignMethod::Auto | AlignMethod::Event => Some((
+            width_above_half(lt, &excursion(lt, lv), log_p),
+            width_above_half(&wt, &excursion(&wt, &wv), sim_p),
+        )),
+        _ => None,
+    };
     Alignment {
         offset_s: offset,
         method,
@@ -359,5 +384,21 @@ pub fn align(
         polarity_choice: report::PolarityChoice::Auto,
         trusted: true,
         advice: None,
+        excursions_s,
+        widths_s,
     }
+}
+
+/// How long the excursion `e` stands at or above half its value at `i`, around `i`.
+fn width_above_half(t: &[f64], e: &[f64], i: usize) -> f64 {
+    let half = 0.5 * e[i];
+    let mut a = i;
+    while a > 0 && e[a - 1] >= half {
+        a -= 1;
+    }
+    let mut b = i;
+    while b + 1 < e.len() && e[b + 1] >= half {
+        b += 1;
+    }
+    t[b] - t[a]
 }

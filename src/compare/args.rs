@@ -2,6 +2,7 @@
 //! `replay compare` and `chutesim fit`.
 
 use super::log::{AccelUnit, TimeUnit};
+use super::logger::{AntiAliasSpec, Sampling};
 use super::report::{CompareOptions, PolarityChoice};
 use super::AlignMethod;
 use std::path::PathBuf;
@@ -62,6 +63,45 @@ pub struct LogArgs {
     /// With --cfc: filter only the log, not the simulated signal.
     #[arg(long, requires = "cfc")]
     pub cfc_log_only: bool,
+    /// How the logger takes each sample: `point` (the signal at the sample's time, as
+    /// most converters do) or `mean` (its mean over the sample period: an integrating
+    /// converter).
+    #[arg(long, value_enum, default_value = "point")]
+    pub sampling: Sampling,
+    /// The logger's analog anti-alias filter, applied to the simulated signal (causal,
+    /// with its phase) before it is sampled: none, butterworth:ORDER:FREQ,
+    /// bessel:ORDER:FREQ (e.g. butterworth:2:100Hz), fit (a 2-pole Butterworth whose
+    /// cutoff `fit` finds, with its interval) or fit:KIND:ORDER.
+    #[arg(long, value_name = "SPEC", default_value = "none")]
+    pub anti_alias: String,
+    /// The sensor's range in the log's unit (both signs): samples at it are censored
+    /// (known to be at or beyond it), not compared as values. Without it, runs of 3 or
+    /// more samples at the log's extreme value are taken as the rail.
+    #[arg(long, value_name = "VALUE", allow_hyphen_values = true)]
+    pub range: Option<f64>,
+    /// The part of the log to read, T0:T1 in the log's own time (s): the onset search
+    /// and the alignment stay inside it (the parachute's opening, not the motor burn).
+    #[arg(long, allow_hyphen_values = true, value_name = "T0:T1")]
+    pub log_window: Option<String>,
+}
+
+/// `T0:T1` in seconds, for the flag `flag`.
+fn span(flag: &str, w: &str) -> Result<(f64, f64), String> {
+    let (a, b) = w
+        .split_once(':')
+        .ok_or_else(|| format!("{flag} {w}: expected T0:T1 in seconds"))?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("{flag} {w}: '{x}' is not a number"))
+    };
+    let (a, b) = (p(a)?, p(b)?);
+    if b <= a {
+        return Err(format!("{flag} {w}: expected T0 < T1"));
+    }
+    Ok((a, b))
 }
 
 impl LogArgs {
@@ -75,18 +115,23 @@ impl LogArgs {
     ) -> Result<CompareOptions, String> {
         let window = match &self.window {
             None => None,
-            Some(w) => {
-                let (a, b) = w
-                    .split_once(':')
-                    .ok_or_else(|| format!("--window {w}: expected T0:T1 in seconds"))?;
-                let p = |x: &str| {
-                    x.trim()
-                        .parse::<f64>()
-                        .map_err(|_| format!("--window {w}: '{x}' is not a number"))
-                };
-                Some((p(a)?, p(b)?))
-            }
+            Some(w) => Some(span("--window", w)?),
         };
+        let log_window = match &self.log_window {
+            None => None,
+            Some(w) => Some(span("--log-window", w)?),
+        };
+        let anti_alias: AntiAliasSpec = self
+            .anti_alias
+            .parse()
+            .map_err(|e| format!("--anti-alias {}: {e}", self.anti_alias))?;
+        if let Some(r) = self.range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(format!(
+                    "--range {r}: expected the sensor's positive full-scale value in the log's unit"
+                ));
+            }
+        }
         if self.search.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err("--search: expected a positive half-width in seconds".into());
         }
@@ -112,6 +157,10 @@ impl LogArgs {
             rate_hz: self.rate,
             cfc: self.cfc,
             cfc_simulated: !self.cfc_log_only,
+            sampling: self.sampling,
+            anti_alias,
+            range: self.range,
+            log_window,
         })
     }
 }

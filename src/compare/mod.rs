@@ -5,6 +5,7 @@ pub mod align;
 pub mod args;
 pub mod cfc;
 pub mod log;
+pub mod logger;
 pub mod metrics;
 pub mod report;
 
@@ -250,6 +251,15 @@ pub struct Alignment {
     /// What to try when it is not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub advice: Option<String>,
+    /// Log times of the peaks of the log's excursions within 30 % of its largest (at
+    /// least 1 s apart), when there are several: which one the run was aligned on is a
+    /// choice (`--log-window` makes another).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub excursions_s: Vec<f64>,
+    /// How long the aligned excursion stands above half its height, in the log and in
+    /// the run (s): an excursion several times the run's is another event.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub widths_s: Option<(f64, f64)>,
 }
 
 /// The sign of the log as compared.

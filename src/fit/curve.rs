@@ -1,6 +1,9 @@
 //! The run's signal between its integration steps, and its mean over a sample period:
 //! what the fit's likelihood compares with each sample of a log.
 
+use crate::compare::grid_samples;
+use crate::compare::logger::{AnalogFilter, AntiAlias};
+
 /// A run's signal as the log should read it, between the run's accepted steps by a
 /// monotone cubic Hermite interpolant (PCHIP: C1, no overshoot between steps). Held
 /// at its end values outside the run (before first motion a drop test reads its steady
@@ -98,6 +101,20 @@ impl Curve {
             let b = self.integral(xi + 0.5 * w, &mut jb);
             out.push((b - a) / w);
         }
+    }
+
+    /// The curve through the analog filter `f`, stepped on a grid of `h` from the
+    /// curve's start (at rest there: the curve is held at its first value before it) to
+    /// past its end by the filter's settling (40 of its time constants), then held.
+    pub fn through(&self, f: &AntiAlias, h: f64) -> Result<Curve, String> {
+        let settle = 40.0 / (2.0 * std::f64::consts::PI * f.cutoff_hz);
+        let t0 = self.start();
+        let n = grid_samples(self.end() + settle - t0, h)?;
+        let grid: Vec<f64> = (0..n).map(|i| t0 + i as f64 * h).collect();
+        let mut u = vec![];
+        self.eval_sorted(grid.iter().copied(), &mut u);
+        let y = AnalogFilter::new(*f).stepper(h).run(&u);
+        Ok(Curve::new(grid, y))
     }
 
     pub fn start(&self) -> f64 {

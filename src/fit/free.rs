@@ -24,9 +24,34 @@ pub struct Free {
     /// Unit the bounds were written in, for output (empty: SI), and its size in SI.
     pub unit: String,
     pub unit_si: f64,
+    /// Not an input but the anti-alias cutoff of case `k`'s logger (`--anti-alias fit`):
+    /// a nuisance parameter of that log, fitted with the others.
+    pub logger_of: Option<usize>,
 }
 
 impl Free {
+    /// The anti-alias cutoff of case `k`'s logger (a log sampled at `rate_hz`), free
+    /// from 2 % to 45 % of the rate (an anti-alias filter cuts below the Nyquist
+    /// frequency; a logger's datasheet puts it at 10-40 % of the rate).
+    pub fn cutoff(k: usize, log: &std::path::Path, rate_hz: f64) -> Free {
+        let name = log.file_name().map_or_else(
+            || log.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        Free {
+            path: format!("anti_alias.cutoff[{name}]"),
+            scale: false,
+            lo: 0.02 * rate_hz,
+            hi: 0.45 * rate_hz,
+            start: 0.2 * rate_hz,
+            start_note: Some("the logger's cutoff starts at 20 % of its sample rate".into()),
+            dim: Dim::RATE,
+            unit: "Hz".into(),
+            unit_si: 1.0,
+            logger_of: Some(k),
+        }
+    }
+
     /// `v` (SI) in the bounds' unit, with it.
     pub fn show(&self, v: f64) -> String {
         let x = v / self.unit_si;
@@ -190,6 +215,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
         dim,
         unit,
         unit_si,
+        logger_of: None,
     })
 }
 

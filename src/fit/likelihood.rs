@@ -20,6 +20,7 @@
 //! `MAX_ORDER`), and the offset is profiled for every trial (coarse grid, then Brent).
 
 pub use super::curve::Curve;
+use crate::compare::logger::Sampling;
 use nalgebra::{DMatrix, DVector};
 use std::ops::Range;
 
@@ -190,19 +191,33 @@ pub struct CaseData {
     /// median sample period): a sensor's anti-aliasing or an integrating converter. A
     /// run's signal steps at some events (the bag's release); a point sample of a step
     /// makes the likelihood jump as a parameter moves the step across a sample time,
-    /// an average over the period makes it continuous.
+    /// an average over the period makes it continuous (so does an anti-alias filter).
     pub width: f64,
+    /// How the logger takes a sample: at its time, or the mean over `width`.
+    pub sampling: Sampling,
+    /// Each sample of `t` on the sensor's rail (+1 upper, -1 lower, in the sign of
+    /// `y`; empty: none): censored, its likelihood that of being at or beyond the rail.
+    pub clip: Vec<i8>,
 }
 
 /// Residuals of one case at one offset.
 impl CaseData {
-    /// `model(t_i + offset) - y_i` over the compared samples.
-    pub fn residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
+    /// The model as the logger samples it at the sorted times `x`, into `out`.
+    fn sampled(&self, curve: &Curve, x: impl Iterator<Item = f64>, out: &mut Vec<f64>) {
+        match self.sampling {
+            Sampling::Point => curve.eval_sorted(x, out),
+            Sampling::Mean => curve.mean_sorted(x, self.width, out),
+        }
+    }
+
+    /// `model(t_i + offset) - y_i` over the compared samples, with those of a clipped
+    /// log's rail (censored) as they come (`model - rail`).
+    fn raw_residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
         match self.filter {
             None => {
-                curve.mean_sorted(
+                self.sampled(
+                    curve,
                     self.t[self.idx.clone()].iter().map(|t| t + offset),
-                    self.width,
                     buf,
                 );
                 buf.iter()
@@ -211,9 +226,9 @@ impl CaseData {
                     .collect()
             }
             Some((class, dt)) => {
-                curve.mean_sorted(
+                self.sampled(
+                    curve,
                     self.t[self.span.clone()].iter().map(|t| t + offset),
-                    self.width,
                     buf,
                 );
                 let f =
@@ -228,10 +243,36 @@ impl CaseData {
         }
     }
 
+    /// The rail of each compared sample (empty when none is on it).
+    fn compared_clip(&self) -> &[i8] {
+        if self.clip.is_empty() {
+            &[]
+        } else {
+            &self.clip[self.idx.clone()]
+        }
+    }
+
+    /// `model(t_i + offset) - y_i` over the compared samples; a censored sample's is 0
+    /// (it carries no value to fit: the residual-based steps, the noise order and the
+    /// verdict take it as missing).
+    pub fn residuals(&self, curve: &Curve, offset: f64, buf: &mut Vec<f64>) -> Vec<f64> {
+        let mut r = self.raw_residuals(curve, offset, buf);
+        for (x, c) in r.iter_mut().zip(self.compared_clip()) {
+            if *c != 0 {
+                *x = 0.0;
+            }
+        }
+        r
+    }
+
     /// The deviance at `offset` with noise order `p`.
     pub fn deviance_at(&self, curve: &Curve, offset: f64, p: usize, buf: &mut Vec<f64>) -> f64 {
-        let r = self.residuals(curve, offset, buf);
-        ar_fit(&r, p, p).deviance()
+        let r = self.raw_residuals(curve, offset, buf);
+        let clip = self.compared_clip();
+        if clip.iter().all(|c| *c == 0) {
+            return ar_fit(&r, p, p).deviance();
+        }
+        censored_deviance(&r, clip, p)
     }
 
     /// The offset that minimises the deviance (order `p`) within the window: a coarse
@@ -246,10 +287,14 @@ impl CaseData {
         // minimum by far less than a node): only the node nearest the minimum is wanted.
         let coarse = |c: f64, buf: &mut Vec<f64>| -> f64 {
             let ts = self.t[self.idx.clone()].iter().step_by(stride);
-            curve.mean_sorted(ts.map(|t| t + c), self.width, buf);
+            self.sampled(curve, ts.map(|t| t + c), buf);
+            let free =
+                |i: usize| self.clip.is_empty() || self.clip[self.idx.start + i * stride] == 0;
             buf.iter()
                 .zip(self.y[self.idx.clone()].iter().step_by(stride))
-                .map(|(m, y)| (m - y) * (m - y))
+                .enumerate()
+                .filter(|(i, _)| free(*i))
+                .map(|(_, (m, y))| (m - y) * (m - y))
                 .sum::<f64>()
         };
         let mut best = (lo, f64::INFINITY);
@@ -283,6 +328,76 @@ impl CaseData {
             fine
         }
     }
+}
+
+/// ln Phi(x), the standard normal's log-cdf, accurate far into the lower tail.
+pub fn ln_norm_cdf(x: f64) -> f64 {
+    if x > -20.0 {
+        (0.5 * statrs::function::erf::erfc(-x / std::f64::consts::SQRT_2)).ln()
+    } else {
+        // Mills' ratio: Phi(x) = phi(x) / -x (1 - 1/x^2 + 3/x^4 - ...).
+        let x2 = x * x;
+        -0.5 * x2 - (-x).ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+            + (1.0 - 1.0 / x2 + 3.0 / (x2 * x2)).ln()
+    }
+}
+
+/// Minus twice the log-likelihood of residuals `r` (model - sample) of which those with
+/// `clip != 0` are censored at the sensor's rail: the free samples' AR(`p`) Gaussian
+/// likelihood (conditional on the free samples before them: rows whose lags reach a
+/// censored sample are left out), each censored sample's probability of reading at or
+/// beyond the rail under the noise's marginal distribution, `Phi(+-r / sigma_m)`
+/// (Tobit). The innovation variance is profiled numerically (the censored terms depend
+/// on it); without censored samples this is `ArFit::deviance`.
+pub fn censored_deviance(r: &[f64], clip: &[i8], p: usize) -> f64 {
+    let n = r.len();
+    let ok = |t: usize| clip[t] == 0;
+    let rows: Vec<usize> = (p..n).filter(|&t| (t - p..=t).all(ok)).collect();
+    let used = rows.len();
+    // Conditional least squares on the free rows.
+    let mut a = DMatrix::<f64>::zeros(p, p);
+    let mut b = DVector::<f64>::zeros(p);
+    let mut yy = 0.0;
+    for &t in &rows {
+        yy += r[t] * r[t];
+        for i in 0..p {
+            b[i] += r[t - 1 - i] * r[t];
+            for j in 0..p {
+                a[(i, j)] += r[t - 1 - i] * r[t - 1 - j];
+            }
+        }
+    }
+    let phi = if p == 0 {
+        DVector::zeros(0)
+    } else {
+        a.clone()
+            .cholesky()
+            .map(|c| c.solve(&b))
+            .or_else(|| a.lu().solve(&b))
+            .unwrap_or_else(|| DVector::zeros(p))
+    };
+    let ss = (yy - phi.dot(&b)).max(f64::MIN_POSITIVE);
+    let fit = ArFit {
+        phi: phi.iter().copied().collect(),
+        sigma2: ss / used.max(1) as f64,
+        used,
+    };
+    let ratio = fit.variance_ratio().min(1e6);
+    let censored: Vec<f64> = r
+        .iter()
+        .zip(clip)
+        .filter(|(_, c)| **c != 0)
+        .map(|(x, c)| *c as f64 * x)
+        .collect();
+    let d = |ln_s2: f64| -> f64 {
+        let s2 = ln_s2.exp();
+        let sm = (s2 * ratio).sqrt();
+        used as f64 * ln_s2 + ss / s2
+            - used as f64
+            - 2.0 * censored.iter().map(|z| ln_norm_cdf(z / sm)).sum::<f64>()
+    };
+    let c = fit.sigma2.max(f64::MIN_POSITIVE).ln();
+    brent(d, c - 8.0, c + 8.0, 1e-10).1
 }
 
 /// Brent's minimisation of `f` on [a, b] to absolute tolerance `tol` (golden sections

@@ -469,15 +469,20 @@ impl Problem {
         // objective on the same footing as the best's (the final data and noise order).
         let f_start = objective_at(&lik, &u_start);
         let theta_best = self.theta_of(&best.u);
-        let (_, best_runs) = self
-            .metric(&holds, &theta_best)
-            .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
         let (_, start_runs) = self
             .metric(&holds, &start)
             .map_err(|e| FitError::input(format!("the start point does not run again: {e}")))?;
         let at = self
             .likelihood(&lik, &theta_best)
             .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+        // The best runs' reports: at the fitted offsets for the likelihood (the text, the
+        // plot and --output show one alignment), aligned as replay aligns otherwise.
+        let best_runs = if likelihood {
+            self.compare_at_offsets(&holds, &at, &theta_best)
+        } else {
+            self.metric(&holds, &theta_best).map(|x| x.1)
+        }
+        .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
         // For the metric objectives, the offset is replay's.
         let offsets: Vec<f64> = if likelihood {
             at.offsets.clone()

@@ -6,6 +6,7 @@ use super::{
     free, Case, CaseRun, FitError, Free, Hold, Objective, PhaseChoice, Problem, Simulated,
     FIT_ATOL, FIT_RTOL, TRIAL_SEARCH_S,
 };
+use crate::compare::logger::{self, AntiAlias, AntiAliasSpec};
 use crate::compare::report::{compare_with_log, PolarityChoice, Report};
 use crate::compare::report::{read_log, CompareOptions};
 use crate::compare::{phase_windows, Polarity, SignalRecorder, SimSignal};
@@ -96,6 +97,22 @@ impl Problem {
                 raw,
             });
         }
+        if let AntiAliasSpec::Fit { .. } = compare.anti_alias {
+            for (k, c) in out.iter().enumerate() {
+                frees.push(Free::cutoff(k, &c.log, 1.0 / c.raw.median_dt_s));
+            }
+        }
+        if let AntiAliasSpec::Given(a) = compare.anti_alias {
+            for c in &out {
+                let nyquist = 0.5 / c.raw.median_dt_s;
+                if a.cutoff_hz >= nyquist {
+                    return Err(FitError::input(format!(
+                        "--anti-alias {a}: the cutoff is at or above the Nyquist frequency of {} ({nyquist:.4} Hz at its median rate); an anti-alias filter cuts below it",
+                        c.log.display()
+                    )));
+                }
+            }
+        }
         Ok(Problem {
             frees,
             cases: out,
@@ -109,7 +126,12 @@ impl Problem {
     /// The input of case `k` at `theta` (SI values of the free parameters).
     pub fn source_at(&self, k: usize, theta: &[f64]) -> Result<Source, String> {
         let mut s = self.cases[k].src.clone();
-        for (f, v) in self.frees.iter().zip(theta) {
+        for (f, v) in self
+            .frees
+            .iter()
+            .zip(theta)
+            .filter(|(f, _)| f.logger_of.is_none())
+        {
             s.set(&f.assignment(*v)).map_err(|e| e.to_string())?;
         }
         Ok(s)
@@ -146,11 +168,35 @@ impl Problem {
         } else {
             sim.v.clone()
         };
+        let mut curve = Curve::new(tg.clone(), v);
+        if let Some(f) = self.anti_alias_of(k, theta) {
+            let h = logger::grid_step(&f, self.cases[k].raw.median_dt_s);
+            curve = curve.through(&f, h)?;
+        }
         Ok(Simulated {
-            curve: Curve::new(tg.clone(), v),
+            curve,
             sim,
             path: (tg, gamma),
         })
+    }
+
+    /// Case `k`'s anti-alias filter at `theta`: the given one, the family with the
+    /// fitted cutoff, or none.
+    pub(crate) fn anti_alias_of(&self, k: usize, theta: &[f64]) -> Option<AntiAlias> {
+        match self.compare.anti_alias {
+            AntiAliasSpec::None => None,
+            AntiAliasSpec::Given(a) => Some(a),
+            AntiAliasSpec::Fit { kind, order } => self
+                .frees
+                .iter()
+                .zip(theta)
+                .find(|(f, _)| f.logger_of == Some(k))
+                .map(|(_, &cutoff_hz)| AntiAlias {
+                    kind,
+                    order,
+                    cutoff_hz,
+                }),
+        }
     }
 
     /// The compared window of a run, by `--phase` (None: the whole run).
@@ -175,15 +221,19 @@ impl Problem {
     /// `hold`'s seed, or as replay aligns when it has none).
     pub(super) fn run_case(&self, k: usize, theta: &[f64], hold: &Hold) -> Result<CaseRun, String> {
         let s = self.simulate(k, theta)?;
-        self.compare_run(k, s.sim, s.path, hold)
+        self.compare_run(k, s.sim, s.path, hold, None, self.anti_alias_of(k, theta))
     }
 
+    /// Compares a run of case `k` as replay does: aligned near `hold`'s seed, or at
+    /// `offset` when given (the fitted one: the report then shows the fit's alignment).
     pub(super) fn compare_run(
         &self,
         k: usize,
         sim: SimSignal,
         path: (Vec<f64>, Vec<f64>),
         hold: &Hold,
+        offset: Option<f64>,
+        filter: Option<AntiAlias>,
     ) -> Result<CaseRun, String> {
         let mut o = self.compare.clone();
         o.log = self.cases[k].log.clone();
@@ -195,6 +245,13 @@ impl Problem {
                 o.seed_offset_s = Some(seed);
                 o.search_s = TRIAL_SEARCH_S.min(self.compare.search_s);
             }
+        }
+        if offset.is_some() {
+            o.offset_s = offset;
+        }
+        // The comparison takes the case's logger with the cutoff of this point.
+        if let AntiAliasSpec::Fit { .. } = o.anti_alias {
+            o.anti_alias = filter.map_or(AntiAliasSpec::None, AntiAliasSpec::Given);
         }
         let path = o.gravity_removed.then_some(path);
         let report =
@@ -276,6 +333,32 @@ impl Problem {
             out.runs.push(s);
         }
         Ok(out)
+    }
+
+    /// The best point's runs compared at the fitted offsets (the likelihood's), so that
+    /// the report and plot of each case show the alignment the fit found.
+    pub(super) fn compare_at_offsets(
+        &self,
+        holds: &[Hold],
+        at: &LikPoint,
+        theta: &[f64],
+    ) -> Result<Vec<CaseRun>, String> {
+        (0..self.cases.len())
+            .into_par_iter()
+            .map(|k| {
+                let s = &at.runs[k];
+                let filter = self.anti_alias_of(k, theta);
+                self.compare_run(
+                    k,
+                    s.sim.clone(),
+                    s.path.clone(),
+                    &holds[k],
+                    Some(at.offsets[k]),
+                    filter,
+                )
+                .map_err(|e| format!("{}: {e}", self.cases[k].log.display()))
+            })
+            .collect()
     }
 
     /// The metric objective at `theta` (root mean square over the cases).

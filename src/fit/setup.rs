@@ -37,6 +37,13 @@ impl Problem {
             let mut y: Vec<f64> = raw.v.iter().map(|v| sign * v).collect();
             let median_dt = raw.median_dt_s;
             let mut filter = None;
+            let clip: Vec<i8> = raw.clip.iter().map(|c| (sign as i8) * c).collect();
+            if self.compare.cfc.is_some() && !clip.is_empty() {
+                return Err(format!(
+                    "{name}: --cfc on a clipped log ({} samples on the sensor's rail): the filter spreads the rail into its neighbours, which then cannot be censored; fit without --cfc, or cut the clipped stretch with --log-window",
+                    clip.iter().filter(|c| **c != 0).count()
+                ));
+            }
             if let Some(class) = self.compare.cfc {
                 // The filter needs uniform samples: the log on its own grid (at --rate
                 // or its median rate), filtered once; the model, filtered the same way
@@ -94,6 +101,8 @@ impl Problem {
                 window,
                 step: 0.5 * median_dt,
                 width: dt,
+                sampling: self.compare.sampling,
+                clip,
             });
         }
         let orders = match prev {

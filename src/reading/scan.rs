@@ -291,8 +291,8 @@ fn chunk_records(record: &[u8]) -> Result<Vec<Record<'static>>, String> {
             // All of the chunk was given: the end of it.
             LinearReadEvent::ReadRequest(_) => reader.notify_read(0),
             LinearReadEvent::Record { opcode, data } => {
-                let r = parse(opcode, data)
-                    .map_err(|e| format!("its {} record: {e}", kind(opcode)))?;
+                let r =
+                    parse(opcode, data).map_err(|e| format!("its {} record: {e}", kind(opcode)))?;
                 out.push(r.into_owned());
             }
         }

@@ -17,8 +17,15 @@ fn synthetic_log(name: &str, sets: &[&str], shift_s: f64, rate: f64, noise_g: f6
     path
 }
 
+/// The fit of synthetic logs, which are made of period means (`--sampling mean`).
 fn fit(args: &[&str]) -> Output {
-    bin().arg("fit").arg(CONFIG).args(args).output().unwrap()
+    bin()
+        .arg("fit")
+        .arg(CONFIG)
+        .args(["--sampling", "mean"])
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn json_of(path: &Path) -> serde_json::Value {

@@ -47,7 +47,7 @@ fn log_of(name: &str, truth: (f64, f64), spec: &LogSpec) -> PathBuf {
 /// the command's).
 fn fit_default(log: &Path, frees: &[&str]) -> FitResult {
     let src = Source::from_file(Path::new(CONFIG)).unwrap();
-    let opts = How::parse_from(["fit"])
+    let opts = How::parse_from(["fit", "--sampling", "mean"])
         .how
         .options(Default::default(), log.to_path_buf(), None)
         .unwrap();

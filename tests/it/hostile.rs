@@ -97,7 +97,10 @@ fn check_damaged(full: &Recording, damaged: &[u8], what: &str) -> Option<Recordi
         }
     };
     let (got, all) = (messages(&r), messages(full));
-    assert!(got.len() <= all.len(), "{what}: more messages than recorded");
+    assert!(
+        got.len() <= all.len(),
+        "{what}: more messages than recorded"
+    );
     assert!(
         got[..] == all[..got.len()],
         "{what}: the messages read are not the start of the recorded ones"
@@ -109,7 +112,11 @@ fn check_damaged(full: &Recording, damaged: &[u8], what: &str) -> Option<Recordi
 fn a_recording_cut_at_every_record_boundary_reads_its_whole_records() {
     for (c, bytes) in recordings() {
         let full = Recording::from_bytes(bytes).unwrap();
-        assert!(full.complete && full.problem.is_none(), "{c:?}: {:?}", full.problem);
+        assert!(
+            full.complete && full.problem.is_none(),
+            "{c:?}: {:?}",
+            full.problem
+        );
         let cuts = boundaries(bytes);
         assert!(cuts.len() > 20, "{c:?}: {} records", cuts.len());
         // Cut at the magic: no header, not a recording.
@@ -125,7 +132,11 @@ fn a_recording_cut_at_every_record_boundary_reads_its_whole_records() {
             assert!(r.messages.len() >= last, "{what}");
             last = r.messages.len();
         }
-        assert_eq!(last, full.messages.len(), "{c:?}: the data section read whole");
+        assert_eq!(
+            last,
+            full.messages.len(),
+            "{c:?}: the data section read whole"
+        );
     }
 }
 
@@ -231,11 +242,16 @@ fn chunk_length_set_to(d: &mut [u8], len: u64) {
 #[test]
 fn a_huge_declared_length_is_an_error_at_its_offset_not_an_allocation() {
     // The 6.7e18-byte chunk of the issue: every reader says where and what, none aborts.
-    let p = damaged_file("huge-chunk.mcap", |d| chunk_length_set_to(d, 6_735_457_830_591_004_681));
+    let p = damaged_file("huge-chunk.mcap", |d| {
+        chunk_length_set_to(d, 6_735_457_830_591_004_681)
+    });
     let full = recordings()[0].1.len();
     let r = Recording::read(&p).unwrap();
     let problem = r.problem.clone().unwrap();
-    assert!(problem.contains("chunk record at byte") && problem.contains("declares"), "{problem}");
+    assert!(
+        problem.contains("chunk record at byte") && problem.contains("declares"),
+        "{problem}"
+    );
     // inspect: what is there, with the problem (a truncated file's code, 0); diff and
     // view --save read what is there; the archive lists it.
     let o = bin().arg("inspect").arg(&p).output().unwrap();
@@ -280,7 +296,8 @@ fn a_string_longer_than_its_record_is_an_error_not_a_reservation() {
     let r = Recording::from_bytes(&d).unwrap();
     let problem = r.problem.unwrap();
     assert!(
-        problem.contains(&format!("schema record at byte {at}")) && problem.contains("runs past its end"),
+        problem.contains(&format!("schema record at byte {at}"))
+            && problem.contains("runs past its end"),
         "{problem}"
     );
 }
@@ -288,7 +305,11 @@ fn a_string_longer_than_its_record_is_an_error_not_a_reservation() {
 #[test]
 fn a_file_that_is_not_a_recording_exits_2_from_every_reader() {
     let p = tmp("not-a-recording.mcap");
-    std::fs::write(&p, b"\x89MCAP0\r\n\xff\xff\xff\xff\xff\xff\xff\xff\xff garbage").unwrap();
+    std::fs::write(
+        &p,
+        b"\x89MCAP0\r\n\xff\xff\xff\xff\xff\xff\xff\xff\xff garbage",
+    )
+    .unwrap();
     for args in [
         vec!["inspect"],
         vec!["diff", p.to_str().unwrap()],
@@ -333,7 +354,11 @@ fn read_log(p: &Path) -> Result<log::FlightLog, log::LogError> {
 fn hostile_logs_exit_2_saying_why() {
     let rows = |f: &dyn Fn(usize) -> String| (0..200).map(f).collect::<Vec<_>>();
     // All timestamps equal.
-    let p = log_file("same-time.csv", "time,accel", &rows(&|i| format!("1.0,{}", i % 3)));
+    let p = log_file(
+        "same-time.csv",
+        "time,accel",
+        &rows(&|i| format!("1.0,{}", i % 3)),
+    );
     let e = read_log(&p).unwrap_err();
     assert!(e.message.contains("distinct timestamp"), "{e}");
     // Steps of 1e-15 s over a long span: a grid beyond the bound.
@@ -357,8 +382,20 @@ fn hostile_logs_exit_2_saying_why() {
     let p = log_file("inf.csv", "time,accel_g", &r);
     let l = read_log(&p).unwrap();
     assert_eq!(l.t.len(), 197);
-    assert!(l.notes.iter().any(|n| n.contains("2 row(s) with an infinite cell")), "{:?}", l.notes);
-    assert!(l.notes.iter().any(|n| n.contains("1 row(s) with an empty or NaN cell")), "{:?}", l.notes);
+    assert!(
+        l.notes
+            .iter()
+            .any(|n| n.contains("2 row(s) with an infinite cell")),
+        "{:?}",
+        l.notes
+    );
+    assert!(
+        l.notes
+            .iter()
+            .any(|n| n.contains("1 row(s) with an empty or NaN cell")),
+        "{:?}",
+        l.notes
+    );
     // Through the binaries: exit 2 naming the file.
     let rec = damaged_file("whole.mcap", |_| {});
     for bad in ["same-time.csv", "femto.csv", "absurd.csv"] {
@@ -393,7 +430,8 @@ fn cell() -> impl Strategy<Value = String> {
 fn times() -> impl Strategy<Value = Vec<f64>> {
     prop_oneof![
         // Regular, with a scale anywhere from femtoseconds to megaseconds.
-        (10usize..300, -15i32..7).prop_map(|(n, e)| (0..n).map(|i| i as f64 * 10f64.powi(e)).collect()),
+        (10usize..300, -15i32..7)
+            .prop_map(|(n, e)| (0..n).map(|i| i as f64 * 10f64.powi(e)).collect()),
         // All equal.
         (10usize..300).prop_map(|n| vec![0.5; n]),
         // Random, unsorted.
@@ -480,13 +518,23 @@ fn a_closed_stdout_ends_every_command_quietly() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let log = tmp("piped.csv");
-    common::synthetic::accelerometer_log(Path::new("configs/23ft-ribbon.toml"), &[], 0.0, 500.0, 0.2, &log);
+    common::synthetic::accelerometer_log(
+        Path::new("configs/23ft-ribbon.toml"),
+        &[],
+        0.0,
+        500.0,
+        0.2,
+        &log,
+    );
     let dir = rec.parent().unwrap().to_str().unwrap().to_string();
     let log = log.to_str().unwrap().to_string();
     let log = log.as_str();
     let rec = rec.to_str().unwrap().to_string();
     let cases: Vec<(&str, Vec<&str>)> = vec![
-        (env!("CARGO_BIN_EXE_chutesim"), vec!["check", "configs/23ft-ribbon.toml"]),
+        (
+            env!("CARGO_BIN_EXE_chutesim"),
+            vec!["check", "configs/23ft-ribbon.toml"],
+        ),
         (env!("CARGO_BIN_EXE_chutesim"), vec!["runs", &dir]),
         (env!("CARGO_BIN_EXE_chutesim"), vec!["runs", &dir, "--csv"]),
         (env!("CARGO_BIN_EXE_chutesim"), vec!["inspect", &rec]),
@@ -508,7 +556,10 @@ fn a_closed_stdout_ends_every_command_quietly() {
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{args:?}: {err}"
+        );
         assert_eq!(
             o.status.code(),
             Some(chutesim::out::CLOSED_STATUS as i32),

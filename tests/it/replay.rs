@@ -466,6 +466,10 @@ fn a_run_in_memory_compares_as_its_recording_does() {
         rate_hz: None,
         cfc: Some(60),
         cfc_simulated: true,
+        sampling: chutesim::compare::logger::Sampling::Point,
+        anti_alias: chutesim::compare::logger::AntiAliasSpec::None,
+        range: None,
+        log_window: None,
     };
     let a = compare(&opts).unwrap();
     let sim = chutesim::compare::SimSignal::from_run(&mem.steps, &out.summary.events);

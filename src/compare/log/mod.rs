@@ -53,7 +53,7 @@ impl AccelUnit {
     }
 
     /// Factor to g.
-    fn to_g(self) -> f64 {
+    pub fn to_g(self) -> f64 {
         match self {
             AccelUnit::G => 1.0,
             AccelUnit::MS2 => 1.0 / crate::units::G0,
@@ -99,6 +99,10 @@ pub struct FlightLog {
     pub rows: usize,
     pub skipped_rows: usize,
     pub median_dt_s: f64,
+    /// Each sample on the sensor's rail: +1 at the upper, -1 at the lower, 0 free (empty:
+    /// none); set by the comparison from the logger's range.
+    #[serde(skip)]
+    pub clip: Vec<i8>,
 }
 
 /// A log that cannot be used, with where and why.
@@ -561,7 +565,40 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
         rows,
         skipped_rows: skipped,
         median_dt_s: median_dt,
+        clip: vec![],
     })
+}
+
+impl FlightLog {
+    /// Keeps the samples at log times in `[t0, t1]` only.
+    pub fn keep_window(&mut self, t0: f64, t1: f64) {
+        let a = self.t.partition_point(|&t| t < t0);
+        let b = self.t.partition_point(|&t| t <= t1);
+        self.t = self.t[a..b].to_vec();
+        self.v = self.v[a..b].to_vec();
+        if !self.clip.is_empty() {
+            self.clip = self.clip[a..b].to_vec();
+        }
+        let mut dts: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).collect();
+        dts.sort_by(|a, b| a.total_cmp(b));
+        if let Some(&m) = dts.get(dts.len() / 2) {
+            self.median_dt_s = m;
+        }
+    }
+
+    /// Median, lowest and highest sample rate of the samples at log times in `[t0, t1]`
+    /// (Hz); None with fewer than two there.
+    pub fn rates_in(&self, t0: f64, t1: f64) -> Option<(f64, f64, f64)> {
+        let a = self.t.partition_point(|&t| t < t0);
+        let b = self.t.partition_point(|&t| t <= t1);
+        let mut dts: Vec<f64> = self.t[a..b].windows(2).map(|w| w[1] - w[0]).collect();
+        if dts.is_empty() {
+            return None;
+        }
+        dts.sort_by(|a, b| a.total_cmp(b));
+        let median = dts[dts.len() / 2];
+        Some((1.0 / median, 1.0 / dts[dts.len() - 1], 1.0 / dts[0]))
+    }
 }
 
 /// Linear interpolation of `(t, v)` (sorted) at `x`; `None` outside.

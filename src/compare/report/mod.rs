@@ -8,6 +8,8 @@ pub use text::{metric, text};
 pub use write::{plot, plot_overlay, write_mcap};
 
 use super::log::{self, AccelUnit, FlightLog, LogOptions, TimeUnit};
+use super::logger::Rail;
+pub use super::logger::{AntiAliasSpec, Sampling};
 use super::metrics::{self, Iso18571, Plain, Russell, SpragueGeers};
 use super::{
     align, phase_peaks, phase_windows, resample, sim_signal, AlignMethod, Alignment, PhasePeak,
@@ -47,6 +49,14 @@ pub struct CompareOptions {
     /// With `cfc`: filter the simulated signal with the same class too (SAE J211
     /// practice); off compares the unfiltered simulation.
     pub cfc_simulated: bool,
+    /// How the logger takes a sample.
+    pub sampling: Sampling,
+    /// The logger's anti-alias filter, applied to the simulated signal.
+    pub anti_alias: AntiAliasSpec,
+    /// The sensor's range, in the log's unit (both signs).
+    pub range: Option<f64>,
+    /// The part of the log read, in its own time.
+    pub log_window: Option<(f64, f64)>,
 }
 
 /// How the log's sign is chosen.
@@ -112,7 +122,19 @@ pub struct LogInfo {
     pub rows: usize,
     pub skipped_rows: usize,
     pub median_rate_hz: f64,
+    /// Sample rate of the stretch of the log that was compared (median, min, max).
+    pub compared_rate_hz: Option<RateStats>,
+    /// Grid samples left out of the metrics for the sensor's rail.
+    pub clipped_samples: usize,
     pub notes: Vec<String>,
+}
+
+/// A sample rate's median and extremes, Hz.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RateStats {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
 }
 
 /// The aligned curves on the grid (for the plot and `--out`).
@@ -153,6 +175,8 @@ struct Attempt {
     c: Vec<f64>,
     m: Vec<f64>,
     p: Plain,
+    /// Grid points left out for the sensor's rail.
+    clipped: usize,
 }
 
 /// Aligns the log read with sign `inverted` (gravity restored, filtered) and puts both
@@ -212,6 +236,8 @@ fn attempt(
             polarity_choice: o.polarity,
             trusted: true,
             advice: None,
+            excursions_s: vec![],
+            widths_s: None,
         },
         (None, m) => align(sim, &fl.t, &fl.v, dt, win, m, o.search_s, o.seed_offset_s),
     };
@@ -242,9 +268,20 @@ fn attempt(
     let c = resample(&sim.t, &sim.v, g0, dt, n);
     let shifted_t: Vec<f64> = fl.t.iter().map(|t| t + al.offset_s).collect();
     let m = resample(&shifted_t, &fl.v, g0, dt, n);
+    // Grid points that a sample on the sensor's rail reaches (by the interpolation) are
+    // left out of the metrics: the log says only that the signal was beyond the rail.
+    let on_rail = if fl.clip.is_empty() {
+        vec![0.0; n]
+    } else {
+        let c: Vec<f64> = fl.clip.iter().map(|c| c.unsigned_abs() as f64).collect();
+        resample(&shifted_t, &c, g0, dt, n)
+    };
     let keep: Vec<usize> = (0..n)
-        .filter(|&i| c[i].is_finite() && m[i].is_finite())
+        .filter(|&i| c[i].is_finite() && m[i].is_finite() && on_rail[i] == 0.0)
         .collect();
+    let clipped = (0..n)
+        .filter(|&i| c[i].is_finite() && m[i].is_finite() && on_rail[i] != 0.0)
+        .count();
     let c: Vec<f64> = keep.iter().map(|&i| c[i]).collect();
     let m: Vec<f64> = keep.iter().map(|&i| m[i]).collect();
     let t: Vec<f64> = keep.iter().map(|&i| g0 + i as f64 * dt).collect();
@@ -253,11 +290,25 @@ fn attempt(
     }
     let p: Plain = metrics::plain(&c, &m);
     al.correlation = p.correlation;
-    Ok(Attempt { fl, al, t, c, m, p })
+    Ok(Attempt {
+        fl,
+        al,
+        t,
+        c,
+        m,
+        p,
+        clipped,
+    })
 }
 
 /// Runs a comparison.
 pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
+    if let AntiAliasSpec::Fit { .. } = o.anti_alias {
+        return Err(fail(format!(
+            "--anti-alias {}: replay compares with a known filter (give its kind, order and cutoff); `chutesim fit --anti-alias fit` finds the cutoff, with its interval",
+            o.anti_alias
+        )));
+    }
     let rec = Recording::read(&o.recording).map_err(|e| fail(e.to_string()))?;
     let sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
         .map_err(|e| fail(format!("{}: {e}", o.recording.display())))?;
@@ -293,7 +344,51 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
         // The sign is chosen by the comparison.
         invert: false,
     };
-    log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))
+    let mut fl = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
+    let name = o.log.display();
+    if let Some((a, b)) = o.log_window {
+        let before = fl.t.len();
+        fl.keep_window(a, b);
+        if fl.t.len() < MIN_WINDOW_SAMPLES {
+            return Err(fail(format!(
+                "--log-window {a}:{b}: leaves {} of the {before} samples of {name} (at least {MIN_WINDOW_SAMPLES} needed; the log runs from {:.3} s to {:.3} s)",
+                fl.t.len(),
+                raw_span(&o.log, &lo).0,
+                raw_span(&o.log, &lo).1
+            )));
+        }
+        fl.notes.push(format!(
+            "log window {a} s to {b} s of the log's time: {} of {before} samples read",
+            fl.t.len()
+        ));
+    }
+    // The rail, on the values in g (a range in the log's unit converted as they were).
+    let to_g = if accelerometer {
+        fl.accel_unit.map_or(1.0, |u| u.to_g())
+    } else {
+        1.0
+    };
+    let rail = Rail::find(&fl.v, o.range.map(|r| r * to_g)).map_err(|e| {
+        fail(format!(
+            "--range {}: {e} of {name}: expected the sensor's full-scale value, in the log's unit",
+            o.range.unwrap_or_default()
+        ))
+    })?;
+    if let Some(n) = rail.note() {
+        fl.notes.push(n);
+    }
+    if rail.count > 0 {
+        fl.clip = rail.clip;
+    }
+    Ok(fl)
+}
+
+/// Fewest samples a `--log-window` may leave.
+pub const MIN_WINDOW_SAMPLES: usize = 50;
+
+/// The first and last time of a log, for a message (0, 0 if it cannot be read again).
+fn raw_span(path: &Path, lo: &LogOptions) -> (f64, f64) {
+    log::read(path, lo).map_or((0.0, 0.0), |l| (l.t[0], l.t[l.t.len() - 1]))
 }
 
 /// `compare_signal` with the log already read (`read_log`): many runs against one log.
@@ -332,14 +427,46 @@ pub fn compare_with_log(
         }
         None => (s0, s1),
     };
-    // SAE J211: both signals through the same filter class.
+    // The logger: its anti-alias filter and its sampling, on the simulated signal.
     let mut sim_note = None;
+    let period = raw.median_dt_s;
+    let filter = match o.anti_alias {
+        AntiAliasSpec::Given(a) => {
+            let nyquist = 0.5 / period;
+            if a.cutoff_hz >= nyquist {
+                return Err(fail(format!(
+                    "--anti-alias {a}: the cutoff is at or above the log's Nyquist frequency ({nyquist:.4} Hz at its median rate of {:.4} Hz); an anti-alias filter cuts below it",
+                    1.0 / period
+                )));
+            }
+            Some(a)
+        }
+        // A cutoff to be fitted: `fit` compares each trial with its own filter; the
+        // alignment that starts it uses the signal as simulated.
+        AntiAliasSpec::Fit { .. } | AntiAliasSpec::None => None,
+    };
+    if filter.is_some() || o.sampling == Sampling::Mean {
+        let (t, v) = super::logger::as_logged(&sim.t, &sim.v, filter.as_ref(), o.sampling, period)
+            .map_err(|e| fail(format!("--anti-alias {}: {e}", o.anti_alias)))?;
+        sim.t = t;
+        sim.v = v;
+        sim_note = Some(format!(
+            "the simulated signal as the logger takes it: {}{} sampling",
+            filter.map_or(String::new(), |f| format!("anti-alias {f}, ")),
+            match o.sampling {
+                Sampling::Point => "point",
+                Sampling::Mean => "period-mean",
+            }
+        ));
+    }
+    // SAE J211: both signals through the same filter class.
+    let mut sim_notes: Vec<String> = sim_note.take().into_iter().collect();
     if let (Some(c), true) = (o.cfc, o.cfc_simulated) {
         let n = ((s1 - s0) / dt).floor() as usize + 1;
         let u = resample(&sim.t, &sim.v, s0, dt, n);
         sim.v = super::cfc::cfc_filter(&u, dt, c).map_err(|e| fail(format!("--cfc: {e}")))?;
         sim.t = (0..n).map(|i| s0 + i as f64 * dt).collect();
-        sim_note = Some(format!("CFC {c} applied to the simulated signal"));
+        sim_notes.push(format!("CFC {c} applied to the simulated signal"));
     }
     let signs: &[bool] = match o.polarity {
         // The magnitude of several axes has no sign to get wrong: inverting it can only
@@ -374,11 +501,17 @@ pub fn compare_with_log(
         c,
         m,
         p,
+        clipped,
     }) = best
     else {
         return Err(first_err.unwrap_or_else(|| fail("no alignment")));
     };
-    fl.notes.extend(sim_note);
+    fl.notes.extend(sim_notes);
+    if clipped > 0 {
+        fl.notes.push(format!(
+            "{clipped} grid sample(s) on the sensor's rail left out of the metrics"
+        ));
+    }
     // A NaN correlation (a flat curve) is not to be trusted either.
     if al.correlation.is_nan() || al.correlation < TRUSTED_CORRELATION {
         al.trusted = false;
@@ -387,6 +520,39 @@ pub fn compare_with_log(
             al.correlation
         ));
     }
+    // The aligned excursion much longer than the run's: another event (a burn, a
+    // landing), whatever the correlation says.
+    if let Some((lw, rw)) = al.widths_s {
+        if lw > 3.0 * rw + 0.05 {
+            al.trusted = false;
+            al.advice = Some(format!(
+                "the aligned excursion of the log (peak at log {:.3} s) stands above half its height for {lw:.3} s, the run's largest for {rw:.3} s: it is likely another event (a motor burn, a landing); give --log-window T0:T1 (log time) around the parachute's opening",
+                al.log_peak_t_s.unwrap_or(f64::NAN)
+            ));
+        }
+    }
+    if al.excursions_s.len() > 1 {
+        let list: Vec<String> = al
+            .excursions_s
+            .iter()
+            .map(|t| format!("{t:.3} s"))
+            .collect();
+        let note = format!(
+            "the log holds {} excursions within 30 % of its largest (peaks at log {}); aligned on the one at {:.3} s; to compare with another, give --log-window T0:T1 (log time) around it",
+            al.excursions_s.len(),
+            list.join(", "),
+            al.log_peak_t_s.unwrap_or(f64::NAN)
+        );
+        al.advice = Some(match al.advice.take() {
+            Some(a) => format!("{a}; {note}"),
+            None => note,
+        });
+    }
+    // The sample rate of the compared stretch of the log (its median rate may be
+    // another stretch's: a 100-Hz boost beside a 10-Hz descent).
+    let compared_rate = fl
+        .rates_in(t[0] - al.offset_s, t[t.len() - 1] - al.offset_s)
+        .map(|(median, min, max)| RateStats { median, min, max });
     let metrics = Metrics {
         rmse: p.rmse,
         mae: p.mae,
@@ -425,6 +591,8 @@ pub fn compare_with_log(
             rows: fl.rows,
             skipped_rows: fl.skipped_rows,
             median_rate_hz: 1.0 / fl.median_dt_s,
+            compared_rate_hz: compared_rate,
+            clipped_samples: clipped,
             notes: fl.notes.clone(),
         },
         series: Series {

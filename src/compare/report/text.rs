@@ -48,6 +48,33 @@ pub fn text(r: &Report) -> String {
         "  grid              {:.6}-{:.6} s at {:.2} Hz ({} samples)",
         r.grid.t0_s, r.grid.t1_s, r.grid.rate_hz, r.grid.samples
     );
+    if let Some(c) = r.log.compared_rate_hz {
+        let _ = writeln!(
+            o,
+            "  log rate          {:.2} Hz median over the compared stretch ({:.2}-{:.2} Hz; the whole log's median {:.2} Hz)",
+            c.median, c.min, c.max, r.log.median_rate_hz
+        );
+    }
+    if r.log.clipped_samples > 0 {
+        let _ = writeln!(
+            o,
+            "  left out          {} grid samples on the sensor's rail",
+            r.log.clipped_samples
+        );
+    }
+    if a.excursions_s.len() > 1 {
+        let _ = writeln!(
+            o,
+            "  excursions        {} within 30 % of the largest, peaks at log {} s; aligned on {:.3} s",
+            a.excursions_s.len(),
+            a.excursions_s
+                .iter()
+                .map(|t| format!("{t:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            a.log_peak_t_s.unwrap_or(f64::NAN)
+        );
+    }
     let m = &r.metrics;
     let _ = writeln!(o, "\nmetrics ({})", r.unit);
     let _ = writeln!(o, "  RMSE              {:.6}", m.rmse);

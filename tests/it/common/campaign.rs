@@ -80,6 +80,10 @@ pub fn write_campaign(
         "# A synthetic campaign of {tests} drop tests of the 23-ft parachute (see truth.toml).
 input = \"23ft-ribbon.toml\"
 
+# The synthetic logs are period means.
+[log]
+sampling = \"mean\"
+
 [[free]]
 path = \"bag.response_time\"
 bounds = \"0 s..0.03 s\"

@@ -140,3 +140,88 @@ pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
     }
     std::fs::write(out, text).unwrap();
 }
+
+/// The logger a synthetic log is made through (`write_logged`): an analog 2-pole
+/// Butterworth anti-alias filter of cutoff `cutoff_hz` (None: none), the converter
+/// taking the filter's output at each sample's instant, and a sensor that saturates at
+/// `range_g` (both signs).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LoggerSpec {
+    pub cutoff_hz: Option<f64>,
+    pub range_g: Option<f64>,
+}
+
+/// Writes to `out` a log of the signal (t, v) (g) as the logger `logger` makes it under
+/// `spec` (rate, jitter, noise, lead, clock shift): the signal through the filter,
+/// simulated here on its own on a 2-us grid by RK4 of the filter's differential
+/// equation, `y'' + sqrt 2 w y' + w^2 y = w^2 u` (not the library's discretisation),
+/// from rest at the signal's first value; the output taken at each sample's instant;
+/// the noise added; the sum clipped at the range.
+pub fn write_logged(st: &[f64], sv: &[f64], spec: &LogSpec, logger: &LoggerSpec, out: &Path) {
+    let mut seed = {
+        let mut z = spec.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z ^ (z >> 31)) | 1
+    };
+    let mut rnd = || {
+        seed ^= seed >> 12;
+        seed ^= seed << 25;
+        seed ^= seed >> 27;
+        (seed.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let u = |t: f64| chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[sv.len() - 1]);
+    let t1 = *st.last().unwrap();
+    let t_start = -spec.lead_s - 0.01;
+    let t_end = t1 + 0.05;
+    // The filter's output on its fine grid (or the signal itself).
+    let hf = 2e-6;
+    let nf = ((t_end - t_start) / hf) as usize + 2;
+    let fine: Option<Vec<f64>> = logger.cutoff_hz.map(|fc| {
+        let w = 2.0 * std::f64::consts::PI * fc;
+        let f =
+            |t: f64, y: f64, yd: f64| (yd, w * w * (u(t) - y) - std::f64::consts::SQRT_2 * w * yd);
+        let (mut y, mut yd) = (u(t_start), 0.0);
+        let mut out = Vec::with_capacity(nf);
+        for k in 0..nf {
+            out.push(y);
+            let t = t_start + k as f64 * hf;
+            let (a1, b1) = f(t, y, yd);
+            let (a2, b2) = f(t + 0.5 * hf, y + 0.5 * hf * a1, yd + 0.5 * hf * b1);
+            let (a3, b3) = f(t + 0.5 * hf, y + 0.5 * hf * a2, yd + 0.5 * hf * b2);
+            let (a4, b4) = f(t + hf, y + hf * a3, yd + hf * b3);
+            y += hf / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+            yd += hf / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+        }
+        out
+    });
+    let at = |t: f64| -> f64 {
+        match &fine {
+            None => u(t),
+            Some(y) => {
+                let x = ((t - t_start) / hf).clamp(0.0, (nf - 2) as f64);
+                let k = x.floor() as usize;
+                y[k] + (x - k as f64) * (y[k + 1] - y[k])
+            }
+        }
+    };
+    let mut text = String::from("time_s,accel_m_s2\n");
+    let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
+    let innov = spec.noise_g * (1.0 - spec.rho * spec.rho).sqrt();
+    let mut e = f64::NAN;
+    for i in 0..n {
+        let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
+        let z = (-2.0 * rnd().max(1e-12).ln()).sqrt() * (2.0 * std::f64::consts::PI * rnd()).cos();
+        e = if e.is_nan() {
+            spec.noise_g * z
+        } else {
+            spec.rho * e + innov * z
+        };
+        let mut g = at(t) + e;
+        if let Some(r) = logger.range_g {
+            g = g.clamp(-r, r);
+        }
+        text.push_str(&format!("{:.6},{:.5}\n", t + spec.shift_s, g * 9.80665));
+    }
+    std::fs::write(out, text).unwrap();
+}
