@@ -3,7 +3,10 @@
 //! input starts a user (the response time is a table there: the middle of the bounds).
 //! - 2 free parameters: bag response time, first reefing line (goal <= 30 s);
 //! - 4 free parameters: those, a point of the drag table and the lines' stiffness as a
-//!   scale of their load-strain curve (goal <= 120 s).
+//!   scale of their load-strain curve (goal <= 120 s);
+//! - 2 free parameters against a log made through a 2-pole Butterworth anti-alias filter
+//!   at 200 Hz (point-sampled), fitted with that filter given, and with its cutoff
+//!   fitted (`--anti-alias fit`: a third free parameter).
 //!
 //! `cargo bench --bench fit` prints, per case, the wall time of each repetition, the
 //! evaluations by stage, the values found against the truth, and the median.
@@ -31,7 +34,19 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("chutesim-bench-fit-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     println!("threads {}", rayon::current_num_threads());
-    let cases: [(&str, Vec<(&str, &str, f64)>); 2] = [
+    let two = vec![
+        (
+            "bag.response_time=0 s..0.03 s",
+            "bag.response_time=0.0107 s",
+            0.0107,
+        ),
+        (
+            "reefing.stage[0].line_length=6 ft..12 ft",
+            "reefing.stage[0].line_length=9.03 ft",
+            9.03 * 0.3048,
+        ),
+    ];
+    let cases: [(&str, Vec<(&str, &str, f64)>); 4] = [
         (
             "2 free",
             vec![
@@ -72,22 +87,36 @@ fn main() {
                 ),
             ],
         ),
+        ("2 free, filter given", two.clone()),
+        ("2 free, cutoff fitted", two),
     ];
     for (name, frees) in cases {
-        let log = dir.join(format!("{}.csv", name.replace(' ', "-")));
+        let log = dir.join(format!("{}.csv", name.replace([' ', ','], "-")));
         let sets: Vec<&str> = frees.iter().map(|f| f.1).collect();
-        synthetic::accelerometer_log_with(
-            config,
-            &sets,
-            &synthetic::LogSpec {
-                shift_s: 50.0,
-                seed: 7,
-                ..Default::default()
-            },
-            &log,
-        );
+        let spec = synthetic::LogSpec {
+            shift_s: 50.0,
+            seed: 7,
+            ..Default::default()
+        };
+        let flags: Vec<&str> = if name.contains("filter given") {
+            vec!["--anti-alias", "butterworth:2:200Hz"]
+        } else if name.contains("cutoff fitted") {
+            vec!["--anti-alias", "fit"]
+        } else {
+            vec!["--sampling", "mean"]
+        };
+        if name.contains(", ") {
+            let (t, v) = synthetic::run_signal(config, &sets);
+            let logger = synthetic::LoggerSpec {
+                cutoff_hz: Some(200.0),
+                range_g: None,
+            };
+            synthetic::write_logged(&t, &v, &spec, &logger, &log);
+        } else {
+            synthetic::accelerometer_log_with(config, &sets, &spec, &log);
+        }
         let src = Source::from_file(config).unwrap();
-        let opts = How::parse_from(["fit", "--sampling", "mean"])
+        let opts = How::parse_from(std::iter::once("fit").chain(flags.iter().copied()))
             .how
             .options(Default::default(), log.clone(), None)
             .unwrap();
@@ -111,8 +140,8 @@ fn main() {
             let found: Vec<String> = r
                 .parameters
                 .iter()
-                .zip(&frees)
-                .map(|(p, f)| format!("{} {:.5} (truth {:.5})", p.path, p.value_si, f.2))
+                .zip(frees.iter().map(|f| f.2).chain([200.0]))
+                .map(|(p, truth)| format!("{} {:.5} (truth {truth:.5})", p.path, p.value_si))
                 .collect();
             println!(
                 "  rep {i}: {dt:.2} s, {} evaluations {:?}, converged {}, explains {}\n    {}",

@@ -582,6 +582,24 @@ mod tests {
     }
 
     #[test]
+    fn the_period_mean_of_a_sine_is_its_sinc() {
+        // The mean of sin(w t) over a period P about t is sin(w t) sinc(w P / 2); a line
+        // is its own mean.
+        let (h, p, w) = (2e-5, 0.002, 2.0 * std::f64::consts::PI * 120.0);
+        let y: Vec<f64> = (0..4000).map(|k| (w * k as f64 * h).sin()).collect();
+        let m = period_mean(&y, h, p);
+        let sinc = (w * p / 2.0).sin() / (w * p / 2.0);
+        for k in 100..3900 {
+            assert!((m[k] - y[k] * sinc).abs() < 2e-4, "{k}");
+        }
+        let line: Vec<f64> = (0..100).map(|k| 3.0 + 0.5 * k as f64).collect();
+        let ml = period_mean(&line, 1.0, 4.0);
+        for k in 2..98 {
+            assert!((ml[k] - line[k]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn specs_parse_and_bad_ones_say_why() {
         let s: AntiAliasSpec = "butterworth:2:100Hz".parse().unwrap();
         assert_eq!(

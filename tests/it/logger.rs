@@ -304,6 +304,11 @@ fn coverage_filtered_log_fitted_without_its_filter_is_measured() {
             "filtered log, no filter in the model: parameter {j} covered {} of {}, mean bias {bias:+.2} se; explained {} of {}",
             s.covered[j], s.fits, s.explained, s.fits
         );
+        if j == 0 {
+            // docs/fit.md: the response time comes out low by about 5 standard errors
+            // (the filter's lag taken up by the release time), the verdict silent.
+            assert!(bias < -2.0, "the documented bias is gone: {bias:+.2} se");
+        }
     }
 }
 
@@ -538,4 +543,36 @@ fn replay_leaves_the_rail_out_of_its_metrics() {
         // With the rail out, what is left is the noise.
         assert!(r.metrics.rmse < 0.08, "{args:?}: {}", r.metrics.rmse);
     }
+}
+
+#[test]
+fn the_fits_plot_shows_the_fitted_offset() {
+    let log = logged("plot.csv", &spec(21, 0.0), &LoggerSpec::default());
+    let (svg, json) = (tmp("logger", "fit.svg"), tmp("logger", "fit.json"));
+    let o = bin()
+        .args(["fit", CONFIG])
+        .arg(&log)
+        .args(["--free", FREES[0], "--plot"])
+        .arg(&svg)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.code().is_some_and(|c| c == 0 || c == 4),
+        "{}",
+        text(&o)
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let fitted = j["cases"][0]["offset_s"].as_f64().unwrap();
+    let plot = std::fs::read_to_string(&svg).unwrap();
+    let shown: f64 = plot
+        .split("aligned by ")
+        .nth(1)
+        .and_then(|s| s.split(" s").next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((shown - fitted).abs() < 6e-5, "plot {shown}, fit {fitted}");
 }
