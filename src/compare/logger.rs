@@ -175,17 +175,7 @@ pub fn denominator(kind: FilterKind, n: usize) -> Vec<f64> {
                 .map(|k| fact(2 * n - k) / (2f64.powi((n - k) as i32) * fact(k) * fact(n - k)))
                 .collect();
             let gain2 = |w: f64, a: &[f64]| {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (k, c) in a.iter().enumerate() {
-                    // (j w)^k
-                    let m = c * w.powi(k as i32);
-                    match k % 4 {
-                        0 => re += m,
-                        1 => im += m,
-                        2 => re -= m,
-                        _ => im -= m,
-                    }
-                }
+                let (re, im) = at_jw(a, w);
                 a[0] * a[0] / (re * re + im * im)
             };
             // |H| falls monotonically: bisect for the -3 dB frequency.
@@ -204,6 +194,21 @@ pub fn denominator(kind: FilterKind, n: usize) -> Vec<f64> {
             (0..n).map(|k| a[k] * w3.powi(k as i32) / lead).collect()
         }
     }
+}
+
+/// A polynomial (coefficients lowest power first) at `j w`: (real, imaginary part).
+fn at_jw(c: &[f64], w: f64) -> (f64, f64) {
+    let (mut re, mut im) = (0.0, 0.0);
+    for (k, c) in c.iter().enumerate() {
+        let m = c * w.powi(k as i32);
+        match k % 4 {
+            0 => re += m,
+            1 => im += m,
+            2 => re -= m,
+            _ => im -= m,
+        }
+    }
+    (re, im)
 }
 
 /// The product of two polynomials, coefficients lowest power first.
@@ -253,18 +258,9 @@ impl AnalogFilter {
     /// The frequency response at `f_hz`: (magnitude, phase in radians).
     pub fn response(&self, f_hz: f64) -> (f64, f64) {
         let w = f_hz / self.spec.cutoff_hz;
-        let d = denominator(self.spec.kind, self.spec.order);
-        let (mut re, mut im) = (0.0, 0.0);
-        for k in 0..=self.spec.order {
-            let c = if k == self.spec.order { 1.0 } else { d[k] };
-            let m = c * w.powi(k as i32);
-            match k % 4 {
-                0 => re += m,
-                1 => im += m,
-                2 => re -= m,
-                _ => im -= m,
-            }
-        }
+        let mut d = denominator(self.spec.kind, self.spec.order);
+        d.push(1.0);
+        let (re, im) = at_jw(&d, w);
         let mag = d[0] / (re * re + im * im).sqrt();
         (mag, -im.atan2(re))
     }

@@ -8,7 +8,7 @@
 //! is in the default suite. The seeds and truths were fixed before any was run.
 
 use crate::common::synthetic::{accelerometer_log_with, LogSpec};
-use crate::common::tmp;
+use crate::common::{median, sd_of, tmp};
 use chutesim::compare::args::LogArgs;
 use chutesim::config::Source;
 use chutesim::fit::{FitResult, Objective, PhaseChoice, Problem, Settings};
@@ -132,20 +132,6 @@ fn study(truth: (f64, f64), rho: f64, seeds: std::ops::Range<u64>, frees: &[&str
         std::fs::remove_file(&log).ok();
     }
     s
-}
-
-fn sd_of(x: &[f64]) -> f64 {
-    let m = x.iter().sum::<f64>() / x.len() as f64;
-    (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
-}
-
-fn median(x: &[f64]) -> f64 {
-    let mut v = x.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[v.len() / 2]
 }
 
 /// Coverage and spread of a study: `min_covered` of `fits` per parameter, the spread of

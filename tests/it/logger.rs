@@ -8,7 +8,7 @@
 //! were fixed before any was run.
 
 use crate::common::synthetic::{run_signal, write_logged, LogSpec, LoggerSpec};
-use crate::common::{bin, text, tmp};
+use crate::common::{bin, median, sd_of, text, tmp};
 use chutesim::compare::args::LogArgs;
 use chutesim::config::Source;
 use chutesim::fit::{FitResult, Objective, PhaseChoice, Problem, Settings};
@@ -168,17 +168,6 @@ fn study(
         std::fs::remove_file(&log).ok();
     }
     s
-}
-
-fn sd_of(x: &[f64]) -> f64 {
-    let m = x.iter().sum::<f64>() / x.len() as f64;
-    (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
-}
-
-fn median(x: &[f64]) -> f64 {
-    let mut v = x.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// The studies' criteria: 95 % intervals covering the truth in `min_covered` of the

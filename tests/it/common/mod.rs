@@ -84,6 +84,19 @@ pub const LONG_RUN: [&str; 4] = [
     "simulation.after_full_open=400 s",
 ];
 
+/// The sample standard deviation of `x`.
+pub fn sd_of(x: &[f64]) -> f64 {
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
+}
+
+/// The median of `x` (the upper one of an even count; NaN when empty).
+pub fn median(x: &[f64]) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
 /// Waits until `path` holds at least `bytes` (or `timeout` passes).
 pub fn wait_for_size(path: &std::path::Path, bytes: u64, timeout: std::time::Duration) {
     let t0 = std::time::Instant::now();

@@ -90,24 +90,28 @@ pub fn accelerometer_log_with(config: &Path, sets: &[&str], spec: &LogSpec, out:
     write_log(&t, &v, spec, out);
 }
 
-/// Writes the log of the signal (t, v) (g) under `spec`: m/s^2, a header, one row per
-/// sample, each the signal's mean over the sample period about its time (a sensor's
-/// anti-aliasing; the fit's model of a sample).
-pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
-    // splitmix64 of the seed: distinct seeds give distinct, non-zero generator states.
-    let mut seed = {
-        let mut z = spec.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+/// Uniform numbers in [0, 1) from `seed`: xorshift64* started from the splitmix64 of the
+/// seed (distinct seeds give distinct, non-zero generator states).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = {
+        let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         (z ^ (z >> 31)) | 1
     };
-    let mut rnd = || {
-        // xorshift64*, uniform in [0, 1)
-        seed ^= seed >> 12;
-        seed ^= seed << 25;
-        seed ^= seed >> 27;
-        (seed.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Writes the log of the signal (t, v) (g) under `spec`: m/s^2, a header, one row per
+/// sample, each the signal's mean over the sample period about its time (a sensor's
+/// anti-aliasing; the fit's model of a sample).
+pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
+    let mut rnd = uniform(spec.seed);
     let t1 = *st.last().unwrap();
     let mut text = String::from("time_s,accel_m_s2\n");
     let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
@@ -158,18 +162,7 @@ pub struct LoggerSpec {
 /// from rest at the signal's first value; the output taken at each sample's instant;
 /// the noise added; the sum clipped at the range.
 pub fn write_logged(st: &[f64], sv: &[f64], spec: &LogSpec, logger: &LoggerSpec, out: &Path) {
-    let mut seed = {
-        let mut z = spec.seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        (z ^ (z >> 31)) | 1
-    };
-    let mut rnd = || {
-        seed ^= seed >> 12;
-        seed ^= seed << 25;
-        seed ^= seed >> 27;
-        (seed.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = uniform(spec.seed);
     let u = |t: f64| chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[sv.len() - 1]);
     let t1 = *st.last().unwrap();
     let t_start = -spec.lead_s - 0.01;
