@@ -63,9 +63,13 @@ pub fn fit_tests(
                 log: t.log_text.clone(),
                 conditions,
                 condition_si,
+                // The campaign's parameters; a logger's fitted cutoff (appended after
+                // them, `--anti-alias fit`) is a nuisance of that test's log, said in
+                // its warnings.
                 params: r
                     .parameters
                     .iter()
+                    .take(frees.len())
                     .map(|p| {
                         let [lo, hi] = p.ci95_si.unwrap_or(p.bounds_si);
                         ParamEstimate {
@@ -87,7 +91,17 @@ pub fn fit_tests(
                 noise_order: case.noise_order,
                 evaluations: r.evaluations,
                 wall_time_s: r.wall_time_s,
-                warnings: r.warnings.clone(),
+                warnings: r
+                    .warnings
+                    .iter()
+                    .cloned()
+                    .chain(r.parameters.iter().skip(frees.len()).map(|p| {
+                        let ci = p.ci95_si.map_or("no interval".to_string(), |[lo, hi]| {
+                            format!("95 % interval {lo:.4}-{hi:.4} Hz, {}", p.interval)
+                        });
+                        format!("the logger's fitted cutoff {} = {} ({ci})", p.path, p.value)
+                    }))
+                    .collect(),
             })
         })
         .collect();
