@@ -96,6 +96,9 @@ fn run(cli: Cli) -> Result<u8, (u8, String)> {
         }
     }
     chutesim::out!("{}", report::text(&r));
+    if let Some(p) = &r.recording_problem {
+        eprintln!("warning: {p}; what it holds was compared");
+    }
     if let Some(a) = &r.alignment.advice {
         eprintln!("warning: {a}");
     }

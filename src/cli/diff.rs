@@ -46,11 +46,20 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
             "--rtol and --atol: expected non-negative numbers".into()
         ));
     }
+    // A cut or damaged file is compared for what it holds, with the reason said.
     let read = |p: &PathBuf| {
-        Recording::read(p).map_err(|e| Failure {
+        let r = Recording::read(p).map_err(|e| Failure {
             code: 2,
             err: anyhow!("{}: {e}", p.display()),
-        })
+        })?;
+        if !r.complete {
+            eprintln!(
+                "warning: {}: incomplete ({}); what could be read is compared",
+                p.display(),
+                r.problem.clone().unwrap_or_default()
+            );
+        }
+        Ok::<_, Failure>(r)
     };
     let ra = read(&a.a)?;
     if let Some(out) = &a.write_reference {
@@ -100,15 +109,6 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
     }
     let rb = read(&b)?;
     let rtol = a.rtol.unwrap_or(1e-9);
-    for (r, p) in [(&ra, &a.a), (&rb, &b)] {
-        if !r.complete {
-            eprintln!(
-                "warning: {}: incomplete ({}); what could be read is compared",
-                p.display(),
-                r.problem.clone().unwrap_or_default()
-            );
-        }
-    }
     let d = diff::diff(&ra, &rb, rtol, a.atol);
     if a.json {
         chutesim::outln!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());

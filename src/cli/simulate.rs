@@ -74,6 +74,12 @@ fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, Stri
             code: 2,
             err: e.into(),
         })?;
+        if let Some(p) = &r.problem {
+            eprintln!(
+                "warning: {}: {p}; its run metadata is read as far as it goes",
+                mcap.display()
+            );
+        }
         let m = r
             .metadata(chutesim::recording::RUN_METADATA)
             .ok_or_else(|| Failure {

@@ -101,6 +101,9 @@ pub struct Report {
     pub log: LogInfo,
     #[serde(skip)]
     pub series: Series,
+    /// What is wrong with a cut or damaged recording (what it holds was compared).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording_problem: Option<String>,
 }
 
 /// The common grid.
@@ -317,7 +320,12 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
     } else {
         None
     };
-    compare_signal(o, sim, path)
+    let mut r = compare_signal(o, sim, path)?;
+    r.recording_problem = rec
+        .problem
+        .as_ref()
+        .map(|p| format!("{}: {p}", o.recording.display()));
+    Ok(r)
 }
 
 /// Runs a comparison of a simulated signal however it was obtained (a recording, or a
@@ -601,5 +609,6 @@ pub fn compare_with_log(
             measured: m,
             events: sim.events.iter().map(|e| (e.0.clone(), e.1)).collect(),
         },
+        recording_problem: None,
     })
 }
