@@ -259,7 +259,11 @@ fn a_huge_declared_length_is_an_error_at_its_offset_not_an_allocation() {
     assert!(text(&o).contains("INCOMPLETE") && text(&o).contains("declares"));
     let o = bin().arg("diff").arg(&p).arg(&p).output().unwrap();
     assert!(o.status.code().is_some_and(|c| c < 100), "{}", text(&o));
-    assert!(text(&o).contains("incomplete") && text(&o).contains("declares"), "{}", text(&o));
+    assert!(
+        text(&o).contains("incomplete") && text(&o).contains("declares"),
+        "{}",
+        text(&o)
+    );
     let o = bin().arg("runs").arg(p.parent().unwrap()).output().unwrap();
     assert!(o.status.code().is_some_and(|c| c < 100), "{}", text(&o));
     assert!(full > 0);

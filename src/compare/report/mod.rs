@@ -454,8 +454,23 @@ pub fn compare_with_log(
         AntiAliasSpec::Fit { .. } | AntiAliasSpec::None => None,
     };
     if filter.is_some() || o.sampling == Sampling::Mean {
-        let (t, v) = super::logger::as_logged(&sim.t, &sim.v, filter.as_ref(), o.sampling, period)
-            .map_err(|e| fail(format!("--anti-alias {}: {e}", o.anti_alias)))?;
+        // Over the window only, from far enough before it for the filter to forget its
+        // start (40 time constants: e^-28 of a 2-pole Butterworth's transient left).
+        let lead = filter.map_or(0.0, |f| 40.0 / (2.0 * std::f64::consts::PI * f.cutoff_hz))
+            + 2.0 * period;
+        let a = sim
+            .t
+            .partition_point(|&x| x < win.0 - lead)
+            .saturating_sub(1);
+        let b = (sim.t.partition_point(|&x| x <= win.1 + 2.0 * period) + 1).min(sim.t.len());
+        let (t, v) = super::logger::as_logged(
+            &sim.t[a..b],
+            &sim.v[a..b],
+            filter.as_ref(),
+            o.sampling,
+            period,
+        )
+        .map_err(|e| fail(format!("--anti-alias {}: {e}", o.anti_alias)))?;
         sim.t = t;
         sim.v = v;
         sim_note = Some(format!(
