@@ -72,6 +72,16 @@ fn bad_campaign_files_exit_2_naming_the_line_and_field() {
             "test: 2 test(s): a campaign needs at least 3".into(),
         ),
         (
+            "bad-logger",
+            good.replace("sampling = \"mean\"", "sampling = \"mean\"\nanti_alias = \"chebyshev:2:100Hz\""),
+            "--anti-alias chebyshev:2:100Hz: unknown filter kind".into(),
+        ),
+        (
+            "bad-log-window",
+            good.replace("sampling = \"mean\"", "sampling = \"mean\"\nlog_window = \"5:1\""),
+            "--log-window 5:1".into(),
+        ),
+        (
             "bad-mc-draw",
             format!("{good}\n[[monte_carlo.random]]\npath = \"forebody.mass\"\ndistribution = \"normal\"\nmean = \"2 s\"\nsd = \"1 s\"\n"),
             "monte_carlo.random[0].mean".into(),
