@@ -4,7 +4,8 @@
 //! file that could not be written or read; 2 bad input (file, field or flag); 3 a
 //! calibration anchor outside its tolerance; 4 a fit that did not converge (its best
 //! point is still reported and written); 5 `diff --fail-above` with a difference beyond
-//! the tolerances; 130 interrupted (the recording is finished).
+//! the tolerances; 130 interrupted (the recording is finished); 141 standard output
+//! closed by its reader (the command finished its work, `out`).
 
 #[path = "cli/campaign.rs"]
 mod campaign;

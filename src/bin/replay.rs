@@ -1,7 +1,8 @@
 //! `replay`: check recordings against flight data.
 //!
 //! Exit codes: 0 success; 1 an output that could not be written; 2 bad input (file,
-//! column, flag); 3 a `--fail-above` / `--fail-below` bound crossed.
+//! column, flag); 3 a `--fail-above` / `--fail-below` bound crossed; 141 standard
+//! output closed by its reader.
 
 use chutesim::compare::args::LogArgs;
 use chutesim::compare::report;
