@@ -179,9 +179,9 @@ pub fn denominator(kind: FilterKind, n: usize) -> Vec<f64> {
                 a[0] * a[0] / (re * re + im * im)
             };
             // |H| falls monotonically: bisect for the -3 dB frequency.
-            let (mut lo, mut hi) = (1e-3, 1e3);
+            let (mut lo, mut hi) = (1e-3f64, 1e3f64);
             for _ in 0..200 {
-                let mid = (lo * hi as f64).sqrt();
+                let mid = (lo * hi).sqrt();
                 if gain2(mid, &a) > 0.5 {
                     lo = mid;
                 } else {
@@ -570,10 +570,10 @@ mod tests {
             .collect();
         let y = s.run(&u);
         let (g, ph) = f.response(fr);
-        for k in 15_000..20_000 {
+        for (k, yk) in y.iter().enumerate().skip(15_000) {
             let t = k as f64 * h;
             let want = g * (2.0 * std::f64::consts::PI * fr * t + ph).sin();
-            assert!((y[k] - want).abs() < 2e-3, "{k}");
+            assert!((yk - want).abs() < 2e-3, "{k}");
         }
     }
 
@@ -652,7 +652,7 @@ mod tests {
         assert_eq!(Rail::find(&v2, None).unwrap().count, 0);
         // Given: both signs.
         let r = Rail::find(&v, Some(3.0)).unwrap();
-        assert!(r.clip.iter().any(|c| *c == -1) && r.clip.iter().any(|c| *c == 1));
+        assert!(r.clip.contains(&-1) && r.clip.contains(&1));
         // A range that every sample exceeds says so.
         assert!(Rail::find(&[5.0; 20], Some(1.0))
             .unwrap_err()

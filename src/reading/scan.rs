@@ -313,8 +313,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
     let mut saw_footer = false;
     let mut summary_start = None;
     let mut problem: Option<String> = None;
-    let mut walk = Records::new(bytes, 8, 0);
-    while let Some(framed) = walk.next() {
+    for framed in Records::new(bytes, 8, 0) {
         let (opcode, body) = match framed {
             Ok((_, opcode, body)) => (opcode, body),
             Err(e) => {
