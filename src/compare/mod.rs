@@ -270,7 +270,6 @@ pub enum Polarity {
     Inverted,
 }
 
-/// Resamples `(t, v)` on `n` points from `t0` with step `dt` (linear; NaN outside).
 /// The samples of a uniform grid of step `dt` over `span`, refused beyond
 /// [`log::MAX_GRID_SAMPLES`] (a rate that would make the grid too long to hold).
 pub fn grid_samples(span: f64, dt: f64) -> Result<usize, String> {
@@ -284,6 +283,7 @@ pub fn grid_samples(span: f64, dt: f64) -> Result<usize, String> {
     Ok(n.floor() as usize + 1)
 }
 
+/// Resamples `(t, v)` on `n` points from `t0` with step `dt` (linear; NaN outside).
 pub fn resample(t: &[f64], v: &[f64], t0: f64, dt: f64, n: usize) -> Vec<f64> {
     // Walk once: the grid and the samples are both sorted.
     let mut out = Vec::with_capacity(n);

@@ -111,9 +111,15 @@ pub fn autocorrelations(phi: &[f64], lags: usize) -> Vec<f64> {
 pub fn ar_fit(r: &[f64], p: usize, skip: usize) -> ArFit {
     let n = r.len();
     let skip = skip.max(p).min(n);
-    let used = n - skip;
+    ar_fit_rows(r, p, skip..n)
+}
+
+/// Conditional least-squares AR(`p`) fit of `r` on the samples `rows` (each at least
+/// `p`, so that its lags are in `r`).
+fn ar_fit_rows(r: &[f64], p: usize, rows: impl Iterator<Item = usize> + Clone) -> ArFit {
+    let used = rows.clone().count();
     if p == 0 {
-        let ss: f64 = r[skip..].iter().map(|x| x * x).sum();
+        let ss: f64 = rows.map(|t| r[t] * r[t]).sum();
         return ArFit {
             phi: vec![],
             sigma2: ss / used.max(1) as f64,
@@ -123,7 +129,7 @@ pub fn ar_fit(r: &[f64], p: usize, skip: usize) -> ArFit {
     let mut a = DMatrix::<f64>::zeros(p, p);
     let mut b = DVector::<f64>::zeros(p);
     let mut yy = 0.0;
-    for t in skip..n {
+    for t in rows {
         yy += r[t] * r[t];
         for i in 0..p {
             let xi = r[t - 1 - i];
@@ -352,36 +358,9 @@ pub fn ln_norm_cdf(x: f64) -> f64 {
 pub fn censored_deviance(r: &[f64], clip: &[i8], p: usize) -> f64 {
     let n = r.len();
     let ok = |t: usize| clip[t] == 0;
-    let rows: Vec<usize> = (p..n).filter(|&t| (t - p..=t).all(ok)).collect();
-    let used = rows.len();
-    // Conditional least squares on the free rows.
-    let mut a = DMatrix::<f64>::zeros(p, p);
-    let mut b = DVector::<f64>::zeros(p);
-    let mut yy = 0.0;
-    for &t in &rows {
-        yy += r[t] * r[t];
-        for i in 0..p {
-            b[i] += r[t - 1 - i] * r[t];
-            for j in 0..p {
-                a[(i, j)] += r[t - 1 - i] * r[t - 1 - j];
-            }
-        }
-    }
-    let phi = if p == 0 {
-        DVector::zeros(0)
-    } else {
-        a.clone()
-            .cholesky()
-            .map(|c| c.solve(&b))
-            .or_else(|| a.lu().solve(&b))
-            .unwrap_or_else(|| DVector::zeros(p))
-    };
-    let ss = (yy - phi.dot(&b)).max(f64::MIN_POSITIVE);
-    let fit = ArFit {
-        phi: phi.iter().copied().collect(),
-        sigma2: ss / used.max(1) as f64,
-        used,
-    };
+    let fit = ar_fit_rows(r, p, (p..n).filter(|&t| (t - p..=t).all(ok)));
+    let used = fit.used;
+    let ss = (fit.sigma2 * used as f64).max(f64::MIN_POSITIVE);
     let ratio = fit.variance_ratio().min(1e6);
     let censored: Vec<f64> = r
         .iter()
@@ -519,6 +498,22 @@ mod tests {
             used: 1,
         };
         assert!((a1.variance_ratio() - 1.0 / 0.36).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_censored_deviance_without_censored_samples_is_the_gaussian_one() {
+        // Profiling sigma numerically lands where the closed form does.
+        let r: Vec<f64> = (0..500)
+            .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)
+            .collect();
+        for p in [0, 1, 3] {
+            let want = ar_fit(&r, p, p).deviance();
+            let got = censored_deviance(&r, &vec![0; r.len()], p);
+            assert!(
+                (got - want).abs() < 1e-6 * want.abs().max(1.0),
+                "{p}: {got} {want}"
+            );
+        }
     }
 
     #[test]

@@ -355,14 +355,12 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
     let mut fl = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
     let name = o.log.display();
     if let Some((a, b)) = o.log_window {
-        let before = fl.t.len();
+        let (before, first, last) = (fl.t.len(), fl.t[0], fl.t[fl.t.len() - 1]);
         fl.keep_window(a, b);
         if fl.t.len() < MIN_WINDOW_SAMPLES {
             return Err(fail(format!(
-                "--log-window {a}:{b}: leaves {} of the {before} samples of {name} (at least {MIN_WINDOW_SAMPLES} needed; the log runs from {:.3} s to {:.3} s)",
-                fl.t.len(),
-                raw_span(&o.log, &lo).0,
-                raw_span(&o.log, &lo).1
+                "--log-window {a}:{b}: leaves {} of the {before} samples of {name} (at least {MIN_WINDOW_SAMPLES} needed; the log runs from {first:.3} s to {last:.3} s)",
+                fl.t.len()
             )));
         }
         fl.notes.push(format!(
@@ -393,11 +391,6 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
 
 /// Fewest samples a `--log-window` may leave.
 pub const MIN_WINDOW_SAMPLES: usize = 50;
-
-/// The first and last time of a log, for a message (0, 0 if it cannot be read again).
-fn raw_span(path: &Path, lo: &LogOptions) -> (f64, f64) {
-    log::read(path, lo).map_or((0.0, 0.0), |l| (l.t[0], l.t[l.t.len() - 1]))
-}
 
 /// `compare_signal` with the log already read (`read_log`): many runs against one log.
 pub fn compare_with_log(
@@ -436,7 +429,7 @@ pub fn compare_with_log(
         None => (s0, s1),
     };
     // The logger: its anti-alias filter and its sampling, on the simulated signal.
-    let mut sim_note = None;
+    let mut sim_notes: Vec<String> = vec![];
     let period = raw.median_dt_s;
     let filter = match o.anti_alias {
         AntiAliasSpec::Given(a) => {
@@ -473,7 +466,7 @@ pub fn compare_with_log(
         .map_err(|e| fail(format!("--anti-alias {}: {e}", o.anti_alias)))?;
         sim.t = t;
         sim.v = v;
-        sim_note = Some(format!(
+        sim_notes.push(format!(
             "the simulated signal as the logger takes it: {}{} sampling",
             filter.map_or(String::new(), |f| format!("anti-alias {f}, ")),
             match o.sampling {
@@ -483,7 +476,6 @@ pub fn compare_with_log(
         ));
     }
     // SAE J211: both signals through the same filter class.
-    let mut sim_notes: Vec<String> = sim_note.take().into_iter().collect();
     if let (Some(c), true) = (o.cfc, o.cfc_simulated) {
         let n = ((s1 - s0) / dt).floor() as usize + 1;
         let u = resample(&sim.t, &sim.v, s0, dt, n);
