@@ -104,13 +104,8 @@ impl Problem {
         }
         if let AntiAliasSpec::Given(a) = compare.anti_alias {
             for c in &out {
-                let nyquist = 0.5 / c.raw.median_dt_s;
-                if a.cutoff_hz >= nyquist {
-                    return Err(FitError::input(format!(
-                        "--anti-alias {a}: the cutoff is at or above the Nyquist frequency of {} ({nyquist:.4} Hz at its median rate); an anti-alias filter cuts below it",
-                        c.log.display()
-                    )));
-                }
+                a.below_nyquist(c.raw.median_dt_s, &c.log.display().to_string())
+                    .map_err(FitError::input)?;
             }
         }
         Ok(Problem {

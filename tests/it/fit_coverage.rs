@@ -8,11 +8,8 @@
 //! is in the default suite. The seeds and truths were fixed before any was run.
 
 use crate::common::synthetic::{accelerometer_log_with, LogSpec};
-use crate::common::{median, sd_of, tmp};
-use chutesim::compare::args::LogArgs;
-use chutesim::config::Source;
-use chutesim::fit::{FitResult, Objective, PhaseChoice, Problem, Settings};
-use clap::Parser;
+use crate::common::{fit_in_process, median, sd_of, tmp};
+use chutesim::fit::FitResult;
 use std::path::{Path, PathBuf};
 
 const CONFIG: &str = "configs/23ft-ribbon.toml";
@@ -24,12 +21,6 @@ const FT: f64 = 0.3048;
 /// Log before the run's first motion, s: the verdict's noise floor comes from it (1 s,
 /// the most it takes; a drop-test record has seconds of it).
 const LEAD_S: f64 = 1.0;
-
-#[derive(Parser)]
-struct How {
-    #[command(flatten)]
-    how: LogArgs,
-}
 
 /// A log of the truth (response time s, line length ft) under `spec`.
 fn log_of(name: &str, truth: (f64, f64), spec: &LogSpec) -> PathBuf {
@@ -43,25 +34,11 @@ fn log_of(name: &str, truth: (f64, f64), spec: &LogSpec) -> PathBuf {
     path
 }
 
-/// `chutesim fit CONFIG LOG --free ...` with nothing else (the library's defaults are
-/// the command's).
+/// `chutesim fit CONFIG LOG --free ... --sampling mean` with nothing else (the library's
+/// defaults are the command's).
 fn fit_default(log: &Path, frees: &[&str]) -> FitResult {
-    let src = Source::from_file(Path::new(CONFIG)).unwrap();
-    let opts = How::parse_from(["fit", "--sampling", "mean"])
-        .how
-        .options(Default::default(), log.to_path_buf(), None)
-        .unwrap();
-    let frees: Vec<String> = frees.iter().map(|s| s.to_string()).collect();
-    let prob = Problem::new(
-        &src,
-        &frees,
-        &[(log.to_path_buf(), vec![])],
-        opts,
-        Objective::Likelihood,
-        PhaseChoice::All,
-    )
-    .unwrap();
-    prob.fit(&Settings::default(), &|_, _| {}).unwrap()
+    // The synthetic logs are period means.
+    fit_in_process(CONFIG, log, frees, &["--sampling", "mean"])
 }
 
 /// What a study of one truth over many seeds found, per parameter.

@@ -8,11 +8,8 @@
 //! were fixed before any was run.
 
 use crate::common::synthetic::{run_signal, write_logged, LogSpec, LoggerSpec};
-use crate::common::{bin, median, sd_of, text, tmp};
-use chutesim::compare::args::LogArgs;
-use chutesim::config::Source;
-use chutesim::fit::{FitResult, Objective, PhaseChoice, Problem, Settings};
-use clap::Parser;
+use crate::common::{bin, fit_in_process, log_args, median, sd_of, text, tmp};
+use chutesim::fit::FitResult;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -29,17 +26,6 @@ const RATE_HZ: f64 = 500.0;
 /// The logger's filter in the filtered studies: a 2-pole Butterworth at a fifth of the
 /// rate (as the 500-Hz logger at 100 Hz).
 const CUTOFF_HZ: f64 = 100.0;
-
-#[derive(Parser)]
-struct How {
-    #[command(flatten)]
-    how: LogArgs,
-}
-
-/// The log options of `flags`, as the command line reads them.
-fn how(flags: &[&str]) -> LogArgs {
-    How::parse_from(std::iter::once("x").chain(flags.iter().copied())).how
-}
 
 fn replay() -> Command {
     Command::new(env!("CARGO_BIN_EXE_replay"))
@@ -78,25 +64,7 @@ fn logged(name: &str, spec: &LogSpec, logger: &LoggerSpec) -> PathBuf {
 
 /// `chutesim fit CONFIG LOG --free ... FLAGS`, in-process.
 fn fit_with(log: &Path, flags: &[&str]) -> FitResult {
-    let src = Source::from_file(Path::new(CONFIG)).unwrap();
-    let argv: Vec<&str> = std::iter::once("fit")
-        .chain(flags.iter().copied())
-        .collect();
-    let opts = How::parse_from(argv)
-        .how
-        .options(Default::default(), log.to_path_buf(), None)
-        .unwrap();
-    let frees: Vec<String> = FREES.iter().map(|s| s.to_string()).collect();
-    let prob = Problem::new(
-        &src,
-        &frees,
-        &[(log.to_path_buf(), vec![])],
-        opts,
-        Objective::Likelihood,
-        PhaseChoice::All,
-    )
-    .unwrap();
-    prob.fit(&Settings::default(), &|_, _| {}).unwrap()
+    fit_in_process(CONFIG, log, &FREES, flags)
 }
 
 /// What a study found, per physical parameter.
@@ -470,7 +438,7 @@ fn replay_with_the_loggers_filter_leaves_only_the_noise() {
     // The recording is the 23-ft input's own run, the log the truth's (another response
     // time and line): compare the log with its own truth's signal instead.
     let (t, v) = truth_signal();
-    let o = how(&["--anti-alias", "butterworth:2:60Hz"])
+    let o = log_args(&["--anti-alias", "butterworth:2:60Hz"])
         .options(Default::default(), log.clone(), None)
         .unwrap();
     let sim = chutesim::compare::SimSignal {
@@ -480,7 +448,7 @@ fn replay_with_the_loggers_filter_leaves_only_the_noise() {
         ..chutesim::compare::SimSignal::default()
     };
     let with = chutesim::compare::report::compare_signal(&o, sim.clone(), None).unwrap();
-    let o0 = how(&[])
+    let o0 = log_args(&[])
         .options(Default::default(), log.clone(), None)
         .unwrap();
     let without = chutesim::compare::report::compare_signal(&o0, sim, None).unwrap();
@@ -519,7 +487,7 @@ fn replay_leaves_the_rail_out_of_its_metrics() {
         vec!["--range".to_string(), format!("{}", RANGE_G * 9.80665)],
     ] {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
-        let o = how(&a)
+        let o = log_args(&a)
             .options(Default::default(), log.clone(), None)
             .unwrap();
         let r = chutesim::compare::report::compare_signal(&o, sim.clone(), None).unwrap();

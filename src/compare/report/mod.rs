@@ -2,13 +2,14 @@
 //! `text` (the table, a metric by name) and `write` (the MCAP of the aligned series,
 //! the plots).
 
+mod read;
 mod text;
 mod write;
+pub use read::{read_log, MIN_WINDOW_SAMPLES};
 pub use text::{metric, text};
 pub use write::{plot, plot_overlay, write_mcap};
 
-use super::log::{self, AccelUnit, FlightLog, LogOptions, TimeUnit};
-use super::logger::Rail;
+use super::log::{self, AccelUnit, FlightLog, TimeUnit};
 pub use super::logger::{AntiAliasSpec, Sampling};
 use super::metrics::{self, Iso18571, Plain, Russell, SpragueGeers};
 use super::{
@@ -340,58 +341,6 @@ pub fn compare_signal(
     compare_with_log(o, sim, path, &raw)
 }
 
-/// Reads the log `o.log` as `compare` does (in g for the accelerometer signal; its sign
-/// is chosen by the comparison).
-pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, CompareError> {
-    let lo = LogOptions {
-        time_col: o.time_col.clone(),
-        accel_cols: o.accel_cols.clone(),
-        time_unit: o.time_unit,
-        accel_unit: o.accel_unit,
-        to_g: accelerometer,
-        // The sign is chosen by the comparison.
-        invert: false,
-    };
-    let mut fl = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
-    let name = o.log.display();
-    if let Some((a, b)) = o.log_window {
-        let (before, first, last) = (fl.t.len(), fl.t[0], fl.t[fl.t.len() - 1]);
-        fl.keep_window(a, b);
-        if fl.t.len() < MIN_WINDOW_SAMPLES {
-            return Err(fail(format!(
-                "--log-window {a}:{b}: leaves {} of the {before} samples of {name} (at least {MIN_WINDOW_SAMPLES} needed; the log runs from {first:.3} s to {last:.3} s)",
-                fl.t.len()
-            )));
-        }
-        fl.notes.push(format!(
-            "log window {a} s to {b} s of the log's time: {} of {before} samples read",
-            fl.t.len()
-        ));
-    }
-    // The rail, on the values in g (a range in the log's unit converted as they were).
-    let to_g = if accelerometer {
-        fl.accel_unit.map_or(1.0, |u| u.to_g())
-    } else {
-        1.0
-    };
-    let rail = Rail::find(&fl.v, o.range.map(|r| r * to_g)).map_err(|e| {
-        fail(format!(
-            "--range {}: {e} of {name}: expected the sensor's full-scale value, in the log's unit",
-            o.range.unwrap_or_default()
-        ))
-    })?;
-    if let Some(n) = rail.note() {
-        fl.notes.push(n);
-    }
-    if rail.count > 0 {
-        fl.clip = rail.clip;
-    }
-    Ok(fl)
-}
-
-/// Fewest samples a `--log-window` may leave.
-pub const MIN_WINDOW_SAMPLES: usize = 50;
-
 /// `compare_signal` with the log already read (`read_log`): many runs against one log.
 pub fn compare_with_log(
     o: &CompareOptions,
@@ -429,52 +378,9 @@ pub fn compare_with_log(
         None => (s0, s1),
     };
     // The logger: its anti-alias filter and its sampling, on the simulated signal.
-    let mut sim_notes: Vec<String> = vec![];
-    let period = raw.median_dt_s;
-    let filter = match o.anti_alias {
-        AntiAliasSpec::Given(a) => {
-            let nyquist = 0.5 / period;
-            if a.cutoff_hz >= nyquist {
-                return Err(fail(format!(
-                    "--anti-alias {a}: the cutoff is at or above the log's Nyquist frequency ({nyquist:.4} Hz at its median rate of {:.4} Hz); an anti-alias filter cuts below it",
-                    1.0 / period
-                )));
-            }
-            Some(a)
-        }
-        // A cutoff to be fitted: `fit` compares each trial with its own filter; the
-        // alignment that starts it uses the signal as simulated.
-        AntiAliasSpec::Fit { .. } | AntiAliasSpec::None => None,
-    };
-    if filter.is_some() || o.sampling == Sampling::Mean {
-        // Over the window only, from far enough before it for the filter to forget its
-        // start (40 time constants: e^-28 of a 2-pole Butterworth's transient left).
-        let lead = filter.map_or(0.0, |f| 40.0 / (2.0 * std::f64::consts::PI * f.cutoff_hz))
-            + 2.0 * period;
-        let a = sim
-            .t
-            .partition_point(|&x| x < win.0 - lead)
-            .saturating_sub(1);
-        let b = (sim.t.partition_point(|&x| x <= win.1 + 2.0 * period) + 1).min(sim.t.len());
-        let (t, v) = super::logger::as_logged(
-            &sim.t[a..b],
-            &sim.v[a..b],
-            filter.as_ref(),
-            o.sampling,
-            period,
-        )
-        .map_err(|e| fail(format!("--anti-alias {}: {e}", o.anti_alias)))?;
-        sim.t = t;
-        sim.v = v;
-        sim_notes.push(format!(
-            "the simulated signal as the logger takes it: {}{} sampling",
-            filter.map_or(String::new(), |f| format!("anti-alias {f}, ")),
-            match o.sampling {
-                Sampling::Point => "point",
-                Sampling::Mean => "period-mean",
-            }
-        ));
-    }
+    let mut sim_notes: Vec<String> = read::as_the_logger_takes_it(o, &mut sim, raw, win)?
+        .into_iter()
+        .collect();
     // SAE J211: both signals through the same filter class.
     if let (Some(c), true) = (o.cfc, o.cfc_simulated) {
         let n = ((s1 - s0) / dt).floor() as usize + 1;

@@ -84,6 +84,42 @@ pub const LONG_RUN: [&str; 4] = [
     "simulation.after_full_open=400 s",
 ];
 
+/// The log options of `flags`, as the command line reads them.
+pub fn log_args(flags: &[&str]) -> chutesim::compare::args::LogArgs {
+    #[derive(clap::Parser)]
+    struct How {
+        #[command(flatten)]
+        how: chutesim::compare::args::LogArgs,
+    }
+    <How as clap::Parser>::parse_from(std::iter::once("fit").chain(flags.iter().copied())).how
+}
+
+/// `chutesim fit CONFIG LOG --free FREES... FLAGS...` in-process, with the likelihood
+/// over the whole run (the command's defaults).
+pub fn fit_in_process(
+    config: &str,
+    log: &Path,
+    frees: &[&str],
+    flags: &[&str],
+) -> chutesim::fit::FitResult {
+    use chutesim::fit::{Objective, PhaseChoice, Problem, Settings};
+    let src = chutesim::config::Source::from_file(Path::new(config)).unwrap();
+    let opts = log_args(flags)
+        .options(Default::default(), log.to_path_buf(), None)
+        .unwrap();
+    let frees: Vec<String> = frees.iter().map(|s| s.to_string()).collect();
+    let prob = Problem::new(
+        &src,
+        &frees,
+        &[(log.to_path_buf(), vec![])],
+        opts,
+        Objective::Likelihood,
+        PhaseChoice::All,
+    )
+    .unwrap();
+    prob.fit(&Settings::default(), &|_, _| {}).unwrap()
+}
+
 /// The sample standard deviation of `x`.
 pub fn sd_of(x: &[f64]) -> f64 {
     let m = x.iter().sum::<f64>() / x.len() as f64;

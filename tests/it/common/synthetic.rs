@@ -111,24 +111,40 @@ fn uniform(seed: u64) -> impl FnMut() -> f64 {
 /// sample, each the signal's mean over the sample period about its time (a sensor's
 /// anti-aliasing; the fit's model of a sample).
 pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
-    let mut rnd = uniform(spec.seed);
-    let t1 = *st.last().unwrap();
-    let mut text = String::from("time_s,accel_m_s2\n");
-    let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
-    // AR(1) with marginal sd noise_g: innovations of sd noise_g sqrt(1 - rho^2), the
-    // first sample drawn from the stationary distribution.
-    let innov = spec.noise_g * (1.0 - spec.rho * spec.rho).sqrt();
-    let mut e = f64::NAN;
-    for i in 0..n {
-        let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
-        // The sensor averages the signal over its sample period (16 points of it).
-        let v = (0..16)
+    // The sensor averages the signal over its sample period (16 points of it).
+    let mean = |t: f64| {
+        (0..16)
             .map(|k| {
                 let tk = t + ((k as f64 + 0.5) / 16.0 - 0.5) / spec.rate_hz;
                 chutesim::compare::log::interp(st, sv, tk.max(0.0)).unwrap_or(sv[0])
             })
             .sum::<f64>()
-            / 16.0;
+            / 16.0
+    };
+    write_samples(*st.last().unwrap(), spec, mean, |g| g, out);
+}
+
+/// Writes to `out` the samples of `sensor` (g at a time) under `spec`: from `lead_s`
+/// before 0 to `t1`, at `rate_hz` with the timing jitter, with Gaussian noise of
+/// `noise_g` (AR(1) of lag-1 coefficient `rho`, the first sample drawn from its
+/// stationary distribution), then through `range` (a sensor's saturation), in m/s^2 on
+/// the log's clock (`shift_s` later).
+fn write_samples(
+    t1: f64,
+    spec: &LogSpec,
+    sensor: impl Fn(f64) -> f64,
+    range: impl Fn(f64) -> f64,
+    out: &Path,
+) {
+    let mut rnd = uniform(spec.seed);
+    let mut text = String::from("time_s,accel_m_s2\n");
+    let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
+    // Innovations of sd noise_g sqrt(1 - rho^2): the marginal sd is noise_g.
+    let innov = spec.noise_g * (1.0 - spec.rho * spec.rho).sqrt();
+    let mut e = f64::NAN;
+    for i in 0..n {
+        let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
+        let v = sensor(t);
         // Box-Muller.
         let z = (-2.0 * rnd().max(1e-12).ln()).sqrt() * (2.0 * std::f64::consts::PI * rnd()).cos();
         e = if e.is_nan() {
@@ -139,7 +155,7 @@ pub fn write_log(st: &[f64], sv: &[f64], spec: &LogSpec, out: &Path) {
         text.push_str(&format!(
             "{:.6},{:.5}\n",
             t + spec.shift_s,
-            (v + e) * 9.80665
+            range(v + e) * 9.80665
         ));
     }
     std::fs::write(out, text).unwrap();
@@ -162,7 +178,6 @@ pub struct LoggerSpec {
 /// from rest at the signal's first value; the output taken at each sample's instant;
 /// the noise added; the sum clipped at the range.
 pub fn write_logged(st: &[f64], sv: &[f64], spec: &LogSpec, logger: &LoggerSpec, out: &Path) {
-    let mut rnd = uniform(spec.seed);
     let u = |t: f64| chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[sv.len() - 1]);
     let t1 = *st.last().unwrap();
     let t_start = -spec.lead_s - 0.01;
@@ -198,23 +213,6 @@ pub fn write_logged(st: &[f64], sv: &[f64], spec: &LogSpec, logger: &LoggerSpec,
             }
         }
     };
-    let mut text = String::from("time_s,accel_m_s2\n");
-    let n = ((t1 + spec.lead_s) * spec.rate_hz) as usize;
-    let innov = spec.noise_g * (1.0 - spec.rho * spec.rho).sqrt();
-    let mut e = f64::NAN;
-    for i in 0..n {
-        let t = -spec.lead_s + (i as f64 + spec.jitter * (rnd() - 0.5)) / spec.rate_hz;
-        let z = (-2.0 * rnd().max(1e-12).ln()).sqrt() * (2.0 * std::f64::consts::PI * rnd()).cos();
-        e = if e.is_nan() {
-            spec.noise_g * z
-        } else {
-            spec.rho * e + innov * z
-        };
-        let mut g = at(t) + e;
-        if let Some(r) = logger.range_g {
-            g = g.clamp(-r, r);
-        }
-        text.push_str(&format!("{:.6},{:.5}\n", t + spec.shift_s, g * 9.80665));
-    }
-    std::fs::write(out, text).unwrap();
+    let range = |g: f64| logger.range_g.map_or(g, |r| g.clamp(-r, r));
+    write_samples(t1, spec, at, range, out);
 }
