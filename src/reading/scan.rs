@@ -309,13 +309,14 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
         bytes: bytes.len(),
         ..Default::default()
     };
-    let mut pos = 8usize;
+    // The end of the last record read whole; past the data section's end or not.
+    let mut read_to = 8usize;
     let mut saw_footer = false;
-    let mut summary_start = None;
+    let mut in_summary = false;
     let mut problem: Option<String> = None;
     for framed in Records::new(bytes, 8, 0) {
-        let (opcode, body) = match framed {
-            Ok((_, opcode, body)) => (opcode, body),
+        let (pos, opcode, body) = match framed {
+            Ok((at, opcode, body)) => (at as usize, opcode, body),
             Err(e) => {
                 problem = Some(e);
                 break;
@@ -353,7 +354,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
                             d.data_section_crc
                         ));
                     }
-                    summary_start = Some(end);
+                    in_summary = true;
                 }
                 Ok(_) => {}
                 Err(e) => {
@@ -395,7 +396,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
                         end + 8
                     ));
                 }
-                pos = end;
+                read_to = end;
                 break;
             }
             _ => match parse(opcode, body) {
@@ -403,7 +404,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
                 Err(e) => {
                     // Past the data section a damaged index costs nothing that was
                     // recorded: say so and stop.
-                    problem = Some(if summary_start.is_some() {
+                    problem = Some(if in_summary {
                         format!("{} (the data section was read whole)", at(e))
                     } else {
                         at(e)
@@ -412,10 +413,10 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
                 }
             },
         }
-        pos = end;
+        read_to = end;
     }
     // Without a sound header record after the magic, nothing says this is a recording.
-    if pos == 8 {
+    if read_to == 8 {
         return Err(problem.map_or_else(
             || "it ends after the magic bytes, without a header record".into(),
             |p| format!("no header record after the magic bytes ({p})"),
@@ -423,7 +424,7 @@ pub(super) fn scan(bytes: &[u8]) -> Result<Recording, String> {
     }
     if !saw_footer && problem.is_none() {
         problem = Some(format!(
-            "the file ends at byte {pos} without its summary and footer (the writer did not finish)"
+            "the file ends at byte {read_to} without its summary and footer (the writer did not finish)"
         ));
     }
     // A complete file: summary and footer present, and nothing in the data damaged (bytes
