@@ -22,13 +22,16 @@ pub enum EventKind {
     FullOpen,
     ConstraintEngaged,
     MemberOverRange,
+    /// Phase II's integrator changed method (stiffness came or went): not the
+    /// parachute's event, the integration's.
+    IntegratorSwitch,
     Touchdown,
     End,
 }
 
 impl EventKind {
     /// Every kind, in the order a run can produce them.
-    pub const ALL: [EventKind; 16] = [
+    pub const ALL: [EventKind; 17] = [
         EventKind::FirstMotion,
         EventKind::StripStart,
         EventKind::Cutter,
@@ -43,6 +46,7 @@ impl EventKind {
         EventKind::FullOpen,
         EventKind::ConstraintEngaged,
         EventKind::MemberOverRange,
+        EventKind::IntegratorSwitch,
         EventKind::Touchdown,
         EventKind::End,
     ];
@@ -64,6 +68,7 @@ impl EventKind {
             EventKind::FullOpen => "full_open",
             EventKind::ConstraintEngaged => "constraint_engaged",
             EventKind::MemberOverRange => "member_over_range",
+            EventKind::IntegratorSwitch => "integrator_switch",
             EventKind::Touchdown => "touchdown",
             EventKind::End => "end",
         }

@@ -91,6 +91,12 @@ pub fn make(r: &Recording) -> Reference {
         .and_then(|m| m.get("summary_json"))
         .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
     {
+        // The integrator's own events (a change of method) are its work, not the run's
+        // result: left out with the counters.
+        let mut j = j;
+        if let Some(ev) = j.get_mut("events").and_then(|e| e.as_array_mut()) {
+            ev.retain(|e| e.get("name").and_then(|n| n.as_str()) != Some("integrator_switch"));
+        }
         flatten_json("", &j, &mut summary);
         if let Some(ev) = j.get("events").and_then(|e| e.as_array()) {
             for e in ev {
@@ -107,7 +113,7 @@ pub fn make(r: &Recording) -> Reference {
     summary.retain(|k, _| !COUNTERS.contains(&k.as_str()) && !residual(k));
     let mut fields = BTreeMap::new();
     for (topic, tr) in traces(r) {
-        if tr.t.len() < 2 || topic.contains("diagnostics") {
+        if tr.t.len() < 2 || own_work(&topic) {
             continue;
         }
         for (k, name) in tr.fields.iter().enumerate() {
@@ -143,6 +149,12 @@ pub fn make(r: &Recording) -> Reference {
         summary,
         fields,
     }
+}
+
+/// A topic of the run's own work (per-step diagnostics, the integrator's counters and
+/// step sizes): not compared (see the module's doc).
+fn own_work(topic: &str) -> bool {
+    topic.contains("diagnostics") || topic == "/integrator"
 }
 
 /// What differs between a run's reference and the kept one, beyond `rtol` (each line
@@ -191,6 +203,9 @@ pub fn compare(run: &Reference, kept: &Reference, rtol: f64) -> Vec<String> {
         }
     }
     for (k, b) in &kept.fields {
+        if own_work(k.split('.').next().unwrap_or("")) {
+            continue;
+        }
         let Some(a) = run.fields.get(k) else {
             out.push(format!("field {k}: not recorded"));
             continue;

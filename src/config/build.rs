@@ -495,11 +495,35 @@ impl Check<'_> {
                 ))
             }
         };
+        let inflation_method = match ig.inflation_method.as_deref().unwrap_or("auto") {
+            "auto" => Method::Auto,
+            "dopri5" => Method::Dopri5,
+            "sdirk4" => Method::Sdirk4,
+            other => {
+                return Err(self.err(
+                    "integrator.inflation_method",
+                    format!("unknown method '{other}' (expected auto, dopri5 or sdirk4)"),
+                ))
+            }
+        };
+        let descent_max_step_s = ig.descent_max_step.map_or(1.0, |x| x.si());
+        if !(descent_max_step_s > 0.0) {
+            return Err(self.err(
+                "integrator.descent_max_step",
+                format!("must be positive (got {descent_max_step_s})"),
+            ));
+        }
         if event_tolerance_s > 1e-6 {
             return Err(self.err("integrator.event_tolerance", "must be at most 1e-6 s"));
         }
         if min_step_s >= max_step_s {
             return Err(self.err("integrator.min_step", "must be below integrator.max_step"));
+        }
+        if min_step_s >= descent_max_step_s {
+            return Err(self.err(
+                "integrator.min_step",
+                "must be below integrator.descent_max_step",
+            ));
         }
 
         let sim = &f.simulation;
@@ -573,8 +597,10 @@ impl Check<'_> {
             flight_path_angle_rad,
             rtol,
             deployment_method,
+            inflation_method,
             atol,
             max_step_s,
+            descent_max_step_s,
             min_step_s,
             initial_step_s,
             event_tolerance_s,

@@ -234,6 +234,8 @@ tables! {
         pub initial_step: Option<Time>,
         pub event_tolerance: Option<Time>,
         pub deployment_method: Option<String>,
+        pub inflation_method: Option<String>,
+        pub descent_max_step: Option<Time>,
     }
 
     pub struct Simulation {

@@ -54,6 +54,11 @@ pub struct Dopri5<const N: usize> {
     pub p: Point<N>,
     /// ln of the previous accepted step's error norm (at least 1e-4).
     ln_err_old: f64,
+    /// `h |lambda|` of the last accepted step, `lambda` the dominant eigenvalue of the
+    /// Jacobian along the step, estimated from the last two stages (both at `t + h`):
+    /// `h |f(y1) - f(y6)| / |y1 - y6|` (Hairer's stiffness test in `dopri5`). Near 3.3 the
+    /// step is at the method's stability limit.
+    pub h_lambda: f64,
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
@@ -61,6 +66,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
         Dopri5 {
             p,
             ln_err_old: LN_ERR_FLOOR,
+            h_lambda: 0.0,
         }
     }
 
@@ -111,24 +117,21 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                     &combine(&y, h, [(A51, &k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
                 )
                 .map_err(|e| (e, 5))?;
-                let k6 = d(
-                    t + h,
-                    &combine(
-                        &y,
-                        h,
-                        [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
-                    ),
-                )
-                .map_err(|e| (e, 6))?;
+                let y6 = combine(
+                    &y,
+                    h,
+                    [(A61, &k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
+                );
+                let k6 = d(t + h, &y6).map_err(|e| (e, 6))?;
                 let y1 = combine(
                     &y,
                     h,
                     [(A71, &k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
                 );
                 let (k7, out7) = f(t + h, &y1).map_err(|e| (e, 7))?;
-                Ok((k2, k3, k4, k5, k6, k7, y1, out7))
+                Ok((k2, k3, k4, k5, k6, k7, y1, out7, y6))
             })();
-            let (k2, k3, k4, k5, k6, k7, y1, out7) = match stages {
+            let (k2, k3, k4, k5, k6, k7, y1, out7, y6) = match stages {
                 Ok(v) => {
                     self.p.counts.rhs_evals += 6;
                     v
@@ -198,6 +201,8 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 };
                 self.ln_err_old = ln_err.max(LN_ERR_FLOOR);
                 let fac = if rejected { fac.min(1.0) } else { fac };
+                let dy = (y1 - y6).norm();
+                self.h_lambda = if dy > 0.0 { h * (k7 - k6).norm() / dy } else { 0.0 };
                 return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }
             rejected = true;

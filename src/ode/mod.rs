@@ -16,10 +16,14 @@
 
 use nalgebra::SVector;
 
+mod auto;
 mod dopri5;
 mod rodas4;
+mod sdirk4;
+pub use auto::{Auto, Switch};
 pub use dopri5::Dopri5;
 pub use rodas4::Rodas4;
+pub use sdirk4::Sdirk4;
 
 /// Tolerances and step limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,6 +99,24 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
     }
     /// The integrator at a started point, with nothing of earlier steps.
     fn at(p: Point<N>) -> Self;
+    /// Starts again at `(t, y)` after a discontinuity, keeping the step size to try
+    /// (and whatever else of its history the method keeps valid across one).
+    fn restart<E>(
+        &mut self,
+        t: f64,
+        y: SVector<f64, N>,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+    ) -> Result<O, StepFailure<E>> {
+        let h = self.h();
+        let (p, out) = Point::start(self.point().tol, t, y, f)?;
+        *self = Self::at(p);
+        self.set_h(h);
+        Ok(out)
+    }
+    /// A change of method the last step made (a switching integrator's), to record.
+    fn take_switch(&mut self) -> Option<Switch> {
+        None
+    }
     /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
     /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
     fn step<E>(
@@ -121,6 +143,10 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
     /// Work done since the start.
     fn counts(&self) -> Counts {
         self.point().counts
+    }
+    /// Sets the largest step (a phase may hold a different limit in different parts).
+    fn set_max_step(&mut self, max_step: f64) {
+        self.point_mut().tol.max_step = max_step;
     }
 }
 

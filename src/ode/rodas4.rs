@@ -249,6 +249,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Rodas4<N> {
 /// LU factorisation with partial pivoting of a small dense matrix. Hand-written because
 /// nalgebra's `lu()` on a matrix of const-generic size needs typenum bounds
 /// (`Const<N>: ToTypenum`, `DimMin`) that cannot be named for every `N` here.
+#[derive(Clone)]
 pub(super) struct Lu<const N: usize> {
     m: SMatrix<f64, N, N>,
     perm: [usize; N],

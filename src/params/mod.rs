@@ -21,6 +21,11 @@ pub enum Method {
     Rodas4,
     /// Explicit Dormand-Prince 5(4).
     Dopri5,
+    /// L-stable SDIRK of order 4(3), stages by simplified Newton iterations.
+    Sdirk4,
+    /// Dormand-Prince, switching to SDIRK4 while the step is held by stability
+    /// (`ode::Auto`).
+    Auto,
 }
 
 /// Bag response time: a constant, or a table against dynamic pressure at line stretch.
@@ -235,9 +240,14 @@ pub struct Params {
 
     /// Integrator of phase I (its strip law is stiff: `Method::Rodas4` by default).
     pub deployment_method: Method,
+    /// Integrator of phase II (`Method::Auto` by default: docs/integrators.md).
+    pub inflation_method: Method,
     pub rtol: f64,
     pub atol: f64,
+    /// Largest step through deployment and inflation, up to full open.
     pub max_step_s: f64,
+    /// Largest step after full open (the descent).
+    pub descent_max_step_s: f64,
     pub min_step_s: f64,
     pub initial_step_s: f64,
     pub event_tolerance_s: f64,

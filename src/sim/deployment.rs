@@ -253,6 +253,10 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
     const EVAL: EvalFn<{ phase1::N }, Mode, Guards> = phase1::eval;
     const DERIV: DerivFn<{ phase1::N }, Mode> = phase1::deriv;
 
+    fn max_step(&self) -> f64 {
+        self.p.max_step_s
+    }
+
     fn next_time(&self) -> f64 {
         self.release_at
             .filter(|_| !self.released)

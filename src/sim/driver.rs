@@ -8,6 +8,7 @@
 
 use super::peak::PeakTracker;
 use super::{Run, SimError, Stop};
+use crate::events::{Event, EventKind};
 use crate::model::{ModelError, Outputs};
 use crate::ode::{bracket_root, Accepted, Dense, StepFailure, Stepper};
 use crate::params::Params;
@@ -47,6 +48,8 @@ pub(super) trait Phase<const N: usize> {
 
     /// The next time-triggered event or end (the step does not pass it).
     fn next_time(&self) -> f64;
+    /// The largest step now (`integrator.max_step` unless the phase holds another).
+    fn max_step(&self) -> f64;
     /// Bookkeeping of the summary after a step is recorded.
     fn recorded(&mut self, _r: &mut Run, _out: &Outputs) {}
     /// Fills the impulses of a velocity jump from `before` to `after` (the restart's) into
@@ -269,6 +272,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
         let mode = phase.mode();
         let t_limit = phase.next_time();
         let t_start = integ.t();
+        integ.set_max_step(phase.max_step());
         let acc: Accepted<N, Box<(Outputs, P::Solver)>> = integ
             .step(
                 t_limit - t_start,
@@ -296,6 +300,16 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
         };
         let out_end = &end.0;
         r.record(integ.counts(), out_end, t_end - t_start, acc.error_norm)?;
+        if let Some(sw) = integ.take_switch() {
+            // Decided at the step's end: where a crossing cut the step, the switch is
+            // made there (the restart keeps the method).
+            r.emit(
+                Event::new(EventKind::IntegratorSwitch, t_end)
+                    .detail(format!("{} to {}: {}", P::LABEL, sw.to, sw.reason))
+                    .with("step_s", sw.h)
+                    .with("h_lambda", sw.h_lambda),
+            )?;
+        }
         r.s.end_t_s = t_end;
         r.s.final_velocity_m_s = out_end.state.forebody_velocity_m_s;
         r.s.final_altitude_m = out_end.state.altitude_m;
@@ -364,13 +378,10 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
                 phase.recorded(r, &out);
             }
             r.bank(integ.counts());
-            let h = integ.h();
-            let (restarted, s0) = S::start(tol, t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
+            s_prev = integ
+                .restart(t_end, y, &mut |t, y| (P::EVAL)(p, t, y, &mode))
                 .map_err(fail)
                 .map_err(|e| with_time(e, t_end))?;
-            integ = restarted;
-            integ.set_h(h);
-            s_prev = s0;
         } else {
             // The step ended where the next starts (a cut step always restarts).
             s_prev = end;

@@ -53,6 +53,8 @@ pub(super) struct Inflation<'a> {
     canopy_taut: bool,
     reef_taut_reported: Vec<bool>,
     steady_since: Option<f64>,
+    /// Full open has been reached.
+    opened: bool,
     /// Geometry at the end of the last recorded step (for the engagement events).
     last_geom: records::Geometry,
 }
@@ -138,6 +140,7 @@ impl<'a> Inflation<'a> {
             canopy_taut,
             reef_taut_reported: vec![false; n_reef],
             steady_since: None,
+            opened: false,
             last_geom: o.geom,
         };
         Ok((phase, y))
@@ -153,6 +156,7 @@ impl<'a> Inflation<'a> {
         how: &str,
     ) -> Result<(), SimError> {
         self.mode.watch_full_open = false;
+        self.opened = true;
         let ratio = geom.canopy_radius_ratio;
         r.s.full_open_t_s = Some(t);
         r.s.full_open_dp_d0 = Some(ratio);
@@ -288,6 +292,16 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
     }
     const EVAL: EvalFn<{ phase2::N }, Mode, Solver> = phase2::eval;
     const DERIV: DerivFn<{ phase2::N }, Mode> = phase2::deriv;
+
+    /// `integrator.max_step` up to full open, `integrator.descent_max_step` after it:
+    /// the descent's step follows its own time scale (docs/integrators.md).
+    fn max_step(&self) -> f64 {
+        if self.opened {
+            self.p.descent_max_step_s
+        } else {
+            self.p.max_step_s
+        }
+    }
 
     fn next_time(&self) -> f64 {
         self.next_disreef().min(self.end_at)

@@ -10,7 +10,7 @@ mod peak;
 use crate::design::DesignTracker;
 use crate::events::{Event, EventKind};
 use crate::model::{phase1, phase2, ModelError, Outputs, MEMBER_NAMES};
-use crate::ode::{Counts, Dopri5, Rodas4, Tolerances};
+use crate::ode::{Auto, Counts, Dopri5, Rodas4, Sdirk4, Tolerances};
 use crate::params::{Method, Params};
 use crate::record::{RecordError, Recorder, StepView};
 use crate::records;
@@ -279,8 +279,11 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
     let y0 = phase1::initial_state(p);
     deploy.first_motion(r, &y0)?;
     let ended = match p.deployment_method {
-        Method::Rodas4 => driver::drive::<_, _, Rodas4<{ phase1::N }>>(r, &mut deploy, 0.0, y0),
         Method::Dopri5 => driver::drive::<_, _, Dopri5<{ phase1::N }>>(r, &mut deploy, 0.0, y0),
+        // The input offers rodas4 and dopri5 for phase I.
+        Method::Rodas4 | Method::Sdirk4 | Method::Auto => {
+            driver::drive::<_, _, Rodas4<{ phase1::N }>>(r, &mut deploy, 0.0, y0)
+        }
     };
     let (t_ext, y_ext, strain) = match ended? {
         Ended::Stop(s) => return Ok(s),
@@ -292,7 +295,14 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         phase: "II (inflation)",
     })?;
     let (mut inflate, y2) = inflation::Inflation::start(r, t_ext, &y2)?;
-    match driver::drive::<_, _, Dopri5<{ phase2::N }>>(r, &mut inflate, t_ext, y2)? {
+    const N2: usize = phase2::N;
+    let ended = match p.inflation_method {
+        Method::Auto => driver::drive::<_, _, Auto<N2>>(r, &mut inflate, t_ext, y2),
+        Method::Dopri5 => driver::drive::<_, _, Dopri5<N2>>(r, &mut inflate, t_ext, y2),
+        Method::Sdirk4 => driver::drive::<_, _, Sdirk4<N2>>(r, &mut inflate, t_ext, y2),
+        Method::Rodas4 => driver::drive::<_, _, Rodas4<N2>>(r, &mut inflate, t_ext, y2),
+    };
+    match ended? {
         Ended::Stop(s) => Ok(s),
         Ended::Exit { .. } => unreachable!("phase II is the last phase"),
     }

@@ -1,0 +1,264 @@
+//! A stepper that switches between an explicit and an implicit method as the problem's
+//! stiffness comes and goes, in the spirit of LSODA (Petzold 1983) with the explicit
+//! side's test of Hairer's `dopri5`:
+//!
+//! - **Explicit to implicit.** Dormand-Prince estimates `h |lambda|` on every accepted
+//!   step from its last two stages (`Dopri5::h_lambda`). Above `STIFF_H_LAMBDA` the step is
+//!   at the method's stability limit; on `stiff_needed` such steps (15 at first, Hairer's
+//!   count; a run of 6 steps below it starts the count again) the step is held by
+//!   stability, not accuracy, and the integration goes on with `Sdirk4`.
+//! - **Implicit to explicit.** With the implicit method's Jacobian `J` (formed whenever
+//!   its iterations need it), the spectral radius `rho(J)` is estimated by power
+//!   iteration. Dormand-Prince would be stable at the implicit step `h` when
+//!   `h rho < STIFF_H_LAMBDA`, and cheaper per unit time when `h rho` is below that
+//!   times the ratio of the implicit method's evaluations per step to the explicit one's
+//!   six. On `NONSTIFF_NEEDED` consecutive such steps the explicit method takes over
+//!   again, and the count of stiff steps that brings the implicit one back doubles (up to
+//!   64 times), so that a problem at the border cannot make the two alternate every few
+//!   steps.
+//!
+//! Every switch happens at the end of an accepted step, carries the point (state,
+//! derivative, step size, work counts) over unchanged, and is reported once through
+//! `Stepper::take_switch` for the caller to record.
+
+use super::{Accepted, Dopri5, Eval, Point, Sdirk4, StepFailure, Stepper};
+use nalgebra::{SMatrix, SVector};
+
+/// `h |lambda|` above which a Dormand-Prince step counts as held by stability (Hairer's
+/// `dopri5`: 3.25; its stability region reaches 3.3 on the negative real axis).
+pub const STIFF_H_LAMBDA: f64 = 3.25;
+/// Stiff steps in a row before the first switch to the implicit method (Hairer's 15).
+const STIFF_NEEDED: u32 = 15;
+/// Steps below the limit that start the count of stiff steps again (Hairer's 6).
+const NONSTIFF_RESET: u32 = 6;
+/// Implicit steps in a row that the explicit method would take as cheaply before the
+/// switch back.
+const NONSTIFF_NEEDED: u32 = 15;
+/// Evaluations per Dormand-Prince step.
+const EXPLICIT_EVALS: f64 = 6.0;
+/// The most the count of stiff steps that brings the implicit method back grows.
+const MAX_BACKOFF: u32 = 64;
+
+/// A change of method, for the record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Switch {
+    /// The time of the switch (the end of the step that decided it).
+    pub t: f64,
+    /// The method integrating from here: `"dopri5"` or `"sdirk4"`.
+    pub to: &'static str,
+    /// `h |lambda|` that decided it (the explicit method's estimate, or the step times
+    /// the Jacobian's spectral radius).
+    pub h_lambda: f64,
+    /// The step size at the switch.
+    pub h: f64,
+    /// Why, in words.
+    pub reason: String,
+}
+
+#[derive(Debug, Clone)]
+enum Method<const N: usize> {
+    Explicit(Dopri5<N>),
+    Implicit(Sdirk4<N>),
+}
+
+/// The switching stepper.
+#[derive(Debug, Clone)]
+pub struct Auto<const N: usize> {
+    m: Method<N>,
+    stiff: u32,
+    nonstiff: u32,
+    stiff_needed: u32,
+    /// Implicit steps in a row the explicit method would take as cheaply.
+    cheap: u32,
+    /// The spectral radius of the implicit method's current Jacobian (`None` until
+    /// estimated for it).
+    rho: Option<f64>,
+    /// Evaluations and steps since the switch to the implicit method.
+    implicit_work: (u64, u64),
+    switch: Option<Switch>,
+}
+
+impl<const N: usize> Auto<N> {
+    /// The method integrating now.
+    pub fn method(&self) -> &'static str {
+        match self.m {
+            Method::Explicit(_) => "dopri5",
+            Method::Implicit(_) => "sdirk4",
+        }
+    }
+
+    fn take_point(&self) -> Point<N> {
+        match &self.m {
+            Method::Explicit(s) => s.p.clone(),
+            Method::Implicit(s) => s.p.clone(),
+        }
+    }
+
+    /// After an accepted explicit step: count it, and switch when the count is reached.
+    fn after_explicit(&mut self, h: f64) {
+        let Method::Explicit(s) = &self.m else { return };
+        let hl = s.h_lambda;
+        if hl > STIFF_H_LAMBDA {
+            self.nonstiff = 0;
+            self.stiff += 1;
+            if self.stiff >= self.stiff_needed {
+                let p = self.take_point();
+                self.switch = Some(Switch {
+                    t: p.t,
+                    to: "sdirk4",
+                    h_lambda: hl,
+                    h,
+                    reason: format!(
+                        "stiff: Dormand-Prince at its stability limit (h |lambda| > {STIFF_H_LAMBDA}) on {} steps in a row",
+                        self.stiff
+                    ),
+                });
+                self.m = Method::Implicit(<Sdirk4<N> as Stepper<N, ()>>::at(p));
+                self.stiff = 0;
+                self.cheap = 0;
+                self.rho = None;
+                self.implicit_work = (0, 0);
+            }
+        } else {
+            self.nonstiff += 1;
+            if self.nonstiff >= NONSTIFF_RESET {
+                self.stiff = 0;
+            }
+        }
+    }
+
+    /// After an accepted implicit step (`evals` its evaluations, the Jacobian's included).
+    fn after_implicit(&mut self, h: f64, evals: u64) {
+        let Method::Implicit(s) = &self.m else { return };
+        self.implicit_work.0 += evals;
+        self.implicit_work.1 += 1;
+        let rho = match (self.rho, s.jacobian()) {
+            (Some(r), _) if !s_jac_new(s) => r,
+            (_, Some(j)) => {
+                let r = spectral_radius(j);
+                self.rho = Some(r);
+                r
+            }
+            (r, None) => r.unwrap_or(f64::INFINITY),
+        };
+        let per_step = self.implicit_work.0 as f64 / self.implicit_work.1 as f64;
+        let threshold = STIFF_H_LAMBDA * (per_step / EXPLICIT_EVALS).max(1.0);
+        let hl = h * rho;
+        if hl < threshold {
+            self.cheap += 1;
+        } else {
+            self.cheap = 0;
+        }
+        if self.cheap >= NONSTIFF_NEEDED {
+            let p = self.take_point();
+            self.switch = Some(Switch {
+                t: p.t,
+                to: "dopri5",
+                h_lambda: hl,
+                h,
+                reason: format!(
+                    "not stiff: h |lambda| = {hl:.2} below {threshold:.2} (Dormand-Prince stable at this step, {per_step:.1} evaluations per implicit step against 6) on {} steps in a row",
+                    self.cheap
+                ),
+            });
+            self.m = Method::Explicit(<Dopri5<N> as Stepper<N, ()>>::at(p));
+            self.stiff = 0;
+            self.nonstiff = 0;
+            self.stiff_needed = (self.stiff_needed * 2).min(STIFF_NEEDED * MAX_BACKOFF);
+        }
+    }
+}
+
+/// Whether the implicit method formed its Jacobian on the last step (the spectral
+/// radius is estimated again then).
+fn s_jac_new<const N: usize>(s: &Sdirk4<N>) -> bool {
+    s.jacobian_formed_last_step()
+}
+
+/// The spectral radius of `j` by power iteration: `(|J^40 v| / |J^20 v|)^(1/20)` from
+/// a vector with every component, normalised as it goes (a complex dominant pair makes
+/// single ratios oscillate; their geometric mean over 20 products does not).
+pub fn spectral_radius<const N: usize>(j: &SMatrix<f64, N, N>) -> f64 {
+    let mut v = SVector::<f64, N>::from_fn(|i, _| 1.0 + 0.1 * i as f64);
+    v /= v.norm();
+    let mut log_growth = 0.0;
+    for k in 0..40 {
+        let w = j * v;
+        let n = w.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            return if n == 0.0 { 0.0 } else { f64::INFINITY };
+        }
+        if k >= 20 {
+            log_growth += n.ln();
+        }
+        v = w / n;
+    }
+    (log_growth / 20.0).exp()
+}
+
+impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
+    fn at(p: Point<N>) -> Self {
+        Auto {
+            m: Method::Explicit(<Dopri5<N> as Stepper<N, O>>::at(p)),
+            stiff: 0,
+            nonstiff: 0,
+            stiff_needed: STIFF_NEEDED,
+            cheap: 0,
+            rho: None,
+            implicit_work: (0, 0),
+            switch: None,
+        }
+    }
+
+    /// Keeps the method, its counts and (implicit) its Jacobian across a discontinuity.
+    fn restart<E>(
+        &mut self,
+        t: f64,
+        y: SVector<f64, N>,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+    ) -> Result<O, StepFailure<E>> {
+        match &mut self.m {
+            Method::Explicit(s) => Stepper::<N, O>::restart(s, t, y, f),
+            Method::Implicit(s) => Stepper::<N, O>::restart(s, t, y, f),
+        }
+    }
+
+    fn step<E>(
+        &mut self,
+        h_limit: f64,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+        d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    ) -> Result<Accepted<N, O>, StepFailure<E>> {
+        match &mut self.m {
+            Method::Explicit(s) => {
+                let a = s.step(h_limit, f, d)?;
+                self.after_explicit(a.dense.h);
+                Ok(a)
+            }
+            Method::Implicit(s) => {
+                let before = s.p.counts.rhs_evals;
+                let a = s.step(h_limit, f, d)?;
+                let evals = s.p.counts.rhs_evals - before;
+                self.after_implicit(a.dense.h, evals);
+                Ok(a)
+            }
+        }
+    }
+
+    fn take_switch(&mut self) -> Option<Switch> {
+        self.switch.take()
+    }
+
+    fn point(&self) -> &Point<N> {
+        match &self.m {
+            Method::Explicit(s) => &s.p,
+            Method::Implicit(s) => &s.p,
+        }
+    }
+    fn point_mut(&mut self) -> &mut Point<N> {
+        match &mut self.m {
+            Method::Explicit(s) => &mut s.p,
+            Method::Implicit(s) => &mut s.p,
+        }
+    }
+}
