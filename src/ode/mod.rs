@@ -20,6 +20,8 @@ mod auto;
 mod dopri5;
 mod rodas4;
 mod sdirk4;
+#[cfg(test)]
+mod stiff_tests;
 pub use auto::{Auto, Switch};
 pub use dopri5::Dopri5;
 pub use rodas4::Rodas4;

@@ -23,6 +23,7 @@ mod recording_interop;
 mod replay;
 mod replay_input;
 mod scheduler;
+mod stiff;
 mod sweep;
 mod viewer;
 mod viewer_interop;

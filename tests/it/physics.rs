@@ -240,11 +240,11 @@ fn no_event_is_skipped_when_the_maximum_step_is_large() {
     // The same discrete events, in the same order, at nearly the same times.
     let a: Vec<_> = names(&fine)
         .into_iter()
-        .filter(|n| *n != "member_over_range")
+        .filter(|n| *n != "member_over_range" && *n != "integrator_switch")
         .collect();
     let b: Vec<_> = names(&coarse)
         .into_iter()
-        .filter(|n| *n != "member_over_range")
+        .filter(|n| *n != "member_over_range" && *n != "integrator_switch")
         .collect();
     assert_eq!(a, b);
     for n in [
