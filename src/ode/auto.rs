@@ -11,11 +11,11 @@
 //!   its iterations need it), the spectral radius `rho(J)` is estimated by power
 //!   iteration. Dormand-Prince would be stable at the implicit step `h` when
 //!   `h rho < STIFF_H_LAMBDA`, and cheaper per unit time when `h rho` is below that
-//!   times the ratio of the implicit method's evaluations per step to the explicit one's
-//!   six. On `NONSTIFF_NEEDED` consecutive such steps the explicit method takes over
-//!   again, and the count of stiff steps that brings the implicit one back doubles (up to
-//!   64 times), so that a problem at the border cannot make the two alternate every few
-//!   steps.
+//!   times the ratio of the implicit method's cost per step (its evaluations and its
+//!   linear algebra, `LINEAR_ALGEBRA_EVALS`) to the explicit one's six evaluations. On `NONSTIFF_NEEDED` consecutive such steps the explicit method takes over
+//!   again; after a short stay (under `LONG_STAY` steps) the count of stiff steps that
+//!   brings the implicit one back doubles (up to 64 times), so that a problem at the
+//!   border cannot make the two alternate every few steps.
 //!
 //! Every switch happens at the end of an accepted step, carries the point (state,
 //! derivative, step size, work counts) over unchanged, and is reported once through
@@ -33,11 +33,19 @@ const STIFF_NEEDED: u32 = 15;
 const NONSTIFF_RESET: u32 = 6;
 /// Implicit steps in a row that the explicit method would take as cheaply before the
 /// switch back.
-const NONSTIFF_NEEDED: u32 = 15;
+const NONSTIFF_NEEDED: u32 = 8;
 /// Evaluations per Dormand-Prince step.
 const EXPLICIT_EVALS: f64 = 6.0;
+/// What an implicit step's linear algebra (a factorisation, ten or so solves with it,
+/// the filtered error estimate) costs, in evaluations of phase II's right-hand side
+/// (13 states): measured, `cargo bench --bench simulate`, the 23-ft input on SDIRK4 alone
+/// against Dormand-Prince alone (docs/integrators.md). A constant, not a timing: the
+/// switch must not depend on the machine's load.
+const LINEAR_ALGEBRA_EVALS: f64 = 8.0;
 /// The most the count of stiff steps that brings the implicit method back grows.
 const MAX_BACKOFF: u32 = 64;
+/// Implicit steps after which a stay counts as long (the count is not grown).
+const LONG_STAY: u64 = 200;
 
 /// A change of method, for the record.
 #[derive(Debug, Clone, PartialEq)]
@@ -142,7 +150,8 @@ impl<const N: usize> Auto<N> {
             (r, None) => r.unwrap_or(f64::INFINITY),
         };
         let per_step = self.implicit_work.0 as f64 / self.implicit_work.1 as f64;
-        let threshold = STIFF_H_LAMBDA * (per_step / EXPLICIT_EVALS).max(1.0);
+        let threshold =
+            STIFF_H_LAMBDA * ((per_step + LINEAR_ALGEBRA_EVALS) / EXPLICIT_EVALS).max(1.0);
         let hl = h * rho;
         if hl < threshold {
             self.cheap += 1;
@@ -157,14 +166,20 @@ impl<const N: usize> Auto<N> {
                 h_lambda: hl,
                 h,
                 reason: format!(
-                    "not stiff: h |lambda| = {hl:.2} below {threshold:.2} (Dormand-Prince stable at this step, {per_step:.1} evaluations per implicit step against 6) on {} steps in a row",
+                    "not stiff: h |lambda| = {hl:.2} below {threshold:.2} (Dormand-Prince stable at this step; an implicit step costs {per_step:.1} evaluations and linear algebra, an explicit one 6) on {} steps in a row",
                     self.cheap
                 ),
             });
             self.m = Method::Explicit(<Dopri5<N> as Stepper<N, ()>>::at(p));
             self.stiff = 0;
             self.nonstiff = 0;
-            self.stiff_needed = (self.stiff_needed * 2).min(STIFF_NEEDED * MAX_BACKOFF);
+            // A short stay (the two alternating) makes the next switch wait longer; a
+            // long one paid for itself, and the next starts from the first count.
+            self.stiff_needed = if self.implicit_work.1 >= LONG_STAY {
+                STIFF_NEEDED
+            } else {
+                (self.stiff_needed * 2).min(STIFF_NEEDED * MAX_BACKOFF)
+            };
         }
     }
 }

@@ -37,6 +37,10 @@ const MAX_NEWTON: usize = 7;
 const NEWTON_TOL: f64 = 0.03;
 /// Rate of convergence above which the Jacobian is formed again for the next step.
 const THETA_REFRESH: f64 = 0.1;
+/// Rate of convergence above which a stage forms the Jacobian at its iterate.
+const THETA_REJACOBIAN: f64 = 0.5;
+/// Jacobians a stage may form before the trial is given up.
+const MAX_REJACOBIAN: usize = 2;
 /// Step-size factor limits and safety (as `Rodas4`).
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
@@ -94,33 +98,21 @@ impl<const N: usize> Sdirk4<N> {
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<(), StepFailure<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
-        let mut jac = SMatrix::<f64, N, N>::zeros();
-        for j in 0..N {
-            let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
-            let mut yp = y;
-            yp[j] += delta;
-            self.p.counts.rhs_evals += 1;
-            let col = match d(t, &yp) {
-                Ok(fp) => (fp - f0) / delta,
-                Err(_) => {
-                    yp[j] = y[j] - delta;
-                    self.p.counts.rhs_evals += 1;
-                    (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
-                }
-            };
-            if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(StepFailure::NonFinite { t, index: i });
-            }
-            jac.set_column(j, &col);
-        }
-        self.jac = Some(jac);
+        let mut evals = 0;
+        let jac = fd_jacobian(t, &y, &f0, d, &mut evals);
+        self.p.counts.rhs_evals += evals;
+        self.jac = Some(jac?);
         self.jac_fresh = true;
         self.formed = true;
         self.lu = None;
         Ok(())
     }
 
-    /// The factored `I - h gamma J` for step `h` (factored again when `h` changed).
+    /// The factored `I - h gamma J` for step `h` (factored again when `h` changed: kept
+    /// for a nearby step, as Hairer's codes do, the first iteration of a stage would be
+    /// accepted on the last stage's rate, which was that of the exact matrix, and the
+    /// stages carry iteration errors of the tolerance's size - measured, the global
+    /// error of `sdirk4_converges_at_fourth_order_on_a_smooth_problem` grew 2x).
     fn iteration_matrix(&mut self, h: f64) -> Option<&Lu<N>> {
         if !matches!(self.lu, Some((hh, _)) if hh == h) {
             let jac = self.jac.as_ref()?;
@@ -130,13 +122,13 @@ impl<const N: usize> Sdirk4<N> {
         self.lu.as_ref().map(|(_, lu)| lu)
     }
 
-    /// The weighted RMS norm the error test uses, of `v` at the state scale of `y`.
-    fn norm(&self, y: &SVector<f64, N>, v: &SVector<f64, N>) -> f64 {
-        self.p.error_norm(y, y, v)
-    }
-
     /// One trial of step `h` from the current point: the stage derivatives and the
-    /// largest convergence rate of the iterations.
+    /// largest convergence rate of the iterations. A stage whose iterations converge
+    /// slowly (`THETA_REJACOBIAN`) forms the Jacobian again at its current iterate and
+    /// iterates on with it, up to `MAX_REJACOBIAN` times: the members' hysteresis law is
+    /// piecewise smooth in the strain rate (docs/members.md), and a stage that crosses
+    /// its kink needs the Jacobian of the side it lands on (a Newton iteration on a
+    /// semismooth function converges with the generalised Jacobian of where it is).
     #[allow(clippy::type_complexity)]
     fn trial<E>(
         &mut self,
@@ -144,70 +136,155 @@ impl<const N: usize> Sdirk4<N> {
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<([SVector<f64, N>; 5], f64), Trial<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
-        let lu = match self.iteration_matrix(h) {
+        let mut lu = match self.iteration_matrix(h) {
             Some(lu) => lu.clone(),
             None => return Err(Trial::Singular),
         };
+        let point = self.p.clone();
+        let norm = |v: &SVector<f64, N>| point.error_norm(&y, &y, v);
         let hg = h * GAMMA;
         let mut k = [SVector::<f64, N>::zeros(); 5];
         let mut theta_max: f64 = 0.0;
         let mut evals = 0u64;
         let mut eta = self.eta;
-        let result = (|| {
-            for i in 0..5 {
-                // z_i = h sum_j a_ij k_j + h gamma f(y + z_i); s = h sum_j a_ij k_j.
-                let mut s = SVector::<f64, N>::zeros();
-                for j in 0..i {
-                    s += k[j] * (h * A[i][j]);
+        let mut new_jac: Option<SMatrix<f64, N, N>> = None;
+        let eta_first = self.eta.max(f64::EPSILON).powf(0.8);
+        let mut result = Ok(());
+        'stages: for i in 0..5 {
+            // z_i = h sum_j a_ij k_j + h gamma f(y + z_i); s = h sum_j a_ij k_j.
+            let mut s = SVector::<f64, N>::zeros();
+            for j in 0..i {
+                s += k[j] * (h * A[i][j]);
+            }
+            // Start from the explicit part plus the last stage's slope (the first
+            // stage from the point's own derivative).
+            let mut z = s + if i == 0 { f0 } else { k[i - 1] } * hg;
+            let mut prev: Option<f64> = None;
+            let mut rejacobians = 0;
+            let mut iterations = 0;
+            loop {
+                if iterations == MAX_NEWTON {
+                    result = Err(Trial::Diverged);
+                    break 'stages;
                 }
-                // Start from the explicit part plus the last stage's slope (the first
-                // stage from the point's own derivative).
-                let mut z = s + if i == 0 { f0 } else { k[i - 1] } * hg;
-                let mut prev: Option<f64> = None;
-                let eta_first = self.eta.max(f64::EPSILON).powf(0.8);
-                let mut converged = false;
-                for _ in 0..MAX_NEWTON {
-                    evals += 1;
-                    let fz = d(t + C[i] * h, &(y + z)).map_err(Trial::Model)?;
-                    let dz = lu.solve(s + fz * hg - z);
-                    if dz.iter().any(|v| !v.is_finite()) {
-                        return Err(Trial::Diverged);
+                iterations += 1;
+                evals += 1;
+                let tz = t + C[i] * h;
+                let fz = match d(tz, &(y + z)) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        result = Err(Trial::Model(e));
+                        break 'stages;
                     }
-                    z += dz;
-                    let n = self.norm(&y, &dz);
-                    let done = match prev {
-                        None => eta_first * n <= NEWTON_TOL,
-                        Some(np) => {
-                            let theta = n / np;
-                            theta_max = theta_max.max(theta);
-                            if theta >= 0.99 {
-                                return Err(Trial::Diverged);
-                            }
-                            eta = theta / (1.0 - theta);
-                            eta * n <= NEWTON_TOL
+                };
+                let dz = lu.solve(s + fz * hg - z);
+                if dz.iter().any(|v| !v.is_finite()) {
+                    result = Err(Trial::Diverged);
+                    break 'stages;
+                }
+                z += dz;
+                let n = norm(&dz);
+                let (done, slow) = match prev {
+                    None => (eta_first * n <= NEWTON_TOL, false),
+                    Some(np) => {
+                        let theta = n / np;
+                        theta_max = theta_max.max(theta);
+                        eta = theta / (1.0 - theta).max(1e-3);
+                        (theta < 1.0 && eta * n <= NEWTON_TOL, theta > THETA_REJACOBIAN)
+                    }
+                };
+                prev = Some(n);
+                if done || n == 0.0 {
+                    break;
+                }
+                if slow {
+                    if rejacobians == MAX_REJACOBIAN {
+                        result = Err(Trial::Diverged);
+                        break 'stages;
+                    }
+                    rejacobians += 1;
+                    let yz = y + z;
+                    let fz = match d(tz, &yz) {
+                        Ok(v) => v,
+                        Err(e) => {
+                            result = Err(Trial::Model(e));
+                            break 'stages;
                         }
                     };
-                    prev = Some(n);
-                    if done || n == 0.0 {
-                        converged = true;
-                        break;
+                    evals += 1;
+                    let mut cols = 0u64;
+                    let jac = match fd_jacobian(tz, &yz, &fz, d, &mut cols) {
+                        Ok(j) => j,
+                        Err(e) => {
+                            evals += cols;
+                            result = Err(match e {
+                                StepFailure::Model(e) => Trial::Model(e),
+                                _ => Trial::Diverged,
+                            });
+                            break 'stages;
+                        }
+                    };
+                    evals += cols;
+                    match Lu::new(SMatrix::<f64, N, N>::identity() - jac * hg) {
+                        Some(m) => lu = m,
+                        None => {
+                            result = Err(Trial::Singular);
+                            break 'stages;
+                        }
                     }
+                    new_jac = Some(jac);
+                    prev = None;
+                    iterations = 0;
                 }
-                if !converged {
-                    return Err(Trial::Diverged);
-                }
-                // The stage's derivative from its converged increment (Hairer's form: no
-                // further evaluation, and no amplification of the iteration's residual).
-                k[i] = (z - s) / hg;
             }
-            Ok(())
-        })();
-        self.p.counts.rhs_evals += evals;
-        if result.is_ok() {
-            self.eta = eta;
+            // The stage's derivative from its converged increment (Hairer's form: no
+            // further evaluation, and no amplification of the iteration's residual).
+            k[i] = (z - s) / hg;
         }
-        result.map(|()| (k, theta_max))
+        self.p.counts.rhs_evals += evals;
+        if let Some(j) = new_jac {
+            self.jac = Some(j);
+            self.jac_fresh = true;
+            self.formed = true;
+            self.lu = Some((h, lu));
+        }
+        result.map(|()| {
+            self.eta = eta;
+            (k, theta_max)
+        })
     }
+}
+
+/// Forward-difference Jacobian `df/dy` at `(t, y)` with `f0 = f(t, y)` (the increments of
+/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`); a perturbed state the model refuses
+/// is differenced backwards. `evals` counts the evaluations.
+fn fd_jacobian<const N: usize, E>(
+    t: f64,
+    y: &SVector<f64, N>,
+    f0: &SVector<f64, N>,
+    d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    evals: &mut u64,
+) -> Result<SMatrix<f64, N, N>, StepFailure<E>> {
+    let mut jac = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+        let mut yp = *y;
+        yp[j] += delta;
+        *evals += 1;
+        let col = match d(t, &yp) {
+            Ok(fp) => (fp - f0) / delta,
+            Err(_) => {
+                yp[j] = y[j] - delta;
+                *evals += 1;
+                (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
+            }
+        };
+        if let Some(i) = col.iter().position(|v| !v.is_finite()) {
+            return Err(StepFailure::NonFinite { t, index: i });
+        }
+        jac.set_column(j, &col);
+    }
+    Ok(jac)
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {

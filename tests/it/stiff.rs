@@ -116,3 +116,4 @@ fn shipped_inputs_give_the_explicit_methods_results_within_the_tolerance() {
         }
     }
 }
+
