@@ -139,7 +139,12 @@ impl Event {
     /// How it is shown in an event log.
     pub fn severity(&self) -> Severity {
         match self.kind {
-            EventKind::End if self.detail.starts_with("error") => Severity::Error,
+            EventKind::End
+                if self.detail.starts_with("error")
+                    || self.detail.starts_with("deployment failed") =>
+            {
+                Severity::Error
+            }
             EventKind::MemberOverRange => Severity::Warning,
             // A disreef applied later than its cut time (the canopy was not out yet).
             EventKind::Disreef if self.values.contains_key("late_by_s") => Severity::Warning,

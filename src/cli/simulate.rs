@@ -310,6 +310,14 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             err: e.into(),
         });
     }
+    if out.summary.status == "failed" {
+        // Everything recorded is kept; the run says why the deployment did not happen.
+        eprintln!(
+            "{}",
+            out.summary.error.as_deref().unwrap_or("deployment failed")
+        );
+        return Ok(1);
+    }
     if out.summary.status == "interrupted" {
         eprintln!(
             "interrupted: the run stopped at t = {:.6} s",

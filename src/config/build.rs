@@ -259,10 +259,12 @@ impl Check<'_> {
         };
         let initial_length_m = self.positive("deployment.initial_length", d.initial_length.si())?;
         let bag_ejection_velocity_m_s = d.bag_ejection_velocity.map_or(0.0, |v| v.si());
-        if bag_ejection_velocity_m_s < 0.0 || bag_ejection_velocity_m_s >= deployment_velocity_m_s {
+        // A charge or mortar gives the pack its speed relative to the forebody, faster
+        // than the descent included (the pack then moves against the flight direction).
+        if !(bag_ejection_velocity_m_s >= 0.0 && bag_ejection_velocity_m_s.is_finite()) {
             return Err(self.err(
                 "deployment.bag_ejection_velocity",
-                "must be at least 0 and below the deployment velocity",
+                format!("must be a finite speed of at least 0 (got {bag_ejection_velocity_m_s})"),
             ));
         }
 

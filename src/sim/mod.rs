@@ -63,6 +63,81 @@ pub(crate) struct Run<'a> {
     pub(super) evals_before: u64,
     pub(super) rejected_before: u64,
     pub(super) steps_before: u64,
+    pub(super) progress: Progress,
+}
+
+/// How far phase I got: the longest deployed length and when it was reached, and the
+/// bag's speed away from the forebody at the last step (a deployment that ends short of
+/// full extension is judged by them: `deployment_failure`).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Progress {
+    pub deployed_m: f64,
+    pub t_s: f64,
+    pub separation_m_s: f64,
+}
+
+/// Whether a run that ended (`reason`) before full open is a failed deployment, and why:
+/// one that reached the ground or its apogee before full open, or whose bag stopped
+/// moving away from the forebody short of full extension (the deployment stalled and
+/// would not go on). A run whose end time came while the deployment was still going on
+/// (a study of the snatch, say) is not: its end is the input's choice.
+fn deployment_failure(r: &Run, reason: &str) -> Option<String> {
+    if r.s.full_open_t_s.is_some() {
+        return None;
+    }
+    let p = r.p;
+    let has = |k: EventKind| r.s.events.iter().any(|e| e.kind == k);
+    let ground = r.s.touchdown.is_some();
+    let apogee = reason == APOGEE;
+    let pr = r.progress;
+    let end = r.s.end_t_s;
+    let (milestone, length) = if !has(EventKind::LineStretch) {
+        ("line stretch", p.line_length_m)
+    } else if !has(EventKind::FullExtension) {
+        ("full extension", p.total_length_m())
+    } else {
+        let how = if ground {
+            "the forebody reached the ground"
+        } else if apogee {
+            "the forebody came to rest along its path"
+        } else {
+            return None;
+        };
+        return Some(format!(
+            "deployment failed: the canopy was not full open when {how} at t = {end:.3} s"
+        ));
+    };
+    let stalled = pr.separation_m_s <= 0.0;
+    if !(ground || apogee || stalled) {
+        return None;
+    }
+    let short = (length - pr.deployed_m).max(0.0);
+    let out = format!("{:.2} of {length:.2} m out", pr.deployed_m);
+    Some(if stalled {
+        let then = if ground {
+            format!("; the forebody reached the ground at t = {end:.3} s")
+        } else if apogee {
+            format!("; the forebody came to rest at t = {end:.3} s")
+        } else {
+            format!(
+                "; at the end (t = {end:.3} s) it was closing on the forebody at {:.2} m/s",
+                -pr.separation_m_s
+            )
+        };
+        format!(
+            "deployment failed: the bag stopped {short:.2} m short of {milestone} at t = {:.3} s ({out}){then}",
+            pr.t_s
+        )
+    } else {
+        let how = if ground {
+            "the forebody reached the ground"
+        } else {
+            "the forebody came to rest along its path"
+        };
+        format!(
+            "deployment failed: {how} at t = {end:.3} s with the bag {short:.2} m short of {milestone} ({out})"
+        )
+    })
 }
 
 /// Why a run ends where the forebody comes to rest along its path (a deployment flown
@@ -154,6 +229,14 @@ impl<'a> Run<'a> {
             out,
             diag: &self.diag,
         })?;
+        let st = &out.state;
+        if st.phase == 1 {
+            if st.deployed_length_m > self.progress.deployed_m {
+                self.progress.deployed_m = st.deployed_length_m;
+                self.progress.t_s = st.t_s;
+            }
+            self.progress.separation_m_s = st.forebody_velocity_m_s - st.bag_velocity_m_s;
+        }
         self.design.step(self.p, out);
         self.s.steps = self.diag.accepted_steps;
         self.s.rhs_evals = self.diag.rhs_evals;
@@ -224,21 +307,32 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
         evals_before: 0,
         rejected_before: 0,
         steps_before: 0,
+        progress: Progress::default(),
     };
     let result = run_phases(&mut r);
-    let (reason, error) = match result {
-        Ok(Stop::Done(reason)) => (reason, None),
-        Ok(Stop::Interrupted) => ("interrupted".to_string(), None),
-        Err(e) => (format!("error: {e}"), Some(e)),
+    let (mut reason, error, done) = match result {
+        Ok(Stop::Done(reason)) => (reason, None, true),
+        Ok(Stop::Interrupted) => ("interrupted".to_string(), None, false),
+        Err(e) => (format!("error: {e}"), Some(e), false),
+    };
+    let failed = if done {
+        deployment_failure(&r, &reason)
+    } else {
+        None
     };
     r.s.status = if error.is_some() {
         "error".into()
-    } else if reason == "interrupted" {
+    } else if !done {
         "interrupted".into()
+    } else if failed.is_some() {
+        "failed".into()
     } else {
         "ok".into()
     };
-    r.s.error = error.as_ref().map(|e| e.to_string());
+    r.s.error = error.as_ref().map(|e| e.to_string()).or(failed.clone());
+    if let Some(f) = &failed {
+        reason = format!("{f} ({reason})");
+    }
     r.s.end_reason = reason.clone();
     r.s.members = r.design.members(p);
     // Events in time order (peaks are found when their window closes; the sort is

@@ -138,7 +138,7 @@ fn every_key_the_reader_accepts_is_documented_and_every_documented_key_is_accept
 const C23: &str = "configs/23ft-ribbon.toml";
 const C76: &str = "configs/76ft-ribbon.toml";
 
-fn run_text(name: &str, text: &str, sets: &[&str]) -> (Outcome, MemoryRecorder) {
+pub(crate) fn run_text(name: &str, text: &str, sets: &[&str]) -> (Outcome, MemoryRecorder) {
     let mut src = Source::from_text(name, text.to_string()).unwrap_or_else(|e| panic!("{e}"));
     for s in sets {
         src.set(s).unwrap_or_else(|e| panic!("{e}"));
@@ -149,12 +149,12 @@ fn run_text(name: &str, text: &str, sets: &[&str]) -> (Outcome, MemoryRecorder) 
     (out, rec)
 }
 
-fn shipped(file: &str) -> String {
+pub(crate) fn shipped(file: &str) -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap()
 }
 
 /// The input without the lines of table `[name]` (up to the next table).
-fn without_table(text: &str, name: &str) -> String {
+pub(crate) fn without_table(text: &str, name: &str) -> String {
     let mut out = String::new();
     let mut skip = false;
     for l in text.lines() {

@@ -1,0 +1,101 @@
+//! A deployment that does not happen is a failed run (docs/inputs.md): the ground or the
+//! apogee before full open, or a bag that stops short of full extension; a run whose end
+//! time comes while the deployment goes on is not. An ejection faster than the descent
+//! is a deployment like any other.
+
+use super::common;
+use super::inputs::{run_text, shipped, without_table};
+
+const C23: &str = "configs/23ft-ribbon.toml";
+const DROGUE: &str = "tests/data/inputs/stiff-drogue.toml";
+
+/// The 23-ft input with no pilot and a weak ejection (the bag cannot strip the lines).
+fn weak_ejection() -> String {
+    without_table(&shipped(C23), "pilot").replacen(
+        "initial_length = \"0.3 m\"",
+        "initial_length = \"0.3 m\"\nbag_ejection_velocity = \"0.5 m/s\"",
+        1,
+    )
+}
+
+#[test]
+fn a_bag_that_stops_short_of_line_stretch_is_a_failed_run_that_keeps_its_record() {
+    let (o, rec) = run_text("weak.toml", &weak_ejection(), &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "failed");
+    let why = s.error.as_deref().unwrap();
+    assert!(why.starts_with("deployment failed: the bag stopped"), "{why}");
+    assert!(why.contains("short of line stretch"), "{why}");
+    // The shortfall is the line length less the longest deployed length recorded.
+    let longest = rec
+        .steps
+        .iter()
+        .map(|o| o.state.deployed_length_m)
+        .fold(0.0, f64::max);
+    let line = 23.75 * 0.3048;
+    let said: f64 = why
+        .split("stopped ")
+        .nth(1)
+        .and_then(|w| w.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    assert!((said - (line - longest)).abs() < 0.006, "{said} vs {}", line - longest);
+    let end = s.events.last().unwrap();
+    assert_eq!(end.name(), "end");
+    assert!(end.detail.starts_with("deployment failed"), "{}", end.detail);
+    assert!(rec.finished && !rec.steps.is_empty());
+    // The command says it and exits 1, and the recording is complete.
+    let f = common::tmp("deployment_failure", "weak.toml");
+    std::fs::write(&f, weak_ejection()).unwrap();
+    let mcap = f.with_extension("mcap");
+    let out = common::bin()
+        .args(["simulate", f.to_str().unwrap(), "--force", "-o", mcap.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("deployment failed"));
+    let ins = common::bin().args(["inspect", mcap.to_str().unwrap()]).output().unwrap();
+    let text = String::from_utf8_lossy(&ins.stdout);
+    assert!(ins.status.success() && text.contains("\"failed\""), "{text}");
+}
+
+#[test]
+fn the_ground_before_full_open_is_a_failed_run_in_either_phase() {
+    for (alt, words) in [
+        ("3 m", "short of line stretch"),
+        ("40 m", "was not full open when the forebody reached the ground"),
+    ] {
+        let sets = [
+            format!("deployment.altitude={alt}"),
+            "deployment.flight_path_angle=30 deg".to_string(),
+        ];
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let (o, _) = run_text("low.toml", &shipped(C23), &sets);
+        assert_eq!(o.summary.status, "failed", "{alt}");
+        assert!(o.summary.touchdown.is_some());
+        let why = o.summary.error.as_deref().unwrap();
+        assert!(why.contains(words), "{alt}: {why}");
+    }
+}
+
+#[test]
+fn an_end_time_during_a_deployment_that_goes_on_is_not_a_failure() {
+    for end in ["0.1 s", "0.5 s"] {
+        let (o, _) = run_text("short.toml", &shipped(C23), &[&format!("simulation.end_time={end}")]);
+        assert_eq!(o.summary.status, "ok", "{end}: {:?}", o.summary.error);
+    }
+}
+
+#[test]
+fn an_ejection_faster_than_the_descent_deploys_the_parachute() {
+    // The drogue falls at about 45 m/s; its pack leaves at 60 m/s relative to it.
+    let (o, rec) = run_text(
+        "fast.toml",
+        &shipped(DROGUE),
+        &["deployment.bag_ejection_velocity=60 m/s", "simulation.end_time=1 s"],
+    );
+    assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
+    assert!(o.summary.full_open_t_s.is_some());
+    // The pack moved against the flight direction at first.
+    assert!(rec.steps[0].state.bag_velocity_m_s < 0.0, "{}", rec.steps[0].state.bag_velocity_m_s);
+}
