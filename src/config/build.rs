@@ -77,7 +77,37 @@ impl Check<'_> {
         spec: &impl MemberSpec,
     ) -> Result<Member, ConfigError> {
         let m = spec.member();
-        let curve = self.load_strain(&format!("{base}.load_strain"), m.load_strain)?;
+        let table;
+        let points = match (m.load_strain, m.rated_strength, m.material) {
+            (Some(_), _, Some(_)) => {
+                return Err(self.err(
+                    &format!("{base}.material"),
+                    "gives the load-strain curve of a member known by its rated_strength alone: with load_strain given, leave it out",
+                ))
+            }
+            (Some(pts), _, None) => pts,
+            (None, Some(rated), material) => {
+                let name = material.unwrap_or(super::materials::DEFAULT);
+                let Some(mat) = super::materials::find(name) else {
+                    return Err(self.err(
+                        &format!("{base}.material"),
+                        format!(
+                            "unknown material '{name}' (known: {}); or give the member's load_strain",
+                            super::materials::names().join(", ")
+                        ),
+                    ));
+                };
+                table = mat.load_strain(rated.si());
+                &table
+            }
+            (None, None, _) => {
+                return Err(self.err(
+                    &format!("{base}.load_strain"),
+                    "required: the member's load-strain curve, or its rated_strength (with material, nylon by default)",
+                ))
+            }
+        };
+        let curve = self.load_strain(&format!("{base}.load_strain"), points)?;
         let damping_n_s = m.damping.map_or(0.0, |d| d.si());
         if damping_n_s < 0.0 {
             return Err(self.err(&format!("{base}.damping"), "must not be negative"));

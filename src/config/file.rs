@@ -33,7 +33,8 @@ macro_rules! member_tables {
                 $(#[$m])*
                 pub struct $name {
                     $($body)*
-                    pub load_strain: LoadStrainSpec,
+                    pub load_strain: Option<LoadStrainSpec>,
+                    pub material: Option<String>,
                     pub unload_strain: Option<LoadStrainSpec>,
                     pub energy_return: Option<Ratio>,
                     pub hysteresis_rate: Option<Rate>,
@@ -45,7 +46,8 @@ macro_rules! member_tables {
             impl MemberSpec for $name {
                 fn member(&self) -> MemberFields<'_> {
                     MemberFields {
-                        load_strain: &self.load_strain,
+                        load_strain: self.load_strain.as_ref(),
+                        material: self.material.as_deref(),
                         unload_strain: self.unload_strain.as_ref(),
                         energy_return: self.energy_return,
                         hysteresis_rate: self.hysteresis_rate,
@@ -62,7 +64,12 @@ macro_rules! member_tables {
 /// The fields every member kind has.
 #[derive(Debug, Clone, Copy)]
 pub struct MemberFields<'a> {
-    pub load_strain: &'a LoadStrainSpec,
+    /// Loading curve (force per member against strain); without it, `material`'s curve
+    /// scaled to `rated_strength`.
+    pub load_strain: Option<&'a LoadStrainSpec>,
+    /// The material whose load-strain shape a member given by its rated strength alone
+    /// takes (`"nylon"` by default; `config::materials`).
+    pub material: Option<&'a str>,
     /// Unloading curve (force per member against strain, at or below the loading curve).
     pub unload_strain: Option<&'a LoadStrainSpec>,
     /// Unloading curve as this fraction of the loading curve (energy returned / absorbed

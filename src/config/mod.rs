@@ -8,6 +8,7 @@
 mod build;
 pub mod file;
 mod hardware;
+pub mod materials;
 mod parts;
 pub mod path;
 pub mod quantity;

@@ -330,10 +330,11 @@ pub fn run(p: &Params, rec: &mut dyn Recorder, cancel: Option<&AtomicBool>) -> O
         "ok".into()
     };
     r.s.error = error.as_ref().map(|e| e.to_string()).or(failed.clone());
+    r.s.end_reason = reason.clone();
+    // The end event says the failure first, then why the run ended.
     if let Some(f) = &failed {
         reason = format!("{f} ({reason})");
     }
-    r.s.end_reason = reason.clone();
     r.s.members = r.design.members(p);
     // Events in time order (peaks are found when their window closes; the sort is
     // stable, so events at one instant keep the order they happened in).

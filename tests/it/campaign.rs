@@ -296,10 +296,26 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     // (The log column names the copy; the fit's wall time is the machine's; the
     // objective's last digit follows the order its parallel sums end in.)
     let skip = ["log", "wall_time_s", "explains_reason", "objective"];
-    assert_eq!(
+    // Numbers to 1e-12 relative: an interval's bound is found on the objective, whose
+    // parallel sums may end in another order (its last digits, as the objective's own).
+    let (a, b) = (
         cells(&o.join("estimates.csv"), &skip),
-        cells(&again.join("estimates.csv"), &skip)
+        cells(&again.join("estimates.csv"), &skip),
     );
+    assert_eq!(a.len(), b.len());
+    for (ra, rb) in a.iter().zip(&b) {
+        assert_eq!(ra.len(), rb.len());
+        for (x, y) in ra.iter().zip(rb) {
+            let num = |v: &str| v.split(' ').next().and_then(|n| n.parse::<f64>().ok());
+            match (num(x), num(y)) {
+                (Some(p), Some(q)) if x.split(' ').nth(1) == y.split(' ').nth(1) => assert!(
+                    (p - q).abs() <= 1e-12 * p.abs().max(q.abs()),
+                    "{x} vs {y}\n{a:?}\n{b:?}"
+                ),
+                _ => assert_eq!(x, y, "\n{a:?}\n{b:?}"),
+            }
+        }
+    }
     assert_eq!(
         cells(&o.join("montecarlo.csv"), &[]),
         cells(&again.join("montecarlo.csv"), &[])

@@ -99,3 +99,79 @@ fn an_ejection_faster_than_the_descent_deploys_the_parachute() {
     // The pack moved against the flight direction at first.
     assert!(rec.steps[0].state.bag_velocity_m_s < 0.0, "{}", rec.steps[0].state.bag_velocity_m_s);
 }
+
+/// The 23-ft input's [lines] with its table replaced by `with` (the rest kept).
+fn lines_by(with: &str) -> String {
+    let t = shipped(C23);
+    let mut out = String::new();
+    let mut in_lines = false;
+    for l in t.lines() {
+        if l.starts_with('[') {
+            in_lines = l.trim() == "[lines]";
+            if in_lines {
+                out.push_str("[lines]\n");
+                out.push_str(with);
+                out.push('\n');
+                continue;
+            }
+        }
+        if in_lines && l.starts_with("load_strain") {
+            continue;
+        }
+        out.push_str(l);
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_line_by_its_rated_strength_takes_the_nylon_curve() {
+    // The shipped lines' table is the nylon shape scaled to their 9000-lb break: given by
+    // the rated strength alone, the same run.
+    let (a, _) = run_text("table.toml", &shipped(C23), &["simulation.end_time=0.4 s"]);
+    let (b, _) = run_text(
+        "rated.toml",
+        &lines_by("rated_strength = \"9000 lbf\""),
+        &["simulation.end_time=0.4 s"],
+    );
+    // (The same to the tolerance: 1350 lbf and 0.15 x 9000 lbf differ in their last bits.)
+    // The integrator's own switches fall on its steps, left out as in the references.
+    let model_events = |o: &chutesim::sim::Outcome| {
+        o.summary
+            .events
+            .iter()
+            .filter(|e| e.name() != "integrator_switch")
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    let (ea, eb) = (&model_events(&a), &model_events(&b));
+    assert_eq!(ea.len(), eb.len());
+    for (x, y) in ea.iter().zip(eb) {
+        assert_eq!(x.name(), y.name());
+        assert!((x.t_s - y.t_s).abs() < 1e-6, "{}: {} vs {}", x.name(), x.t_s, y.t_s);
+    }
+    let (sa, sb) = (a.summary.snatch.unwrap(), b.summary.snatch.unwrap());
+    assert!((sa.peak_load_n - sb.peak_load_n).abs() < 1e-6 * sa.peak_load_n);
+    // Bad input names the field: an unknown material (the known listed), a material
+    // beside a table, neither a table nor a rated strength.
+    for (text, field, words) in [
+        (
+            lines_by("rated_strength = \"9000 lbf\"\nmaterial = \"kevlar\""),
+            "lines.material",
+            "nylon",
+        ),
+        (
+            lines_by("material = \"nylon\"\nload_strain = [[0, \"0 lbf\"], [\"25 %\", \"9000 lbf\"]]"),
+            "lines.material",
+            "leave it out",
+        ),
+        (lines_by(""), "lines.load_strain", "rated_strength"),
+    ] {
+        let f = common::tmp("deployment_failure", "bad-lines.toml");
+        std::fs::write(&f, &text).unwrap();
+        let out = common::bin().args(["check", f.to_str().unwrap()]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(field) && err.contains(words), "{err}");
+    }
+}
