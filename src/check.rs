@@ -98,6 +98,15 @@ fn shape_at(p: &Params, rc: f64, theta_r: f64, k_r: f64) -> Option<Shape> {
     })
 }
 
+/// The steady full-open drag area of the canopy, m^2: `C_D` at the canopy's porosity on
+/// the projected area of the steady full-open shape (`full_open_shape`, members
+/// unstrained). What `canopy.drag_area` sizes the canopy to.
+pub fn steady_drag_area_m2(p: &Params) -> Option<f64> {
+    let f = full_open_shape(p)?;
+    let r = f.canopy_radius_m;
+    Some(p.cd_line.at(p.porosity) * std::f64::consts::PI * r * r)
+}
+
 /// The full-open equilibrium shape, or `None` when the inputs admit none.
 pub fn full_open_shape(p: &Params) -> Option<FullOpenShape> {
     let lam = p.porosity;

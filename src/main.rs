@@ -224,6 +224,12 @@ fn run(cli: Cli, matches: &clap::ArgMatches) -> Result<u8, Failure> {
                     f.uninflated_length_m
                 );
             }
+            if let Some(a) = chutesim::check::steady_drag_area_m2(&p) {
+                chutesim::outln!(
+                    "steady full-open drag area: {a:.4} m^2 (C_D {:.3} on the projected area; what canopy.drag_area sizes the canopy to)",
+                    p.cd_line.at(p.porosity)
+                );
+            }
             Ok(0)
         }
         Cmd::Calibrate { input, json } => {

@@ -18,7 +18,10 @@ pub const DEFAULT_HYSTERESIS_RATE: f64 = 1.0;
 /// Builds validated parameters from a source (file plus overrides).
 pub fn build(src: &Source) -> Result<Params, ConfigError> {
     let f = read(src)?;
-    Check { src }.params(&f)
+    match f.canopy.drag_area {
+        Some(target) => super::drag_area::sized(&Check { src }, &f, target.si()),
+        None => Check { src }.params(&f),
+    }
 }
 
 /// Validation with the source at hand for error locations.
@@ -194,7 +197,7 @@ impl Check<'_> {
         Ok(Line::through(pts[0].0, pts[0].1, pts[1].0, pts[1].1))
     }
 
-    fn params(&self, f: &InputFile) -> Result<Params, ConfigError> {
+    pub(super) fn params(&self, f: &InputFile) -> Result<Params, ConfigError> {
         let name = f.name.clone().unwrap_or_else(|| "unnamed".into());
 
         let gravity_m_s2 = f.environment.gravity.map_or(G0, |g| g.si());

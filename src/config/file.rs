@@ -163,6 +163,9 @@ tables! {
         /// D_0, the primary size; the gore length follows from it (or the other way
         /// round when only the gore length is given).
         pub nominal_diameter: Option<Length>,
+        /// The steady full-open drag area the canopy is sized to (instead of its
+        /// nominal diameter or gore length).
+        pub drag_area: Option<Area>,
         pub gores: Count,
         /// Cone angle of a conical canopy (0 for a flat circular one).
         pub cone_angle: Option<Angle>,

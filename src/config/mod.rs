@@ -6,6 +6,7 @@
 //! Errors name the file, the line and the field path, and say what was expected.
 
 mod build;
+mod drag_area;
 pub mod file;
 mod hardware;
 pub mod materials;

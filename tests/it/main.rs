@@ -7,7 +7,7 @@ mod common;
 mod archive;
 mod campaign;
 mod cli;
-mod deployment_failure;
+mod hardware;
 mod design;
 mod fit;
 mod fit_coverage;

@@ -1,7 +1,8 @@
-//! A deployment that does not happen is a failed run (docs/inputs.md): the ground or the
-//! apogee before full open, or a bag that stops short of full extension; a run whose end
-//! time comes while the deployment goes on is not. An ejection faster than the descent
-//! is a deployment like any other.
+//! Hardware as real systems give it. A deployment that does not happen is a failed run
+//! (docs/inputs.md): the ground or the apogee before full open, or a bag that stops short
+//! of full extension; a run whose end time comes while the deployment goes on is not. An
+//! ejection faster than the descent is a deployment like any other. A member by its
+//! rated strength takes its material's curve; a canopy by its drag area is sized to it.
 
 use super::common;
 use super::inputs::{run_text, shipped, without_table};
@@ -45,7 +46,7 @@ fn a_bag_that_stops_short_of_line_stretch_is_a_failed_run_that_keeps_its_record(
     assert!(end.detail.starts_with("deployment failed"), "{}", end.detail);
     assert!(rec.finished && !rec.steps.is_empty());
     // The command says it and exits 1, and the recording is complete.
-    let f = common::tmp("deployment_failure", "weak.toml");
+    let f = common::tmp("hardware", "weak.toml");
     std::fs::write(&f, weak_ejection()).unwrap();
     let mcap = f.with_extension("mcap");
     let out = common::bin()
@@ -167,11 +168,63 @@ fn a_line_by_its_rated_strength_takes_the_nylon_curve() {
         ),
         (lines_by(""), "lines.load_strain", "rated_strength"),
     ] {
-        let f = common::tmp("deployment_failure", "bad-lines.toml");
+        let f = common::tmp("hardware", "bad-lines.toml");
         std::fs::write(&f, &text).unwrap();
         let out = common::bin().args(["check", f.to_str().unwrap()]).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
         assert!(err.contains(field) && err.contains(words), "{err}");
     }
+}
+
+/// The 23-ft input with its nominal diameter replaced by `line`.
+fn sized_by(line: &str) -> String {
+    shipped(C23)
+        .lines()
+        .map(|l| {
+            if l.starts_with("nominal_diameter =") {
+                format!("{line}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_canopy_given_by_its_drag_area_is_sized_to_it() {
+    use chutesim::check::steady_drag_area_m2;
+    use chutesim::config::{self, Source};
+    let build = |text: &str| config::build(&Source::from_text("da.toml", text.to_string()).unwrap());
+    let shipped_p = build(&shipped(C23)).unwrap();
+    let a = steady_drag_area_m2(&shipped_p).unwrap();
+    // The shipped canopy's own drag area gives back its 23 ft.
+    let p = build(&sized_by(&format!("drag_area = \"{a} m^2\""))).unwrap();
+    assert!((p.nominal_diameter_m - 23.0 * 0.3048).abs() < 1e-6, "{}", p.nominal_diameter_m);
+    // Twice the area: the drag area found is the one asked for, the shape the same
+    // (everything relative follows the size), so D_0 grows by about sqrt(2).
+    let q = build(&sized_by(&format!("drag_area = \"{} m^2\"", 2.0 * a))).unwrap();
+    let got = steady_drag_area_m2(&q).unwrap();
+    assert!((got - 2.0 * a).abs() < 1e-8 * a, "{got} vs {}", 2.0 * a);
+    let ratio = q.nominal_diameter_m / p.nominal_diameter_m;
+    assert!((ratio - 2f64.sqrt()).abs() < 0.02, "{ratio}");
+    // Flown to a steady descent, the recorded drag area is the one given, to the
+    // members' strain (the sizing takes them unstrained).
+    let (o, _) = run_text(
+        "da.toml",
+        &sized_by(&format!("drag_area = \"{a} m^2\"")),
+        &["simulation.end_time=40 s", "simulation.after_full_open=40 s"],
+    );
+    assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
+    let sd = o.summary.steady_descent.as_ref().expect("steady descent");
+    let cds = sd.drag_area_m2 - shipped_p.forebody_drag_area_m2;
+    assert!((cds - a).abs() < 0.03 * a, "{cds} vs {a}");
+    // Both a size and a drag area: refused, naming the field.
+    let both = shipped(C23).replacen(
+        "nominal_diameter = \"23 ft\"",
+        "nominal_diameter = \"23 ft\"\ndrag_area = \"20 m^2\"",
+        1,
+    );
+    let e = build(&both).unwrap_err().to_string();
+    assert!(e.contains("canopy.drag_area") && e.contains("nominal_diameter"), "{e}");
 }
