@@ -14,7 +14,7 @@
 //! take one step at a time under the caller's control (`Stepper`), so one driver loop
 //! locates the events of either; the tests check them on problems with known solutions.
 
-use nalgebra::SVector;
+use nalgebra::{SMatrix, SVector};
 
 mod auto;
 mod dopri5;
@@ -238,6 +238,38 @@ pub struct Counts {
     pub rhs_evals: u64,
     pub accepted: u64,
     pub rejected: u64,
+}
+
+/// Forward-difference Jacobian `df/dy` at `(t, y)` with `f0 = f(t, y)` (the increments of
+/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`); a perturbed state the model refuses
+/// is differenced backwards. `evals` counts the evaluations.
+pub(super) fn fd_jacobian<const N: usize, E>(
+    t: f64,
+    y: &SVector<f64, N>,
+    f0: &SVector<f64, N>,
+    d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    evals: &mut u64,
+) -> Result<SMatrix<f64, N, N>, StepFailure<E>> {
+    let mut jac = SMatrix::<f64, N, N>::zeros();
+    for j in 0..N {
+        let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+        let mut yp = *y;
+        yp[j] += delta;
+        *evals += 1;
+        let col = match d(t, &yp) {
+            Ok(fp) => (fp - f0) / delta,
+            Err(_) => {
+                yp[j] = y[j] - delta;
+                *evals += 1;
+                (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
+            }
+        };
+        if let Some(i) = col.iter().position(|v| !v.is_finite()) {
+            return Err(StepFailure::NonFinite { t, index: i });
+        }
+        jac.set_column(j, &col);
+    }
+    Ok(jac)
 }
 
 /// Finds a root of `g` in `[a, b]` given `ga = g(a)` and `gb = g(b)` of opposite signs,

@@ -8,7 +8,7 @@
 //! formed by forward differences at the step's start (one evaluation per state plus one
 //! for `df/dt`) and kept through the rejected trials of that step.
 
-use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper};
+use super::{fd_jacobian, Accepted, Dense, Eval, Point, StepFailure, Stepper};
 use nalgebra::{SMatrix, SVector};
 
 const GAMMA: f64 = 0.25;
@@ -87,25 +87,7 @@ impl<const N: usize> Rodas4<N> {
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), StepFailure<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
-        let mut jac = SMatrix::<f64, N, N>::zeros();
-        for j in 0..N {
-            let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
-            let mut yp = y;
-            yp[j] += delta;
-            self.p.counts.rhs_evals += 1;
-            let col = match d(t, &yp) {
-                Ok(fp) => (fp - f0) / delta,
-                Err(_) => {
-                    yp[j] = y[j] - delta;
-                    self.p.counts.rhs_evals += 1;
-                    (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
-                }
-            };
-            if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-                return Err(StepFailure::NonFinite { t, index: i });
-            }
-            jac.set_column(j, &col);
-        }
+        let jac = fd_jacobian(t, &y, &f0, d, &mut self.p.counts.rhs_evals)?;
         let delta = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
         self.p.counts.rhs_evals += 1;
         let ft = (d(t + delta, &y).map_err(StepFailure::Model)? - f0) / delta;

@@ -14,7 +14,7 @@
 //! and derivatives (third order, exact at both ends), in `Dense`'s nested form.
 
 use super::rodas4::Lu;
-use super::{Accepted, Dense, Eval, Point, StepFailure, Stepper};
+use super::{fd_jacobian, Accepted, Dense, Eval, Point, StepFailure, Stepper};
 use nalgebra::{SMatrix, SVector};
 
 const GAMMA: f64 = 0.25;
@@ -255,37 +255,6 @@ impl<const N: usize> Sdirk4<N> {
     }
 }
 
-/// Forward-difference Jacobian `df/dy` at `(t, y)` with `f0 = f(t, y)` (the increments of
-/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`); a perturbed state the model refuses
-/// is differenced backwards. `evals` counts the evaluations.
-fn fd_jacobian<const N: usize, E>(
-    t: f64,
-    y: &SVector<f64, N>,
-    f0: &SVector<f64, N>,
-    d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
-    evals: &mut u64,
-) -> Result<SMatrix<f64, N, N>, StepFailure<E>> {
-    let mut jac = SMatrix::<f64, N, N>::zeros();
-    for j in 0..N {
-        let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
-        let mut yp = *y;
-        yp[j] += delta;
-        *evals += 1;
-        let col = match d(t, &yp) {
-            Ok(fp) => (fp - f0) / delta,
-            Err(_) => {
-                yp[j] = y[j] - delta;
-                *evals += 1;
-                (f0 - d(t, &yp).map_err(StepFailure::Model)?) / delta
-            }
-        };
-        if let Some(i) = col.iter().position(|v| !v.is_finite()) {
-            return Err(StepFailure::NonFinite { t, index: i });
-        }
-        jac.set_column(j, &col);
-    }
-    Ok(jac)
-}
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
     fn at(p: Point<N>) -> Self {
@@ -434,6 +403,21 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
 /// The order-4 weights: the last row of the Butcher matrix, with `GAMMA` on its diagonal.
 const A_LAST: [f64; 5] = [A[4][0], A[4][1], A[4][2], A[4][3], GAMMA];
 
+/// The tableau for the tests: the strictly lower part, the nodes, both weights, gamma.
 #[cfg(test)]
-pub(super) const TABLEAU: ([[f64; 4]; 5], [f64; 5], [f64; 5], [f64; 5], f64) =
-    (A, C, A_LAST, B_HAT, GAMMA);
+pub(super) struct Tableau {
+    pub a: [[f64; 4]; 5],
+    pub c: [f64; 5],
+    pub b: [f64; 5],
+    pub b_hat: [f64; 5],
+    pub gamma: f64,
+}
+
+#[cfg(test)]
+pub(super) const TABLEAU: Tableau = Tableau {
+    a: A,
+    c: C,
+    b: A_LAST,
+    b_hat: B_HAT,
+    gamma: GAMMA,
+};

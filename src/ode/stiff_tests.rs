@@ -51,7 +51,7 @@ fn two_masses() -> Matrix4<f64> {
 
 #[test]
 fn sdirk4_tableau_meets_the_order_conditions_and_is_l_stable() {
-    let (a, c, b, bh, g) = TABLEAU;
+    let (a, c, b, bh, g) = (TABLEAU.a, TABLEAU.c, TABLEAU.b, TABLEAU.b_hat, TABLEAU.gamma);
     // Full matrix with the diagonal.
     let full = |i: usize, j: usize| {
         if i == j {
@@ -62,8 +62,8 @@ fn sdirk4_tableau_meets_the_order_conditions_and_is_l_stable() {
             0.0
         }
     };
-    for i in 0..5 {
-        assert!(((0..5).map(|j| full(i, j)).sum::<f64>() - c[i]).abs() < 1e-14);
+    for (i, ci) in c.iter().enumerate() {
+        assert!(((0..5).map(|j| full(i, j)).sum::<f64>() - ci).abs() < 1e-14);
     }
     let ac: Vec<f64> = (0..5).map(|i| (0..5).map(|j| full(i, j) * c[j]).sum()).collect();
     let ac2: Vec<f64> = (0..5).map(|i| (0..5).map(|j| full(i, j) * c[j] * c[j]).sum()).collect();
