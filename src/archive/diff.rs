@@ -215,6 +215,14 @@ pub(super) fn at(t: &[f64], v: &[f64], x: f64, k: usize) -> f64 {
         }
         return v[j];
     }
+    // Recorded times are whole nanoseconds: an event at the last (or first) step's time
+    // can fall within one of it past the sample, and is that sample's value.
+    if i >= t.len() && t.last().is_some_and(|&l| x - l <= 1e-9) {
+        return v[t.len() - 1];
+    }
+    if i == 0 && t.first().is_some_and(|&f| f - x <= 1e-9) && !t.is_empty() {
+        return v[0];
+    }
     if i == 0 || i >= t.len() {
         return f64::NAN;
     }
