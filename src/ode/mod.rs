@@ -241,9 +241,7 @@ pub struct Counts {
 }
 
 /// Forward-difference Jacobian `df/dy` at `(t, y)` with `f0 = f(t, y)` (the increments of
-/// the `rodas` code: `scale sqrt(eps max(1e-5, |y_j|))`, `scale` 1 for a Rosenbrock method, whose
-/// order rests on the Jacobian's accuracy; smaller for Newton iterations, whose accuracy
-/// does not: `Sdirk4`); a perturbed state the model refuses
+/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`); a perturbed state the model refuses
 /// is differenced backwards. `evals` counts the evaluations.
 pub(super) fn fd_jacobian<const N: usize, E>(
     t: f64,
@@ -251,11 +249,10 @@ pub(super) fn fd_jacobian<const N: usize, E>(
     f0: &SVector<f64, N>,
     d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     evals: &mut u64,
-    scale: f64,
 ) -> Result<SMatrix<f64, N, N>, StepFailure<E>> {
     let mut jac = SMatrix::<f64, N, N>::zeros();
     for j in 0..N {
-        let delta = scale * (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+        let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
         let mut yp = *y;
         yp[j] += delta;
         *evals += 1;

@@ -41,18 +41,6 @@ const THETA_REFRESH: f64 = 0.1;
 const THETA_REJACOBIAN: f64 = 0.5;
 /// Jacobians a stage may form before the trial is given up.
 const MAX_REJACOBIAN: usize = 2;
-/// The finite-difference increments of the Jacobian, relative to RODAS's
-/// `sqrt(eps |y_j|)`. A settled descent sits on the hysteresis law's kink at zero strain
-/// rate, where the model keeps an oscillation of the radial velocities of order 1e-8 m/s
-/// (docs/integrators.md): RODAS's increments on the velocities (~6e-8 m/s at 15 m/s) are
-/// larger, so its columns straddle the kink and mix the damped side's slope with the
-/// undamped one's, and the iterations diverge at any step above ~3e-5 s (measured on the
-/// drogue). A thousandth of them stays on the side the state is on (drogue variants,
-/// settled steps per second: with 1e-2 three of nine stayed at 200-16 000, with 1e-3 all
-/// five tried at 26 or fewer; docs/integrators.md). The rounding it leaves in the
-/// Jacobian (~1e-5 of its entries) costs iterations, not accuracy; 1e-4 (~1e-4 of them)
-/// cost the stiff two-mass test problem 9 644 steps against 2 651.
-const JACOBIAN_INCREMENT: f64 = 0.001;
 /// Step-size factor limits and safety (as `Rodas4`).
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
@@ -111,7 +99,7 @@ impl<const N: usize> Sdirk4<N> {
     ) -> Result<(), StepFailure<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
         let mut evals = 0;
-        let jac = fd_jacobian(t, &y, &f0, d, &mut evals, JACOBIAN_INCREMENT);
+        let jac = fd_jacobian(t, &y, &f0, d, &mut evals);
         self.p.counts.rhs_evals += evals;
         self.jac = Some(jac?);
         self.jac_fresh = true;
@@ -225,7 +213,7 @@ impl<const N: usize> Sdirk4<N> {
                     };
                     evals += 1;
                     let mut cols = 0u64;
-                    let jac = match fd_jacobian(tz, &yz, &fz, d, &mut cols, JACOBIAN_INCREMENT) {
+                    let jac = match fd_jacobian(tz, &yz, &fz, d, &mut cols) {
                         Ok(j) => j,
                         Err(e) => {
                             evals += cols;
