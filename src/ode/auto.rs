@@ -83,6 +83,8 @@ pub struct Auto<const N: usize> {
     rho: Option<f64>,
     /// Evaluations and steps since the switch to the implicit method.
     implicit_work: (u64, u64),
+    /// The implicit method's Jacobian increments (`Stepper::set_jacobian_scales`).
+    scales: [f64; N],
     switch: Option<Switch>,
 }
 
@@ -121,7 +123,9 @@ impl<const N: usize> Auto<N> {
                         self.stiff
                     ),
                 });
-                self.m = Method::Implicit(<Sdirk4<N> as Stepper<N, ()>>::at(p));
+                let mut s = <Sdirk4<N> as Stepper<N, ()>>::at(p);
+                <Sdirk4<N> as Stepper<N, ()>>::set_jacobian_scales(&mut s, self.scales);
+                self.m = Method::Implicit(s);
                 self.stiff = 0;
                 self.cheap = 0;
                 self.rho = None;
@@ -221,6 +225,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
             cheap: 0,
             rho: None,
             implicit_work: (0, 0),
+            scales: [1.0; N],
             switch: None,
         }
     }
@@ -262,6 +267,13 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
 
     fn take_switch(&mut self) -> Option<Switch> {
         self.switch.take()
+    }
+
+    fn set_jacobian_scales(&mut self, scales: [f64; N]) {
+        self.scales = scales;
+        if let Method::Implicit(s) = &mut self.m {
+            Stepper::<N, O>::set_jacobian_scales(s, scales);
+        }
     }
 
     fn point(&self) -> &Point<N> {

@@ -119,6 +119,10 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
     fn take_switch(&mut self) -> Option<Switch> {
         None
     }
+    /// Per-component factors on the finite-difference increments of a Jacobian used only
+    /// by Newton iterations (`Sdirk4`; a Rosenbrock method keeps its own, its order rests
+    /// on the Jacobian's accuracy).
+    fn set_jacobian_scales(&mut self, _scales: [f64; N]) {}
     /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
     /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
     fn step<E>(
@@ -241,7 +245,7 @@ pub struct Counts {
 }
 
 /// Forward-difference Jacobian `df/dy` at `(t, y)` with `f0 = f(t, y)` (the increments of
-/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`); a perturbed state the model refuses
+/// the `rodas` code: `sqrt(eps max(1e-5, |y_j|))`, times `scales[j]`); a perturbed state the model refuses
 /// is differenced backwards. `evals` counts the evaluations.
 pub(super) fn fd_jacobian<const N: usize, E>(
     t: f64,
@@ -249,10 +253,11 @@ pub(super) fn fd_jacobian<const N: usize, E>(
     f0: &SVector<f64, N>,
     d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     evals: &mut u64,
+    scales: &[f64; N],
 ) -> Result<SMatrix<f64, N, N>, StepFailure<E>> {
     let mut jac = SMatrix::<f64, N, N>::zeros();
     for j in 0..N {
-        let delta = (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
+        let delta = scales[j] * (f64::EPSILON * y[j].abs().max(1e-5)).sqrt();
         let mut yp = *y;
         yp[j] += delta;
         *evals += 1;

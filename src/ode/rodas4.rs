@@ -87,7 +87,7 @@ impl<const N: usize> Rodas4<N> {
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<(SMatrix<f64, N, N>, SVector<f64, N>), StepFailure<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
-        let jac = fd_jacobian(t, &y, &f0, d, &mut self.p.counts.rhs_evals)?;
+        let jac = fd_jacobian(t, &y, &f0, d, &mut self.p.counts.rhs_evals, &[1.0; N])?;
         let delta = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
         self.p.counts.rhs_evals += 1;
         let ft = (d(t + delta, &y).map_err(StepFailure::Model)? - f0) / delta;

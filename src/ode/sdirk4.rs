@@ -59,6 +59,8 @@ pub struct Sdirk4<const N: usize> {
     lu: Option<(f64, Lu<N>)>,
     /// The largest convergence rate of the last accepted step's iterations.
     theta: f64,
+    /// Factors on the Jacobian's finite-difference increments (`set_jacobian_scales`).
+    scales: [f64; N],
     /// `theta / (1 - theta)` of the last converged stage: the first iteration of the next
     /// stage is tested with it (Hairer's `faccon`, `radau5`/`sdirk4`).
     eta: f64,
@@ -99,7 +101,7 @@ impl<const N: usize> Sdirk4<N> {
     ) -> Result<(), StepFailure<E>> {
         let (t, y, f0) = (self.p.t, self.p.y, self.p.f);
         let mut evals = 0;
-        let jac = fd_jacobian(t, &y, &f0, d, &mut evals);
+        let jac = fd_jacobian(t, &y, &f0, d, &mut evals, &self.scales);
         self.p.counts.rhs_evals += evals;
         self.jac = Some(jac?);
         self.jac_fresh = true;
@@ -213,7 +215,7 @@ impl<const N: usize> Sdirk4<N> {
                     };
                     evals += 1;
                     let mut cols = 0u64;
-                    let jac = match fd_jacobian(tz, &yz, &fz, d, &mut cols) {
+                    let jac = match fd_jacobian(tz, &yz, &fz, d, &mut cols, &self.scales) {
                         Ok(j) => j,
                         Err(e) => {
                             evals += cols;
@@ -265,6 +267,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
             formed: false,
             lu: None,
             theta: 0.0,
+            scales: [1.0; N],
             eta: 1.0,
         }
     }
@@ -390,6 +393,10 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
             }
             h = (h * if err.is_finite() { fac.min(1.0) } else { 0.25 }).max(tol.min_step);
         }
+    }
+
+    fn set_jacobian_scales(&mut self, scales: [f64; N]) {
+        self.scales = scales;
     }
 
     fn point(&self) -> &Point<N> {

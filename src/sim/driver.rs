@@ -50,6 +50,9 @@ pub(super) trait Phase<const N: usize> {
     fn next_time(&self) -> f64;
     /// The largest step now (`integrator.max_step` unless the phase holds another).
     fn max_step(&self) -> f64;
+    /// Factors on the finite-difference increments of a Newton method's Jacobian, per
+    /// state component (`ode::Stepper::set_jacobian_scales`).
+    const JACOBIAN_SCALES: [f64; N] = [1.0; N];
     /// Bookkeeping of the summary after a step is recorded.
     fn recorded(&mut self, _r: &mut Run, _out: &Outputs) {}
     /// Fills the impulses of a velocity jump from `before` to `after` (the restart's) into
@@ -264,6 +267,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
     let (mut integ, mut s_prev) = S::start(tol, t0, y0, &mut |t, y| (P::EVAL)(p, t, y, &mode))
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
+    integ.set_jacobian_scales(P::JACOBIAN_SCALES);
     loop {
         if r.cancelled() {
             phase.cancelled(r, &mut peaks)?;

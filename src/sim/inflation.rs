@@ -293,6 +293,20 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
     const EVAL: EvalFn<{ phase2::N }, Mode, Solver> = phase2::eval;
     const DERIV: DerivFn<{ phase2::N }, Mode> = phase2::deriv;
 
+    /// The axial velocities' increments a thousandth of the others': a settled descent
+    /// sits on the hysteresis law's kink at zero strain rate with an oscillation of the
+    /// strain rates far below what `sqrt(eps |v|)` at tens of m/s moves them by, so the
+    /// Jacobian's velocity columns would straddle the kink and Newton's iterations diverge
+    /// (docs/integrators.md). Rounding left in those columns (~1e-5 of them) costs
+    /// iterations, not accuracy.
+    const JACOBIAN_SCALES: [f64; phase2::N] = {
+        let mut s = [1.0; phase2::N];
+        s[phase2::VF] = 1e-3;
+        s[phase2::VS] = 1e-3;
+        s[phase2::VC] = 1e-3;
+        s
+    };
+
     /// `integrator.max_step` up to full open, `integrator.descent_max_step` after it:
     /// the descent's step follows its own time scale (docs/integrators.md).
     fn max_step(&self) -> f64 {
