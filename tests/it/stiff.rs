@@ -47,6 +47,11 @@ fn a_settled_stiff_descent_takes_steps_by_its_own_time_scale() {
     let dopri = (e4.summary.steps - e2.summary.steps) as f64 / 2.0;
     assert!(dopri > 5e4, "Dormand-Prince {dopri} steps/s");
     assert!(auto < 2e4 && auto * 5.0 < dopri, "switching {auto} steps/s, Dormand-Prince {dopri}");
+    // Settled (20-30 s of descent): the goal, at most 1 000 steps per second.
+    let (long, rec30) = run(DROGUE, &["simulation.end_time=30 s"]);
+    assert!(long.error.is_none(), "{:?}", long.error);
+    let settled = per_s(&rec30.diagnostics, 20.0, 30.0);
+    assert!(settled <= 1000.0, "settled descent {settled} steps/s");
     // The same descent: velocity and altitude at the end, to the tolerance.
     for (a, b) in [
         (out.summary.final_velocity_m_s, e4.summary.final_velocity_m_s),
