@@ -44,14 +44,28 @@ fn main() {
     let reps = common::reps(31);
     println!(
         "{:<52} {:>8} {:>9} {:>10} {:>10} {:>10} {:>9} {:>8} {:>10}",
-        "input", "steps", "rhs evals", "median ms", "min ms", "max ms", "us/step", "ns/eval", "settled/s"
+        "input",
+        "steps",
+        "rhs evals",
+        "median ms",
+        "min ms",
+        "max ms",
+        "us/step",
+        "ns/eval",
+        "settled/s"
     );
     let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let ground = ["simulation.end_time=600 s", "simulation.after_full_open=600 s"];
+    let ground = [
+        "simulation.end_time=600 s",
+        "simulation.after_full_open=600 s",
+    ];
     let dopri5 = "integrator.inflation_method=dopri5";
     // The integration before the stiffness switch: Dormand-Prince in phase II, held to
     // the inputs' 2-ms largest step through the descent as well.
-    let before = ["integrator.inflation_method=dopri5", "integrator.descent_max_step=0.002 s"];
+    let before = [
+        "integrator.inflation_method=dopri5",
+        "integrator.descent_max_step=0.002 s",
+    ];
     let c23 = "configs/23ft-ribbon.toml";
     let c76 = "configs/76ft-ribbon.toml";
     let drogue = "tests/data/inputs/stiff-drogue.toml";
@@ -60,12 +74,32 @@ fn main() {
         (c76, "", set(&[]), reps),
         (c23, " (phase II dopri5)", set(&[dopri5]), reps),
         (c76, " (phase II dopri5)", set(&[dopri5]), reps),
-        (c23, " (phase I dopri5)", set(&["integrator.deployment_method=dopri5"]), reps),
-        (c76, " (phase I dopri5)", set(&["integrator.deployment_method=dopri5"]), reps),
+        (
+            c23,
+            " (phase I dopri5)",
+            set(&["integrator.deployment_method=dopri5"]),
+            reps,
+        ),
+        (
+            c76,
+            " (phase I dopri5)",
+            set(&["integrator.deployment_method=dopri5"]),
+            reps,
+        ),
         (c76, " to the ground", set(&ground), reps.div_ceil(4)),
-        (c76, " to the ground (before)", set(&[&ground[..], &before[..]].concat()), reps.div_ceil(4)),
+        (
+            c76,
+            " to the ground (before)",
+            set(&[&ground[..], &before[..]].concat()),
+            reps.div_ceil(4),
+        ),
         (drogue, " to the ground", set(&ground), reps.div_ceil(10)),
-        (drogue, " 30 s (phase II dopri5)", set(&["simulation.end_time=30 s", dopri5]), 3.min(reps)),
+        (
+            drogue,
+            " 30 s (phase II dopri5)",
+            set(&["simulation.end_time=30 s", dopri5]),
+            3.min(reps),
+        ),
     ];
     for (file, label, sets, n) in cases {
         let (_, p) = config::load(Path::new(file), &sets).expect("input");

@@ -65,7 +65,11 @@ pub(super) fn sized(c: &Check, f: &InputFile, target: f64) -> Result<Params, Con
         } else {
             lo = lo.max(x1);
         }
-        let mut next = if g1 != g0 { x1 - g1 * (x1 - x0) / (g1 - g0) } else { x1 - 0.5 * g1 };
+        let mut next = if g1 != g0 {
+            x1 - g1 * (x1 - x0) / (g1 - g0)
+        } else {
+            x1 - 0.5 * g1
+        };
         if !(next > lo && next < hi && next.is_finite()) {
             next = if lo.is_finite() && hi.is_finite() {
                 0.5 * (lo + hi)

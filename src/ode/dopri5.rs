@@ -202,7 +202,11 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 self.ln_err_old = ln_err.max(LN_ERR_FLOOR);
                 let fac = if rejected { fac.min(1.0) } else { fac };
                 let dy = (y1 - y6).norm();
-                self.h_lambda = if dy > 0.0 { h * (k7 - k6).norm() / dy } else { 0.0 };
+                self.h_lambda = if dy > 0.0 {
+                    h * (k7 - k6).norm() / dy
+                } else {
+                    0.0
+                };
                 return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }
             rejected = true;

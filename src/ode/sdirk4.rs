@@ -192,7 +192,10 @@ impl<const N: usize> Sdirk4<N> {
                         let theta = n / np;
                         theta_max = theta_max.max(theta);
                         eta = theta / (1.0 - theta).max(1e-3);
-                        (theta < 1.0 && eta * n <= NEWTON_TOL, theta > THETA_REJACOBIAN)
+                        (
+                            theta < 1.0 && eta * n <= NEWTON_TOL,
+                            theta > THETA_REJACOBIAN,
+                        )
                     }
                 };
                 prev = Some(n);
@@ -256,7 +259,6 @@ impl<const N: usize> Sdirk4<N> {
         })
     }
 }
-
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
     fn at(p: Point<N>) -> Self {

@@ -42,16 +42,34 @@ fn integrate<S: Stepper<4, ()>>(
 fn two_masses() -> Matrix4<f64> {
     let (m1, m2, k0, k, c) = (10.0, 0.01, 10.0, 1e5, 50.0);
     Matrix4::new(
-        0.0, 1.0, 0.0, 0.0,
-        -(k0 + k) / m1, -c / m1, k / m1, c / m1,
-        0.0, 0.0, 0.0, 1.0,
-        k / m2, c / m2, -k / m2, -c / m2,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        -(k0 + k) / m1,
+        -c / m1,
+        k / m1,
+        c / m1,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        k / m2,
+        c / m2,
+        -k / m2,
+        -c / m2,
     )
 }
 
 #[test]
 fn sdirk4_tableau_meets_the_order_conditions_and_is_l_stable() {
-    let (a, c, b, bh, g) = (TABLEAU.a, TABLEAU.c, TABLEAU.b, TABLEAU.b_hat, TABLEAU.gamma);
+    let (a, c, b, bh, g) = (
+        TABLEAU.a,
+        TABLEAU.c,
+        TABLEAU.b,
+        TABLEAU.b_hat,
+        TABLEAU.gamma,
+    );
     // Full matrix with the diagonal.
     let full = |i: usize, j: usize| {
         if i == j {
@@ -65,9 +83,15 @@ fn sdirk4_tableau_meets_the_order_conditions_and_is_l_stable() {
     for (i, ci) in c.iter().enumerate() {
         assert!(((0..5).map(|j| full(i, j)).sum::<f64>() - ci).abs() < 1e-14);
     }
-    let ac: Vec<f64> = (0..5).map(|i| (0..5).map(|j| full(i, j) * c[j]).sum()).collect();
-    let ac2: Vec<f64> = (0..5).map(|i| (0..5).map(|j| full(i, j) * c[j] * c[j]).sum()).collect();
-    let aac: Vec<f64> = (0..5).map(|i| (0..5).map(|j| full(i, j) * ac[j]).sum()).collect();
+    let ac: Vec<f64> = (0..5)
+        .map(|i| (0..5).map(|j| full(i, j) * c[j]).sum())
+        .collect();
+    let ac2: Vec<f64> = (0..5)
+        .map(|i| (0..5).map(|j| full(i, j) * c[j] * c[j]).sum())
+        .collect();
+    let aac: Vec<f64> = (0..5)
+        .map(|i| (0..5).map(|j| full(i, j) * ac[j]).sum())
+        .collect();
     let dot = |w: &[f64; 5], v: &dyn Fn(usize) -> f64| (0..5).map(|i| w[i] * v(i)).sum::<f64>();
     let conditions = |w: &[f64; 5]| {
         [
@@ -96,7 +120,9 @@ fn sdirk4_tableau_meets_the_order_conditions_and_is_l_stable() {
 
 #[test]
 fn sdirk4_converges_at_fourth_order_on_a_smooth_problem() {
-    let a = Matrix4::new(0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -4.0, 0.0);
+    let a = Matrix4::new(
+        0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -4.0, 0.0,
+    );
     let y0 = Vector4::new(1.0, 0.0, 0.0, 2.0);
     let exact = (a * 10.0).exp() * y0;
     let mut runs = vec![];
@@ -104,7 +130,10 @@ fn sdirk4_converges_at_fourth_order_on_a_smooth_problem() {
         let (y, c, _) = integrate::<Sdirk4<4>>(tol(rtol), &a, y0, 10.0);
         runs.push(((y - exact).norm(), c.accepted));
     }
-    assert!(runs[0].0 < 1e-4 && runs[1].0 < 1e-6 && runs[2].0 < 1e-8, "{runs:?}");
+    assert!(
+        runs[0].0 < 1e-4 && runs[1].0 < 1e-6 && runs[2].0 < 1e-8,
+        "{runs:?}"
+    );
     // Fourth order: 100x tighter costs about 100^(1/4) ~ 3.2x the steps.
     let ratio = runs[2].1 as f64 / runs[1].1 as f64;
     assert!(ratio > 2.0 && ratio < 5.0, "{runs:?}");
@@ -144,7 +173,9 @@ fn the_stiff_member_problem_is_solved_by_both_methods_and_the_stiff_one_at_large
 
 #[test]
 fn the_switching_stepper_stays_explicit_on_a_problem_that_is_not_stiff() {
-    let a = Matrix4::new(0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -4.0, 0.0);
+    let a = Matrix4::new(
+        0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -4.0, 0.0,
+    );
     let y0 = Vector4::new(1.0, 0.0, 0.0, 2.0);
     let (ye, ce, _) = integrate::<Dopri5<4>>(tol(1e-8), &a, y0, 10.0);
     let (ya, ca, sw) = integrate::<Auto<4>>(tol(1e-8), &a, y0, 10.0);

@@ -25,7 +25,10 @@ fn a_bag_that_stops_short_of_line_stretch_is_a_failed_run_that_keeps_its_record(
     let s = &o.summary;
     assert_eq!(s.status, "failed");
     let why = s.error.as_deref().unwrap();
-    assert!(why.starts_with("deployment failed: the bag stopped"), "{why}");
+    assert!(
+        why.starts_with("deployment failed: the bag stopped"),
+        "{why}"
+    );
     assert!(why.contains("short of line stretch"), "{why}");
     // The shortfall is the line length less the longest deployed length recorded.
     let longest = rec
@@ -40,31 +43,54 @@ fn a_bag_that_stops_short_of_line_stretch_is_a_failed_run_that_keeps_its_record(
         .and_then(|w| w.split(' ').next())
         .and_then(|v| v.parse().ok())
         .unwrap();
-    assert!((said - (line - longest)).abs() < 0.006, "{said} vs {}", line - longest);
+    assert!(
+        (said - (line - longest)).abs() < 0.006,
+        "{said} vs {}",
+        line - longest
+    );
     let end = s.events.last().unwrap();
     assert_eq!(end.name(), "end");
-    assert!(end.detail.starts_with("deployment failed"), "{}", end.detail);
+    assert!(
+        end.detail.starts_with("deployment failed"),
+        "{}",
+        end.detail
+    );
     assert!(rec.finished && !rec.steps.is_empty());
     // The command says it and exits 1, and the recording is complete.
     let f = common::tmp("hardware", "weak.toml");
     std::fs::write(&f, weak_ejection()).unwrap();
     let mcap = f.with_extension("mcap");
     let out = common::bin()
-        .args(["simulate", f.to_str().unwrap(), "--force", "-o", mcap.to_str().unwrap()])
+        .args([
+            "simulate",
+            f.to_str().unwrap(),
+            "--force",
+            "-o",
+            mcap.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("deployment failed"));
-    let ins = common::bin().args(["inspect", mcap.to_str().unwrap()]).output().unwrap();
+    let ins = common::bin()
+        .args(["inspect", mcap.to_str().unwrap()])
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&ins.stdout);
-    assert!(ins.status.success() && text.contains("\"failed\""), "{text}");
+    assert!(
+        ins.status.success() && text.contains("\"failed\""),
+        "{text}"
+    );
 }
 
 #[test]
 fn the_ground_before_full_open_is_a_failed_run_in_either_phase() {
     for (alt, words) in [
         ("3 m", "short of line stretch"),
-        ("40 m", "was not full open when the forebody reached the ground"),
+        (
+            "40 m",
+            "was not full open when the forebody reached the ground",
+        ),
     ] {
         let sets = [
             format!("deployment.altitude={alt}"),
@@ -82,7 +108,11 @@ fn the_ground_before_full_open_is_a_failed_run_in_either_phase() {
 #[test]
 fn an_end_time_during_a_deployment_that_goes_on_is_not_a_failure() {
     for end in ["0.1 s", "0.5 s"] {
-        let (o, _) = run_text("short.toml", &shipped(C23), &[&format!("simulation.end_time={end}")]);
+        let (o, _) = run_text(
+            "short.toml",
+            &shipped(C23),
+            &[&format!("simulation.end_time={end}")],
+        );
         assert_eq!(o.summary.status, "ok", "{end}: {:?}", o.summary.error);
     }
 }
@@ -93,12 +123,19 @@ fn an_ejection_faster_than_the_descent_deploys_the_parachute() {
     let (o, rec) = run_text(
         "fast.toml",
         &shipped(DROGUE),
-        &["deployment.bag_ejection_velocity=60 m/s", "simulation.end_time=1 s"],
+        &[
+            "deployment.bag_ejection_velocity=60 m/s",
+            "simulation.end_time=1 s",
+        ],
     );
     assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
     assert!(o.summary.full_open_t_s.is_some());
     // The pack moved against the flight direction at first.
-    assert!(rec.steps[0].state.bag_velocity_m_s < 0.0, "{}", rec.steps[0].state.bag_velocity_m_s);
+    assert!(
+        rec.steps[0].state.bag_velocity_m_s < 0.0,
+        "{}",
+        rec.steps[0].state.bag_velocity_m_s
+    );
 }
 
 /// The 23-ft input's [lines] with its table replaced by `with` (the rest kept).
@@ -149,7 +186,13 @@ fn a_line_by_its_rated_strength_takes_the_nylon_curve() {
     assert_eq!(ea.len(), eb.len());
     for (x, y) in ea.iter().zip(eb) {
         assert_eq!(x.name(), y.name());
-        assert!((x.t_s - y.t_s).abs() < 1e-6, "{}: {} vs {}", x.name(), x.t_s, y.t_s);
+        assert!(
+            (x.t_s - y.t_s).abs() < 1e-6,
+            "{}: {} vs {}",
+            x.name(),
+            x.t_s,
+            y.t_s
+        );
     }
     let (sa, sb) = (a.summary.snatch.unwrap(), b.summary.snatch.unwrap());
     assert!((sa.peak_load_n - sb.peak_load_n).abs() < 1e-6 * sa.peak_load_n);
@@ -162,7 +205,9 @@ fn a_line_by_its_rated_strength_takes_the_nylon_curve() {
             "nylon",
         ),
         (
-            lines_by("material = \"nylon\"\nload_strain = [[0, \"0 lbf\"], [\"25 %\", \"9000 lbf\"]]"),
+            lines_by(
+                "material = \"nylon\"\nload_strain = [[0, \"0 lbf\"], [\"25 %\", \"9000 lbf\"]]",
+            ),
             "lines.material",
             "leave it out",
         ),
@@ -170,7 +215,10 @@ fn a_line_by_its_rated_strength_takes_the_nylon_curve() {
     ] {
         let f = common::tmp("hardware", "bad-lines.toml");
         std::fs::write(&f, &text).unwrap();
-        let out = common::bin().args(["check", f.to_str().unwrap()]).output().unwrap();
+        let out = common::bin()
+            .args(["check", f.to_str().unwrap()])
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
         assert!(err.contains(field) && err.contains(words), "{err}");
@@ -195,12 +243,17 @@ fn sized_by(line: &str) -> String {
 fn a_canopy_given_by_its_drag_area_is_sized_to_it() {
     use chutesim::check::steady_drag_area_m2;
     use chutesim::config::{self, Source};
-    let build = |text: &str| config::build(&Source::from_text("da.toml", text.to_string()).unwrap());
+    let build =
+        |text: &str| config::build(&Source::from_text("da.toml", text.to_string()).unwrap());
     let shipped_p = build(&shipped(C23)).unwrap();
     let a = steady_drag_area_m2(&shipped_p).unwrap();
     // The shipped canopy's own drag area gives back its 23 ft.
     let p = build(&sized_by(&format!("drag_area = \"{a} m^2\""))).unwrap();
-    assert!((p.nominal_diameter_m - 23.0 * 0.3048).abs() < 1e-6, "{}", p.nominal_diameter_m);
+    assert!(
+        (p.nominal_diameter_m - 23.0 * 0.3048).abs() < 1e-6,
+        "{}",
+        p.nominal_diameter_m
+    );
     // Twice the area: the drag area found is the one asked for, the shape the same
     // (everything relative follows the size), so D_0 grows by about sqrt(2).
     let q = build(&sized_by(&format!("drag_area = \"{} m^2\"", 2.0 * a))).unwrap();
@@ -213,7 +266,10 @@ fn a_canopy_given_by_its_drag_area_is_sized_to_it() {
     let (o, _) = run_text(
         "da.toml",
         &sized_by(&format!("drag_area = \"{a} m^2\"")),
-        &["simulation.end_time=40 s", "simulation.after_full_open=40 s"],
+        &[
+            "simulation.end_time=40 s",
+            "simulation.after_full_open=40 s",
+        ],
     );
     assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
     let sd = o.summary.steady_descent.as_ref().expect("steady descent");
@@ -226,5 +282,8 @@ fn a_canopy_given_by_its_drag_area_is_sized_to_it() {
         1,
     );
     let e = build(&both).unwrap_err().to_string();
-    assert!(e.contains("canopy.drag_area") && e.contains("nominal_diameter"), "{e}");
+    assert!(
+        e.contains("canopy.drag_area") && e.contains("nominal_diameter"),
+        "{e}"
+    );
 }

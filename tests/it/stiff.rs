@@ -46,7 +46,10 @@ fn a_settled_stiff_descent_takes_steps_by_its_own_time_scale() {
     let (e2, e4) = (explicit("2 s"), explicit("4 s"));
     let dopri = (e4.summary.steps - e2.summary.steps) as f64 / 2.0;
     assert!(dopri > 5e4, "Dormand-Prince {dopri} steps/s");
-    assert!(auto < 2e4 && auto * 5.0 < dopri, "switching {auto} steps/s, Dormand-Prince {dopri}");
+    assert!(
+        auto < 2e4 && auto * 5.0 < dopri,
+        "switching {auto} steps/s, Dormand-Prince {dopri}"
+    );
     // Settled (20-30 s of descent): the goal, at most 1 000 steps per second.
     let (long, rec30) = run(DROGUE, &["simulation.end_time=30 s"]);
     assert!(long.error.is_none(), "{:?}", long.error);
@@ -54,7 +57,10 @@ fn a_settled_stiff_descent_takes_steps_by_its_own_time_scale() {
     assert!(settled <= 1000.0, "settled descent {settled} steps/s");
     // The same descent: velocity and altitude at the end, to the tolerance.
     for (a, b) in [
-        (out.summary.final_velocity_m_s, e4.summary.final_velocity_m_s),
+        (
+            out.summary.final_velocity_m_s,
+            e4.summary.final_velocity_m_s,
+        ),
         (out.summary.final_altitude_m, e4.summary.final_altitude_m),
     ] {
         assert!(rel(a, b) < 1e-6, "{a} vs {b}");
@@ -84,15 +90,28 @@ fn the_switch_is_an_event_at_a_step_end_with_its_reason() {
         assert!(s.t_s > event_t(&out, "full_extension").unwrap());
     }
     // The explicit method alone records none.
-    let (plain, _) = run(DROGUE, &["simulation.end_time=0.5 s", "integrator.inflation_method=dopri5"]);
-    assert!(plain.summary.events.iter().all(|e| e.name() != "integrator_switch"));
+    let (plain, _) = run(
+        DROGUE,
+        &[
+            "simulation.end_time=0.5 s",
+            "integrator.inflation_method=dopri5",
+        ],
+    );
+    assert!(plain
+        .summary
+        .events
+        .iter()
+        .all(|e| e.name() != "integrator_switch"));
 }
 
 #[test]
 fn shipped_inputs_give_the_explicit_methods_results_within_the_tolerance() {
     // Every peak and event time within 1e-4 of Dormand-Prince alone (the bound
     // is 0.1 %), and the 76-ft flown to the ground in fewer than 25 000 steps.
-    let ground = ["simulation.end_time=600 s", "simulation.after_full_open=600 s"];
+    let ground = [
+        "simulation.end_time=600 s",
+        "simulation.after_full_open=600 s",
+    ];
     for (file, sets) in [(C23, &[][..]), (C76, &[][..]), (C76, &ground[..])] {
         let mut with: Vec<&str> = sets.to_vec();
         let a = run_null(file, &with);
@@ -110,15 +129,24 @@ fn shipped_inputs_give_the_explicit_methods_results_within_the_tolerance() {
         assert_eq!(ea.len(), eb.len(), "{file} {sets:?}");
         for (x, y) in ea.iter().zip(&eb) {
             assert_eq!(x.0, y.0);
-            assert!((x.1 - y.1).abs() <= 1e-4 * y.1.max(1e-3), "{file} {}: {} vs {}", x.0, x.1, y.1);
+            assert!(
+                (x.1 - y.1).abs() <= 1e-4 * y.1.max(1e-3),
+                "{file} {}: {} vs {}",
+                x.0,
+                x.1,
+                y.1
+            );
             if let (Some(p), Some(q)) = (x.2, y.2) {
                 assert!(rel(p, q) < 1e-4, "{file} {}: {p} vs {q}", x.0);
             }
         }
         if sets.len() == 2 {
             assert!(event_t(&a, "touchdown").is_some());
-            assert!(a.summary.steps < 25_000, "76-ft to the ground: {} steps", a.summary.steps);
+            assert!(
+                a.summary.steps < 25_000,
+                "76-ft to the ground: {} steps",
+                a.summary.steps
+            );
         }
     }
 }
-
