@@ -1,13 +1,13 @@
 //! The validation pass: the typed input file into `Params`, every check in one place,
 //! each error naming the field (and through `Source`, the file and line).
 
-use super::file::{InputFile, LoadStrainSpec, MemberSpec};
+use super::file::InputFile;
 use super::quantity::Ratio;
 use super::{read, ConfigError, Source};
 use crate::atmosphere::{Atmosphere, Us76};
 use crate::model::crown;
 use crate::params::*;
-use crate::table::{Line, LoadStrain};
+use crate::table::Line;
 use crate::units::G0;
 
 /// Default strain-rate scale of the loading-to-unloading switch, 1/s: small against the
@@ -56,7 +56,12 @@ impl Check<'_> {
     }
 
     /// A fraction in (0, 1]; `meaning` (with its leading space, or empty) says what it is.
-    fn unit_fraction(&self, path: &str, x: f64, meaning: &str) -> Result<f64, ConfigError> {
+    pub(super) fn unit_fraction(
+        &self,
+        path: &str,
+        x: f64,
+        meaning: &str,
+    ) -> Result<f64, ConfigError> {
         if !(x > 0.0 && x <= 1.0) {
             return Err(self.err(
                 path,
@@ -64,126 +69,6 @@ impl Check<'_> {
             ));
         }
         Ok(x)
-    }
-
-    fn load_strain(&self, path: &str, pts: &LoadStrainSpec) -> Result<LoadStrain, ConfigError> {
-        LoadStrain::new(pts.iter().map(|(e, p)| (e.si(), p.si())).collect())
-            .map_err(|m| self.err(path, format!("load-strain table {m}")))
-    }
-
-    /// A member kind: `count` members with a load-strain curve, damping, rated
-    /// strength (default the curve's last load) and design factor (default 1).
-    pub(super) fn member(
-        &self,
-        base: &str,
-        count: f64,
-        spec: &impl MemberSpec,
-    ) -> Result<Member, ConfigError> {
-        let m = spec.member();
-        let table;
-        let points = match (m.load_strain, m.rated_strength, m.material) {
-            (Some(_), _, Some(_)) => {
-                return Err(self.err(
-                    &format!("{base}.material"),
-                    "gives the load-strain curve of a member known by its rated_strength alone: with load_strain given, leave it out",
-                ))
-            }
-            (Some(pts), _, None) => pts,
-            (None, Some(rated), material) => {
-                let name = material.unwrap_or(super::materials::DEFAULT);
-                let Some(mat) = super::materials::find(name) else {
-                    return Err(self.err(
-                        &format!("{base}.material"),
-                        format!(
-                            "unknown material '{name}' (known: {}); or give the member's load_strain",
-                            super::materials::names().join(", ")
-                        ),
-                    ));
-                };
-                table = mat.load_strain(rated.si());
-                &table
-            }
-            (None, None, _) => {
-                return Err(self.err(
-                    &format!("{base}.load_strain"),
-                    "required: the member's load-strain curve, or its rated_strength (with material, nylon by default)",
-                ))
-            }
-        };
-        let curve = self.load_strain(&format!("{base}.load_strain"), points)?;
-        let damping_n_s = m.damping.map_or(0.0, |d| d.si());
-        if damping_n_s < 0.0 {
-            return Err(self.err(&format!("{base}.damping"), "must not be negative"));
-        }
-        let unloading = match (m.unload_strain, m.energy_return) {
-            (Some(_), Some(_)) => return Err(self.err(
-                &format!("{base}.energy_return"),
-                "give the unloading curve either as unload_strain or as energy_return, not both",
-            )),
-            (None, None) => Unloading::Elastic,
-            (None, Some(r)) => Unloading::Fraction(self.unit_fraction(
-                &format!("{base}.energy_return"),
-                r.si(),
-                " (energy returned over energy absorbed in a cycle from slack)",
-            )?),
-            (Some(pts), None) => {
-                let path = format!("{base}.unload_strain");
-                let u = LoadStrain::new(pts.iter().map(|(e, p)| (e.si(), p.si())).collect())
-                    .map_err(|m| self.err(&path, format!("unloading table {m}")))?;
-                // Both are piecewise linear: the unloading curve is at or below the
-                // loading one everywhere if it is at every point of either and beyond.
-                let mut at: Vec<f64> = curve.strains().iter().chain(u.strains()).cloned().collect();
-                at.push(2.0 * curve.last_strain().max(u.last_strain()));
-                for e in at {
-                    let (pl, pu) = (curve.load(e).0, u.load(e).0);
-                    if pu > pl * (1.0 + 1e-12) + 1e-9 {
-                        return Err(self.err(
-                            &path,
-                            format!(
-                                "the unloading curve must lie at or below the loading curve (load_strain): at strain {:.4} it is {pu:.1} N, above {pl:.1} N",
-                                e
-                            ),
-                        ));
-                    }
-                }
-                Unloading::Table(u)
-            }
-        };
-        let hysteresis_rate_1_s = m
-            .hysteresis_rate
-            .map_or(DEFAULT_HYSTERESIS_RATE, |r| r.si());
-        if !(hysteresis_rate_1_s > 0.0 && hysteresis_rate_1_s.is_finite()) {
-            return Err(self.err(
-                &format!("{base}.hysteresis_rate"),
-                format!("must be a positive strain rate, got {hysteresis_rate_1_s} 1/s"),
-            ));
-        }
-        let rated_strength_n = m.rated_strength.map_or(curve.last_load_n(), |r| r.si());
-        if !(rated_strength_n > 0.0 && rated_strength_n.is_finite()) {
-            return Err(self.err(
-                &format!("{base}.rated_strength"),
-                format!(
-                    "must be a positive force (the breaking strength of one member), got {rated_strength_n} N"
-                ),
-            ));
-        }
-        let design_factor = m.design_factor.map_or(1.0, |f| f.si());
-        if !(design_factor > 0.0 && design_factor.is_finite()) {
-            return Err(self.err(
-                &format!("{base}.design_factor"),
-                format!("must be a positive number (typically 1.5 to 2), got {design_factor}"),
-            ));
-        }
-        Ok(Member {
-            count,
-            curve,
-            unloading,
-            hysteresis_rate_1_s,
-            hysteresis_time_s: 1.0 / hysteresis_rate_1_s,
-            damping_n_s,
-            rated_strength_n,
-            design_factor,
-        })
     }
 
     /// A straight line of a coefficient against porosity, given as two points.

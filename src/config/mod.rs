@@ -10,6 +10,7 @@ mod drag_area;
 pub mod file;
 mod hardware;
 pub mod materials;
+mod member;
 mod parts;
 pub mod path;
 pub mod quantity;
