@@ -86,6 +86,16 @@ pub struct Auto<const N: usize> {
     /// The implicit method's Jacobian increments (`Stepper::set_jacobian_scales`).
     scales: [f64; N],
     switch: Option<Switch>,
+    /// The point before the last call to `step`, until that step is counted.
+    pending: Option<Pending>,
+}
+
+/// Where the stepper was before a step: what counting the step needs.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    t: f64,
+    accepted: u64,
+    rhs_evals: u64,
 }
 
 impl<const N: usize> Auto<N> {
@@ -97,10 +107,33 @@ impl<const N: usize> Auto<N> {
         }
     }
 
+    fn pt(&self) -> &Point<N> {
+        match &self.m {
+            Method::Explicit(s) => &s.p,
+            Method::Implicit(s) => &s.p,
+        }
+    }
+
     fn take_point(&self) -> Point<N> {
         match &self.m {
             Method::Explicit(s) => s.p.clone(),
             Method::Implicit(s) => s.p.clone(),
+        }
+    }
+
+    /// Counts the last step, if it was accepted (and switches when a count is reached).
+    fn settle(&mut self) {
+        let Some(before) = self.pending.take() else {
+            return;
+        };
+        let p = self.pt();
+        if p.counts.accepted == before.accepted {
+            return;
+        }
+        let (h, evals) = (p.t - before.t, p.counts.rhs_evals - before.rhs_evals);
+        match self.m {
+            Method::Explicit(_) => self.after_explicit(h),
+            Method::Implicit(_) => self.after_implicit(h, evals),
         }
     }
 
@@ -227,6 +260,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
             implicit_work: (0, 0),
             scales: [1.0; N],
             switch: None,
+            pending: None,
         }
     }
 
@@ -237,6 +271,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
         y: SVector<f64, N>,
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
     ) -> Result<O, StepFailure<E>> {
+        self.settle();
         match &mut self.m {
             Method::Explicit(s) => Stepper::<N, O>::restart(s, t, y, f),
             Method::Implicit(s) => Stepper::<N, O>::restart(s, t, y, f),
@@ -249,23 +284,24 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
         d: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>, E>,
     ) -> Result<Accepted<N, O>, StepFailure<E>> {
+        // The method's result is handed back as it came, by a call in tail position: the
+        // step's output is large, and holding the result to count the step first cost a
+        // copy of it per step (measured: 1.6 % of the 76-ft run's instructions). The step
+        // is counted when the stepper is next used (`settle`).
+        self.settle();
+        self.pending = Some(Pending {
+            t: self.pt().t,
+            accepted: self.pt().counts.accepted,
+            rhs_evals: self.pt().counts.rhs_evals,
+        });
         match &mut self.m {
-            Method::Explicit(s) => {
-                let a = s.step(h_limit, f, d)?;
-                self.after_explicit(a.dense.h);
-                Ok(a)
-            }
-            Method::Implicit(s) => {
-                let before = s.p.counts.rhs_evals;
-                let a = s.step(h_limit, f, d)?;
-                let evals = s.p.counts.rhs_evals - before;
-                self.after_implicit(a.dense.h, evals);
-                Ok(a)
-            }
+            Method::Explicit(s) => s.step(h_limit, f, d),
+            Method::Implicit(s) => s.step(h_limit, f, d),
         }
     }
 
     fn take_switch(&mut self) -> Option<Switch> {
+        self.settle();
         self.switch.take()
     }
 
