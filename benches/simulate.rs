@@ -7,7 +7,8 @@
 //! docs/integrators.md.
 //!
 //! `cargo bench --bench simulate` prints medians over repeated runs (the machine is
-//! shared and noisy: medians and the spread, not single timings).
+//! shared and noisy: medians and the spread, not single timings); `-- WORD` runs only
+//! the rows whose label contains WORD.
 use chutesim::events::Event;
 use chutesim::record::{RecordError, Recorder, StepView};
 use chutesim::summary::Summary;
@@ -101,7 +102,16 @@ fn main() {
             3.min(reps),
         ),
     ];
+    // `cargo bench --bench simulate -- WORD`: only the rows whose label contains WORD.
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     for (file, label, sets, n) in cases {
+        let row = format!("{file}{label}");
+        if !filter.is_empty() && !filter.iter().any(|f| row.contains(f.as_str())) {
+            continue;
+        }
         let (_, p) = config::load(Path::new(file), &sets).expect("input");
         let mut times = vec![];
         let (mut steps, mut evals, mut settled) = (0, 0, f64::NAN);
