@@ -113,7 +113,8 @@ struct MemberWatch {
 #[derive(Debug, Clone)]
 pub struct DesignTracker {
     stages: Vec<StageWatch>,
-    /// Suspension lines, radials, then one reefing line per reefed stage.
+    /// Suspension lines, radials, one reefing line per reefed stage, then the riser
+    /// (with one).
     members: Vec<MemberWatch>,
     /// Stage (0-based) of the last step seen.
     stage: usize,
@@ -137,7 +138,7 @@ impl DesignTracker {
                     peak_n: 0.0,
                     t_s: None
                 };
-                2 + p.stages.len()
+                2 + p.stages.len() + p.riser.is_some() as usize
             ],
             stage: 0,
             last_mass_kg: f64::NAN,
@@ -205,6 +206,9 @@ impl DesignTracker {
             }
         };
         watch(0, out.forces.line_tension_n, p.lines.count);
+        if p.riser.is_some() {
+            watch(2 + p.stages.len(), out.forces.riser_tension_n, 1.0);
+        }
         if out.state.phase != 2 {
             return;
         }
@@ -272,6 +276,9 @@ impl DesignTracker {
         ];
         for (k, s) in p.stages.iter().enumerate() {
             kinds.push((format!("reefing_line_{}", k + 1), &s.line));
+        }
+        if let Some(r) = &p.riser {
+            kinds.push(("riser".into(), &r.member));
         }
         kinds
             .into_iter()

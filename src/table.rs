@@ -75,6 +75,23 @@ impl LoadStrain {
         (p, eps > self.strain[n - 1])
     }
 
+    /// Load per member at strain `eps`, and the slope of the curve there (N per unit
+    /// strain; below zero strain the first segment's, which a Newton iteration on a
+    /// slack member needs to come back).
+    #[inline]
+    pub fn load_and_slope(&self, eps: f64) -> (f64, f64) {
+        if eps <= 0.0 {
+            return (0.0, self.slope[0]);
+        }
+        let n = self.strain.len();
+        let mut i = 1;
+        while i < n - 1 && eps > self.strain[i] {
+            i += 1;
+        }
+        let k = self.slope[i - 1];
+        (self.load_n[i - 1] + k * (eps - self.strain[i - 1]), k)
+    }
+
     /// The strains of the table's points.
     pub fn strains(&self) -> &[f64] {
         &self.strain

@@ -41,7 +41,7 @@ impl Check<'_> {
         Ok(x)
     }
 
-    fn non_negative(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
+    pub(super) fn non_negative(&self, path: &str, x: f64) -> Result<f64, ConfigError> {
         if x < 0.0 {
             return Err(self.err(path, format!("must not be negative (got {x})")));
         }
@@ -218,13 +218,17 @@ impl Check<'_> {
         let line_length_m = self.positive("lines.length", l.length.of(nominal_diameter_m))?;
         let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
         let lines = self.member("lines", n_lines, l)?;
+        let riser = f.riser.as_ref().map(|r| self.riser(r)).transpose()?;
+        let riser_length_m = riser.as_ref().map_or(0.0, |r| r.length_m);
         let cutter_station_m = b
             .cutter_station
             .map(|c| self.positive("bag.cutter_station", c.of(line_length_m)))
             .transpose()?;
         if let Some(cutter_station_m) = cutter_station_m {
-            self.cutter(cutter_station_m, line_length_m, initial_length_m)?;
+            self.cutter(cutter_station_m, line_length_m, initial_length_m - riser_length_m)?;
         }
+        // The cutter's station along sigma: the riser comes out first.
+        let cutter_station_m = cutter_station_m.map(|c| c + riser_length_m);
 
         let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
         let radials = self.member("canopy.radials", gores, &c.radials)?;
@@ -312,12 +316,22 @@ impl Check<'_> {
 
         // Phase I distribution along sigma, and the phase II canopy distribution.
         let rho_lines = line_mass_kg / line_length_m;
-        let mut seg = vec![Segment {
-            from_m: 0.0,
-            to_m: line_length_m,
+        let mut seg = vec![];
+        if let Some(r) = &riser {
+            let rho = r.mass_kg / r.length_m;
+            seg.push(Segment {
+                from_m: 0.0,
+                to_m: r.length_m,
+                rho_from_kg_m: rho,
+                rho_to_kg_m: rho,
+            });
+        }
+        seg.push(Segment {
+            from_m: riser_length_m,
+            to_m: riser_length_m + line_length_m,
             rho_from_kg_m: rho_lines,
             rho_to_kg_m: rho_lines,
-        }];
+        });
         let canopy_segments = self.canopy_distribution(
             &c.mass_distribution,
             gore_length_m,
@@ -328,8 +342,8 @@ impl Check<'_> {
         )?;
         for s in &canopy_segments {
             seg.push(Segment {
-                from_m: s.from_m + line_length_m,
-                to_m: s.to_m + line_length_m,
+                from_m: s.from_m + riser_length_m + line_length_m,
+                to_m: s.to_m + riser_length_m + line_length_m,
                 ..*s
             });
         }
@@ -483,6 +497,7 @@ impl Check<'_> {
             lines,
             line_length_m,
             line_mass_kg,
+            riser,
             nominal_diameter_m,
             gore_length_m,
             vent_radius_m,

@@ -101,6 +101,8 @@ tables! {
         pub pilot: Option<Pilot>,
         pub bag: Bag,
         pub lines: Lines,
+        /// The riser; absent where the lines meet at the forebody.
+        pub riser: Option<Riser>,
         pub canopy: Canopy,
         #[serde(default)]
         pub reefing: Reefing,
@@ -336,6 +338,13 @@ member_tables! {
         /// A length, or a fraction of D_0 (the line-length ratio L_s / D_0).
         pub length: Relative,
         pub mass: Mass,
+    }
+
+    /// `[riser]`: one member in series between the forebody and the lines' confluence
+    /// (a rocket's shock cord, a large system's riser). It leaves the pack first.
+    pub struct Riser {
+        pub length: Option<Length>,
+        pub mass: Option<Mass>,
     }
 
     /// The members that are not counted separately (the radials: one per gore).

@@ -33,6 +33,34 @@ impl Check<'_> {
         Ok(())
     }
 
+    /// `[riser]`: its length and mass are required (no value is typical of risers from a
+    /// 5-m shock cord to a large system's webbing), its curve as every member's.
+    pub(super) fn riser(&self, r: &super::file::Riser) -> Result<crate::params::Riser, ConfigError> {
+        let length_m = match r.length {
+            Some(l) => self.positive("riser.length", l.si())?,
+            None => {
+                return Err(self.err(
+                    "riser.length",
+                    "required: the riser's unstretched length, forebody to the lines' confluence (e.g. \"5 m\")",
+                ))
+            }
+        };
+        let mass_kg = match r.mass {
+            Some(m) => self.non_negative("riser.mass", m.si())?,
+            None => {
+                return Err(self.err(
+                    "riser.mass",
+                    "required: the riser's mass (e.g. \"0.2 kg\"; 0 for a riser too light to count)",
+                ))
+            }
+        };
+        Ok(crate::params::Riser {
+            member: self.member("riser", 1.0, r)?,
+            length_m,
+            mass_kg,
+        })
+    }
+
     /// What separates the bag from the forebody: a pilot parachute, a static line to the
     /// aircraft, or the bag's own ejection velocity (mortar, ejector).
     pub(super) fn bag_launch(

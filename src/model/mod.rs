@@ -33,6 +33,7 @@ pub mod crown;
 pub mod elementary;
 pub mod phase1;
 pub mod phase2;
+pub mod series;
 
 use crate::records as rec;
 
@@ -90,4 +91,9 @@ pub enum ModelError {
 }
 
 /// Names of the member bits in `Outputs::over_range`.
-pub const MEMBER_NAMES: [&str; 3] = ["suspension lines", "canopy radials", "reefing line"];
+pub const MEMBER_NAMES: [&str; 4] = [
+    "suspension lines",
+    "canopy radials",
+    "reefing line",
+    "riser",
+];

@@ -1,6 +1,6 @@
 //! Phase I: deployment, bag strip and snatch (MODEL.md section 3; paper eqs 4-8).
 
-use super::{ModelError, Outputs};
+use super::{series, ModelError, Outputs};
 use crate::params::{BagLaunch, Params};
 use crate::units::G0;
 use nalgebra::SVector;
@@ -124,9 +124,7 @@ fn compute(
     };
 
     // Column strain and line tension (eqs 6-7).
-    let eps = sep / l - 1.0;
     let (rho_l, m_dep) = p.deploy_mass.on_segment(mode.mass_segment, l);
-
     // Strip rate (eq 8). The division uses max(v_f - v_b, floor): as the bag catches up
     // with the forebody the rate would otherwise blow up while T - F_bag is still
     // positive; the floor (an input, default 0.1 m/s) bounds it, and the strip stops
@@ -137,24 +135,36 @@ fn compute(
     // under tension and its members are on their loading curve; otherwise they unload on
     // their unloading curve when the strain falls (hysteresis, `params::Member`).
     let eps_dot_fixed = dv / l;
-    let (p_eps, over) = if mode.strip == Strip::Active {
-        lines.curve.load(eps)
-    } else {
-        lines.hysteretic_load(eps, eps_dot_fixed)
-    };
-    let c = lines.count * lines.damping_n_s;
-    // Line force before any strip: elastic plus damping on eps_dot = dv / l.
-    let a = if eps <= 0.0 {
-        0.0
-    } else {
-        lines.count * p_eps + c * eps_dot_fixed
+    // The line force before any strip (`a`: elastic plus damping on the strain rate at
+    // no strip) and its fall per unit strip rate (`b`: with stripping, the column's strain
+    // rate is (dv - (1 + eps) l_dot) / l, so T = a - b l_dot).
+    let (eps, a, b, over, joint) = match &p.riser {
+        None => {
+            let eps = sep / l - 1.0;
+            let (p_eps, over) = if mode.strip == Strip::Active {
+                lines.curve.load(eps)
+            } else {
+                lines.hysteretic_load(eps, eps_dot_fixed)
+            };
+            let c = lines.count * lines.damping_n_s;
+            let a = if eps <= 0.0 {
+                0.0
+            } else {
+                lines.count * p_eps + c * eps_dot_fixed
+            };
+            (eps, a, c * (1.0 + eps) / l, over as u8, None)
+        }
+        // The riser first out of the pack, in series with the lines (`model::series`).
+        Some(r) => {
+            let (j, b) = series::phase1(r, lines, l, sep, dv, mode.strip == Strip::Active);
+            let over = j.line_over as u8 | (j.riser_over as u8) << 3;
+            (j.line_strain, j.riser_tension_n, b, over, Some(j))
+        }
     };
     let (tension, l_dot) = if eps <= 0.0 {
         (0.0, 0.0)
     } else if mode.strip == Strip::Active {
-        // With stripping, eps_dot = (dv - (1 + eps) l_dot) / l, so T = a - b l_dot; solved
-        // together with l_dot = (T - F_bag) / (rho_l dv), which is linear in l_dot.
-        let b = c * (1.0 + eps) / l;
+        // Solved together with l_dot = (T - F_bag) / (rho_l dv), linear in l_dot.
         let l_dot = (a - p.bag_internal_force_n) / (rho_l * dv_div + b);
         ((a - b * l_dot).max(0.0), l_dot)
     } else {
@@ -218,6 +228,7 @@ fn compute(
     f.bag_strip_flux_n = -strip_flux;
     f.bag_static_line_n = static_line_n;
     f.line_tension_n = tension;
+    f.riser_tension_n = if joint.is_some() { tension } else { 0.0 };
 
     let k = &mut o.coef;
     k.strip_rate_m_s = l_dot;
@@ -230,6 +241,10 @@ fn compute(
     ge.line_strain = eps;
     ge.separation_m = sep;
     ge.line_length_m = sep;
+    if let Some(j) = &joint {
+        ge.riser_strain = j.riser_strain;
+        ge.riser_length_m = j.riser_length_m;
+    }
 
     let d = &mut o.derived;
     // Axial accelerometer, sensitive axis aft (the schema states the convention).
@@ -245,7 +260,7 @@ fn compute(
     d.bag_acceleration_m_s2 = ab;
     d.flight_path_angle_rate_rad_s = gamma_dot;
 
-    o.over_range = over as u8;
+    o.over_range = over;
     let free = mode.strip != Strip::Locked;
     *guards = Guards {
         strip_force: free.then_some(a - p.bag_internal_force_n),

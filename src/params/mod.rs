@@ -150,6 +150,17 @@ pub enum CutReference {
     FullExtension,
 }
 
+/// A riser: one elastic member in series between the forebody and the suspension
+/// lines' confluence (`model::series`). It leaves the pack first; its mass moves with
+/// the forebody once deployed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Riser {
+    pub member: Member,
+    /// Unstretched length, m.
+    pub length_m: f64,
+    pub mass_kg: f64,
+}
+
 /// A reefed stage: the reefing line in force until its cut.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReefStage {
@@ -192,6 +203,9 @@ pub struct Params {
     pub lines: Member,
     pub line_length_m: f64,
     pub line_mass_kg: f64,
+    /// The riser between the forebody and the lines; None: the lines meet at the
+    /// forebody.
+    pub riser: Option<Riser>,
 
     pub nominal_diameter_m: f64,
     pub gore_length_m: f64,
@@ -261,9 +275,24 @@ pub struct Params {
 }
 
 impl Params {
-    /// Unstretched length of lines plus canopy, m.
+    /// Unstretched length of riser, lines and canopy, m.
     pub fn total_length_m(&self) -> f64 {
-        self.line_length_m + self.gore_length_m
+        self.riser_length_m() + self.line_length_m + self.gore_length_m
+    }
+
+    /// Unstretched riser length (0 without a riser), m.
+    pub fn riser_length_m(&self) -> f64 {
+        self.riser.as_ref().map_or(0.0, |r| r.length_m)
+    }
+
+    /// Riser mass (0 without a riser), kg.
+    pub fn riser_mass_kg(&self) -> f64 {
+        self.riser.as_ref().map_or(0.0, |r| r.mass_kg)
+    }
+
+    /// Station of line stretch along sigma (riser and lines out), m.
+    pub fn line_stretch_station_m(&self) -> f64 {
+        self.riser_length_m() + self.line_length_m
     }
 
     /// Mass of the parachute (lines and canopy, without bag and pilot), kg.

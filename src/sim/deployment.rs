@@ -32,7 +32,12 @@ fn stations(p: &Params) -> Vec<(f64, Station)> {
     if let Some(c) = p.cutter_station_m {
         v.push((c, Station::Cutter));
     }
-    v.push((p.line_length_m, Station::LineStretch));
+    // The riser's end (its deployed column gives way to the series column): a
+    // discontinuity of the column law's slope.
+    if p.riser.is_some() {
+        v.push((p.riser_length_m(), Station::Breakpoint));
+    }
+    v.push((p.line_stretch_station_m(), Station::LineStretch));
     v.push((p.total_length_m(), Station::FullExtension));
     // Several kinds at one sigma: keep the most significant (a breakpoint at line
     // stretch is handled by the line-stretch event, which restarts the integration too).
@@ -289,7 +294,10 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             Station::LineStretch => self.line_stretch(r, at)?,
             Station::FullExtension => {
                 self.full_extension(r, peaks, at)?;
-                return Ok(Flow::Exit(*at.y, at.out.geom.line_strain));
+                return Ok(Flow::Exit(
+                    *at.y,
+                    (at.out.geom.line_strain, at.out.geom.riser_strain),
+                ));
             }
         }
         self.next += 1;

@@ -118,8 +118,9 @@ pub(super) enum Flow<const N: usize> {
     Restart,
     /// The run ends.
     Stop(Stop),
-    /// The phase ends; the next starts from this state (and the strain to carry on).
-    Exit(SVector<f64, N>, f64),
+    /// The phase ends; the next starts from this state (and the strains to carry on:
+    /// the lines', the riser's).
+    Exit(SVector<f64, N>, (f64, f64)),
 }
 
 /// A closed peak window: when, the load, and the forebody deceleration there (g, the
@@ -154,7 +155,7 @@ pub(super) enum Ended<const N: usize> {
     Exit {
         t: f64,
         y: SVector<f64, N>,
-        strain: f64,
+        strain: (f64, f64),
     },
 }
 

@@ -92,7 +92,7 @@ fn deployment_failure(r: &Run, reason: &str) -> Option<String> {
     let pr = r.progress;
     let end = r.s.end_t_s;
     let (milestone, length) = if !has(EventKind::LineStretch) {
-        ("line stretch", p.line_length_m)
+        ("line stretch", p.line_stretch_station_m())
     } else if !has(EventKind::FullExtension) {
         ("full extension", p.total_length_m())
     } else {
@@ -263,7 +263,8 @@ impl<'a> Run<'a> {
                     let (strain, force) = match i {
                         0 => (out.geom.line_strain, out.forces.line_tension_n),
                         1 => (out.geom.canopy_strain, out.forces.radial_tension_n),
-                        _ => (out.geom.reef_strain, out.forces.reef_hoop_tension_n),
+                        2 => (out.geom.reef_strain, out.forces.reef_hoop_tension_n),
+                        _ => (out.geom.riser_strain, out.forces.riser_tension_n),
                     };
                     let e = Event::new(EventKind::MemberOverRange, out.state.t_s)
                         .detail(format!("{name} strained past the last point of their load-strain table (normally the breaking load)"))
@@ -384,7 +385,7 @@ fn run_phases(r: &mut Run) -> Result<Stop, SimError> {
         Ended::Stop(s) => return Ok(s),
         Ended::Exit { t, y, strain } => (t, y, strain),
     };
-    let y2 = phase2::initial_state(p, &y_ext, strain).map_err(|e| SimError::Model {
+    let y2 = phase2::initial_state(p, &y_ext, strain.0, strain.1).map_err(|e| SimError::Model {
         error: e,
         t_s: t_ext,
         phase: "II (inflation)",

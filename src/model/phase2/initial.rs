@@ -4,8 +4,14 @@ use super::*;
 
 /// Phase II state at full extension: velocities equal the forebody's, radii the initial
 /// ones, and the skirt and canopy points placed so that line and canopy strains equal
-/// the phase I column strain `eps` (continuous load).
-pub fn initial_state(p: &Params, y1: &crate::model::phase1::Y, eps: f64) -> Result<Y, ModelError> {
+/// the phase I column strain `eps` (continuous load); with a riser, the lines measured
+/// from the joint, the riser at its phase I strain `riser_eps`.
+pub fn initial_state(
+    p: &Params,
+    y1: &crate::model::phase1::Y,
+    eps: f64,
+    riser_eps: f64,
+) -> Result<Y, ModelError> {
     use crate::model::phase1 as p1;
     let rs = p.initial_skirt_radius_m;
     let rc = p.initial_canopy_radius_m;
@@ -31,7 +37,8 @@ pub fn initial_state(p: &Params, y1: &crate::model::phase1::Y, eps: f64) -> Resu
     let mut y = Y::zeros();
     y[SF] = y1[p1::SF];
     y[VF] = y1[p1::VF];
-    y[SS] = y[SF] - dl2.sqrt();
+    let joint = y[SF] - p.riser_length_m() * (1.0 + riser_eps);
+    y[SS] = joint - dl2.sqrt();
     y[VS] = y[VF];
     y[RS] = rs;
     y[SC] = y[SS] - dc2.sqrt();

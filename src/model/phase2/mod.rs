@@ -69,16 +69,36 @@ fn compute(
     let h_dot = -vf * sin_g;
     let rho_dot = air.density_gradient_kg_m4 * h_dot;
 
-    // Suspension lines, forebody to skirt.
-    // Reciprocals where a denominator is shared: divisions, about thirty per evaluation,
-    // are what the evaluation's throughput is bound by.
+    // Suspension lines, forebody (or the riser's joint on the axis, `model::series`) to
+    // skirt. Reciprocals where a denominator is shared: divisions, about thirty per
+    // evaluation, are what the evaluation's throughput is bound by.
+    let joint = p
+        .riser
+        .as_ref()
+        .map(|r| super::series::phase2(r, &p.lines, p.line_length_m, sf, vf, ss, vs, rs, us));
+    let (dl, vk) = match &joint {
+        None => (dl, vf),
+        Some((_, x, x_dot)) => {
+            if not_above(x - ss, 0.0) {
+                return Err(ModelError::Domain {
+                    quantity: "riser-joint-to-skirt distance",
+                    value: x - ss,
+                    why: "the skirt may not pass the lines' confluence",
+                });
+            }
+            (x - ss, *x_dot)
+        }
+    };
     let ell_l = (dl * dl + rs * rs).sqrt(); // moderate lengths: no need of hypot's scaling
     let inv_ell_l = 1.0 / ell_l;
     let inv_len_l = 1.0 / p.line_length_m;
     let (sin_l, cos_l) = (rs * inv_ell_l, dl * inv_ell_l);
     let eps_l = ell_l * inv_len_l - 1.0;
-    let ell_l_dot = (dl * (vf - vs) + rs * us) * inv_ell_l;
-    let (t_l, over_l) = p.lines.force(eps_l, ell_l_dot * inv_len_l);
+    let ell_l_dot = (dl * (vk - vs) + rs * us) * inv_ell_l;
+    let (t_l, over_l) = match &joint {
+        None => p.lines.force(eps_l, ell_l_dot * inv_len_l),
+        Some((j, ..)) => (j.line_force_n, j.line_over),
+    };
 
     // Crown and frustum.
     let arc = p.crown.arc(rc);
@@ -137,7 +157,8 @@ fn compute(
 
     // Masses and the skirt-canopy mass exchange.
     let m_half_lines = 0.5 * p.line_mass_kg;
-    let m_f = p.forebody_mass_kg + m_half_lines;
+    // The riser's mass moves with the forebody (its joint is massless).
+    let m_f = p.forebody_mass_kg + m_half_lines + p.riser_mass_kg();
     // The mass distribution's piece of the mode's interval (`MassLine::on_segment`):
     // smooth through a breakpoint a trial step overshoots; leaving it is an event.
     let seg = if mode.mass_span.0.is_finite() {
@@ -217,7 +238,10 @@ fn compute(
 
     // Equations of motion without the constraint forces.
     let fb_grav = m_f * g * sin_g;
-    let fb_line = -t_l * cos_l;
+    // The pull on the forebody: the lines', or the riser's (equal to the lines' along
+    // the axis, to the joint's root).
+    let t_riser = joint.as_ref().map(|(j, ..)| j.riser_tension_n);
+    let fb_line = -t_riser.unwrap_or(t_l * cos_l);
     let a_f = (fb_grav + fb_line - drag_f) / m_f;
     let gamma_dot = if g == 0.0 {
         0.0
@@ -280,7 +304,7 @@ fn compute(
     } else {
         let a_rs0 = f_rs / m_rad_s;
         let a_rc0 = f_rc / m_rad_c;
-        let theta_l_dot = (dl * us - rs * (vf - vs)) / (ell_l * ell_l);
+        let theta_l_dot = (dl * us - rs * (vk - vs)) / (ell_l * ell_l);
         let (k_thr, k_thr_dot) = if theta_r_raw > 0.0 && eps_c > 0.0 {
             let k = p.theta_r_line.slope * (1.0 - lam_g) / ((1.0 + eps_c) * (1.0 + eps_c));
             (k, -2.0 * k * eps_c_dot / (1.0 + eps_c))
@@ -347,7 +371,9 @@ fn compute(
                 let theta_r_dd = k_thr * eps_dd + k_thr_dot * eps_c_dot;
                 let g_dd0 = [
                     theta_dd(dc, d_r, dcd, drd, dcdd, drdd)
-                        - theta_dd(dl, rs, vf - vs, us, a_f - a_s, a_rs0)
+                        // With a riser, the joint's acceleration taken as the
+                        // forebody's (Baumgarte's terms hold the constraint).
+                        - theta_dd(dl, rs, vk - vs, us, a_f - a_s, a_rs0)
                         - theta_r_dd,
                     a_rs0,
                     l_u_dd,
@@ -480,6 +506,7 @@ fn compute(
     f.canopy_radial_aero_n = f_r;
     f.canopy_radial_constraint_n = c.con_rc;
     f.line_tension_n = t_l;
+    f.riser_tension_n = t_riser.unwrap_or(0.0);
     f.radial_tension_n = t_c;
     f.reef_hoop_tension_n = t_r;
     f.reef_radial_n = t_rl;
@@ -519,11 +546,15 @@ fn compute(
     ge.skirt_radius_ratio = rs / r0;
     ge.canopy_radius_ratio = rc / r0;
     ge.overinflation_margin_rad = c.g_val[C_OVER];
+    if let Some((j, ..)) = &joint {
+        ge.riser_strain = j.riser_strain;
+        ge.riser_length_m = j.riser_length_m;
+    }
 
     let d = &mut o.derived;
     // Axial accelerometer, sensitive axis aft (the schema states the convention).
     d.deceleration_g = -(a_f - g * sin_g) / G0;
-    d.parachute_load_n = t_l * cos_l;
+    d.parachute_load_n = -fb_line;
     d.dynamic_pressure_pa = 0.5 * rho * vf * vf;
     d.mach = vf / air.speed_of_sound_m_s;
     d.drag_area_m2 = c_d * s_c;
@@ -537,7 +568,9 @@ fn compute(
     d.canopy_radial_acceleration_m_s2 = a_rc;
     d.flight_path_angle_rate_rad_s = gamma_dot;
 
-    o.over_range = over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2;
+    let over_riser = joint.as_ref().is_some_and(|(j, ..)| j.riser_over);
+    o.over_range =
+        over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2 | (over_riser as u8) << 3;
     let mut engage = [None; 3];
     for i in 0..3 {
         // Inactive: g + slack (engage when it falls through 0). Active: the multiplier

@@ -1,0 +1,308 @@
+//! A riser in series with the suspension lines (MODEL.md section 3 and 4 as extended by
+//! docs/members.md, "Riser"): one elastic member between the forebody and the lines'
+//! confluence, joined to them by a massless joint. The riser's mass moves with the
+//! forebody (as the paper's deployed lines do in phase I), so the joint carries no
+//! inertia and its position is where the riser's tension equals the lines' pull along
+//! the axis: a scalar root, found here at every evaluation to rounding.
+//!
+//! Rate-dependent member forces (hysteresis, damping) would give the joint a state of its
+//! own (how a strain rate divides between two members in series relaxes with the time
+//! constant damping / stiffness). That relaxation is taken as instant: the column's rate
+//! divides between the riser and the lines as their tangent compliances divide it (exact
+//! for elastic members), and the balance is then solved with each member's full force at
+//! its share of the rate, so that one tension acts on both sides of the joint and the
+//! momentum balance holds exactly. Written by hand: no crate solves a two-member
+//! series column with this geometry.
+
+use crate::params::{Member, Riser};
+
+/// The balance at the joint.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Joint {
+    /// Riser strain and its rate (1/s).
+    pub riser_strain: f64,
+    pub riser_strain_rate: f64,
+    /// Riser tension, N: the lines' pull on the joint along the axis.
+    pub riser_tension_n: f64,
+    /// Stretched length of the riser's deployed part, m.
+    pub riser_length_m: f64,
+    /// Whether the riser is past its load-strain table.
+    pub riser_over: bool,
+    /// Suspension lines: strain, its rate (1/s), total force (all lines, along them),
+    /// whether past their table.
+    pub line_strain: f64,
+    pub line_strain_rate: f64,
+    pub line_force_n: f64,
+    pub line_over: bool,
+}
+
+/// The root of an increasing `g` in `[lo, hi]` (`g(lo) <= 0 <= g(hi)`), from `x0`:
+/// Newton's steps with the slope `g` returns, a bisection whenever a step leaves the
+/// bracket. The members' curves are piecewise linear, so Newton ends exactly once in the
+/// root's segment; the bracket bounds the rest.
+fn root(mut lo: f64, mut hi: f64, x0: f64, g: impl Fn(f64) -> (f64, f64)) -> f64 {
+    let mut x = x0.clamp(lo, hi);
+    for _ in 0..100 {
+        let (v, slope) = g(x);
+        if v == 0.0 {
+            return x;
+        }
+        if v < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = x - v / slope;
+        let next = if newton > lo && newton < hi && newton.is_finite() {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-3) || hi - lo <= f64::EPSILON * hi.abs() {
+            return next;
+        }
+        x = next;
+    }
+    x
+}
+
+/// Whether a member's force depends on its strain rate (hysteresis or damping).
+fn rate_dependent(m: &Member) -> bool {
+    m.damping_n_s != 0.0 || m.unloading != crate::params::Unloading::Elastic
+}
+
+/// Phase II: the riser from the forebody (axial position `sf`, velocity `vf`) to the
+/// joint on the axis, the lines from the joint to the skirt (`ss`, `vs`, radius `rs`,
+/// radial velocity `us`). Returns the balance and the joint's axial position and rate.
+#[allow(clippy::too_many_arguments)]
+pub fn phase2(
+    r: &Riser,
+    lines: &Member,
+    line_length_m: f64,
+    sf: f64,
+    vf: f64,
+    ss: f64,
+    vs: f64,
+    rs: f64,
+    us: f64,
+) -> (Joint, f64, f64) {
+    let (lr, ll, n) = (r.length_m, line_length_m, lines.count);
+    let geom = |e: f64| {
+        let x = sf - lr * (1.0 + e);
+        let d = x - ss;
+        let ell = (d * d + rs * rs).sqrt();
+        (x, d, ell)
+    };
+    let (_, d0, ell0) = geom(0.0);
+    let taut = d0 > 0.0 && ell0 > ll;
+    if !taut {
+        // Slack: no force anywhere; the joint where both strains are equal (at the
+        // taut limit both are 0, where the taut balance starts). ell/L - 1 - e falls from
+        // ell(-1)/L > 0 at e = -1 to ell0/L - 1 <= 0 at e = 0: bisection.
+        let h = |e: f64| geom(e).2 / ll - 1.0 - e;
+        let (mut lo, mut hi) = (-1.0, 0.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if h(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let e = 0.5 * (lo + hi);
+        let (x, d, ell) = geom(e);
+        // The joint moves with the column's strain (equal in both members).
+        let total = lr + ll;
+        let col_dot = ((sf - ss) * (vf - vs) + rs * us) / (sf - ss).hypot(rs).max(1e-12);
+        let e_dot = col_dot / total;
+        let x_dot = vf - lr * e_dot;
+        let ell_dot = (d * (x_dot - vs) + rs * us) / ell;
+        return (
+            Joint {
+                riser_strain: e,
+                riser_strain_rate: e_dot,
+                riser_length_m: lr * (1.0 + e),
+                line_strain: ell / ll - 1.0,
+                line_strain_rate: ell_dot / ll,
+                ..Joint::default()
+            },
+            x,
+            x_dot,
+        );
+    }
+    // The lines' elastic pull along the axis and its partial derivatives in the joint's
+    // distance d from the skirt and in the skirt radius.
+    let pull_el = |d: f64, ell: f64| {
+        let (p, k) = lines.curve.load_and_slope(ell / ll - 1.0);
+        let a = n * p * d / ell;
+        let a_d = n * (k * d * d / (ll * ell * ell) + p * rs * rs / (ell * ell * ell));
+        let a_r = n * (k * rs * d / (ll * ell * ell) - p * d * rs / (ell * ell * ell));
+        (a, a_d, a_r)
+    };
+    let hi = (sf - ss) / lr - 1.0;
+    let g_el = |e: f64| {
+        let (_, d, ell) = geom(e);
+        let (fr, kr) = r.member.curve.load_and_slope(e);
+        let (a, a_d, _) = pull_el(d, ell);
+        (fr - a, kr + lr * a_d)
+    };
+    let e0 = root(0.0, hi, 0.0, g_el);
+    // The rate's division (tangent compliances at the elastic balance).
+    let (_, d, ell) = geom(e0);
+    let (_, a_d, a_r) = pull_el(d, ell);
+    let (_, kr) = r.member.curve.load_and_slope(e0);
+    let e_dot = (a_d * (vf - vs) + a_r * us) / (kr + lr * a_d);
+    let x_dot = vf - lr * e_dot;
+    let full = |e: f64| {
+        let (_, d, ell) = geom(e);
+        let ell_dot = (d * (x_dot - vs) + rs * us) / ell;
+        let (fl, over_l) = lines.force(ell / ll - 1.0, ell_dot / ll);
+        let (fr, over_r) = r.member.force(e, e_dot);
+        (fr, over_r, fl, over_l, d, ell, ell_dot)
+    };
+    let e = if rate_dependent(&r.member) || rate_dependent(lines) {
+        root(0.0, hi, e0, |e| {
+            let (fr, _, fl, _, d, ell, _) = full(e);
+            let (_, kr) = r.member.curve.load_and_slope(e);
+            let (_, a_d, _) = pull_el(d, ell);
+            (fr - fl * d / ell, kr + lr * a_d)
+        })
+    } else {
+        e0
+    };
+    let (fr, over_r, fl, over_l, _, ell, ell_dot) = full(e);
+    let (x, _, _) = geom(e);
+    (
+        Joint {
+            riser_strain: e,
+            riser_strain_rate: e_dot,
+            riser_tension_n: fr,
+            riser_length_m: lr * (1.0 + e),
+            riser_over: over_r,
+            line_strain: ell / ll - 1.0,
+            line_strain_rate: ell_dot / ll,
+            line_force_n: fl,
+            line_over: over_l,
+        },
+        x,
+        x_dot,
+    )
+}
+
+/// Phase I's column with a riser: deployed length `l` along sigma (the riser first,
+/// then lines and canopy on the lines' curve, as without a riser), forebody-to-bag
+/// distance `sep` and its rate `dv`. `loading`: the members on their loading curves
+/// (the strip feeding the column under tension), else on their hysteresis laws.
+///
+/// Returns the balance at no strip (`l_dot = 0`) and `b`, the tension's fall per unit
+/// strip rate (`T = a - b l_dot`, the damping's share: exact for undamped members, and
+/// for damped ones each damper counted at its share of the rate).
+pub fn phase1(
+    r: &Riser,
+    lines: &Member,
+    l: f64,
+    sep: f64,
+    dv: f64,
+    loading: bool,
+) -> (Joint, f64) {
+    let lr = r.length_m;
+    let force = |m: &Member, e: f64, e_dot: f64| -> (f64, bool) {
+        if e <= 0.0 {
+            return (0.0, false);
+        }
+        if loading {
+            let (p, over) = m.curve.load(e);
+            ((m.count * (p + m.damping_n_s * e_dot)).max(0.0), over)
+        } else {
+            m.force(e, e_dot)
+        }
+    };
+    if l <= lr {
+        // The riser alone is out of the bag.
+        let e = sep / l - 1.0;
+        let e_dot = dv / l;
+        let (t, over) = force(&r.member, e, e_dot);
+        let b = if e > 0.0 {
+            r.member.count * r.member.damping_n_s * (1.0 + e) / l
+        } else {
+            0.0
+        };
+        return (
+            Joint {
+                riser_strain: e,
+                riser_strain_rate: e_dot,
+                riser_tension_n: t,
+                riser_length_m: sep,
+                riser_over: over,
+                line_strain: e,
+                line_strain_rate: e_dot,
+                line_force_n: t,
+                line_over: false,
+            },
+            b,
+        );
+    }
+    let lp = l - lr;
+    let n = lines.count;
+    let e_l_of = |e: f64| (sep - lr * (1.0 + e)) / lp - 1.0;
+    if e_l_of(0.0) <= 0.0 {
+        // Slack: equal strains, the column's.
+        let e = sep / l - 1.0;
+        return (
+            Joint {
+                riser_strain: e,
+                riser_strain_rate: dv / l,
+                riser_length_m: lr * (1.0 + e),
+                line_strain: e,
+                line_strain_rate: dv / l,
+                ..Joint::default()
+            },
+            0.0,
+        );
+    }
+    let hi = sep / lr - 1.0;
+    let slopes = |e: f64| {
+        let (_, kr) = r.member.curve.load_and_slope(e);
+        let (_, kl) = lines.curve.load_and_slope(e_l_of(e));
+        (kr, kl)
+    };
+    let g_el = |e: f64| {
+        let (fr, kr) = r.member.curve.load_and_slope(e);
+        let (pl, kl) = lines.curve.load_and_slope(e_l_of(e));
+        (fr - n * pl, kr + n * kl * lr / lp)
+    };
+    let e0 = root(0.0, hi, 0.0, g_el);
+    let (kr, kl) = slopes(e0);
+    let den = kr * lp + n * kl * lr;
+    let e_dot = n * kl * dv / den;
+    let el_dot = (dv - lr * e_dot) / lp;
+    let e = if rate_dependent(&r.member) || rate_dependent(lines) {
+        root(0.0, hi, e0, |e| {
+            let (fr, _) = force(&r.member, e, e_dot);
+            let (fl, _) = force(lines, e_l_of(e), el_dot);
+            let (kr, kl) = slopes(e);
+            (fr - fl, kr + n * kl * lr / lp)
+        })
+    } else {
+        e0
+    };
+    let (fr, over_r) = force(&r.member, e, e_dot);
+    let (fl, over_l) = force(lines, e_l_of(e), el_dot);
+    let e_l = e_l_of(e);
+    let b = (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr) / den;
+    let _ = fl;
+    (
+        Joint {
+            riser_strain: e,
+            riser_strain_rate: e_dot,
+            riser_tension_n: fr,
+            riser_length_m: lr * (1.0 + e),
+            riser_over: over_r,
+            line_strain: e_l,
+            line_strain_rate: el_dot,
+            line_force_n: fr,
+            line_over: over_l,
+        },
+        b,
+    )
+}
