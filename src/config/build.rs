@@ -225,7 +225,11 @@ impl Check<'_> {
             .map(|c| self.positive("bag.cutter_station", c.of(line_length_m)))
             .transpose()?;
         if let Some(cutter_station_m) = cutter_station_m {
-            self.cutter(cutter_station_m, line_length_m, initial_length_m - riser_length_m)?;
+            self.cutter(
+                cutter_station_m,
+                line_length_m,
+                initial_length_m - riser_length_m,
+            )?;
         }
         // The cutter's station along sigma: the riser comes out first.
         let cutter_station_m = cutter_station_m.map(|c| c + riser_length_m);

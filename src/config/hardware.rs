@@ -35,7 +35,10 @@ impl Check<'_> {
 
     /// `[riser]`: its length and mass are required (no value is typical of risers from a
     /// 5-m shock cord to a large system's webbing), its curve as every member's.
-    pub(super) fn riser(&self, r: &super::file::Riser) -> Result<crate::params::Riser, ConfigError> {
+    pub(super) fn riser(
+        &self,
+        r: &super::file::Riser,
+    ) -> Result<crate::params::Riser, ConfigError> {
         let length_m = match r.length {
             Some(l) => self.positive("riser.length", l.si())?,
             None => {
@@ -47,12 +50,10 @@ impl Check<'_> {
         };
         let mass_kg = match r.mass {
             Some(m) => self.non_negative("riser.mass", m.si())?,
-            None => {
-                return Err(self.err(
-                    "riser.mass",
-                    "required: the riser's mass (e.g. \"0.2 kg\"; 0 for a riser too light to count)",
-                ))
-            }
+            None => return Err(self.err(
+                "riser.mass",
+                "required: the riser's mass (e.g. \"0.2 kg\"; 0 for a riser too light to count)",
+            )),
         };
         Ok(crate::params::Riser {
             member: self.member("riser", 1.0, r)?,

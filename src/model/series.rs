@@ -58,7 +58,9 @@ fn root(mut lo: f64, mut hi: f64, x0: f64, g: impl Fn(f64) -> (f64, f64)) -> f64
         } else {
             0.5 * (lo + hi)
         };
-        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-3) || hi - lo <= f64::EPSILON * hi.abs() {
+        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-3)
+            || hi - lo <= f64::EPSILON * hi.abs()
+        {
             return next;
         }
         x = next;
@@ -197,14 +199,7 @@ pub fn phase2(
 /// Returns the balance at no strip (`l_dot = 0`) and `b`, the tension's fall per unit
 /// strip rate (`T = a - b l_dot`, the damping's share: exact for undamped members, and
 /// for damped ones each damper counted at its share of the rate).
-pub fn phase1(
-    r: &Riser,
-    lines: &Member,
-    l: f64,
-    sep: f64,
-    dv: f64,
-    loading: bool,
-) -> (Joint, f64) {
+pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: bool) -> (Joint, f64) {
     let lr = r.length_m;
     let force = |m: &Member, e: f64, e_dot: f64| -> (f64, bool) {
         if e <= 0.0 {
@@ -289,7 +284,8 @@ pub fn phase1(
     let (fr, over_r) = force(&r.member, e, e_dot);
     let (fl, over_l) = force(lines, e_l_of(e), el_dot);
     let e_l = e_l_of(e);
-    let b = (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr) / den;
+    let b = (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr)
+        / den;
     let _ = fl;
     (
         Joint {

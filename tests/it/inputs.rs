@@ -415,7 +415,7 @@ fn an_ejected_bag_without_a_pilot_and_a_pilot_without_a_cutter_run_to_full_open(
 }
 
 /// `chutesim check` on `text` exits 2 naming `field` and `words`.
-fn refused(name: &str, text: &str, field: &str, words: &[&str]) {
+pub(crate) fn refused(name: &str, text: &str, field: &str, words: &[&str]) {
     let f = common::tmp("inputs", &format!("{name}.toml"));
     std::fs::write(&f, text).unwrap();
     let o = common::bin()

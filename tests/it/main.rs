@@ -23,6 +23,7 @@ mod recording;
 mod recording_interop;
 mod replay;
 mod replay_input;
+mod riser;
 mod scheduler;
 mod stiff;
 mod sweep;
