@@ -21,7 +21,8 @@ pub struct SceneSpec {
     pub vent_radius_m: f64,
     pub crown_eccentricity: f64,
     pub nominal_radius_m: f64,
-    /// Unstretched length of lines plus canopy, forebody to vent (the view's extent).
+    /// Unstretched length of riser, lines and canopy, forebody to vent (the view's
+    /// extent).
     pub length_m: f64,
 }
 
@@ -34,7 +35,7 @@ impl SceneSpec {
             vent_radius_m: p.vent_radius_m,
             crown_eccentricity: p.crown_eccentricity,
             nominal_radius_m: p.nominal_radius_m(),
-            length_m: p.line_length_m + p.gore_length_m,
+            length_m: p.total_length_m(),
         }
     }
 }
@@ -136,8 +137,9 @@ pub fn canopy_mesh(spec: &SceneSpec, o: &Outputs) -> Option<Mesh> {
     Some(m)
 }
 
-/// Segments of the suspension lines (forebody to skirt) or, in phase I, of the
-/// deployed column (forebody to bag).
+/// Segments of the suspension lines (forebody, or the riser's joint, to skirt) and the
+/// riser (forebody to joint, with one) or, in phase I, of the deployed column (forebody
+/// to bag).
 pub fn line_segments(spec: &SceneSpec, o: &Outputs) -> Vec<[[f64; 3]; 2]> {
     let s = &o.state;
     if s.phase != 2 {
@@ -147,14 +149,18 @@ pub fn line_segments(spec: &SceneSpec, o: &Outputs) -> Vec<[[f64; 3]; 2]> {
         ]];
     }
     let x_s = s.skirt_position_m - s.forebody_position_m;
-    (0..spec.lines)
-        .map(|i| {
+    // The riser runs along the axis (0 long without one).
+    let joint = [-o.geom.riser_length_m, 0.0, 0.0];
+    let riser = (o.geom.riser_length_m > 0.0).then_some([[0.0; 3], joint]);
+    riser
+        .into_iter()
+        .chain((0..spec.lines).map(|i| {
             let a = 2.0 * PI * i as f64 / spec.lines as f64;
             [
-                [0.0; 3],
+                joint,
                 [x_s, s.skirt_radius_m * a.cos(), s.skirt_radius_m * a.sin()],
             ]
-        })
+        }))
         .collect()
 }
 

@@ -76,7 +76,11 @@ fn rate_dependent(m: &Member) -> bool {
 /// Phase II: the riser from the forebody (axial position `sf`, velocity `vf`) to the
 /// joint on the axis, the lines from the joint to the skirt (`ss`, `vs`, radius `rs`,
 /// radial velocity `us`). Returns the balance and the joint's axial position and rate.
+// Never inlined: the right-hand side without a riser stays small enough for the
+// compiler to inline its own helpers (measured: inlined, the 23-ft run took 7 % more
+// instructions with no riser at all).
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub fn phase2(
     r: &Riser,
     lines: &Member,

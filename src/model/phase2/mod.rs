@@ -42,6 +42,24 @@ fn compute(
     mode: &Mode,
     out: Option<&mut (Outputs, Solver)>,
 ) -> Result<Y, ModelError> {
+    // Two instances: the one without a riser has none of its code (measured: with the
+    // riser's branch in the one body, the compiler stopped inlining the members' and the
+    // crown's helpers, and the 23-ft run took 7 % more instructions with no riser).
+    if p.riser.is_some() {
+        compute_with::<true>(p, t, y, mode, out)
+    } else {
+        compute_with::<false>(p, t, y, mode, out)
+    }
+}
+
+#[inline(never)]
+fn compute_with<const RISER: bool>(
+    p: &Params,
+    t: f64,
+    y: &Y,
+    mode: &Mode,
+    out: Option<&mut (Outputs, Solver)>,
+) -> Result<Y, ModelError> {
     let g = p.gravity_m_s2;
     let (sf, vf, ss, vs, rs, us) = (y[SF], y[VF], y[SS], y[VS], y[RS], y[US]);
     let (sc, vc, rc, uc) = (y[SC], y[VC], y[RC], y[UC]);
@@ -72,32 +90,33 @@ fn compute(
     // Suspension lines, forebody (or the riser's joint on the axis, `model::series`) to
     // skirt. Reciprocals where a denominator is shared: divisions, about thirty per
     // evaluation, are what the evaluation's throughput is bound by.
-    let joint = p
-        .riser
-        .as_ref()
-        .map(|r| super::series::phase2(r, &p.lines, p.line_length_m, sf, vf, ss, vs, rs, us));
-    let (dl, vk) = match &joint {
-        None => (dl, vf),
-        Some((_, x, x_dot)) => {
-            if not_above(x - ss, 0.0) {
-                return Err(ModelError::Domain {
-                    quantity: "riser-joint-to-skirt distance",
-                    value: x - ss,
-                    why: "the skirt may not pass the lines' confluence",
-                });
-            }
-            (x - ss, *x_dot)
+    // With a riser, the lines start at its joint on the axis: where it is, how fast it
+    // moves, and the balance there (plain values, not an `Option` of the balance: this
+    // is the evaluation's hot path, and the run without a riser pays nothing for it).
+    let (mut dl, mut vk) = (dl, vf);
+    let mut riser = None;
+    if let (true, Some(r)) = (RISER, &p.riser) {
+        let (j, x, x_dot) =
+            super::series::phase2(r, &p.lines, p.line_length_m, sf, vf, ss, vs, rs, us);
+        if not_above(x - ss, 0.0) {
+            return Err(ModelError::Domain {
+                quantity: "riser-joint-to-skirt distance",
+                value: x - ss,
+                why: "the skirt may not pass the lines' confluence",
+            });
         }
-    };
+        (dl, vk) = (x - ss, x_dot);
+        riser = Some(j);
+    }
     let ell_l = (dl * dl + rs * rs).sqrt(); // moderate lengths: no need of hypot's scaling
     let inv_ell_l = 1.0 / ell_l;
     let inv_len_l = 1.0 / p.line_length_m;
     let (sin_l, cos_l) = (rs * inv_ell_l, dl * inv_ell_l);
     let eps_l = ell_l * inv_len_l - 1.0;
     let ell_l_dot = (dl * (vk - vs) + rs * us) * inv_ell_l;
-    let (t_l, over_l) = match &joint {
+    let (t_l, over_l) = match &riser {
         None => p.lines.force(eps_l, ell_l_dot * inv_len_l),
-        Some((j, ..)) => (j.line_force_n, j.line_over),
+        Some(j) => (j.line_force_n, j.line_over),
     };
 
     // Crown and frustum.
@@ -240,8 +259,7 @@ fn compute(
     let fb_grav = m_f * g * sin_g;
     // The pull on the forebody: the lines', or the riser's (equal to the lines' along
     // the axis, to the joint's root).
-    let t_riser = joint.as_ref().map(|(j, ..)| j.riser_tension_n);
-    let fb_line = -t_riser.unwrap_or(t_l * cos_l);
+    let fb_line = -riser.as_ref().map_or(t_l * cos_l, |j| j.riser_tension_n);
     let a_f = (fb_grav + fb_line - drag_f) / m_f;
     let gamma_dot = if g == 0.0 {
         0.0
@@ -506,7 +524,9 @@ fn compute(
     f.canopy_radial_aero_n = f_r;
     f.canopy_radial_constraint_n = c.con_rc;
     f.line_tension_n = t_l;
-    f.riser_tension_n = t_riser.unwrap_or(0.0);
+    if let Some(j) = &riser {
+        f.riser_tension_n = j.riser_tension_n;
+    }
     f.radial_tension_n = t_c;
     f.reef_hoop_tension_n = t_r;
     f.reef_radial_n = t_rl;
@@ -546,7 +566,7 @@ fn compute(
     ge.skirt_radius_ratio = rs / r0;
     ge.canopy_radius_ratio = rc / r0;
     ge.overinflation_margin_rad = c.g_val[C_OVER];
-    if let Some((j, ..)) = &joint {
+    if let Some(j) = &riser {
         ge.riser_strain = j.riser_strain;
         ge.riser_length_m = j.riser_length_m;
     }
@@ -568,7 +588,7 @@ fn compute(
     d.canopy_radial_acceleration_m_s2 = a_rc;
     d.flight_path_angle_rate_rad_s = gamma_dot;
 
-    let over_riser = joint.as_ref().is_some_and(|(j, ..)| j.riser_over);
+    let over_riser = riser.as_ref().is_some_and(|j| j.riser_over);
     o.over_range =
         over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2 | (over_riser as u8) << 3;
     let mut engage = [None; 3];
