@@ -178,6 +178,8 @@ fn design(o: &mut String, s: &Summary) {
         s.bag_launch,
         if s.cutter {
             "canopy-flap cutter"
+        } else if s.bag_launch.starts_with("a free pack") {
+            "released at line stretch"
         } else {
             "no cutter (bag response time from line stretch)"
         }

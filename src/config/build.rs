@@ -197,15 +197,43 @@ impl Check<'_> {
             .unwrap_or(0.0);
         let bag_launch = self.bag_launch(f, bag_ejection_velocity_m_s)?;
 
-        let b = &f.bag;
-        let bag_empty_mass_kg = self.positive("bag.mass", b.mass.si())?;
-        let bag_internal_force_n =
-            self.non_negative("bag.internal_force", b.internal_force.si())?;
-        let bag_response_time = self.response_time(&b.response_time)?;
-        let strip_velocity_floor_m_s = b.strip_velocity_floor.map_or(0.1, |v| v.si());
-        if strip_velocity_floor_m_s <= 0.0 {
-            return Err(self.err("bag.strip_velocity_floor", "must be positive"));
-        }
+        let (bag_empty_mass_kg, bag_internal_force_n, bag_response_time, strip_velocity_floor_m_s) =
+            match &f.bag {
+                Some(b) => {
+                    let floor = b.strip_velocity_floor.map_or(0.1, |v| v.si());
+                    if floor <= 0.0 {
+                        return Err(self.err("bag.strip_velocity_floor", "must be positive"));
+                    }
+                    (
+                        self.positive("bag.mass", b.mass.si())?,
+                        self.non_negative("bag.internal_force", b.internal_force.si())?,
+                        self.response_time(&b.response_time)?,
+                        floor,
+                    )
+                }
+                // No bag: the canopy leaves as a free pack, pulled out by its lines with
+                // nothing holding it in (no internal force, no cutter, released at line
+                // stretch). Only an ejection launches one: a pilot parachute or a static
+                // line pulls a bag, whose mass carries the pilot's.
+                None => {
+                    if bag_launch != BagLaunch::Ejection {
+                        return Err(self.err(
+                            "bag",
+                            "required with a [pilot] parachute or a static line (it pulls the bag, whose mass includes the pilot's); \
+                             without a [bag] the canopy leaves as a free pack, launched by deployment.bag_ejection_velocity",
+                        ));
+                    }
+                    (
+                        0.0,
+                        0.0,
+                        crate::params::ResponseTime {
+                            table: crate::table::Table1::constant(0.0),
+                            description: "none: a free pack, released at line stretch".into(),
+                        },
+                        0.1,
+                    )
+                }
+            };
 
         let c = &f.canopy;
         let size = self.canopy_size(c)?;
@@ -220,8 +248,10 @@ impl Check<'_> {
         let lines = self.member("lines", n_lines, l)?;
         let riser = f.riser.as_ref().map(|r| self.riser(r)).transpose()?;
         let riser_length_m = riser.as_ref().map_or(0.0, |r| r.length_m);
-        let cutter_station_m = b
-            .cutter_station
+        let cutter_station_m = f
+            .bag
+            .as_ref()
+            .and_then(|b| b.cutter_station)
             .map(|c| self.positive("bag.cutter_station", c.of(line_length_m)))
             .transpose()?;
         if let Some(cutter_station_m) = cutter_station_m {
@@ -502,6 +532,7 @@ impl Check<'_> {
             line_length_m,
             line_mass_kg,
             riser,
+            free_pack: f.bag.is_none(),
             nominal_diameter_m,
             gore_length_m,
             vent_radius_m,

@@ -99,7 +99,8 @@ tables! {
         pub forebody: Forebody,
         /// The pilot parachute; absent where none pulls the bag (static line, mortar).
         pub pilot: Option<Pilot>,
-        pub bag: Bag,
+        /// The deployment bag; absent for a free pack (ejected, nothing holding it).
+        pub bag: Option<Bag>,
         pub lines: Lines,
         /// The riser; absent where the lines meet at the forebody.
         pub riser: Option<Riser>,

@@ -161,14 +161,26 @@ fn compute(
             (j.line_strain, j.riser_tension_n, b, over, Some(j))
         }
     };
-    let (tension, l_dot) = if eps <= 0.0 {
-        (0.0, 0.0)
+    // Also the bag's net pull T - rho_l l_dot dv, in closed form while stripping: the
+    // line pull less the momentum the strip carries off is the bag's internal force (and
+    // the floor's excess). A free pack (no bag: no internal force) is then an exact 0 as
+    // its packed mass runs out at full extension, not a difference of two large forces
+    // over a vanishing mass.
+    let f_bag = p.bag_internal_force_n;
+    let (tension, l_dot, net_pull) = if eps <= 0.0 {
+        (0.0, 0.0, 0.0)
     } else if mode.strip == Strip::Active {
         // Solved together with l_dot = (T - F_bag) / (rho_l dv), linear in l_dot.
-        let l_dot = (a - p.bag_internal_force_n) / (rho_l * dv_div + b);
-        ((a - b * l_dot).max(0.0), l_dot)
+        let den = rho_l * dv_div + b;
+        let l_dot = (a - f_bag) / den;
+        let t = a - b * l_dot;
+        if t >= 0.0 {
+            (t, l_dot, f_bag + (a - f_bag) * (rho_l * (dv_div - dv)) / den)
+        } else {
+            (0.0, l_dot, -rho_l * l_dot * dv)
+        }
     } else {
-        (a.max(0.0), 0.0)
+        (a.max(0.0), 0.0, a.max(0.0))
     };
     let strip_flux = rho_l * l_dot * dv;
 
@@ -181,7 +193,7 @@ fn compute(
     let grav_b = m2 * g * sin_g;
     let af = (grav_f - drag_f - tension) / m1;
     let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
-    let free_sum = grav_b - drag_p + tension - strip_flux;
+    let free_sum = grav_b - drag_p + net_pull;
     // Held: the bag's acceleration is the forebody's less the separation's, and the
     // static line supplies whatever the bag's own terms do not.
     let (ab, static_line_n) = match &held {
@@ -189,7 +201,12 @@ fn compute(
             let ab = af - h.acceleration_m_s2(af, vf, gamma_dot, sin_g, cos_g);
             (ab, m2 * ab - free_sum)
         }
-        None => (free_sum / m2, 0.0),
+        // g sin(gamma) + (the rest) / m2: finite as a free pack empties (m2 -> 0).
+        None => {
+            let rest = net_pull - drag_p;
+            let ab = g * sin_g + if rest == 0.0 { 0.0 } else { rest / m2 };
+            (ab, 0.0)
+        }
     };
 
     let mut dy = Y::zeros();

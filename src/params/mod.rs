@@ -189,6 +189,9 @@ pub struct Params {
     /// What separates the bag from the forebody.
     pub bag_launch: BagLaunch,
 
+    /// No bag: the canopy leaves as a free pack (no mass, internal force, cutter or
+    /// response time of a bag).
+    pub free_pack: bool,
     /// Mass of the bag and pilot parachute alone (empty), kg.
     pub bag_empty_mass_kg: f64,
     pub bag_internal_force_n: f64,
@@ -313,6 +316,9 @@ impl Params {
     /// What separates the bag and whether a cutter holds the canopy in, for the
     /// first-motion event and `check`.
     pub fn deployment_description(&self) -> String {
+        if self.free_pack {
+            return "a free pack ejected (no bag: nothing holds the canopy in; released at line stretch)".into();
+        }
         let cutter = match self.cutter_station_m {
             Some(c) => format!("canopy-flap cutter at {c:.3} m"),
             None => "no cutter: the bag response time counts from line stretch".into(),

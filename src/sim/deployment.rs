@@ -84,8 +84,11 @@ pub(super) struct Deployment<'a> {
 impl<'a> Deployment<'a> {
     pub fn new(p: &'a Params) -> Deployment<'a> {
         let stations = stations(p);
+        // A free pack (no internal force) ejected away from the forebody strips from
+        // first motion: its pull rises from 0 = F_bag at once.
+        let strips = p.bag_internal_force_n == 0.0 && p.bag_ejection_velocity_m_s > 0.0;
         let mode = Mode {
-            strip: Strip::Idle,
+            strip: if strips { Strip::Active } else { Strip::Idle },
             next_station_m: stations[0].0,
             mass_segment: p.deploy_mass.segment_of(p.initial_length_m),
         };
@@ -94,7 +97,7 @@ impl<'a> Deployment<'a> {
             stations,
             next: 0,
             mode,
-            strip_started: false,
+            strip_started: strips,
             t_cut: None,
             release_at: None,
             released: false,
@@ -110,7 +113,11 @@ impl<'a> Deployment<'a> {
                 phase: Self::LABEL,
             })?
             .1;
-        r.s.bag_launch = self.p.bag_launch.describe().into();
+        r.s.bag_launch = if self.p.free_pack {
+            "a free pack, ejected".into()
+        } else {
+            self.p.bag_launch.describe().into()
+        };
         r.s.cutter = self.p.cutter_station_m.is_some();
         r.emit(
             Event::new(EventKind::FirstMotion, 0.0)
@@ -120,6 +127,14 @@ impl<'a> Deployment<'a> {
                 .with("altitude_m", o.state.altitude_m)
                 .with("mach", o.derived.mach),
         )?;
+        if self.strip_started {
+            r.emit(
+                Event::new(EventKind::StripStart, 0.0)
+                    .detail("a free pack, ejected: nothing holds it in")
+                    .with("line_tension_n", o.forces.line_tension_n)
+                    .with("deployed_length_m", o.state.deployed_length_m),
+            )?;
+        }
         r.s.final_velocity_m_s = o.state.forebody_velocity_m_s;
         r.s.final_altitude_m = o.state.altitude_m;
         Ok(())
@@ -364,8 +379,13 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
                     phase: Self::LABEL,
                 })?
                 .1;
-            let active =
-                g.strip_force.is_some_and(|x| x > 0.0) && g.strip_velocity.is_some_and(|x| x > 0.0);
+            // A bag with no internal force (a free pack) at taut lines that are
+            // lengthening: the pull is 0 = F_bag now and rises at once, with no crossing
+            // for the strip-force guard to find, so the strip starts here.
+            let pull = g.strip_force.unwrap_or(f64::NAN);
+            let rising = g.strip_velocity.is_some_and(|x| x > 0.0);
+            let at_threshold = pull == 0.0 && self.p.bag_internal_force_n == 0.0 && g.line_strain >= 0.0;
+            let active = rising && (pull > 0.0 || at_threshold);
             self.mode.strip = if active { Strip::Active } else { Strip::Idle };
             if active && !self.strip_started {
                 self.strip_started = true;

@@ -287,3 +287,66 @@ fn a_canopy_given_by_its_drag_area_is_sized_to_it() {
         "{e}"
     );
 }
+
+/// The stiff drogue input as a free pack: no `[bag]`, no `[pilot]`, ejected at `v`.
+fn free_pack(v: &str) -> String {
+    let t = without_table(&without_table(&shipped(DROGUE), "bag"), "pilot");
+    t.replacen(
+        "initial_length = \"0.05 m\"",
+        &format!("initial_length = \"0.05 m\"\nbag_ejection_velocity = \"{v}\""),
+        1,
+    )
+}
+
+#[test]
+fn a_free_pack_strips_from_first_motion_and_opens_with_its_release_at_line_stretch() {
+    let text = free_pack("15 m/s");
+    assert!(!text.contains("[bag]") && !text.contains("[pilot]"));
+    let (o, rec) = run_text("free.toml", &text, &["simulation.end_time=1 s"]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    let t_of = |name: &str| s.events.iter().find(|e| e.name() == name).map(|e| e.t_s);
+    assert_eq!(t_of("strip_start"), Some(0.0));
+    let ls = t_of("line_stretch").unwrap();
+    assert_eq!(t_of("canopy_release"), Some(ls));
+    assert!(t_of("full_extension").unwrap() > ls);
+    assert!(s.full_open_t_s.is_some());
+    assert_eq!(s.bag_response_time_s, Some(0.0));
+    assert!(!s.cutter);
+    // The pack empties at full extension: its mass ends at 0 and every recorded value
+    // stays finite through it.
+    let last1 = rec.steps.iter().rfind(|x| x.state.phase == 1).unwrap();
+    assert!(last1.coef.bag_mass_kg.abs() < 1e-8, "{}", last1.coef.bag_mass_kg);
+    for x in &rec.steps {
+        assert!(x.derived.bag_acceleration_m_s2.is_finite(), "t = {}", x.state.t_s);
+        assert!(x.derived.deceleration_g.is_finite(), "t = {}", x.state.t_s);
+    }
+}
+
+#[test]
+fn a_free_pack_conserves_axial_momentum_in_a_vacuum_to_full_extension() {
+    let (o, rec) = run_text(
+        "free-vacuum.toml",
+        &free_pack("20 m/s").replacen("dynamic_pressure = \"1200 Pa\"", "velocity = \"50 m/s\"", 1),
+        &[
+            "atmosphere.density=0",
+            "environment.gravity=0",
+            "simulation.end_time=0.5 s",
+        ],
+    );
+    assert!(o.summary.full_extension_t_s.is_some(), "{:?}", o.summary.end_reason);
+    let (d1, n1) = super::physics::momentum_drift(&rec, 1);
+    assert!(n1 > 50, "{n1}");
+    assert!(d1 < 1e-7, "phase I drift {d1}");
+}
+
+#[test]
+fn a_pilot_or_a_static_line_without_a_bag_is_refused_naming_the_bag() {
+    let no_bag = without_table(&shipped(C23), "bag");
+    let e = chutesim::config::build(
+        &chutesim::config::Source::from_text("no-bag.toml", no_bag).unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("bag") && e.contains("free pack"), "{e}");
+}
