@@ -163,6 +163,12 @@ tables! {
     }
 
     pub struct Canopy {
+        /// The canopy's type (`kinds`): its coefficients, shape and mass distribution
+        /// under the values given here.
+        pub kind: Option<String>,
+        /// The canopy's whole mass, split as its kind splits it (instead of
+        /// cloth_mass, radial_mass and skirt_mass).
+        pub mass: Option<Mass>,
         /// D_0, the primary size; the gore length follows from it (or the other way
         /// round when only the gore length is given).
         pub nominal_diameter: Option<Length>,

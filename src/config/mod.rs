@@ -9,6 +9,7 @@ mod build;
 mod drag_area;
 pub mod file;
 mod hardware;
+pub mod kinds;
 pub mod materials;
 mod member;
 mod parts;
@@ -28,7 +29,9 @@ use std::path::Path;
 
 /// Reads a source (file plus overrides) into the file's typed layout.
 pub fn read(src: &Source) -> Result<InputFile, ConfigError> {
-    deserialize(src)
+    // The canopy's kind lays its values under the input's own (`kinds`).
+    let value = toml::Value::Table(kinds::with_kind(src)?);
+    serde_path_to_error::deserialize(value).map_err(|e| serde_error(src, e))
 }
 
 /// Reads a source into any serde layout, errors naming the file, line and field (the
