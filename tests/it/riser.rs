@@ -230,3 +230,46 @@ fn a_riser_without_its_length_mass_or_curve_is_refused_naming_the_field() {
         &["nylon"],
     );
 }
+
+#[test]
+fn the_rocketry_examples_run_sized_to_their_published_drag_areas_and_compare_with_their_logs() {
+    for (file, cds, log, window) in [
+        (
+            "examples/rocketry/hedy-drogue.toml",
+            0.534,
+            "tests/data/flightlogs/01_rocketpy_hedy_cats-vega_imu.csv",
+            "30:45",
+        ),
+        (
+            "examples/rocketry/prometheus-main.toml",
+            5.78,
+            "tests/data/flightlogs/04_rocketpy_prometheus_2022-06-24-serial-6583-flight-0003-TeleMega.csv",
+            "150:170",
+        ),
+    ] {
+        let mcap = super::common::tmp("rocketry", &format!("{}.mcap", file.len()));
+        let o = super::common::bin()
+            .args(["simulate", file, "--force", "-o"])
+            .arg(&mcap)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{file}: {}", String::from_utf8_lossy(&o.stderr));
+        let (run, _) = super::physics::run(file, &[]);
+        let s = &run.summary;
+        assert_eq!(s.status, "ok", "{file}: {:?}", s.error);
+        assert!(s.members.iter().any(|m| m.member == "riser"), "{file}");
+        let stage = s.stages.last().unwrap();
+        let got = s.steady_descent.as_ref().unwrap().drag_area_m2;
+        assert!((got - cds).abs() < 0.03 * cds + 0.03, "{file}: {got} against {cds}");
+        assert!(stage.peak_load_n > 0.0);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_replay"))
+            .arg("compare")
+            .arg(&mcap)
+            .args([log, "--log-window", window])
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{file}: {out} {}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.contains("full open"), "{out}");
+    }
+}
