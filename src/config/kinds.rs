@@ -50,7 +50,10 @@ pub fn with_kind(src: &Source) -> Result<toml::Table, ConfigError> {
     // The data files are part of the program: a parse failure is a defect, caught by
     // the tests that read every kind.
     let data: toml::Table = text.parse().map_err(|e| {
-        src.error("canopy.kind", format!("the kind's data does not parse: {e}"))
+        src.error(
+            "canopy.kind",
+            format!("the kind's data does not parse: {e}"),
+        )
     })?;
     if let Some(toml::Value::Table(defaults)) = data.get("canopy") {
         merge_under(canopy, defaults);
@@ -63,9 +66,8 @@ pub fn with_kind(src: &Source) -> Result<toml::Table, ConfigError> {
                 format!("is split by the kind into {}: leave out canopy.{given} (or give all three, not the total)", parts.join(", ")),
             ));
         }
-        let kg = mass_kg(&mass).ok_or_else(|| {
-            src.error("canopy.mass", "expected a mass (e.g. \"0.4 kg\")")
-        })?;
+        let kg = mass_kg(&mass)
+            .ok_or_else(|| src.error("canopy.mass", "expected a mass (e.g. \"0.4 kg\")"))?;
         if !(kg > 0.0) {
             return Err(src.error("canopy.mass", format!("must be positive (got {kg} kg)")));
         }
@@ -89,7 +91,9 @@ pub fn with_kind(src: &Source) -> Result<toml::Table, ConfigError> {
 fn merge_under(into: &mut toml::Table, defaults: &toml::Table) {
     for (k, v) in defaults {
         match (into.get_mut(k), v) {
-            (Some(toml::Value::Table(mine)), toml::Value::Table(theirs)) => merge_under(mine, theirs),
+            (Some(toml::Value::Table(mine)), toml::Value::Table(theirs)) => {
+                merge_under(mine, theirs)
+            }
             (Some(_), _) => {}
             (None, _) => {
                 into.insert(k.clone(), v.clone());
@@ -102,7 +106,9 @@ fn merge_under(into: &mut toml::Table, defaults: &toml::Table) {
 /// kilograms).
 fn mass_kg(v: &toml::Value) -> Option<f64> {
     use serde::Deserialize;
-    super::quantity::Mass::deserialize(v.clone()).ok().map(|m| m.si())
+    super::quantity::Mass::deserialize(v.clone())
+        .ok()
+        .map(|m| m.si())
 }
 
 #[cfg(test)]

@@ -175,7 +175,11 @@ fn compute(
         let l_dot = (a - f_bag) / den;
         let t = a - b * l_dot;
         if t >= 0.0 {
-            (t, l_dot, f_bag + (a - f_bag) * (rho_l * (dv_div - dv)) / den)
+            (
+                t,
+                l_dot,
+                f_bag + (a - f_bag) * (rho_l * (dv_div - dv)) / den,
+            )
         } else {
             (0.0, l_dot, -rho_l * l_dot * dv)
         }

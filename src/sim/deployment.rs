@@ -384,7 +384,8 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             // for the strip-force guard to find, so the strip starts here.
             let pull = g.strip_force.unwrap_or(f64::NAN);
             let rising = g.strip_velocity.is_some_and(|x| x > 0.0);
-            let at_threshold = pull == 0.0 && self.p.bag_internal_force_n == 0.0 && g.line_strain >= 0.0;
+            let at_threshold =
+                pull == 0.0 && self.p.bag_internal_force_n == 0.0 && g.line_strain >= 0.0;
             let active = rising && (pull > 0.0 || at_threshold);
             self.mode.strip = if active { Strip::Active } else { Strip::Idle };
             if active && !self.strip_started {

@@ -17,7 +17,10 @@ fn stderr(o: &Output) -> String {
 
 /// Writes the 23-ft input with one line replaced (the first containing `from`).
 fn variant(name: &str, from: &str, to: &str) -> PathBuf {
-    let text = std::fs::read_to_string("configs/23ft-ribbon.toml").unwrap();
+    // Without its canopy kind, which would supply a value a variant leaves out.
+    let text = std::fs::read_to_string("configs/23ft-ribbon.toml")
+        .unwrap()
+        .replacen("kind = \"conical_ribbon\"", "", 1);
     assert!(text.contains(from), "fixture line not found: {from}");
     let out = common::tmp("cli", &format!("{name}.toml"));
     std::fs::write(&out, text.replacen(from, to, 1)).unwrap();

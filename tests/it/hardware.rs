@@ -316,9 +316,17 @@ fn a_free_pack_strips_from_first_motion_and_opens_with_its_release_at_line_stret
     // The pack empties at full extension: its mass ends at 0 and every recorded value
     // stays finite through it.
     let last1 = rec.steps.iter().rfind(|x| x.state.phase == 1).unwrap();
-    assert!(last1.coef.bag_mass_kg.abs() < 1e-8, "{}", last1.coef.bag_mass_kg);
+    assert!(
+        last1.coef.bag_mass_kg.abs() < 1e-8,
+        "{}",
+        last1.coef.bag_mass_kg
+    );
     for x in &rec.steps {
-        assert!(x.derived.bag_acceleration_m_s2.is_finite(), "t = {}", x.state.t_s);
+        assert!(
+            x.derived.bag_acceleration_m_s2.is_finite(),
+            "t = {}",
+            x.state.t_s
+        );
         assert!(x.derived.deceleration_g.is_finite(), "t = {}", x.state.t_s);
     }
 }
@@ -334,7 +342,11 @@ fn a_free_pack_conserves_axial_momentum_in_a_vacuum_to_full_extension() {
             "simulation.end_time=0.5 s",
         ],
     );
-    assert!(o.summary.full_extension_t_s.is_some(), "{:?}", o.summary.end_reason);
+    assert!(
+        o.summary.full_extension_t_s.is_some(),
+        "{:?}",
+        o.summary.end_reason
+    );
     let (d1, n1) = super::physics::momentum_drift(&rec, 1);
     assert!(n1 > 50, "{n1}");
     assert!(d1 < 1e-7, "phase I drift {d1}");
@@ -349,4 +361,82 @@ fn a_pilot_or_a_static_line_without_a_bag_is_refused_naming_the_bag() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("bag") && e.contains("free pack"), "{e}");
+}
+
+/// A flat circular canopy given by its kind: size, gores, one mass and its radials.
+fn by_kind(extra: &str) -> String {
+    let t = shipped(DROGUE);
+    let start = t.find("[canopy]").unwrap();
+    let end = t.find("[constraint]").unwrap();
+    format!(
+        "{}[canopy]\nkind = \"flat_circular\"\nnominal_diameter = \"0.92 m\"\ngores = 8\nmass = \"0.05 kg\"\n{extra}\n[canopy.radials]\nrated_strength = \"300 N\"\n\n{}",
+        &t[..start],
+        &t[end..]
+    )
+}
+
+fn build_text(text: &str) -> Result<chutesim::params::Params, chutesim::config::ConfigError> {
+    chutesim::config::build(
+        &chutesim::config::Source::from_text("kind.toml", text.to_string()).unwrap(),
+    )
+}
+
+#[test]
+fn a_canopy_by_its_kind_takes_the_kinds_values_under_its_own_and_the_handbook_shape() {
+    let p = build_text(&by_kind("")).unwrap();
+    // The kind's sourced values (docs/canopies.md), and its mass split whole.
+    assert_eq!(p.kr_line.at(0.01), 0.215);
+    assert!(
+        (p.canopy_mass.total() - 0.05).abs() < 1e-12,
+        "{}",
+        p.canopy_mass.total()
+    );
+    assert_eq!(p.porosity, 0.01);
+    // Knacke's flat circular canopy: D_p/D_0 0.67-0.70, C_D0 0.75-0.80 on the nominal area.
+    let f = chutesim::check::full_open_shape(&p).unwrap();
+    assert!((0.67..=0.70).contains(&f.dp_d0), "{}", f.dp_d0);
+    let cds = chutesim::check::steady_drag_area_m2(&p).unwrap();
+    let cd0 = cds / (std::f64::consts::PI * 0.25 * 0.92 * 0.92);
+    assert!((0.75..=0.80).contains(&cd0), "{cd0}");
+    // Every value stays the input's to give.
+    let q = build_text(&by_kind("cone_angle = \"10 deg\"\nporosity = \"5 %\"")).unwrap();
+    assert_eq!(q.porosity, 0.05);
+    assert!(q.gore_length_m > p.gore_length_m); // D_0 / (2 sqrt(cos mu)) grows with the cone
+                                                // The shipped inputs give every value: their kind changes nothing.
+    for file in [C23, "configs/76ft-ribbon.toml"] {
+        let text = shipped(file);
+        assert!(text.contains("kind = \"conical_ribbon\""));
+        let without = text.replacen("kind = \"conical_ribbon\"", "", 1);
+        assert_eq!(
+            build_text(&text).unwrap(),
+            build_text(&without).unwrap(),
+            "{file}"
+        );
+    }
+    // And it flies: sized, opened, and descending on the kind's coefficients.
+    let (o, _) = run_text("kind.toml", &by_kind(""), &["simulation.end_time=3 s"]);
+    assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
+    assert!(o.summary.full_open_t_s.is_some());
+}
+
+#[test]
+fn a_bad_kind_or_a_mass_given_twice_is_refused_naming_the_field() {
+    let e = build_text(&by_kind("").replace("flat_circular", "parafoil"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("canopy.kind") && e.contains("conical_ribbon") && e.contains("flat_circular"),
+        "{e}"
+    );
+    let e = build_text(&by_kind("cloth_mass = \"0.04 kg\""))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("canopy.mass") && e.contains("cloth_mass"), "{e}");
+    let e = build_text(&shipped(C23).replacen("kind = \"conical_ribbon\"", "mass = \"50 lb\"", 1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("canopy.mass") && e.contains("canopy.kind"),
+        "{e}"
+    );
 }

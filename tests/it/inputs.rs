@@ -209,7 +209,12 @@ fn a_canopy_scaled_in_nominal_diameter_alone_scales_its_steady_drag_area_by_the_
     assert!((da - db).abs() < 0.01, "D_p/D_0 {da} and {db}");
 
     // A flat circular canopy with every derived field left out: the gore follows D_0.
-    let flat = without_key(&without_key(&text, "cone_angle"), "gore_length");
+    // (Without its kind, whose cone angle would stand in for the one left out.)
+    let flat = without_key(&without_key(&text, "cone_angle"), "gore_length").replacen(
+        "kind = \"conical_ribbon\"",
+        "",
+        1,
+    );
     let src = Source::from_text("flat.toml", flat).unwrap();
     let p = config::build(&src).unwrap();
     let ft = 0.3048;
