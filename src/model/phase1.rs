@@ -163,9 +163,9 @@ fn compute(
     };
     // Also the bag's net pull T - rho_l l_dot dv, in closed form while stripping: the
     // line pull less the momentum the strip carries off is the bag's internal force (and
-    // the floor's excess). A free pack (no bag: no internal force) is then an exact 0 as
-    // its packed mass runs out at full extension, not a difference of two large forces
-    // over a vanishing mass.
+    // the floor's excess). For a free pack (no bag: no internal force) it is then an
+    // exact 0 as its packed mass runs out at full extension, not a difference of two
+    // large forces over a vanishing mass.
     let f_bag = p.bag_internal_force_n;
     let (tension, l_dot, net_pull) = if eps <= 0.0 {
         (0.0, 0.0, 0.0)
@@ -197,7 +197,12 @@ fn compute(
     let grav_b = m2 * g * sin_g;
     let af = (grav_f - drag_f - tension) / m1;
     let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
-    let free_sum = grav_b - drag_p + net_pull;
+    // A bag keeps its mass: its sum as it always was (the same run to the last bit).
+    let free_sum = if p.free_pack {
+        grav_b - drag_p + net_pull
+    } else {
+        grav_b - drag_p + tension - strip_flux
+    };
     // Held: the bag's acceleration is the forebody's less the separation's, and the
     // static line supplies whatever the bag's own terms do not.
     let (ab, static_line_n) = match &held {
@@ -206,11 +211,12 @@ fn compute(
             (ab, m2 * ab - free_sum)
         }
         // g sin(gamma) + (the rest) / m2: finite as a free pack empties (m2 -> 0).
-        None => {
+        None if p.free_pack => {
             let rest = net_pull - drag_p;
             let ab = g * sin_g + if rest == 0.0 { 0.0 } else { rest / m2 };
             (ab, 0.0)
         }
+        None => (free_sum / m2, 0.0),
     };
 
     let mut dy = Y::zeros();
