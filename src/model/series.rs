@@ -36,15 +36,21 @@ pub struct Joint {
     pub line_over: bool,
 }
 
-/// The root of an increasing `g` in `[lo, hi]` (`g(lo) <= 0 <= g(hi)`), from `x0`:
-/// Newton's steps with the slope `g` returns, a bisection whenever a step leaves the
-/// bracket. The members' curves are piecewise linear, so Newton ends exactly once in the
+/// The root of an increasing `g` in `[lo, hi]` (`g(lo) <= 0 <= g(hi)`) to `|g| <= tol`,
+/// from `x0`: a
+/// first Newton step with the slope `g` returns (the elastic tangent), then secant steps
+/// (the slope of a rate-dependent force is below the elastic one: Newton on the elastic
+/// slope would converge only linearly), a bisection whenever a step leaves the bracket.
+/// The members' curves are piecewise linear, so the iteration ends exactly once in the
 /// root's segment; the bracket bounds the rest.
-fn root(mut lo: f64, mut hi: f64, x0: f64, g: impl Fn(f64) -> (f64, f64)) -> f64 {
+fn root(mut lo: f64, mut hi: f64, x0: f64, tol: f64, g: impl Fn(f64) -> (f64, f64)) -> f64 {
     let mut x = x0.clamp(lo, hi);
+    let mut prev: Option<(f64, f64)> = None;
     for _ in 0..100 {
-        let (v, slope) = g(x);
-        if v == 0.0 {
+        let (v, tangent) = g(x);
+        // Balanced to `tol` (a force): below it the residual is rounding, whose secant
+        // slopes are noise.
+        if v.abs() <= tol {
             return x;
         }
         if v < 0.0 {
@@ -52,9 +58,14 @@ fn root(mut lo: f64, mut hi: f64, x0: f64, g: impl Fn(f64) -> (f64, f64)) -> f64
         } else {
             hi = x;
         }
-        let newton = x - v / slope;
-        let next = if newton > lo && newton < hi && newton.is_finite() {
-            newton
+        let slope = match prev {
+            Some((xp, vp)) if xp != x && vp != v => (v - vp) / (x - xp),
+            _ => tangent,
+        };
+        prev = Some((x, v));
+        let step = x - v / slope;
+        let next = if step > lo && step < hi && step.is_finite() {
+            step
         } else {
             0.5 * (lo + hi)
         };
@@ -67,6 +78,10 @@ fn root(mut lo: f64, mut hi: f64, x0: f64, g: impl Fn(f64) -> (f64, f64)) -> f64
     }
     x
 }
+
+/// The joint's balance, as a fraction of the riser's rated strength: 1e-12 of it (a
+/// micronewton on a 180-kN riser, a nanonewton on a rocket's shock cord).
+const BALANCE: f64 = 1e-12;
 
 /// Whether a member's force depends on its strain rate (hysteresis or damping).
 fn rate_dependent(m: &Member) -> bool {
@@ -146,13 +161,14 @@ pub fn phase2(
         (a, a_d, a_r)
     };
     let hi = (sf - ss) / lr - 1.0;
+    let tol = BALANCE * r.member.rated_strength_n;
     let g_el = |e: f64| {
         let (_, d, ell) = geom(e);
         let (fr, kr) = r.member.curve.load_and_slope(e);
         let (a, a_d, _) = pull_el(d, ell);
         (fr - a, kr + lr * a_d)
     };
-    let e0 = root(0.0, hi, 0.0, g_el);
+    let e0 = root(0.0, hi, 0.0, tol, g_el);
     // The rate's division (tangent compliances at the elastic balance).
     let (_, d, ell) = geom(e0);
     let (_, a_d, a_r) = pull_el(d, ell);
@@ -167,7 +183,7 @@ pub fn phase2(
         (fr, over_r, fl, over_l, d, ell, ell_dot)
     };
     let e = if rate_dependent(&r.member) || rate_dependent(lines) {
-        root(0.0, hi, e0, |e| {
+        root(0.0, hi, e0, tol, |e| {
             let (fr, _, fl, _, d, ell, _) = full(e);
             let (_, kr) = r.member.curve.load_and_slope(e);
             let (_, a_d, _) = pull_el(d, ell);
@@ -260,6 +276,7 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
         );
     }
     let hi = sep / lr - 1.0;
+    let tol = BALANCE * r.member.rated_strength_n;
     let slopes = |e: f64| {
         let (_, kr) = r.member.curve.load_and_slope(e);
         let (_, kl) = lines.curve.load_and_slope(e_l_of(e));
@@ -270,13 +287,13 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
         let (pl, kl) = lines.curve.load_and_slope(e_l_of(e));
         (fr - n * pl, kr + n * kl * lr / lp)
     };
-    let e0 = root(0.0, hi, 0.0, g_el);
+    let e0 = root(0.0, hi, 0.0, tol, g_el);
     let (kr, kl) = slopes(e0);
     let den = kr * lp + n * kl * lr;
     let e_dot = n * kl * dv / den;
     let el_dot = (dv - lr * e_dot) / lp;
     let e = if rate_dependent(&r.member) || rate_dependent(lines) {
-        root(0.0, hi, e0, |e| {
+        root(0.0, hi, e0, tol, |e| {
             let (fr, _) = force(&r.member, e, e_dot);
             let (fl, _) = force(lines, e_l_of(e), el_dot);
             let (kr, kl) = slopes(e);
