@@ -4,7 +4,8 @@
 //! angle lies within a quarter turn of level or of vertical, where the kernels alone
 //! serve: those of musl and FreeBSD's msun (`__sin`, `__cos`, the coefficients as
 //! published, |error| < 1 ulp on [-pi/4, pi/4]), with one subtraction of pi/2 (in two
-//! parts) up to 3 pi/4. Beyond that the library's function. Tested against it.
+//! parts) up to 3 pi/4. Beyond that the library's function. Tested against it. Also
+//! phase II's quadrant-one `atan2` and its NaN-failing bound check.
 
 #[cfg(test)]
 use std::f64::consts::FRAC_PI_2;
@@ -70,6 +71,23 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     } else {
         x.sin_cos()
     }
+}
+
+/// `atan2(y, x)`: by `atan(y / x)` when `x > 0` (the usual quadrant here), which costs
+/// half as much.
+#[inline]
+pub fn angle(y: f64, x: f64) -> f64 {
+    if x > 0.0 {
+        (y / x).atan()
+    } else {
+        y.atan2(x)
+    }
+}
+
+/// True when `x` is not above `limit`, NaN included (a NaN state must fail the check).
+#[inline]
+pub fn not_above(x: f64, limit: f64) -> bool {
+    x.partial_cmp(&limit) != Some(std::cmp::Ordering::Greater)
 }
 
 #[cfg(test)]

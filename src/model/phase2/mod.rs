@@ -10,28 +10,12 @@ use mode::Constrained;
 pub use mode::{Guards, Mode, Solver, ENGAGE_SLACK};
 pub use state::*;
 
+use super::elementary::{angle, not_above};
 use super::{crown, ModelError, Outputs};
 use crate::params::{Params, RadialPressure};
 use crate::units::G0;
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
-
-/// `atan2(y, x)`: by `atan(y / x)` when `x > 0` (the usual quadrant here), which costs
-/// half as much.
-#[inline]
-fn angle(y: f64, x: f64) -> f64 {
-    if x > 0.0 {
-        (y / x).atan()
-    } else {
-        y.atan2(x)
-    }
-}
-
-/// True when `x` is not above `limit`, NaN included (a NaN state must fail the check).
-#[inline]
-fn not_above(x: f64, limit: f64) -> bool {
-    x.partial_cmp(&limit) != Some(std::cmp::Ordering::Greater)
-}
 
 entry_points!(Solver);
 
@@ -591,25 +575,10 @@ fn compute_with<const RISER: bool>(
     let over_riser = riser.as_ref().is_some_and(|j| j.riser_over);
     o.over_range =
         over_l as u8 | (over_c as u8) << 1 | (over_r as u8) << 2 | (over_riser as u8) << 3;
-    let mut engage = [None; 3];
-    for i in 0..3 {
-        // Inactive: g + slack (engage when it falls through 0). Active: the multiplier
-        // (release when it falls through 0). Inactive and violated beyond the slack
-        // (just released while lagging): the multiplier it would have (engage when it
-        // rises through 0).
-        if !mode.active[i] {
-            engage[i] = Some(c.g_val[i] + ENGAGE_SLACK[i]);
-        }
-    }
-    let multiplier = std::array::from_fn(|i| {
-        if mode.active[i] {
-            c.lambda[i]
-        } else {
-            c.lambda_cand[i]
-        }
-    });
-    *sv = Solver {
-        guards: Guards {
+    *sv = Solver::new(
+        mode,
+        &c,
+        Guards {
             line_strain: eps_l,
             canopy_strain: eps_c,
             reef_strain: eps_r,
@@ -617,17 +586,10 @@ fn compute_with<const RISER: bool>(
             mass_span: (l_u - mode.mass_span.0).min(mode.mass_span.1 - l_u),
             forebody_velocity: vf,
             height_above_ground: y[H] - p.ground_altitude_m,
-            engage,
-            multiplier,
+            ..Guards::default()
         },
-        constraint_g: c.g_val,
-        constraint_g_dot: c.g_dot,
-        constraint_lambda: c.lambda,
-        constraint_lambda_candidate: c.lambda_cand,
-        constraint_grad: c.grad,
-        constraint_b: c.b_out,
-        radial_masses: (m_rad_s, m_rad_c),
-    };
+        (m_rad_s, m_rad_c),
+    );
     Ok(dy)
 }
 

@@ -43,6 +43,45 @@ pub struct Solver {
     pub radial_masses: (f64, f64),
 }
 
+impl Solver {
+    /// What an evaluation hands the run loop: its `guards` with the constraints' own
+    /// (from `c` in `mode`) filled in, the constraint data, the radial inertias.
+    pub(super) fn new(
+        mode: &Mode,
+        c: &Constrained,
+        guards: Guards,
+        radial_masses: (f64, f64),
+    ) -> Solver {
+        // Inactive: g + slack (engage when it falls through 0). Active: the multiplier
+        // (release when it falls through 0). Inactive and violated beyond the slack
+        // (just released while lagging): the multiplier it would have (engage when it
+        // rises through 0).
+        let engage =
+            std::array::from_fn(|i| (!mode.active[i]).then(|| c.g_val[i] + ENGAGE_SLACK[i]));
+        let multiplier = std::array::from_fn(|i| {
+            if mode.active[i] {
+                c.lambda[i]
+            } else {
+                c.lambda_cand[i]
+            }
+        });
+        Solver {
+            guards: Guards {
+                engage,
+                multiplier,
+                ..guards
+            },
+            constraint_g: c.g_val,
+            constraint_g_dot: c.g_dot,
+            constraint_lambda: c.lambda,
+            constraint_lambda_candidate: c.lambda_cand,
+            constraint_grad: c.grad,
+            constraint_b: c.b_out,
+            radial_masses,
+        }
+    }
+}
+
 /// An inactive constraint engages when its function falls to `-slack`, not 0: a
 /// constraint just released sits at g = 0 to rounding, and must not re-engage at once
 /// (rad for over-inflation, m for the other two). The engagement point is then pulled
