@@ -2,11 +2,13 @@
 //! stiffness comes and goes, in the spirit of LSODA (Petzold 1983) with the explicit
 //! side's test of Hairer's `dopri5`:
 //!
-//! - **Explicit to implicit.** Dormand-Prince estimates `h |lambda|` on every accepted
-//!   step from its last two stages (`Dopri5::h_lambda`). Above `STIFF_H_LAMBDA` the step is
-//!   at the method's stability limit; on `stiff_needed` such steps (15 at first, Hairer's
-//!   count; a run of 6 steps below it starts the count again) the step is held by
-//!   stability, not accuracy, and the integration goes on with `Sdirk4`.
+//! - **Explicit to implicit.** Dormand-Prince estimates `h |lambda|` from its last two
+//!   stages (`Dopri5::h_lambda`) on every `TEST_EVERY`-th accepted step, and on every step
+//!   once one was found stiff (Hairer's `dopri5` tests every `nstiff`-th step in the same
+//!   way). Above `STIFF_H_LAMBDA` the step is at the method's stability limit; on
+//!   `stiff_needed` such steps in a row (15 at first, Hairer's count; a run of 6 steps
+//!   below it starts the count again) the step is held by stability, not accuracy, and
+//!   the integration goes on with `Sdirk4`.
 //! - **Implicit to explicit.** With the implicit method's Jacobian `J` (formed whenever
 //!   its iterations need it), the spectral radius `rho(J)` is estimated by power
 //!   iteration. Dormand-Prince would be stable at the implicit step `h` when
@@ -27,6 +29,9 @@ use nalgebra::{SMatrix, SVector};
 /// `h |lambda|` above which a Dormand-Prince step counts as held by stability (Hairer's
 /// `dopri5`: 3.25; its stability region reaches 3.3 on the negative real axis).
 pub const STIFF_H_LAMBDA: f64 = 3.25;
+/// Accepted explicit steps between two tests of stiffness while none is suspected (a
+/// stiff episode is found at most this many steps late; the test costs two norms).
+const TEST_EVERY: u64 = 8;
 /// Stiff steps in a row before the first switch to the implicit method (Hairer's 15).
 const STIFF_NEEDED: u32 = 15;
 /// Steps below the limit that start the count of stiff steps again (Hairer's 6).
@@ -139,8 +144,15 @@ impl<const N: usize> Auto<N> {
 
     /// After an accepted explicit step: count it, and switch when the count is reached.
     fn after_explicit(&mut self, h: f64) {
-        let Method::Explicit(s) = &self.m else { return };
+        let Method::Explicit(s) = &mut self.m else {
+            return;
+        };
         let hl = s.h_lambda;
+        if hl.is_nan() {
+            // Not tested: the next step is, every `TEST_EVERY`-th.
+            s.test_stiffness = s.p.counts.accepted % TEST_EVERY == 0;
+            return;
+        }
         if hl > STIFF_H_LAMBDA {
             self.nonstiff = 0;
             self.stiff += 1;
@@ -169,6 +181,10 @@ impl<const N: usize> Auto<N> {
             if self.nonstiff >= NONSTIFF_RESET {
                 self.stiff = 0;
             }
+        }
+        // While stiffness is suspected every step is tested.
+        if let Method::Explicit(s) = &mut self.m {
+            s.test_stiffness = self.stiff > 0 || s.p.counts.accepted % TEST_EVERY == 0;
         }
     }
 
@@ -207,7 +223,9 @@ impl<const N: usize> Auto<N> {
                     self.cheap
                 ),
             });
-            self.m = Method::Explicit(<Dopri5<N> as Stepper<N, ()>>::at(p));
+            let mut e = <Dopri5<N> as Stepper<N, ()>>::at(p);
+            e.test_stiffness = true;
+            self.m = Method::Explicit(e);
             self.stiff = 0;
             self.nonstiff = 0;
             // A short stay (the two alternating) makes the next switch wait longer; a
@@ -250,8 +268,10 @@ pub fn spectral_radius<const N: usize>(j: &SMatrix<f64, N, N>) -> f64 {
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Auto<N> {
     fn at(p: Point<N>) -> Self {
+        let mut e = <Dopri5<N> as Stepper<N, O>>::at(p);
+        e.test_stiffness = true;
         Auto {
-            m: Method::Explicit(<Dopri5<N> as Stepper<N, O>>::at(p)),
+            m: Method::Explicit(e),
             stiff: 0,
             nonstiff: 0,
             stiff_needed: STIFF_NEEDED,

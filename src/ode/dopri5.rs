@@ -57,8 +57,11 @@ pub struct Dopri5<const N: usize> {
     /// `h |lambda|` of the last accepted step, `lambda` the dominant eigenvalue of the
     /// Jacobian along the step, estimated from the last two stages (both at `t + h`):
     /// `h |f(y1) - f(y6)| / |y1 - y6|` (Hairer's stiffness test in `dopri5`). Near 3.3 the
-    /// step is at the method's stability limit.
+    /// step is at the method's stability limit. NaN when the step did not test it.
     pub h_lambda: f64,
+    /// Whether the next step estimates `h_lambda` (the switching stepper asks for it
+    /// only on some steps: the estimate costs two norms per step).
+    pub test_stiffness: bool,
 }
 
 impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
@@ -66,7 +69,8 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
         Dopri5 {
             p,
             ln_err_old: LN_ERR_FLOOR,
-            h_lambda: 0.0,
+            h_lambda: f64::NAN,
+            test_stiffness: false,
         }
     }
 
@@ -201,11 +205,15 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Dopri5<N> {
                 };
                 self.ln_err_old = ln_err.max(LN_ERR_FLOOR);
                 let fac = if rejected { fac.min(1.0) } else { fac };
-                let dy = (y1 - y6).norm();
-                self.h_lambda = if dy > 0.0 {
-                    h * (k7 - k6).norm() / dy
+                self.h_lambda = if self.test_stiffness {
+                    let dy = (y1 - y6).norm();
+                    if dy > 0.0 {
+                        h * (k7 - k6).norm() / dy
+                    } else {
+                        0.0
+                    }
                 } else {
-                    0.0
+                    f64::NAN
                 };
                 return Ok(self.p.accept(dense, (y1, k7, out7), err, h * fac));
             }

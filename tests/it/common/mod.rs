@@ -76,12 +76,16 @@ pub const FAILING_RUN: [&str; 8] = [
 ];
 
 /// Overrides that make the 23-ft run last long enough (seconds of wall time) to be
-/// interrupted or lose its viewer part-way.
-pub const LONG_RUN: [&str; 4] = [
+/// interrupted or lose its viewer part-way: the descent to the ground held to 1-ms steps
+/// (the stiff integrator would otherwise fly it in a few thousand steps, in well under a
+/// second).
+pub const LONG_RUN: [&str; 6] = [
     "--set",
     "simulation.end_time=400 s",
     "--set",
     "simulation.after_full_open=400 s",
+    "--set",
+    "integrator.descent_max_step=0.001 s",
 ];
 
 /// The log options of `flags`, as the command line reads them.
