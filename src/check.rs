@@ -2,7 +2,7 @@
 //! consistency): warnings for `chutesim check`, and the full-open shape the inputs
 //! imply.
 
-use crate::model::crown;
+use crate::crown;
 use crate::params::Params;
 
 /// Steady full-open shape implied by the inputs, with the members taken as unstrained.

@@ -23,6 +23,7 @@ pub mod campaign;
 pub mod check;
 pub mod compare;
 pub mod config;
+pub mod crown;
 pub mod design;
 pub mod dist;
 pub mod events;

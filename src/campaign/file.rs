@@ -188,7 +188,7 @@ impl Campaign {
         }
         // Whether `path` is a field of the input: set it and see if the reader knows it.
         let is_field = |p: &str| -> bool {
-            let value = crate::fit::free::value_at(&base, p)
+            let value = crate::config::path::value_at(&base, p)
                 .cloned()
                 .unwrap_or(toml::Value::Float(1.0));
             let mut t = base.clone();

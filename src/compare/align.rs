@@ -1,7 +1,6 @@
 //! Putting a log's time base on the run's: the opening load found on both sides (the
 //! largest excursion, the load onset), then the correlation searched around the seed.
 
-use super::report;
 use super::{metrics, resample, AlignMethod, Alignment, Polarity, SimSignal};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -381,7 +380,7 @@ pub fn align(
             _ => None,
         },
         polarity: Polarity::AsLogged,
-        polarity_choice: report::PolarityChoice::Auto,
+        polarity_choice: super::PolarityChoice::Auto,
         trusted: true,
         advice: None,
         excursions_s,

@@ -3,8 +3,9 @@
 
 use super::log::{AccelUnit, TimeUnit};
 use super::logger::{AntiAliasSpec, Sampling};
-use super::report::{CompareOptions, PolarityChoice};
+use super::options::CompareOptions;
 use super::AlignMethod;
+use super::PolarityChoice;
 use std::path::PathBuf;
 
 /// Whether the log includes gravity.

@@ -7,6 +7,7 @@ pub mod cfc;
 pub mod log;
 pub mod logger;
 pub mod metrics;
+pub mod options;
 pub mod report;
 
 pub use align::{align, excursion, first_rise, onset, sliding_pearson, spike_peak, spike_peaks};
@@ -245,7 +246,7 @@ pub struct Alignment {
     /// The log's sign the comparison used.
     pub polarity: Polarity,
     /// How it was chosen.
-    pub polarity_choice: report::PolarityChoice,
+    pub polarity_choice: PolarityChoice,
     /// False when the aligned correlation is too low for the alignment to be trusted.
     pub trusted: bool,
     /// What to try when it is not.
@@ -260,6 +261,18 @@ pub struct Alignment {
     /// the run (s): an excursion several times the run's is another event.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub widths_s: Option<(f64, f64)>,
+}
+
+/// How the log's sign is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolarityChoice {
+    /// Both signs are aligned; the better correlation wins.
+    Auto,
+    /// As logged (`--no-invert`).
+    AsLogged,
+    /// Inverted (`--invert`).
+    Inverted,
 }
 
 /// The sign of the log as compared.

@@ -5,7 +5,7 @@ use super::file::InputFile;
 use super::quantity::Ratio;
 use super::{read, ConfigError, Source};
 use crate::atmosphere::{Atmosphere, Us76};
-use crate::model::crown;
+use crate::crown;
 use crate::params::*;
 use crate::table::Line;
 use crate::units::G0;

@@ -91,6 +91,12 @@ impl FieldPath {
     }
 }
 
+/// The value at a path (`a.b[0].c`, `t[0][1]`) of an input's table, if there is one.
+pub fn value_at<'a>(src: &'a super::Source, path: &str) -> Option<&'a toml::Value> {
+    let fp = FieldPath::parse(path).ok()?;
+    get(&src.table, &fp)
+}
+
 /// The value at `path` in `table`, if there is one.
 pub fn get<'a>(table: &'a toml::Table, path: &FieldPath) -> Option<&'a toml::Value> {
     let Some(Seg::Key(first)) = path.segs.first() else {

@@ -9,7 +9,7 @@ use super::build::Check;
 use super::file::Canopy;
 use super::quantity::Relative;
 use super::ConfigError;
-use crate::model::crown;
+use crate::crown;
 use crate::params::Params;
 
 /// Largest relative difference between a given gore length and the one its nominal

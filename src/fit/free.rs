@@ -174,7 +174,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
             )));
         }
     }
-    let (start, start_note) = match if scale { Some(&toml::Value::Float(1.0)) } else { value_at(src, &path) } {
+    let (start, start_note) = match if scale { Some(&toml::Value::Float(1.0)) } else { crate::config::path::value_at(src, &path) } {
         Some(toml::Value::Float(x)) => (*x, None),
         Some(toml::Value::Integer(i)) => (*i as f64, None),
         Some(toml::Value::String(s)) => match config::quantity::parse_as(s, dim) {
@@ -217,12 +217,6 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
         unit_si,
         logger_of: None,
     })
-}
-
-/// The value at a path (`a.b[0].c`, `t[0][1]`) of the input's table, if there is one.
-pub fn value_at<'a>(src: &'a Source, path: &str) -> Option<&'a toml::Value> {
-    let fp = crate::config::path::FieldPath::parse(path).ok()?;
-    crate::config::path::get(&src.table, &fp)
 }
 
 /// The value a `--set PATH=VALUE` override writes (a TOML value when it parses as one,

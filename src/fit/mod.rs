@@ -27,7 +27,9 @@ mod setup;
 pub mod verdict;
 
 use crate::compare::log::FlightLog;
-use crate::compare::report::{CompareOptions, PolarityChoice, Report};
+use crate::compare::options::CompareOptions;
+use crate::compare::report::Report;
+use crate::compare::PolarityChoice;
 use crate::compare::{Polarity, SimSignal};
 use crate::config::Source;
 pub use free::Free;

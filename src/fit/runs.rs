@@ -7,8 +7,10 @@ use super::{
     FIT_ATOL, FIT_RTOL, TRIAL_SEARCH_S,
 };
 use crate::compare::logger::{self, AntiAlias, AntiAliasSpec};
-use crate::compare::report::{compare_with_log, PolarityChoice, Report};
-use crate::compare::report::{read_log, CompareOptions};
+use crate::compare::options::CompareOptions;
+use crate::compare::report::read_log;
+use crate::compare::report::{compare_with_log, Report};
+use crate::compare::PolarityChoice;
 use crate::compare::{phase_windows, Polarity, SignalRecorder, SimSignal};
 use crate::config::{self, Source};
 use crate::sim;

@@ -5,8 +5,8 @@
 use super::likelihood::CaseData;
 use super::verdict::QUIET_MAX_S;
 use super::{Hold, Lik, Problem, Simulated, TRIAL_SEARCH_S};
-use crate::compare::report::PolarityChoice;
 use crate::compare::resample;
+use crate::compare::PolarityChoice;
 use std::ops::Range;
 
 /// Fewest compared samples a case may have.

@@ -29,7 +29,7 @@ macro_rules! entry_points {
 }
 
 mod constraints;
-pub mod crown;
+pub use crate::crown;
 pub mod elementary;
 pub mod phase1;
 pub mod phase2;

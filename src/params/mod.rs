@@ -226,7 +226,7 @@ pub struct Params {
     pub crown_eccentricity: f64,
     /// The crown arc of `crown_eccentricity`, tabulated.
     #[serde(skip)]
-    pub crown: crate::model::crown::CrownTable,
+    pub crown: crate::crown::CrownTable,
     pub b_xc: f64,
     pub b_rs: f64,
     pub b_rc: f64,

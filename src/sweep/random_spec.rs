@@ -14,7 +14,7 @@ use std::path::Path;
 
 /// The SI value of the input at `path` (a number, or text with a unit).
 pub fn value_si(src: &Source, path: &str) -> Option<f64> {
-    match crate::fit::free::value_at(src, path)? {
+    match crate::config::path::value_at(src, path)? {
         toml::Value::Float(x) => Some(*x),
         toml::Value::Integer(i) => Some(*i as f64),
         // A fraction where a length is read is relative to the canopy: its length.

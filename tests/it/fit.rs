@@ -446,7 +446,7 @@ fn a_point_of_a_table_and_a_table_scale_are_fitted_and_written_back() {
     // The fitted input carries both tables, and reads back with the fitted values.
     let src = chutesim::config::Source::from_file(&out_cfg).unwrap();
     let p = chutesim::config::build(&src).unwrap();
-    let fitted = chutesim::fit::free::value_at(&src, "canopy.coefficients.drag[1][1]").unwrap();
+    let fitted = chutesim::config::path::value_at(&src, "canopy.coefficients.drag[1][1]").unwrap();
     let drag = param(&j, "canopy.coefficients.drag[1][1]")["value_si"]
         .as_f64()
         .unwrap();

@@ -3,7 +3,7 @@
 //! the simulator; and the conditioning of the two radial-force forms.
 
 use chutesim::config;
-use chutesim::model::crown;
+use chutesim::crown;
 use chutesim::params::{Params, RadialForceArea};
 use std::path::Path;
 

@@ -426,7 +426,9 @@ fn cfc_filters_both_signals_unless_told_otherwise() {
 
 #[test]
 fn a_run_in_memory_compares_as_its_recording_does() {
-    use chutesim::compare::report::{compare, compare_signal, CompareOptions, PolarityChoice};
+    use chutesim::compare::options::CompareOptions;
+    use chutesim::compare::report::{compare, compare_signal};
+    use chutesim::compare::PolarityChoice;
     use chutesim::record::{Fanout, MemoryRecorder, Recorder};
     use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
     let (_src, p) = chutesim::config::load(Path::new("configs/23ft-ribbon.toml"), &[]).unwrap();

@@ -12,65 +12,15 @@ pub use write::{plot, plot_overlay, write_mcap};
 use super::log::{self, AccelUnit, FlightLog, TimeUnit};
 pub use super::logger::{AntiAliasSpec, Sampling};
 use super::metrics::{self, Iso18571, Plain, Russell, SpragueGeers};
+use super::options::CompareOptions;
 use super::{
     align, phase_peaks, phase_windows, resample, sim_signal, AlignMethod, Alignment, PhasePeak,
-    Polarity, SimSignal,
+    Polarity, PolarityChoice, SimSignal,
 };
 use crate::reading::Recording;
 use serde::Serialize;
 use std::fmt::Write;
-use std::path::{Path, PathBuf};
-
-/// Everything `replay compare` was told (after defaults).
-#[derive(Debug, Clone, Serialize)]
-pub struct CompareOptions {
-    pub recording: PathBuf,
-    pub log: PathBuf,
-    pub signal: Option<String>,
-    pub time_col: Option<String>,
-    pub accel_cols: Vec<String>,
-    pub time_unit: Option<TimeUnit>,
-    pub accel_unit: Option<AccelUnit>,
-    /// The log had gravity removed (reads 0 at rest): the component of gravity along
-    /// the recorded flight path, g0 sin(gamma(t)), is added back to it.
-    pub gravity_removed: bool,
-    /// The log's sign: tried both ways (`auto`), or forced.
-    pub polarity: PolarityChoice,
-    pub align: AlignMethod,
-    pub offset_s: Option<f64>,
-    /// Half-width of the correlation search around the event seed, s.
-    pub search_s: f64,
-    /// A seed for the search given instead of the one the load onsets give (`fit` holds
-    /// each trial near the alignment of its start run). Not a flag of `replay`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub seed_offset_s: Option<f64>,
-    pub window: Option<(f64, f64)>,
-    pub rate_hz: Option<f64>,
-    pub cfc: Option<u32>,
-    /// With `cfc`: filter the simulated signal with the same class too (SAE J211
-    /// practice); off compares the unfiltered simulation.
-    pub cfc_simulated: bool,
-    /// How the logger takes a sample.
-    pub sampling: Sampling,
-    /// The logger's anti-alias filter, applied to the simulated signal.
-    pub anti_alias: AntiAliasSpec,
-    /// The sensor's range, in the log's unit (both signs).
-    pub range: Option<f64>,
-    /// The part of the log read, in its own time.
-    pub log_window: Option<(f64, f64)>,
-}
-
-/// How the log's sign is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PolarityChoice {
-    /// Both signs are aligned; the better correlation wins.
-    Auto,
-    /// As logged (`--no-invert`).
-    AsLogged,
-    /// Inverted (`--invert`).
-    Inverted,
-}
+use std::path::Path;
 
 /// Aligned correlation below which the alignment is flagged as not to be trusted.
 pub const TRUSTED_CORRELATION: f64 = 0.5;

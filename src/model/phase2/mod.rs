@@ -11,7 +11,8 @@ pub use mode::{Guards, Mode, Solver, ENGAGE_SLACK};
 pub use state::*;
 
 use super::elementary::{angle, not_above};
-use super::{crown, ModelError, Outputs};
+use super::{ModelError, Outputs};
+use crate::crown;
 use crate::params::{Params, RadialPressure};
 use crate::units::G0;
 use nalgebra::{Matrix3, Vector3};
