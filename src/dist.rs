@@ -10,7 +10,6 @@
 //! density through its first three truncated moments, so no quadrature is needed.
 
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
 /// The families offered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -78,34 +77,35 @@ pub struct Dist {
     pub b: f64,
 }
 
-/// The standard normal density.
+fn standard() -> statrs::distribution::Normal {
+    statrs::distribution::Normal::standard()
+}
+
+/// The standard normal density (statrs).
 pub fn phi(z: f64) -> f64 {
+    use statrs::distribution::Continuous;
     if z.is_infinite() {
         return 0.0;
     }
-    (-0.5 * z * z).exp() / (2.0 * PI).sqrt()
+    standard().pdf(z)
 }
 
-/// The standard normal distribution function.
+/// The standard normal distribution function (statrs).
 pub fn big_phi(z: f64) -> f64 {
-    if z == f64::INFINITY {
-        return 1.0;
-    }
-    if z == f64::NEG_INFINITY {
-        return 0.0;
-    }
-    0.5 * statrs::function::erf::erfc(-z / std::f64::consts::SQRT_2)
+    use statrs::distribution::ContinuousCDF;
+    standard().cdf(z)
 }
 
-/// The standard normal quantile.
+/// The standard normal quantile (statrs), the infinities at 0 and 1.
 pub fn inv_phi(p: f64) -> f64 {
+    use statrs::distribution::ContinuousCDF;
     if p <= 0.0 {
         return f64::NEG_INFINITY;
     }
     if p >= 1.0 {
         return f64::INFINITY;
     }
-    -std::f64::consts::SQRT_2 * statrs::function::erf::erfc_inv(2.0 * p)
+    standard().inverse_cdf(p)
 }
 
 /// z phi(z), 0 at the infinities.
@@ -114,6 +114,28 @@ fn zphi(z: f64) -> f64 {
         0.0
     } else {
         z * phi(z)
+    }
+}
+
+/// The plain functions of a statrs distribution, one interface for the four families.
+trait Plain {
+    fn density(&self, x: f64) -> f64;
+    fn distribution(&self, x: f64) -> f64;
+    fn quantile(&self, p: f64) -> f64;
+}
+
+impl<D> Plain for D
+where
+    D: statrs::distribution::Continuous<f64, f64> + statrs::distribution::ContinuousCDF<f64, f64>,
+{
+    fn density(&self, x: f64) -> f64 {
+        self.pdf(x)
+    }
+    fn distribution(&self, x: f64) -> f64 {
+        self.cdf(x)
+    }
+    fn quantile(&self, p: f64) -> f64 {
+        self.inverse_cdf(p)
     }
 }
 
@@ -189,68 +211,30 @@ impl Dist {
         }
     }
 
+    /// `f` of the family as statrs has it (NaN for parameters that make no distribution).
+    fn with_statrs(&self, f: impl FnOnce(&dyn Plain) -> f64) -> f64 {
+        use statrs::distribution::{LogNormal, Normal, Triangular, Uniform};
+        let (l, h) = self.support();
+        let r = match self.family {
+            Family::Normal => Normal::new(self.loc, self.a).map(|d| f(&d)).ok(),
+            Family::Lognormal => LogNormal::new(self.loc.ln(), self.a).map(|d| f(&d)).ok(),
+            Family::Uniform => Uniform::new(l, h).map(|d| f(&d)).ok(),
+            Family::Triangular => Triangular::new(l, h, self.loc).map(|d| f(&d)).ok(),
+        };
+        r.unwrap_or(f64::NAN)
+    }
+
     pub fn pdf(&self, x: f64) -> f64 {
-        match self.family {
-            Family::Normal => phi((x - self.loc) / self.a) / self.a,
-            Family::Lognormal => {
-                if x <= 0.0 {
-                    0.0
-                } else {
-                    phi((x / self.loc).ln() / self.a) / (self.a * x)
-                }
-            }
-            _ => self
-                .pieces()
-                .iter()
-                .filter(|(u, v, _)| (*u..=*v).contains(&x))
-                .map(|(_, _, q)| q[1] + 2.0 * q[2] * x)
-                .next()
-                .unwrap_or(0.0),
-        }
+        self.with_statrs(|d| d.density(x))
     }
 
     pub fn cdf(&self, x: f64) -> f64 {
-        match self.family {
-            Family::Normal => big_phi((x - self.loc) / self.a),
-            Family::Lognormal => {
-                if x <= 0.0 {
-                    0.0
-                } else {
-                    big_phi((x / self.loc).ln() / self.a)
-                }
-            }
-            _ => {
-                let (_, h) = self.support();
-                if x >= h {
-                    return 1.0;
-                }
-                self.pieces()
-                    .iter()
-                    .filter(|(u, v, _)| (*u..=*v).contains(&x))
-                    .map(|(_, _, q)| q[0] + q[1] * x + q[2] * x * x)
-                    .next()
-                    .unwrap_or(0.0)
-                    .clamp(0.0, 1.0)
-            }
-        }
+        self.with_statrs(|d| d.distribution(x))
     }
 
     pub fn quantile(&self, p: f64) -> f64 {
         let p = p.clamp(0.0, 1.0);
-        match self.family {
-            Family::Normal => self.loc + self.a * inv_phi(p),
-            Family::Lognormal => self.loc * (self.a * inv_phi(p)).exp(),
-            Family::Uniform => self.loc - self.a + 2.0 * self.a * p,
-            Family::Triangular => {
-                let (l, m, h) = (self.loc - self.a, self.loc, self.loc + self.b);
-                let fc = (m - l) / (h - l);
-                if p < fc {
-                    l + (p * (h - l) * (m - l)).sqrt()
-                } else {
-                    h - ((1.0 - p) * (h - l) * (h - m)).sqrt()
-                }
-            }
-        }
+        self.with_statrs(|d| d.quantile(p))
     }
 
     /// Density of an observation `x` of a value drawn from this distribution with an

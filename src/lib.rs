@@ -14,20 +14,40 @@
 //!   (Rerun), with `scene` and `fields`;
 //! - the commands' library side: `reading`, `report`, `check`, `calibrate`, `sweep`,
 //!   `compare`, `fit`, `campaign` (with `dist`, the distributions it fits and the Monte
-//!   Carlo draws); the binaries are `src/main.rs` (with `src/cli/`) and `src/bin/replay.rs`.
+//!   Carlo draws);
+//! - `cli`: both binaries' commands, argument groups and exit codes (`error::Kind` to a
+//!   code); `src/main.rs` and `src/bin/replay.rs` only call it.
+
+/// `Display` for `clap::ValueEnum` types: the value's name as its flag takes it (what a
+/// person reads in a text output is what they would type).
+macro_rules! display_value_name {
+    ($($t:ty),+) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                match clap::ValueEnum::to_possible_value(self) {
+                    Some(v) => f.write_str(v.get_name()),
+                    None => f.write_str("(hidden)"),
+                }
+            }
+        }
+    )+};
+}
 
 pub mod archive;
 pub mod atmosphere;
 pub mod calibrate;
 pub mod campaign;
 pub mod check;
+pub mod cli;
 pub mod compare;
 pub mod config;
 pub mod crown;
 pub mod design;
 pub mod dist;
+pub mod error;
 pub mod events;
 pub mod fields;
+pub mod figures;
 pub mod fit;
 pub mod model;
 pub mod ode;

@@ -75,7 +75,8 @@ fn main() {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            std::process::exit(e.code() as i32);
+            use chutesim::error::HasKind;
+            std::process::exit(chutesim::cli::exit_code(e.kind()) as i32);
         }
     }
 }

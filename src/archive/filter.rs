@@ -282,7 +282,7 @@ pub fn check(e: &Expr, sample: &[(String, Value)], known: &[String]) -> Result<E
             if !known.contains(column) {
                 let near = known
                     .iter()
-                    .find(|k| crate::config::edit_distance(k, column) <= 2)
+                    .find(|k| strsim::levenshtein(k, column) <= 2)
                     .map_or(String::new(), |k| format!(" (did you mean '{k}'?)"));
                 return Err(FilterError {
                     position: *at,

@@ -6,7 +6,7 @@ use super::dispersion::Location;
 use super::CampaignError;
 use crate::compare::args::LogArgs;
 use crate::config::file::{CopulaSpec, RandomSpec, TrendSpace};
-use crate::config::{self, Source};
+use crate::config::{self, ConfigErrorKind, Source};
 use crate::dist::Family;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -195,7 +195,7 @@ impl Campaign {
             if t.set(&format!("{p}={value}")).is_err() {
                 return false;
             }
-            !matches!(config::build(&t), Err(e) if e.path == p && e.message.starts_with("unknown field"))
+            !matches!(config::build(&t), Err(e) if e.path == p && e.kind == ConfigErrorKind::UnknownField)
         };
         let mut frees = vec![];
         for (j, fr) in f.free.iter().enumerate() {
@@ -207,7 +207,7 @@ impl Campaign {
                 ));
             }
             let spec = format!("{}={}", fr.path, fr.bounds);
-            crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.message))?;
+            crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.to_string()))?;
             let d = &fr.dispersion;
             let location = match d.model {
                 ModelKind::Constant => {

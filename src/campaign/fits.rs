@@ -42,8 +42,10 @@ pub fn fit_tests(
                 Objective::Likelihood,
                 PhaseChoice::All,
             )
-            .map_err(|e| at(e.message))?;
-            let r = prob.fit(&settings, &|_, _| {}).map_err(|e| at(e.message))?;
+            .map_err(|e| at(e.to_string()))?;
+            let r = prob
+                .fit(&settings, &|_, _| {})
+                .map_err(|e| at(e.to_string()))?;
             done();
             let conditions: Vec<(String, String)> = t
                 .set

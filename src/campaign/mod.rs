@@ -43,11 +43,11 @@ pub enum CampaignError {
     Io(String),
 }
 
-impl CampaignError {
-    pub fn code(&self) -> u8 {
+impl crate::error::HasKind for CampaignError {
+    fn kind(&self) -> crate::error::Kind {
         match self {
-            CampaignError::Input(_) => 2,
-            CampaignError::Io(_) => 1,
+            CampaignError::Input(_) => crate::error::Kind::Input,
+            CampaignError::Io(_) => crate::error::Kind::Failed,
         }
     }
 }
@@ -266,7 +266,7 @@ pub fn disperse(
             warnings.push(format!("{}: {}", f.path, fitted.method));
         }
         let free = crate::fit::free::parse(&f.spec, &c.base)
-            .map_err(|e| CampaignError::Input(e.message))?;
+            .map_err(|e| CampaignError::Input(e.to_string()))?;
         out.push(ParamDispersion {
             path: f.path.clone(),
             location: f.location,

@@ -1,14 +1,15 @@
 //! `chutesim campaign`: a test campaign reduced to dispersions and design loads (see
-//! `chutesim::campaign`).
+//! `crate::campaign`).
 
-use crate::Failure;
+use super::{Failure, Parallel};
+use crate::campaign::{self, Campaign, RunOptions};
+use crate::error::Kind;
 use anyhow::anyhow;
-use chutesim::campaign::{self, Campaign, RunOptions};
 use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub(crate) struct CampaignArgs {
+pub struct CampaignArgs {
     /// The campaign file (TOML): input, free parameters and their dispersion models,
     /// log options, tests, Monte Carlo.
     campaign: PathBuf,
@@ -27,58 +28,23 @@ pub(crate) struct CampaignArgs {
     /// dispersions.toml): the first step before the Monte Carlo's shards.
     #[arg(long, conflicts_with = "shard")]
     no_monte_carlo: bool,
-    /// Fly only slice I of N of the Monte Carlo (I/N, or `auto` from a Slurm array or
-    /// Kubernetes Indexed Job, as `sweep --shard`) into montecarlo-shard-I-of-N.csv,
-    /// reusing DIR/fits.json. A later run without --shard merges the complete set and
-    /// gives the loads.
-    #[arg(long, value_name = "I/N|auto")]
-    shard: Option<String>,
-    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions).
-    #[arg(long, value_name = "N", requires = "shard")]
-    shard_count: Option<usize>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// The threads, and the Monte Carlo's slice: `--shard` flies only its cases into
+    /// montecarlo-shard-I-of-N.csv, reusing DIR/fits.json; a later run without --shard
+    /// merges the complete set and gives the loads.
+    #[command(flatten)]
+    parallel: Parallel,
 }
 
-pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
-    let fail = |e: campaign::CampaignError| Failure {
-        code: e.code(),
-        err: anyhow!("{e}"),
-    };
-    if let Some(t) = args.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-            .map_err(|e| Failure {
-                code: 2,
-                err: anyhow!("--threads: {e}"),
-            })?;
-    }
+pub fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
+    let fail = Failure::of::<campaign::CampaignError>;
+    args.parallel.start_threads()?;
     if args.cases == Some(0) {
         return Err(Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow!("--cases: must be at least 1"),
         });
     }
-    let shard = match &args.shard {
-        None => None,
-        Some(spec) => {
-            let s =
-                chutesim::sweep::parse_shard(spec, args.shard_count, &|k| std::env::var(k).ok())
-                    .map_err(|e| Failure {
-                        code: 2,
-                        err: anyhow!("{}", e.0),
-                    })?;
-            if spec == "auto" {
-                eprintln!(
-                    "shard {} of {} (from the scheduler's environment)",
-                    s.0, s.1
-                );
-            }
-            Some(s)
-        }
-    };
+    let shard = args.parallel.shard()?;
     let c = Campaign::read(&args.campaign).map_err(fail)?;
     let bar = indicatif::ProgressBar::new(c.tests.len() as u64);
     bar.set_style(
@@ -109,7 +75,7 @@ pub(crate) fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let r = campaign::run(&c, &opts, &progress);
     bar.finish_and_clear();
     let o = r.map_err(fail)?;
-    chutesim::out!("{}", campaign::output_text(&c, &o));
+    crate::out!("{}", campaign::output_text(&c, &o));
     for w in &o.warnings {
         eprintln!("warning: {w}");
     }

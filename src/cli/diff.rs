@@ -1,15 +1,16 @@
 //! `chutesim diff A.mcap B.mcap`: how two recorded runs differ (see
-//! `chutesim::archive::diff`).
+//! `crate::archive::diff`).
 
-use crate::Failure;
+use super::Failure;
+use crate::archive::diff;
+use crate::error::Kind;
+use crate::reading::Recording;
 use anyhow::anyhow;
-use chutesim::archive::diff;
-use chutesim::reading::Recording;
 use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub(crate) struct DiffArgs {
+pub struct DiffArgs {
     /// A recording.
     a: PathBuf,
     /// Another recording, or a reference of one (.json, from --write-reference): then
@@ -21,7 +22,7 @@ pub(crate) struct DiffArgs {
     #[arg(long, value_name = "REF.json")]
     write_reference: Option<PathBuf>,
     /// Relative tolerance (default 1e-9 between recordings, 1e-3 against a reference:
-    /// see `chutesim::archive::reference` for why).
+    /// see `crate::archive::reference` for why).
     #[arg(long)]
     rtol: Option<f64>,
     /// Absolute tolerance of the traces (in each field's unit).
@@ -35,21 +36,17 @@ pub(crate) struct DiffArgs {
     json: bool,
 }
 
-pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
-    use chutesim::archive::reference;
-    let bad = |m: String| Failure {
-        code: 2,
-        err: anyhow!(m),
-    };
+pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
+    use crate::archive::reference;
     if !(a.rtol.unwrap_or(0.0) >= 0.0 && a.atol >= 0.0) {
-        return Err(bad(
-            "--rtol and --atol: expected non-negative numbers".into()
+        return Err(Failure::input(
+            "--rtol and --atol: expected non-negative numbers",
         ));
     }
     // A cut or damaged file is compared for what it holds, with the reason said.
     let read = |p: &PathBuf| {
         let r = Recording::read(p).map_err(|e| Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow!("{}: {e}", p.display()),
         })?;
         if !r.complete {
@@ -69,7 +66,7 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
             serde_json::to_string_pretty(&r).unwrap_or_default() + "\n",
         )
         .map_err(|e| Failure {
-            code: 1,
+            kind: Kind::Failed,
             err: anyhow!("{}: {e}", out.display()),
         })?;
         eprintln!(
@@ -83,9 +80,10 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
     }
     let b = a.b.clone().expect("required");
     if b.extension().is_some_and(|x| x == "json") {
-        let text = std::fs::read_to_string(&b).map_err(|e| bad(format!("{}: {e}", b.display())))?;
+        let text = std::fs::read_to_string(&b)
+            .map_err(|e| Failure::input(format!("{}: {e}", b.display())))?;
         let kept: reference::Reference = serde_json::from_str(&text).map_err(|e| {
-            bad(format!(
+            Failure::input(format!(
                 "{}: not a reference of a run (made by --write-reference): {e}",
                 b.display()
             ))
@@ -93,27 +91,31 @@ pub(crate) fn diff(a: DiffArgs) -> Result<u8, Failure> {
         let rtol = a.rtol.unwrap_or(1e-3);
         let d = reference::compare(&reference::make(&ra), &kept, rtol);
         if d.is_empty() {
-            chutesim::outln!("{} matches the reference {} within rtol {rtol} ({} fields, {} events, the summary)", a.a.display(), b.display(), kept.fields.len(), kept.events.len());
+            crate::outln!("{} matches the reference {} within rtol {rtol} ({} fields, {} events, the summary)", a.a.display(), b.display(), kept.fields.len(), kept.events.len());
             return Ok(0);
         }
-        chutesim::outln!(
+        crate::outln!(
             "{} differs from the reference {} beyond rtol {rtol} in {} place(s):",
             a.a.display(),
             b.display(),
             d.len()
         );
         for l in d.iter().take(100) {
-            chutesim::outln!("  {l}");
+            crate::outln!("  {l}");
         }
-        return Ok(if a.fail_above { 5 } else { 0 });
+        return Ok(if a.fail_above {
+            super::exit_code(Kind::Check)
+        } else {
+            0
+        });
     }
     let rb = read(&b)?;
     let rtol = a.rtol.unwrap_or(1e-9);
     let d = diff::diff(&ra, &rb, rtol, a.atol);
     if a.json {
-        chutesim::outln!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
+        crate::outln!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
     } else {
-        chutesim::out!(
+        crate::out!(
             "{}",
             diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
         );

@@ -1,20 +1,21 @@
-//! `chutesim fit`: the inputs that explain a flight log (see `chutesim::fit`).
+//! `chutesim fit`: the inputs that explain a flight log (see `crate::fit`).
 
-use crate::{fail, Failure};
+use super::{fail, Failure};
+use crate::compare::args::LogArgs;
+use crate::compare::report;
+use crate::config::Source;
+use crate::error::Kind;
+use crate::fit::{free, FitResult, Objective, PhaseChoice, Problem, Settings};
+use crate::record::Recorder;
+use crate::recording::{McapRecorder, RecordOptions, RunInfo};
+use crate::scene::SceneSpec;
 use anyhow::anyhow;
-use chutesim::compare::args::LogArgs;
-use chutesim::compare::report;
-use chutesim::config::Source;
-use chutesim::fit::{free, FitError, FitResult, Objective, PhaseChoice, Problem, Settings};
-use chutesim::record::Recorder;
-use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
-use chutesim::scene::SceneSpec;
 use clap::{ArgMatches, Args};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
-pub(crate) struct FitArgs {
+pub struct FitArgs {
     /// Input file (TOML).
     config: PathBuf,
     /// The flight log (CSV with a header); several logs: --case.
@@ -69,13 +70,6 @@ pub(crate) struct FitArgs {
     plot: Option<PathBuf>,
 }
 
-fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: 2,
-        err: anyhow!("{e}"),
-    }
-}
-
 /// The path of case `k`'s file: `path` itself for the first, `stem-caseK.ext` after.
 fn per_case(path: &Path, k: usize) -> PathBuf {
     if k == 0 {
@@ -86,7 +80,7 @@ fn per_case(path: &Path, k: usize) -> PathBuf {
     path.with_file_name(format!("{stem}-case{}.{ext}", k + 1))
 }
 
-pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
+pub fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
     // Each --set belongs to the --case before it (none: every case).
     let set_at: Vec<usize> = m
         .indices_of("sets")
@@ -108,19 +102,19 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
     for s in &global {
         src.set(s)?;
     }
-    chutesim::config::build(&src)?;
+    crate::config::build(&src)?;
     let mut cases: Vec<(PathBuf, Vec<String>)> = vec![];
     if let Some(l) = &args.log {
         cases.push((l.clone(), vec![]));
     }
     cases.extend(args.cases.iter().cloned().zip(own));
     if !(args.tolerance > 0.0) {
-        return Err(bad("--tolerance: expected a positive number"));
+        return Err(Failure::input("--tolerance: expected a positive number"));
     }
     if let Some(p) = &args.plot {
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
         if !matches!(ext.to_ascii_lowercase().as_str(), "svg" | "png") {
-            return Err(bad(format!(
+            return Err(Failure::input(format!(
                 "--plot {}: expected a .svg or .png file",
                 p.display()
             )));
@@ -129,13 +123,9 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
     let opts = args
         .how
         .options(PathBuf::new(), PathBuf::new(), None)
-        .map_err(bad)?;
-    let prob = Problem::new(&src, &args.frees, &cases, opts, args.objective, args.phase).map_err(
-        |e: FitError| Failure {
-            code: e.code,
-            err: anyhow!(e.message),
-        },
-    )?;
+        .map_err(Failure::input)?;
+    let prob = Problem::new(&src, &args.frees, &cases, opts, args.objective, args.phase)
+        .map_err(Failure::of)?;
     for f in &prob.frees {
         if let Some(n) = &f.start_note {
             eprintln!("note: {n}");
@@ -156,12 +146,9 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
         explore: args.explore,
         seed: args.seed,
     };
-    let r = prob.fit(&settings, &progress).map_err(|e| Failure {
-        code: e.code,
-        err: anyhow!(e.message),
-    })?;
+    let r = prob.fit(&settings, &progress).map_err(Failure::of)?;
     bar.finish_and_clear();
-    chutesim::out!("{}", text(&prob, &r));
+    crate::out!("{}", text(&prob, &r));
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }
@@ -171,8 +158,9 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
         .map(|c| c.log.display().to_string())
         .collect();
     if let Some(p) = &args.json {
-        let t = serde_json::to_string_pretty(&r).map_err(|e| fail(1)(e.into()))?;
-        std::fs::write(p, t).map_err(|e| fail(1)(anyhow!("--json {}: {e}", p.display())))?;
+        let t = serde_json::to_string_pretty(&r).map_err(|e| fail(Kind::Failed)(e.into()))?;
+        std::fs::write(p, t)
+            .map_err(|e| fail(Kind::Failed)(anyhow!("--json {}: {e}", p.display())))?;
     }
     if let Some(p) = &args.out_config {
         let mut entries: Vec<(String, toml_edit::Item, String)> = global
@@ -189,7 +177,7 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             .collect();
         let fitted = prob
             .source_at(0, &r.best_theta)
-            .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
+            .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
         for (j, f) in prob.frees.iter().enumerate() {
             if f.logger_of.is_some() {
                 // The logger's cutoff is not an input of the run.
@@ -198,7 +186,7 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             let par = &r.parameters[j];
             let ci = par.interval_text(&|v| f.show(v));
             let (path, item) = free::fitted_entry(f, par.value_si, &fitted)
-                .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
+                .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
             let what = if path == f.path {
                 String::new()
             } else {
@@ -221,7 +209,7 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
         let mut header = String::new();
         let _ = writeln!(
             header,
-            "# Fitted by chutesim fit ({:?} over {:?}; objective {:.6} -> {:.6}; {}; {}).",
+            "# Fitted by chutesim fit ({} over {}; objective {:.6} -> {:.6}; {}; {}).",
             r.objective.kind,
             r.objective.phase,
             r.objective.start,
@@ -250,9 +238,9 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             );
         }
         let text = free::write_config(&src.text, entries, &header)
-            .map_err(|e| fail(1)(anyhow!("--out-config: {e}")))?;
+            .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
         std::fs::write(p, text)
-            .map_err(|e| fail(1)(anyhow!("--out-config {}: {e}", p.display())))?;
+            .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config {}: {e}", p.display())))?;
     }
     if let Some(p) = &args.plot {
         for k in 0..prob.cases.len() {
@@ -262,11 +250,11 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
                 .series
                 .t
                 .iter()
-                .map(|&t| chutesim::compare::log::interp(&start.t, &start.v, t).unwrap_or(f64::NAN))
+                .map(|&t| crate::compare::log::interp(&start.t, &start.v, t).unwrap_or(f64::NAN))
                 .collect();
             let path = per_case(p, k);
             report::plot_overlay(best, &[("start run".into(), on_grid)], &path)
-                .map_err(|e| fail(1)(e.into()))?;
+                .map_err(|e| fail(Kind::Failed)(e.into()))?;
         }
     }
     if let Some(p) = &args.output {
@@ -286,15 +274,19 @@ pub(crate) fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             r.explains_reason
         );
     }
-    Ok(if r.converged && r.explains_log { 0 } else { 4 })
+    Ok(if r.converged && r.explains_log {
+        0
+    } else {
+        super::exit_code(Kind::NotConverged)
+    })
 }
 
 /// Records case `k`'s run at the best point, its metadata naming the fit.
 fn record_best(prob: &Problem, r: &FitResult, k: usize, path: &Path) -> Result<(), Failure> {
     let src = prob
         .source_at(k, &r.best_theta)
-        .map_err(|e| fail(1)(anyhow!(e)))?;
-    let p = chutesim::config::build(&src)?;
+        .map_err(|e| fail(Kind::Failed)(anyhow!(e)))?;
+    let p = crate::config::build(&src)?;
     let stamp = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
     let params: Vec<serde_json::Value> = r
         .parameters
@@ -321,7 +313,7 @@ fn record_best(prob: &Problem, r: &FitResult, k: usize, path: &Path) -> Result<(
             (
                 "fit_objective".to_string(),
                 format!(
-                    "{:?} over {:?}: {} at the start, {} at the best point (converged: {})",
+                    "{} over {}: {} at the start, {} at the best point (converged: {})",
                     r.objective.kind,
                     r.objective.phase,
                     r.objective.start,
@@ -340,10 +332,10 @@ fn record_best(prob: &Problem, r: &FitResult, k: usize, path: &Path) -> Result<(
         &info,
         SceneSpec::new(&p),
     )
-    .map_err(|e| fail(1)(e.into()))?;
-    let out = chutesim::sim::run(&p, &mut rec as &mut dyn Recorder, None);
+    .map_err(|e| fail(Kind::Failed)(e.into()))?;
+    let out = crate::sim::run(&p, &mut rec as &mut dyn Recorder, None);
     if let Some(e) = out.error {
-        return Err(fail(1)(anyhow!(
+        return Err(fail(Kind::Failed)(anyhow!(
             "-o {}: the best run failed: {e}",
             path.display()
         )));
@@ -356,7 +348,7 @@ fn text(prob: &Problem, r: &FitResult) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
-        "fit: {} free parameter(s), {} log(s), objective {:?} over {:?}",
+        "fit: {} free parameter(s), {} log(s), objective {} over {}",
         prob.frees.len(),
         prob.cases.len(),
         r.objective.kind,
@@ -423,7 +415,7 @@ fn text(prob: &Problem, r: &FitResult) -> String {
         };
         let _ = writeln!(
             o,
-            "  log {}: offset {off}{}, sign {:?}, correlation {:.4}, window {:.3}-{:.3} s, noise AR({}), residual rms {:.4} g against the log's noise {:.4} g",
+            "  log {}: offset {off}{}, sign {}, correlation {:.4}, window {:.3}-{:.3} s, noise AR({}), residual rms {:.4} g against the log's noise {:.4} g",
             c.log,
             if c.offset_at_bound { " ON THE SEARCH WINDOW'S EDGE" } else { "" },
             c.polarity,

@@ -1,14 +1,13 @@
 //! `chutesim runs`: the recordings under folders, one row per run (see
-//! `chutesim::archive`).
+//! `crate::archive`).
 
-use crate::Failure;
-use anyhow::anyhow;
-use chutesim::archive::{self, filter, RunRow};
+use super::Failure;
+use crate::archive::{self, filter, RunRow};
 use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Args)]
-pub(crate) struct RunsArgs {
+pub struct RunsArgs {
     /// Folders (searched recursively) or files (default: recordings/).
     dirs: Vec<PathBuf>,
     /// Keep the runs that satisfy an expression over the columns, e.g.
@@ -27,11 +26,7 @@ pub(crate) struct RunsArgs {
     csv: bool,
 }
 
-pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
-    let bad = |m: String| Failure {
-        code: 2,
-        err: anyhow!(m),
-    };
+pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
     let dirs = if a.dirs.is_empty() {
         vec![PathBuf::from("recordings")]
     } else {
@@ -39,11 +34,14 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
     };
     for d in &dirs {
         if !d.exists() {
-            return Err(bad(format!("{}: no such folder or file", d.display())));
+            return Err(Failure::input(format!(
+                "{}: no such folder or file",
+                d.display()
+            )));
         }
     }
     let expr = match &a.filter {
-        Some(t) => Some(filter::parse(t).map_err(|e| bad(e.to_string()))?),
+        Some(t) => Some(filter::parse(t).map_err(|e| Failure::input(e.to_string()))?),
         None => None,
     };
     let (rows, warnings) = archive::list(&dirs);
@@ -83,7 +81,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
     }
     if let Some(e) = &expr {
         let sample = rows.first().map(|r| r.1.clone()).unwrap_or_default();
-        let e = filter::check(e, &sample, &names).map_err(|e| bad(e.to_string()))?;
+        let e = filter::check(e, &sample, &names).map_err(|e| Failure::input(e.to_string()))?;
         rows.retain(|r| filter::eval(&e, &r.1));
     }
     if let Some(s) = &a.sort {
@@ -98,7 +96,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
             .collect();
         for (k, _) in &keys {
             if !names.contains(k) {
-                return Err(bad(format!(
+                return Err(Failure::input(format!(
                     "--sort {k}: no such column ({})",
                     names.join(", ")
                 )));
@@ -155,9 +153,9 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
                 )
             })
             .collect();
-        chutesim::outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        crate::outln!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
     } else if a.csv {
-        let mut w = csv::Writer::from_writer(chutesim::out::Stdout);
+        let mut w = csv::Writer::from_writer(crate::out::Stdout);
         let _ = w.write_record(used.iter().map(|s| s.as_str()));
         for (_, c) in &rows {
             let _ = w.write_record(used.iter().map(|n| {
@@ -168,7 +166,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
         }
         let _ = w.flush();
     } else {
-        chutesim::outln!(
+        crate::outln!(
             "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
             "file",
             "utc",
@@ -206,7 +204,7 @@ pub(crate) fn runs(a: RunsArgs) -> Result<u8, Failure> {
                     s
                 }
             };
-            chutesim::outln!(
+            crate::outln!(
                 "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
                 short(r.file.clone(), 44),
                 short(r.utc.clone(), 20),

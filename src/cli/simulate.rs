@@ -2,12 +2,13 @@
 
 use super::CompressionArgs;
 use super::{fail, Failure};
+use crate::config::{self, Source};
+use crate::error::Kind;
+use crate::record::{Fanout, NullRecorder, Recorder};
+use crate::recording::{McapRecorder, RecordOptions, RunInfo};
+use crate::scene::SceneSpec;
+use crate::{reading, report, sim};
 use anyhow::Context;
-use chutesim::config::{self, Source};
-use chutesim::record::{Fanout, NullRecorder, Recorder};
-use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
-use chutesim::scene::SceneSpec;
-use chutesim::{reading, report, sim};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,7 +16,7 @@ use std::sync::Arc;
 
 /// Arguments of `simulate`.
 #[derive(Args)]
-pub(crate) struct SimulateArgs {
+pub struct SimulateArgs {
     /// Input file (TOML); or give --from.
     // Required unless --from: checked in `simulate` (a bare `--rerun-connect` may have
     // taken the input file as its value).
@@ -71,7 +72,7 @@ const RERUN_DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, String), Failure> {
     if let Some(mcap) = from {
         let r = reading::Recording::read(mcap).map_err(|e| Failure {
-            code: 2,
+            kind: Kind::Input,
             err: e.into(),
         })?;
         if let Some(p) = &r.problem {
@@ -81,9 +82,9 @@ fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, Stri
             );
         }
         let m = r
-            .metadata(chutesim::recording::RUN_METADATA)
+            .metadata(crate::recording::RUN_METADATA)
             .ok_or_else(|| Failure {
-                code: 2,
+                kind: Kind::Input,
                 err: anyhow::anyhow!(
                     "{}: no chutesim run metadata in this recording",
                     mcap.display()
@@ -102,7 +103,7 @@ fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, Stri
     Ok((Source::from_file(path)?, path.display().to_string()))
 }
 
-pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
+pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     let SimulateArgs {
         config,
         from,
@@ -128,14 +129,14 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     };
     if config.is_none() && from.is_none() {
         return Err(Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow::anyhow!("give an input file (CONFIG) or --from RUN.mcap"),
         });
     }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
     if no_record && compression.given() {
         return Err(Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow::anyhow!(
                 "--compression and --compression-level apply to the recording: drop --no-record or them"
             ),
@@ -144,7 +145,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     let (compression, compression_level) = compression.choice()?;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
         return Err(Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow::anyhow!(
                 "--scene-rate: expected a rate of 0 or more per second, got {scene_rate}"
             ),
@@ -153,7 +154,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     #[cfg(not(feature = "rerun"))]
     if wants_rerun {
         return Err(Failure {
-            code: 2,
+            kind: Kind::Input,
             err: anyhow::anyhow!(
                 "--rerun-save/--rerun-connect/--rerun-spawn: this chutesim was built without \
                  the `rerun` feature; rebuild with the default features"
@@ -165,11 +166,11 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         src.set(s)?;
     }
     let p = config::build(&src)?;
-    for w in chutesim::check::radial_ratio_warnings(&p) {
+    for w in crate::check::radial_ratio_warnings(&p) {
         eprintln!("warning: {w}");
     }
     #[cfg(feature = "rerun")]
-    let viewer_opts = chutesim::viewer::ViewerOptions {
+    let viewer_opts = crate::viewer::ViewerOptions {
         save: rerun_save,
         force,
         connect: rerun_connect,
@@ -183,10 +184,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     let _ = (rerun_save, rerun_connect, rerun_spawn, rerun_flush_timeout);
     #[cfg(feature = "rerun")]
     if wants_rerun {
-        chutesim::viewer::RerunRecorder::check(&viewer_opts).map_err(|e| Failure {
-            code: if e.bad_input { 2 } else { 1 },
-            err: e.into(),
-        })?;
+        crate::viewer::RerunRecorder::check(&viewer_opts).map_err(Failure::of)?;
     }
 
     let cancel = Arc::new(AtomicBool::new(false));
@@ -228,7 +226,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         Some(
             McapRecorder::create(&path, force, opts, &info, SceneSpec::new(&p)).map_err(|e| {
                 Failure {
-                    code: 1,
+                    kind: Kind::Failed,
                     err: e.into(),
                 }
             })?,
@@ -236,11 +234,11 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     };
     #[cfg(feature = "rerun")]
     let mut viewer = if wants_rerun {
-        let warn: chutesim::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
+        let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
         Some(
-            chutesim::viewer::RerunRecorder::create(&viewer_opts, &info, SceneSpec::new(&p), warn)
+            crate::viewer::RerunRecorder::create(&viewer_opts, &info, SceneSpec::new(&p), warn)
                 .map_err(|e| Failure {
-                    code: 1,
+                    kind: Kind::Failed,
                     err: e.into(),
                 })?,
         )
@@ -264,19 +262,19 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         sim::run(&p, &mut fan, Some(&cancel))
     };
     for e in &out.summary.events {
-        if e.severity() == chutesim::events::Severity::Warning {
+        if e.severity() == crate::events::Severity::Warning {
             eprintln!("warning: {} at {:.6} s: {}", e.name(), e.t_s, e.detail);
         }
     }
     if json {
-        chutesim::outln!(
+        crate::outln!(
             "{}",
             serde_json::to_string_pretty(&out.summary)
                 .context("serialise summary")
-                .map_err(fail(1))?
+                .map_err(fail(Kind::Failed))?
         );
     } else {
-        chutesim::out!("{}", report::text(&out.summary));
+        crate::out!("{}", report::text(&out.summary));
     }
     if let Some(m) = &mcap {
         match m.stats() {
@@ -292,7 +290,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     }
     #[cfg(feature = "rerun")]
     for d in viewer.iter().flat_map(|v| v.delivered()) {
-        use chutesim::viewer::Delivery;
+        use crate::viewer::Delivery;
         match d {
             Delivery::Saved { path, bytes } => {
                 eprintln!("saved {} for Rerun ({bytes} bytes)", path.display())
@@ -306,7 +304,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     }
     if let Some(e) = out.error {
         return Err(Failure {
-            code: 1,
+            kind: Kind::Failed,
             err: e.into(),
         });
     }
@@ -316,7 +314,7 @@ pub(crate) fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             "{}",
             out.summary.error.as_deref().unwrap_or("deployment failed")
         );
-        return Ok(1);
+        return Ok(super::exit_code(Kind::Failed));
     }
     if out.summary.status == "interrupted" {
         eprintln!(

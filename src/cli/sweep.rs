@@ -1,13 +1,14 @@
 //! `chutesim sweep`: factorial or Monte Carlo cases in parallel, one row each.
 
-use super::{CompressionArgs, Failure, Input};
-use chutesim::config;
+use super::{CompressionArgs, Failure, Input, Parallel};
+use crate::config::{self, ConfigErrorKind};
+use crate::error::Kind;
 use clap::Args;
 use std::path::PathBuf;
 
 /// Arguments of `sweep`.
 #[derive(Args)]
-pub(crate) struct SweepArgs {
+pub struct SweepArgs {
     #[command(flatten)]
     input: Input,
     /// A varied input: PATH=v1,v2,... or PATH=START..STOP:N, values with units (repeatable).
@@ -47,22 +48,11 @@ pub(crate) struct SweepArgs {
     /// The unit --plot-x's SI column is shown in (e.g. psf).
     #[arg(long, value_name = "UNIT", requires = "plot_x")]
     plot_x_unit: Option<String>,
-    /// Run only slice I of N of the case list (job arrays): I/N, 1-based; or `auto`, the
-    /// slice from the scheduler: a Slurm array task (SLURM_ARRAY_TASK_ID relative to
-    /// SLURM_ARRAY_TASK_MIN, of SLURM_ARRAY_TASK_COUNT) or a Kubernetes Indexed Job
-    /// (JOB_COMPLETION_INDEX, of --shard-count).
-    #[arg(long, value_name = "I/N|auto")]
-    shard: Option<String>,
-    /// With --shard auto: the number of shards (a Kubernetes Indexed Job's completions;
-    /// checked against SLURM_ARRAY_TASK_COUNT under Slurm).
-    #[arg(long, value_name = "N", requires = "shard")]
-    shard_count: Option<usize>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    #[command(flatten)]
+    parallel: Parallel,
 }
 
-pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
+pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     let SweepArgs {
         input,
         vary,
@@ -76,15 +66,9 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         plot_y,
         plot_x,
         plot_x_unit,
-        shard,
-        shard_count,
-        threads,
+        parallel,
     } = args;
-    use chutesim::sweep::{self as sw, Cases, Sink};
-    let bad = |m: String| Failure {
-        code: 2,
-        err: anyhow::anyhow!(m),
-    };
+    use crate::sweep::{self as sw, Cases, Sink};
     let (src, p) = config::load(&input.config, &input.sets)?;
     let cases = match monte_carlo {
         Some(n) => {
@@ -100,7 +84,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             }
             d.resolve_conditions(&src)?;
             if d.randoms.is_empty() {
-                return Err(bad(format!(
+                return Err(Failure::input(format!(
                     "{}: --monte-carlo needs [[sweep.random]] entries in the input file or a --random file",
                     input.config.display()
                 )));
@@ -109,22 +93,22 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         }
         None => {
             if vary.is_empty() {
-                return Err(bad(
-                    "give --vary PATH=VALUES (repeatable) or --monte-carlo N".into(),
+                return Err(Failure::input(
+                    "give --vary PATH=VALUES (repeatable) or --monte-carlo N",
                 ));
             }
             let axes = vary
                 .iter()
                 .map(|v| sw::parse_axis(v))
                 .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| bad(e.0))?;
+                .map_err(|e| Failure::input(e.0))?;
             // Each value must be accepted by the input on its own: a typo in a path is
             // refused before any case runs (a bad value for one case is that case's error).
             for a in &axes {
                 let mut s = src.clone();
                 s.set(&format!("{}={}", a.path, a.values[0]))?;
                 if let Err(e) = config::build(&s) {
-                    if e.path == a.path && e.message.starts_with("unknown field") {
+                    if e.path == a.path && e.kind == ConfigErrorKind::UnknownField {
                         return Err(e.into());
                     }
                 }
@@ -134,7 +118,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             if plot.is_some() && plot_x.is_none() {
                 let first = &axes[0];
                 if let Some(v) = first.values.iter().find(|v| !num_prefix(v).is_finite()) {
-                    return Err(bad(format!(
+                    return Err(Failure::input(format!(
                         "--plot: the first --vary axis ({}) is its x axis and must be numeric; \
                          got '{v}' (put a table-valued input second: it labels the curves)",
                         first.path
@@ -144,31 +128,19 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             Cases::factorial(axes)
         }
     };
-    let range = match &shard {
+    let range = match parallel.shard()? {
         None => 0..cases.count,
-        Some(spec) => {
-            let (i, n) = sw::parse_shard(spec, shard_count, &|k| std::env::var(k).ok())
-                .map_err(|e| bad(e.0))?;
-            if spec == "auto" {
-                eprintln!("shard {i} of {n} (from the scheduler's environment)");
-            }
-            cases.shard(i, n)
-        }
+        Some((i, n)) => cases.shard(i, n),
     };
-    if let Some(t) = threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-            .map_err(|e| bad(format!("--threads: {e}")))?;
-    }
+    parallel.start_threads()?;
     if record.is_none() && compression.given() {
-        return Err(bad(
-            "--compression and --compression-level apply to the cases' recordings: give --record DIR".into(),
+        return Err(Failure::input(
+            "--compression and --compression-level apply to the cases' recordings: give --record DIR",
         ));
     }
     let (compression, level) = compression.choice()?;
     let record = record.map(|dir| sw::CaseRecording {
-        options: chutesim::recording::RecordOptions {
+        options: crate::recording::RecordOptions {
             compression,
             level,
             ..Default::default()
@@ -177,7 +149,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     });
     if let Some(d) = record.as_ref().map(|r| &r.dir) {
         std::fs::create_dir_all(d).map_err(|e| Failure {
-            code: 1,
+            kind: Kind::Failed,
             err: anyhow::anyhow!("{}: cannot create: {e}", d.display()),
         })?;
     }
@@ -185,7 +157,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     let header = sw::header(&cases, stages);
     let column = |flag: &str, name: &str| {
         header.iter().position(|h| h == name).ok_or_else(|| {
-            bad(format!(
+            Failure::input(format!(
                 "{flag} {name}: not a result column ({})",
                 header.join(", ")
             ))
@@ -202,14 +174,14 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     // SI per shown unit of a result column on the x axis.
     let x_factor = match &plot_x_unit {
         None => 1.0,
-        Some(u) => match chutesim::units::parse_quantity(&format!("1 {u}")) {
+        Some(u) => match crate::units::parse_quantity(&format!("1 {u}")) {
             Ok(q) if q.si > 0.0 => q.si,
-            _ => return Err(bad(format!("--plot-x-unit {u}: not a unit"))),
+            _ => return Err(Failure::input(format!("--plot-x-unit {u}: not a unit"))),
         },
     };
     let id = sw::SweepId::new(&src, &cases);
     let mut sink = Sink::create(&output, &header, &id).map_err(|e| Failure {
-        code: 2,
+        kind: Kind::Input,
         err: e.into(),
     })?;
     let bar = indicatif::ProgressBar::new(range.len() as u64);
@@ -259,12 +231,12 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         },
     )
     .map_err(|e| Failure {
-        code: 1,
+        kind: Kind::Failed,
         err: e.into(),
     })?;
     bar.finish_and_clear();
     sink.finish().map_err(|e| Failure {
-        code: 1,
+        kind: Kind::Failed,
         err: e.into(),
     })?;
     let dt = t0.elapsed().as_secs_f64();
@@ -301,7 +273,7 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             String::new()
         };
         sw::plot(&points, &xl, &sl, &plot_y.join(", "), &pl).map_err(|e| Failure {
-            code: 1,
+            kind: Kind::Failed,
             err: e.into(),
         })?;
     }

@@ -4,22 +4,22 @@
 //! measured and residual together. A truncated recording shows what it holds.
 
 use super::Failure;
-use chutesim::events::{Event, EventKind};
-use chutesim::model::Outputs;
-use chutesim::reading::Recording;
-use chutesim::record::{Recorder, StepView};
-use chutesim::recording::{RunInfo, EVENTS_TOPIC, RUN_METADATA, SUMMARY_METADATA};
-use chutesim::scene::SceneSpec;
-use chutesim::summary::Summary;
-use chutesim::viewer::{Delivery, RerunRecorder, ViewerOptions, APPLICATION_ID, TIMELINE};
-use chutesim::{config, pb, records};
+use crate::events::{Event, EventKind};
+use crate::model::Outputs;
+use crate::reading::Recording;
+use crate::record::{Recorder, StepView};
+use crate::recording::{RunInfo, EVENTS_TOPIC, RUN_METADATA, SUMMARY_METADATA};
+use crate::scene::SceneSpec;
+use crate::summary::Summary;
+use crate::viewer::{Delivery, RerunRecorder, ViewerOptions, APPLICATION_ID, TIMELINE};
+use crate::{config, pb, records};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 /// Arguments of `view`.
 #[derive(Args)]
-pub(crate) struct ViewArgs {
+pub struct ViewArgs {
     /// The recording (MCAP from `chutesim simulate`, or `replay compare --out`).
     file: PathBuf,
     /// Save it as this .rrd file instead of opening a viewer.
@@ -33,22 +33,8 @@ pub(crate) struct ViewArgs {
     force: bool,
 }
 
-fn failure(code: u8, m: impl std::fmt::Display) -> Failure {
-    Failure {
-        code,
-        err: anyhow::anyhow!("{m}"),
-    }
-}
-
-pub(crate) fn view(args: ViewArgs) -> Result<u8, Failure> {
-    let rec = Recording::read(&args.file).map_err(|e| {
-        let code = if matches!(e, chutesim::reading::ReadError::NotMcap { .. }) {
-            2
-        } else {
-            1
-        };
-        failure(code, e)
-    })?;
+pub fn view(args: ViewArgs) -> Result<u8, Failure> {
+    let rec = Recording::read(&args.file).map_err(Failure::of)?;
     if let Some(p) = &rec.problem {
         eprintln!(
             "warning: {}: {p}; showing what it holds",
@@ -66,18 +52,15 @@ pub(crate) fn view(args: ViewArgs) -> Result<u8, Failure> {
         probe_timeout: std::time::Duration::from_millis(500),
         recording_name: name.clone(),
     };
-    RerunRecorder::check(&opts).map_err(|e| failure(if e.bad_input { 2 } else { 1 }, e))?;
+    RerunRecorder::check(&opts).map_err(Failure::of)?;
     if rec.channel_id("/comparison").is_some() {
         return comparison(&rec, &opts);
     }
     if rec.channel_id("/state").is_none() {
-        return Err(failure(
-            2,
-            format!(
-                "{}: neither a chutesim run (/state) nor a comparison (/comparison)",
-                args.file.display()
-            ),
-        ));
+        return Err(Failure::input(format!(
+            "{}: neither a chutesim run (/state) nor a comparison (/comparison)",
+            args.file.display()
+        )));
     }
     run(&rec, &opts, &args)
 }
@@ -118,8 +101,9 @@ fn run(rec: &Recording, opts: &ViewerOptions, args: &ViewArgs) -> Result<u8, Fai
         nominal_radius_m: 1.0,
         length_m: 1.0,
     });
-    let warn: chutesim::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
-    let mut viewer = RerunRecorder::create(&opts, &info, spec, warn).map_err(|e| failure(1, e))?;
+    let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
+    let mut viewer =
+        RerunRecorder::create(&opts, &info, spec, warn).map_err(|e| Failure::failed(e))?;
     let states: Vec<pb::State> = rec.decode("/state");
     let forces: Vec<pb::Forces> = rec.decode("/forces");
     let coef: Vec<pb::Coefficients> = rec.decode("/coefficients");
@@ -139,7 +123,7 @@ fn run(rec: &Recording, opts: &ViewerOptions, args: &ViewArgs) -> Result<u8, Fai
     .min()
     .unwrap_or(0);
     let mut events: Vec<Event> = rec
-        .decode::<chutesim::foxglove::Log>(EVENTS_TOPIC)
+        .decode::<crate::foxglove::Log>(EVENTS_TOPIC)
         .into_iter()
         .filter_map(|l| {
             let kind = EventKind::from_name(&l.name)?;
@@ -155,7 +139,7 @@ fn run(rec: &Recording, opts: &ViewerOptions, args: &ViewArgs) -> Result<u8, Fai
     events.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let mut next_event = 0;
     let mut last_t = 0.0;
-    let err = |e: chutesim::record::RecordError| failure(1, e);
+    let err = |e: crate::record::RecordError| Failure::failed(e);
     for i in 0..n {
         let out = Outputs {
             state: records::State::from(&states[i]),
@@ -219,14 +203,17 @@ fn comparison(rec: &Recording, opts: &ViewerOptions) -> Result<u8, Failure> {
     use rerun::blueprint as bp;
     let rows: Vec<pb::Comparison> = rec.decode("/comparison");
     if rows.is_empty() {
-        return Err(failure(2, "the comparison holds no samples"));
+        return Err(Failure::input("the comparison holds no samples"));
     }
     let builder = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
         .recording_name(opts.recording_name.clone());
-    let fail = |e: &dyn std::fmt::Display| failure(1, format!("rerun: {e}"));
+    let fail = |e: &dyn std::fmt::Display| Failure::failed(format!("rerun: {e}"));
     let stream = if let Some(p) = &opts.save {
         if p.exists() && !opts.force {
-            return Err(failure(1, format!("{} exists (use --force)", p.display())));
+            return Err(Failure::failed(format!(
+                "{} exists (use --force)",
+                p.display()
+            )));
         }
         builder.save(p).map_err(|e| fail(&e))?
     } else if let Some(url) = &opts.connect {

@@ -283,6 +283,17 @@ pub enum Polarity {
     Inverted,
 }
 
+impl std::fmt::Display for Polarity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Polarity::AsLogged => "as logged",
+            Polarity::Inverted => "inverted",
+        })
+    }
+}
+
+display_value_name!(AlignMethod);
+
 /// The samples of a uniform grid of step `dt` over `span`, refused beyond
 /// [`log::MAX_GRID_SAMPLES`] (a rate that would make the grid too long to hold).
 pub fn grid_samples(span: f64, dt: f64) -> Result<usize, String> {

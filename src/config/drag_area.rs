@@ -33,6 +33,7 @@ pub(super) fn sized(c: &Check, f: &InputFile, target: f64) -> Result<Params, Con
         g.canopy.drag_area = None;
         g.canopy.nominal_diameter = Some(Quantity(d0));
         let p = c.params(&g).map_err(|e| ConfigError {
+            kind: crate::config::ConfigErrorKind::Invalid,
             message: format!(
                 "{} (with the nominal diameter {d0:.4} m tried for {field} = {target} m^2)",
                 e.message

@@ -21,8 +21,7 @@ mod source;
 
 pub use build::build;
 pub use file::InputFile;
-pub(crate) use source::edit_distance;
-pub use source::{ConfigError, Source};
+pub use source::{ConfigError, ConfigErrorKind, Source};
 
 use serde_path_to_error::Segment;
 use std::path::Path;
@@ -78,6 +77,9 @@ fn serde_error(src: &Source, e: serde_path_to_error::Error<toml::de::Error>) -> 
         }
     };
     let quoted = |rest: &str| rest.split('`').next().unwrap_or("").to_string();
+    // serde's own words for the two errors that name a key (`de::Error::unknown_field`
+    // and `missing_field`: "unknown field `k`, expected ..."): serde gives no other
+    // handle on which key, and the message is reworded here, once, into a kind.
     if let Some(rest) = message.strip_prefix("unknown field `") {
         let key = quoted(rest);
         let path = join(&path, &key);
@@ -86,7 +88,7 @@ fn serde_error(src: &Source, e: serde_path_to_error::Error<toml::de::Error>) -> 
         let names: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
         let hint = names
             .iter()
-            .find(|n| source::edit_distance(n, &key) <= 2)
+            .find(|n| strsim::levenshtein(n, &key) <= 2)
             .map_or(String::new(), |n| {
                 let full = if parent.is_empty() {
                     n.to_string()
@@ -100,16 +102,25 @@ fn serde_error(src: &Source, e: serde_path_to_error::Error<toml::de::Error>) -> 
         } else {
             format!(" (this table takes {expected}; see configs/README.md)")
         };
-        return src.error(&path, format!("unknown field{hint}{known}"));
+        return src.error_of(
+            ConfigErrorKind::UnknownField,
+            &path,
+            format!("unknown field{hint}{known}"),
+        );
     }
     if let Some(rest) = message.strip_prefix("missing field `") {
         let path = join(&path, &quoted(rest));
         let hint = src.similar_key(&path).map_or(String::new(), |k| {
             format!(" (the file has '{k}': a misspelling?)")
         });
-        return src.error(&path, format!("missing (this field is required){hint}"));
+        return src.error_of(
+            ConfigErrorKind::MissingField,
+            &path,
+            format!("missing (this field is required){hint}"),
+        );
     }
-    src.error(&path, message)
+    // Every other deserialisation error is the value's: its type, unit or form.
+    src.error_of(ConfigErrorKind::BadValue, &path, message)
 }
 
 /// Reads, overrides and builds: the usual way in from the command line.

@@ -13,7 +13,30 @@ pub struct ConfigError {
     pub line: Option<usize>,
     /// Dotted field path, e.g. `bag.response_time`.
     pub path: String,
+    /// What is wrong, for a caller that acts on it (the message says it in words).
+    pub kind: ConfigErrorKind,
     pub message: String,
+}
+
+/// What is wrong with an input, for callers that treat one kind differently (a `--free`
+/// or `--vary` path that is not a field at all, a value of the wrong form).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConfigErrorKind {
+    /// A key the input's schema does not have.
+    UnknownField,
+    /// A required field that is absent.
+    MissingField,
+    /// A value of the wrong type, unit or form for its field.
+    BadValue,
+    /// Anything else: a file that cannot be read or parsed, a value out of range, a rule
+    /// between fields.
+    Invalid,
+}
+
+impl crate::error::HasKind for ConfigError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::Input
+    }
 }
 
 impl fmt::Display for ConfigError {
@@ -52,6 +75,7 @@ impl Source {
             file: file.clone(),
             line: None,
             path: String::new(),
+            kind: crate::config::ConfigErrorKind::Invalid,
             message: format!("cannot read the file: {e}"),
         })?;
         Source::from_text(&file, text)
@@ -63,6 +87,7 @@ impl Source {
             file: file.to_string(),
             line: e.span().map(|s| line_of(&text, s.start)),
             path: String::new(),
+            kind: crate::config::ConfigErrorKind::Invalid,
             message: format!("not valid TOML: {}", e.message()),
         })?;
         Ok(Source {
@@ -81,6 +106,7 @@ impl Source {
             file: "--set".into(),
             line: None,
             path: assignment.to_string(),
+            kind: crate::config::ConfigErrorKind::Invalid,
             message: m,
         };
         let (path, raw) = assignment
@@ -153,6 +179,16 @@ impl Source {
     /// An error at `path`: the file (marked when the value came from `--set`) and the
     /// line it is on.
     pub fn error(&self, path: &str, message: impl Into<String>) -> ConfigError {
+        self.error_of(ConfigErrorKind::Invalid, path, message)
+    }
+
+    /// An error of kind `kind` at `path` (as `error`).
+    pub fn error_of(
+        &self,
+        kind: ConfigErrorKind,
+        path: &str,
+        message: impl Into<String>,
+    ) -> ConfigError {
         // A point of a table set by --set makes the table's value an override too.
         let set_here = self.overridden.contains(path)
             || self.overridden.iter().any(|o| {
@@ -167,6 +203,7 @@ impl Source {
             },
             line: self.line_of_path(path),
             path: path.to_string(),
+            kind,
             message: message.into(),
         }
     }
@@ -179,7 +216,7 @@ impl Source {
             t = t.get(k)?.as_table()?;
         }
         t.keys()
-            .filter(|k| k.as_str() != name && edit_distance(k, name) <= 2)
+            .filter(|k| k.as_str() != name && strsim::levenshtein(k, name) <= 2)
             .map(|k| {
                 if parent.is_empty() {
                     k.clone()
@@ -217,22 +254,6 @@ impl Source {
         }
         best.map(|s| line_of(&self.text, s.start))
     }
-}
-
-/// Levenshtein distance (for "did you mean" hints; a dozen lines, not worth a crate).
-pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
-                .min(prev[j + 1] + 1)
-                .min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }
 
 fn line_of(text: &str, offset: usize) -> usize {

@@ -2,7 +2,7 @@
 //! and the input file written back with the fitted values (`--out-config`).
 
 use super::FitError;
-use crate::config::{self, Source};
+use crate::config::{self, ConfigErrorKind, Source};
 use crate::units::{parse_quantity, split_number, Dim};
 
 /// One input the fit may change, within `[lo, hi]` (SI).
@@ -157,7 +157,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
         };
         trial.set(&assign).map_err(|e| bad(e.message))?;
         if let Err(e) = config::build(&trial) {
-            if e.path == path && e.message.starts_with("unknown field") {
+            if e.path == path && e.kind == ConfigErrorKind::UnknownField {
                 let hint = src
                     .similar_key(&path)
                     .map(|k| format!(" (did you mean '{k}'?)"))
@@ -166,7 +166,7 @@ pub fn parse(spec: &str, src: &Source) -> Result<Free, FitError> {
                     "'{path}' is not a field of the input file{hint}"
                 )));
             }
-            if e.path == path && e.message.starts_with("expected ") {
+            if e.path == path && e.kind == ConfigErrorKind::BadValue {
                 return Err(bad(format!("{} (the field {path} takes it)", e.message)));
             }
             return Err(bad(format!(

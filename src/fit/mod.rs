@@ -41,23 +41,38 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// A fit that cannot be set up or finished; `code` is the exit code (2 bad input, 1 a
-/// file that could not be written).
+/// A fit that cannot be set up or finished.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("{message}")]
-pub struct FitError {
-    pub message: String,
-    pub code: u8,
+pub enum FitError {
+    /// Bad input: a `--free` bound, a log, a case, a flag.
+    #[error("{0}")]
+    Input(String),
+    /// The model would not run where the fit needs it (the start point, the best point
+    /// again) or the minimiser failed.
+    #[error("{0}")]
+    Run(String),
 }
 
 impl FitError {
     pub fn input(m: impl Into<String>) -> FitError {
-        FitError {
-            message: m.into(),
-            code: 2,
+        FitError::Input(m.into())
+    }
+
+    pub fn run(m: impl Into<String>) -> FitError {
+        FitError::Run(m.into())
+    }
+}
+
+impl crate::error::HasKind for FitError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            FitError::Input(_) => crate::error::Kind::Input,
+            FitError::Run(_) => crate::error::Kind::Failed,
         }
     }
 }
+
+display_value_name!(Objective, PhaseChoice);
 
 /// What is minimised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -219,7 +234,7 @@ impl Problem {
         let start_sims: Vec<Simulated> = (0..self.cases.len())
             .map(|k| self.simulate(k, &start))
             .collect::<Result<_, _>>()
-            .map_err(|e| FitError::input(format!("the run at the start point failed: {e}")))?;
+            .map_err(|e| FitError::run(format!("the run at the start point failed: {e}")))?;
         let mut lik = self
             .prepare(
                 &start_sims,
@@ -405,7 +420,7 @@ impl Problem {
                 let at = self
                     .likelihood(&lik, &self.theta_of(&best.u))
                     .map_err(|e| {
-                        FitError::input(format!("the best point does not run again: {e}"))
+                        FitError::run(format!("the best point does not run again: {e}"))
                     })?;
                 let c = curvature::at(self, &lik, &best.u, &at);
                 let g = |u: &[f64]| objective_at(&lik, u);
@@ -473,10 +488,10 @@ impl Problem {
         let theta_best = self.theta_of(&best.u);
         let (_, start_runs) = self
             .metric(&holds, &start)
-            .map_err(|e| FitError::input(format!("the start point does not run again: {e}")))?;
+            .map_err(|e| FitError::run(format!("the start point does not run again: {e}")))?;
         let at = self
             .likelihood(&lik, &theta_best)
-            .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+            .map_err(|e| FitError::run(format!("the best point does not run again: {e}")))?;
         // The best runs' reports: at the fitted offsets for the likelihood (the text, the
         // plot and --output show one alignment), aligned as replay aligns otherwise.
         let best_runs = if likelihood {
@@ -484,7 +499,7 @@ impl Problem {
         } else {
             self.metric(&holds, &theta_best).map(|x| x.1)
         }
-        .map_err(|e| FitError::input(format!("the best point does not run again: {e}")))?;
+        .map_err(|e| FitError::run(format!("the best point does not run again: {e}")))?;
         // For the metric objectives, the offset is replay's.
         let offsets: Vec<f64> = if likelihood {
             at.offsets.clone()
@@ -500,7 +515,7 @@ impl Problem {
         let parameters = self.parameters_out(&theta_best, &profiles, &mut warnings);
         if !likelihood {
             notes.push(format!(
-                "no intervals: the {:?} objective has no noise model (--objective likelihood gives them)",
+                "no intervals: the {} objective has no noise model (--objective likelihood gives them)",
                 self.objective
             ));
         }

@@ -91,7 +91,7 @@ impl Problem {
                 .map_err(|e| FitError::input(format!("--case {}: {e}", log.display())))?;
             let mut o = compare.clone();
             o.log = log.clone();
-            let raw = read_log(&o, true).map_err(|e| FitError::input(e.message))?;
+            let raw = read_log(&o, true).map_err(|e| FitError::input(e.to_string()))?;
             out.push(Case {
                 log: log.clone(),
                 sets: sets.clone(),
@@ -251,8 +251,8 @@ impl Problem {
             o.anti_alias = filter.map_or(AntiAliasSpec::None, AntiAliasSpec::Given);
         }
         let path = o.gravity_removed.then_some(path);
-        let report =
-            compare_with_log(&o, sim.clone(), path, &self.cases[k].raw).map_err(|e| e.message)?;
+        let report = compare_with_log(&o, sim.clone(), path, &self.cases[k].raw)
+            .map_err(|e| e.to_string())?;
         let objective = self.score(&report);
         if !objective.is_finite() {
             return Err("the objective is not a number (a flat curve?)".into());

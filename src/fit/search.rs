@@ -219,7 +219,7 @@ pub fn nelder_mead(
         let res = Executor::new(cost, solver)
             .configure(|st| st.max_iters(max_iter))
             .run()
-            .map_err(|e| FitError::input(format!("the minimiser failed: {e}")))?;
+            .map_err(|e| FitError::run(format!("the minimiser failed: {e}")))?;
         let status = res.state().get_termination_status().clone();
         let ok = matches!(
             status,

@@ -65,8 +65,7 @@ fn z_two() -> f64 {
 }
 
 pub fn normal_quantile(p: f64) -> f64 {
-    use statrs::distribution::{ContinuousCDF, Normal};
-    Normal::standard().inverse_cdf(p)
+    crate::dist::inv_phi(p)
 }
 
 fn lag1(x: &[f64]) -> f64 {

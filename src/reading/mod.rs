@@ -53,6 +53,16 @@ pub enum ReadError {
     NotMcap { path: String, why: String },
 }
 
+impl crate::error::HasKind for ReadError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            // A file that is there but is not a recording is the wrong input.
+            ReadError::NotMcap { .. } => crate::error::Kind::Input,
+            ReadError::Io { .. } => crate::error::Kind::Failed,
+        }
+    }
+}
+
 impl Recording {
     /// Reads a recording, tolerating a truncated tail.
     pub fn read(path: &Path) -> Result<Recording, ReadError> {

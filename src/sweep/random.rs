@@ -268,6 +268,7 @@ impl Draws {
                     file: file.to_string(),
                     line: None,
                     path: r.path.clone(),
+                    kind: crate::config::ConfigErrorKind::Invalid,
                     message: "drawn twice (it has a [[sweep.random]] in another file too)".into(),
                 });
             }

@@ -6,7 +6,7 @@
 
 use super::random::{Copula, Draws, Random, RandomKind, Trend};
 use crate::config::file::{CopulaSpec, DistributionKind, RandomSpec, TrendSpace, Untyped};
-use crate::config::{self, ConfigError, Source};
+use crate::config::{self, ConfigError, ConfigErrorKind, Source};
 use crate::dist::{Dist, Family};
 use crate::units::parse_quantity;
 use std::collections::BTreeMap;
@@ -80,13 +80,13 @@ pub fn parse(
             ))?;
             if let Err(e) = config::build(&trial) {
                 if e.path == field {
-                    if e.message.starts_with("unknown field") {
+                    if e.kind == ConfigErrorKind::UnknownField {
                         let key = if field == r.path { at("path") } else { at(k) };
                         return Err(
                             errs.error(&key, format!("'{field}' is not a field of the input file"))
                         );
                     }
-                    if e.message.starts_with("expected ") {
+                    if e.kind == ConfigErrorKind::BadValue {
                         return Err(errs.error(
                             &at(k),
                             format!("{} (the field {field} takes it)", e.message),

@@ -3,6 +3,7 @@
 
 use super::{Cases, SweepError};
 use crate::config::{self, Source};
+use crate::figures::{self, stage_name};
 use crate::record::{NullRecorder, Recorder};
 use crate::recording::{McapRecorder, RecordOptions, RunInfo};
 use crate::scene::SceneSpec;
@@ -18,25 +19,18 @@ pub struct Row {
     pub inputs: Vec<String>,
     pub status: String,
     pub reason: String,
-    pub snatch_peak_load_n: Option<f64>,
-    pub snatch_t_s: Option<f64>,
-    pub snatch_deceleration_g: Option<f64>,
+    /// `figures::SNATCH` of the run.
+    pub snatch: [Option<f64>; 3],
     /// Per reefing stage and full open: (peak load N, t s, accel g).
     pub stages: Vec<(f64, f64, f64)>,
-    pub cut_delay_s: Option<f64>,
-    pub q_line_stretch_pa: Option<f64>,
-    pub strip_time_s: Option<f64>,
-    pub full_open_t_s: Option<f64>,
-    pub full_open_dp_d0: Option<f64>,
-    pub final_velocity_m_s: f64,
-    pub steps: u64,
+    /// `figures::OPENING` of the run.
+    pub opening: [Option<f64>; 7],
     /// Per reefing stage and full open: (C_x, fill time s, fill constant, drag area m^2).
     pub stage_design: Vec<[Option<f64>; 4]>,
     /// Per member kind (lines, radials, each reefing line): (peak tension N, margin).
     pub members: Vec<(f64, Option<f64>)>,
-    pub steady_descent_rate_m_s: Option<f64>,
-    /// Forebody speed at the ground, where the run reached it.
-    pub touchdown_velocity_m_s: Option<f64>,
+    /// `figures::DESCENT` of the run (the touchdown speed where the run reached the ground).
+    pub descent: [Option<f64>; 2],
 }
 
 /// Where and how each case is recorded (`sweep --record DIR`): `case-NNNNNN.mcap` in
@@ -112,23 +106,13 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record: Option<&CaseReco
     let s = &out.summary;
     row.status = s.status.clone();
     row.reason = s.error.clone().unwrap_or_default();
-    if let Some(sn) = s.snatch {
-        row.snatch_peak_load_n = Some(sn.peak_load_n);
-        row.snatch_t_s = Some(sn.t_s);
-        row.snatch_deceleration_g = Some(sn.deceleration_g);
-    }
+    row.snatch = figures::SNATCH.map(|f| (f.get)(s));
     row.stages = s
         .stages
         .iter()
         .map(|x| (x.peak_load_n, x.t_s, x.deceleration_g))
         .collect();
-    row.cut_delay_s = s.cut_delay_s;
-    row.q_line_stretch_pa = s.q_line_stretch_pa;
-    row.strip_time_s = s.full_extension_t_s;
-    row.full_open_t_s = s.full_open_t_s;
-    row.full_open_dp_d0 = s.full_open_dp_d0;
-    row.final_velocity_m_s = s.final_velocity_m_s;
-    row.steps = s.steps;
+    row.opening = figures::OPENING.map(|f| (f.get)(s));
     row.stage_design = s
         .stages
         .iter()
@@ -147,50 +131,24 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record: Option<&CaseReco
         .iter()
         .map(|m| (m.peak_tension_n, m.margin_of_safety))
         .collect();
-    row.steady_descent_rate_m_s = s.steady_descent.map(|d| d.rate_m_s);
-    row.touchdown_velocity_m_s = s.touchdown.map(|d| d.velocity_m_s);
+    row.descent = figures::DESCENT.map(|f| (f.get)(s));
     row
 }
 
 /// Name of stage column group `k` (1-based) of `stages`: `stage<k>`, the last `full_open`.
-fn stage_name(k: usize, stages: usize) -> String {
-    if k == stages {
-        "full_open".to_string()
-    } else {
-        format!("stage{k}")
-    }
-}
-
-/// The columns after the varied inputs, and those after the stage peaks.
-const LEAD: [&str; 5] = [
-    "status",
-    "reason",
-    "snatch_peak_load_n",
-    "snatch_peak_t_s",
-    "snatch_deceleration_g",
-];
-const TAIL: [&str; 7] = [
-    "cut_delay_s",
-    "q_line_stretch_pa",
-    "strip_time_s",
-    "full_open_t_s",
-    "full_open_dp_d0",
-    "final_velocity_m_s",
-    "steps",
-];
-
 /// Column names of the result table for `stages` stage columns.
 pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     let mut h = vec!["case".to_string()];
     h.extend(cases.columns.iter().cloned());
-    h.extend(LEAD.map(String::from));
+    h.extend(["status", "reason"].map(String::from));
+    h.extend(figures::SNATCH.iter().map(|f| f.name.to_string()));
     for k in 1..=stages {
         let name = stage_name(k, stages);
-        for col in ["peak_load_n", "peak_t_s", "deceleration_g"] {
+        for col in figures::STAGE_PEAK {
             h.push(format!("{name}_{col}"));
         }
     }
-    h.extend(TAIL.map(String::from));
+    h.extend(figures::OPENING.iter().map(|f| f.name.to_string()));
     for k in 1..=stages {
         let name = stage_name(k, stages);
         for col in ["cx", "fill_time_s", "fill_constant", "drag_area_m2"] {
@@ -203,8 +161,7 @@ pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
         h.push(format!("{m}_peak_tension_n"));
         h.push(format!("{m}_margin_of_safety"));
     }
-    h.push("steady_descent_rate_m_s".into());
-    h.push("touchdown_velocity_m_s".into());
+    h.extend(figures::DESCENT.iter().map(|f| f.name.to_string()));
     h
 }
 
@@ -215,11 +172,7 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
     c.extend(r.inputs.iter().cloned());
     c.push(r.status.clone());
     c.push(r.reason.clone());
-    c.extend([
-        f(r.snatch_peak_load_n),
-        f(r.snatch_t_s),
-        f(r.snatch_deceleration_g),
-    ]);
+    c.extend(r.snatch.map(f));
     for k in 0..stages {
         match r.stages.get(k) {
             // The last stage column is full open: take the run's last stage for it.
@@ -233,15 +186,7 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
             None => c.extend([String::new(), String::new(), String::new()]),
         }
     }
-    c.extend([
-        f(r.cut_delay_s),
-        f(r.q_line_stretch_pa),
-        f(r.strip_time_s),
-        f(r.full_open_t_s),
-        f(r.full_open_dp_d0),
-        format!("{}", r.final_velocity_m_s),
-        r.steps.to_string(),
-    ]);
+    c.extend(r.opening.map(f));
     for k in 0..stages {
         // As above: the last group is full open, from the run's last stage.
         let d = if k == stages - 1 {
@@ -265,8 +210,7 @@ pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
             None => c.extend([String::new(), String::new()]),
         }
     }
-    c.push(f(r.steady_descent_rate_m_s));
-    c.push(f(r.touchdown_velocity_m_s));
+    c.extend(r.descent.map(f));
     c
 }
 

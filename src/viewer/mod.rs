@@ -94,6 +94,16 @@ pub struct OptionError {
     pub bad_input: bool,
 }
 
+impl crate::error::HasKind for OptionError {
+    fn kind(&self) -> crate::error::Kind {
+        if self.bad_input {
+            crate::error::Kind::Input
+        } else {
+            crate::error::Kind::Failed
+        }
+    }
+}
+
 fn bad(message: String) -> OptionError {
     OptionError {
         message,

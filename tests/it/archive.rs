@@ -305,7 +305,7 @@ fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
     assert!(out.contains("matches the reference"), "{out}");
     // Another response time: the events and peaks after it move, and are named.
     let (code, out) = check("b.mcap");
-    assert_eq!(code, Some(5), "{out}");
+    assert_eq!(code, Some(3), "{out}");
     assert!(
         out.contains("differs from the reference")
             && out.contains("event ")

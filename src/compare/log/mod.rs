@@ -15,6 +15,8 @@ use guess::{
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 
+display_value_name!(TimeUnit, AccelUnit);
+
 /// Units of the log's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 pub enum TimeUnit {
@@ -281,7 +283,7 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
     let time_unit = opts.time_unit.or(tu_row).or(tu_name).unwrap_or(TimeUnit::S);
     if opts.time_unit.is_none() {
         notes.push(format!(
-            "time unit: {:?} ({})",
+            "time unit: {} ({})",
             time_unit,
             if tu_row.is_some() {
                 "units row"
@@ -515,7 +517,7 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
             Some(u) => {
                 if opts.accel_unit.is_none() {
                     notes.push(format!(
-                        "acceleration unit: {u:?} ({})",
+                        "acceleration unit: {u} ({})",
                         if au_row.is_some() {
                             "units row"
                         } else {
@@ -534,7 +536,7 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
                 } else {
                     AccelUnit::MS2
                 };
-                notes.push(format!("acceleration unit: {u:?} (guessed from the median level {med:.3}; give --accel-unit to be sure)"));
+                notes.push(format!("acceleration unit: {u} (guessed from the median level {med:.3}; give --accel-unit to be sure)"));
                 u
             }
         })

@@ -100,15 +100,35 @@ pub struct Series {
     pub events: Vec<(String, f64)>,
 }
 
-/// A comparison that cannot be made: which input and why; `code` is the exit code.
+/// A comparison that cannot be made (which input, and why), or an output of it that
+/// could not be written.
 #[derive(Debug, thiserror::Error)]
-#[error("{message}")]
-pub struct CompareError {
-    pub message: String,
+pub enum CompareError {
+    /// The recording, the log, a column or an option.
+    #[error("{0}")]
+    Input(String),
+    /// The JSON, the plot or the MCAP of the comparison could not be written.
+    #[error("{0}")]
+    Output(String),
 }
 
+impl crate::error::HasKind for CompareError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            CompareError::Input(_) => crate::error::Kind::Input,
+            CompareError::Output(_) => crate::error::Kind::Failed,
+        }
+    }
+}
+
+/// Bad input to a comparison.
 fn fail(m: impl Into<String>) -> CompareError {
-    CompareError { message: m.into() }
+    CompareError::Input(m.into())
+}
+
+/// An output of a comparison that could not be written.
+fn unwritten(m: impl Into<String>) -> CompareError {
+    CompareError::Output(m.into())
 }
 
 /// The recorded flight-path angle, (t, gamma), for restoring gravity along the path.

@@ -23,7 +23,7 @@ pub fn text(r: &Report) -> String {
         "  offset            {:+.6} s (added to log time)",
         a.offset_s
     );
-    let _ = writeln!(o, "  method            {:?}", a.method);
+    let _ = writeln!(o, "  method            {}", a.method);
     let _ = writeln!(
         o,
         "  polarity          {} ({})",

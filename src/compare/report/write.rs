@@ -6,10 +6,10 @@ use super::*;
 pub fn write_mcap(r: &Report, path: &Path) -> Result<(), CompareError> {
     use prost::Message;
     let f = std::fs::File::create(path)
-        .map_err(|e| fail(format!("{}: cannot create: {e}", path.display())))?;
+        .map_err(|e| unwritten(format!("{}: cannot create: {e}", path.display())))?;
     let mut w = mcap::Writer::new(std::io::BufWriter::new(f))
-        .map_err(|e| fail(format!("{}: {e}", path.display())))?;
-    let e = |x: mcap::McapError| fail(format!("{}: write failed: {x}", path.display()));
+        .map_err(|e| unwritten(format!("{}: {e}", path.display())))?;
+    let e = |x: mcap::McapError| unwritten(format!("{}: write failed: {x}", path.display()));
     let sid = w
         .add_schema("chutesim.v1.Comparison", "protobuf", crate::DESCRIPTOR_SET)
         .map_err(e)?;
@@ -91,7 +91,7 @@ pub fn plot_overlay(
             )))
         }
     };
-    res.map_err(|e| fail(format!("--plot {}: {e}", path.display())))
+    res.map_err(|e| unwritten(format!("--plot {}: {e}", path.display())))
 }
 
 fn draw<DB: plotters::prelude::DrawingBackend>(
