@@ -256,6 +256,29 @@ pub fn column_unit(name: &str) -> Option<&'static str> {
     .map(|(_, u)| *u)
 }
 
+/// `e` with the column names `runs` used before it took the sweep's (`figures::renamed`)
+/// written as the new ones, where the old is not a column and the new is; a note for each.
+pub fn renamed_columns(e: &mut Expr, known: &[String], notes: &mut Vec<String>) {
+    match e {
+        Expr::And(a, b) | Expr::Or(a, b) => {
+            renamed_columns(a, known, notes);
+            renamed_columns(b, known, notes);
+        }
+        Expr::Not(a) => renamed_columns(a, known, notes),
+        Expr::Cmp { column, .. } => {
+            if known.contains(column) {
+                return;
+            }
+            if let Some(new) = crate::figures::renamed(column).filter(|n| known.contains(n)) {
+                notes.push(format!(
+                    "--where: '{column}' is now '{new}' (the sweep table's name); the old name is read for this release only"
+                ));
+                *column = new;
+            }
+        }
+    }
+}
+
 /// Checks `e` against the columns (`sample` gives each column's kind): unknown
 /// columns, a text value for a number column, a unit of the wrong dimension. Returns
 /// the expression with every number in its column's unit.

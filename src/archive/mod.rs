@@ -70,19 +70,19 @@ impl RunRow {
             ("overrides".into(), Text(self.overrides.clone())),
             ("end_time_s".into(), num(self.end_time_s)),
             ("messages".into(), num(self.messages.map(|m| m as f64))),
-            ("snatch_load_n".into(), num(self.snatch_load_n)),
+            ("snatch_peak_load_n".into(), num(self.snatch_load_n)),
             (
                 "snatch_deceleration_g".into(),
                 num(self.snatch_deceleration_g),
             ),
         ];
         for (name, n, g) in &self.stages {
-            c.push((format!("{name}_load_n"), Num(*n)));
+            c.push((format!("{name}_peak_load_n"), Num(*n)));
             c.push((format!("{name}_deceleration_g"), Num(*g)));
         }
         c.extend([
             ("full_open_t_s".to_string(), num(self.full_open_t_s)),
-            ("dp_d0".into(), num(self.dp_d0)),
+            ("full_open_dp_d0".into(), num(self.dp_d0)),
             ("q_line_stretch_pa".into(), num(self.q_line_stretch_pa)),
             ("final_velocity_m_s".into(), num(self.final_velocity_m_s)),
             (

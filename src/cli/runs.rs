@@ -12,7 +12,7 @@ pub struct RunsArgs {
     dirs: Vec<PathBuf>,
     /// Keep the runs that satisfy an expression over the columns, e.g.
     /// 'snatch_deceleration_g > 25 and input ~ 76ft' (and, or, not, brackets; < <= > >=
-    /// == != ~; numbers may carry units: 'snatch_load_n > 100 kN').
+    /// == != ~; numbers may carry units: 'snatch_peak_load_n > 100 kN').
     #[arg(long = "where", value_name = "EXPR")]
     filter: Option<String>,
     /// Sort by these columns (comma-separated; a leading '-' sorts descending).
@@ -72,16 +72,21 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
     // A stage column any run may have is known even where no listed run has it.
     for k in 1..=4 {
         for s in [format!("stage{k}"), "full_open".to_string()] {
-            for c in [format!("{s}_load_n"), format!("{s}_deceleration_g")] {
+            for c in [format!("{s}_peak_load_n"), format!("{s}_deceleration_g")] {
                 if !names.contains(&c) {
                     names.push(c);
                 }
             }
         }
     }
-    if let Some(e) = &expr {
+    if let Some(mut e) = expr {
+        let mut notes = vec![];
+        filter::renamed_columns(&mut e, &names, &mut notes);
+        for n in notes {
+            eprintln!("note: {n}");
+        }
         let sample = rows.first().map(|r| r.1.clone()).unwrap_or_default();
-        let e = filter::check(e, &sample, &names).map_err(|e| Failure::input(e.to_string()))?;
+        let e = filter::check(&e, &sample, &names).map_err(|e| Failure::input(e.to_string()))?;
         rows.retain(|r| filter::eval(&e, &r.1));
     }
     if let Some(s) = &a.sort {
@@ -221,7 +226,7 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
                 r.snatch_load_n.map_or(String::new(), |v| format!("{v:.0}")),
                 r.snatch_deceleration_g
                     .map_or(String::new(), |v| format!("{v:.2}")),
-                get("stage1_load_n")
+                get("stage1_peak_load_n")
                     .split('.')
                     .next()
                     .unwrap_or("")

@@ -93,7 +93,7 @@ fn an_archive_is_listed_with_each_runs_status_and_results() {
         .as_str()
         .unwrap()
         .ends_with("23ft-ribbon.toml"));
-    assert!(by("d-killed.mcap")["snatch_load_n"].is_null());
+    assert!(by("d-killed.mcap")["snatch_peak_load_n"].is_null());
     assert!(
         err.contains("notes.mcap") && err.contains("not an MCAP file"),
         "{err}"
@@ -109,10 +109,13 @@ fn an_archive_is_listed_with_each_runs_status_and_results() {
     )
     .unwrap();
     assert_eq!(
-        a["snatch_load_n"].as_f64(),
+        a["snatch_peak_load_n"].as_f64(),
         sum.snatch.map(|p| p.peak_load_n)
     );
-    assert_eq!(a["stage1_load_n"].as_f64(), Some(sum.stages[0].peak_load_n));
+    assert_eq!(
+        a["stage1_peak_load_n"].as_f64(),
+        Some(sum.stages[0].peak_load_n)
+    );
     assert_eq!(a["end_time_s"].as_f64(), Some(sum.end_t_s));
     assert_eq!(a["input_sha256"].as_str().unwrap().len(), 12);
     assert!(a["utc"].as_str().unwrap().starts_with("20"));
@@ -137,12 +140,13 @@ fn where_filters_and_sort_orders() {
     let (_, v, _) = runs(&["--where", "status == truncated or status = failed"], &dir);
     assert_eq!(v.as_array().unwrap().len(), 2);
     // Units: the 23-ft's snatch is above 100 kN and below 100 000 lbf... as the summary says.
+    // The sweep table's names (`figures`).
     let (_, v, _) = runs(
         &[
             "--where",
-            "snatch_load_n > 1 kN and snatch_load_n < 1e6 lbf",
+            "snatch_peak_load_n > 1 kN and snatch_peak_load_n < 1e6 lbf",
             "--sort",
-            "-snatch_load_n",
+            "-snatch_peak_load_n",
         ],
         &dir,
     );
@@ -150,11 +154,27 @@ fn where_filters_and_sort_orders() {
         .as_array()
         .unwrap()
         .iter()
-        .map(|r| r["snatch_load_n"].as_f64().unwrap())
+        .map(|r| r["snatch_peak_load_n"].as_f64().unwrap())
         .collect();
     assert!(
         loads.len() >= 2 && loads.windows(2).all(|w| w[0] >= w[1]),
         "{loads:?}"
+    );
+    // The names `runs` had before are read by --where for one release, with a note.
+    let (code, old, err) = runs(
+        &[
+            "--where",
+            "snatch_load_n > 1 kN and snatch_load_n < 1e6 lbf",
+            "--sort",
+            "-snatch_peak_load_n",
+        ],
+        &dir,
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(old, v);
+    assert!(
+        err.contains("'snatch_load_n' is now 'snatch_peak_load_n'"),
+        "{err}"
     );
 }
 
