@@ -2,8 +2,10 @@
 //! accelerometer embedded at a known offset, with noise) against a full 23-ft
 //! recording, end to end (read both, align, filter-free metrics with the ISO phase
 //! search and DTW). Medians of a few runs.
-use chutesim::compare::report::{compare, CompareOptions, PolarityChoice};
+use chutesim::compare::options::CompareOptions;
+use chutesim::compare::report::compare;
 use chutesim::compare::AlignMethod;
+use chutesim::compare::PolarityChoice;
 use chutesim::record::Recorder;
 use chutesim::recording::{McapRecorder, RecordOptions, RunInfo};
 use std::io::Write;

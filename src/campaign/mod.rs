@@ -116,6 +116,10 @@ pub struct ParamDispersion {
     /// value is its limit (`sample.lim` says which).
     pub points: Vec<(f64, f64, [f64; 2])>,
     pub unit: String,
+    /// The SI unit of the trend's condition ("" for a ratio or without a trend), from the
+    /// unit its tests set it in.
+    #[serde(skip)]
+    pub condition_unit: String,
     /// The fit's bounds (SI): the Monte Carlo's draws are truncated to them.
     pub bounds_si: [f64; 2],
     /// What the dispersion was fitted to (in the order of `tests`).
@@ -267,10 +271,23 @@ pub fn disperse(
         }
         let free = crate::fit::free::parse(&f.spec, &c.base)
             .map_err(|e| CampaignError::Input(e.to_string()))?;
+        let condition_unit = f
+            .condition
+            .as_ref()
+            .and_then(|cp| {
+                est.iter()
+                    .flat_map(|t| &t.conditions)
+                    .find(|(p, _)| p == cp)
+                    .and_then(|(_, v)| crate::units::parse_quantity(v.trim_matches('"')).ok())
+                    .filter(|q| q.has_unit)
+                    .map(|q| q.dim.si_unit())
+            })
+            .unwrap_or_default();
         out.push(ParamDispersion {
             path: f.path.clone(),
             location: f.location,
             condition: f.condition.clone(),
+            condition_unit,
             fitted,
             tests: names,
             excluded,

@@ -138,7 +138,11 @@ pub fn dispersions(disp: &[ParamDispersion], path: &Path) -> Result<(), Campaign
                         .y_label_area_size(80)
                         .build_cartesian_2d(c0..c1, (y0 - ypad)..(y1 + ypad))?;
                     ch.configure_mesh()
-                        .x_desc(format!("{cond} (SI)"))
+                        .x_desc(if d.condition_unit.is_empty() {
+                            cond.to_string()
+                        } else {
+                            format!("{cond} ({})", d.condition_unit)
+                        })
                         .y_desc(format!("{} ({})", d.path, d.unit))
                         .draw()?;
                     let mut poly: Vec<(f64, f64)> = band.iter().map(|b| (b.0, b.3)).collect();

@@ -102,8 +102,7 @@ fn run(rec: &Recording, opts: &ViewerOptions, args: &ViewArgs) -> Result<u8, Fai
         length_m: 1.0,
     });
     let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
-    let mut viewer =
-        RerunRecorder::create(&opts, &info, spec, warn).map_err(|e| Failure::failed(e))?;
+    let mut viewer = RerunRecorder::create(&opts, &info, spec, warn).map_err(Failure::failed)?;
     let states: Vec<pb::State> = rec.decode("/state");
     let forces: Vec<pb::Forces> = rec.decode("/forces");
     let coef: Vec<pb::Coefficients> = rec.decode("/coefficients");

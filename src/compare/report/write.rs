@@ -165,24 +165,41 @@ where
         ))?
         .label("simulated")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-        for (name, te) in &s.events {
-            if *te >= t0
-                && *te <= t1
-                && !matches!(
-                    name.as_str(),
-                    "first_motion" | "end" | "stage_peak" | "snatch_peak"
-                )
-            {
-                ch.draw_series(std::iter::once(PathElement::new(
-                    vec![(*te, lo - pad), (*te, hi + pad)],
-                    BLACK.mix(0.3),
-                )))?;
-                ch.draw_series(std::iter::once(Text::new(
-                    name.clone(),
-                    (*te, hi),
-                    ("sans-serif", 12).into_font(),
-                )))?;
-            }
+        let shown: Vec<&(String, f64)> = s
+            .events
+            .iter()
+            .filter(|(name, te)| {
+                *te >= t0
+                    && *te <= t1
+                    && !matches!(
+                        name.as_str(),
+                        // The integrator's own switches are not events of the flight.
+                        "first_motion" | "end" | "stage_peak" | "snatch_peak" | "integrator_switch"
+                    )
+            })
+            .collect();
+        // Labels in rows, so that close events do not write over each other: a label's
+        // width is taken as 7 px a character on the plot's ~1100 px, a row as 15 px of
+        // its ~480.
+        let (w_px, h_px) = ch.plotting_area().dim_in_pixel();
+        let per_px_t = (t1 - t0) / f64::from(w_px.max(1));
+        let row_h = (hi - lo + 2.0 * pad) * 15.0 / f64::from(h_px.max(1));
+        let rows = label_rows(
+            &shown
+                .iter()
+                .map(|(name, te)| (*te, *te + 7.0 * name.len() as f64 * per_px_t))
+                .collect::<Vec<_>>(),
+        );
+        for ((name, te), row) in shown.iter().zip(rows) {
+            ch.draw_series(std::iter::once(PathElement::new(
+                vec![(*te, lo - pad), (*te, hi + pad)],
+                BLACK.mix(0.3),
+            )))?;
+            ch.draw_series(std::iter::once(Text::new(
+                name.clone(),
+                (*te, hi + pad - row_h * (row as f64 + 0.2)),
+                ("sans-serif", 12).into_font(),
+            )))?;
         }
         ch.configure_series_labels()
             .border_style(BLACK)
@@ -210,5 +227,47 @@ where
         ch2.draw_series(LineSeries::new(s.t.iter().cloned().zip(res), BLACK))?;
         root.present()?;
         Ok(())
+    }
+}
+
+/// The row (0 the top) of each label spanning `[x0, x1]`, in order of `x0`: the first
+/// row whose last label ends before this one starts.
+pub(crate) fn label_rows(spans: &[(f64, f64)]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..spans.len()).collect();
+    order.sort_by(|&a, &b| spans[a].0.total_cmp(&spans[b].0));
+    let mut ends: Vec<f64> = vec![];
+    let mut row = vec![0; spans.len()];
+    for i in order {
+        let (x0, x1) = spans[i];
+        let r = ends.iter().position(|&e| e < x0).unwrap_or(ends.len());
+        if r == ends.len() {
+            ends.push(x1);
+        } else {
+            ends[r] = x1;
+        }
+        row[i] = r;
+    }
+    row
+}
+
+#[cfg(test)]
+mod tests {
+    use super::label_rows;
+
+    #[test]
+    fn overlapping_labels_go_to_separate_rows_and_apart_ones_share_the_top() {
+        // Two apart, then three on top of each other, then one after them all.
+        let rows = label_rows(&[(0.0, 1.0), (2.0, 3.0), (2.5, 3.5), (2.6, 3.6), (10.0, 11.0)]);
+        assert_eq!(rows, vec![0, 0, 1, 2, 0]);
+        // No two labels in one row overlap, for any order given.
+        let spans = [(5.0, 6.0), (0.0, 2.0), (1.0, 3.0), (2.5, 4.0), (1.5, 2.2)];
+        let rows = label_rows(&spans);
+        for i in 0..spans.len() {
+            for j in 0..i {
+                if rows[i] == rows[j] {
+                    assert!(spans[i].1 < spans[j].0 || spans[j].1 < spans[i].0);
+                }
+            }
+        }
     }
 }
