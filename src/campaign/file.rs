@@ -11,45 +11,16 @@ use crate::dist::Family;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// The log options, as replay's flags (`accel_col` for `--accel-col`...).
-#[derive(Debug, Clone, Default, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct LogSpec {
-    pub time_col: Option<String>,
-    pub accel_col: Option<OneOrMany>,
-    pub time_unit: Option<String>,
-    pub accel_unit: Option<String>,
-    pub gravity: Option<String>,
-    pub invert: Option<bool>,
-    pub no_invert: Option<bool>,
-    pub align: Option<String>,
-    pub offset: Option<f64>,
-    pub search: Option<f64>,
-    pub window: Option<String>,
-    pub rate: Option<f64>,
-    pub cfc: Option<u32>,
-    pub cfc_log_only: Option<bool>,
-    pub sampling: Option<String>,
-    pub anti_alias: Option<String>,
-    pub range: Option<f64>,
-    pub log_window: Option<String>,
-}
-
-#[derive(Debug, Clone, Deserialize, serde::Serialize)]
-#[serde(untagged)]
-pub enum OneOrMany {
-    One(String),
-    Many(Vec<String>),
-}
-
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileSpec {
     input: String,
     #[serde(default)]
     set: Vec<String>,
+    /// The log options every test takes (`compare::args::LogArgs`, as a table so that a
+    /// test's `log_options` can lay its own over it key by key).
     #[serde(default)]
-    log: LogSpec,
+    log: toml::Table,
     #[serde(default)]
     fit: FitSpec,
     #[serde(default)]
@@ -97,7 +68,7 @@ struct TestSpec {
     log: String,
     #[serde(default)]
     set: Vec<String>,
-    log_options: Option<LogSpec>,
+    log_options: Option<toml::Table>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -138,7 +109,8 @@ pub struct Test {
     /// As written in the campaign file (for the copy).
     pub log_text: String,
     pub set: Vec<String>,
-    pub options: LogSpec,
+    /// The campaign's `[log]` with the test's `log_options` over it.
+    pub options: LogArgs,
 }
 
 /// The campaign as read.
@@ -317,18 +289,20 @@ impl Campaign {
                     }
                 }
             }
-            let mut options = f.log.clone();
+            let mut table = f.log.clone();
             if let Some(o) = &t.log_options {
-                merge(&mut options, o);
+                table.extend(o.clone());
             }
-            log_args(&options).map_err(|e| {
+            let options: LogArgs = toml::Value::Table(table).try_into().map_err(|e| {
                 err(
                     &if t.log_options.is_some() {
                         at("log_options")
                     } else {
                         "log".into()
                     },
-                    e,
+                    format!(
+                        "{e} (the log options are replay's flags: accel_col for --accel-col ...)"
+                    ),
                 )
             })?;
             tests.push(Test {
@@ -407,89 +381,4 @@ impl Campaign {
         s.table.remove("sweep");
         Ok(s)
     }
-}
-
-/// `o`'s options over `base`'s.
-fn merge(base: &mut LogSpec, o: &LogSpec) {
-    macro_rules! m {
-        ($($f:ident),*) => { $( if o.$f.is_some() { base.$f = o.$f.clone(); } )* };
-    }
-    m!(
-        time_col,
-        accel_col,
-        time_unit,
-        accel_unit,
-        gravity,
-        invert,
-        no_invert,
-        align,
-        offset,
-        search,
-        window,
-        rate,
-        cfc,
-        cfc_log_only,
-        sampling,
-        anti_alias,
-        range,
-        log_window
-    );
-}
-
-/// The options as replay's flags (parsed by them, so that the values mean the same).
-pub fn log_args(o: &LogSpec) -> Result<LogArgs, String> {
-    #[derive(clap::Parser)]
-    struct W {
-        #[command(flatten)]
-        a: LogArgs,
-    }
-    use clap::Parser;
-    let mut argv: Vec<String> = vec!["campaign".into()];
-    let mut opt = |k: &str, v: Option<String>| {
-        if let Some(v) = v {
-            argv.push(format!("--{k}"));
-            argv.push(v);
-        }
-    };
-    opt("time-col", o.time_col.clone());
-    match &o.accel_col {
-        Some(OneOrMany::One(c)) => opt("accel-col", Some(c.clone())),
-        Some(OneOrMany::Many(cs)) => {
-            for c in cs {
-                opt("accel-col", Some(c.clone()));
-            }
-        }
-        None => {}
-    }
-    opt("time-unit", o.time_unit.clone());
-    opt("accel-unit", o.accel_unit.clone());
-    opt("gravity", o.gravity.clone());
-    opt("align", o.align.clone());
-    opt("offset", o.offset.map(|v| v.to_string()));
-    opt("search", o.search.map(|v| v.to_string()));
-    opt("window", o.window.clone());
-    opt("rate", o.rate.map(|v| v.to_string()));
-    opt("cfc", o.cfc.map(|v| v.to_string()));
-    opt("sampling", o.sampling.clone());
-    opt("anti-alias", o.anti_alias.clone());
-    opt("range", o.range.map(|v| v.to_string()));
-    opt("log-window", o.log_window.clone());
-    for (flag, on) in [
-        ("invert", o.invert),
-        ("no-invert", o.no_invert),
-        ("cfc-log-only", o.cfc_log_only),
-    ] {
-        if on == Some(true) {
-            argv.push(format!("--{flag}"));
-        }
-    }
-    W::try_parse_from(&argv).map(|w| w.a).map_err(|e| {
-        let text = e.to_string();
-        let first = text
-            .lines()
-            .next()
-            .unwrap_or("")
-            .trim_start_matches("error: ");
-        format!("{first} (the log options are replay's flags: accel_col for --accel-col ...)")
-    })
 }

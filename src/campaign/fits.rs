@@ -1,7 +1,7 @@
 //! The campaign's fits: every test fitted with `fit`'s defaults in parallel, and the
 //! digest that keys the cache of them (`fits.json`).
 
-use super::{file, io, Campaign, CampaignError, ParamEstimate, TestEstimate};
+use super::{io, Campaign, CampaignError, ParamEstimate, TestEstimate};
 use crate::fit::{Objective, PhaseChoice, Problem, Settings};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -31,8 +31,9 @@ pub fn fit_tests(
                 )
             };
             let src = c.test_source(k)?;
-            let opts = file::log_args(&t.options)
-                .and_then(|a| a.options(PathBuf::new(), PathBuf::new(), None))
+            let opts = t
+                .options
+                .options(PathBuf::new(), PathBuf::new(), None)
                 .map_err(&at)?;
             let prob = Problem::new(
                 &src,

@@ -1,5 +1,9 @@
-//! The command-line options that say how a log is read and compared: one definition for
-//! `replay compare` and `chutesim fit`.
+//! The options that say how a log is read and compared: one definition for the flags of
+//! `replay compare` and `chutesim fit` and for a campaign file's `[log]` and
+//! `log_options` tables (the same names with `_` for `-`, `accel_col` one or a list;
+//! the values read by the flags' own parsers, so they mean the same in both).
+
+use serde::{Deserialize, Deserializer};
 
 use super::log::{AccelUnit, TimeUnit};
 use super::logger::{AntiAliasSpec, Sampling};
@@ -9,8 +13,9 @@ use super::PolarityChoice;
 use std::path::PathBuf;
 
 /// Whether the log includes gravity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum GravityArg {
+    #[default]
     /// The log reads 1 g at rest (specific force, like the recorded signal): used as is.
     Keep,
     /// The log reads 0 at rest (the logger subtracted gravity): the component of
@@ -21,21 +26,27 @@ pub enum GravityArg {
     Remove,
 }
 
-/// How the log is read, aligned and filtered.
-#[derive(Debug, Clone, clap::Args)]
+/// How the log is read, aligned and filtered. The defaults are the flags' (`Default` is
+/// checked against them by a test).
+#[derive(Debug, Clone, PartialEq, clap::Args, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LogArgs {
     /// Time column of the log (name or 0-based index).
     #[arg(long)]
     pub time_col: Option<String>,
     /// Acceleration column(s); three give the magnitude (repeatable).
     #[arg(long = "accel-col")]
+    #[serde(rename = "accel_col", deserialize_with = "one_or_many")]
     pub accel_cols: Vec<String>,
     #[arg(long, value_enum)]
+    #[serde(deserialize_with = "some_value")]
     pub time_unit: Option<TimeUnit>,
     #[arg(long, value_enum)]
+    #[serde(deserialize_with = "some_value")]
     pub accel_unit: Option<AccelUnit>,
     /// Whether the log includes gravity (1 g at rest) or had it removed (0 at rest).
     #[arg(long, value_enum, default_value = "keep")]
+    #[serde(deserialize_with = "value")]
     pub gravity: GravityArg,
     /// Use the log's signal with its sign flipped (default: both signs are aligned and
     /// the better correlation wins; a magnitude of several axes is used as logged).
@@ -45,6 +56,7 @@ pub struct LogArgs {
     #[arg(long)]
     pub no_invert: bool,
     #[arg(long, value_enum, default_value = "auto")]
+    #[serde(deserialize_with = "value")]
     pub align: AlignMethod,
     /// Offset added to the log's time (overrides the search).
     #[arg(long, allow_hyphen_values = true)]
@@ -68,6 +80,7 @@ pub struct LogArgs {
     /// most converters do) or `mean` (its mean over the sample period: an integrating
     /// converter).
     #[arg(long, value_enum, default_value = "point")]
+    #[serde(deserialize_with = "value")]
     pub sampling: Sampling,
     /// The logger's analog anti-alias filter, applied to the simulated signal (causal,
     /// with its phase) before it is sampled: none, butterworth:ORDER:FREQ,
@@ -84,6 +97,61 @@ pub struct LogArgs {
     /// and the alignment stay inside it (the parachute's opening, not the motor burn).
     #[arg(long, allow_hyphen_values = true, value_name = "T0:T1")]
     pub log_window: Option<String>,
+}
+
+impl Default for LogArgs {
+    fn default() -> Self {
+        LogArgs {
+            time_col: None,
+            accel_cols: vec![],
+            time_unit: None,
+            accel_unit: None,
+            gravity: GravityArg::Keep,
+            invert: false,
+            no_invert: false,
+            align: AlignMethod::Auto,
+            offset: None,
+            search: 0.5,
+            window: None,
+            rate: None,
+            cfc: None,
+            cfc_log_only: false,
+            sampling: Sampling::Point,
+            anti_alias: "none".into(),
+            range: None,
+            log_window: None,
+        }
+    }
+}
+
+/// A flag's value in a file: read by the flag's own parser.
+fn value<'de, D: Deserializer<'de>, T: clap::ValueEnum>(d: D) -> Result<T, D::Error> {
+    let s = String::deserialize(d)?;
+    T::from_str(&s, false).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        serde::de::Error::custom(format!("'{s}': expected one of {}", names.join(", ")))
+    })
+}
+
+fn some_value<'de, D: Deserializer<'de>, T: clap::ValueEnum>(d: D) -> Result<Option<T>, D::Error> {
+    value(d).map(Some)
+}
+
+/// One column or a list of them.
+fn one_or_many<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<String>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(String),
+        Many(Vec<String>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(c) => vec![c],
+        OneOrMany::Many(cs) => cs,
+    })
 }
 
 /// `T0:T1` in seconds, for the flag `flag`.
@@ -163,5 +231,68 @@ impl LogArgs {
             range: self.range,
             log_window,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(clap::Parser)]
+    struct W {
+        #[command(flatten)]
+        a: LogArgs,
+    }
+
+    #[test]
+    fn the_defaults_are_the_flags_defaults() {
+        use clap::Parser;
+        assert_eq!(W::parse_from(["x"]).a, LogArgs::default());
+    }
+
+    #[test]
+    fn a_file_and_the_flags_read_the_same_options() {
+        use clap::Parser;
+        let flags = W::parse_from([
+            "x",
+            "--accel-col",
+            "ax",
+            "--time-unit",
+            "ms",
+            "--gravity",
+            "remove",
+            "--no-invert",
+            "--align",
+            "event",
+            "--search",
+            "0.25",
+            "--sampling",
+            "mean",
+            "--anti-alias",
+            "butterworth:2:100Hz",
+            "--log-window",
+            "1:2",
+        ])
+        .a;
+        let file: LogArgs = toml::from_str(
+            r#"
+            accel_col = "ax"
+            time_unit = "ms"
+            gravity = "remove"
+            no_invert = true
+            align = "event"
+            search = 0.25
+            sampling = "mean"
+            anti_alias = "butterworth:2:100Hz"
+            log_window = "1:2"
+            "#,
+        )
+        .unwrap();
+        assert_eq!(file, flags);
+        let many: LogArgs = toml::from_str(r#"accel_col = ["ax", "ay", "az"]"#).unwrap();
+        assert_eq!(many.accel_cols, ["ax", "ay", "az"]);
+        let bad = toml::from_str::<LogArgs>(r#"align = "sideways""#).unwrap_err();
+        assert!(bad.to_string().contains("expected one of"), "{bad}");
+        assert!(toml::from_str::<LogArgs>("acel_col = 1").is_err());
     }
 }

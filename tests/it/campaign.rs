@@ -82,6 +82,16 @@ fn bad_campaign_files_exit_2_naming_the_line_and_field() {
             "--log-window 5:1".into(),
         ),
         (
+            "bad-log-key",
+            good.replace("sampling = \"mean\"", "sampling = \"mean\"\nacel_col = \"ax\""),
+            "unknown field `acel_col`".into(),
+        ),
+        (
+            "bad-align",
+            good.replace("sampling = \"mean\"", "sampling = \"mean\"\nalign = \"sideways\""),
+            "'sideways': expected one of".into(),
+        ),
+        (
             "bad-mc-draw",
             format!("{good}\n[[monte_carlo.random]]\npath = \"forebody.mass\"\ndistribution = \"normal\"\nmean = \"2 s\"\nsd = \"1 s\"\n"),
             "monte_carlo.random[0].mean".into(),
