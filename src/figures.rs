@@ -100,6 +100,36 @@ pub fn stage_name(k: usize, stages: usize) -> String {
     }
 }
 
+/// Every figure of a summary by name, with its unit: the scalar ones, then each stage's
+/// peak (`stage{k}_...`; the last `full_open_...` when the run reached full open).
+pub fn named(s: &Summary) -> Vec<(String, &'static str, Option<f64>)> {
+    let scalar = |f: &Figure| (f.name.to_string(), f.unit, (f.get)(s));
+    let mut v: Vec<_> = SNATCH
+        .iter()
+        .chain(&OPENING)
+        .chain(&DESCENT)
+        .map(scalar)
+        .collect();
+    let n = s.stages.len();
+    for (k, p) in s.stages.iter().enumerate() {
+        let name = if k + 1 == n && s.full_open_t_s.is_some() {
+            "full_open".to_string()
+        } else {
+            format!("stage{}", k + 1)
+        };
+        let units = ["N", "s", "g"];
+        for ((col, unit), x) in
+            STAGE_PEAK
+                .iter()
+                .zip(units)
+                .zip([p.peak_load_n, p.t_s, p.deceleration_g])
+        {
+            v.push((format!("{name}_{col}"), unit, Some(x)));
+        }
+    }
+    v
+}
+
 /// Names the archive's `runs` table used before it took the sweep's, accepted by
 /// `--where` for one release (with a note): the old name and the new.
 pub fn renamed(old: &str) -> Option<String> {

@@ -41,6 +41,17 @@ pub struct ValueDiff {
     pub rel: Option<f64>,
 }
 
+/// A figure of the run (`figures`, the sweep table's names) that differs.
+#[derive(Debug, Clone, Serialize)]
+pub struct FigureDiff {
+    pub name: String,
+    pub unit: &'static str,
+    pub a: Option<f64>,
+    pub b: Option<f64>,
+    /// |a - b| / max(|a|, |b|), where both have it.
+    pub rel: Option<f64>,
+}
+
 /// The whole comparison.
 #[derive(Debug, Clone, Serialize)]
 pub struct Diff {
@@ -50,6 +61,8 @@ pub struct Diff {
     pub metadata_differs: Vec<String>,
     pub inputs: Vec<ValueDiff>,
     pub program: Vec<ValueDiff>,
+    /// The run's figures by the sweep table's names, those that differ.
+    pub figures: Vec<FigureDiff>,
     pub summary: Vec<ValueDiff>,
     pub fields: Vec<FieldDiff>,
     /// The field whose tolerance is exceeded first, and when.
@@ -275,6 +288,39 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
         .into_iter()
         .filter(|v| v.rel.is_none_or(|r| r > 0.0))
         .collect();
+    let named = |r: &Recording| {
+        meta(r, SUMMARY_METADATA)
+            .get("summary_json")
+            .and_then(|j| serde_json::from_str::<crate::summary::Summary>(j).ok())
+            .map(|s| crate::figures::named(&s))
+            .unwrap_or_default()
+    };
+    let (fa, fb) = (named(a), named(b));
+    let mut figures = vec![];
+    for (name, unit, x) in &fa {
+        let y = fb.iter().find(|f| &f.0 == name).and_then(|f| f.2);
+        if *x != y {
+            let rel = x.zip(y).map(|(x, y)| (x - y).abs() / x.abs().max(y.abs()));
+            figures.push(FigureDiff {
+                name: name.clone(),
+                unit,
+                a: *x,
+                b: y,
+                rel,
+            });
+        }
+    }
+    for (name, unit, y) in &fb {
+        if y.is_some() && !fa.iter().any(|f| &f.0 == name) {
+            figures.push(FigureDiff {
+                name: name.clone(),
+                unit,
+                a: None,
+                b: *y,
+                rel: None,
+            });
+        }
+    }
     let (ta, tb) = (traces(a), traces(b));
     let mut fields = vec![];
     let mut span = [f64::NEG_INFINITY, f64::INFINITY];
@@ -359,6 +405,7 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
         metadata_differs,
         inputs,
         program,
+        figures,
         summary,
         fields,
         earliest,
@@ -403,6 +450,27 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
     };
     section(&mut o, "inputs", &d.inputs);
     section(&mut o, "program", &d.program);
+    if d.figures.is_empty() {
+        let _ = writeln!(o, "figures: the same");
+    } else {
+        let _ = writeln!(
+            o,
+            "figures (the sweep table's names): {} differ",
+            d.figures.len()
+        );
+        let num = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v}"));
+        for f in &d.figures {
+            let rel = f
+                .rel
+                .map_or(String::new(), |r| format!("  ({:+.3e} relative)", r));
+            let unit = if f.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", f.unit)
+            };
+            let _ = writeln!(o, "  {}: {} -> {}{unit}{rel}", f.name, num(f.a), num(f.b));
+        }
+    }
     section(&mut o, "summary", &d.summary);
     let over: Vec<&FieldDiff> = d
         .fields

@@ -15,7 +15,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn calibrate(args: CalibrateArgs) -> Result<u8, Failure> {
-    let (src, _p) = config::load(&args.input.config, &args.input.sets)?;
+    let (src, _p) = config::load(&args.input.config, &args.input.set.sets)?;
     let rows = calibrate::run(&src)?;
     if args.json {
         let text = serde_json::to_string_pretty(&rows)

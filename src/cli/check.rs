@@ -13,7 +13,7 @@ pub struct CheckArgs {
 
 pub fn check(args: CheckArgs) -> Result<u8, Failure> {
     let input = args.input;
-    let (src, p) = config::load(&input.config, &input.sets)?;
+    let (src, p) = config::load(&input.config, &input.set.sets)?;
     // The anchors' overrides and the Monte Carlo distributions are part of the input:
     // check them too.
     calibrate::check_anchors(&src)?;

@@ -28,7 +28,7 @@ pub struct DiffArgs {
     /// Absolute tolerance of the traces (in each field's unit).
     #[arg(long, default_value_t = 1e-12)]
     atol: f64,
-    /// Exit 5 when a trace or summary value differs beyond the tolerances (for CI).
+    /// Exit 3 when a trace or summary value differs beyond the tolerances (for CI).
     #[arg(long)]
     fail_above: bool,
     /// Print the comparison as JSON.
@@ -120,5 +120,9 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
             diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
         );
     }
-    Ok(if a.fail_above && d.exceeds() { 5 } else { 0 })
+    Ok(if a.fail_above && d.exceeds() {
+        super::exit_code(Kind::Check)
+    } else {
+        0
+    })
 }

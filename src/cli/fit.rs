@@ -1,6 +1,6 @@
 //! `chutesim fit`: the inputs that explain a flight log (see `crate::fit`).
 
-use super::{fail, Failure};
+use super::{fail, Failure, Sets};
 use crate::compare::args::LogArgs;
 use crate::compare::report;
 use crate::config::Source;
@@ -24,10 +24,9 @@ pub struct FitArgs {
     /// (repeatable). It starts at the input's value (or --set's).
     #[arg(long = "free", value_name = "PATH=LO..HI", required = true)]
     frees: Vec<String>,
-    /// Override an input value, PATH=VALUE (repeatable): before any --case it holds for
-    /// every case; after a --case, for that case alone.
-    #[arg(long = "set", value_name = "PATH=VALUE")]
-    sets: Vec<String>,
+    // Before any --case a --set holds for every case; after a --case, for that case alone.
+    #[command(flatten)]
+    set: Sets,
     /// A further log sharing the free parameters; the --set that follow it are its own
     /// (repeatable).
     #[arg(long = "case", value_name = "LOG.csv")]
@@ -92,7 +91,7 @@ pub fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
         .unwrap_or_default();
     let mut global = vec![];
     let mut own: Vec<Vec<String>> = vec![vec![]; args.cases.len()];
-    for (s, &i) in args.sets.iter().zip(&set_at) {
+    for (s, &i) in args.set.sets.iter().zip(&set_at) {
         match case_at.iter().rposition(|&c| c < i) {
             Some(k) => own[k].push(s.clone()),
             None => global.push(s.clone()),

@@ -31,7 +31,7 @@ pub mod view;
 use crate::config::ConfigError;
 use crate::error::{HasKind, Kind};
 use crate::recording::Compression;
-use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -86,21 +86,22 @@ pub fn fail(kind: Kind) -> impl Fn(anyhow::Error) -> Failure {
     move |err| Failure { kind, err }
 }
 
+/// Overrides of input values (every command that reads an input file).
+#[derive(Args, Clone, Default)]
+pub struct Sets {
+    /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable;
+    /// for `fit`, a --set after a --case is that case's alone).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub sets: Vec<String>,
+}
+
 /// An input file and its overrides (`check`, `calibrate`, `sweep`).
 #[derive(Args, Clone)]
 pub struct Input {
     /// Input file (TOML).
     pub config: PathBuf,
-    /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
-    #[arg(long = "set", value_name = "PATH=VALUE")]
-    pub sets: Vec<String>,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum CompressionArg {
-    Zstd,
-    Lz4,
-    None,
+    #[command(flatten)]
+    pub set: Sets,
 }
 
 /// How a recording's chunks are compressed (`simulate`, `sweep --record`).
@@ -108,7 +109,7 @@ enum CompressionArg {
 pub struct CompressionArgs {
     /// Chunk compression of the recording [default: zstd].
     #[arg(long, value_enum)]
-    compression: Option<CompressionArg>,
+    compression: Option<Compression>,
     /// Compression level: zstd -100 to 22 (negative: zstd's fast levels; default -20),
     /// lz4 0 to 12 (3 and up: high compression; default 0). Higher is smaller and slower.
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
@@ -118,11 +119,7 @@ pub struct CompressionArgs {
 impl CompressionArgs {
     /// The compressor and its level, the level checked against the compressor.
     pub fn choice(self) -> Result<(Compression, Option<i32>), Failure> {
-        let compression = match self.compression {
-            None | Some(CompressionArg::Zstd) => Compression::Zstd,
-            Some(CompressionArg::Lz4) => Compression::Lz4,
-            Some(CompressionArg::None) => Compression::None,
-        };
+        let compression = self.compression.unwrap_or(Compression::Zstd);
         if let Some(level) = self.compression_level {
             compression
                 .check_level(level)

@@ -1,7 +1,7 @@
 //! `chutesim simulate`: one run, its summary, its recordings and live view.
 
 use super::CompressionArgs;
-use super::{fail, Failure};
+use super::{fail, Failure, Sets};
 use crate::config::{self, Source};
 use crate::error::Kind;
 use crate::record::{Fanout, NullRecorder, Recorder};
@@ -24,9 +24,8 @@ pub struct SimulateArgs {
     /// Re-run the run a recording carries (its resolved input).
     #[arg(long, value_name = "RUN.mcap", conflicts_with = "config")]
     from: Option<PathBuf>,
-    /// Override an input value: PATH=VALUE, e.g. 'bag.response_time=0.011 s' (repeatable).
-    #[arg(long = "set", value_name = "PATH=VALUE")]
-    sets: Vec<String>,
+    #[command(flatten)]
+    set: Sets,
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
@@ -107,7 +106,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
     let SimulateArgs {
         config,
         from,
-        sets,
+        set: Sets { sets },
         json,
         no_record,
         output,

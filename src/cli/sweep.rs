@@ -69,7 +69,7 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         parallel,
     } = args;
     use crate::sweep::{self as sw, Cases, Sink};
-    let (src, p) = config::load(&input.config, &input.sets)?;
+    let (src, p) = config::load(&input.config, &input.set.sets)?;
     let cases = match monte_carlo {
         Some(n) => {
             let mut d = sw::draws(&src)?;

@@ -47,8 +47,9 @@ pub const RUN_METADATA: &str = "chutesim.run";
 /// Name of the metadata record written when the run ends.
 pub const SUMMARY_METADATA: &str = "chutesim.summary";
 
-/// Chunk compression.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Chunk compression (also `--compression`'s values). The writer's `ChunkCompression` is
+/// this with its level resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Compression {
     Zstd,
     Lz4,

@@ -236,12 +236,21 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.starts_with("identical: every message"), "{out}");
     assert!(
-        out.contains("inputs: the same") && out.contains("0 exceed"),
+        out.contains("inputs: the same")
+            && out.contains("figures: the same")
+            && out.contains("0 exceed"),
         "{out}"
     );
     let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-above"]);
-    assert_eq!(code, 5, "{out}");
+    assert_eq!(code, 3, "{out}");
     assert!(!out.contains("identical"), "{out}");
+    // The figures that moved, by the sweep table's names (`figures`), with their unit.
+    assert!(
+        out.contains("figures (the sweep table's names):")
+            && out.contains("  snatch_peak_load_n: ")
+            && out.contains(" N  ("),
+        "{out}"
+    );
     // Every input that differs is the response time (a table in the input, a value in
     // the override: its points are named too).
     let j: serde_json::Value = serde_json::from_slice(
