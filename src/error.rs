@@ -21,3 +21,28 @@ pub enum Kind {
 pub trait HasKind {
     fn kind(&self) -> Kind;
 }
+
+/// An error and its sources, joined by ": " (what the command line prints with `{:#}`),
+/// for where an error becomes part of another's message.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut at = e.source();
+    while let Some(c) = at {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        at = c.source();
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_chain_is_every_message_from_the_outside_in() {
+        #[derive(Debug, thiserror::Error)]
+        #[error("outer")]
+        struct Outer(#[source] std::io::Error);
+        let e = Outer(std::io::Error::other("inner"));
+        assert_eq!(super::chain(&e), "outer: inner");
+    }
+}

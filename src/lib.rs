@@ -49,6 +49,7 @@ pub mod events;
 pub mod fields;
 pub mod figures;
 pub mod fit;
+pub mod minimise;
 pub mod model;
 pub mod ode;
 pub mod out;

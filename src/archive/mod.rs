@@ -138,6 +138,14 @@ fn bytes_at(f: &mut std::fs::File, size: u64, offset: u64, len: u64) -> Result<V
 }
 
 /// The run's metadata maps by name and its statistics, from the summary section.
+///
+/// Read here rather than with `mcap::Summary::read` and `mcap::read::metadata`: both take
+/// the whole file as one slice, so listing an archive would read every recording in full
+/// (8 MB for a 23-ft run, against the few kilobytes of its footer, summary and two
+/// metadata records) or map each file with `unsafe` (a run still writing a file it
+/// truncates would end the listing with SIGBUS). The records themselves are parsed by
+/// the `mcap` crate (`reading::parse_record`); only the footer's fixed layout and the
+/// bounded seeks are this module's.
 type Found = (
     BTreeMap<String, BTreeMap<String, String>>,
     Option<(u64, u64)>,

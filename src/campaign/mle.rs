@@ -14,8 +14,7 @@
 
 use crate::config::file::TrendSpace;
 use crate::dist::{Dist, Family};
-use argmin::core::{CostFunction, Executor};
-use argmin::solver::neldermead::NelderMead;
+
 use serde::Serialize;
 
 /// Where the location lies: a constant, or a line in a condition.
@@ -192,51 +191,40 @@ impl Model {
 }
 
 /// argmin's view of a closure.
-struct Fun<'a>(&'a (dyn Fn(&[f64]) -> f64 + Sync));
-
-impl CostFunction for Fun<'_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-    fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        let v = (self.0)(p);
-        Ok(if v.is_finite() { v } else { 1e300 })
-    }
-}
-
 /// Nelder-Mead from `x0` (steps `step` per axis), restarted from its result until it
-/// stops improving (at most four rounds).
+/// stops improving (at most four rounds; `minimise::rounds`).
 fn minimise(f: &(dyn Fn(&[f64]) -> f64 + Sync), x0: &[f64], step: &[f64]) -> (Vec<f64>, f64) {
-    let mut x = x0.to_vec();
-    let mut fx = f(&x);
-    for round in 0..4 {
-        let shrink = [1.0, 0.3, 0.1, 0.03][round];
-        let mut simplex = vec![x.clone()];
-        for i in 0..x.len() {
-            let mut v = x.clone();
-            v[i] += step[i] * shrink;
-            simplex.push(v);
+    let safe = |x: &[f64]| {
+        let v = f(x);
+        if v.is_finite() {
+            v
+        } else {
+            crate::minimise::BAD_POINT
         }
-        let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
-            break;
-        };
-        let res = Executor::new(Fun(f), solver)
-            .configure(|st| st.max_iters(3000))
-            .run();
-        let Ok(res) = res else { break };
-        let Some(b) = res.state.best_param.clone() else {
-            break;
-        };
-        let fb = f(&b);
-        let better = fb < fx - 1e-10 * fx.abs().max(1.0);
-        if fb <= fx {
-            x = b;
-            fx = fb;
-        }
-        if !better && round > 0 {
-            break;
-        }
-    }
-    (x, fx)
+    };
+    let out = crate::minimise::rounds(
+        &safe,
+        x0,
+        f(x0),
+        &|x, shrink| {
+            let mut simplex = vec![x.to_vec()];
+            for i in 0..x.len() {
+                let mut v = x.to_vec();
+                v[i] += step[i] * shrink;
+                simplex.push(v);
+            }
+            simplex
+        },
+        &mut |_, _| {},
+        &|b| b.to_vec(),
+        &crate::minimise::Restarts {
+            scales: &[1.0, 0.3, 0.1, 0.03],
+            sd_tolerance: 1e-12,
+            max_iters: 3000,
+            stop: crate::minimise::Stop::UnlessImproved,
+        },
+    );
+    (out.x, out.f)
 }
 
 /// Weighted least squares of y on the design's rows (1, u): (intercept, slope).

@@ -41,6 +41,9 @@ pub enum CampaignError {
     Input(String),
     #[error("{0}")]
     Io(String),
+    /// The input file, an override or a test's input (its file, line and field).
+    #[error(transparent)]
+    Config(ConfigError),
 }
 
 impl crate::error::HasKind for CampaignError {
@@ -48,13 +51,14 @@ impl crate::error::HasKind for CampaignError {
         match self {
             CampaignError::Input(_) => crate::error::Kind::Input,
             CampaignError::Io(_) => crate::error::Kind::Failed,
+            CampaignError::Config(_) => crate::error::Kind::Input,
         }
     }
 }
 
 impl From<ConfigError> for CampaignError {
     fn from(e: ConfigError) -> Self {
-        CampaignError::Input(e.to_string())
+        CampaignError::Config(e)
     }
 }
 

@@ -5,8 +5,6 @@
 //! first simplex) is reported and left for the next.
 
 use super::FitError;
-use argmin::core::{CostFunction, Executor, State, TerminationReason, TerminationStatus};
-use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::Mutex;
@@ -48,8 +46,9 @@ pub const DISTINCT: f64 = 0.15;
 /// A first simplex whose objectives differ by less than this is flat.
 pub const FLAT: f64 = 1e-3;
 
-/// Objective of a point that could not be run: above any real objective.
-pub const BAD_POINT: f64 = 1e30;
+/// Objective of a point that could not be run: above any real objective (the one
+/// sentinel, `minimise::BAD_POINT`).
+pub use crate::minimise::BAD_POINT;
 
 /// The design size for `p` parameters under `settings`.
 pub fn design_size(p: usize, settings: &Settings) -> usize {
@@ -156,14 +155,6 @@ impl<'a> Cost<'a> {
     }
 }
 
-impl CostFunction for &Cost<'_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-    fn cost(&self, u: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(self.eval(u))
-    }
-}
-
 /// What one local search found.
 #[derive(Debug, Clone)]
 pub struct Local {
@@ -201,57 +192,43 @@ pub fn nelder_mead(
     tolerance: f64,
     max_iter: u64,
 ) -> Result<Local, FitError> {
-    let mut u = u0.to_vec();
-    let mut converged = true;
-    let mut termination = String::new();
     let mut flat = false;
-    for (round, s) in [(0, step), (1, 0.2 * step)] {
-        let simplex = simplex_around(&u, s);
-        let f = cost.eval_many(&simplex);
-        let spread = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-            - f.iter().cloned().fold(f64::INFINITY, f64::min);
-        if round == 0 && spread < FLAT {
-            flat = true;
-        }
-        let solver = NelderMead::new(simplex)
-            .with_sd_tolerance(tolerance)
-            .map_err(|e| FitError::input(e.to_string()))?;
-        let res = Executor::new(cost, solver)
-            .configure(|st| st.max_iters(max_iter))
-            .run()
-            .map_err(|e| FitError::run(format!("the minimiser failed: {e}")))?;
-        let status = res.state().get_termination_status().clone();
-        let ok = matches!(
-            status,
-            TerminationStatus::Terminated(TerminationReason::SolverConverged)
-        );
-        if let Some(b) = res.state().get_best_param() {
-            let fb = cost.eval(b);
-            if fb <= cost.eval(&u) {
-                u = b.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+    let f = |u: &[f64]| cost.eval(u);
+    let out = crate::minimise::rounds(
+        &f,
+        u0,
+        cost.eval(u0),
+        &simplex_around,
+        &mut |round, simplex| {
+            let f = cost.eval_many(simplex);
+            let spread = f.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                - f.iter().cloned().fold(f64::INFINITY, f64::min);
+            if round == 0 && spread < FLAT {
+                flat = true;
             }
+        },
+        &|b| b.iter().map(|x| x.clamp(0.0, 1.0)).collect(),
+        &crate::minimise::Restarts {
+            scales: &[step, 0.2 * step],
+            sd_tolerance: tolerance,
+            max_iters: max_iter,
+            stop: crate::minimise::Stop::UnlessConverged,
+        },
+    );
+    match out.error {
+        Some(crate::minimise::RoundError::Setup(e)) => return Err(FitError::input(e)),
+        Some(crate::minimise::RoundError::Run(e)) => {
+            return Err(FitError::run(format!("the minimiser failed: {e}")))
         }
-        converged = ok;
-        termination = format!(
-            "round {}: {}",
-            round + 1,
-            match status {
-                TerminationStatus::Terminated(r) => r.text().to_string(),
-                TerminationStatus::NotTerminated => "not terminated".into(),
-            }
-        );
-        if !ok {
-            break;
-        }
+        None => {}
     }
-    let f = cost.eval(&u);
     Ok(Local {
-        u,
-        f,
-        converged,
-        termination,
+        u: out.x,
+        f: out.f,
+        converged: out.converged,
+        termination: format!("round {}: {}", out.last_round + 1, out.termination),
         flat,
-        first_converged: converged,
+        first_converged: out.converged,
     })
 }
 

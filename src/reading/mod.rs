@@ -47,8 +47,12 @@ pub struct Recording {
 /// The file is not an MCAP recording at all.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("{path}: cannot read the file: {err}")]
-    Io { path: String, err: std::io::Error },
+    #[error("{path}: cannot read the file")]
+    Io {
+        path: String,
+        #[source]
+        err: std::io::Error,
+    },
     #[error("{path}: not an MCAP file ({why})")]
     NotMcap { path: String, why: String },
 }

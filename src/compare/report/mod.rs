@@ -283,7 +283,7 @@ pub fn compare(o: &CompareOptions) -> Result<Report, CompareError> {
             o.anti_alias
         )));
     }
-    let rec = Recording::read(&o.recording).map_err(|e| fail(e.to_string()))?;
+    let rec = Recording::read(&o.recording).map_err(|e| fail(crate::error::chain(&e)))?;
     let sim: SimSignal = sim_signal(&rec, o.signal.as_deref())
         .map_err(|e| fail(format!("{}: {e}", o.recording.display())))?;
     let path = if o.gravity_removed && sim.accelerometer {
