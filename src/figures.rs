@@ -91,6 +91,10 @@ pub const DESCENT: [Figure; 2] = [
 /// A stage's peak columns after its name (`stage1_`, `full_open_`).
 pub const STAGE_PEAK: [&str; 3] = ["peak_load_n", "peak_t_s", "deceleration_g"];
 
+/// A stage's design columns after its name: the opening load factor, the fill time and
+/// constant, the steady drag area (`design::StageDesign`).
+pub const STAGE_DESIGN: [&str; 4] = ["cx", "fill_time_s", "fill_constant", "drag_area_m2"];
+
 /// The name of stage `k` (1-based) of `stages`: the last is full open.
 pub fn stage_name(k: usize, stages: usize) -> String {
     if k == stages {

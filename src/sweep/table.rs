@@ -140,77 +140,69 @@ pub fn run_case(base: &Source, cases: &Cases, i: usize, record: Option<&CaseReco
 pub fn header(cases: &Cases, stages: usize) -> Vec<String> {
     let mut h = vec!["case".to_string()];
     h.extend(cases.columns.iter().cloned());
-    h.extend(["status", "reason"].map(String::from));
-    h.extend(figures::SNATCH.iter().map(|f| f.name.to_string()));
-    for k in 1..=stages {
-        let name = stage_name(k, stages);
-        for col in figures::STAGE_PEAK {
-            h.push(format!("{name}_{col}"));
-        }
-    }
-    h.extend(figures::OPENING.iter().map(|f| f.name.to_string()));
-    for k in 1..=stages {
-        let name = stage_name(k, stages);
-        for col in ["cx", "fill_time_s", "fill_constant", "drag_area_m2"] {
-            h.push(format!("{name}_{col}"));
-        }
-    }
-    let mut members = vec!["suspension_line".to_string(), "radial".to_string()];
-    members.extend((1..stages).map(|k| format!("reefing_line_{k}")));
-    for m in members {
-        h.push(format!("{m}_peak_tension_n"));
-        h.push(format!("{m}_margin_of_safety"));
-    }
-    h.extend(figures::DESCENT.iter().map(|f| f.name.to_string()));
+    h.extend(results(&Row::default(), stages).into_iter().map(|(n, _)| n));
     h
 }
 
 /// A result row's cells, in the order of `header`.
 pub fn row_cells(r: &Row, stages: usize) -> Vec<String> {
-    let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
     let mut c = vec![r.case.to_string()];
     c.extend(r.inputs.iter().cloned());
-    c.push(r.status.clone());
-    c.push(r.reason.clone());
-    c.extend(r.snatch.map(f));
-    for k in 0..stages {
-        match r.stages.get(k) {
-            // The last stage column is full open: take the run's last stage for it.
-            _ if k == stages - 1 => match r.stages.last() {
-                Some(s) if r.stages.len() == stages => {
-                    c.extend([s.0, s.1, s.2].map(|v| format!("{v}")))
-                }
-                _ => c.extend([String::new(), String::new(), String::new()]),
-            },
-            Some(s) => c.extend([s.0, s.1, s.2].map(|v| format!("{v}"))),
-            None => c.extend([String::new(), String::new(), String::new()]),
-        }
-    }
-    c.extend(r.opening.map(f));
-    for k in 0..stages {
-        // As above: the last group is full open, from the run's last stage.
-        let d = if k == stages - 1 {
-            r.stage_design
-                .last()
-                .filter(|_| r.stage_design.len() == stages)
+    c.extend(results(r, stages).into_iter().map(|(_, v)| v));
+    c
+}
+
+/// The result columns after the case and its inputs, each named beside its cell (one
+/// list, so that the header and the cells cannot fall out of step): the run's status,
+/// then the figures (`figures`) and the per-stage and per-member groups of `stages`
+/// stages (the last full open). A row without a group's value has an empty cell.
+fn results(r: &Row, stages: usize) -> Vec<(String, String)> {
+    let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
+    let mut c = vec![
+        ("status".to_string(), r.status.clone()),
+        ("reason".to_string(), r.reason.clone()),
+    ];
+    let scalar = |c: &mut Vec<(String, String)>, list: &[figures::Figure], v: &[Option<f64>]| {
+        c.extend(
+            list.iter()
+                .zip(v)
+                .map(|(fig, v)| (fig.name.to_string(), f(*v))),
+        );
+    };
+    scalar(&mut c, &figures::SNATCH, &r.snatch);
+    // The last stage column is full open: from the run's last stage, when the run has
+    // them all.
+    let stage_at = |k: usize, n: usize| {
+        if k == stages - 1 {
+            (n == stages).then(|| n - 1)
         } else {
-            r.stage_design.get(k)
-        };
-        match d {
-            Some(d) => c.extend(d.map(f)),
-            None => c.extend(std::iter::repeat_n(String::new(), 4)),
+            (k < n).then_some(k)
+        }
+    };
+    for k in 0..stages {
+        let name = stage_name(k + 1, stages);
+        let s = stage_at(k, r.stages.len()).map(|i| r.stages[i]);
+        let v = s.map(|s| [s.0, s.1, s.2]);
+        for (j, col) in figures::STAGE_PEAK.iter().enumerate() {
+            c.push((format!("{name}_{col}"), f(v.map(|v| v[j]))));
         }
     }
-    for k in 0..stages + 1 {
-        match r.members.get(k) {
-            Some((peak, ms)) => {
-                c.push(format!("{peak}"));
-                c.push(f(*ms));
-            }
-            None => c.extend([String::new(), String::new()]),
+    scalar(&mut c, &figures::OPENING, &r.opening);
+    for k in 0..stages {
+        let name = stage_name(k + 1, stages);
+        let d = stage_at(k, r.stage_design.len()).map(|i| r.stage_design[i]);
+        for (j, col) in figures::STAGE_DESIGN.iter().enumerate() {
+            c.push((format!("{name}_{col}"), f(d.and_then(|d| d[j]))));
         }
     }
-    c.extend(r.descent.map(f));
+    let mut members = vec!["suspension_line".to_string(), "radial".to_string()];
+    members.extend((1..stages).map(|k| format!("reefing_line_{k}")));
+    for (k, m) in members.iter().enumerate() {
+        let v = r.members.get(k);
+        c.push((format!("{m}_peak_tension_n"), f(v.map(|v| v.0))));
+        c.push((format!("{m}_margin_of_safety"), f(v.and_then(|v| v.1))));
+    }
+    scalar(&mut c, &figures::DESCENT, &r.descent);
     c
 }
 
