@@ -14,7 +14,7 @@ pub struct MergeArgs {
 }
 
 pub fn merge(args: MergeArgs) -> Result<u8, Failure> {
-    let notes = crate::sweep::merge(&args.inputs, &args.output).map_err(Failure::input)?;
+    let notes = crate::sweep::merge(&args.inputs, &args.output).map_err(Failure::of)?;
     for n in notes {
         eprintln!("{n}");
     }

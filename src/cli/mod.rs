@@ -170,7 +170,7 @@ impl Parallel {
             return Ok(None);
         };
         let s = crate::sweep::parse_shard(spec, self.shard_count, &|k| std::env::var(k).ok())
-            .map_err(|e| Failure::input(e.0))?;
+            .map_err(Failure::of)?;
         if spec == "auto" {
             eprintln!(
                 "shard {} of {} (from the scheduler's environment)",

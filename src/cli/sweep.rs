@@ -101,7 +101,7 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
                 .iter()
                 .map(|v| sw::parse_axis(v))
                 .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| Failure::input(e.0))?;
+                .map_err(Failure::of)?;
             // Each value must be accepted by the input on its own: a typo in a path is
             // refused before any case runs (a bad value for one case is that case's error).
             for a in &axes {
@@ -180,10 +180,7 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         },
     };
     let id = sw::SweepId::new(&src, &cases);
-    let mut sink = Sink::create(&output, &header, &id).map_err(|e| Failure {
-        kind: Kind::Input,
-        err: e.into(),
-    })?;
+    let mut sink = Sink::create(&output, &header, &id).map_err(Failure::of)?;
     let bar = indicatif::ProgressBar::new(range.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}")

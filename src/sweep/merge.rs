@@ -13,15 +13,15 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
     let mut id: Option<(Vec<String>, String)> = None;
     let mut rows: Vec<(usize, csv::StringRecord)> = vec![];
     for p in inputs {
-        let mut r =
-            csv::Reader::from_path(p).map_err(|e| SweepError(format!("{}: {e}", p.display())))?;
+        let mut r = csv::Reader::from_path(p)
+            .map_err(|e| SweepError::Input(format!("{}: {e}", p.display())))?;
         let h = r
             .headers()
-            .map_err(|e| SweepError(format!("{}: {e}", p.display())))?
+            .map_err(|e| SweepError::Input(format!("{}: {e}", p.display())))?
             .clone();
         if let Some(h0) = &header {
             if *h0 != h {
-                return Err(SweepError(format!(
+                return Err(SweepError::Input(format!(
                     "{}: its columns differ from {}",
                     p.display(),
                     inputs[0].display()
@@ -33,7 +33,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
                 .map(|c| h.iter().position(|x| x == *c))
                 .collect::<Option<Vec<usize>>>()
                 .ok_or_else(|| {
-                    SweepError(format!(
+                    SweepError::Input(format!(
                         "{}: no sweep identity columns ({}): not a chutesim sweep table, or \
                          one written before they were added",
                         p.display(),
@@ -44,9 +44,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
         }
         for (k, rec) in r.records().enumerate() {
             let rec =
-                rec.map_err(|e| SweepError(format!("{}: row {}: {e}", p.display(), k + 2)))?;
+                rec.map_err(|e| SweepError::Input(format!("{}: row {}: {e}", p.display(), k + 2)))?;
             let case: usize = rec.get(0).and_then(|c| c.parse().ok()).ok_or_else(|| {
-                SweepError(format!("{}: row {}: no case number", p.display(), k + 2))
+                SweepError::Input(format!("{}: row {}: no case number", p.display(), k + 2))
             })?;
             let this: Vec<String> = id_at
                 .iter()
@@ -68,7 +68,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
                             )
                         })
                         .collect();
-                    return Err(SweepError(format!(
+                    return Err(SweepError::Input(format!(
                         "{here} is from another sweep than {where_first}: they differ in {}",
                         diffs.join(", ")
                     )));
@@ -81,7 +81,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
     rows.sort_by_key(|r| r.0);
     for w in rows.windows(2) {
         if w[0].0 == w[1].0 {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "case {} appears in more than one input: shards overlap",
                 w[0].0
             )));
@@ -91,7 +91,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
     let count: Option<usize> = id.as_ref().and_then(|(v, _)| v[4].parse().ok());
     if let Some(n) = count {
         if let Some(r) = rows.iter().find(|r| r.0 >= n) {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "case {} is past the sweep's {n} cases: the file is not a shard of this sweep",
                 r.0
             )));
@@ -123,15 +123,17 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Vec<String>, SweepError> 
             ));
         }
     }
-    let mut w =
-        csv::Writer::from_path(out).map_err(|e| SweepError(format!("{}: {e}", out.display())))?;
+    let mut w = csv::Writer::from_path(out)
+        .map_err(|e| SweepError::Output(format!("{}: {e}", out.display())))?;
     if let Some(h) = header {
-        w.write_record(&h).map_err(|e| SweepError(e.to_string()))?;
+        w.write_record(&h)
+            .map_err(|e| SweepError::Output(e.to_string()))?;
     }
     for (_, r) in &rows {
-        w.write_record(r).map_err(|e| SweepError(e.to_string()))?;
+        w.write_record(r)
+            .map_err(|e| SweepError::Output(e.to_string()))?;
     }
-    w.flush().map_err(|e| SweepError(e.to_string()))?;
+    w.flush().map_err(|e| SweepError::Output(e.to_string()))?;
     notes.push(format!(
         "merged {} cases from {} file(s) into {}",
         rows.len(),

@@ -28,16 +28,30 @@ pub struct Axis {
     pub values: Vec<String>,
 }
 
-/// A sweep definition error, naming the flag or field.
+/// A sweep that cannot be set up (naming the flag or field), or a table or plot of it
+/// that cannot be written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct SweepError(pub String);
+pub enum SweepError {
+    #[error("{0}")]
+    Input(String),
+    #[error("{0}")]
+    Output(String),
+}
+
+impl crate::error::HasKind for SweepError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            SweepError::Input(_) => crate::error::Kind::Input,
+            SweepError::Output(_) => crate::error::Kind::Failed,
+        }
+    }
+}
 
 /// Parses `PATH=v1,v2,...` or `PATH=START..STOP:N` (START and STOP with units; N values
 /// evenly spaced, in START's unit).
 pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
     let (path, rhs) = spec.split_once('=').ok_or_else(|| {
-        SweepError(format!(
+        SweepError::Input(format!(
             "--vary {spec}: expected PATH=LIST or PATH=START..STOP:N"
         ))
     })?;
@@ -48,16 +62,16 @@ pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
         let n: usize = n
             .trim()
             .parse()
-            .map_err(|_| SweepError(format!("--vary {spec}: ':{n}' is not a count")))?;
+            .map_err(|_| SweepError::Input(format!("--vary {spec}: ':{n}' is not a count")))?;
         if n < 2 {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "--vary {spec}: a range needs at least 2 values"
             )));
         }
-        let qa = parse_quantity(a).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
-        let qb = parse_quantity(b).map_err(|e| SweepError(format!("--vary {spec}: {e}")))?;
+        let qa = parse_quantity(a).map_err(|e| SweepError::Input(format!("--vary {spec}: {e}")))?;
+        let qb = parse_quantity(b).map_err(|e| SweepError::Input(format!("--vary {spec}: {e}")))?;
         if qa.dim != qb.dim {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "--vary {spec}: the two ends have different dimensions"
             )));
         }
@@ -84,13 +98,13 @@ pub fn parse_axis(spec: &str) -> Result<Axis, SweepError> {
         return Ok(Axis { path, values });
     }
     let values: Vec<String> = split_values(rhs)
-        .map_err(|e| SweepError(format!("--vary {spec}: {e}")))?
+        .map_err(|e| SweepError::Input(format!("--vary {spec}: {e}")))?
         .into_iter()
         .map(|v| v.trim().to_string())
         .filter(|v| !v.is_empty())
         .collect();
     if values.is_empty() {
-        return Err(SweepError(format!("--vary {spec}: no values")));
+        return Err(SweepError::Input(format!("--vary {spec}: no values")));
     }
     Ok(Axis { path, values })
 }

@@ -108,11 +108,11 @@ pub fn plot(
             y_label,
         ),
         _ => {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "--plot {}: expected a .svg or .png file",
                 path.display()
             )))
         }
     };
-    r.map_err(|e| SweepError(format!("--plot {}: {e}", path.display())))
+    r.map_err(|e| SweepError::Output(format!("--plot {}: {e}", path.display())))
 }

@@ -26,7 +26,7 @@ pub fn parse_shard(
 ) -> Result<(usize, usize), SweepError> {
     if spec.trim() != "auto" {
         if shard_count.is_some() {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "--shard-count goes with --shard auto, not --shard {spec}"
             )));
         }
@@ -34,10 +34,10 @@ pub fn parse_shard(
             let (i, n) = spec.split_once('/')?;
             Some((i.trim().parse().ok()?, n.trim().parse().ok()?))
         };
-        let (i, n) =
-            parse().ok_or_else(|| SweepError(format!("--shard {spec}: expected I/N or auto")))?;
+        let (i, n) = parse()
+            .ok_or_else(|| SweepError::Input(format!("--shard {spec}: expected I/N or auto")))?;
         if n == 0 || i == 0 || i > n {
-            return Err(SweepError(format!(
+            return Err(SweepError::Input(format!(
                 "--shard {spec}: I must be between 1 and N"
             )));
         }
@@ -50,7 +50,7 @@ pub fn parse_shard(
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let fail = |why: String| SweepError(format!("--shard auto: {why} (read {})", said()));
+    let fail = |why: String| SweepError::Input(format!("--shard auto: {why} (read {})", said()));
     let get = |k: &str| read.iter().find(|r| r.0 == k).and_then(|r| r.1.clone());
     let int = |k: &str| -> Result<Option<i64>, SweepError> {
         match get(k) {
@@ -163,7 +163,7 @@ mod tests {
         assert!(parse_shard("x", None, &none).is_err());
         assert!(parse_shard("3/8", Some(8), &none)
             .unwrap_err()
-            .0
+            .to_string()
             .contains("--shard-count"));
     }
 
@@ -191,16 +191,20 @@ mod tests {
             (slurm("x", "1", "10", "1", "10"), "whole number"),
             (slurm("1", "1", "0", "1", "0"), "at least 1"),
         ] {
-            let e = parse_shard("auto", None, &env_of(&v)).unwrap_err().0;
+            let e = parse_shard("auto", None, &env_of(&v))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(word), "{e}");
             assert!(e.contains("SLURM_ARRAY_TASK_ID="), "{e}");
         }
         let v = slurm("2", "1", "4", "1", "4");
-        let e = parse_shard("auto", Some(5), &env_of(&v)).unwrap_err().0;
+        let e = parse_shard("auto", Some(5), &env_of(&v))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("disagrees"), "{e}");
         let e = parse_shard("auto", None, &env_of(&[("SLURM_ARRAY_TASK_ID", "1")]))
             .unwrap_err()
-            .0;
+            .to_string();
         assert!(e.contains("SLURM_ARRAY_TASK_MIN"), "{e}");
     }
 
@@ -212,23 +216,27 @@ mod tests {
         assert_eq!(parse_shard("auto", Some(4), &env_of(&v)).unwrap(), (4, 4));
         assert!(parse_shard("auto", None, &env_of(&v))
             .unwrap_err()
-            .0
+            .to_string()
             .contains("--shard-count"));
         assert!(parse_shard("auto", Some(3), &env_of(&v))
             .unwrap_err()
-            .0
+            .to_string()
             .contains("outside"));
     }
 
     #[test]
     fn no_or_two_schedulers_is_an_error_saying_what_was_read() {
-        let e = parse_shard("auto", None, &env_of(&[])).unwrap_err().0;
+        let e = parse_shard("auto", None, &env_of(&[]))
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("no job-array environment") && e.contains("JOB_COMPLETION_INDEX=(unset)"),
             "{e}"
         );
         let v = [("JOB_COMPLETION_INDEX", "0"), ("SLURM_ARRAY_TASK_ID", "1")];
-        let e = parse_shard("auto", Some(2), &env_of(&v)).unwrap_err().0;
+        let e = parse_shard("auto", Some(2), &env_of(&v))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("both"), "{e}");
     }
 }

@@ -276,18 +276,19 @@ impl Sink {
         let mut header = header.to_vec();
         header.extend(SweepId::COLUMNS.map(String::from));
         let f = std::fs::File::create(path)
-            .map_err(|e| SweepError(format!("{}: cannot create: {e}", path.display())))?;
+            .map_err(|e| SweepError::Output(format!("{}: cannot create: {e}", path.display())))?;
         let out = match path.extension().and_then(|e| e.to_str()) {
             Some("csv") => {
                 let mut w = csv::Writer::from_writer(f);
                 w.write_record(&header)
-                    .map_err(|e| SweepError(e.to_string()))?;
+                    .map_err(|e| SweepError::Output(e.to_string()))?;
                 SinkKind::Csv(Box::new(w))
             }
             Some("json") => {
                 use std::io::Write;
                 let mut w = std::io::BufWriter::new(f);
-                w.write_all(b"[\n").map_err(|e| SweepError(e.to_string()))?;
+                w.write_all(b"[\n")
+                    .map_err(|e| SweepError::Output(e.to_string()))?;
                 SinkKind::Json {
                     w,
                     first: true,
@@ -295,7 +296,7 @@ impl Sink {
                 }
             }
             _ => {
-                return Err(SweepError(format!(
+                return Err(SweepError::Input(format!(
                     "-o {}: expected a .csv or .json file",
                     path.display()
                 )))
@@ -311,7 +312,9 @@ impl Sink {
         let mut row = row.to_vec();
         row.extend(self.id.iter().cloned());
         match &mut self.out {
-            SinkKind::Csv(w) => w.write_record(&row).map_err(|e| SweepError(e.to_string())),
+            SinkKind::Csv(w) => w
+                .write_record(&row)
+                .map_err(|e| SweepError::Output(e.to_string())),
             SinkKind::Json { w, first, header } => {
                 use std::io::Write;
                 let obj: serde_json::Map<String, serde_json::Value> = header
@@ -337,7 +340,7 @@ impl Sink {
                 let sep = if *first { "" } else { ",\n" };
                 *first = false;
                 write!(w, "{sep}{}", serde_json::Value::Object(obj))
-                    .map_err(|e| SweepError(e.to_string()))
+                    .map_err(|e| SweepError::Output(e.to_string()))
             }
         }
     }
@@ -345,12 +348,12 @@ impl Sink {
     /// Completes the file.
     pub fn finish(self) -> Result<(), SweepError> {
         match self.out {
-            SinkKind::Csv(mut w) => w.flush().map_err(|e| SweepError(e.to_string())),
+            SinkKind::Csv(mut w) => w.flush().map_err(|e| SweepError::Output(e.to_string())),
             SinkKind::Json { mut w, .. } => {
                 use std::io::Write;
                 w.write_all(b"\n]\n")
                     .and_then(|_| w.flush())
-                    .map_err(|e| SweepError(e.to_string()))
+                    .map_err(|e| SweepError::Output(e.to_string()))
             }
         }
     }

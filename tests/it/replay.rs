@@ -290,6 +290,19 @@ fn outputs_json_plot_mcap_and_fail_bounds() {
     let o = replay(&a);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown metric 'bogus'"));
+    // `chutesim compare` is the same command: the same report and the same exit codes.
+    let both = |extra: &[&str]| {
+        let mut a = base.to_vec();
+        a.extend(extra);
+        let r = replay(&a);
+        let c = crate::common::bin().args(&a).output().unwrap();
+        assert_eq!(r.status.code(), c.status.code(), "{extra:?}");
+        assert_eq!(r.stdout, c.stdout, "{extra:?}");
+        c.status.code()
+    };
+    assert_eq!(both(&[]), Some(0));
+    assert_eq!(both(&["--fail-below", "iso18571.R=0.999"]), Some(3));
+    assert_eq!(both(&["--fail-above", "bogus=1"]), Some(2));
 }
 
 #[test]
