@@ -43,7 +43,7 @@ pub enum CampaignError {
     Io(String),
     /// The input file, an override or a test's input (its file, line and field).
     #[error(transparent)]
-    Config(ConfigError),
+    Config(#[from] ConfigError),
 }
 
 impl crate::error::HasKind for CampaignError {
@@ -56,11 +56,7 @@ impl crate::error::HasKind for CampaignError {
     }
 }
 
-impl From<ConfigError> for CampaignError {
-    fn from(e: ConfigError) -> Self {
-        CampaignError::Config(e)
-    }
-}
+
 
 pub(crate) fn io(what: &Path, e: impl std::fmt::Display) -> CampaignError {
     CampaignError::Io(format!("{}: {e}", what.display()))

@@ -104,9 +104,12 @@ pub struct Series {
 /// could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
-    /// The recording, the log, a column or an option.
+    /// The recording, a column or an option.
     #[error("{0}")]
     Input(String),
+    /// The log (its file, line and what is wrong).
+    #[error(transparent)]
+    Log(#[from] log::LogError),
     /// The JSON, the plot or the MCAP of the comparison could not be written.
     #[error("{0}")]
     Output(String),
@@ -115,7 +118,7 @@ pub enum CompareError {
 impl crate::error::HasKind for CompareError {
     fn kind(&self) -> crate::error::Kind {
         match self {
-            CompareError::Input(_) => crate::error::Kind::Input,
+            CompareError::Input(_) | CompareError::Log(_) => crate::error::Kind::Input,
             CompareError::Output(_) => crate::error::Kind::Failed,
         }
     }

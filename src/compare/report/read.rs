@@ -18,7 +18,7 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
         // The sign is chosen by the comparison.
         invert: false,
     };
-    let mut fl = log::read(&o.log, &lo).map_err(|e| fail(e.to_string()))?;
+    let mut fl = log::read(&o.log, &lo)?;
     let name = o.log.display();
     if let Some((a, b)) = o.log_window {
         let (before, first, last) = (fl.t.len(), fl.t[0], fl.t[fl.t.len() - 1]);
