@@ -56,8 +56,6 @@ impl crate::error::HasKind for CampaignError {
     }
 }
 
-
-
 pub(crate) fn io(what: &Path, e: impl std::fmt::Display) -> CampaignError {
     CampaignError::Io(format!("{}: {e}", what.display()))
 }

@@ -30,6 +30,10 @@ pub struct DiffArgs {
     atol: f64,
     /// Exit 3 when a trace or summary value differs beyond the tolerances (for CI).
     #[arg(long)]
+    fail_on_difference: bool,
+    /// The earlier name of --fail-on-difference, read for this release (with a note):
+    /// `--fail-above` is `replay compare`'s METRIC=VALUE bound.
+    #[arg(long, hide = true)]
     fail_above: bool,
     /// Print the comparison as JSON.
     #[arg(long)]
@@ -37,6 +41,12 @@ pub struct DiffArgs {
 }
 
 pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
+    if a.fail_above {
+        eprintln!(
+            "note: diff --fail-above is now --fail-on-difference (--fail-above is replay compare's METRIC=VALUE bound); the old name is read for this release only"
+        );
+    }
+    let fail = a.fail_on_difference || a.fail_above;
     use crate::archive::reference;
     if !(a.rtol.unwrap_or(0.0) >= 0.0 && a.atol >= 0.0) {
         return Err(Failure::input(
@@ -103,7 +113,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
         for l in d.iter().take(100) {
             crate::outln!("  {l}");
         }
-        return Ok(if a.fail_above {
+        return Ok(if fail {
             super::exit_code(Kind::Check)
         } else {
             0
@@ -120,7 +130,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
             diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
         );
     }
-    Ok(if a.fail_above && d.exceeds() {
+    Ok(if fail && d.exceeds() {
         super::exit_code(Kind::Check)
     } else {
         0

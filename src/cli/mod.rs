@@ -9,7 +9,7 @@
 //! | 0 | success |
 //! | 1 | a run that failed part-way (what it recorded is kept), or a file that could not be read or written |
 //! | 2 | bad input: a file, field, flag or log column (the message names it) |
-//! | 3 | a check asked for did not pass: a calibration anchor outside its tolerance, a `--fail-above` / `--fail-below` bound crossed, `diff --fail-above` with a difference beyond the tolerances |
+//! | 3 | a check asked for did not pass: a calibration anchor outside its tolerance, a `--fail-above` / `--fail-below` bound crossed, `diff --fail-on-difference` with a difference beyond the tolerances |
 //! | 4 | a fit that did not converge (its best point is still reported and written) |
 //! | 130 | interrupted (the recording is finished) |
 //! | 141 | standard output closed by its reader (the command finished its work, `out`) |

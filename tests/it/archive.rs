@@ -232,7 +232,7 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
             String::from_utf8_lossy(&o.stderr).into_owned(),
         )
     };
-    let (code, out, err) = diff("a.mcap", "b.mcap", &["--fail-above"]);
+    let (code, out, err) = diff("a.mcap", "b.mcap", &["--fail-on-difference"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.starts_with("identical: every message"), "{out}");
     assert!(
@@ -241,7 +241,7 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
             && out.contains("0 exceed"),
         "{out}"
     );
-    let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-above"]);
+    let (code, out, _) = diff("a.mcap", "c.mcap", &["--fail-on-difference"]);
     assert_eq!(code, 3, "{out}");
     assert!(!out.contains("identical"), "{out}");
     // The figures that moved, by the sweep table's names (`figures`), with their unit.
@@ -289,8 +289,12 @@ fn diff_says_identical_for_the_same_run_and_names_the_input_and_first_divergence
         out.contains(&format!("earliest divergence: {field}")),
         "{out}"
     );
-    // Without --fail-above a difference is a report, exit 0.
+    // Without --fail-on-difference a difference is a report, exit 0.
     assert_eq!(diff("a.mcap", "c.mcap", &[]).0, 0);
+    // The flag's earlier name is read for this release, with a note.
+    let (code, _, err) = diff("a.mcap", "c.mcap", &["--fail-above"]);
+    assert_eq!(code, 3);
+    assert!(err.contains("now --fail-on-difference"), "{err}");
 }
 
 #[test]
@@ -321,7 +325,7 @@ fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
             .args(["diff"])
             .arg(dir.join(run))
             .arg(dir.join("a.json"))
-            .arg("--fail-above")
+            .arg("--fail-on-difference")
             .output()
             .unwrap();
         (

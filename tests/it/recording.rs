@@ -232,7 +232,7 @@ fn a_recording_re_runs_to_identical_results() {
         .arg("diff")
         .arg(&first)
         .arg(&second)
-        .arg("--fail-above")
+        .arg("--fail-on-difference")
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&d.stdout);
