@@ -45,6 +45,10 @@ pub fn exit_code(k: Kind) -> u8 {
     }
 }
 
+/// The exit code of a run ended by SIGINT or SIGTERM (its recording finished): the
+/// shell's 128 + SIGINT. (141, standard output closed by its reader, is `out::status`'s.)
+pub const INTERRUPTED: u8 = 130;
+
 /// How a command ended badly: the kind (its exit code) and the error, with its sources.
 pub struct Failure {
     pub kind: Kind,

@@ -320,7 +320,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             "interrupted: the run stopped at t = {:.6} s",
             out.summary.end_t_s
         );
-        return Ok(130);
+        return Ok(super::INTERRUPTED);
     }
     Ok(0)
 }
