@@ -45,6 +45,9 @@ pub fn exit_code(k: Kind) -> u8 {
     }
 }
 
+/// The table, as `--help` ends with it.
+const EXIT_CODES: &str = "Exit codes: 0 success; 1 a run that failed part-way (its record kept) or a file that could not be read or written; 2 bad input (named); 3 a check asked for did not pass (calibration anchor, --fail-above/--fail-below bound, diff --fail-on-difference); 4 a fit that did not converge or does not explain the log; 130 interrupted; 141 standard output closed by its reader";
+
 /// The exit code of a run ended by SIGINT or SIGTERM (its recording finished): the
 /// shell's 128 + SIGINT. (141, standard output closed by its reader, is `out::status`'s.)
 pub const INTERRUPTED: u8 = 130;
@@ -189,7 +192,8 @@ impl Parallel {
 #[command(
     name = "chutesim",
     version,
-    about = "Deployment and inflation of reefed ribbon parachutes (McVey & Wolf 1974)"
+    about = "Deployment and inflation of reefed ribbon parachutes (McVey & Wolf 1974)",
+    after_help = EXIT_CODES
 )]
 struct Chutesim {
     #[command(subcommand)]
@@ -282,7 +286,8 @@ pub fn chutesim_main() -> ExitCode {
 #[command(
     name = "replay",
     version,
-    about = "Compare chutesim recordings with flight accelerometer logs"
+    about = "Compare chutesim recordings with flight accelerometer logs",
+    after_help = EXIT_CODES
 )]
 struct Replay {
     #[command(subcommand)]
@@ -299,4 +304,26 @@ enum ReplayCmd {
 pub fn replay_main() -> ExitCode {
     let ReplayCmd::Compare(args) = Replay::parse().cmd;
     finish(compare::compare(args))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table in `--help` says what `exit_code` does.
+    #[test]
+    fn the_help_table_and_exit_code_agree() {
+        for (k, code) in [
+            (Kind::Failed, 1),
+            (Kind::Input, 2),
+            (Kind::Check, 3),
+            (Kind::NotConverged, 4),
+        ] {
+            assert_eq!(exit_code(k), code);
+            assert!(EXIT_CODES.contains(&format!("; {code} ")), "{code}");
+        }
+        assert!(EXIT_CODES.contains(&format!("; {INTERRUPTED} interrupted")));
+        Chutesim::command().debug_assert();
+        Replay::command().debug_assert();
+    }
 }
