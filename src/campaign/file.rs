@@ -146,7 +146,8 @@ impl Campaign {
         let dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
         let err = |at: &str, m: String| CampaignError::Input(src.error(at, m).to_string());
         let input = dir.join(&f.input);
-        let mut base = Source::from_file(&input).map_err(|e| err("input", e.to_string()))?;
+        let mut base =
+            Source::from_file(&input).map_err(|e| err("input", crate::error::chain(&e)))?;
         for (i, s) in f.set.iter().enumerate() {
             base.set(s)
                 .map_err(|e| err(&format!("set[{i}]"), e.to_string()))?;

@@ -7,7 +7,7 @@ use std::fmt;
 use std::path::Path;
 
 /// A problem with an input file or an override.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ConfigError {
     pub file: String,
     pub line: Option<usize>,
@@ -16,6 +16,9 @@ pub struct ConfigError {
     /// What is wrong, for a caller that acts on it (the message says it in words).
     pub kind: ConfigErrorKind,
     pub message: String,
+    /// What went wrong beneath it: the file system's error for a file that cannot be
+    /// read (shared, so that the error stays `Clone`).
+    pub source: Option<std::sync::Arc<std::io::Error>>,
 }
 
 /// What is wrong with an input, for callers that treat one kind differently (a `--free`
@@ -53,7 +56,13 @@ impl fmt::Display for ConfigError {
     }
 }
 
-impl std::error::Error for ConfigError {}
+impl std::error::Error for ConfigError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
 
 /// An input file as read, with overrides applied: the raw table, its text (for line
 /// numbers) and where it came from.
@@ -76,7 +85,8 @@ impl Source {
             line: None,
             path: String::new(),
             kind: crate::config::ConfigErrorKind::Invalid,
-            message: format!("cannot read the file: {e}"),
+            message: "cannot read the file".into(),
+            source: Some(std::sync::Arc::new(e)),
         })?;
         Source::from_text(&file, text)
     }
@@ -89,6 +99,7 @@ impl Source {
             path: String::new(),
             kind: crate::config::ConfigErrorKind::Invalid,
             message: format!("not valid TOML: {}", e.message()),
+            source: None,
         })?;
         Ok(Source {
             file: file.to_string(),
@@ -108,6 +119,7 @@ impl Source {
             path: assignment.to_string(),
             kind: crate::config::ConfigErrorKind::Invalid,
             message: m,
+            source: None,
         };
         let (path, raw) = assignment
             .split_once('=')
@@ -205,6 +217,7 @@ impl Source {
             path: path.to_string(),
             kind,
             message: message.into(),
+            source: None,
         }
     }
 

@@ -270,6 +270,7 @@ impl Draws {
                     path: r.path.clone(),
                     kind: crate::config::ConfigErrorKind::Invalid,
                     message: "drawn twice (it has a [[sweep.random]] in another file too)".into(),
+                    source: None,
                 });
             }
         }
