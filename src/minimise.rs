@@ -54,6 +54,9 @@ pub struct Outcome {
     pub error: Option<RoundError>,
 }
 
+/// A round's simplex from the best point and the round's scale.
+pub type SimplexAt<'a> = &'a dyn Fn(&[f64], f64) -> Vec<Vec<f64>>;
+
 struct Objective<'a>(&'a (dyn Fn(&[f64]) -> f64 + Sync));
 
 impl CostFunction for Objective<'_> {
@@ -72,7 +75,7 @@ pub fn rounds(
     f: &(dyn Fn(&[f64]) -> f64 + Sync),
     x0: &[f64],
     f0: f64,
-    simplex: &dyn Fn(&[f64], f64) -> Vec<Vec<f64>>,
+    simplex: SimplexAt,
     on_simplex: &mut dyn FnMut(usize, &[Vec<f64>]),
     project: &dyn Fn(&[f64]) -> Vec<f64>,
     r: &Restarts,
@@ -131,7 +134,11 @@ pub fn rounds(
         };
         let stop = match r.stop {
             Stop::UnlessConverged => !ok,
-            Stop::UnlessImproved => round > 0 && !(out.f < before - 1e-10 * before.abs().max(1.0)),
+            Stop::UnlessImproved => {
+                // (NaN improves on nothing.)
+                let improved = out.f < before - 1e-10 * before.abs().max(1.0);
+                round > 0 && !improved
+            }
         };
         if stop {
             break;
