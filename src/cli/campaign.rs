@@ -3,8 +3,6 @@
 
 use super::{Failure, Parallel};
 use crate::campaign::{self, Campaign, RunOptions};
-use crate::error::Kind;
-use anyhow::anyhow;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -39,10 +37,7 @@ pub fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
     let fail = Failure::of::<campaign::CampaignError>;
     args.parallel.start_threads()?;
     if args.cases == Some(0) {
-        return Err(Failure {
-            kind: Kind::Input,
-            err: anyhow!("--cases: must be at least 1"),
-        });
+        return Err(Failure::input("--cases: must be at least 1"));
     }
     let shard = args.parallel.shard()?;
     let c = Campaign::read(&args.campaign).map_err(fail)?;

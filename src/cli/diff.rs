@@ -5,7 +5,6 @@ use super::Failure;
 use crate::archive::diff;
 use crate::error::Kind;
 use crate::reading::Recording;
-use anyhow::anyhow;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -55,10 +54,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
     }
     // A cut or damaged file is compared for what it holds, with the reason said.
     let read = |p: &PathBuf| {
-        let r = Recording::read(p).map_err(|e| Failure {
-            kind: Kind::Input,
-            err: anyhow!("{}: {e}", p.display()),
-        })?;
+        let r = Recording::read(p).map_err(|e| Failure::input(format!("{}: {e}", p.display())))?;
         if !r.complete {
             eprintln!(
                 "warning: {}: incomplete ({}); what could be read is compared",
@@ -75,10 +71,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
             out,
             serde_json::to_string_pretty(&r).unwrap_or_default() + "\n",
         )
-        .map_err(|e| Failure {
-            kind: Kind::Failed,
-            err: anyhow!("{}: {e}", out.display()),
-        })?;
+        .map_err(|e| Failure::failed(format!("{}: {e}", out.display())))?;
         eprintln!(
             "{}: the reference of {} ({} fields, {} events)",
             out.display(),

@@ -70,25 +70,19 @@ const RERUN_DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 /// The source of a run: an input file, or the resolved input a recording carries.
 fn source_of(config: Option<&Path>, from: Option<&Path>) -> Result<(Source, String), Failure> {
     if let Some(mcap) = from {
-        let r = reading::Recording::read(mcap).map_err(|e| Failure {
-            kind: Kind::Input,
-            err: e.into(),
-        })?;
+        let r = reading::Recording::read(mcap).map_err(|e| Failure::new(Kind::Input, e))?;
         if let Some(p) = &r.problem {
             eprintln!(
                 "warning: {}: {p}; its run metadata is read as far as it goes",
                 mcap.display()
             );
         }
-        let m = r
-            .metadata(crate::recording::RUN_METADATA)
-            .ok_or_else(|| Failure {
-                kind: Kind::Input,
-                err: anyhow::anyhow!(
-                    "{}: no chutesim run metadata in this recording",
-                    mcap.display()
-                ),
-            })?;
+        let m = r.metadata(crate::recording::RUN_METADATA).ok_or_else(|| {
+            Failure::input(format!(
+                "{}: no chutesim run metadata in this recording",
+                mcap.display()
+            ))
+        })?;
         let text = m.get("resolved_input_toml").cloned().unwrap_or_default();
         let input = m
             .get("input_file")
@@ -127,38 +121,26 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         other => other,
     };
     if config.is_none() && from.is_none() {
-        return Err(Failure {
-            kind: Kind::Input,
-            err: anyhow::anyhow!("give an input file (CONFIG) or --from RUN.mcap"),
-        });
+        return Err(Failure::input(
+            "give an input file (CONFIG) or --from RUN.mcap",
+        ));
     }
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
     if no_record && compression.given() {
-        return Err(Failure {
-            kind: Kind::Input,
-            err: anyhow::anyhow!(
-                "--compression and --compression-level apply to the recording: drop --no-record or them"
-            ),
-        });
+        return Err(Failure::input("--compression and --compression-level apply to the recording: drop --no-record or them"));
     }
     let (compression, compression_level) = compression.choice()?;
     if !(scene_rate >= 0.0 && scene_rate.is_finite()) {
-        return Err(Failure {
-            kind: Kind::Input,
-            err: anyhow::anyhow!(
-                "--scene-rate: expected a rate of 0 or more per second, got {scene_rate}"
-            ),
-        });
+        return Err(Failure::input(format!(
+            "--scene-rate: expected a rate of 0 or more per second, got {scene_rate}"
+        )));
     }
     #[cfg(not(feature = "rerun"))]
     if wants_rerun {
-        return Err(Failure {
-            kind: Kind::Input,
-            err: anyhow::anyhow!(
-                "--rerun-save/--rerun-connect/--rerun-spawn: this chutesim was built without \
+        return Err(Failure::input(format!(
+            "--rerun-save/--rerun-connect/--rerun-spawn: this chutesim was built without \
                  the `rerun` feature; rebuild with the default features"
-            ),
-        });
+        )));
     }
     let (mut src, input_name) = source_of(config.as_deref(), from.as_deref())?;
     for s in &sets {
@@ -223,12 +205,8 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             ..Default::default()
         };
         Some(
-            McapRecorder::create(&path, force, opts, &info, SceneSpec::new(&p)).map_err(|e| {
-                Failure {
-                    kind: Kind::Failed,
-                    err: e.into(),
-                }
-            })?,
+            McapRecorder::create(&path, force, opts, &info, SceneSpec::new(&p))
+                .map_err(|e| Failure::new(Kind::Failed, e))?,
         )
     };
     #[cfg(feature = "rerun")]
@@ -236,10 +214,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
         Some(
             crate::viewer::RerunRecorder::create(&viewer_opts, &info, SceneSpec::new(&p), warn)
-                .map_err(|e| Failure {
-                    kind: Kind::Failed,
-                    err: e.into(),
-                })?,
+                .map_err(|e| Failure::new(Kind::Failed, e))?,
         )
     } else {
         None
@@ -302,10 +277,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         }
     }
     if let Some(e) = out.error {
-        return Err(Failure {
-            kind: Kind::Failed,
-            err: e.into(),
-        });
+        return Err(Failure::new(Kind::Failed, e));
     }
     if out.summary.status == "failed" {
         // Everything recorded is kept; the run says why the deployment did not happen.

@@ -148,10 +148,8 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         dir,
     });
     if let Some(d) = record.as_ref().map(|r| &r.dir) {
-        std::fs::create_dir_all(d).map_err(|e| Failure {
-            kind: Kind::Failed,
-            err: anyhow::anyhow!("{}: cannot create: {e}", d.display()),
-        })?;
+        std::fs::create_dir_all(d)
+            .map_err(|e| Failure::failed(format!("{}: cannot create: {e}", d.display())))?;
     }
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
@@ -227,15 +225,9 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             }
         },
     )
-    .map_err(|e| Failure {
-        kind: Kind::Failed,
-        err: e.into(),
-    })?;
+    .map_err(|e| Failure::new(Kind::Failed, e))?;
     bar.finish_and_clear();
-    sink.finish().map_err(|e| Failure {
-        kind: Kind::Failed,
-        err: e.into(),
-    })?;
+    sink.finish().map_err(|e| Failure::new(Kind::Failed, e))?;
     let dt = t0.elapsed().as_secs_f64();
     eprintln!(
         "{n} cases ({failed} not ok) in {dt:.2} s ({:.1} cases/s) -> {}",
@@ -269,10 +261,8 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         } else {
             String::new()
         };
-        sw::plot(&points, &xl, &sl, &plot_y.join(", "), &pl).map_err(|e| Failure {
-            kind: Kind::Failed,
-            err: e.into(),
-        })?;
+        sw::plot(&points, &xl, &sl, &plot_y.join(", "), &pl)
+            .map_err(|e| Failure::new(Kind::Failed, e))?;
     }
     Ok(0)
 }

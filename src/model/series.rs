@@ -303,11 +303,11 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
         e0
     };
     let (fr, over_r) = force(&r.member, e, e_dot);
-    let (fl, over_l) = force(lines, e_l_of(e), el_dot);
     let e_l = e_l_of(e);
+    // The lines' tension is the riser's (the balance); only their range is read here.
+    let (_, over_l) = force(lines, e_l, el_dot);
     let b = (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr)
         / den;
-    let _ = fl;
     (
         Joint {
             riser_strain: e,
