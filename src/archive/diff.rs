@@ -274,28 +274,27 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
             .collect()
     };
     let program = differ(&prog(&ra), &prog(&rb));
+    // Each run's summary, read once: flattened for the field-by-field comparison, and
+    // as a `Summary` for its figures.
     let sum = |r: &Recording| {
-        let mut out = BTreeMap::new();
+        let mut flat = BTreeMap::new();
+        let mut named = vec![];
         if let Some(j) = meta(r, SUMMARY_METADATA)
             .get("summary_json")
             .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
         {
-            flatten_json("", &j, &mut out);
+            flatten_json("", &j, &mut flat);
+            if let Ok(s) = serde_json::from_value::<crate::summary::Summary>(j) {
+                named = crate::figures::named(&s);
+            }
         }
-        out
+        (flat, named)
     };
-    let summary: Vec<ValueDiff> = differ(&sum(a), &sum(b))
+    let ((sa, fa), (sb, fb)) = (sum(a), sum(b));
+    let summary: Vec<ValueDiff> = differ(&sa, &sb)
         .into_iter()
         .filter(|v| v.rel.is_none_or(|r| r > 0.0))
         .collect();
-    let named = |r: &Recording| {
-        meta(r, SUMMARY_METADATA)
-            .get("summary_json")
-            .and_then(|j| serde_json::from_str::<crate::summary::Summary>(j).ok())
-            .map(|s| crate::figures::named(&s))
-            .unwrap_or_default()
-    };
-    let (fa, fb) = (named(a), named(b));
     let mut figures = vec![];
     for (name, unit, x) in &fa {
         let y = fb.iter().find(|f| &f.0 == name).and_then(|f| f.2);
