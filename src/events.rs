@@ -14,6 +14,9 @@ pub enum EventKind {
     LineStretch,
     CanopyRelease,
     FullExtension,
+    /// The peak of the riser's tension before line stretch (the pack jerked out on the
+    /// riser): not the snatch, which comes at line stretch.
+    RiserStretch,
     SnatchPeak,
     CanopyTaut,
     ReefTaut,
@@ -31,13 +34,14 @@ pub enum EventKind {
 
 impl EventKind {
     /// Every kind, in the order a run can produce them.
-    pub const ALL: [EventKind; 17] = [
+    pub const ALL: [EventKind; 18] = [
         EventKind::FirstMotion,
         EventKind::StripStart,
         EventKind::Cutter,
         EventKind::LineStretch,
         EventKind::CanopyRelease,
         EventKind::FullExtension,
+        EventKind::RiserStretch,
         EventKind::SnatchPeak,
         EventKind::CanopyTaut,
         EventKind::ReefTaut,
@@ -60,6 +64,7 @@ impl EventKind {
             EventKind::LineStretch => "line_stretch",
             EventKind::CanopyRelease => "canopy_release",
             EventKind::FullExtension => "full_extension",
+            EventKind::RiserStretch => "riser_stretch",
             EventKind::SnatchPeak => "snatch_peak",
             EventKind::CanopyTaut => "canopy_taut",
             EventKind::ReefTaut => "reef_taut",

@@ -32,12 +32,14 @@ pub fn text(s: &Summary) -> String {
         "{:<20} {:>11} {:>13} {:>13} {:>9}",
         "peak", "t (s)", "load (N)", "load (lbf)", "decel (g)"
     );
-    if let Some(p) = &s.snatch {
-        let _ = writeln!(
-            o,
-            "{:<20} {:>11.6} {:>13.1} {:>13.1} {:>9.2}",
-            "snatch", p.t_s, p.peak_load_n, p.peak_load_lbf, p.deceleration_g
-        );
+    for (label, p) in [("riser stretch", &s.riser_stretch), ("snatch", &s.snatch)] {
+        if let Some(p) = p {
+            let _ = writeln!(
+                o,
+                "{:<20} {:>11.6} {:>13.1} {:>13.1} {:>9.2}",
+                label, p.t_s, p.peak_load_n, p.peak_load_lbf, p.deceleration_g
+            );
+        }
     }
     for st in &s.stages {
         let _ = writeln!(

@@ -59,7 +59,12 @@ pub struct Summary {
     pub end_reason: String,
     pub end_t_s: f64,
     pub events: Vec<Event>,
+    /// The snatch: the peak of the parachute load from line stretch to full extension.
     pub snatch: Option<Peak>,
+    /// With a riser, the peak of its tension before line stretch (the pack jerked out on
+    /// the riser), apart from the snatch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub riser_stretch: Option<Peak>,
     pub stages: Vec<StagePeak>,
     pub cut_delay_s: Option<f64>,
     pub bag_response_time_s: Option<f64>,

@@ -14,6 +14,10 @@ use crate::units::G0;
 /// strain rates of a snatch (5-10 /s) or of a member ringing on its load (~10 /s), so
 /// that both see the unloading curve, large enough not to make the equations stiff.
 pub const DEFAULT_HYSTERESIS_RATE: f64 = 1.0;
+/// Default Baumgarte rate of the unilateral shape constraints, 1/s: above the radial and
+/// axial motions of a small canopy that the stabilisation law couples to when two
+/// constraints hold both radii at once (docs/integrators.md, "Two constraints at once").
+pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 1000.0;
 
 /// Builds validated parameters from a source (file plus overrides).
 pub fn build(src: &Source) -> Result<Params, ConfigError> {
@@ -429,7 +433,10 @@ impl Check<'_> {
                 ));
             }
         }
-        let constraint_omega_rad_s = f.constraint.omega.map_or(300.0, |w| w.si());
+        let constraint_omega_rad_s = f
+            .constraint
+            .omega
+            .map_or(DEFAULT_CONSTRAINT_OMEGA_RAD_S, |w| w.si());
         if constraint_omega_rad_s <= 0.0 {
             return Err(self.err("constraint.omega", "must be positive"));
         }

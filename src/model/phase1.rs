@@ -51,6 +51,10 @@ pub struct Guards {
     pub forebody_velocity: f64,
     /// Altitude above the ground, h - h_ground: through 0 the run ends (touchdown).
     pub height_above_ground: f64,
+    /// The pack's distance behind the forebody, s_f - s_b: through 0 the pack has come
+    /// back onto the forebody, where the deployment has failed (the model has no contact
+    /// between the two).
+    pub separation: f64,
 }
 
 impl Default for Guards {
@@ -63,6 +67,7 @@ impl Default for Guards {
             line_strain: f64::NAN,
             forebody_velocity: f64::NAN,
             height_above_ground: f64::NAN,
+            separation: f64::NAN,
         }
     }
 }
@@ -297,6 +302,7 @@ fn compute(
         line_strain: eps,
         forebody_velocity: vf,
         height_above_ground: y[H] - p.ground_altitude_m,
+        separation: sep,
     };
     Ok(dy)
 }

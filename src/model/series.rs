@@ -43,7 +43,16 @@ pub struct Joint {
 /// slope would converge only linearly), a bisection whenever a step leaves the bracket.
 /// The members' curves are piecewise linear, so the iteration ends exactly once in the
 /// root's segment; the bracket bounds the rest.
-fn root(mut lo: f64, mut hi: f64, x0: f64, tol: f64, g: impl Fn(f64) -> (f64, f64)) -> f64 {
+/// `floor`: the scale below which a step in `x` counts as absolute rather than relative
+/// (a strain's 1e-3; a stretch that may be any small length passes the smallest normal).
+fn root(
+    mut lo: f64,
+    mut hi: f64,
+    x0: f64,
+    tol: f64,
+    floor: f64,
+    g: impl Fn(f64) -> (f64, f64),
+) -> f64 {
     let mut x = x0.clamp(lo, hi);
     let mut prev: Option<(f64, f64)> = None;
     for _ in 0..100 {
@@ -69,7 +78,7 @@ fn root(mut lo: f64, mut hi: f64, x0: f64, tol: f64, g: impl Fn(f64) -> (f64, f6
         } else {
             0.5 * (lo + hi)
         };
-        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-3)
+        if (next - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(floor)
             || hi - lo <= f64::EPSILON * hi.abs()
         {
             return next;
@@ -168,7 +177,7 @@ pub fn phase2(
         let (a, a_d, _) = pull_el(d, ell);
         (fr - a, kr + lr * a_d)
     };
-    let e0 = root(0.0, hi, 0.0, tol, g_el);
+    let e0 = root(0.0, hi, 0.0, tol, 1e-3, g_el);
     // The rate's division (tangent compliances at the elastic balance).
     let (_, d, ell) = geom(e0);
     let (_, a_d, a_r) = pull_el(d, ell);
@@ -183,7 +192,7 @@ pub fn phase2(
         (fr, over_r, fl, over_l, d, ell, ell_dot)
     };
     let e = if rate_dependent(&r.member) || rate_dependent(lines) {
-        root(0.0, hi, e0, tol, |e| {
+        root(0.0, hi, e0, tol, 1e-3, |e| {
             let (fr, _, fl, _, d, ell, _) = full(e);
             let (_, kr) = r.member.curve.load_and_slope(e);
             let (_, a_d, _) = pull_el(d, ell);
@@ -219,6 +228,15 @@ pub fn phase2(
 /// Returns the balance at no strip (`l_dot = 0`) and `b`, the tension's fall per unit
 /// strip rate (`T = a - b l_dot`, the damping's share: exact for undamped members, and
 /// for damped ones each damper counted at its share of the rate).
+///
+/// Past the riser's end the column's stretch `sep - l` divides between the riser (length
+/// `L_r`) and the lines' deployed part (`l - L_r`, from nothing at the riser's end). The
+/// unknown of the balance is the stretch of the shorter of the two, in metres: the
+/// other's is the rest. So a member of any length keeps its strain to rounding - as the
+/// strip carries the column through the riser's end the lines' part is micrometres long,
+/// and its strain, taken from the riser's strain as `(sep - L_r (1 + e_r)) / (l - L_r) -
+/// 1`, would be the rounding of a difference divided by micrometres (it read slack, the
+/// strip stalled and the riser strained on at no tension).
 pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: bool) -> (Joint, f64) {
     let lr = r.length_m;
     let force = |m: &Member, e: f64, e_dot: f64| -> (f64, bool) {
@@ -259,8 +277,8 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
     }
     let lp = l - lr;
     let n = lines.count;
-    let e_l_of = |e: f64| (sep - lr * (1.0 + e)) / lp - 1.0;
-    if e_l_of(0.0) <= 0.0 {
+    let stretch = sep - l;
+    if stretch <= 0.0 {
         // Slack: equal strains, the column's.
         let e = sep / l - 1.0;
         return (
@@ -275,39 +293,63 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
             0.0,
         );
     }
-    let hi = sep / lr - 1.0;
+    // (riser strain, line strain) at stretch `x` of the shorter member.
+    let lines_short = lp <= lr;
+    let strains = |x: f64| {
+        if lines_short {
+            ((stretch - x) / lr, x / lp)
+        } else {
+            (x / lr, (stretch - x) / lp)
+        }
+    };
+    // The balance's residual, increasing in `x`, from the two forces; its slope from the
+    // two tangents.
+    let residual = |fr: f64, fl: f64| if lines_short { fl - fr } else { fr - fl };
     let tol = BALANCE * r.member.rated_strength_n;
-    let slopes = |e: f64| {
-        let (_, kr) = r.member.curve.load_and_slope(e);
-        let (_, kl) = lines.curve.load_and_slope(e_l_of(e));
+    let slopes = |x: f64| {
+        let (er, el) = strains(x);
+        let (_, kr) = r.member.curve.load_and_slope(er);
+        let (_, kl) = lines.curve.load_and_slope(el);
         (kr, kl)
     };
-    let g_el = |e: f64| {
-        let (fr, kr) = r.member.curve.load_and_slope(e);
-        let (pl, kl) = lines.curve.load_and_slope(e_l_of(e));
-        (fr - n * pl, kr + n * kl * lr / lp)
-    };
-    let e0 = root(0.0, hi, 0.0, tol, g_el);
-    let (kr, kl) = slopes(e0);
+    let slope = |kr: f64, kl: f64| kr / lr + n * kl / lp;
+    let x0 = root(0.0, stretch, 0.0, tol, f64::MIN_POSITIVE, |x| {
+        let (er, el) = strains(x);
+        let (fr, kr) = r.member.curve.load_and_slope(er);
+        let (pl, kl) = lines.curve.load_and_slope(el);
+        (residual(fr, n * pl), slope(kr, kl))
+    });
+    // The rate's division (tangent compliances at the elastic balance): the riser's
+    // strain rate `N k_l dv / den`, the lines' `k_r dv / den` (the two stretch rates add
+    // up to `dv`), equal strain rates where neither member has a tangent.
+    let (kr, kl) = slopes(x0);
     let den = kr * lp + n * kl * lr;
-    let e_dot = n * kl * dv / den;
-    let el_dot = (dv - lr * e_dot) / lp;
-    let e = if rate_dependent(&r.member) || rate_dependent(lines) {
-        root(0.0, hi, e0, tol, |e| {
-            let (fr, _) = force(&r.member, e, e_dot);
-            let (fl, _) = force(lines, e_l_of(e), el_dot);
-            let (kr, kl) = slopes(e);
-            (fr - fl, kr + n * kl * lr / lp)
+    let (e_dot, el_dot) = if den > 0.0 {
+        (n * kl * dv / den, kr * dv / den)
+    } else {
+        (dv / l, dv / l)
+    };
+    let x = if rate_dependent(&r.member) || rate_dependent(lines) {
+        root(0.0, stretch, x0, tol, f64::MIN_POSITIVE, |x| {
+            let (er, el) = strains(x);
+            let (fr, _) = force(&r.member, er, e_dot);
+            let (fl, _) = force(lines, el, el_dot);
+            let (kr, kl) = slopes(x);
+            (residual(fr, fl), slope(kr, kl))
         })
     } else {
-        e0
+        x0
     };
+    let (e, e_l) = strains(x);
     let (fr, over_r) = force(&r.member, e, e_dot);
-    let e_l = e_l_of(e);
     // The lines' tension is the riser's (the balance); only their range is read here.
     let (_, over_l) = force(lines, e_l, el_dot);
-    let b = (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr)
-        / den;
+    let b = if den > 0.0 {
+        (1.0 + e_l) * n * (r.member.damping_n_s * r.member.count * kl + lines.damping_n_s * kr)
+            / den
+    } else {
+        0.0
+    };
     (
         Joint {
             riser_strain: e,

@@ -110,7 +110,7 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
     ) -> Result<O, StepFailure<E>> {
         let h = self.h();
-        let (p, out) = Point::start(self.point().tol, t, y, f)?;
+        let (p, out) = self.point().again(t, y, f)?;
         *self = Self::at(p);
         self.set_h(h);
         Ok(out)
@@ -123,6 +123,11 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
     /// by Newton iterations (`Sdirk4`; a Rosenbrock method keeps its own, its order rests
     /// on the Jacobian's accuracy).
     fn set_jacobian_scales(&mut self, _scales: [f64; N]) {}
+    /// Per-component absolute tolerances (`Point::atol`), kept across restarts and
+    /// switches of method.
+    fn set_atol(&mut self, atol: [f64; N]) {
+        self.point_mut().atol = atol;
+    }
     /// Takes one accepted step of at most `h_limit`. `f` gives the derivative and the
     /// outputs (used at the step's end point), `d` the derivative alone (inner stages).
     fn step<E>(
@@ -162,6 +167,9 @@ pub trait Stepper<const N: usize, O: Clone>: Sized {
 #[derive(Debug, Clone)]
 pub struct Point<const N: usize> {
     pub tol: Tolerances,
+    /// The absolute tolerance of each component (`tol.atol` for every one unless the
+    /// caller sets them by their physical scale, `Stepper::set_atol`).
+    pub atol: [f64; N],
     pub t: f64,
     pub y: SVector<f64, N>,
     pub f: SVector<f64, N>,
@@ -183,6 +191,7 @@ impl<const N: usize> Point<N> {
         }
         let point = Point {
             tol,
+            atol: [tol.atol; N],
             t,
             y,
             f: f0,
@@ -195,8 +204,21 @@ impl<const N: usize> Point<N> {
         Ok((point, out))
     }
 
+    /// The point `(t, y)` after a discontinuity, with these tolerances (the
+    /// per-component ones too) and `f` evaluated there.
+    pub fn again<O, E>(
+        &self,
+        t: f64,
+        y: SVector<f64, N>,
+        f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
+    ) -> Result<(Self, O), StepFailure<E>> {
+        let (mut p, out) = Point::start(self.tol, t, y, f)?;
+        p.atol = self.atol;
+        Ok((p, out))
+    }
+
     /// The error norm of a trial step from `y0` to `y1` with error estimate `e`: the
-    /// root mean square of `e_i / (atol + rtol max(|y0_i|, |y1_i|))`; <= 1 passes.
+    /// root mean square of `e_i / (atol_i + rtol max(|y0_i|, |y1_i|))`; <= 1 passes.
     pub fn error_norm(
         &self,
         y0: &SVector<f64, N>,
@@ -206,7 +228,7 @@ impl<const N: usize> Point<N> {
         let tol = self.tol;
         let mut sum = 0.0;
         for i in 0..N {
-            let sc = tol.atol + tol.rtol * y0[i].abs().max(y1[i].abs());
+            let sc = self.atol[i] + tol.rtol * y0[i].abs().max(y1[i].abs());
             sum += (e[i] / sc).powi(2);
         }
         (sum / N as f64).sqrt()

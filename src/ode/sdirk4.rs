@@ -283,7 +283,7 @@ impl<const N: usize, O: Clone> Stepper<N, O> for Sdirk4<N> {
         f: &mut impl FnMut(f64, &SVector<f64, N>) -> Result<Eval<N, O>, E>,
     ) -> Result<O, StepFailure<E>> {
         let h = self.p.h;
-        let (p, out) = Point::start(self.p.tol, t, y, f)?;
+        let (p, out) = self.p.again(t, y, f)?;
         self.p = p;
         self.p.h = h;
         self.jac_fresh = false;

@@ -51,22 +51,20 @@ impl Member {
     }
 
     /// Force of one member at strain `eps` (> 0) and strain rate `eps_dot` without the
-    /// damping term: the loading curve while the strain is not falling; while it falls,
-    /// `P_L - (P_L - P_U) tanh(-eps_dot / hysteresis_rate)` (continuous in the rate, the
-    /// unloading curve once the strain falls faster than a few times the rate scale).
-    /// Also whether the strain is past the loading curve's last point.
+    /// damping term: `P_L - (P_L - P_U) w(-eps_dot / hysteresis_rate)`, with the
+    /// unloading weight `w` (`unloading_weight`) 0 while the strain rises faster than a
+    /// hundredth of the rate scale (the loading curve), 1 once it falls faster than a few
+    /// times it (the unloading curve), and smooth in between. Also whether the strain is
+    /// past the loading curve's last point.
     #[inline]
     pub fn hysteretic_load(&self, eps: f64, eps_dot: f64) -> (f64, bool) {
         let (p, over) = self.curve.load(eps);
-        if eps_dot >= 0.0 {
-            return (p, over);
-        }
         let pu = match &self.unloading {
             Unloading::Elastic => return (p, over),
             Unloading::Fraction(r) => r * p,
             Unloading::Table(u) => u.load(eps).0.min(p),
         };
-        let w = tanh_of_positive(-eps_dot * self.hysteresis_time_s);
+        let w = unloading_weight(-eps_dot * self.hysteresis_time_s);
         (p - (p - pu) * w, over)
     }
 
@@ -83,6 +81,41 @@ impl Member {
             over,
         )
     }
+}
+
+/// Where the unloading weight turns from loading to unloading, as a fraction of the
+/// hysteresis rate scale: below `REST_RATE x hysteresis_rate` the law does not tell a
+/// rising strain from a falling one (docs/members.md, "At rest").
+pub const REST_RATE: f64 = 0.01;
+
+/// The unloading weight at `x = -eps_dot / rate`: `tanh(x)` for a falling strain and 0
+/// for a rising one, joined smoothly through `x = 0` by the smooth maximum
+/// `(a + sqrt(a^2 + d^2)) / 2` of `a = tanh(x)` and 0 over `d = REST_RATE`, less its
+/// value far on the loading side, so that `w(-inf) = 0` and `w(+inf) = 1` exactly (the
+/// loading and unloading curves are those of the input) and `w(0) = d/2 - d^2/4` (at
+/// rest the force lies that fraction of `P_L - P_U` below the loading curve: 0.2 % of
+/// `P_L` at `energy_return = 0.6`). Its slope at rest is half the unloading side's, on
+/// both sides: a member at rest is damped whichever way its strain moves, where the
+/// one-sided `max(tanh x, 0)` left it undamped on the loading side and had a kink
+/// there, which an integrator stepping through the small motions about a settled state
+/// could only resolve in steps of a fraction of their period (docs/integrators.md).
+#[inline]
+pub fn unloading_weight(x: f64) -> f64 {
+    const D2: f64 = REST_RATE * REST_RATE;
+    let a = if x >= 0.0 {
+        tanh_of_positive(x)
+    } else {
+        -tanh_of_positive(-x)
+    };
+    let s = (a * a + D2).sqrt();
+    // The smooth maximum, without cancellation on the loading side (a < 0).
+    let smax = if a >= 0.0 {
+        0.5 * (a + s)
+    } else {
+        0.5 * D2 / (s - a)
+    };
+    let far = 0.5 * D2 / ((1.0 + D2).sqrt() + 1.0);
+    smax - far
 }
 
 /// `tanh(x)` for `x > 0`. Written out because the library `tanh` goes through `expm1`

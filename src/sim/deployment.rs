@@ -64,6 +64,8 @@ pub(super) enum Guard {
     Apogee,
     /// The forebody reaches the ground: the run ends (`super::touchdown`).
     Ground,
+    /// The pack comes back onto the forebody: the deployment has failed.
+    Separation,
 }
 
 /// What phase I's handlers work with.
@@ -142,8 +144,16 @@ impl<'a> Deployment<'a> {
 
     /// Line stretch: the cut delay, the bag response time, and either the release (a
     /// response shorter than the cut delay) or the lock of the strip until it.
-    fn line_stretch(&mut self, r: &mut Run, at: &At<'_, { phase1::N }>) -> Result<(), SimError> {
+    fn line_stretch(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+        at: &At<'_, { phase1::N }>,
+    ) -> Result<(), SimError> {
         let t = at.t;
+        // The snatch window opens here; before it, the riser's own (the pack jerked out on
+        // it), never called a snatch.
+        self.close_riser_stretch(r, peaks)?;
         let q = at.out.derived.dynamic_pressure_pa;
         // Without a cutter the canopy is free once its lines are out: the response time
         // counts from line stretch (as it does with a cutter the lines never reached).
@@ -208,7 +218,66 @@ impl<'a> Deployment<'a> {
         peaks: &mut PeakTracker<{ phase1::N }, Mode>,
     ) -> Result<(), SimError> {
         if r.s.line_stretch_t_s.is_some() {
-            self.close_snatch(r, peaks)?;
+            self.close_snatch(r, peaks)
+        } else {
+            self.close_riser_stretch(r, peaks)
+        }
+    }
+
+    /// Whether the deployment can no longer go on, and why: the pack is closing on the
+    /// forebody (`v_b > v_f`) with the column slack (nothing stored in a member to push it
+    /// away), and its drag per unit mass is at most the forebody's. Both share one path,
+    /// one air density and one gravity per unit mass, so from there on the pack's speed
+    /// is never below the forebody's (the comparison theorem for `dv/dt = g sin(gamma) -
+    /// rho (CDS / m) v^2 / 2`, whose right-hand side is the larger for the smaller `CDS /
+    /// m` at every speed): the separation only shrinks, the column never comes taut
+    /// again, and the pack would fall back onto the forebody (or trail it, slack, to the
+    /// ground). A bag on a static line is held by the aircraft: never.
+    fn cannot_separate(&self, o: &crate::model::Outputs) -> Option<String> {
+        let p = self.p;
+        if p.bag_launch == crate::params::BagLaunch::StaticLine {
+            return None;
+        }
+        let closing = o.state.bag_velocity_m_s - o.state.forebody_velocity_m_s;
+        let slack = o.geom.line_strain < 0.0;
+        let (m1, m2) = (o.coef.forebody_mass_kg, o.coef.bag_mass_kg);
+        let pack = p.pilot_drag_area_m2 / m2;
+        let forebody = p.forebody_drag_area_m2 / m1;
+        (closing > 0.0 && slack && m2 > 0.0 && pack <= forebody).then(|| {
+            format!(
+                "the pack is closing on the forebody at {closing:.2} m/s with its column slack, \
+                 and nothing can pull it away again: its drag area per unit mass ({pack:.3e} \
+                 m^2/kg) is at most the forebody's ({forebody:.3e} m^2/kg), both fall under \
+                 the same gravity, and no member holds energy"
+            )
+        })
+    }
+
+    /// Closes the window from first motion to line stretch: with a riser, its refined
+    /// maximum is the riser stretch (`Summary::riser_stretch`); without one the lines'
+    /// strip tension before line stretch is no peak of the deployment's.
+    fn close_riser_stretch(
+        &mut self,
+        r: &mut Run,
+        peaks: &mut PeakTracker<{ phase1::N }, Mode>,
+    ) -> Result<(), SimError> {
+        let pk = close_window::<{ phase1::N }, Self>(self.p, peaks);
+        if let (Some(pk), Some(_)) = (pk, &self.p.riser) {
+            if pk.load_n > 0.0 {
+                let (tp, load, accel) = (pk.t, pk.load_n, pk.deceleration_g);
+                r.s.riser_stretch = Some(Peak {
+                    peak_load_n: load,
+                    peak_load_lbf: n_to_lbf(load),
+                    t_s: tp,
+                    deceleration_g: accel,
+                });
+                r.emit(
+                    Event::new(EventKind::RiserStretch, tp)
+                        .with("load_n", load)
+                        .with("load_lbf", n_to_lbf(load))
+                        .with("deceleration_g", accel),
+                )?;
+            }
         }
         Ok(())
     }
@@ -254,6 +323,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         Guard::LineStrain,
         Guard::Apogee,
         Guard::Ground,
+        Guard::Separation,
     ];
 
     fn guard(s: &Guards, g: Guard) -> Option<f64> {
@@ -265,6 +335,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             Guard::LineStrain => Some(s.line_strain),
             Guard::Apogee => Some(s.forebody_velocity),
             Guard::Ground => Some(s.height_above_ground),
+            Guard::Separation => Some(s.separation),
         }
     }
     fn mode(&self) -> Mode {
@@ -295,6 +366,13 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             self.stopped(r, peaks)?;
             return Ok(Flow::Stop(super::touchdown(r, at.t, at.out)?));
         }
+        if g == Guard::Separation && c.prev > 0.0 && c.now <= 0.0 {
+            self.stopped(r, peaks)?;
+            return Ok(Flow::Stop(Stop::Done(format!(
+                "the pack came back onto the forebody at {:.2} m/s (the model has no contact between them)",
+                at.out.state.bag_velocity_m_s - at.out.state.forebody_velocity_m_s
+            ))));
+        }
         // The strip law's switches are settled at the restart.
         if g != Guard::Station {
             return Ok(Flow::Restart);
@@ -306,7 +384,7 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
                 self.t_cut = Some(at.t);
                 r.emit(Event::new(EventKind::Cutter, at.t).with("station_m", sigma))?;
             }
-            Station::LineStretch => self.line_stretch(r, at)?,
+            Station::LineStretch => self.line_stretch(r, peaks, at)?,
             Station::FullExtension => {
                 self.full_extension(r, peaks, at)?;
                 return Ok(Flow::Exit(
@@ -356,6 +434,16 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
         peaks: &mut PeakTracker<{ phase1::N }, Mode>,
     ) -> Result<(), SimError> {
         self.stopped(r, peaks)
+    }
+
+    fn settled(&mut self, cx: &mut Cx1, _f1: &phase1::Y) -> Handled<{ phase1::N }> {
+        match self.cannot_separate(cx.at.out) {
+            Some(why) => {
+                self.stopped(cx.r, cx.peaks)?;
+                Ok(Flow::Stop(Stop::Done(why)))
+            }
+            None => Ok(Flow::Continue),
+        }
     }
 
     fn restart(

@@ -53,6 +53,11 @@ pub(super) trait Phase<const N: usize> {
     /// Factors on the finite-difference increments of a Newton method's Jacobian, per
     /// state component (`ode::Stepper::set_jacobian_scales`).
     const JACOBIAN_SCALES: [f64; N] = [1.0; N];
+    /// The absolute tolerance of each state: `integrator.atol` for every one unless the
+    /// phase gives some a physical scale (`Stepper::set_atol`).
+    fn atol(&self, p: &Params) -> [f64; N] {
+        [p.atol; N]
+    }
     /// Bookkeeping of the summary after a step is recorded.
     fn recorded(&mut self, _r: &mut Run, _out: &Outputs) {}
     /// Fills the impulses of a velocity jump from `before` to `after` (the restart's) into
@@ -269,6 +274,7 @@ pub(super) fn drive<const N: usize, P: Phase<N>, S: Stepper<N, Box<(Outputs, P::
         .map_err(fail)
         .map_err(|e| with_time(e, t0))?;
     integ.set_jacobian_scales(P::JACOBIAN_SCALES);
+    integ.set_atol(phase.atol(p));
     loop {
         if r.cancelled() {
             phase.cancelled(r, &mut peaks)?;

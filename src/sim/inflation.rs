@@ -307,6 +307,23 @@ impl Phase<{ phase2::N }> for Inflation<'_> {
         s
     };
 
+    /// The radial velocities by their physical scale: `rtol` times the deployment
+    /// velocity (the speed the inflation's radial motions are driven by, reached in every
+    /// fill), not `atol` alone. They sit near zero in every steady state (a reefed stage,
+    /// the descent), where `atol` (1e-9 m/s by default) would have the integrator
+    /// resolve motions of nanometres per second: at the hysteresis law's zero-rate kink
+    /// the settled descent kept a creep of the skirt radius of 1e-8 m/s that held the
+    /// steps to ~1e-4 s (docs/integrators.md). Every other state keeps `atol`: its own
+    /// magnitude (positions, axial velocities, radii) sets its error scale through
+    /// `rtol`.
+    fn atol(&self, p: &Params) -> [f64; phase2::N] {
+        let mut a = [p.atol; phase2::N];
+        let radial = p.atol.max(p.rtol * p.deployment_velocity_m_s.abs());
+        a[phase2::US] = radial;
+        a[phase2::UC] = radial;
+        a
+    }
+
     /// `integrator.max_step` up to full open, `integrator.descent_max_step` after it:
     /// the descent's step follows its own time scale (docs/integrators.md).
     fn max_step(&self) -> f64 {

@@ -174,7 +174,12 @@ where
                     && !matches!(
                         name.as_str(),
                         // The integrator's own switches are not events of the flight.
-                        "first_motion" | "end" | "stage_peak" | "snatch_peak" | "integrator_switch"
+                        "first_motion"
+                            | "end"
+                            | "stage_peak"
+                            | "snatch_peak"
+                            | "riser_stretch"
+                            | "integrator_switch"
                     )
             })
             .collect();
