@@ -35,7 +35,13 @@ pub const STATE_NAMES: [&str; N] = [
 pub struct Guards {
     /// Line force in excess of the bag's internal force, T - F_bag (not while locked).
     pub strip_force: Option<f64>,
-    /// Bag speed below the forebody's, v_f - v_b (not while locked).
+    /// Bag speed below the forebody's, less the strip law's velocity resolution (its
+    /// floor), v_f - v_b + floor (not while locked): the strip runs while this is
+    /// positive and the line force exceeds the bag's internal force. Within the floor of
+    /// zero the strip law does not resolve the sign of `v_f - v_b` (it divides by the
+    /// floor there): a bag towed at the forebody's speed (`v_f = v_b`, as after a long
+    /// bag response time) under a pull above its internal force strips, as it must - the
+    /// pull drops to the internal force and the bag falls behind.
     pub strip_velocity: Option<f64>,
     /// `v_f - v_b` less the strip rate's velocity floor, while the strip runs: the strip
     /// law's denominator `max(v_f - v_b, floor)` has a kink there (the strip rate's
@@ -296,7 +302,7 @@ fn compute(
     let free = mode.strip != Strip::Locked;
     *guards = Guards {
         strip_force: free.then_some(a - p.bag_internal_force_n),
-        strip_velocity: free.then_some(dv),
+        strip_velocity: free.then_some(dv + p.strip_velocity_floor_m_s),
         strip_floor: (mode.strip == Strip::Active).then_some(dv - p.strip_velocity_floor_m_s),
         station: l - mode.next_station_m,
         line_strain: eps,

@@ -496,15 +496,42 @@ mod tests {
     }
 
     #[test]
-    fn loading_and_rest_follow_the_loading_curve_and_elastic_members_lose_nothing() {
+    fn loading_follows_the_loading_curve_rest_lies_just_below_and_elastic_members_lose_nothing() {
         let m = member(Unloading::Fraction(0.5));
+        let d = member::REST_RATE;
         for e in [0.01, 0.07, 0.2, 0.3] {
             let p = m.curve.load(e).0;
-            assert_eq!(m.force(e, 3.0).0, p);
-            assert_eq!(m.force(e, 0.0).0, p);
-            // Continuous in the strain rate through zero.
-            assert!((m.force(e, -1e-9).0 - p).abs() < 1e-6 * p);
+            let pu = 0.5 * p;
+            // Loading a few rate scales fast: the loading curve (to the smooth maximum's
+            // tail, ~d^2 / (8 x^2) of P_L - P_U); unloading as fast: the unloading curve.
+            assert!((m.force(e, 3.0).0 - p).abs() < 1e-6 * p);
+            assert!((m.force(e, 1e3).0 - p).abs() < 1e-12 * p);
+            assert!((m.force(e, -1e3).0 - pu).abs() < 1e-12 * p);
+            // At rest, d/2 - d^2/4 of P_L - P_U below the loading curve (0.5 % of it).
+            let rest = p - (p - pu) * (0.5 * d - 0.25 * d * d);
+            assert!(
+                (m.force(e, 0.0).0 - rest).abs() < 1e-6 * (p - pu) * d,
+                "{e}"
+            );
         }
+        // The weight: 0 to 1, increasing (passive: a cycle never returns more than it
+        // took), and smooth through rest - its slope the same from both sides, half the
+        // unloading side's tanh slope.
+        let w = member::unloading_weight;
+        let mut last = -1.0;
+        for i in -400..=400 {
+            let x = i as f64 * 0.01;
+            let v = w(x);
+            assert!((0.0..=1.0).contains(&v) && v > last, "w({x}) = {v}");
+            last = v;
+        }
+        let h = 1e-7;
+        let left = (w(0.0) - w(-h)) / h;
+        let right = (w(h) - w(0.0)) / h;
+        assert!(
+            (left - 0.5).abs() < 1e-4 && (right - 0.5).abs() < 1e-4,
+            "{left} {right}"
+        );
         let (a, r) = cycle(&member(Unloading::Elastic), 0.2, 20.0);
         assert!((r - a).abs() < 1e-9 * a);
     }

@@ -52,7 +52,8 @@ fn stations(p: &Params) -> Vec<(f64, Station)> {
 pub(super) enum Guard {
     /// T - F_bag: the strip starts or stops.
     StripForce,
-    /// v_f - v_b: the bag catches up with the forebody and the strip stops.
+    /// v_f - v_b + floor: the bag catches up with the forebody (closes on it faster than
+    /// the strip law's velocity floor) and the strip stops, or falls behind and it may start.
     StripVelocity,
     /// v_f - v_b through the strip rate's velocity floor (a kink of the strip law).
     StripFloor,
@@ -467,13 +468,15 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
                     phase: Self::LABEL,
                 })?
                 .1;
-            // A bag with no internal force (a free pack) at taut lines that are
-            // lengthening: the pull is 0 = F_bag now and rises at once, with no crossing
-            // for the strip-force guard to find, so the strip starts here.
+            // A pack with no internal force (a free pack) falling behind the forebody
+            // strips at whatever pull its column has, none included: slack, it pays out
+            // nothing (the strip rate is the pull over the momentum flux, 0) and taut it
+            // strips at once, with no mode to change between the two - without it the
+            // pack paying out its lines as it separates switched strip on and off at
+            // every slack-taut crossing (7 million steps for 0.8 s).
             let pull = g.strip_force.unwrap_or(f64::NAN);
             let rising = g.strip_velocity.is_some_and(|x| x > 0.0);
-            let at_threshold =
-                pull == 0.0 && self.p.bag_internal_force_n == 0.0 && g.line_strain >= 0.0;
+            let at_threshold = pull >= 0.0 && self.p.bag_internal_force_n == 0.0;
             let active = rising && (pull > 0.0 || at_threshold);
             self.mode.strip = if active { Strip::Active } else { Strip::Idle };
             if active && !self.strip_started {

@@ -7,6 +7,7 @@ mod common;
 mod archive;
 mod campaign;
 mod cli;
+mod deployment;
 mod design;
 mod fit;
 mod fit_coverage;

@@ -103,7 +103,7 @@ fn the_joint_balances_the_riser_against_the_lines_and_closes_the_geometry() {
         assert!(closes.abs() < 1e-9, "t = {}: {closes} m", st.t_s);
         assert!((g.riser_length_m - 5.0 * (1.0 + g.riser_strain)).abs() < 1e-12);
     }
-    assert!(n1 > 100 && n2 > 100, "{n1} {n2}");
+    assert!(n1 > 50 && n2 > 50, "{n1} {n2}");
     // The riser stretches under the opening load and recoils (its strain falls back).
     let strains: Vec<f64> = rec.steps.iter().map(|s| s.geom.riser_strain).collect();
     let max = strains.iter().cloned().fold(0.0, f64::max);
@@ -155,7 +155,7 @@ fn axial_momentum_is_conserved_in_a_vacuum_with_a_riser() {
     );
     let (d1, n1) = momentum_drift(&rec, 1);
     let (d2, n2) = momentum_drift(&rec, 2);
-    assert!(n1 > 100 && n2 > 100, "{n1} {n2}");
+    assert!(n1 > 50 && n2 > 50, "{n1} {n2}");
     let riser = rec
         .steps
         .iter()

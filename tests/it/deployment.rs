@@ -1,0 +1,259 @@
+//! Phase I off the nominal path (docs/members.md, "Riser"; docs/inputs.md, "A deployment
+//! that cannot go on"): a riser carries the tension of its curve while the strip runs
+//! through its end, a concentrated mass is arrested by a linear column as a mass on a
+//! spring, a canopy released from a towed bag strips, a pack that cannot leave the
+//! forebody ends the run at once, and a drogue's settled descent costs what its dynamics
+//! need. The users' own inputs are the copies in `tests/data/inputs/cases/`.
+
+use super::inputs::{run_text, shipped};
+use super::physics::{event_t, run};
+use chutesim::config;
+use chutesim::record::NullRecorder;
+use chutesim::sim::{self, Outcome};
+use rayon::prelude::*;
+use std::path::Path;
+
+const CASES: &str = "tests/data/inputs/cases";
+const C23: &str = "configs/23ft-ribbon.toml";
+const LBF: f64 = 4.448_221_615_260_5;
+
+fn case(name: &str) -> String {
+    format!("{CASES}/{name}")
+}
+
+fn run_null(file: &str, sets: &[&str]) -> Outcome {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let (_, p) = config::load(Path::new(file), &sets).unwrap_or_else(|e| panic!("{e}"));
+    sim::run(&p, &mut NullRecorder, None)
+}
+
+#[test]
+fn a_riser_strained_in_phase_one_carries_its_tension_and_the_strip_runs_through_its_end() {
+    // Guards the stall at the riser's end: the lines' part of the column, micrometres
+    // long, read slack; the strip stopped at exactly 4 m while the riser strained to 12.5 %
+    // at zero tension, then snapped to 8.2 kN, reported as an 83-g "snatch".
+    let (o, rec) = run(&case("main-bagged-riser.toml"), &[]);
+    let s = &o.summary;
+    assert_eq!(s.status, "ok", "{:?}", s.error);
+    let t_ls = s.line_stretch_t_s.expect("line stretch");
+    let riser_m = 4.0;
+    let mut past_end = 0;
+    let mut prev: Option<&chutesim::model::Outputs> = None;
+    for st in rec.steps.iter().filter(|x| x.state.phase == 1) {
+        let (e, t) = (st.geom.riser_strain, st.forces.riser_tension_n);
+        assert!(
+            !(e > 0.01 && t <= 0.0),
+            "t = {}: riser strain {e} at tension {t}",
+            st.state.t_s
+        );
+        if let Some(p) = prev {
+            // No step with the deployed length standing still while the column strains
+            // on at no tension (before line stretch, with the strip free to run).
+            let still = st.state.deployed_length_m == p.state.deployed_length_m;
+            if still && st.state.t_s < t_ls && st.geom.riser_strain > p.geom.riser_strain {
+                assert!(t > 0.0, "t = {}: a stall at zero tension", st.state.t_s);
+            }
+        }
+        if st.state.deployed_length_m > riser_m + 0.01 && st.state.t_s < t_ls {
+            past_end += 1;
+        }
+        prev = Some(st);
+    }
+    assert!(past_end > 10, "{past_end} steps past the riser's end");
+    // The peak before line stretch is the riser's, not a snatch: near the strip's own
+    // tension (the bag's 20-N internal force and the momentum the strip carries off; an
+    // independent implementation of the column: 21 N), and line stretch at its time
+    // (1.266 s there).
+    let rs = s.riser_stretch.expect("a riser stretch peak");
+    assert!(rs.t_s < t_ls);
+    assert!(
+        rs.peak_load_n > 20.0 && rs.peak_load_n < 30.0,
+        "{}",
+        rs.peak_load_n
+    );
+    assert!(
+        (t_ls - 1.266).abs() < 0.01 * 1.266,
+        "line stretch at {t_ls}"
+    );
+    assert!(event_t(&o, "riser_stretch").is_some());
+    let snatch = s.snatch.expect("a snatch");
+    assert!(
+        snatch.t_s >= t_ls,
+        "{} before line stretch {t_ls}",
+        snatch.t_s
+    );
+}
+
+/// The 23-ft in a vacuum, with a linear riser and linear lines, its canopy held in the
+/// bag for a second: at line stretch the bag and packed canopy are one mass on the
+/// stretched column.
+fn arrest(riser: &str) -> (Outcome, chutesim::record::MemoryRecorder) {
+    let text = format!("{}\n\n[riser]\n{riser}\n", shipped(C23));
+    run_text(
+        "arrest.toml",
+        &text,
+        &[
+            "atmosphere.density=0",
+            "environment.gravity=0",
+            "deployment.velocity=100 m/s",
+            "deployment.bag_ejection_velocity=20 m/s",
+            "bag.response_time=1 s",
+            "bag.internal_force=1 lbf",
+            "lines.energy_return=1",
+            "lines.load_strain=[[0, \"0 lbf\"], [\"10 %\", \"2000 lbf\"]]",
+            "simulation.end_time=0.7 s",
+        ],
+    )
+}
+
+#[test]
+fn a_concentrated_mass_is_arrested_by_a_linear_column_as_a_mass_on_a_spring() {
+    // Peak tension dv sqrt(k mu) (and the energy it stores, mu dv^2 / 2) for a column of
+    // series stiffness k arresting the relative motion dv of forebody and bag (reduced
+    // mass mu), from the tension T0 it already had: T_peak^2 = T0^2 + k mu dv^2.
+    let (lr, kr_strain) = (3.0, 30_000.0 * LBF / 0.10);
+    let (o, rec) = arrest(&format!(
+        "length = \"{lr} m\"\nmass = \"0.5 kg\"\nload_strain = [[0, \"0 lbf\"], [\"10 %\", \"30000 lbf\"]]"
+    ));
+    let t_ls = o.summary.line_stretch_t_s.expect("line stretch");
+    let at = rec.steps.iter().find(|x| x.state.t_s >= t_ls).unwrap();
+    let dv = at.state.forebody_velocity_m_s - at.state.bag_velocity_m_s;
+    let (m1, m2) = (at.coef.forebody_mass_kg, at.coef.bag_mass_kg);
+    let mu = m1 * m2 / (m1 + m2);
+    let lines_m = 23.75 * 0.3048;
+    let kl = 32.0 * 2000.0 * LBF / 0.10 / lines_m;
+    let k = 1.0 / (lr / kr_strain + 1.0 / kl);
+    let t0 = at.forces.riser_tension_n;
+    // The first maximum of the tension after line stretch, while the canopy is held.
+    let mut peak = 0.0f64;
+    for st in rec
+        .steps
+        .iter()
+        .filter(|x| x.state.t_s >= t_ls && x.state.phase == 1)
+    {
+        if st.forces.riser_tension_n < peak {
+            break;
+        }
+        peak = st.forces.riser_tension_n;
+    }
+    let want = (t0 * t0 + k * mu * dv * dv).sqrt();
+    assert!(dv > 1.0, "dv {dv}");
+    assert!(
+        (peak / want - 1.0).abs() < 0.02,
+        "peak {peak} N against dv sqrt(k mu) {want} N (dv {dv}, k {k}, mu {mu})"
+    );
+    let stored = peak * peak / (2.0 * k);
+    let kinetic = 0.5 * mu * dv * dv + t0 * t0 / (2.0 * k);
+    assert!(
+        (stored / kinetic - 1.0).abs() < 0.02,
+        "{stored} J against {kinetic} J"
+    );
+}
+
+#[test]
+fn a_canopy_released_from_a_towed_bag_strips_and_opens() {
+    // Guards the tow: after a long bag response time the bag is towed at the forebody's
+    // speed under a pull above its internal force; at the release the strip must start
+    // (it did not, and the run ended "the bag stopped 3.27 m short of full extension").
+    let named = [("2500 psf", "1 s"), ("1000 psf", "2 s")];
+    let mut cases: Vec<(String, String)> = named
+        .iter()
+        .map(|(q, t)| (q.to_string(), t.to_string()))
+        .collect();
+    for q in ["300 psf", "1000 psf", "2500 psf"] {
+        for t in ["0 s", "0.01 s", "0.05 s", "0.2 s", "0.5 s", "0.8 s", "1 s"] {
+            cases.push((q.to_string(), t.to_string()));
+        }
+    }
+    let bad: Vec<String> = cases
+        .par_iter()
+        .filter_map(|(q, t)| {
+            let o = run_null(
+                C23,
+                &[
+                    &format!("deployment.dynamic_pressure={q}"),
+                    &format!("bag.response_time={t}"),
+                ],
+            );
+            let s = &o.summary;
+            let ok = s.status == "ok" && s.full_open_t_s.is_some() && o.error.is_none();
+            (!ok).then(|| format!("{q}, {t}: {} {:?}", s.status, s.error))
+        })
+        .collect();
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn a_pack_that_cannot_leave_the_forebody_fails_when_that_is_known() {
+    // The bagged Hedy drogue ejected at 5 m/s from a rocket falling at its terminal
+    // velocity (0.5 m^2), its pilot giving it less drag per unit mass than the rocket
+    // has: the bag falls back onto the rocket, and the run ends as soon as its lines are
+    // slack and it closes - not on the ground.
+    let file = case("hedy-drogue-bagged.toml");
+    for pilot in ["0 m^2", "0.001 m^2"] {
+        let (o, rec) = run(
+            &file,
+            &[
+                &format!("pilot.drag_area={pilot}"),
+                "forebody.drag_area=0.5 m^2",
+            ],
+        );
+        let s = &o.summary;
+        assert_eq!(s.status, "failed", "{pilot}: {:?}", s.end_reason);
+        assert!(s.steps <= 20_000, "{pilot}: {} steps", s.steps);
+        assert!(s.end_t_s < 1.0, "{pilot}: ended at {}", s.end_t_s);
+        let why = s.error.as_deref().unwrap_or("");
+        assert!(why.starts_with("deployment failed"), "{why}");
+        assert!(
+            s.end_reason.contains("nothing can pull it away"),
+            "{}",
+            s.end_reason
+        );
+        // The pack never passes through the forebody.
+        for st in rec.steps.iter().filter(|x| x.state.phase == 1) {
+            assert!(st.geom.separation_m > 0.0, "t = {}", st.state.t_s);
+        }
+    }
+    // With the pilot's drag per unit mass above the rocket's, the bag falls behind again
+    // after it closes: the rule does not end that run.
+    let (o, _) = run(
+        &file,
+        &["forebody.drag_area=0.5 m^2", "pilot.drag_area=0.3 m^2"],
+    );
+    assert!(
+        !o.summary.end_reason.contains("nothing can pull it away"),
+        "{}",
+        o.summary.end_reason
+    );
+    // In a vacuum (no drag on either) the same bag, ejected, separates for ever.
+    let (v, _) = run(
+        &file,
+        &["atmosphere.density=0", "simulation.end_time=0.5 s"],
+    );
+    assert!(
+        !v.summary.end_reason.contains("nothing can pull it away"),
+        "{}",
+        v.summary.end_reason
+    );
+}
+
+#[test]
+fn a_drogue_s_settled_descent_costs_at_most_a_thousand_steps_a_second() {
+    // The bagged Hedy drogue (17 kg, 0.92 m): 1 300-2 700 steps per second after full
+    // open before the radial velocities' tolerance took their physical scale and the
+    // unloading law became smooth through rest (docs/integrators.md).
+    let (o, rec) = run(
+        &case("hedy-drogue-bagged.toml"),
+        &["simulation.after_full_open=10 s"],
+    );
+    assert_eq!(o.summary.status, "ok", "{:?}", o.summary.error);
+    let t_open = o.summary.full_open_t_s.expect("full open");
+    let (a, b) = (t_open + 1.0, o.summary.end_t_s);
+    let n = rec
+        .diagnostics
+        .iter()
+        .filter(|x| x.t_s > a && x.t_s <= b)
+        .count() as f64;
+    assert!(b - a > 5.0);
+    assert!(n / (b - a) <= 1000.0, "{} steps/s", n / (b - a));
+}
