@@ -103,7 +103,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
             b.display(),
             d.len()
         );
-        for l in d.iter().take(100) {
+        for l in &d {
             crate::outln!("  {l}");
         }
         return Ok(if fail {

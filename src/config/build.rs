@@ -14,10 +14,9 @@ use crate::units::G0;
 /// strain rates of a snatch (5-10 /s) or of a member ringing on its load (~10 /s), so
 /// that both see the unloading curve, large enough not to make the equations stiff.
 pub const DEFAULT_HYSTERESIS_RATE: f64 = 1.0;
-/// Default Baumgarte rate of the unilateral shape constraints, 1/s: above the radial and
-/// axial motions of a small canopy that the stabilisation law couples to when two
-/// constraints hold both radii at once (docs/integrators.md, "Two constraints at once").
-pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 1000.0;
+/// Default Baumgarte rate of the unilateral shape constraints, 1/s (MODEL.md section 4:
+/// a few hundred).
+pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 300.0;
 
 /// Builds validated parameters from a source (file plus overrides).
 pub fn build(src: &Source) -> Result<Params, ConfigError> {
