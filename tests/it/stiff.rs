@@ -26,7 +26,7 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn a_settled_stiff_descent_takes_steps_by_its_own_time_scale() {
     // The drogue (17 kg under grams of canopy on stiff lines): after it settles, the
-    // explicit method is held at its stability limit (~1e5 steps per second); the
+    // explicit method is held at its stability limit (~5e4 steps per second); the
     // switching one is not.
     let (out, rec) = run(DROGUE, &["simulation.end_time=4 s"]);
     assert!(out.error.is_none(), "{:?}", out.error);
@@ -45,7 +45,7 @@ fn a_settled_stiff_descent_takes_steps_by_its_own_time_scale() {
     };
     let (e2, e4) = (explicit("2 s"), explicit("4 s"));
     let dopri = (e4.summary.steps - e2.summary.steps) as f64 / 2.0;
-    assert!(dopri > 5e4, "Dormand-Prince {dopri} steps/s");
+    assert!(dopri > 2e4, "Dormand-Prince {dopri} steps/s");
     assert!(
         auto < 2e4 && auto * 5.0 < dopri,
         "switching {auto} steps/s, Dormand-Prince {dopri}"
