@@ -204,8 +204,7 @@ impl<const N: usize> Point<N> {
         Ok((point, out))
     }
 
-    /// The point `(t, y)` after a discontinuity, with these tolerances (the
-    /// per-component ones too) and `f` evaluated there.
+    /// The point `(t, y)` after a discontinuity, keeping these tolerances (per component).
     pub fn again<O, E>(
         &self,
         t: f64,

@@ -2,7 +2,9 @@
 //! its stations (density breakpoints, cutter, line stretch, full extension), the strip
 //! law's switches, the canopy release after the bag response time, and the snatch peak.
 
-use super::driver::{close_window, At, Crossing, Cx, DerivFn, EvalFn, Flow, Handled, Phase};
+use super::driver::{
+    close_window, At, Crossing, Cx, DerivFn, EvalFn, Flow, Handled, Phase, WindowPeak,
+};
 use super::peak::PeakTracker;
 use super::{Run, SimError, Stop};
 use crate::events::{Event, EventKind};
@@ -45,6 +47,22 @@ fn stations(p: &Params) -> Vec<(f64, Station)> {
     v.dedup_by(|b, a| (a.0 - b.0).abs() < 1e-9);
     v.retain(|s| s.0 > p.initial_length_m);
     v
+}
+
+/// A closed window's peak as the summary holds it, and its event of `kind`.
+fn booked(kind: EventKind, pk: &WindowPeak) -> (Peak, Event) {
+    let (load, lbf) = (pk.load_n, n_to_lbf(pk.load_n));
+    let peak = Peak {
+        peak_load_n: load,
+        peak_load_lbf: lbf,
+        t_s: pk.t,
+        deceleration_g: pk.deceleration_g,
+    };
+    let event = Event::new(kind, pk.t)
+        .with("load_n", load)
+        .with("load_lbf", lbf)
+        .with("deceleration_g", pk.deceleration_g);
+    (peak, event)
 }
 
 /// The guards of phase I.
@@ -265,19 +283,9 @@ impl<'a> Deployment<'a> {
         let pk = close_window::<{ phase1::N }, Self>(self.p, peaks);
         if let (Some(pk), Some(_)) = (pk, &self.p.riser) {
             if pk.load_n > 0.0 {
-                let (tp, load, accel) = (pk.t, pk.load_n, pk.deceleration_g);
-                r.s.riser_stretch = Some(Peak {
-                    peak_load_n: load,
-                    peak_load_lbf: n_to_lbf(load),
-                    t_s: tp,
-                    deceleration_g: accel,
-                });
-                r.emit(
-                    Event::new(EventKind::RiserStretch, tp)
-                        .with("load_n", load)
-                        .with("load_lbf", n_to_lbf(load))
-                        .with("deceleration_g", accel),
-                )?;
+                let (peak, event) = booked(EventKind::RiserStretch, &pk);
+                r.s.riser_stretch = Some(peak);
+                r.emit(event)?;
             }
         }
         Ok(())
@@ -291,20 +299,10 @@ impl<'a> Deployment<'a> {
     ) -> Result<(), SimError> {
         let p = self.p;
         if let Some(pk) = close_window::<{ phase1::N }, Self>(p, peaks) {
-            let (tp, load, accel) = (pk.t, pk.load_n, pk.deceleration_g);
-            r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| tp - t);
-            r.s.snatch = Some(Peak {
-                peak_load_n: load,
-                peak_load_lbf: n_to_lbf(load),
-                t_s: tp,
-                deceleration_g: accel,
-            });
-            r.emit(
-                Event::new(EventKind::SnatchPeak, tp)
-                    .with("load_n", load)
-                    .with("load_lbf", n_to_lbf(load))
-                    .with("deceleration_g", accel),
-            )?;
+            r.s.snatch_rise_s = r.s.line_stretch_t_s.map(|t| pk.t - t);
+            let (peak, event) = booked(EventKind::SnatchPeak, &pk);
+            r.s.snatch = Some(peak);
+            r.emit(event)?;
         }
         Ok(())
     }

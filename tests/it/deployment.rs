@@ -214,27 +214,17 @@ fn a_pack_that_cannot_leave_the_forebody_fails_when_that_is_known() {
             assert!(st.geom.separation_m > 0.0, "t = {}", st.state.t_s);
         }
     }
-    // With the pilot's drag per unit mass above the rocket's, the bag falls behind again
-    // after it closes: the rule does not end that run.
-    let (o, _) = run(
-        &file,
-        &["forebody.drag_area=0.5 m^2", "pilot.drag_area=0.3 m^2"],
-    );
-    assert!(
-        !o.summary.end_reason.contains("nothing can pull it away"),
-        "{}",
-        o.summary.end_reason
-    );
-    // In a vacuum (no drag on either) the same bag, ejected, separates for ever.
-    let (v, _) = run(
-        &file,
-        &["atmosphere.density=0", "simulation.end_time=0.5 s"],
-    );
-    assert!(
-        !v.summary.end_reason.contains("nothing can pull it away"),
-        "{}",
-        v.summary.end_reason
-    );
+    // Runs the rule must not end: with the pilot's drag per unit mass above the
+    // rocket's the bag falls behind again after it closes; in a vacuum (no drag on
+    // either) the ejected bag separates for ever.
+    for sets in [
+        ["forebody.drag_area=0.5 m^2", "pilot.drag_area=0.3 m^2"],
+        ["atmosphere.density=0", "simulation.end_time=0.5 s"],
+    ] {
+        let (o, _) = run(&file, &sets);
+        let why = &o.summary.end_reason;
+        assert!(!why.contains("nothing can pull it away"), "{sets:?}: {why}");
+    }
 }
 
 #[test]
