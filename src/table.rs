@@ -75,6 +75,24 @@ impl LoadStrain {
         (p, eps > self.strain[n - 1])
     }
 
+    /// The first segment's slope, N per unit strain.
+    pub fn slope_at_zero(&self) -> f64 {
+        self.slope[0]
+    }
+
+    /// `load` continued below zero strain with the first segment's slope (a negative
+    /// load): what a mode whose guard is the slack kink takes past it, so that its
+    /// trial stages and Jacobian differences see one smooth piece (the guard ends the
+    /// mode where the strain reaches 0; no continued value is ever the member's).
+    #[inline]
+    pub fn load_continued(&self, eps: f64) -> (f64, bool) {
+        if eps <= 0.0 {
+            (self.slope[0] * eps, false)
+        } else {
+            self.load(eps)
+        }
+    }
+
     /// Load per member at strain `eps`, and the slope of the curve there (N per unit
     /// strain; below zero strain the first segment's, which a Newton iteration on a
     /// slack member needs to come back).

@@ -153,12 +153,14 @@ fn compute(
         None => {
             let eps = sep / l - 1.0;
             let (p_eps, over) = if mode.strip == Strip::Active {
-                lines.curve.load(eps)
+                // Continued through the slack kink, the strip-strain guard's (the mode
+                // ends there): `LoadStrain::load_continued`.
+                lines.curve.load_continued(eps)
             } else {
                 lines.hysteretic_load(eps, eps_dot_fixed)
             };
             let c = lines.count * lines.damping_n_s;
-            let a = if eps <= 0.0 {
+            let a = if eps <= 0.0 && mode.strip != Strip::Active {
                 0.0
             } else {
                 lines.count * p_eps + c * eps_dot_fixed
@@ -178,14 +180,16 @@ fn compute(
     // exact 0 as its packed mass runs out at full extension, not a difference of two
     // large forces over a vanishing mass.
     let f_bag = p.bag_internal_force_n;
-    let (tension, l_dot, net_pull) = if eps <= 0.0 {
+    let active = mode.strip == Strip::Active;
+    let (tension, l_dot, net_pull) = if eps <= 0.0 && !active {
         (0.0, 0.0, 0.0)
-    } else if mode.strip == Strip::Active {
+    } else if active {
         // Solved together with l_dot = (T - F_bag) / (rho_l dv), linear in l_dot.
         let den = rho_l * dv_div + b;
         let l_dot = (a - f_bag) / den;
         let t = a - b * l_dot;
-        if t >= 0.0 {
+        // Below zero strain the continued pull (the guard ends the mode there).
+        if t >= 0.0 || eps <= 0.0 {
             (
                 t,
                 l_dot,

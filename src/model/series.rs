@@ -240,12 +240,13 @@ pub fn phase2(
 pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: bool) -> (Joint, f64) {
     let lr = r.length_m;
     let force = |m: &Member, e: f64, e_dot: f64| -> (f64, bool) {
-        if e <= 0.0 {
-            return (0.0, false);
-        }
         if loading {
-            let (p, over) = m.curve.load(e);
-            ((m.count * (p + m.damping_n_s * e_dot)).max(0.0), over)
+            // Continued through the slack kink (`LoadStrain::load_continued`).
+            let (p, over) = m.curve.load_continued(e);
+            let f = m.count * (p + m.damping_n_s * e_dot);
+            (if e > 0.0 { f.max(0.0) } else { f }, over)
+        } else if e <= 0.0 {
+            (0.0, false)
         } else {
             m.force(e, e_dot)
         }
@@ -255,7 +256,7 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
         let e = sep / l - 1.0;
         let e_dot = dv / l;
         let (t, over) = force(&r.member, e, e_dot);
-        let b = if e > 0.0 {
+        let b = if e > 0.0 || loading {
             r.member.count * r.member.damping_n_s * (1.0 + e) / l
         } else {
             0.0
@@ -279,15 +280,24 @@ pub fn phase1(r: &Riser, lines: &Member, l: f64, sep: f64, dv: f64, loading: boo
     let n = lines.count;
     let stretch = sep - l;
     if stretch <= 0.0 {
-        // Slack: equal strains, the column's.
+        // Slack: equal strains, the column's; while loading, the two first segments in
+        // series continued through the kink (no damping: `b` 0).
         let e = sep / l - 1.0;
+        let t = if loading {
+            let (kr, kl) = (r.member.curve.slope_at_zero(), lines.curve.slope_at_zero());
+            stretch / (lr / (r.member.count * kr) + lp / (n * kl))
+        } else {
+            0.0
+        };
         return (
             Joint {
                 riser_strain: e,
                 riser_strain_rate: dv / l,
+                riser_tension_n: t,
                 riser_length_m: lr * (1.0 + e),
                 line_strain: e,
                 line_strain_rate: dv / l,
+                line_force_n: t,
                 ..Joint::default()
             },
             0.0,

@@ -474,7 +474,8 @@ impl Phase<{ phase1::N }> for Deployment<'_> {
             // every slack-taut crossing (7 million steps for 0.8 s).
             let pull = g.strip_force.unwrap_or(f64::NAN);
             let rising = g.strip_velocity.is_some_and(|x| x > 0.0);
-            let at_threshold = pull >= 0.0 && self.p.bag_internal_force_n == 0.0;
+            let at_threshold =
+                pull >= 0.0 && self.p.bag_internal_force_n == 0.0 && g.line_strain >= 0.0;
             let active = rising && (pull > 0.0 || at_threshold);
             self.mode.strip = if active { Strip::Active } else { Strip::Idle };
             if active && !self.strip_started {
