@@ -228,6 +228,42 @@ fn a_pack_that_cannot_leave_the_forebody_fails_when_that_is_known() {
 }
 
 #[test]
+fn a_free_pack_that_falls_back_onto_the_rocket_costs_a_failed_run_s_worth() {
+    // The Hedy drogue as a free pack ejected at 2 m/s from a rocket that falls faster
+    // than its drag lets it: the pack (no drag) pays out its riser, slows against the
+    // rocket and closes on it. It ran 9.9 million steps (66 s, a 3.6-GB recording)
+    // before the run ended on the rule, and 3.6 million after, while it paid out its
+    // riser at the strip's momentum flux a hair above the slack kink (`LoadStrain::
+    // load_continued`). The bound: at most 20 000 steps, 3 s, a 20-MB recording.
+    let out = super::common::tmp("deployment", "free-pack.mcap");
+    let t0 = std::time::Instant::now();
+    let o = super::common::bin()
+        .args(["simulate", &case("hedy-free-pack.toml"), "--force", "-o"])
+        .arg(&out)
+        .args(["--set", "deployment.bag_ejection_velocity=2 m/s"])
+        .output()
+        .unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    let text = super::common::text(&o);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("deployment failed"), "{text}");
+    let bytes = std::fs::metadata(&out).unwrap().len();
+    assert!(bytes < 20_000_000, "{bytes} bytes recorded");
+    // Wall time is the machine's; steps are the run's (the bound on time is checked by
+    // the steps: a few hundred steps take milliseconds).
+    let (r, _) = run(
+        &case("hedy-free-pack.toml"),
+        &["deployment.bag_ejection_velocity=2 m/s"],
+    );
+    assert_eq!(r.summary.status, "failed");
+    assert!(
+        r.summary.steps <= 20_000,
+        "{} steps ({wall:.2} s)",
+        r.summary.steps
+    );
+}
+
+#[test]
 fn a_drogue_s_settled_descent_costs_at_most_a_thousand_steps_a_second() {
     // The bagged Hedy drogue (17 kg, 0.92 m): 1 300-2 700 steps per second after full
     // open before the radial velocities' tolerance took their physical scale and the
