@@ -19,6 +19,7 @@ use serde::Serialize;
 
 /// Where the location lies: a constant, or a line in a condition.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Location {
     Constant,
     Trend { space: TrendSpace },
@@ -26,6 +27,7 @@ pub enum Location {
 
 /// What an estimate says of its test's true value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Limit {
     /// An estimate with its measurement error (a two-sided interval).
     Observed,

@@ -425,6 +425,23 @@ fn text(prob: &Problem, r: &FitResult) -> String {
             c.verdict.residual_rms,
             c.verdict.noise.rms
         );
+        let _ = writeln!(o, "    judged by {}", c.verdict.judged_by);
+        if let Some(l) = &c.logger_check {
+            let _ = writeln!(
+                o,
+                "    logger check: {} ({} evaluations, {:.2} s)",
+                if l.filtered {
+                    l.text()
+                } else {
+                    format!(
+                        "no low-pass explains the log better than none (the best, {}-pole {} at {:.1} Hz: likelihood ratio {:.2}, below {:.2})",
+                        l.order, l.kind, l.cutoff_hz, l.likelihood_ratio, l.threshold
+                    )
+                },
+                l.evaluations,
+                l.wall_time_s
+            );
+        }
     }
     for n in &r.notes {
         let _ = writeln!(o, "  note: {n}");

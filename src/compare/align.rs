@@ -144,18 +144,24 @@ pub fn first_rise(t: &[f64], v: &[f64], threshold: Option<f64>) -> Option<usize>
         .filter(|x| x.is_finite())
         .fold(0.0, f64::max);
     let thr = threshold.unwrap_or(0.25 * big);
+    first_rise_of(t, v, &e, thr, (f64::NEG_INFINITY, f64::INFINITY))
+}
+
+/// `first_rise` on the excursion `e` already taken, above `thr`, of the stretches that
+/// start at times in `[a, b]` (a stretch runs on past `b`).
+fn first_rise_of(t: &[f64], v: &[f64], e: &[f64], thr: f64, (a, b): (f64, f64)) -> Option<usize> {
     if !(thr > 0.0) {
         return None;
     }
-    let mut i = 0;
-    while i < v.len() {
+    let mut i = t.partition_point(|x| *x < a);
+    while i < v.len() && t[i] <= b {
         if e[i] >= thr {
-            let a = i;
+            let s = i;
             while i < v.len() && e[i] >= thr {
                 i += 1;
             }
-            if t[i - 1] - t[a] >= 0.03 {
-                return (a..i).max_by(|&x, &y| v[x].total_cmp(&v[y]));
+            if t[i - 1] - t[s] >= 0.03 {
+                return (s..i).max_by(|&x, &y| v[x].total_cmp(&v[y]));
             }
         }
         i += 1;
@@ -235,22 +241,31 @@ pub fn align(
     .collect();
     if let (AlignMethod::Auto, None) = (method, seed_override) {
         // The load onsets, first sustained rise against first sustained rise (a log
-        // whose largest excursion is not the run's largest).
-        // One threshold for both, from the run's own largest excursion (the log's may
-        // be a landing or a pyrotechnic event several times the opening).
-        let big = excursion(&wt, &wv)
-            .into_iter()
-            .filter(|x| x.is_finite())
-            .fold(0.0, f64::max);
-        let thr = Some(0.25 * big);
-        if let (Some(lp), Some(sp)) = (first_rise(lt, lv, thr), first_rise(&wt, &wv, thr)) {
-            let lon = onset(lt, lv, lp);
+        // whose largest excursion is not the run's largest: a reefed opening, or a
+        // snatch before the opening). The run's threshold from its own largest
+        // excursion; the log's first rise is looked for before each of its candidates,
+        // over the run's span, above the same fraction of that candidate's excursion:
+        // what the log holds farther away (a launch, a burn) and the log's unit (a
+        // scale) then change nothing.
+        let se = excursion(&wt, &wv);
+        let big = se.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
+        let span = win.1 - win.0;
+        let le = excursion(lt, lv);
+        if let Some(sp) = first_rise_of(&wt, &wv, &se, 0.25 * big, (win.0, win.1)) {
             let son = onset(&wt, &wv, sp);
-            if candidates
-                .iter()
-                .all(|c| (c.1 - lon).abs() > 0.05 || (c.2 - son).abs() > 0.05)
-            {
-                candidates.push((lp, lon, son, "the load onset (the first sustained rise)"));
+            let peaks: Vec<usize> = candidates.iter().map(|c| c.0).collect();
+            for p in peaks {
+                let (a, b) = (lt[p] - span, lt[p]);
+                let Some(lp) = first_rise_of(lt, lv, &le, 0.25 * le[p], (a, b)) else {
+                    continue;
+                };
+                let lon = onset(lt, lv, lp);
+                if candidates
+                    .iter()
+                    .all(|c| (c.1 - lon).abs() > 0.05 || (c.2 - son).abs() > 0.05)
+                {
+                    candidates.push((lp, lon, son, "the load onset (the first sustained rise)"));
+                }
             }
         }
     }

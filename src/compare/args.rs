@@ -44,6 +44,10 @@ pub struct LogArgs {
     #[arg(long, value_enum)]
     #[serde(deserialize_with = "some_value")]
     pub accel_unit: Option<AccelUnit>,
+    /// Compare the log in its unit as given even where its steady level (1 g at rest,
+    /// in a steady descent, or in free fall with gravity removed) is 1 g in another.
+    #[arg(long)]
+    pub accept_unit: bool,
     /// Whether the log includes gravity (1 g at rest) or had it removed (0 at rest).
     #[arg(long, value_enum, default_value = "keep")]
     #[serde(deserialize_with = "value")]
@@ -106,6 +110,7 @@ impl Default for LogArgs {
             accel_cols: vec![],
             time_unit: None,
             accel_unit: None,
+            accept_unit: false,
             gravity: GravityArg::Keep,
             invert: false,
             no_invert: false,
@@ -212,6 +217,7 @@ impl LogArgs {
             accel_cols: self.accel_cols.clone(),
             time_unit: self.time_unit,
             accel_unit: self.accel_unit,
+            accept_unit: self.accept_unit,
             gravity_removed: self.gravity == GravityArg::Remove,
             polarity: match (self.invert, self.no_invert) {
                 (true, _) => PolarityChoice::Inverted,

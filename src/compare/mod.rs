@@ -337,17 +337,25 @@ pub struct PhasePeak {
     pub phase: String,
     pub t0_s: f64,
     pub t1_s: f64,
-    /// The simulated peak on the comparison grid (what the differences compare).
+    /// The simulated peak on the comparison grid (what the metrics compare).
     pub simulated: f64,
     pub simulated_t_s: f64,
     /// The run's own peak in the phase, at its integration steps (a grid coarser than
     /// the load's rise can miss most of it: a 100-Hz grid reads a 2-g snatch as 0.17 g).
     pub run_peak: f64,
     pub run_peak_t_s: f64,
+    /// The log's own largest sample in the phase (as compared: its sign, its gravity,
+    /// its filter), at its recording time: what a user reads off the log.
     pub measured: f64,
     pub measured_t_s: f64,
+    /// The measured curve's peak on the comparison grid (the resampling shaves a
+    /// sharp peak: the grid's points fall between the log's samples).
+    pub measured_grid: f64,
+    pub measured_grid_t_s: f64,
+    /// `run_peak - measured`: the run's own peak against the log's own sample.
     pub difference: f64,
     pub relative_difference: f64,
+    /// `run_peak_t_s - measured_t_s`.
     pub time_difference_s: f64,
 }
 
@@ -378,40 +386,53 @@ pub fn phase_windows(sim: &SimSignal) -> Vec<(String, f64, f64)> {
     w
 }
 
-/// Peak of each phase on the common grid.
+/// The largest of `v` at the `t` within `[a, b]` (index), the first of equal ones.
+fn peak_in(t: &[f64], v: &[f64], a: f64, b: f64) -> Option<usize> {
+    (0..t.len())
+        .filter(|&k| t[k] >= a && t[k] <= b && v[k].is_finite())
+        .max_by(|&x, &y| v[x].total_cmp(&v[y]).then(y.cmp(&x)))
+}
+
+/// Peak of each phase: on the common grid (`grid_t`, simulated `c`, measured `m`), at
+/// the run's own steps, and at the log's own samples (`log_t` on the recording's time
+/// base, `log_v` as compared), each within the phase and the grid's span.
 pub fn phase_peaks(
     sim: &SimSignal,
     windows: &[(String, f64, f64)],
     grid_t: &[f64],
     c: &[f64],
     m: &[f64],
+    (log_t, log_v): (&[f64], &[f64]),
 ) -> Vec<PhasePeak> {
     let mut out = vec![];
-    for (name, a, b) in windows {
-        let idx: Vec<usize> = (0..grid_t.len())
-            .filter(|&i| grid_t[i] >= *a && grid_t[i] <= *b)
-            .collect();
-        if idx.is_empty() {
+    let (g0, g1) = match (grid_t.first(), grid_t.last()) {
+        (Some(a), Some(b)) => (*a, *b),
+        _ => return out,
+    };
+    for (name, t0, t1) in windows {
+        let (a, b) = (t0.max(g0), t1.min(g1));
+        let (Some(i), Some(j)) = (peak_in(grid_t, c, a, b), peak_in(grid_t, m, a, b)) else {
             continue;
-        }
-        let arg = |v: &[f64]| *idx.iter().max_by(|&&i, &&j| v[i].total_cmp(&v[j])).unwrap();
-        let (i, j) = (arg(c), arg(m));
-        let own = (0..sim.t.len())
-            .filter(|&k| sim.t[k] >= *a && sim.t[k] <= *b)
-            .max_by(|&x, &y| sim.v[x].total_cmp(&sim.v[y]));
+        };
+        let own = peak_in(&sim.t, &sim.v, a, b);
+        let (run_peak, run_peak_t_s) = own.map_or((c[i], grid_t[i]), |k| (sim.v[k], sim.t[k]));
+        let (measured, measured_t_s) =
+            peak_in(log_t, log_v, a, b).map_or((m[j], grid_t[j]), |k| (log_v[k], log_t[k]));
         out.push(PhasePeak {
             phase: name.clone(),
-            t0_s: *a,
-            t1_s: *b,
+            t0_s: *t0,
+            t1_s: *t1,
             simulated: c[i],
             simulated_t_s: grid_t[i],
-            run_peak: own.map_or(f64::NAN, |k| sim.v[k]),
-            run_peak_t_s: own.map_or(f64::NAN, |k| sim.t[k]),
-            measured: m[j],
-            measured_t_s: grid_t[j],
-            difference: c[i] - m[j],
-            relative_difference: (c[i] - m[j]) / m[j].abs(),
-            time_difference_s: grid_t[i] - grid_t[j],
+            run_peak,
+            run_peak_t_s,
+            measured,
+            measured_t_s,
+            measured_grid: m[j],
+            measured_grid_t_s: grid_t[j],
+            difference: run_peak - measured,
+            relative_difference: (run_peak - measured) / measured.abs(),
+            time_difference_s: run_peak_t_s - measured_t_s,
         });
     }
     out

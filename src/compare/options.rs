@@ -16,6 +16,8 @@ pub struct CompareOptions {
     pub accel_cols: Vec<String>,
     pub time_unit: Option<TimeUnit>,
     pub accel_unit: Option<AccelUnit>,
+    /// The unit as given, whatever the log's steady level says.
+    pub accept_unit: bool,
     /// The log had gravity removed (reads 0 at rest): the component of gravity along
     /// the recorded flight path, g0 sin(gamma(t)), is added back to it.
     pub gravity_removed: bool,

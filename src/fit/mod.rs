@@ -16,6 +16,7 @@ mod curvature;
 mod curve;
 pub mod free;
 pub mod likelihood;
+pub mod logger_check;
 mod output;
 mod polish;
 pub mod profile;
@@ -220,6 +221,9 @@ impl Problem {
         let evaluations = AtomicUsize::new(0);
         let failed = AtomicUsize::new(0);
         let best_seen = std::sync::Mutex::new(f64::INFINITY);
+        // Why the first point that could not be scored could not be (for the error when
+        // none can).
+        let first_failure: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
         let tick = |f: f64| {
             let n = evaluations.fetch_add(1, Ordering::Relaxed) + 1;
             let mut b = best_seen.lock().expect("best");
@@ -257,8 +261,14 @@ impl Problem {
             };
             let f = match f {
                 Ok(f) if f.is_finite() => f,
-                _ => {
+                other => {
                     failed.fetch_add(1, Ordering::Relaxed);
+                    if let Ok(mut w) = first_failure.lock() {
+                        w.get_or_insert_with(|| match other {
+                            Ok(f) => format!("the objective is {f}"),
+                            Err(e) => e.to_string(),
+                        });
+                    }
                     BAD_POINT
                 }
             };
@@ -290,9 +300,14 @@ impl Problem {
             .min_by(|&a, &b| f_design[a].total_cmp(&f_design[b]))
             .expect("design");
         if f_design[i_best] >= BAD_POINT {
-            return Err(FitError::input(
-                "no run of the design could be compared with the log",
-            ));
+            let why = first_failure
+                .lock()
+                .ok()
+                .and_then(|w| w.clone())
+                .unwrap_or_else(|| "no point scored".into());
+            return Err(FitError::input(format!(
+                "no run of the design could be compared with the log (the first failure: {why})"
+            )));
         }
 
         // 2. Re-centred on the best design point: its window and offsets; the noise's
@@ -370,12 +385,22 @@ impl Problem {
             }
             locals.push(l);
         }
-        let mut best = locals
+        let Some(mut best) = locals
             .iter()
             .filter(|l| !l.flat || locals.iter().all(|m| m.flat))
             .min_by(|a, b| a.f.total_cmp(&b.f))
             .cloned()
-            .expect("a start");
+        else {
+            let why = first_failure
+                .lock()
+                .ok()
+                .and_then(|w| w.clone())
+                .unwrap_or_else(|| "no point scored".into());
+            return Err(FitError::input(format!(
+                "no local search could start: re-centred on the best design point, none of the {} best design points could be compared with the log (the first failure: {why}); check the log's columns and units, and narrow --log-window around the opening",
+                pts.len()
+            )));
+        };
         drop(cost);
 
         mark("local searches", &mut stages);
@@ -509,7 +534,32 @@ impl Problem {
                 .map(|r| r.report.alignment.offset_s)
                 .collect()
         };
-        let verdicts = self.verdicts(&lik, &at, &offsets);
+        let mut verdicts = self.verdicts(&lik, &at, &offsets);
+        // A logger nobody named: a low-pass tried beside none (the likelihood only: the
+        // test is on its deviance).
+        let checks: Vec<Option<logger_check::LoggerCheck>> =
+            if likelihood && self.compare.anti_alias == crate::compare::logger::AntiAliasSpec::None {
+                let c = self.logger_checks(&lik, &at);
+                let secs: f64 = c.iter().map(|c| c.wall_time_s).sum();
+                let n: usize = c.iter().map(|c| c.evaluations).sum();
+                notes.push(format!(
+                    "the logger checked for an unnamed low-pass filter ({n} evaluations, {secs:.2} s; no run of the model)"
+                ));
+                for (k, c) in c.iter().enumerate() {
+                    if c.filtered {
+                        let was = verdicts[k].explains_log;
+                        verdicts[k].explains_log = false;
+                        verdicts[k].reason = if was {
+                            c.text()
+                        } else {
+                            format!("{}; and {}", verdicts[k].reason, c.text())
+                        };
+                    }
+                }
+                c.into_iter().map(Some).collect()
+            } else {
+                vec![None; self.cases.len()]
+            };
         let explains = verdicts.iter().all(|v| v.explains_log);
 
         let parameters = self.parameters_out(&theta_best, &profiles, &mut warnings);
@@ -528,6 +578,10 @@ impl Problem {
             &verdicts,
             &mut warnings,
         );
+        let mut cases = cases;
+        for (c, k) in cases.iter_mut().zip(checks) {
+            c.logger_check = k;
+        }
         let converged = best.converged;
         let termination = best.termination.clone();
         if failed.load(Ordering::Relaxed) > 0 {

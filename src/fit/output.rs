@@ -152,6 +152,7 @@ impl Problem {
                 },
                 noise_order: lik.orders[k],
                 verdict: verdicts[k].clone(),
+                logger_check: None,
             }
         })
         .collect();

@@ -31,6 +31,9 @@ pub struct CaseOut {
     /// Autoregressive order of the noise (0: white).
     pub noise_order: usize,
     pub verdict: CaseVerdict,
+    /// With no `--anti-alias` (the likelihood): a low-pass on the logger tried beside
+    /// none.
+    pub logger_check: Option<super::logger_check::LoggerCheck>,
 }
 
 /// One fitted parameter.

@@ -41,12 +41,43 @@ pub struct NoiseFloor {
     pub order: usize,
 }
 
+/// The residuals' own noise model (what the likelihood fits to them): its level beside
+/// the log's floor, which the verdict judges by. On a real log the two differ by what
+/// the run does not reproduce (the opening's vibration, a misfit).
+#[derive(Debug, Clone, Serialize)]
+pub struct ResidualNoise {
+    /// AR order by BIC.
+    pub order: usize,
+    /// The process's standard deviation (g): the innovations' times the AR variance
+    /// ratio.
+    pub rms: f64,
+    pub lag1_autocorrelation: f64,
+}
+
+impl ResidualNoise {
+    /// The model of `r`'s noise, by BIC up to `MAX_ORDER`.
+    pub fn of(r: &[f64]) -> ResidualNoise {
+        let order = select_order(r, MAX_ORDER);
+        let f = ar_fit(r, order, order);
+        let ratio = f.variance_ratio();
+        ResidualNoise {
+            order,
+            rms: (f.sigma2 * if ratio.is_finite() { ratio } else { 1.0 }).sqrt(),
+            lag1_autocorrelation: if order == 0 { 0.0 } else { f.rho1() },
+        }
+    }
+}
+
 /// What the residuals of one case say.
 #[derive(Debug, Clone, Serialize)]
 pub struct CaseVerdict {
     pub explains_log: bool,
     pub reason: String,
+    /// What the verdict judged by: the log's own noise (`noise.source` says where).
+    pub judged_by: String,
     pub noise: NoiseFloor,
+    /// The residuals' own noise model, beside it.
+    pub residual_noise: ResidualNoise,
     pub residual_rms: f64,
     pub residual_lag1_autocorrelation: f64,
     pub residual_mean: f64,
@@ -142,6 +173,7 @@ pub fn noise_floor(case: &CaseData, quiet: Range<usize>) -> NoiseFloor {
 
 /// The verdict on residuals `r` against the floor `noise`.
 pub fn judge(r: &[f64], noise: NoiseFloor) -> CaseVerdict {
+    let residual_noise = ResidualNoise::of(r);
     let n = r.len().max(1) as f64;
     let m = noise.samples.max(1) as f64;
     let ms = r.iter().map(|x| x * x).sum::<f64>() / n;
@@ -185,6 +217,14 @@ pub fn judge(r: &[f64], noise: NoiseFloor) -> CaseVerdict {
         ));
     }
     let explains = why.is_empty();
+    let judged_by = format!(
+        "the log's own noise, rms {:.4} (lag-1 {rho_q:.3}), from {}; beside it the residuals' own noise model, AR({}), rms {:.4} (lag-1 {:.3})",
+        noise.rms,
+        noise.source,
+        residual_noise.order,
+        residual_noise.rms,
+        residual_noise.lag1_autocorrelation
+    );
     let reason = if explains {
         format!(
             "the residuals (rms {:.4}, lag-1 autocorrelation {rho_r:.3}) are consistent with the log's own noise (rms {:.4}, lag-1 {rho_q:.3}, from {})",
@@ -198,7 +238,9 @@ pub fn judge(r: &[f64], noise: NoiseFloor) -> CaseVerdict {
     CaseVerdict {
         explains_log: explains,
         reason,
+        judged_by,
         noise,
+        residual_noise,
         residual_rms: ms.sqrt(),
         residual_lag1_autocorrelation: rho_r,
         residual_mean: mean,

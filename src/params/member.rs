@@ -7,6 +7,7 @@ use super::*;
 /// curve below it (hysteresis: a closed cycle returns the area under the unloading
 /// curve, dissipates the area between the two).
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Unloading {
     Elastic,
     /// Unloading force = this fraction of the loading force at the same strain.

@@ -20,6 +20,7 @@ mod logger;
 mod paper_figures;
 mod physics;
 mod physics_stages;
+mod real_logs;
 mod recording;
 mod recording_interop;
 mod replay;

@@ -471,6 +471,7 @@ fn a_run_in_memory_compares_as_its_recording_does() {
         accel_cols: vec![],
         time_unit: None,
         accel_unit: None,
+        accept_unit: false,
         gravity_removed: true,
         polarity: PolarityChoice::Auto,
         align: chutesim::compare::AlignMethod::Auto,

@@ -4,6 +4,7 @@
 //! only `(time, value)` pairs are kept (16 bytes a row).
 
 mod guess;
+pub mod rest;
 mod series;
 
 pub use series::interp;
@@ -19,6 +20,7 @@ display_value_name!(TimeUnit, AccelUnit);
 
 /// Units of the log's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
 pub enum TimeUnit {
     S,
     Ms,
@@ -40,10 +42,13 @@ impl TimeUnit {
 /// Units of the acceleration columns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 pub enum AccelUnit {
+    #[serde(rename = "g")]
     G,
     #[value(name = "m/s2")]
+    #[serde(rename = "m/s2")]
     MS2,
     #[value(name = "ft/s2")]
+    #[serde(rename = "ft/s2")]
     FtS2,
 }
 
@@ -108,6 +113,10 @@ pub struct FlightLog {
     /// none); set by the comparison from the logger's range.
     #[serde(skip)]
     pub clip: Vec<i8>,
+    /// The acceleration unit was guessed from the log's median level (no flag, units
+    /// row or column name gave it).
+    #[serde(skip)]
+    pub accel_unit_guessed: bool,
 }
 
 /// A log that cannot be used, with where and why.
@@ -510,6 +519,7 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
         ));
     }
     // Acceleration unit: flag, units row, column name, or the level at rest.
+    let guessed = opts.to_g && opts.accel_unit.or(au_row).or(au_name).is_none();
     let accel_unit = if !opts.to_g {
         None
     } else {
@@ -569,6 +579,7 @@ pub fn read(path: &Path, opts: &LogOptions) -> Result<FlightLog, LogError> {
         notes,
         rows,
         skipped_rows: skipped,
+        accel_unit_guessed: guessed,
         median_dt_s: median_dt,
         clip: vec![],
     })

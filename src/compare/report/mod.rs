@@ -458,7 +458,8 @@ pub fn compare_with_log(
         russell: metrics::russell(&c, &m),
         iso18571: metrics::iso18571(&c, &m, dt),
     };
-    let peaks = phase_peaks(&sim, &phase_windows(&sim), &t, &c, &m);
+    let shifted: Vec<f64> = fl.t.iter().map(|x| x + al.offset_s).collect();
+    let peaks = phase_peaks(&sim, &phase_windows(&sim), &t, &c, &m, (&shifted, &fl.v));
     let unit = if sim.accelerometer {
         "g".to_string()
     } else {

@@ -20,6 +20,9 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
     };
     let mut fl = log::read(&o.log, &lo)?;
     let name = o.log.display();
+    if accelerometer {
+        unit_at_rest(o, &mut fl)?;
+    }
     if let Some((a, b)) = o.log_window {
         let (before, first, last) = (fl.t.len(), fl.t[0], fl.t[fl.t.len() - 1]);
         fl.keep_window(a, b);
@@ -53,6 +56,57 @@ pub fn read_log(o: &CompareOptions, accelerometer: bool) -> Result<FlightLog, Co
         fl.clip = rail.clip;
     }
     Ok(fl)
+}
+
+/// The log's unit checked by its steady level (`log::rest`), over the whole log: a
+/// guessed unit is replaced by the one that fits; a given one that does not fit, where
+/// another does, is refused unless `--accept-unit`.
+fn unit_at_rest(o: &CompareOptions, fl: &mut FlightLog) -> Result<(), CompareError> {
+    let Some(u) = fl.accel_unit else {
+        return Ok(());
+    };
+    let Some(r) = log::rest::rest_level(&fl.t, &fl.v) else {
+        return Ok(());
+    };
+    let raw = r.level / u.to_g();
+    let seen = format!(
+        "the log's steady level {raw:.4} {u} over {} s of 1-s windows (the first from log {:.1} s)",
+        r.windows, r.first_t_s
+    );
+    if log::rest::fits(raw, u) {
+        fl.notes
+            .push(format!("unit checked: {seen} is 1 g at rest or in steady descent"));
+        return Ok(());
+    }
+    let Some(v) = log::rest::unit_that_fits(raw) else {
+        fl.notes.push(format!(
+            "unit not checked: {seen} is 1 g in no unit (a single axis across the path, or a stretch not at rest)"
+        ));
+        return Ok(());
+    };
+    if fl.accel_unit_guessed {
+        let k = v.to_g() / u.to_g();
+        for x in fl.v.iter_mut() {
+            *x *= k;
+        }
+        fl.accel_unit = Some(v);
+        fl.accel_unit_guessed = false;
+        fl.notes.retain(|n| !n.starts_with("acceleration unit:"));
+        fl.notes.push(format!(
+            "acceleration unit: {v} ({seen} is 1 g in {v}; give --accel-unit to be sure)"
+        ));
+        return Ok(());
+    }
+    if o.accept_unit {
+        fl.notes.push(format!(
+            "unit {u} accepted as given (--accept-unit), though {seen} is 1 g in {v}"
+        ));
+        return Ok(());
+    }
+    Err(fail(format!(
+        "{}: {seen}: an accelerometer at rest, in a steady descent or (gravity removed) in free fall reads 1 g, which is {raw:.4} in {v}: the log is likely in {v}, not {u}; give --accel-unit {v}, or --accept-unit to compare it as {u}",
+        o.log.display()
+    )))
 }
 
 /// Fewest samples a `--log-window` may leave.

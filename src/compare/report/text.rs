@@ -75,6 +75,19 @@ pub fn text(r: &Report) -> String {
             a.log_peak_t_s.unwrap_or(f64::NAN)
         );
     }
+    // The aligned opening's peaks: the phase whose measured sample is the largest.
+    if let Some(p) = r
+        .peaks
+        .iter()
+        .filter(|p| p.measured.is_finite())
+        .max_by(|a, b| a.measured.total_cmp(&b.measured))
+    {
+        let _ = writeln!(
+            o,
+            "  peak times        {}: run {:.5} s, log {:.5} s (run - log {:+.5} s)",
+            p.phase, p.run_peak_t_s, p.measured_t_s, p.time_difference_s
+        );
+    }
     let m = &r.metrics;
     let _ = writeln!(o, "\nmetrics ({})", r.unit);
     let _ = writeln!(o, "  RMSE              {:.6}", m.rmse);
@@ -104,23 +117,23 @@ pub fn text(r: &Report) -> String {
     );
     let _ = writeln!(
         o,
-        "\npeaks (simulated: on the comparison grid; run: the run's own peak at its steps)\n  {:<16} {:>12} {:>11} {:>12} {:>11} {:>12} {:>11} {:>11} {:>9} {:>10}",
-        "phase", "simulated", "t (s)", "run", "t (s)", "measured", "t (s)", "difference", "rel", "dt (s)"
+        "\npeaks (run: the run's own peak at its steps; measured: the log's own largest sample; grid: each curve's peak on the comparison grid)\n  {:<16} {:>12} {:>11} {:>12} {:>11} {:>11} {:>9} {:>10} {:>12} {:>12}",
+        "phase", "run", "t (s)", "measured", "t (s)", "difference", "rel", "dt (s)", "grid sim", "grid meas"
     );
     for p in &r.peaks {
         let _ = writeln!(
             o,
-            "  {:<16} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>+11.4} {:>+8.1}% {:>+10.5}",
+            "  {:<16} {:>12.4} {:>11.5} {:>12.4} {:>11.5} {:>+11.4} {:>+8.1}% {:>+10.5} {:>12.4} {:>12.4}",
             p.phase,
-            p.simulated,
-            p.simulated_t_s,
             p.run_peak,
             p.run_peak_t_s,
             p.measured,
             p.measured_t_s,
             p.difference,
             100.0 * p.relative_difference,
-            p.time_difference_s
+            p.time_difference_s,
+            p.simulated,
+            p.measured_grid
         );
     }
     o

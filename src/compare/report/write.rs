@@ -108,11 +108,19 @@ where
         let (top, bottom) = root.split_vertically((68).percent());
         let s = &r.series;
         let (t0, t1) = (s.t[0], *s.t.last().unwrap());
+        // The phases' own peaks (the run's at its steps, the log's sample) beside the
+        // curves on the grid, which can fall below them.
+        let marks: Vec<f64> = r
+            .peaks
+            .iter()
+            .flat_map(|p| [p.run_peak, p.measured])
+            .collect();
         let lo = s
             .simulated
             .iter()
             .chain(&s.measured)
             .chain(extra.iter().flat_map(|e| e.1.iter()))
+            .chain(&marks)
             .cloned()
             .filter(|v| v.is_finite())
             .fold(f64::INFINITY, f64::min);
@@ -121,6 +129,7 @@ where
             .iter()
             .chain(&s.measured)
             .chain(extra.iter().flat_map(|e| e.1.iter()))
+            .chain(&marks)
             .cloned()
             .filter(|v| v.is_finite())
             .fold(f64::NEG_INFINITY, f64::max);
@@ -165,6 +174,23 @@ where
         ))?
         .label("simulated")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+        let inside = |t: f64, v: f64| t >= t0 && t <= t1 && v.is_finite();
+        ch.draw_series(
+            r.peaks
+                .iter()
+                .filter(|p| inside(p.measured_t_s, p.measured))
+                .map(|p| Circle::new((p.measured_t_s, p.measured), 4, RED.filled())),
+        )?
+        .label("measured peak (the log's sample)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 4, RED.filled()));
+        ch.draw_series(
+            r.peaks
+                .iter()
+                .filter(|p| inside(p.run_peak_t_s, p.run_peak))
+                .map(|p| Cross::new((p.run_peak_t_s, p.run_peak), 5, BLUE.stroke_width(2))),
+        )?
+        .label("run peak (at its steps)")
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, BLUE.stroke_width(2)));
         let shown: Vec<&(String, f64)> = s
             .events
             .iter()

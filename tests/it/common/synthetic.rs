@@ -216,3 +216,33 @@ pub fn write_logged(st: &[f64], sv: &[f64], spec: &LogSpec, logger: &LoggerSpec,
     let range = |g: f64| logger.range_g.map_or(g, |r| g.clamp(-r, r));
     write_samples(t1, spec, at, range, out);
 }
+
+/// Writes to `out` a log of the signal (t, v) (g) taken through a first-order RC
+/// low-pass at `cutoff_hz` (`tau y' + y = u`, `tau = 1 / (2 pi f_c)`), solved exactly for
+/// a signal linear between fine-grid nodes 2 us apart, from rest at the signal's first
+/// value: a filter whose family and order the fit's check (a 2-pole Butterworth) does
+/// not share.
+pub fn write_rc_logged(st: &[f64], sv: &[f64], spec: &LogSpec, cutoff_hz: f64, out: &Path) {
+    let u = |t: f64| chutesim::compare::log::interp(st, sv, t.max(0.0)).unwrap_or(sv[sv.len() - 1]);
+    let t1 = *st.last().unwrap();
+    let t_start = -spec.lead_s - 0.01;
+    let hf = 2e-6;
+    let nf = ((t1 + 0.05 - t_start) / hf) as usize + 2;
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * cutoff_hz);
+    let (e, b) = ((-hf / tau).exp(), tau / hf * (1.0 - (-hf / tau).exp()));
+    let mut y = Vec::with_capacity(nf);
+    let mut yk = u(t_start);
+    for k in 0..nf {
+        y.push(yk);
+        let t = t_start + k as f64 * hf;
+        let (u0, u1) = (u(t), u(t + hf));
+        // The exact step of tau y' + y = u for u linear over the step.
+        yk = e * yk + (1.0 - e) * u0 + (u1 - u0) * (1.0 - b);
+    }
+    let at = |t: f64| -> f64 {
+        let x = ((t - t_start) / hf).clamp(0.0, (nf - 2) as f64);
+        let k = x.floor() as usize;
+        y[k] + (x - k as f64) * (y[k + 1] - y[k])
+    };
+    write_samples(t1, spec, at, |g| g, out);
+}
