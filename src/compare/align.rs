@@ -241,24 +241,24 @@ pub fn align(
     .collect();
     if let (AlignMethod::Auto, None) = (method, seed_override) {
         // The load onsets, first sustained rise against first sustained rise (a log
-        // whose largest excursion is not the run's largest: a reefed opening, or a
-        // snatch before the opening). The run's threshold from its own largest
-        // excursion; the log's first rise is looked for before each of its candidates,
-        // over the run's span, above the same fraction of that candidate's excursion:
-        // what the log holds farther away (a launch, a burn) and the log's unit (a
-        // scale) then change nothing.
+        // whose largest excursion is not the run's largest: a reefed opening, a landing
+        // after it). One threshold for both, from the run's own largest excursion (the
+        // log's may be a landing or a pyrotechnic event several times the opening). The
+        // log's first rise over all of it, and its first rise within the run's span
+        // before each of its largest excursions: what the log holds farther away (a
+        // launch before a window that cuts it) then adds a candidate, never removes the
+        // one a window shows.
         let se = excursion(&wt, &wv);
         let big = se.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
+        let thr = 0.25 * big;
         let span = win.1 - win.0;
         let le = excursion(lt, lv);
-        if let Some(sp) = first_rise_of(&wt, &wv, &se, 0.25 * big, (win.0, win.1)) {
+        if let Some(sp) = first_rise_of(&wt, &wv, &se, thr, (win.0, win.1)) {
             let son = onset(&wt, &wv, sp);
+            let mut rises = vec![first_rise_of(lt, lv, &le, thr, (f64::NEG_INFINITY, f64::INFINITY))];
             let peaks: Vec<usize> = candidates.iter().map(|c| c.0).collect();
-            for p in peaks {
-                let (a, b) = (lt[p] - span, lt[p]);
-                let Some(lp) = first_rise_of(lt, lv, &le, 0.25 * le[p], (a, b)) else {
-                    continue;
-                };
+            rises.extend(peaks.into_iter().map(|p| first_rise_of(lt, lv, &le, thr, (lt[p] - span, lt[p]))));
+            for lp in rises.into_iter().flatten() {
                 let lon = onset(lt, lv, lp);
                 if candidates
                     .iter()

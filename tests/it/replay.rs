@@ -200,7 +200,7 @@ fn a_known_offset_is_recovered_from_a_degraded_copy_of_the_recording() {
     for w in ["units row", "malformed", "duplicate", "backwards"] {
         assert!(notes.contains(w), "no '{w}' in {notes}");
     }
-    assert_eq!(clean["log"]["accel_unit"], "MS2");
+    assert_eq!(clean["log"]["accel_unit"], "m/s2");
     // Another rate: still within one sample.
     let slow = compare_json(&synthetic("slow.csv", shift, 200.0, false), &[]);
     let off = slow["alignment"]["offset_s"].as_f64().unwrap();

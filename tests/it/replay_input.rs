@@ -134,7 +134,7 @@ fn delimiters_quotes_bom_and_whitespace_are_read() {
             j["alignment"]["offset_s"].as_f64().unwrap().abs() < 0.003,
             "{name}"
         );
-        assert_eq!(j["log"]["accel_unit"], "G", "{name}");
+        assert_eq!(j["log"]["accel_unit"], "g", "{name}");
         let _ = rec;
     }
 }
