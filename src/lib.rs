@@ -61,6 +61,7 @@ pub mod recording;
 pub mod report;
 pub mod scene;
 pub mod sim;
+pub mod sensitivity;
 pub mod summary;
 pub mod sweep;
 pub mod table;

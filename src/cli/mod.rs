@@ -23,6 +23,7 @@ pub mod fit;
 pub mod inspect;
 pub mod merge;
 pub mod runs;
+pub mod sensitivity;
 pub mod simulate;
 pub mod sweep;
 #[cfg(feature = "rerun")]
@@ -216,6 +217,9 @@ enum Cmd {
     /// parameters' dispersions, fly them in a Monte Carlo, give the loads at a stated
     /// confidence.
     Campaign(campaign::CampaignArgs),
+    /// Which dispersed inputs drive the loads: Sobol' indices, Morris screening or
+    /// Shapley effects (correlated inputs) of the run table's figures.
+    Sensitivity(sensitivity::SensitivityArgs),
     /// List the recorded runs under folders (default recordings/), filter (--where) and
     /// sort them.
     Runs(runs::RunsArgs),
@@ -268,6 +272,7 @@ pub fn chutesim_main() -> ExitCode {
         Cmd::Calibrate(args) => calibrate::calibrate(args),
         Cmd::Sweep(args) => sweep::sweep(args),
         Cmd::Campaign(args) => campaign::campaign(args),
+        Cmd::Sensitivity(args) => sensitivity::sensitivity(args),
         Cmd::Runs(args) => runs::runs(args),
         Cmd::Diff(args) => diff::diff(args),
         Cmd::Compare(args) => compare::compare(args),

@@ -72,23 +72,7 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     let (src, p) = config::load(&input.config, &input.set.sets)?;
     let cases = match monte_carlo {
         Some(n) => {
-            let mut d = sw::draws(&src)?;
-            for f in &random {
-                let more = sw::random::read_file(f, &src)?;
-                for p in d.extend_replacing(more, &f.display().to_string())? {
-                    eprintln!(
-                        "note: {p}: drawn from {} (it replaces the draw before it)",
-                        f.display()
-                    );
-                }
-            }
-            d.resolve_conditions(&src)?;
-            if d.randoms.is_empty() {
-                return Err(Failure::input(format!(
-                    "{}: --monte-carlo needs [[sweep.random]] entries in the input file or a --random file",
-                    input.config.display()
-                )));
-            }
+            let d = monte_carlo_draws(&src, &input.config, &random)?;
             Cases::monte_carlo_draws(n, seed, d)
         }
         None => {
@@ -265,6 +249,36 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             .map_err(|e| Failure::new(Kind::Failed, e))?;
     }
     Ok(0)
+}
+
+/// What a Monte Carlo case draws: the input file's `[[sweep.random]]` and
+/// `[[sweep.copula]]` blocks and those of each `--random` file (a later draw of an input
+/// replacing an earlier one, said), the trends' conditions resolved (`sweep`,
+/// `sensitivity`).
+pub(super) fn monte_carlo_draws(
+    src: &crate::config::Source,
+    config: &std::path::Path,
+    random: &[PathBuf],
+) -> Result<crate::sweep::Draws, Failure> {
+    use crate::sweep as sw;
+    let mut d = sw::draws(src)?;
+    for f in random {
+        let more = sw::random::read_file(f, src)?;
+        for p in d.extend_replacing(more, &f.display().to_string())? {
+            eprintln!(
+                "note: {p}: drawn from {} (it replaces the draw before it)",
+                f.display()
+            );
+        }
+    }
+    d.resolve_conditions(src)?;
+    if d.randoms.is_empty() {
+        return Err(Failure::input(format!(
+            "{}: needs [[sweep.random]] entries in the input file or a --random file",
+            config.display()
+        )));
+    }
+    Ok(d)
 }
 
 /// The number a value starts with ("0.011 s" -> 0.011), NaN when it does not.

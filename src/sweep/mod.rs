@@ -157,6 +157,13 @@ pub struct Cases {
 enum CaseKind {
     Factorial(Vec<Axis>),
     MonteCarlo { seed: u64, draws: Draws },
+    /// Each case's values (SI) given (a sensitivity design), with its description and
+    /// seed.
+    Listed {
+        values: Vec<Vec<f64>>,
+        describe: String,
+        seed: u64,
+    },
 }
 
 impl Cases {
@@ -192,6 +199,20 @@ impl Cases {
         }
     }
 
+    /// Cases whose values (SI, one per column) are given: `describe` is the design's
+    /// canonical text (its identity), `seed` the one it was drawn with.
+    pub fn listed(columns: Vec<String>, values: Vec<Vec<f64>>, describe: String, seed: u64) -> Cases {
+        Cases {
+            columns,
+            count: values.len(),
+            kind: CaseKind::Listed {
+                values,
+                describe,
+                seed,
+            },
+        }
+    }
+
     /// The assignments of case `i`, as `PATH=VALUE`.
     pub fn case(&self, i: usize) -> Vec<(String, String)> {
         match &self.kind {
@@ -210,6 +231,12 @@ impl Cases {
                 .zip(draws.case(*seed, i))
                 .map(|(r, v)| (r.path.clone(), format!("{v}")))
                 .collect(),
+            CaseKind::Listed { values, .. } => self
+                .columns
+                .iter()
+                .zip(&values[i])
+                .map(|(p, v)| (p.clone(), format!("{v}")))
+                .collect(),
         }
     }
 
@@ -227,6 +254,7 @@ impl Cases {
             CaseKind::MonteCarlo { draws, .. } => {
                 format!("monte-carlo; {} cases{}", self.count, draws.describe())
             }
+            CaseKind::Listed { describe, .. } => describe.clone(),
         }
     }
 
@@ -234,7 +262,7 @@ impl Cases {
     pub fn seed(&self) -> Option<u64> {
         match &self.kind {
             CaseKind::Factorial(_) => None,
-            CaseKind::MonteCarlo { seed, .. } => Some(*seed),
+            CaseKind::MonteCarlo { seed, .. } | CaseKind::Listed { seed, .. } => Some(*seed),
         }
     }
 
