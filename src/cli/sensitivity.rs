@@ -111,6 +111,17 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
             })
         })
         .collect::<Result<_, _>>()?;
+    let ext = |p: &Path| p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if let Some(o) = &args.output {
+        if !matches!(ext(o).as_str(), "json" | "csv") {
+            return Err(Failure::input(format!("-o {}: expected a .json or .csv file", o.display())));
+        }
+    }
+    if let Some(o) = &args.plot {
+        if !matches!(ext(o).as_str(), "svg" | "png") {
+            return Err(Failure::input(format!("--plot {}: expected a .svg or .png file", o.display())));
+        }
+    }
     let id = SweepId::new(&src, &cases);
     let shard = args.parallel.shard()?;
     if shard.is_some() && args.design_out.is_none() {

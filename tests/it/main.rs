@@ -27,6 +27,7 @@ mod replay;
 mod replay_input;
 mod riser;
 mod scheduler;
+mod sensitivity;
 mod stiff;
 mod sweep;
 mod viewer;
