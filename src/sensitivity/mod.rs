@@ -98,10 +98,10 @@ impl Design {
     pub fn new(space: &Space, settings: &Settings) -> Result<Design, SensitivityError> {
         let k = space.len();
         let s = settings;
-        if k == 0 {
-            return Err(refuse(
-                "no dispersed input: give [[sweep.random]] entries in the input file or a --random file",
-            ));
+        if k < 2 {
+            return Err(refuse(format!(
+                "{k} dispersed input(s): a sensitivity study shares a figure's variance among at least 2; give more [[sweep.random]] entries (in the input file or a --random file)"
+            )));
         }
         if s.method != Method::Shapley && !space.independent() {
             return Err(refuse(format!(
@@ -112,9 +112,9 @@ impl Design {
         let paths = space.paths.clone();
         let (runs, plan) = match s.method {
             Method::Sobol => {
-                if !(2..=sobol::MAX_ROWS).contains(&s.samples) {
+                if !(16..=sobol::MAX_ROWS).contains(&s.samples) || !s.samples.is_power_of_two() {
                     return Err(refuse(format!(
-                        "--samples {}: expected 2 to {} rows (the Sobol' sequence's length)",
+                        "--samples {}: expected a power of two from 16 to {} (a Sobol' sequence is balanced at powers of two)",
                         s.samples,
                         sobol::MAX_ROWS
                     )));
@@ -166,9 +166,6 @@ impl Design {
                 (runs, Plan::Morris { trajectories: t })
             }
             Method::Shapley => {
-                if k < 2 {
-                    return Err(refuse("--method shapley: at least 2 dispersed inputs"));
-                }
                 if s.samples < 2 || s.permutations < 1 || s.outer < 1 || s.inner < 2 {
                     return Err(refuse(
                         "--samples (at least 2), --permutations (at least 1), --outer (at least 1), --inner (at least 2)",

@@ -186,4 +186,22 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn a_linear_function_has_its_squared_weights_as_indices() {
+        // f = 4 u0 + 2 u1 + 1 u2, uniform inputs: S1_i = ST_i = a_i^2 / sum a^2.
+        let a = [4.0, 2.0, 1.0];
+        let want: Vec<f64> = a.iter().map(|x| x * x / 21.0).collect();
+        let n = 1024;
+        let d = design(3, n, 5);
+        let f: Vec<f64> = d.iter().map(|(_, _, u)| (0..3).map(|i| a[i] * u[i]).sum()).collect();
+        let fab: Vec<Vec<f64>> = (0..3).map(|j| f[(2 + j) * n..(3 + j) * n].to_vec()).collect();
+        let rows: Vec<usize> = (0..n).collect();
+        let (e, c1, ct) = indices(&f[0..n], &f[n..2 * n], &fab, &rows, 199, 5);
+        for i in 0..3 {
+            assert!(c1[i][0] <= want[i] && want[i] <= c1[i][1], "S1[{i}] {:?} vs {}", c1[i], want[i]);
+            assert!(ct[i][0] <= want[i] && want[i] <= ct[i][1], "ST[{i}] {:?} vs {}", ct[i], want[i]);
+            assert!((e.st[i] - want[i]).abs() < 0.01);
+        }
+    }
 }

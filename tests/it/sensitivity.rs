@@ -212,16 +212,34 @@ fn runs_without_a_figure_are_counted_and_the_rule_said_or_the_figure_refused() {
 
 #[test]
 fn bad_flags_are_named_and_exit_2() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["--figure", "peak_of_nothing"], "--figure peak_of_nothing"),
         (&["--method", "morris", "--levels", "3"], "--levels 3"),
         (&["--shard", "1/2"], "--design-out"),
-        (&["-o", "x.txt", "--samples", "2", "--bootstrap", "1"], "-o x.txt"),
-        (&["--samples", "1"], "--samples 1"),
+        (&["-o", "x.txt"], "-o x.txt"),
+        (&["--samples", "8"], "--samples 8"),
+        (&["--samples", "100"], "power of two"),
     ];
     for (args, says) in cases {
         let o = sensitivity(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
         assert!(text(&o).contains(says), "{args:?}: {}", text(&o));
+    }
+}
+
+#[test]
+fn an_input_file_with_fewer_than_two_dispersions_is_refused() {
+    let input = std::fs::read_to_string(CONFIG).unwrap();
+    let first = input.find("[[sweep.random]]\npath = \"deployment.dynamic_pressure\"").unwrap();
+    let third = input.find("[[sweep.random]]\npath = \"forebody.mass\"").unwrap();
+    for (name, body, says) in [
+        ("none.toml", input[..first].to_string(), "[[sweep.random]]"),
+        ("one.toml", format!("{}{}", &input[..first], &input[third..]), "1 dispersed input"),
+    ] {
+        let p = tmp("sensitivity", name);
+        std::fs::write(&p, body).unwrap();
+        let o = bin().arg("sensitivity").arg(&p).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o));
+        assert!(text(&o).contains(says), "{name}: {}", text(&o));
     }
 }
