@@ -48,6 +48,7 @@ fn main() {
     let opts = chutesim::campaign::RunOptions {
         out: dir.join("out"),
         command_line: "cargo run --release --example campaign".into(),
+        sensitivity_samples: 64,
         ..Default::default()
     };
     let t1 = std::time::Instant::now();

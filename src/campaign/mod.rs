@@ -151,6 +151,9 @@ pub struct RunOptions {
     /// Stop after the dispersions (the fits and `dispersions.toml`: what the shards of a
     /// job array need first).
     pub no_monte_carlo: bool,
+    /// Rows of the sensitivity study of the stages' loads after the Monte Carlo (0:
+    /// none).
+    pub sensitivity_samples: usize,
     pub command_line: String,
 }
 
@@ -168,6 +171,8 @@ pub struct Outcome {
     pub reused_fits: bool,
     pub fit_time_s: f64,
     pub mc_time_s: f64,
+    /// What drives each stage's load (`montecarlo::sensitivity`), when computed.
+    pub sensitivity: Option<crate::sensitivity::output::Study>,
 }
 
 /// Correlations are carried when this many tests inform every parameter.
@@ -495,6 +500,11 @@ pub fn run(
         )
     };
     let mc_time_s = t1.elapsed().as_secs_f64();
+    let sensitivity = if loads.is_some() && opts.sensitivity_samples > 0 {
+        montecarlo::sensitivity(c, &disp_path, opts.sensitivity_samples, &mut warnings, progress)?
+    } else {
+        None
+    };
     plot::dispersions(&disp, &dir.join("dispersions.svg"))?;
     if let Some(l) = &loads {
         plot::exceedance(l, &dir.join("exceedance.svg"))?;
@@ -509,6 +519,7 @@ pub fn run(
         reused_fits: reused,
         fit_time_s,
         mc_time_s,
+        sensitivity,
     };
     if outcome.loads.is_none() {
         return Ok(outcome);
@@ -572,5 +583,10 @@ fn complete_shards(
 
 /// The loads and dispersions as a table (what `loads.txt` holds).
 pub fn output_text(c: &Campaign, o: &Outcome) -> String {
-    montecarlo::text(c, o)
+    let mut t = montecarlo::text(c, o);
+    if let Some(s) = &o.sensitivity {
+        t.push_str("\nwhat drives each stage's load (docs/sensitivity.md): ");
+        t.push_str(&s.text());
+    }
+    t
 }

@@ -49,12 +49,94 @@ pub fn cases(
     disp_path: &Path,
     n: usize,
 ) -> Result<(crate::config::Source, Cases), CampaignError> {
+    let (src, draws) = draws(c, disp_path)?;
+    Ok((src, Cases::monte_carlo_draws(n, c.seed, draws)))
+}
+
+/// The Monte Carlo's input and what its cases draw: the fitted dispersions and the
+/// campaign's own `[monte_carlo]` draws.
+pub fn draws(c: &Campaign, disp_path: &Path) -> Result<(crate::config::Source, sweep::Draws), CampaignError> {
     let src = c.mc_source()?;
     let mut draws = sweep::random::read_file(disp_path, &src)?;
     let own = sweep::random::parse(&c.mc_random, &c.mc_copula, "monte_carlo", &c.src, &src)?;
     draws.extend(own, &c.src.file)?;
     draws.resolve_conditions(&src)?;
-    Ok((src, Cases::monte_carlo_draws(n, c.seed, draws)))
+    Ok((src, draws))
+}
+
+/// What drives each stage's design load: Sobol' indices of the stages' peak loads over
+/// the Monte Carlo's draws (Shapley effects when a copula correlates them), `samples`
+/// rows (Sobol: rounded up to a power of two) with 999 bootstrap resamples. None, with
+/// the reason in `warnings`, where the draws allow no study (fewer than two, a trend on
+/// a drawn input).
+pub fn sensitivity(
+    c: &Campaign,
+    disp_path: &Path,
+    samples: usize,
+    warnings: &mut Vec<String>,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<Option<crate::sensitivity::output::Study>, CampaignError> {
+    use crate::sensitivity::{Design, Method, Settings, Space};
+    let (src, draws) = draws(c, disp_path)?;
+    let space = match Space::new(&draws) {
+        Ok(s) if s.len() >= 2 => s,
+        Ok(s) => {
+            warnings.push(format!(
+                "sensitivity not computed: {} dispersed input(s) (it shares a load's variance among at least 2)",
+                s.len()
+            ));
+            return Ok(None);
+        }
+        Err(e) => {
+            warnings.push(format!("sensitivity not computed: {e}"));
+            return Ok(None);
+        }
+    };
+    let method = if space.independent() {
+        Method::Sobol
+    } else {
+        Method::Shapley
+    };
+    let settings = Settings {
+        method,
+        samples: match method {
+            Method::Sobol => samples.max(16).next_power_of_two(),
+            _ => samples.max(2),
+        },
+        bootstrap: 999,
+        seed: c.seed,
+        trajectories: 0,
+        levels: 4,
+        permutations: 24,
+        outer: 1,
+        inner: 3,
+    };
+    let design = Design::new(&space, &settings).map_err(|e| CampaignError::Input(e.to_string()))?;
+    let p = crate::config::build(&src)?;
+    let stages = p.stages.len() + 1;
+    let cases = design.cases();
+    let header = sweep::header(&cases, stages);
+    let mut names = vec!["snatch".to_string()];
+    names.extend((1..stages).map(|k| format!("stage{k}")));
+    names.push("full_open".into());
+    let figures: Vec<(String, usize)> = names
+        .iter()
+        .filter_map(|n| {
+            let name = format!("{n}_peak_load_n");
+            header.iter().position(|h| *h == name).map(|i| (name, i))
+        })
+        .collect();
+    let total = design.runs.len();
+    let mut cells = vec![vec![]; total];
+    let mut done = 0;
+    progress("sensitivity runs", 0, total);
+    crate::sensitivity::run_cells(&src, &cases, 0..total, stages, |i, row| -> Result<(), CampaignError> {
+        cells[i] = row;
+        done += 1;
+        progress("sensitivity runs", done, total);
+        Ok(())
+    })?;
+    Ok(Some(design.study(&header, &cells, &figures)))
 }
 
 /// Flies cases `range` of the Monte Carlo into the table `out` (the sweep's columns and
@@ -237,6 +319,7 @@ pub fn write_loads(c: &Campaign, o: &Outcome, dir: &Path) -> Result<(), Campaign
         "members": loads.members.iter().map(|r| { let mut v = serde_json::to_value(r).unwrap_or_default(); if let Some(m) = v.as_object_mut() { m.insert("member".into(), serde_json::json!(r.name)); m.remove("name"); } v }).collect::<Vec<_>>(),
         "dispersions": o.dispersions,
         "dependence": o.dependence,
+        "sensitivity": o.sensitivity.as_ref().map(|s| s.json()),
         "warnings": o.warnings,
     });
     let p = dir.join("loads.json");

@@ -26,6 +26,11 @@ pub struct CampaignArgs {
     /// dispersions.toml): the first step before the Monte Carlo's shards.
     #[arg(long, conflicts_with = "shard")]
     no_monte_carlo: bool,
+    /// Rows of the sensitivity study of the stages' peak loads over the fitted
+    /// dispersions after the Monte Carlo (Sobol' indices, or Shapley effects when the
+    /// dispersions are correlated; Sobol rounds up to a power of two; 0: none).
+    #[arg(long, default_value_t = 64, value_name = "N")]
+    sensitivity_samples: usize,
     /// The threads, and the Monte Carlo's slice: `--shard` flies only its cases into
     /// montecarlo-shard-I-of-N.csv, reusing DIR/fits.json; a later run without --shard
     /// merges the complete set and gives the loads.
@@ -65,6 +70,7 @@ pub fn campaign(args: CampaignArgs) -> Result<u8, Failure> {
         cases: args.cases,
         shard,
         no_monte_carlo: args.no_monte_carlo,
+        sensitivity_samples: args.sensitivity_samples,
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     };
     let r = campaign::run(&c, &opts, &progress);

@@ -3,10 +3,9 @@
 
 use super::{Failure, Input, Parallel};
 use crate::error::Kind;
-use crate::sensitivity::{output::Study, Design, Method, Settings, Space};
+use crate::sensitivity::{self as sa, Design, Method, Settings, Space};
 use crate::sweep::{self as sw, Cases, SweepId};
 use clap::Args;
-use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -85,12 +84,7 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
         inner: args.inner,
     };
     let design = Design::new(&space, &settings).map_err(Failure::of)?;
-    let cases = Cases::listed(
-        design.paths.clone(),
-        design.runs.iter().map(|r| r.x.clone()).collect(),
-        design.describe(),
-        args.seed,
-    );
+    let cases = design.cases();
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
     let figures: Vec<String> = if args.figures.is_empty() {
@@ -157,51 +151,21 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
         );
         return Ok(0);
     }
+    let cells: Vec<Vec<String>> = cells.into_iter().map(|c| c.expect("every run")).collect();
     let status = header.iter().position(|h| h == "status").expect("a status column");
-    let mut failed_runs = vec![];
-    for (i, c) in cells.iter().enumerate() {
-        let c = c.as_ref().expect("every run");
-        if c[status] != "ok" {
-            failed_runs.push(i);
-        }
-    }
+    let failed_runs: Vec<usize> = (0..cells.len()).filter(|&i| cells[i][status] != "ok").collect();
     for &i in failed_runs.iter().take(10) {
         let r = &design.runs[i];
-        let c = cells[i].as_ref().expect("every run");
         eprintln!(
-            "failed: run {} {} row {}: {} {}",
-            i,
-            r.matrix,
-            r.row,
-            c[status],
-            c[status + 1]
+            "failed: run {i} {} row {}: {} {}",
+            r.matrix, r.row, cells[i][status], cells[i][status + 1]
         );
     }
     if failed_runs.len() > 10 {
         eprintln!("failed: ... and {} more (all in --design-out)", failed_runs.len() - 10);
     }
-    let study = Study {
-        method: settings.method,
-        samples: design.samples(),
-        evaluations: design.runs.len(),
-        failed: failed_runs.len(),
-        seed: settings.seed,
-        paths: design.paths.clone(),
-        figures: figures
-            .iter()
-            .zip(&columns)
-            .map(|(name, &col)| {
-                let f: Vec<Option<f64>> = cells
-                    .iter()
-                    .map(|c| {
-                        let c = c.as_ref().expect("every run");
-                        (c[status] == "ok").then(|| c[col].parse::<f64>().ok()).flatten().filter(|x| x.is_finite())
-                    })
-                    .collect();
-                (name.clone(), design.indices(&f))
-            })
-            .collect(),
-    };
+    let named: Vec<(String, usize)> = figures.iter().cloned().zip(columns.iter().copied()).collect();
+    let study = design.study(&header, &cells, &named);
     crate::outln!("{}", study.text());
     if let Some(o) = &args.output {
         let text = match o.extension().and_then(|e| e.to_str()) {
@@ -257,34 +221,27 @@ fn run(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut cells: Vec<Option<Vec<String>>> = vec![None; design.runs.len()];
-    let block = 64 * rayon::current_num_threads().max(1);
-    let mut start = range.start;
     let t0 = std::time::Instant::now();
-    while start < range.end {
-        let end = (start + block).min(range.end);
-        let rows: Vec<sw::Row> = (start..end)
-            .into_par_iter()
-            .map(|i| sw::run_case(src, cases, i, None))
-            .collect();
-        for r in rows {
-            let c = sw::row_cells(&r, stages);
-            if let Some(w) = out.as_mut() {
-                let run = &design.runs[r.case];
-                let k = design.paths.len();
-                let mut rec = vec![run.matrix.clone(), run.row.to_string()];
-                rec.extend(c[1..=k].iter().cloned());
-                rec.push(r.case.to_string());
-                rec.extend(c[1 + k..].iter().cloned());
-                rec.extend(id.0.iter().cloned());
-                w.write_record(&rec).map_err(|e| Failure::failed(e.to_string()))?;
-            }
-            bar.inc(1);
-            cells[r.case] = Some(c);
-        }
+    let k = design.paths.len();
+    sa::run_cells(src, cases, range.clone(), stages, |i, c| -> Result<(), Failure> {
         if let Some(w) = out.as_mut() {
-            w.flush().map_err(|e| Failure::failed(e.to_string()))?;
+            let run = &design.runs[i];
+            let mut rec = vec![run.matrix.clone(), run.row.to_string()];
+            rec.extend(c[1..=k].iter().cloned());
+            rec.push(i.to_string());
+            rec.extend(c[1 + k..].iter().cloned());
+            rec.extend(id.0.iter().cloned());
+            w.write_record(&rec).map_err(|e| Failure::failed(e.to_string()))?;
+            if (i + 1) % 64 == 0 {
+                w.flush().map_err(|e| Failure::failed(e.to_string()))?;
+            }
         }
-        start = end;
+        bar.inc(1);
+        cells[i] = Some(c);
+        Ok(())
+    })?;
+    if let Some(w) = out.as_mut() {
+        w.flush().map_err(|e| Failure::failed(e.to_string()))?;
     }
     bar.finish_and_clear();
     let dt = t0.elapsed().as_secs_f64();

@@ -308,6 +308,76 @@ impl Design {
     }
 }
 
+impl Design {
+    /// The design's runs as sweep cases (their values in SI), identified by the design.
+    pub fn cases(&self) -> crate::sweep::Cases {
+        crate::sweep::Cases::listed(
+            self.paths.clone(),
+            self.runs.iter().map(|r| r.x.clone()).collect(),
+            self.describe(),
+            self.settings.seed,
+        )
+    }
+
+    /// The study from every run's run-table cells (`sweep::row_cells`, in `header`'s
+    /// order) and the figures (name, column): a run whose status is not `ok` has no
+    /// figure.
+    pub fn study(&self, header: &[String], cells: &[Vec<String>], figures: &[(String, usize)]) -> output::Study {
+        let status = header.iter().position(|h| h == "status").unwrap_or(0);
+        let ok = |c: &Vec<String>| c.get(status).is_some_and(|s| s == "ok");
+        output::Study {
+            method: self.settings.method,
+            samples: self.samples(),
+            evaluations: self.runs.len(),
+            failed: cells.iter().filter(|c| !ok(c)).count(),
+            seed: self.settings.seed,
+            paths: self.paths.clone(),
+            figures: figures
+                .iter()
+                .map(|(name, col)| {
+                    let f: Vec<Option<f64>> = cells
+                        .iter()
+                        .map(|c| {
+                            ok(c).then(|| c.get(*col).and_then(|x| x.parse::<f64>().ok()))
+                                .flatten()
+                                .filter(|x| x.is_finite())
+                        })
+                        .collect();
+                    (name.clone(), self.indices(&f))
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Runs cases `range` of `cases` over `src` in parallel (blocks of 64 per thread, in
+/// order) through the sweep engine; `each` takes every run's index and cells as it
+/// comes, in order.
+pub fn run_cells<E>(
+    src: &crate::config::Source,
+    cases: &crate::sweep::Cases,
+    range: std::ops::Range<usize>,
+    stages: usize,
+    mut each: impl FnMut(usize, Vec<String>) -> Result<(), E>,
+) -> Result<(), E> {
+    use rayon::prelude::*;
+    let block = 64 * rayon::current_num_threads().max(1);
+    let mut start = range.start;
+    while start < range.end {
+        let end = (start + block).min(range.end);
+        let rows: Vec<crate::sweep::Row> = (start..end)
+            .into_par_iter()
+            .map(|i| crate::sweep::run_case(src, cases, i, None))
+            .collect();
+        for r in rows {
+            let c = crate::sweep::row_cells(&r, stages);
+            each(r.case, c)?;
+        }
+        start = end;
+    }
+    Ok(())
+}
+
 /// One input's index of one figure.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Everything a study found.
+#[derive(Debug, Clone)]
 pub struct Study {
     pub method: Method,
     pub samples: usize,

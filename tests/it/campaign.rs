@@ -130,8 +130,14 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     }
     let a = text.find("[[free]]\npath = \"bag.response_time\"").unwrap();
     let b = text.find("[[free]]\npath = \"reefing").unwrap();
-    let text = format!("{}{}", &text[..a], &text[b..]);
-    let (code, err, out) = campaign_with(&dir, "short", &text, &[]);
+    // The Monte Carlo also draws the vehicle's mass (the campaign's own draw): two
+    // dispersed inputs for the sensitivity of the stages' loads.
+    let text = format!(
+        "{}{}\n[[monte_carlo.random]]\npath = \"forebody.mass\"\ndistribution = \"uniform\"\nmin = \"2300 lb\"\nmax = \"2440 lb\"\n",
+        &text[..a],
+        &text[b..]
+    );
+    let (code, err, out) = campaign_with(&dir, "short", &text, &["--sensitivity-samples", "16"]);
     assert_eq!(code, 0, "{err}");
     let o = dir.join("out-short");
     for f in [
@@ -197,6 +203,18 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
         assert!(s["upper_bound_n"].is_null() && s["confidence"].as_f64() == Some(0.9));
     }
     assert!(err.contains("needs at least 1705"), "{err}");
+    // What drives each stage's load: Sobol' indices over the two draws (16 rows, 64
+    // runs), in loads.json and the report.
+    let sa = &j["sensitivity"];
+    assert_eq!(sa["method"], "sobol", "{sa}");
+    assert_eq!(sa["evaluations"], 16 * 4);
+    for stage in ["snatch_peak_load_n", "stage1_peak_load_n", "full_open_peak_load_n"] {
+        for p in ["reefing.stage[0].line_length", "forebody.mass"] {
+            let i = &sa["figures"][stage]["inputs"][p];
+            assert!(i["S1"].is_number() && i["ST"].as_f64().unwrap() >= 0.0, "{stage} {p}: {sa}");
+        }
+    }
+    assert!(out.contains("what drives each stage's load"), "{out}");
     assert!(j["members"]
         .as_array()
         .unwrap()
