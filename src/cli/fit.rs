@@ -130,20 +130,32 @@ pub fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
             eprintln!("note: {n}");
         }
     }
-    let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} fit [{elapsed}] {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-    );
-    let progress = |n: usize, best: f64| {
-        bar.set_message(format!("{n} evaluations, objective {best:.6}"));
-        bar.tick();
-    };
     let settings = Settings {
         max_iter: args.max_iter,
         tolerance: args.tolerance,
         explore: args.explore,
         seed: args.seed,
+    };
+    // The evaluations a fit takes are known only for its design: the rest is an
+    // estimate from the stages' typical counts (measured on the Hedy and 23-ft fits:
+    // about 85 a parameter for the local searches and 260 for its profile, more with
+    // the likelihood's noise order), raised as the fit passes it, so the time left is
+    // an estimate and is said to be one.
+    let p = prob.frees.len();
+    let expected = crate::fit::search::design_size(p, &settings) + p * (85 + 260) + 20;
+    let bar = indicatif::ProgressBar::new(expected as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "fit [{elapsed}] {pos} of ~{len} evaluations (the total an estimate), ~{eta} left; {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let progress = |n: usize, best: f64| {
+        if n as u64 >= bar.length().unwrap_or(0) {
+            bar.set_length((n as f64 * 1.2) as u64 + 1);
+        }
+        bar.set_position(n as u64);
+        bar.set_message(format!("objective {best:.6}"));
     };
     let r = prob.fit(&settings, &progress).map_err(Failure::of)?;
     bar.finish_and_clear();

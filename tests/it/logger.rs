@@ -564,7 +564,7 @@ fn noticed(logs: &[PathBuf]) -> (usize, usize, Vec<f64>, usize, f64) {
 
 #[test]
 #[ignore = "minutes: run by .ci/run"]
-fn an_unnamed_first_order_logger_is_noticed_and_a_plain_one_is_not() {
+fn coverage_an_unnamed_first_order_logger_is_noticed_and_a_plain_one_is_not() {
     // A filter no other study uses, and not the family the check tries: a first-order
     // RC low-pass at 60 Hz on the 500-Hz logger (an independent exact solution of
     // `tau y' + y = u`), white 0.3 g, 8 logs of one truth.
