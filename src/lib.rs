@@ -52,6 +52,7 @@ pub mod fit;
 pub mod minimise;
 pub mod model;
 pub mod ode;
+pub mod order_stats;
 pub mod out;
 pub mod params;
 pub mod plotfont;

@@ -10,6 +10,7 @@
 
 use serde::Serialize;
 use statrs::distribution::{Binomial, DiscreteCDF};
+
 use std::collections::BTreeMap;
 
 /// The percentile the bound is on, and the confidence it is stated at.
@@ -18,45 +19,7 @@ pub const CONFIDENCE: f64 = 0.90;
 /// The percentiles reported.
 pub const PERCENTILES: [f64; 4] = [50.0, 90.0, 99.0, 99.865];
 
-/// The 1-based rank of the order statistic that bounds the `p`-quantile from above
-/// with probability >= `confidence` among `n` values (None: `n` is too small).
-pub fn tolerance_rank(n: usize, p: f64, confidence: f64) -> Option<usize> {
-    if n == 0 {
-        return None;
-    }
-    let b = Binomial::new(p, n as u64).ok()?;
-    // P(X_(r) >= x_p) = P(B <= r - 1): the smallest r with it >= confidence.
-    let (mut lo, mut hi) = (1usize, n);
-    if b.cdf(n as u64 - 1) < confidence {
-        return None;
-    }
-    while lo < hi {
-        let mid = (lo + hi) / 2;
-        if b.cdf(mid as u64 - 1) >= confidence {
-            hi = mid;
-        } else {
-            lo = mid + 1;
-        }
-    }
-    Some(lo)
-}
-
-/// Fewest cases for which the bound exists.
-pub fn cases_needed(p: f64, confidence: f64) -> usize {
-    ((1.0 - confidence).ln() / p.ln()).ceil() as usize
-}
-
-/// The `q`-th percentile (0-100) of sorted values, linearly interpolated between order
-/// statistics (Hyndman & Fan's type 7, the usual default).
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let h = q / 100.0 * (sorted.len() - 1) as f64;
-    let (i, f) = (h.floor() as usize, h.fract());
-    let j = (i + 1).min(sorted.len() - 1);
-    sorted[i] + f * (sorted[j] - sorted[i])
-}
+pub use crate::order_stats::{cases_needed, key, percentile, tolerance_rank};
 
 /// One stage's or member's peak loads summarised.
 #[derive(Debug, Clone, Serialize)]
@@ -99,12 +62,6 @@ pub fn stats(values: &[f64]) -> LoadStats {
         achieved_confidence: achieved,
         confidence: CONFIDENCE,
     }
-}
-
-/// The JSON key of a percentile ("50", "99.865").
-pub fn key(q: f64) -> String {
-    let s = format!("{q}");
-    s.trim_end_matches(".0").to_string()
 }
 
 #[cfg(test)]

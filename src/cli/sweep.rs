@@ -48,6 +48,15 @@ pub struct SweepArgs {
     /// The unit --plot-x's SI column is shown in (e.g. psf).
     #[arg(long, value_name = "UNIT", requires = "plot_x")]
     plot_x_unit: Option<String>,
+    /// With --monte-carlo: the statistics (mean, sd, percentiles with their intervals)
+    /// of every figure of the run table, as JSON.
+    #[arg(long, value_name = "FILE.json", requires = "monte_carlo")]
+    stats: Option<PathBuf>,
+    /// With --monte-carlo: a figure whose statistics are printed (repeatable; default
+    /// the snatch, each stage's and the full-open peak loads) and the only ones in
+    /// --stats.
+    #[arg(long = "stats-figure", value_name = "NAME", requires = "monte_carlo")]
+    stats_figure: Vec<String>,
     #[command(flatten)]
     parallel: Parallel,
 }
@@ -66,6 +75,8 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         plot_y,
         plot_x,
         plot_x_unit,
+        stats,
+        stats_figure,
         parallel,
     } = args;
     use crate::sweep::{self as sw, Cases, Sink};
@@ -145,6 +156,31 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             ))
         })
     };
+    // The Monte Carlo's statistics: every numeric figure of the table (or those named).
+    let first_figure = header.iter().position(|h| h == "reason").map_or(header.len(), |i| i + 1);
+    let stat_cols: Vec<usize> = if stats_figure.is_empty() {
+        (first_figure..header.len()).collect()
+    } else {
+        stats_figure
+            .iter()
+            .map(|f| column("--stats-figure", f))
+            .collect::<Result<_, _>>()?
+    };
+    let shown: Vec<usize> = if stats_figure.is_empty() {
+        let mut names = vec!["snatch_peak_load_n".to_string()];
+        names.extend((1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))));
+        names.iter().filter_map(|n| header.iter().position(|h| h == n)).collect()
+    } else {
+        stat_cols.clone()
+    };
+    if let Some(s) = &stats {
+        if s.extension().and_then(|e| e.to_str()) != Some("json") {
+            return Err(Failure::input(format!("--stats {}: expected a .json file", s.display())));
+        }
+    }
+    let monte = cases.seed().is_some();
+    let mut values: Vec<Vec<f64>> = vec![vec![]; header.len()];
+    let status_col = header.iter().position(|h| h == "status").unwrap_or(0);
     let y_cols = plot_y
         .iter()
         .map(|y| column("--plot-y", y))
@@ -180,15 +216,29 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         record.as_ref(),
         |r| {
             bar.inc(1);
+            let cells = sw::row_cells(r, stages);
+            let cell = |i: usize| {
+                cells
+                    .get(i)
+                    .and_then(|c| c.parse::<f64>().ok())
+                    .unwrap_or(f64::NAN)
+            };
+            if monte && cells.get(status_col).is_some_and(|s| s == "ok") {
+                for &c in &stat_cols {
+                    values[c].push(cell(c));
+                }
+            }
             if plot.is_some() {
+                if monte {
+                    // A Monte Carlo's plot: each figure against --plot-x (a scatter), or
+                    // its values alone (an ECDF, below).
+                    for (k, &yc) in y_cols.iter().enumerate() {
+                        let x = x_col.map_or(f64::NAN, |i| cell(i) / x_factor);
+                        points.push((x, plot_y[k].clone(), cell(yc)));
+                    }
+                    return;
+                }
                 // The plotted columns as written to the table.
-                let cells = sw::row_cells(r, stages);
-                let cell = |i: usize| {
-                    cells
-                        .get(i)
-                        .and_then(|c| c.parse::<f64>().ok())
-                        .unwrap_or(f64::NAN)
-                };
                 let x = match x_col {
                     Some(i) => cell(i) / x_factor,
                     None => r.inputs.first().map_or(f64::NAN, |v| num(v)),
@@ -218,6 +268,51 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         n as f64 / dt,
         output.display()
     );
+    if monte {
+        let figs: Vec<(String, sw::stats::FigureStats)> = stat_cols
+            .iter()
+            .filter_map(|&c| sw::stats::figure(&values[c]).map(|s| (header[c].clone(), s)))
+            .collect();
+        let show: Vec<(String, sw::stats::FigureStats)> = figs
+            .iter()
+            .filter(|(n, _)| shown.iter().any(|&c| header[c] == *n))
+            .cloned()
+            .collect();
+        crate::outln!("{}", sw::stats::text(n, failed, &show));
+        if let Some(sp) = &stats {
+            let j = sw::stats::json(n, failed, &figs);
+            std::fs::write(sp, serde_json::to_string_pretty(&j).unwrap_or_default() + "\n")
+                .map_err(|e| Failure::failed(format!("{}: cannot write: {e}", sp.display())))?;
+        }
+        if let Some(pl) = plot {
+            let yl = plot_y.iter().map(|y| with_unit(y)).collect::<Vec<_>>().join(", ");
+            if let Some(x) = &plot_x {
+                let xl = match &plot_x_unit {
+                    Some(u) => format!("{x} ({u})"),
+                    None => with_unit(x),
+                };
+                sw::plot_styled(&points, &xl, "", &yl, &pl, false)
+                    .map_err(|e| Failure::new(Kind::Failed, e))?;
+            } else {
+                // The ECDF of each figure: each ok case's value against the fraction of
+                // ok cases at or below it.
+                let mut ecdf = vec![];
+                for name in &plot_y {
+                    let mut v: Vec<f64> = points
+                        .iter()
+                        .filter(|p| &p.1 == name && p.2.is_finite())
+                        .map(|p| p.2)
+                        .collect();
+                    v.sort_by(f64::total_cmp);
+                    let m = v.len() as f64;
+                    ecdf.extend(v.iter().enumerate().map(|(i, &x)| (x, name.clone(), (i + 1) as f64 / m)));
+                }
+                sw::plot_styled(&ecdf, &yl, "", "fraction of the ok cases at or below", &pl, true)
+                    .map_err(|e| Failure::new(Kind::Failed, e))?;
+            }
+        }
+        return Ok(0);
+    }
     if let Some(pl) = plot {
         // The x axis in the unit its values are written in.
         let first = cases
@@ -279,6 +374,27 @@ pub(super) fn monte_carlo_draws(
         )));
     }
     Ok(d)
+}
+
+/// A run-table column's name with its unit (from the name's SI suffix).
+fn with_unit(c: &str) -> String {
+    let unit = [
+        ("_m_s", "m/s"),
+        ("_m2", "m^2"),
+        ("_pa", "Pa"),
+        ("_n", "N"),
+        ("_g", "g"),
+        ("_s", "s"),
+        ("_m", "m"),
+        ("_kg", "kg"),
+    ]
+    .iter()
+    .find(|(s, _)| c.ends_with(s))
+    .map(|(_, u)| *u);
+    match unit {
+        Some(u) => format!("{c} ({u})"),
+        None => c.to_string(),
+    }
 }
 
 /// The number a value starts with ("0.011 s" -> 0.011), NaN when it does not.

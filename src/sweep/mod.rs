@@ -11,10 +11,11 @@ mod plot;
 pub mod random;
 mod random_spec;
 mod shard;
+pub mod stats;
 mod table;
 
 pub use merge::merge;
-pub use plot::plot;
+pub use plot::{plot, plot_styled};
 pub use random::{draws, randoms, Draws, Random, RandomKind};
 pub use shard::{parse_shard, SHARD_ENV};
 pub use table::{header, row_cells, run_case, run_cases, CaseRecording, Row, Sink, SweepId};

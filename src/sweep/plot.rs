@@ -13,6 +13,18 @@ pub fn plot(
     y_label: &str,
     path: &Path,
 ) -> Result<(), SweepError> {
+    plot_styled(points, x_label, series_label, y_label, path, true)
+}
+
+/// `plot`, the points of a series joined by a line (`connect`) or apart (a scatter).
+pub fn plot_styled(
+    points: &[(f64, String, f64)],
+    x_label: &str,
+    series_label: &str,
+    y_label: &str,
+    path: &Path,
+    connect: bool,
+) -> Result<(), SweepError> {
     use plotters::prelude::*;
     let ext = path
         .extension()
@@ -25,6 +37,7 @@ pub fn plot(
         xl: &str,
         sl: &str,
         yl: &str,
+        connect: bool,
     ) -> Result<(), Box<dyn std::error::Error>>
     where
         DB::ErrorType: 'static,
@@ -69,7 +82,8 @@ pub fn plot(
                 .map(|p| (p.0, p.2))
                 .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
-            ch.draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))?
+            let drawn = if connect { line.clone() } else { vec![] };
+            ch.draw_series(LineSeries::new(drawn, color.stroke_width(2)))?
                 .label(if s.is_empty() {
                     yl.to_string()
                 } else if sl.is_empty() {
@@ -99,6 +113,7 @@ pub fn plot(
             x_label,
             series_label,
             y_label,
+            connect,
         ),
         "png" => draw(
             BitMapBackend::new(path, (1000, 700)).into_drawing_area(),
@@ -106,6 +121,7 @@ pub fn plot(
             x_label,
             series_label,
             y_label,
+            connect,
         ),
         _ => {
             return Err(SweepError::Input(format!(
