@@ -130,6 +130,21 @@ pub fn named(s: &Summary) -> Vec<(String, &'static str, Option<f64>)> {
         {
             v.push((format!("{name}_{col}"), unit, Some(x)));
         }
+        // The stage's design figures (the run table's `STAGE_DESIGN` columns).
+        let d = &p.design;
+        for ((col, unit), x) in STAGE_DESIGN.iter().zip(["", "s", "", "m^2"]).zip([
+            d.opening_load_factor,
+            d.fill_time_s,
+            d.fill_constant,
+            d.steady_drag_area_m2,
+        ]) {
+            v.push((format!("{name}_{col}"), unit, x));
+        }
+    }
+    // Each member kind's peak tension and margin of safety (the run table's).
+    for m in &s.members {
+        v.push((format!("{}_peak_tension_n", m.member), "N", Some(m.peak_tension_n)));
+        v.push((format!("{}_margin_of_safety", m.member), "", m.margin_of_safety));
     }
     v
 }

@@ -114,6 +114,44 @@ pub(super) fn flatten_json(
     }
 }
 
+/// The summary with its lists keyed by what their entries are rather than where they
+/// stand: events by kind and occurrence (`events.disreef#1`), the integrator's switches
+/// apart as their count (an extra switch must not shift every later event), members by
+/// their kind. Two runs' summaries then compare entry with entry.
+fn keyed(j: &serde_json::Value) -> serde_json::Value {
+    let mut j = j.clone();
+    let Some(m) = j.as_object_mut() else { return j };
+    if let Some(serde_json::Value::Array(events)) = m.get("events").cloned() {
+        let mut by = serde_json::Map::new();
+        let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+        let mut switches = 0usize;
+        for e in events {
+            let name = e.get("name").and_then(|n| n.as_str()).unwrap_or("event").to_string();
+            if name == "integrator_switch" {
+                switches += 1;
+                continue;
+            }
+            let k = seen.entry(name.clone()).or_insert(0);
+            *k += 1;
+            by.insert(format!("{name}#{k}"), e);
+        }
+        m.insert("events".into(), serde_json::Value::Object(by));
+        m.insert("integrator_switches".into(), serde_json::json!(switches));
+    }
+    if let Some(serde_json::Value::Array(members)) = m.get("members").cloned() {
+        let by: serde_json::Map<String, serde_json::Value> = members
+            .into_iter()
+            .enumerate()
+            .map(|(i, x)| {
+                let k = x.get("member").and_then(|n| n.as_str()).map_or(i.to_string(), String::from);
+                (k, x)
+            })
+            .collect();
+        m.insert("members".into(), serde_json::Value::Object(by));
+    }
+    j
+}
+
 fn flatten_toml(text: &str) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     if let Ok(t) = text.parse::<toml::Table>() {
@@ -283,7 +321,7 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
             .get("summary_json")
             .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
         {
-            flatten_json("", &j, &mut flat);
+            flatten_json("", &keyed(&j), &mut flat);
             if let Ok(s) = serde_json::from_value::<crate::summary::Summary>(j) {
                 named = crate::figures::named(&s);
             }
@@ -415,7 +453,7 @@ pub fn diff(a: &Recording, b: &Recording, rtol: f64, atol: f64) -> Diff {
 }
 
 /// The comparison in words.
-pub fn text(d: &Diff, a: &str, b: &str) -> String {
+pub fn text(d: &Diff, a: &str, b: &str, all: bool) -> String {
     use std::fmt::Write;
     let mut o = String::new();
     if d.identical_messages {
@@ -437,14 +475,14 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
             return;
         }
         let _ = writeln!(o, "{title}: {} differ", v.len());
-        for x in v.iter().take(60) {
+        for x in v.iter().take(if all { usize::MAX } else { 60 }) {
             let rel = x
                 .rel
                 .map_or(String::new(), |r| format!("  ({:+.3e} relative)", r));
             let _ = writeln!(o, "  {}: {} -> {}{rel}", x.path, x.a, x.b);
         }
-        if v.len() > 60 {
-            let _ = writeln!(o, "  ... and {} more", v.len() - 60);
+        if !all && v.len() > 60 {
+            let _ = writeln!(o, "  ... and {} more (--all shows every one)", v.len() - 60);
         }
     };
     section(&mut o, "inputs", &d.inputs);
@@ -495,7 +533,8 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
             .unwrap_or(0.0)
             .total_cmp(&y.first_exceeds_s.unwrap_or(0.0))
     });
-    for f in sorted.iter().take(30) {
+    let shown = if all { sorted.len() } else { 30 };
+    for f in sorted.iter().take(shown) {
         let _ = writeln!(
             o,
             "  {}.{}: first exceeds at {:.6} s; largest difference {:.6e} at {:.6} s ({:.3e} relative)",
@@ -507,5 +546,36 @@ pub fn text(d: &Diff, a: &str, b: &str) -> String {
             f.max_rel
         );
     }
+    if sorted.len() > shown {
+        let _ = writeln!(o, "  ... and {} more (--all shows every one)", sorted.len() - shown);
+    }
     o
+}
+
+#[cfg(test)]
+mod keyed_tests {
+    use super::*;
+
+    #[test]
+    fn an_extra_integrator_switch_does_not_shift_the_events_after_it() {
+        let a = serde_json::json!({"events": [
+            {"name": "first_motion", "t_s": 0.0},
+            {"name": "integrator_switch", "t_s": 0.1},
+            {"name": "disreef", "t_s": 2.0},
+            {"name": "disreef", "t_s": 3.0}
+        ], "members": [{"member": "radial", "margin_of_safety": 1.0}, {"member": "suspension_line", "margin_of_safety": 2.0}]});
+        let b = serde_json::json!({"events": [
+            {"name": "first_motion", "t_s": 0.0},
+            {"name": "disreef", "t_s": 2.0},
+            {"name": "disreef", "t_s": 3.5}
+        ], "members": [{"member": "suspension_line", "margin_of_safety": 2.0}, {"member": "radial", "margin_of_safety": 1.0}]});
+        let (mut fa, mut fb) = (BTreeMap::new(), BTreeMap::new());
+        flatten_json("", &keyed(&a), &mut fa);
+        flatten_json("", &keyed(&b), &mut fb);
+        let d = differ(&fa, &fb);
+        let paths: Vec<&str> = d.iter().map(|x| x.path.as_str()).collect();
+        // The second disreef moved; the switch count differs; nothing else (the members
+        // in another order are the same members).
+        assert_eq!(paths, ["events.disreef#2.t_s", "integrator_switches"], "{d:?}");
+    }
 }

@@ -50,6 +50,8 @@ pub struct RunRow {
     /// The lowest margin of safety over the members, and which.
     pub min_margin_of_safety: Option<f64>,
     pub min_margin_member: String,
+    /// `simulate --tag KEY=VALUE` labels (KEY without its `tag.`).
+    pub tags: BTreeMap<String, String>,
 }
 
 impl RunRow {
@@ -102,6 +104,11 @@ impl RunRow {
                 Text(self.min_margin_member.clone()),
             ),
         ]);
+        c.extend(
+            self.tags
+                .iter()
+                .map(|(k, v)| (format!("tag.{k}"), Text(v.clone()))),
+        );
         c
     }
 }
@@ -252,6 +259,10 @@ pub fn read_row(path: &Path) -> Result<RunRow, Skip> {
         version: get("version"),
         commit: get("git_commit").chars().take(12).collect(),
         overrides: get("overrides").replace('\n', " "),
+        tags: run
+            .iter()
+            .filter_map(|(k, v)| k.strip_prefix("tag.").map(|k| (k.to_string(), v.clone())))
+            .collect(),
         messages: stats.map(|s| s.0),
         end_time_s: stats.map(|s| s.1 as f64 * 1e-9),
         ..Default::default()

@@ -37,6 +37,10 @@ pub struct DiffArgs {
     /// Print the comparison as JSON.
     #[arg(long)]
     json: bool,
+    /// Every difference in the text (the default shows the first 60 of a section and
+    /// the first 30 fields, and says how many more).
+    #[arg(long)]
+    all: bool,
 }
 
 pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
@@ -120,7 +124,7 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
     } else {
         crate::out!(
             "{}",
-            diff::text(&d, &a.a.display().to_string(), &b.display().to_string())
+            diff::text(&d, &a.a.display().to_string(), &b.display().to_string(), a.all)
         );
     }
     Ok(if fail && d.exceeds() {

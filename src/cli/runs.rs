@@ -172,7 +172,7 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
         let _ = w.flush();
     } else {
         crate::outln!(
-            "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
+            "{:<40} {:<20} {:<9} {:<26} {:>8} {:>10} {:>7} {:>10} {:>10} {:>7} {:>8}  {}",
             "file",
             "utc",
             "status",
@@ -181,37 +181,39 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
             "snatch (N)",
             "(g)",
             "stage1 (N)",
+            "full open (N)",
             "(g)",
-            "D_p/D_0"
+            "min MoS",
+            "tags; overrides"
         );
         for (r, c) in &rows {
-            let get = |n: &str| {
-                c.iter()
-                    .find(|(k, _)| k == n)
-                    .map_or(String::new(), |(_, v)| match v {
-                        filter::Value::Num(x) => format!("{x:.4}"),
-                        other => cell(other),
-                    })
+            let num = |n: &str| {
+                c.iter().find(|(k, _)| k == n).and_then(|(_, v)| match v {
+                    filter::Value::Num(x) => Some(*x),
+                    _ => None,
+                })
             };
             let short = |s: String, n: usize| {
                 if s.chars().count() > n {
-                    format!(
-                        "...{}",
-                        s.chars()
-                            .rev()
-                            .take(n - 3)
-                            .collect::<Vec<_>>()
-                            .into_iter()
-                            .rev()
-                            .collect::<String>()
-                    )
+                    let tail: String = s.chars().rev().take(n - 3).collect::<Vec<_>>().into_iter().rev().collect();
+                    format!("...{tail}")
                 } else {
                     s
                 }
             };
+            let f = |v: Option<f64>, d: usize| v.map_or(String::new(), |v| format!("{v:.d$}"));
+            let margin = r.min_margin_of_safety.map_or(String::new(), |m| {
+                format!("{m:+.2} {}", r.min_margin_member)
+            });
+            let tags: Vec<String> = r.tags.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            let said = [tags.join(" "), r.overrides.clone()]
+                .into_iter()
+                .filter(|x| !x.is_empty())
+                .collect::<Vec<_>>()
+                .join("; ");
             crate::outln!(
-                "{:<44} {:<20} {:<10} {:<28} {:>9} {:>12} {:>8} {:>12} {:>8} {:>8}",
-                short(r.file.clone(), 44),
+                "{:<40} {:<20} {:<9} {:<26} {:>8} {:>10} {:>7} {:>10} {:>10} {:>7} {:>8}  {}",
+                short(r.file.clone(), 40),
                 short(r.utc.clone(), 20),
                 r.status,
                 short(
@@ -220,22 +222,16 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
                         r.input,
                         r.input_sha256.chars().take(8).collect::<String>()
                     ),
-                    28
+                    26
                 ),
-                r.end_time_s.map_or(String::new(), |v| format!("{v:.3}")),
-                r.snatch_load_n.map_or(String::new(), |v| format!("{v:.0}")),
-                r.snatch_deceleration_g
-                    .map_or(String::new(), |v| format!("{v:.2}")),
-                get("stage1_peak_load_n")
-                    .split('.')
-                    .next()
-                    .unwrap_or("")
-                    .to_string(),
-                get("stage1_deceleration_g")
-                    .chars()
-                    .take(6)
-                    .collect::<String>(),
-                r.dp_d0.map_or(String::new(), |v| format!("{v:.3}")),
+                f(r.end_time_s, 3),
+                f(r.snatch_load_n, 0),
+                f(r.snatch_deceleration_g, 2),
+                f(num("stage1_peak_load_n"), 0),
+                f(num("full_open_peak_load_n"), 0),
+                f(num("full_open_deceleration_g"), 2),
+                margin,
+                said
             );
         }
         eprintln!("{} run(s)", rows.len());

@@ -29,6 +29,11 @@ pub struct SimulateArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
+    /// A label kept in the recording's metadata (`tag.KEY`), shown by `inspect` and a
+    /// column and `--where` key of `runs`: a test id, an article serial, a note
+    /// (repeatable).
+    #[arg(long = "tag", value_name = "KEY=VALUE")]
+    tags: Vec<String>,
     /// Do not write a recording.
     #[arg(long)]
     no_record: bool,
@@ -102,6 +107,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         from,
         set: Sets { sets },
         json,
+        tags,
         no_record,
         output,
         force,
@@ -125,6 +131,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
             "give an input file (CONFIG) or --from RUN.mcap",
         ));
     }
+    let tags = parse_tags(&tags)?;
     let wants_rerun = rerun_save.is_some() || rerun_connect.is_some() || rerun_spawn;
     if no_record && compression.given() {
         return Err(Failure::input("--compression and --compression-level apply to the recording: drop --no-record or them"));
@@ -185,6 +192,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         overrides: src.overrides.clone(),
         params_json: serde_json::to_string_pretty(&p).unwrap_or_default(),
         wall_start_utc: stamp.clone(),
+        extra: tags,
         ..Default::default()
     };
     let mut mcap = if no_record {
@@ -295,4 +303,25 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         return Ok(super::INTERRUPTED);
     }
     Ok(0)
+}
+
+/// `--tag KEY=VALUE` flags as metadata entries `tag.KEY`: a key of letters, digits, `_`
+/// and `-`, each given once.
+fn parse_tags(tags: &[String]) -> Result<std::collections::BTreeMap<String, String>, Failure> {
+    let mut out = std::collections::BTreeMap::new();
+    for t in tags {
+        let Some((k, v)) = t.split_once('=') else {
+            return Err(Failure::input(format!("--tag {t}: expected KEY=VALUE (e.g. test_id=DT-17)")));
+        };
+        let k = k.trim();
+        if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(Failure::input(format!(
+                "--tag {t}: the key '{k}' must be letters, digits, '_' or '-'"
+            )));
+        }
+        if out.insert(format!("tag.{k}"), v.trim().to_string()).is_some() {
+            return Err(Failure::input(format!("--tag {t}: the key '{k}' is given twice")));
+        }
+    }
+    Ok(out)
 }

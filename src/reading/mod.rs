@@ -151,6 +151,10 @@ pub fn describe(path: &Path, r: &Recording) -> String {
                 let _ = writeln!(o, "  {k:<22} {}", v.replace('\n', "; "));
             }
         }
+        // The run's labels (`simulate --tag`).
+        for (k, v) in m.iter().filter(|(k, _)| k.starts_with("tag.")) {
+            let _ = writeln!(o, "  {k:<22} {v}");
+        }
     } else {
         let _ = writeln!(
             o,

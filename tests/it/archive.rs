@@ -346,3 +346,46 @@ fn a_reference_holds_for_its_run_and_catches_a_changed_one() {
         "{out}"
     );
 }
+
+#[test]
+fn a_run_tagged_for_its_test_is_known_by_its_tags_in_inspect_runs_and_where() {
+    let dir = root().join("archive-tags");
+    std::fs::create_dir_all(&dir).unwrap();
+    let sim = |out: &str, extra: &[&str]| {
+        bin()
+            .args(["simulate", "configs/23ft-ribbon.toml", "--force", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = sim("t1.mcap", &["--tag", "test_id=DT-17", "--tag", "serial=SN 3"]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let o = sim("t2.mcap", &["--tag", "test_id=DT-18", "--set", "bag.response_time=5 ms"]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    // inspect shows them.
+    let o = bin().arg("inspect").arg(dir.join("t1.mcap")).output().unwrap();
+    let t = common::text(&o);
+    assert!(t.contains("tag.test_id") && t.contains("DT-17") && t.contains("SN 3"), "{t}");
+    // A column and a --where key.
+    let (code, v, err) = runs(&["--where", "tag.test_id == DT-17"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 1, "{v}");
+    assert_eq!(rows[0]["tag.serial"], "SN 3");
+    // The text table: the full-open peak, the lowest margin, the tags and overrides.
+    let o = bin().arg("runs").arg(&dir).output().unwrap();
+    let t = common::text(&o);
+    assert!(t.contains("full open (N)") && t.contains("min MoS"), "{t}");
+    assert!(t.contains("test_id=DT-18; bag.response_time=5 ms"), "{t}");
+    // A bad tag is named.
+    for bad in ["no-equals", "=x", "a b=c"] {
+        let o = sim("bad.mcap", &["--tag", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", common::text(&o));
+        assert!(common::text(&o).contains(&format!("--tag {bad}")), "{}", common::text(&o));
+    }
+    // diff compares the figures the summary holds, margins and C_x among them.
+    let o = bin().arg("diff").arg(dir.join("t1.mcap")).arg(dir.join("t2.mcap")).output().unwrap();
+    let t = common::text(&o);
+    assert!(t.contains("snatch_peak_load_n") && t.contains("_margin_of_safety") && t.contains("_cx"), "{t}");
+}
