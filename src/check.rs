@@ -162,6 +162,7 @@ pub fn full_open_shape(p: &Params) -> Option<FullOpenShape> {
 /// Warnings about inputs that are valid but physically doubtful.
 pub fn warnings(p: &Params) -> Vec<String> {
     let mut w = radial_ratio_warnings(p);
+    w.extend(descent_warning(p));
     match full_open_shape(p) {
         None => w.push("no full-open equilibrium shape: k_R at the constructed porosity admits none (below 0.5 on MODEL.md's area, not positive on the crown's) or the geometry admits none".into()),
         Some(s) => {
@@ -177,6 +178,42 @@ pub fn warnings(p: &Params) -> Vec<String> {
         }
     }
     w
+}
+
+/// The forebody's speed of steady descent along a steep path (drag = the weight's
+/// component along it) at the deployment altitude, against the stated deployment
+/// velocity: a rocket under its drogue is in steady descent, so a velocity far from that
+/// speed says the drag area (or the velocity) is not the system's, and what drag area
+/// the stated velocity implies. Paths shallower than 60 deg (an aircraft release, a
+/// boost) are not steady and are not checked. Cheap: `simulate` prints it too.
+pub fn descent_warning(p: &Params) -> Option<String> {
+    let gamma = p.flight_path_angle_rad;
+    if gamma < 60f64.to_radians() || !p.atmosphere.covers(p.deployment_altitude_m) {
+        return None;
+    }
+    let rho = p.atmosphere.at(p.deployment_altitude_m).density_kg_m3;
+    let w = p.forebody_mass_kg * p.gravity_m_s2 * gamma.sin();
+    let v = p.deployment_velocity_m_s;
+    if !(rho > 0.0 && w > 0.0 && v > 0.0) {
+        return None;
+    }
+    let implied = 2.0 * w / (rho * v * v);
+    let cds = p.forebody_drag_area_m2;
+    let vt = if cds > 0.0 {
+        (2.0 * w / (rho * cds)).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let ratio = v / vt;
+    if (2.0 / 3.0..=1.5).contains(&ratio) {
+        return None;
+    }
+    Some(format!(
+        "forebody: with its drag area {cds:.4} m^2 at the deployment altitude ({:.0} m, air {rho:.4} kg/m^3) it descends steadily at {vt:.1} m/s on its {:.0}-deg path (drag = weight along it), and the deployment velocity is {v:.1} m/s ({ratio:.2} of it): if the forebody is in steady descent (a rocket under its drogue) the stated velocity implies a forebody drag area of {implied:.4} m^2 (forebody.drag_area); otherwise it {} from first motion on",
+        p.deployment_altitude_m,
+        gamma.to_degrees(),
+        if ratio < 1.0 { "accelerates" } else { "slows" }
+    ))
 }
 
 /// The stages whose radial-force ratio admits no radial equilibrium over the porosities

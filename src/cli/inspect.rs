@@ -9,10 +9,14 @@ use std::path::PathBuf;
 pub struct InspectArgs {
     /// The recording.
     file: PathBuf,
+    /// List every event, the integrator's switches too (by default they are one line:
+    /// their count and the time in each method).
+    #[arg(long)]
+    all_events: bool,
 }
 
 pub fn inspect(args: InspectArgs) -> Result<u8, Failure> {
-    let text = reading::inspect(&args.file).map_err(Failure::of)?;
+    let text = reading::inspect(&args.file, args.all_events).map_err(Failure::of)?;
     out!("{text}");
     Ok(0)
 }

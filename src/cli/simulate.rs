@@ -154,7 +154,10 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         src.set(s)?;
     }
     let p = config::build(&src)?;
-    for w in crate::check::radial_ratio_warnings(&p) {
+    for w in crate::check::radial_ratio_warnings(&p)
+        .into_iter()
+        .chain(crate::check::descent_warning(&p))
+    {
         eprintln!("warning: {w}");
     }
     #[cfg(feature = "rerun")]

@@ -118,12 +118,59 @@ impl Recording {
 }
 
 /// The report of `chutesim inspect`.
-pub fn inspect(path: &Path) -> Result<String, ReadError> {
-    Ok(describe(path, &Recording::read(path)?))
+/// A comparison file's contents (`replay compare --out`): what it compared and how
+/// they agreed.
+fn comparison(o: &mut String, meta: &std::collections::BTreeMap<String, String>) {
+    let Some(j) = meta
+        .get("report_json")
+        .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
+    else {
+        let _ = writeln!(o, "\na comparison written by `replay compare --out` (its report does not read)");
+        return;
+    };
+    let s = |v: &serde_json::Value| v.as_str().map_or(v.to_string(), String::from);
+    let _ = writeln!(
+        o,
+        "\na comparison written by `replay compare --out` (not a run: its messages are the two aligned curves)\n  recording              {}\n  log                    {}\n  signal                 {} ({})",
+        s(&j["options"]["recording"]),
+        s(&j["options"]["log"]),
+        s(&j["signal"]),
+        s(&j["unit"])
+    );
+    let a = &j["alignment"];
+    let m = &j["metrics"];
+    let _ = writeln!(
+        o,
+        "  offset                 {} s ({}), correlation {}\n  NRMSE                  {}\n  ISO/TS 18571 R         {} ({})",
+        a["offset_s"], s(&a["method"]), a["correlation"], m["nrmse"], m["iso18571"]["R"], s(&m["iso18571"]["grade"])
+    );
+    if let Some(p) = j["peaks"].as_array() {
+        for p in p {
+            let _ = writeln!(
+                o,
+                "  peak {:<17} run {} at {} s, log {} at {} s",
+                s(&p["phase"]),
+                p["run_peak"],
+                p["run_peak_t_s"],
+                p["measured"],
+                p["measured_t_s"]
+            );
+        }
+    }
 }
 
-/// The report of `chutesim inspect` on a recording read from `path`.
+pub fn inspect(path: &Path, all_events: bool) -> Result<String, ReadError> {
+    Ok(describe_with(path, &Recording::read(path)?, all_events))
+}
+
+/// The report of `chutesim inspect` on a recording read from `path` (the integrator's
+/// switches as one line).
 pub fn describe(path: &Path, r: &Recording) -> String {
+    describe_with(path, r, false)
+}
+
+/// `describe`, every event listed when `all_events`.
+pub fn describe_with(path: &Path, r: &Recording, all_events: bool) -> String {
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -155,6 +202,8 @@ pub fn describe(path: &Path, r: &Recording) -> String {
         for (k, v) in m.iter().filter(|(k, _)| k.starts_with("tag.")) {
             let _ = writeln!(o, "  {k:<22} {v}");
         }
+    } else if let Some(c) = r.metadata("replay.compare") {
+        comparison(&mut o, c);
     } else {
         let _ = writeln!(
             o,
@@ -209,12 +258,55 @@ pub fn describe(path: &Path, r: &Recording) -> String {
             .map_or(0, |t| t.seconds * 1_000_000_000 + t.nanos as i64)
     };
     events.sort_by_key(|e| at(e));
+    let secs = |e: &crate::foxglove::Log| {
+        e.timestamp
+            .map_or(0.0, |t| t.seconds as f64 + t.nanos as f64 * 1e-9)
+    };
+    let switches: Vec<&crate::foxglove::Log> = events
+        .iter()
+        .filter(|e| e.name == "integrator_switch")
+        .collect();
+    let shown: Vec<&crate::foxglove::Log> = events
+        .iter()
+        .filter(|e| all_events || e.name != "integrator_switch")
+        .collect();
     let _ = writeln!(o, "\nevents ({})", events.len());
-    for e in &events {
-        let t = e
-            .timestamp
-            .map_or(0.0, |t| t.seconds as f64 + t.nanos as f64 * 1e-9);
-        let _ = writeln!(o, "  {t:>11.6}  {}", e.message);
+    for e in &shown {
+        let _ = writeln!(o, "  {:>11.6}  {}", secs(e), e.message);
+    }
+    if !all_events && !switches.is_empty() {
+        // The integrator's switches in one line: how many, and the time in each method
+        // (the automatic method starts on Dormand-Prince; each switch names the method
+        // it goes to).
+        let end = t_max as f64 * 1e-9;
+        let mut time: Vec<(String, f64)> = vec![];
+        let mut add = |m: &str, dt: f64| match time.iter_mut().find(|x| x.0 == m) {
+            Some(x) => x.1 += dt,
+            None => time.push((m.to_string(), dt)),
+        };
+        let (mut method, mut from) = ("dopri5".to_string(), t_min as f64 * 1e-9);
+        for e in &switches {
+            let to = e
+                .message
+                .split(" to ")
+                .nth(1)
+                .and_then(|x| x.split(':').next())
+                .unwrap_or("?")
+                .trim()
+                .to_string();
+            add(&method, secs(e) - from);
+            (method, from) = (to, secs(e));
+        }
+        add(&method, end - from);
+        let _ = writeln!(
+            o,
+            "  integrator: {} switch(es); time in each method: {} (--all-events lists them)",
+            switches.len(),
+            time.iter()
+                .map(|(m, t)| format!("{m} {t:.6} s"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
     let derived: Vec<crate::pb::Derived> = r.decode("/derived");
     if let Some(pk) = derived

@@ -389,3 +389,52 @@ fn a_run_tagged_for_its_test_is_known_by_its_tags_in_inspect_runs_and_where() {
     let t = common::text(&o);
     assert!(t.contains("snatch_peak_load_n") && t.contains("_margin_of_safety") && t.contains("_cx"), "{t}");
 }
+
+#[test]
+fn inspect_groups_the_integrators_switches_and_reads_a_comparison_file() {
+    let dir = root().join("archive-inspect");
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("hedy.mcap");
+    let o = bin()
+        .args(["simulate", "examples/rocketry/hedy-drogue.toml", "--force", "-o"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::text(&o));
+    let t = common::text(&bin().arg("inspect").arg(&rec).output().unwrap());
+    let all = common::text(&bin().arg("inspect").arg(&rec).arg("--all-events").output().unwrap());
+    let listed = |s: &str| s.lines().filter(|l| l.contains("integrator_switch:")).count();
+    assert!(listed(&all) > 0, "{all}");
+    assert_eq!(listed(&t), 0, "{t}");
+    let line = t.lines().find(|l| l.contains("integrator:")).expect("the switches' line");
+    assert!(line.contains(&format!("{} switch(es)", listed(&all))), "{line}");
+    // The time in each method adds up to the run's span.
+    let secs: f64 = line
+        .split("method: ")
+        .nth(1)
+        .unwrap()
+        .split(", ")
+        .map(|x| x.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap())
+        .sum();
+    let span = t.lines().find(|l| l.starts_with("time span")).unwrap();
+    let ends: Vec<f64> = span
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    assert!((secs - (ends[1] - ends[0])).abs() < 1e-5, "{line} / {span}");
+    // A comparison file says what it is.
+    let out = dir.join("aligned.mcap");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_replay"))
+        .args(["compare"])
+        .arg(&rec)
+        .arg("tests/data/flightlogs/01_rocketpy_hedy_cats-vega_imu.csv")
+        .args(["--accel-unit", "m/s2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::text(&o));
+    let t = common::text(&bin().arg("inspect").arg(&out).output().unwrap());
+    assert!(t.contains("a comparison written by `replay compare --out`"), "{t}");
+    assert!(t.contains("01_rocketpy_hedy") && t.contains("ISO/TS 18571 R"), "{t}");
+    assert!(!t.contains("no run metadata"), "{t}");
+}

@@ -283,3 +283,38 @@ fn a_drogue_s_settled_descent_costs_at_most_a_thousand_steps_a_second() {
     assert!(b - a > 5.0);
     assert!(n / (b - a) <= 1000.0, "{} steps/s", n / (b - a));
 }
+
+#[test]
+fn a_forebody_far_from_its_stated_descent_is_said_with_the_drag_area_that_descent_implies() {
+    // The Prometheus example falls at 85 deg: `check` says its forebody drag area does
+    // not hold the stated velocity steady, and names the one that would. With that drag
+    // area the forebody's drag balances its weight along the path at first motion (the
+    // accelerometer reads sin(85 deg) g, the speed does not change) and nothing is said.
+    let file = "examples/rocketry/prometheus-main.toml";
+    let o = crate::common::bin().args(["check", file]).output().unwrap();
+    let t = crate::common::text(&o);
+    let w = t
+        .lines()
+        .find(|l| l.contains("descends steadily"))
+        .unwrap_or_else(|| panic!("no descent warning: {t}"));
+    let implied: f64 = w
+        .split("implies a forebody drag area of ")
+        .nth(1)
+        .and_then(|x| x.split_whitespace().next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("{w}"));
+    let set = format!("forebody.drag_area={implied} m^2");
+    let o = crate::common::bin().args(["check", file, "--set", &set]).output().unwrap();
+    assert!(!crate::common::text(&o).contains("descends steadily"), "{}", crate::common::text(&o));
+    // (The pack's ejection loads the forebody through the strip from the first step:
+    // with a barely moving pack the balance is the drag's and the weight's.)
+    let (_, rec) = run(file, &[&set, "simulation.end_time=0.05 s", "deployment.bag_ejection_velocity=0.01 m/s"]);
+    let first = &rec.steps[0];
+    assert!(first.forces.line_tension_n < 1e-3 * 15.4 * 9.8, "a load at first motion: {} N", first.forces.line_tension_n);
+    let sin = 85f64.to_radians().sin();
+    assert!(
+        (first.derived.deceleration_g / sin - 1.0).abs() < 0.01,
+        "deceleration {} g against sin(85 deg) = {sin}",
+        first.derived.deceleration_g
+    );
+}
