@@ -74,6 +74,39 @@ impl LoggerCheck {
 }
 
 impl Problem {
+    /// With the likelihood and no `--anti-alias`: the check of each case at the best
+    /// point `at`, said in the notes; a case where a filter explains the log better gets
+    /// a verdict that says so (None per case otherwise).
+    pub(super) fn check_loggers(
+        &self,
+        likelihood: bool,
+        lik: &Lik,
+        at: &LikPoint,
+        verdicts: &mut [super::verdict::CaseVerdict],
+        notes: &mut Vec<String>,
+    ) -> Vec<Option<LoggerCheck>> {
+        if !likelihood || self.compare.anti_alias != logger::AntiAliasSpec::None {
+            return vec![None; self.cases.len()];
+        }
+        let c = self.logger_checks(lik, at);
+        let secs: f64 = c.iter().map(|c| c.wall_time_s).sum();
+        let n: usize = c.iter().map(|c| c.evaluations).sum();
+        notes.push(format!(
+            "the logger checked for an unnamed low-pass filter ({n} evaluations, {secs:.2} s; no run of the model)"
+        ));
+        for (v, c) in verdicts.iter_mut().zip(&c) {
+            if c.filtered {
+                v.reason = if v.explains_log {
+                    c.text()
+                } else {
+                    format!("{}; and {}", v.reason, c.text())
+                };
+                v.explains_log = false;
+            }
+        }
+        c.into_iter().map(Some).collect()
+    }
+
     /// The check for each case at the best point `at` (its unfiltered runs).
     pub(super) fn logger_checks(&self, lik: &Lik, at: &LikPoint) -> Vec<LoggerCheck> {
         let chi = ChiSquared::new(1.0).expect("one degree of freedom");

@@ -263,12 +263,7 @@ impl Problem {
                 Ok(f) if f.is_finite() => f,
                 other => {
                     failed.fetch_add(1, Ordering::Relaxed);
-                    if let Ok(mut w) = first_failure.lock() {
-                        w.get_or_insert_with(|| match other {
-                            Ok(f) => format!("the objective is {f}"),
-                            Err(e) => e.to_string(),
-                        });
-                    }
+                    search::keep_first(&first_failure, other);
                     BAD_POINT
                 }
             };
@@ -300,13 +295,9 @@ impl Problem {
             .min_by(|&a, &b| f_design[a].total_cmp(&f_design[b]))
             .expect("design");
         if f_design[i_best] >= BAD_POINT {
-            let why = first_failure
-                .lock()
-                .ok()
-                .and_then(|w| w.clone())
-                .unwrap_or_else(|| "no point scored".into());
             return Err(FitError::input(format!(
-                "no run of the design could be compared with the log (the first failure: {why})"
+                "no run of the design could be compared with the log (the first failure: {})",
+                search::said(&first_failure)
             )));
         }
 
@@ -391,14 +382,10 @@ impl Problem {
             .min_by(|a, b| a.f.total_cmp(&b.f))
             .cloned()
         else {
-            let why = first_failure
-                .lock()
-                .ok()
-                .and_then(|w| w.clone())
-                .unwrap_or_else(|| "no point scored".into());
             return Err(FitError::input(format!(
-                "no local search could start: re-centred on the best design point, none of the {} best design points could be compared with the log (the first failure: {why}); check the log's columns and units, and narrow --log-window around the opening",
-                pts.len()
+                "no local search could start: re-centred on the best design point, none of the {} best design points could be compared with the log (the first failure: {}); check the log's columns and units, and narrow --log-window around the opening",
+                pts.len(),
+                search::said(&first_failure)
             )));
         };
         drop(cost);
@@ -535,31 +522,8 @@ impl Problem {
                 .collect()
         };
         let mut verdicts = self.verdicts(&lik, &at, &offsets);
-        // A logger nobody named: a low-pass tried beside none (the likelihood only: the
-        // test is on its deviance).
-        let checks: Vec<Option<logger_check::LoggerCheck>> =
-            if likelihood && self.compare.anti_alias == crate::compare::logger::AntiAliasSpec::None {
-                let c = self.logger_checks(&lik, &at);
-                let secs: f64 = c.iter().map(|c| c.wall_time_s).sum();
-                let n: usize = c.iter().map(|c| c.evaluations).sum();
-                notes.push(format!(
-                    "the logger checked for an unnamed low-pass filter ({n} evaluations, {secs:.2} s; no run of the model)"
-                ));
-                for (k, c) in c.iter().enumerate() {
-                    if c.filtered {
-                        let was = verdicts[k].explains_log;
-                        verdicts[k].explains_log = false;
-                        verdicts[k].reason = if was {
-                            c.text()
-                        } else {
-                            format!("{}; and {}", verdicts[k].reason, c.text())
-                        };
-                    }
-                }
-                c.into_iter().map(Some).collect()
-            } else {
-                vec![None; self.cases.len()]
-            };
+        // A logger nobody named: a low-pass tried beside none (`logger_check`).
+        let checks = self.check_loggers(likelihood, &lik, &at, &mut verdicts, &mut notes);
         let explains = verdicts.iter().all(|v| v.explains_log);
 
         let parameters = self.parameters_out(&theta_best, &profiles, &mut warnings);

@@ -249,6 +249,25 @@ pub fn distinct_starts(pts: &[Vec<f64>], f: &[f64], k: usize) -> Vec<usize> {
     out
 }
 
+/// Keeps why a point could not be scored, if it is the first.
+pub(super) fn keep_first(first: &std::sync::Mutex<Option<String>>, why: Result<f64, String>) {
+    if let Ok(mut w) = first.lock() {
+        w.get_or_insert_with(|| match why {
+            Ok(f) => format!("the objective is {f}"),
+            Err(e) => e,
+        });
+    }
+}
+
+/// The first failure a fit kept, in words.
+pub(super) fn said(first: &std::sync::Mutex<Option<String>>) -> String {
+    first
+        .lock()
+        .ok()
+        .and_then(|w| w.clone())
+        .unwrap_or_else(|| "no point scored".into())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
