@@ -22,6 +22,10 @@ pub fn check(args: CheckArgs) -> Result<u8, Failure> {
         eprintln!("warning: {w}");
     }
     outln!("{}: ok ({})", input.config.display(), p.name);
+    // What the input left to the defaults, each once.
+    for d in &p.defaults {
+        outln!("default: {d}");
+    }
     // The sizes as the model uses them (derived or relative ones resolved).
     outln!(
         "canopy: D_0 = {:.4} m, gore length {:.4} m, vent radius {:.4} m, lines {:.4} m; initial radii R_s0 = {:.4} m, R_c0 = {:.4} m; skirt floor {:.4} m, crown limit {:.4} m",

@@ -17,6 +17,9 @@ pub const DEFAULT_HYSTERESIS_RATE: f64 = 1.0;
 /// Default Baumgarte rate of the unilateral shape constraints, 1/s (MODEL.md section 4:
 /// a few hundred).
 pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 300.0;
+/// Longest run when the input gives no `[simulation]` (it ends on the ground before,
+/// from any altitude a parachute is deployed at: 1 h of descent at 5 m/s is 18 km).
+pub const DEFAULT_END_TIME_S: f64 = 3600.0;
 
 /// Builds validated parameters from a source (file plus overrides).
 pub fn build(src: &Source) -> Result<Params, ConfigError> {
@@ -243,9 +246,18 @@ impl Check<'_> {
         let nominal_diameter_m = size.nominal_diameter_m;
         let gore_length_m = size.gore_length_m;
         let vent_radius_m = size.vent_radius_m;
-        let gores = c.gores.0 as f64;
         let l = &f.lines;
         let n_lines = l.count.0 as f64;
+        let mut defaults = vec![];
+        let gores = match c.gores {
+            Some(g) => g.0 as f64,
+            None => {
+                defaults.push(format!(
+                    "canopy.gores: {n_lines} (one gore per suspension line, lines.count; each radial runs on into its line)"
+                ));
+                n_lines
+            }
+        };
         let line_length_m = self.positive("lines.length", l.length.of(nominal_diameter_m))?;
         let line_mass_kg = self.positive("lines.mass", l.mass.si())?;
         let lines = self.member("lines", n_lines, l)?;
@@ -500,7 +512,20 @@ impl Check<'_> {
             ));
         }
 
-        let sim = &f.simulation;
+        let sim = match &f.simulation {
+            Some(s) => s.clone(),
+            None => {
+                defaults.push(format!(
+                    "[simulation]: none given; the run goes on to the ground (ground_altitude), for at most {DEFAULT_END_TIME_S} s"
+                ));
+                crate::config::file::Simulation {
+                    end_time: crate::config::quantity::Quantity::<0, 0, 1, 0>(DEFAULT_END_TIME_S),
+                    after_full_open: None,
+                    steady_descent: None,
+                    steady_hold: None,
+                }
+            }
+        };
         let end_time_s = self.positive("simulation.end_time", sim.end_time.si())?;
         let after_full_open_s = sim.after_full_open.map(|x| x.si());
         if after_full_open_s.is_some_and(|a| a < 0.0) {
@@ -521,6 +546,7 @@ impl Check<'_> {
 
         let mut p = Params {
             name,
+            defaults,
             gravity_m_s2,
             atmosphere,
             atmosphere_description,

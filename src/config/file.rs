@@ -111,7 +111,8 @@ tables! {
         pub constraint: Constraint,
         #[serde(default)]
         pub integrator: Integrator,
-        pub simulation: Simulation,
+        /// Absent: the run goes on to the ground (at most `build::DEFAULT_END_TIME_S`).
+        pub simulation: Option<Simulation>,
         #[serde(default)]
         pub calibration: Calibration,
         #[serde(default)]
@@ -175,7 +176,8 @@ tables! {
         /// The steady full-open drag area the canopy is sized to (instead of its
         /// nominal diameter or gore length).
         pub drag_area: Option<Area>,
-        pub gores: Count,
+        /// Absent: one gore per suspension line (a radial runs on into each line).
+        pub gores: Option<Count>,
         /// Cone angle of a conical canopy (0 for a flat circular one).
         pub cone_angle: Option<Angle>,
         pub gore_length: Option<Length>,

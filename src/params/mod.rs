@@ -177,6 +177,9 @@ pub struct ReefStage {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Params {
     pub name: String,
+    /// The defaults the input did not state and the build took (what `check` says).
+    #[serde(skip)]
+    pub defaults: Vec<String>,
     pub gravity_m_s2: f64,
     #[serde(skip)]
     pub atmosphere: Atmosphere,

@@ -582,3 +582,32 @@ fn check_prints_the_sizes_the_model_uses_and_the_hardware() {
         "{out}"
     );
 }
+
+#[test]
+fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_each_said_by_check() {
+    let text = shipped(C23);
+    let no_gores: String = text
+        .lines()
+        .filter(|l| !l.starts_with("gores ="))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bare = without_table(&no_gores, "simulation");
+    let build = |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
+    let (mut shipped_p, mut defaulted) = (build(&text), build(&no_gores));
+    assert!(defaulted.defaults.iter().any(|d| d.starts_with("canopy.gores: 32")), "{:?}", defaulted.defaults);
+    assert!(shipped_p.defaults.is_empty(), "{:?}", shipped_p.defaults);
+    // The 23-ft's 32 gores are its 32 lines: the same run.
+    shipped_p.defaults.clear();
+    defaulted.defaults.clear();
+    assert_eq!(shipped_p, defaulted);
+    // Without [simulation] the run ends on the ground, and check says both defaults.
+    let (out, _) = run_text("bare.toml", &bare, &[]);
+    assert!(out.error.is_none(), "{:?}", out.error);
+    assert!(out.summary.touchdown.is_some(), "{}", out.summary.end_reason);
+    let p = common::tmp("inputs", "bare.toml");
+    std::fs::write(&p, &bare).unwrap();
+    let o = common::bin().arg("check").arg(&p).output().unwrap();
+    let t = common::text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("default: canopy.gores") && t.contains("default: [simulation]"), "{t}");
+}
