@@ -8,6 +8,14 @@
 //! webbing, tape and cord elongate 20-30 % at break with a load-elongation curve concave
 //! up (stiffening); the same shape the shipped inputs give their 9000-lb webbing
 //! (`configs/23ft-ribbon.toml`, [handbook]) and their 3000-lb lines. docs/members.md.
+//!
+//! **Aramid** (Kevlar, `material = "aramid"`): linear to break at 3.6 % strain - load
+//! over breaking strength 0.5 / 1.0 at 1.8 / 3.6 %. DuPont, *Kevlar Aramid Fiber
+//! Technical Guide* (H-77848): Kevlar 29 yarn breaks at 3.6 % elongation, its
+//! stress-strain curve nearly straight to break (no yield, unlike nylon's). [assumed]:
+//! the cord or webbing as its yarn - a braid's construction stretch, which can add a
+//! percent or two at low load, is not in it; give the member's own `load_strain` from
+//! its maker's data where it is known.
 
 use super::file::LoadStrainSpec;
 use super::quantity::Quantity;
@@ -21,17 +29,23 @@ pub struct Material {
     pub curve: &'static [(f64, f64)],
 }
 
-const MATERIALS: [Material; 1] = [Material {
-    name: "nylon",
-    curve: &[
-        (0.0, 0.0),
-        (0.05, 0.15),
-        (0.10, 0.35),
-        (0.15, 0.57),
-        (0.20, 0.80),
-        (0.25, 1.00),
-    ],
-}];
+const MATERIALS: [Material; 2] = [
+    Material {
+        name: "nylon",
+        curve: &[
+            (0.0, 0.0),
+            (0.05, 0.15),
+            (0.10, 0.35),
+            (0.15, 0.57),
+            (0.20, 0.80),
+            (0.25, 1.00),
+        ],
+    },
+    Material {
+        name: "aramid",
+        curve: &[(0.0, 0.0), (0.018, 0.5), (0.036, 1.0)],
+    },
+];
 
 /// The material of that name.
 pub fn find(name: &str) -> Option<&'static Material> {

@@ -38,8 +38,13 @@ impl Check<'_> {
                     return Err(self.err(
                         &format!("{base}.material"),
                         format!(
-                            "unknown material '{name}' (known: {}); or give the member's load_strain",
-                            super::materials::names().join(", ")
+                            "unknown material '{name}' (known: {}{}); or give the member's load_strain",
+                            super::materials::names().join(", "),
+                            if name.to_ascii_lowercase().contains("kevlar") {
+                                "; Kevlar is an aramid: material = \"aramid\""
+                            } else {
+                                ""
+                            }
                         ),
                     ));
                 };

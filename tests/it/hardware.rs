@@ -440,3 +440,29 @@ fn a_bad_kind_or_a_mass_given_twice_is_refused_naming_the_field() {
         "{e}"
     );
 }
+
+#[test]
+fn an_aramid_line_by_its_rated_strength_is_linear_to_break_at_its_yarns_strain() {
+    // DuPont's Kevlar 29: 3.6 % at break, straight to it: a 9000-lbf aramid line holds
+    // half its strength at 1.8 %, all of it at 3.6 %, and is stiffer than nylon's at
+    // every strain.
+    let rated = 9000.0 * 4.448_221_615_260_5;
+    let build = |with: &str| {
+        chutesim::config::build(&chutesim::config::Source::from_text("l.toml", lines_by(with)).unwrap()).unwrap()
+    };
+    let aramid = build("rated_strength = \"9000 lbf\"\nmaterial = \"aramid\"");
+    let nylon = build("rated_strength = \"9000 lbf\"");
+    let load = |p: &chutesim::params::Params, e: f64| p.lines.curve.load(e).0;
+    assert!((load(&aramid, 0.036) / rated - 1.0).abs() < 1e-9);
+    assert!((load(&aramid, 0.018) / rated - 0.5).abs() < 1e-9);
+    for e in [0.005, 0.01, 0.02, 0.03] {
+        assert!(load(&aramid, e) > load(&nylon, e), "at {e}");
+    }
+    // Kevlar by name is pointed to aramid.
+    let e = chutesim::config::build(
+        &chutesim::config::Source::from_text("k.toml", lines_by("rated_strength = \"9000 lbf\"\nmaterial = \"Kevlar\"")).unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("aramid") && e.contains("lines.material"), "{e}");
+}
