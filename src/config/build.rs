@@ -280,7 +280,15 @@ impl Check<'_> {
         let cutter_station_m = cutter_station_m.map(|c| c + riser_length_m);
 
         let porosity = self.fraction("canopy.porosity", c.porosity.si())?;
-        let radials = self.member("canopy.radials", gores, &c.radials)?;
+        let radials = match &c.radials {
+            Some(r) => self.member("canopy.radials", gores, r)?,
+            None => {
+                defaults.push(
+                    "canopy.radials: the lines' member (their curve, material, strength, hysteresis and design factor), one per gore".into(),
+                );
+                self.member("lines", gores, l)?
+            }
+        };
         let cloth_kg = self.positive("canopy.cloth_mass", c.cloth_mass.si())?;
         let radial_kg = self.non_negative("canopy.radial_mass", c.radial_mass.si())?;
         let skirt_hardware_kg = self.non_negative("canopy.skirt_mass", c.skirt_mass.si())?;

@@ -197,7 +197,8 @@ tables! {
         pub min_uninflated_length: Option<Relative>,
         pub attach_bag: Option<bool>,
         pub mass_distribution: MassDistribution,
-        pub radials: Radials,
+        /// Absent: the lines' member (one radial per gore of the lines' cord).
+        pub radials: Option<Radials>,
         #[serde(default)]
         pub apparent_mass: ApparentMass,
         pub coefficients: Coefficients,

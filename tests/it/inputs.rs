@@ -611,3 +611,19 @@ fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_e
     assert!(o.status.success(), "{t}");
     assert!(t.contains("default: canopy.gores") && t.contains("default: [simulation]"), "{t}");
 }
+
+#[test]
+fn radials_without_their_table_are_the_lines_member_and_check_says_so() {
+    // The 23-ft's radials are its lines' webbing (the same curve and energy return):
+    // without [canopy.radials] the same parameters, and the default said.
+    let text = shipped(C23);
+    let bare = without_table(&text, "canopy.radials");
+    let build = |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
+    let (mut a, mut b) = (build(&text), build(&bare));
+    assert!(b.defaults.iter().any(|d| d.starts_with("canopy.radials: the lines' member")), "{:?}", b.defaults);
+    a.defaults.clear();
+    b.defaults.clear();
+    assert_eq!(a.radials.curve, b.radials.curve);
+    assert_eq!(a.radials, b.radials);
+    assert_eq!(a, b);
+}
