@@ -20,6 +20,12 @@ pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 300.0;
 /// Longest run when the input gives no `[simulation]` (it ends on the ground before,
 /// from any altitude a parachute is deployed at: 1 h of descent at 5 m/s is 18 km).
 pub const DEFAULT_END_TIME_S: f64 = 3600.0;
+/// The deployed length at first motion when the input gives none: nothing out yet (a
+/// free pack at the forebody, a bag just leaving it). The model needs a positive length;
+/// the runs converge as it shrinks (the 23-ft's snatch: 211.16 kN at 1 cm, 211.31 kN at
+/// 1 mm, 211.33 kN at 0.1 mm; the Hedy free pack's full open 694.0 / 694.2 N at 1 cm /
+/// 1 mm), so 1 cm stands for the limit.
+pub const DEFAULT_INITIAL_LENGTH_M: f64 = 0.01;
 
 /// Builds validated parameters from a source (file plus overrides).
 pub fn build(src: &Source) -> Result<Params, ConfigError> {
@@ -181,7 +187,10 @@ impl Check<'_> {
                 (2.0 * q / rho0).sqrt()
             }
         };
-        let initial_length_m = self.positive("deployment.initial_length", d.initial_length.si())?;
+        let initial_length_m = match d.initial_length {
+            Some(l) => self.positive("deployment.initial_length", l.si())?,
+            None => DEFAULT_INITIAL_LENGTH_M,
+        };
         let bag_ejection_velocity_m_s = d.bag_ejection_velocity.map_or(0.0, |v| v.si());
         // A charge or mortar gives the pack its speed relative to the forebody, faster
         // than the descent included (the pack then moves against the flight direction).
@@ -249,6 +258,11 @@ impl Check<'_> {
         let l = &f.lines;
         let n_lines = l.count.0 as f64;
         let mut defaults = vec![];
+        if d.initial_length.is_none() {
+            defaults.push(format!(
+                "deployment.initial_length: {DEFAULT_INITIAL_LENGTH_M} m, nothing out yet at first motion (the limit the runs converge to as the length shrinks; docs/inputs.md)"
+            ));
+        }
         let gores = match c.gores {
             Some(g) => g.0 as f64,
             None => {

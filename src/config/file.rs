@@ -124,7 +124,8 @@ tables! {
         pub velocity: Option<Velocity>,
         pub altitude: Length,
         pub flight_path_angle: Angle,
-        pub initial_length: Length,
+        /// Absent: `build::DEFAULT_INITIAL_LENGTH_M`, nothing out yet.
+        pub initial_length: Option<Length>,
         pub bag_ejection_velocity: Option<Velocity>,
         /// The bag is held by a static line to the aircraft, which flies on at the
         /// first-motion velocity and flight-path angle.

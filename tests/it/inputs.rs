@@ -627,3 +627,18 @@ fn radials_without_their_table_are_the_lines_member_and_check_says_so() {
     assert_eq!(a.radials, b.radials);
     assert_eq!(a, b);
 }
+
+#[test]
+fn without_an_initial_length_the_run_starts_with_nothing_out_the_limit_it_converges_to() {
+    let text: String = shipped(C23)
+        .lines()
+        .filter(|l| !l.starts_with("initial_length ="))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let p = config::build(&Source::from_text("t.toml", text.clone()).unwrap()).unwrap();
+    assert!(p.defaults.iter().any(|d| d.starts_with("deployment.initial_length: 0.01 m")), "{:?}", p.defaults);
+    // The default's snatch within 0.1 % of a ten times shorter column's (converged).
+    let snatch = |sets: &[&str]| run_text("t.toml", &text, sets).0.summary.snatch.unwrap().peak_load_n;
+    let (d, fine) = (snatch(&[]), snatch(&["deployment.initial_length=1 mm"]));
+    assert!((d / fine - 1.0).abs() < 1e-3, "{d} against {fine}");
+}
