@@ -167,8 +167,11 @@ pub fn warnings(p: &Params) -> Vec<String> {
         None => w.push("no full-open equilibrium shape: k_R at the constructed porosity admits none (below 0.5 on MODEL.md's area, not positive on the crown's) or the geometry admits none".into()),
         Some(s) => {
             if !(0.60..=0.75).contains(&s.dp_d0) {
+                // Knacke, NWC TP 6575 (1992), Table 2-1: flat circular 0.67-0.70,
+                // conical ribbon about 0.70 (0.67-0.70 over the ribbon canopies).
+                let kind = p.canopy_kind.as_deref().unwrap_or("conical_ribbon").replace('_', " ");
                 w.push(format!(
-                    "the full-open equilibrium gives D_p/D_0 = {:.3}; conical ribbon canopies reach about 0.67-0.70",
+                    "the full-open equilibrium gives D_p/D_0 = {:.3}; {kind} canopies reach about 0.67-0.70 (Knacke, Table 2-1)",
                     s.dp_d0
                 ));
             }

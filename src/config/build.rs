@@ -569,6 +569,7 @@ impl Check<'_> {
         let mut p = Params {
             name,
             defaults,
+            canopy_kind: f.canopy.kind.clone(),
             gravity_m_s2,
             atmosphere,
             atmosphere_description,

@@ -180,6 +180,10 @@ pub struct Params {
     /// The defaults the input did not state and the build took (what `check` says).
     #[serde(skip)]
     pub defaults: Vec<String>,
+    /// `canopy.kind` as given (None: the paper's conical ribbon, whose values the input
+    /// states itself).
+    #[serde(skip)]
+    pub canopy_kind: Option<String>,
     pub gravity_m_s2: f64,
     #[serde(skip)]
     pub atmosphere: Atmosphere,

@@ -642,3 +642,17 @@ fn without_an_initial_length_the_run_starts_with_nothing_out_the_limit_it_conver
     let (d, fine) = (snatch(&[]), snatch(&["deployment.initial_length=1 mm"]));
     assert!((d / fine - 1.0).abs() < 1e-3, "{d} against {fine}");
 }
+
+#[test]
+fn checks_shape_warning_names_the_canopys_own_kind() {
+    // The user's flat circular main (tests/data/inputs/cases): its D_p/D_0 is held
+    // against flat circular canopies', not conical ribbon ones'.
+    let o = common::bin()
+        .args(["check", "tests/data/inputs/cases/minimal-main.toml"])
+        .output()
+        .unwrap();
+    let t = common::text(&o);
+    assert!(o.status.success(), "{t}");
+    let w = t.lines().find(|l| l.contains("the full-open equilibrium gives")).expect("a shape warning");
+    assert!(w.contains("flat circular canopies") && !w.contains("conical ribbon"), "{w}");
+}
