@@ -300,7 +300,7 @@ pub fn blueprint() -> bp::Blueprint {
         bp::TimeSeriesView::new("Forebody deceleration (g, axial accelerometer, aft +)")
             .with_contents(["/derived/deceleration_g"])
             .into(),
-        bp::TimeSeriesView::new("Loads (N)")
+        bp::TimeSeriesView::new("Loads (N; member traces: all members of a kind together, the summary's table per member)")
             .with_contents([
                 "/derived/parachute_load_n",
                 "/forces/line_tension_n",
