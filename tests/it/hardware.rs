@@ -407,11 +407,12 @@ fn a_canopy_by_its_kind_takes_the_kinds_values_under_its_own_and_the_handbook_sh
         let text = shipped(file);
         assert!(text.contains("kind = \"conical_ribbon\""));
         let without = text.replacen("kind = \"conical_ribbon\"", "", 1);
-        assert_eq!(
-            build_text(&text).unwrap(),
-            build_text(&without).unwrap(),
-            "{file}"
-        );
+        // (The kind's name aside: `check`'s shape warning cites it.)
+        let (mut a, mut b) = (build_text(&text).unwrap(), build_text(&without).unwrap());
+        assert_eq!(a.canopy_kind.as_deref(), Some("conical_ribbon"));
+        a.canopy_kind = None;
+        b.canopy_kind = None;
+        assert_eq!(a, b, "{file}");
     }
     // And it flies: sized, opened, and descending on the kind's coefficients.
     let (o, _) = run_text("kind.toml", &by_kind(""), &["simulation.end_time=3 s"]);
