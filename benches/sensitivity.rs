@@ -5,14 +5,21 @@ use std::process::Command;
 use std::time::Instant;
 
 fn main() {
-    let dir = std::env::temp_dir().join(format!("chutesim-bench-sensitivity-{}", std::process::id()));
+    let dir =
+        std::env::temp_dir().join(format!("chutesim-bench-sensitivity-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut times = vec![];
     for rep in 0..3 {
         let out = dir.join(format!("sobol-{rep}.json"));
         let t0 = Instant::now();
         let o = Command::new(env!("CARGO_BIN_EXE_chutesim"))
-            .args(["sensitivity", "configs/23ft-ribbon.toml", "--samples", "512", "-o"])
+            .args([
+                "sensitivity",
+                "configs/23ft-ribbon.toml",
+                "--samples",
+                "512",
+                "-o",
+            ])
             .arg(&out)
             .output()
             .unwrap();

@@ -143,8 +143,16 @@ pub fn named(s: &Summary) -> Vec<(String, &'static str, Option<f64>)> {
     }
     // Each member kind's peak tension and margin of safety (the run table's).
     for m in &s.members {
-        v.push((format!("{}_peak_tension_n", m.member), "N", Some(m.peak_tension_n)));
-        v.push((format!("{}_margin_of_safety", m.member), "", m.margin_of_safety));
+        v.push((
+            format!("{}_peak_tension_n", m.member),
+            "N",
+            Some(m.peak_tension_n),
+        ));
+        v.push((
+            format!("{}_margin_of_safety", m.member),
+            "",
+            m.margin_of_safety,
+        ));
     }
     v
 }

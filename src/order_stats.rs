@@ -93,16 +93,20 @@ mod tests {
             let (l, u) = percentile_ci_ranks(300, q / 100.0, 0.95);
             let (l, u) = (l.unwrap(), u.unwrap());
             for law in ["lognormal", "uniform"] {
-                let truth = if law == "lognormal" { f64::exp(0.5 * z) } else { q / 100.0 };
+                let truth = if law == "lognormal" {
+                    f64::exp(0.5 * z)
+                } else {
+                    q / 100.0
+                };
                 let mut hit = 0;
                 for _ in 0..600 {
                     let mut v: Vec<f64> = (0..300)
                         .map(|_| {
                             if law == "lognormal" {
                                 {
-                                let z: f64 = rand_distr::StandardNormal.sample(&mut rng);
-                                (0.5 * z).exp()
-                            }
+                                    let z: f64 = rand_distr::StandardNormal.sample(&mut rng);
+                                    (0.5 * z).exp()
+                                }
                             } else {
                                 rand_distr::Uniform::new(0.0, 1.0).unwrap().sample(&mut rng)
                             }

@@ -126,7 +126,11 @@ fn keyed(j: &serde_json::Value) -> serde_json::Value {
         let mut seen: BTreeMap<String, usize> = BTreeMap::new();
         let mut switches = 0usize;
         for e in events {
-            let name = e.get("name").and_then(|n| n.as_str()).unwrap_or("event").to_string();
+            let name = e
+                .get("name")
+                .and_then(|n| n.as_str())
+                .unwrap_or("event")
+                .to_string();
             if name == "integrator_switch" {
                 switches += 1;
                 continue;
@@ -143,7 +147,10 @@ fn keyed(j: &serde_json::Value) -> serde_json::Value {
             .into_iter()
             .enumerate()
             .map(|(i, x)| {
-                let k = x.get("member").and_then(|n| n.as_str()).map_or(i.to_string(), String::from);
+                let k = x
+                    .get("member")
+                    .and_then(|n| n.as_str())
+                    .map_or(i.to_string(), String::from);
                 (k, x)
             })
             .collect();
@@ -547,7 +554,11 @@ pub fn text(d: &Diff, a: &str, b: &str, all: bool) -> String {
         );
     }
     if sorted.len() > shown {
-        let _ = writeln!(o, "  ... and {} more (--all shows every one)", sorted.len() - shown);
+        let _ = writeln!(
+            o,
+            "  ... and {} more (--all shows every one)",
+            sorted.len() - shown
+        );
     }
     o
 }
@@ -576,6 +587,10 @@ mod keyed_tests {
         let paths: Vec<&str> = d.iter().map(|x| x.path.as_str()).collect();
         // The second disreef moved; the switch count differs; nothing else (the members
         // in another order are the same members).
-        assert_eq!(paths, ["events.disreef#2.t_s", "integrator_switches"], "{d:?}");
+        assert_eq!(
+            paths,
+            ["events.disreef#2.t_s", "integrator_switches"],
+            "{d:?}"
+        );
     }
 }

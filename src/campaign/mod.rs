@@ -501,7 +501,13 @@ pub fn run(
     };
     let mc_time_s = t1.elapsed().as_secs_f64();
     let sensitivity = if loads.is_some() && opts.sensitivity_samples > 0 {
-        montecarlo::sensitivity(c, &disp_path, opts.sensitivity_samples, &mut warnings, progress)?
+        montecarlo::sensitivity(
+            c,
+            &disp_path,
+            opts.sensitivity_samples,
+            &mut warnings,
+            progress,
+        )?
     } else {
         None
     };

@@ -55,7 +55,10 @@ pub fn cases(
 
 /// The Monte Carlo's input and what its cases draw: the fitted dispersions and the
 /// campaign's own `[monte_carlo]` draws.
-pub fn draws(c: &Campaign, disp_path: &Path) -> Result<(crate::config::Source, sweep::Draws), CampaignError> {
+pub fn draws(
+    c: &Campaign,
+    disp_path: &Path,
+) -> Result<(crate::config::Source, sweep::Draws), CampaignError> {
     let src = c.mc_source()?;
     let mut draws = sweep::random::read_file(disp_path, &src)?;
     let own = sweep::random::parse(&c.mc_random, &c.mc_copula, "monte_carlo", &c.src, &src)?;
@@ -130,12 +133,18 @@ pub fn sensitivity(
     let mut cells = vec![vec![]; total];
     let mut done = 0;
     progress("sensitivity runs", 0, total);
-    crate::sensitivity::run_cells(&src, &cases, 0..total, stages, |i, row| -> Result<(), CampaignError> {
-        cells[i] = row;
-        done += 1;
-        progress("sensitivity runs", done, total);
-        Ok(())
-    })?;
+    crate::sensitivity::run_cells(
+        &src,
+        &cases,
+        0..total,
+        stages,
+        |i, row| -> Result<(), CampaignError> {
+            cells[i] = row;
+            done += 1;
+            progress("sensitivity runs", done, total);
+            Ok(())
+        },
+    )?;
     Ok(Some(design.study(&header, &cells, &figures)))
 }
 

@@ -124,7 +124,12 @@ pub fn diff(a: DiffArgs) -> Result<u8, Failure> {
     } else {
         crate::out!(
             "{}",
-            diff::text(&d, &a.a.display().to_string(), &b.display().to_string(), a.all)
+            diff::text(
+                &d,
+                &a.a.display().to_string(),
+                &b.display().to_string(),
+                a.all
+            )
         );
     }
     Ok(if fail && d.exceeds() {

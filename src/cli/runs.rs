@@ -195,7 +195,14 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
             };
             let short = |s: String, n: usize| {
                 if s.chars().count() > n {
-                    let tail: String = s.chars().rev().take(n - 3).collect::<Vec<_>>().into_iter().rev().collect();
+                    let tail: String = s
+                        .chars()
+                        .rev()
+                        .take(n - 3)
+                        .collect::<Vec<_>>()
+                        .into_iter()
+                        .rev()
+                        .collect();
                     format!("...{tail}")
                 } else {
                     s

@@ -89,7 +89,9 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
     let header = sw::header(&cases, stages);
     let figures: Vec<String> = if args.figures.is_empty() {
         let mut f = vec!["snatch_peak_load_n".to_string()];
-        f.extend((1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))));
+        f.extend(
+            (1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))),
+        );
         f
     } else {
         args.figures.clone()
@@ -97,23 +99,38 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
     let columns: Vec<usize> = figures
         .iter()
         .map(|f| {
-            header.iter().position(|h| h == f).filter(|&i| i > design.paths.len()).ok_or_else(|| {
-                Failure::input(format!(
-                    "--figure {f}: not a run-table column; the columns: {}",
-                    header[1 + design.paths.len()..].join(", ")
-                ))
-            })
+            header
+                .iter()
+                .position(|h| h == f)
+                .filter(|&i| i > design.paths.len())
+                .ok_or_else(|| {
+                    Failure::input(format!(
+                        "--figure {f}: not a run-table column; the columns: {}",
+                        header[1 + design.paths.len()..].join(", ")
+                    ))
+                })
         })
         .collect::<Result<_, _>>()?;
-    let ext = |p: &Path| p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = |p: &Path| {
+        p.extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase()
+    };
     if let Some(o) = &args.output {
         if !matches!(ext(o).as_str(), "json" | "csv") {
-            return Err(Failure::input(format!("-o {}: expected a .json or .csv file", o.display())));
+            return Err(Failure::input(format!(
+                "-o {}: expected a .json or .csv file",
+                o.display()
+            )));
         }
     }
     if let Some(o) = &args.plot {
         if !matches!(ext(o).as_str(), "svg" | "png") {
-            return Err(Failure::input(format!("--plot {}: expected a .svg or .png file", o.display())));
+            return Err(Failure::input(format!(
+                "--plot {}: expected a .svg or .png file",
+                o.display()
+            )));
         }
     }
     let id = SweepId::new(&src, &cases);
@@ -138,7 +155,16 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
             None => 0..cases.count,
             Some((i, n)) => cases.shard(i, n),
         };
-        run(&src, &design, &cases, range, stages, &header, &id, args.design_out.as_deref())?
+        run(
+            &src,
+            &design,
+            &cases,
+            range,
+            stages,
+            &header,
+            &id,
+            args.design_out.as_deref(),
+        )?
     } else {
         merged(&args.merge, &design, &header, &id)?
     };
@@ -147,36 +173,61 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
         eprintln!(
             "shard {i} of {n}: {done} of {} runs -> {}; give the shards' files to --merge",
             design.runs.len(),
-            args.design_out.as_deref().map_or(String::new(), |p| p.display().to_string())
+            args.design_out
+                .as_deref()
+                .map_or(String::new(), |p| p.display().to_string())
         );
         return Ok(0);
     }
     let cells: Vec<Vec<String>> = cells.into_iter().map(|c| c.expect("every run")).collect();
-    let status = header.iter().position(|h| h == "status").expect("a status column");
-    let failed_runs: Vec<usize> = (0..cells.len()).filter(|&i| cells[i][status] != "ok").collect();
+    let status = header
+        .iter()
+        .position(|h| h == "status")
+        .expect("a status column");
+    let failed_runs: Vec<usize> = (0..cells.len())
+        .filter(|&i| cells[i][status] != "ok")
+        .collect();
     for &i in failed_runs.iter().take(10) {
         let r = &design.runs[i];
         eprintln!(
             "failed: run {i} {} row {}: {} {}",
-            r.matrix, r.row, cells[i][status], cells[i][status + 1]
+            r.matrix,
+            r.row,
+            cells[i][status],
+            cells[i][status + 1]
         );
     }
     if failed_runs.len() > 10 {
-        eprintln!("failed: ... and {} more (all in --design-out)", failed_runs.len() - 10);
+        eprintln!(
+            "failed: ... and {} more (all in --design-out)",
+            failed_runs.len() - 10
+        );
     }
-    let named: Vec<(String, usize)> = figures.iter().cloned().zip(columns.iter().copied()).collect();
+    let named: Vec<(String, usize)> = figures
+        .iter()
+        .cloned()
+        .zip(columns.iter().copied())
+        .collect();
     let study = design.study(&header, &cells, &named);
     crate::outln!("{}", study.text());
     if let Some(o) = &args.output {
         let text = match o.extension().and_then(|e| e.to_str()) {
             Some("json") => serde_json::to_string_pretty(&study.json()).unwrap_or_default() + "\n",
             Some("csv") => study.csv(),
-            _ => return Err(Failure::input(format!("-o {}: expected a .json or .csv file", o.display()))),
+            _ => {
+                return Err(Failure::input(format!(
+                    "-o {}: expected a .json or .csv file",
+                    o.display()
+                )))
+            }
         };
-        std::fs::write(o, text).map_err(|e| Failure::failed(format!("{}: cannot write: {e}", o.display())))?;
+        std::fs::write(o, text)
+            .map_err(|e| Failure::failed(format!("{}: cannot write: {e}", o.display())))?;
     }
     if let Some(pl) = &args.plot {
-        study.plot(pl).map_err(|e| Failure::new(Kind::Failed, anyhow::anyhow!(e)))?;
+        study
+            .plot(pl)
+            .map_err(|e| Failure::new(Kind::Failed, anyhow::anyhow!(e)))?;
     }
     let refused = study.figures.iter().filter(|f| f.1.is_err()).count();
     if refused > 0 {
@@ -201,7 +252,10 @@ fn run(
     let mut out = match design_out {
         Some(p) => {
             if p.extension().and_then(|e| e.to_str()) != Some("csv") {
-                return Err(Failure::input(format!("--design-out {}: expected a .csv file", p.display())));
+                return Err(Failure::input(format!(
+                    "--design-out {}: expected a .csv file",
+                    p.display()
+                )));
             }
             let mut w = csv::Writer::from_path(p)
                 .map_err(|e| Failure::failed(format!("{}: cannot create: {e}", p.display())))?;
@@ -210,7 +264,8 @@ fn run(
             h.extend(header[1..].iter().cloned());
             h.insert(2 + k, "case".into());
             h.extend(SweepId::COLUMNS.map(String::from));
-            w.write_record(&h).map_err(|e| Failure::failed(e.to_string()))?;
+            w.write_record(&h)
+                .map_err(|e| Failure::failed(e.to_string()))?;
             Some(w)
         }
         None => None,
@@ -223,29 +278,40 @@ fn run(
     let mut cells: Vec<Option<Vec<String>>> = vec![None; design.runs.len()];
     let t0 = std::time::Instant::now();
     let k = design.paths.len();
-    sa::run_cells(src, cases, range.clone(), stages, |i, c| -> Result<(), Failure> {
-        if let Some(w) = out.as_mut() {
-            let run = &design.runs[i];
-            let mut rec = vec![run.matrix.clone(), run.row.to_string()];
-            rec.extend(c[1..=k].iter().cloned());
-            rec.push(i.to_string());
-            rec.extend(c[1 + k..].iter().cloned());
-            rec.extend(id.0.iter().cloned());
-            w.write_record(&rec).map_err(|e| Failure::failed(e.to_string()))?;
-            if (i + 1) % 64 == 0 {
-                w.flush().map_err(|e| Failure::failed(e.to_string()))?;
+    sa::run_cells(
+        src,
+        cases,
+        range.clone(),
+        stages,
+        |i, c| -> Result<(), Failure> {
+            if let Some(w) = out.as_mut() {
+                let run = &design.runs[i];
+                let mut rec = vec![run.matrix.clone(), run.row.to_string()];
+                rec.extend(c[1..=k].iter().cloned());
+                rec.push(i.to_string());
+                rec.extend(c[1 + k..].iter().cloned());
+                rec.extend(id.0.iter().cloned());
+                w.write_record(&rec)
+                    .map_err(|e| Failure::failed(e.to_string()))?;
+                if (i + 1) % 64 == 0 {
+                    w.flush().map_err(|e| Failure::failed(e.to_string()))?;
+                }
             }
-        }
-        bar.inc(1);
-        cells[i] = Some(c);
-        Ok(())
-    })?;
+            bar.inc(1);
+            cells[i] = Some(c);
+            Ok(())
+        },
+    )?;
     if let Some(w) = out.as_mut() {
         w.flush().map_err(|e| Failure::failed(e.to_string()))?;
     }
     bar.finish_and_clear();
     let dt = t0.elapsed().as_secs_f64();
-    eprintln!("{} runs in {dt:.2} s ({:.1} runs/s)", range.len(), range.len() as f64 / dt.max(1e-9));
+    eprintln!(
+        "{} runs in {dt:.2} s ({:.1} runs/s)",
+        range.len(),
+        range.len() as f64 / dt.max(1e-9)
+    );
     Ok(cells)
 }
 
@@ -261,15 +327,32 @@ fn merged(
     let mut cells: Vec<Option<Vec<String>>> = vec![None; design.runs.len()];
     for f in files {
         let name = f.display();
-        let mut r = csv::Reader::from_path(f).map_err(|e| Failure::failed(format!("{name}: cannot read: {e}")))?;
-        let h: Vec<String> = r.headers().map_err(|e| Failure::input(format!("{name}: {e}")))?.iter().map(String::from).collect();
+        let mut r = csv::Reader::from_path(f)
+            .map_err(|e| Failure::failed(format!("{name}: cannot read: {e}")))?;
+        let h: Vec<String> = r
+            .headers()
+            .map_err(|e| Failure::input(format!("{name}: {e}")))?
+            .iter()
+            .map(String::from)
+            .collect();
         let at: HashMap<&str, usize> = h.iter().enumerate().map(|(i, c)| (c.as_str(), i)).collect();
         let col = |c: &str| {
-            at.get(c).copied().ok_or_else(|| Failure::input(format!("{name}: no column '{c}' (not a --design-out file of this study?)")))
+            at.get(c).copied().ok_or_else(|| {
+                Failure::input(format!(
+                    "{name}: no column '{c}' (not a --design-out file of this study?)"
+                ))
+            })
         };
         let case_col = col("case")?;
-        let ids: Vec<usize> = SweepId::COLUMNS.iter().map(|c| col(c)).collect::<Result<_, _>>()?;
-        let cols: Vec<usize> = header.iter().skip(1).map(|c| col(c)).collect::<Result<_, _>>()?;
+        let ids: Vec<usize> = SweepId::COLUMNS
+            .iter()
+            .map(|c| col(c))
+            .collect::<Result<_, _>>()?;
+        let cols: Vec<usize> = header
+            .iter()
+            .skip(1)
+            .map(|c| col(c))
+            .collect::<Result<_, _>>()?;
         for (line, rec) in r.records().enumerate() {
             let rec = rec.map_err(|e| Failure::input(format!("{name}: {e}")))?;
             let line = line + 2;
@@ -287,9 +370,16 @@ fn merged(
                 .get(case_col)
                 .and_then(|c| c.parse().ok())
                 .filter(|&c| c < cells.len())
-                .ok_or_else(|| Failure::input(format!("{name}:{line}: case '{}' is not a run of this design", rec.get(case_col).unwrap_or(""))))?;
+                .ok_or_else(|| {
+                    Failure::input(format!(
+                        "{name}:{line}: case '{}' is not a run of this design",
+                        rec.get(case_col).unwrap_or("")
+                    ))
+                })?;
             if cells[case].is_some() {
-                return Err(Failure::input(format!("{name}:{line}: run {case} is in more than one file")));
+                return Err(Failure::input(format!(
+                    "{name}:{line}: run {case} is in more than one file"
+                )));
             }
             let mut c = vec![case.to_string()];
             c.extend(cols.iter().map(|&i| rec.get(i).unwrap_or("").to_string()));

@@ -314,16 +314,27 @@ fn parse_tags(tags: &[String]) -> Result<std::collections::BTreeMap<String, Stri
     let mut out = std::collections::BTreeMap::new();
     for t in tags {
         let Some((k, v)) = t.split_once('=') else {
-            return Err(Failure::input(format!("--tag {t}: expected KEY=VALUE (e.g. test_id=DT-17)")));
+            return Err(Failure::input(format!(
+                "--tag {t}: expected KEY=VALUE (e.g. test_id=DT-17)"
+            )));
         };
         let k = k.trim();
-        if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        if k.is_empty()
+            || !k
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
             return Err(Failure::input(format!(
                 "--tag {t}: the key '{k}' must be letters, digits, '_' or '-'"
             )));
         }
-        if out.insert(format!("tag.{k}"), v.trim().to_string()).is_some() {
-            return Err(Failure::input(format!("--tag {t}: the key '{k}' is given twice")));
+        if out
+            .insert(format!("tag.{k}"), v.trim().to_string())
+            .is_some()
+        {
+            return Err(Failure::input(format!(
+                "--tag {t}: the key '{k}' is given twice"
+            )));
         }
     }
     Ok(out)

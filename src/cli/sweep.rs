@@ -157,7 +157,10 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         })
     };
     // The Monte Carlo's statistics: every numeric figure of the table (or those named).
-    let first_figure = header.iter().position(|h| h == "reason").map_or(header.len(), |i| i + 1);
+    let first_figure = header
+        .iter()
+        .position(|h| h == "reason")
+        .map_or(header.len(), |i| i + 1);
     let stat_cols: Vec<usize> = if stats_figure.is_empty() {
         (first_figure..header.len()).collect()
     } else {
@@ -168,14 +171,22 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     };
     let shown: Vec<usize> = if stats_figure.is_empty() {
         let mut names = vec!["snatch_peak_load_n".to_string()];
-        names.extend((1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))));
-        names.iter().filter_map(|n| header.iter().position(|h| h == n)).collect()
+        names.extend(
+            (1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))),
+        );
+        names
+            .iter()
+            .filter_map(|n| header.iter().position(|h| h == n))
+            .collect()
     } else {
         stat_cols.clone()
     };
     if let Some(s) = &stats {
         if s.extension().and_then(|e| e.to_str()) != Some("json") {
-            return Err(Failure::input(format!("--stats {}: expected a .json file", s.display())));
+            return Err(Failure::input(format!(
+                "--stats {}: expected a .json file",
+                s.display()
+            )));
         }
     }
     let monte = cases.seed().is_some();
@@ -281,11 +292,18 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         crate::outln!("{}", sw::stats::text(n, failed, &show));
         if let Some(sp) = &stats {
             let j = sw::stats::json(n, failed, &figs);
-            std::fs::write(sp, serde_json::to_string_pretty(&j).unwrap_or_default() + "\n")
-                .map_err(|e| Failure::failed(format!("{}: cannot write: {e}", sp.display())))?;
+            std::fs::write(
+                sp,
+                serde_json::to_string_pretty(&j).unwrap_or_default() + "\n",
+            )
+            .map_err(|e| Failure::failed(format!("{}: cannot write: {e}", sp.display())))?;
         }
         if let Some(pl) = plot {
-            let yl = plot_y.iter().map(|y| with_unit(y)).collect::<Vec<_>>().join(", ");
+            let yl = plot_y
+                .iter()
+                .map(|y| with_unit(y))
+                .collect::<Vec<_>>()
+                .join(", ");
             if let Some(x) = &plot_x {
                 let xl = match &plot_x_unit {
                     Some(u) => format!("{x} ({u})"),
@@ -305,10 +323,21 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
                         .collect();
                     v.sort_by(f64::total_cmp);
                     let m = v.len() as f64;
-                    ecdf.extend(v.iter().enumerate().map(|(i, &x)| (x, name.clone(), (i + 1) as f64 / m)));
+                    ecdf.extend(
+                        v.iter()
+                            .enumerate()
+                            .map(|(i, &x)| (x, name.clone(), (i + 1) as f64 / m)),
+                    );
                 }
-                sw::plot_styled(&ecdf, &yl, "", "fraction of the ok cases at or below", &pl, true)
-                    .map_err(|e| Failure::new(Kind::Failed, e))?;
+                sw::plot_styled(
+                    &ecdf,
+                    &yl,
+                    "",
+                    "fraction of the ok cases at or below",
+                    &pl,
+                    true,
+                )
+                .map_err(|e| Failure::new(Kind::Failed, e))?;
             }
         }
         return Ok(0);

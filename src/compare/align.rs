@@ -249,15 +249,29 @@ pub fn align(
         // launch before a window that cuts it) then adds a candidate, never removes the
         // one a window shows.
         let se = excursion(&wt, &wv);
-        let big = se.iter().cloned().filter(|x| x.is_finite()).fold(0.0, f64::max);
+        let big = se
+            .iter()
+            .cloned()
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
         let thr = 0.25 * big;
         let span = win.1 - win.0;
         let le = excursion(lt, lv);
         if let Some(sp) = first_rise_of(&wt, &wv, &se, thr, (win.0, win.1)) {
             let son = onset(&wt, &wv, sp);
-            let mut rises = vec![first_rise_of(lt, lv, &le, thr, (f64::NEG_INFINITY, f64::INFINITY))];
+            let mut rises = vec![first_rise_of(
+                lt,
+                lv,
+                &le,
+                thr,
+                (f64::NEG_INFINITY, f64::INFINITY),
+            )];
             let peaks: Vec<usize> = candidates.iter().map(|c| c.0).collect();
-            rises.extend(peaks.into_iter().map(|p| first_rise_of(lt, lv, &le, thr, (lt[p] - span, lt[p]))));
+            rises.extend(
+                peaks
+                    .into_iter()
+                    .map(|p| first_rise_of(lt, lv, &le, thr, (lt[p] - span, lt[p]))),
+            );
             for lp in rises.into_iter().flatten() {
                 let lon = onset(lt, lv, lp);
                 if candidates

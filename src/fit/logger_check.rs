@@ -152,10 +152,7 @@ impl Problem {
                 let i = (0..GRID)
                     .min_by(|&a, &b| grid[a].1.total_cmp(&grid[b].1))
                     .unwrap_or(0);
-                let (a, b) = (
-                    grid[i.saturating_sub(1)].0,
-                    grid[(i + 1).min(GRID - 1)].0,
-                );
+                let (a, b) = (grid[i.saturating_sub(1)].0, grid[(i + 1).min(GRID - 1)].0);
                 // Brent to a tolerance that its evaluations stay within REFINE: a
                 // bracket of two grid steps, golden sections shrink it by 0.618 each.
                 let tol = 2.0 * step * 0.618f64.powi(REFINE as i32 - 4);

@@ -125,7 +125,10 @@ fn comparison(o: &mut String, meta: &std::collections::BTreeMap<String, String>)
         .get("report_json")
         .and_then(|j| serde_json::from_str::<serde_json::Value>(j).ok())
     else {
-        let _ = writeln!(o, "\na comparison written by `replay compare --out` (its report does not read)");
+        let _ = writeln!(
+            o,
+            "\na comparison written by `replay compare --out` (its report does not read)"
+        );
         return;
     };
     let s = |v: &serde_json::Value| v.as_str().map_or(v.to_string(), String::from);

@@ -80,8 +80,12 @@ pub struct Run {
 }
 
 enum Plan {
-    Sobol { n: usize },
-    Morris { trajectories: Vec<morris::Trajectory> },
+    Sobol {
+        n: usize,
+    },
+    Morris {
+        trajectories: Vec<morris::Trajectory>,
+    },
     Shapley(shapley::Plan),
 }
 
@@ -155,7 +159,10 @@ impl Design {
                     .iter()
                     .enumerate()
                     .flat_map(|(r, tr)| {
-                        tr.points.iter().enumerate().map(move |(row, u)| (r, row, u))
+                        tr.points
+                            .iter()
+                            .enumerate()
+                            .map(move |(row, u)| (r, row, u))
                     })
                     .map(|(r, row, u)| Run {
                         matrix: format!("T{r}"),
@@ -233,21 +240,33 @@ impl Design {
             Plan::Sobol { n } => {
                 let n = *n;
                 let val = |m: usize, r: usize| f[m * n + r];
-                let rows: Vec<usize> = (0..n).filter(|&r| (0..k + 2).all(|m| val(m, r).is_some())).collect();
+                let rows: Vec<usize> = (0..n)
+                    .filter(|&r| (0..k + 2).all(|m| val(m, r).is_some()))
+                    .collect();
                 half(rows.len(), n, "design rows")?;
-                let get = |m: usize| (0..n).map(|r| val(m, r).unwrap_or(f64::NAN)).collect::<Vec<f64>>();
+                let get = |m: usize| {
+                    (0..n)
+                        .map(|r| val(m, r).unwrap_or(f64::NAN))
+                        .collect::<Vec<f64>>()
+                };
                 let (fa, fb) = (get(0), get(1));
                 let fab: Vec<Vec<f64>> = (0..k).map(|j| get(2 + j)).collect();
                 let vals: Vec<f64> = rows.iter().flat_map(|&r| [fa[r], fb[r]]).collect();
                 if all_same(&vals) {
-                    return Err("refused: the figure does not vary over the design (no variance to share)".into());
+                    return Err(
+                        "refused: the figure does not vary over the design (no variance to share)"
+                            .into(),
+                    );
                 }
                 let (e, c1, ct) = sobol::indices(&fa, &fb, &fab, &rows, s.bootstrap, s.seed);
                 Ok(FigureIndices {
                     mean: e.mean,
                     variance: e.variance,
                     rule: (rows.len() < n).then(|| {
-                        format!("computed on the {} of {n} design rows whose every run has the figure", rows.len())
+                        format!(
+                            "computed on the {} of {n} design rows whose every run has the figure",
+                            rows.len()
+                        )
                     }),
                     inputs: (0..k)
                         .map(|i| Index::Sobol {
@@ -261,19 +280,31 @@ impl Design {
             }
             Plan::Morris { trajectories } => {
                 let per = k + 1;
-                let fv: Vec<Vec<Option<f64>>> = (0..trajectories.len()).map(|t| f[t * per..(t + 1) * per].to_vec()).collect();
-                let use_t: Vec<usize> = (0..fv.len()).filter(|&t| fv[t].iter().all(Option::is_some)).collect();
+                let fv: Vec<Vec<Option<f64>>> = (0..trajectories.len())
+                    .map(|t| f[t * per..(t + 1) * per].to_vec())
+                    .collect();
+                let use_t: Vec<usize> = (0..fv.len())
+                    .filter(|&t| fv[t].iter().all(Option::is_some))
+                    .collect();
                 half(use_t.len(), fv.len(), "trajectories")?;
-                let fw: Vec<Vec<f64>> = fv.iter().map(|t| t.iter().map(|x| x.unwrap_or(f64::NAN)).collect()).collect();
+                let fw: Vec<Vec<f64>> = fv
+                    .iter()
+                    .map(|t| t.iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+                    .collect();
                 let vals: Vec<f64> = use_t.iter().flat_map(|&t| fw[t].clone()).collect();
                 let mean = vals.iter().sum::<f64>() / vals.len() as f64;
-                let variance = vals.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / vals.len() as f64;
+                let variance =
+                    vals.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / vals.len() as f64;
                 let m = morris::indices(trajectories, &fw, &use_t, s.bootstrap, s.seed);
                 Ok(FigureIndices {
                     mean,
                     variance,
                     rule: (use_t.len() < fv.len()).then(|| {
-                        format!("computed on the {} of {} trajectories whose every run has the figure", use_t.len(), fv.len())
+                        format!(
+                            "computed on the {} of {} trajectories whose every run has the figure",
+                            use_t.len(),
+                            fv.len()
+                        )
                     }),
                     inputs: m
                         .into_iter()
@@ -291,7 +322,10 @@ impl Design {
                 let whole = c.perms.iter().filter(|p| p.is_some()).count();
                 half(whole, plan.perms.len(), "permutations")?;
                 if all_same(&c.v) {
-                    return Err("refused: the figure does not vary over the design (no variance to share)".into());
+                    return Err(
+                        "refused: the figure does not vary over the design (no variance to share)"
+                            .into(),
+                    );
                 }
                 let (sh, variance, mean, used) = shapley::indices(&c, plan, k, s.bootstrap, s.seed);
                 let gone = f.iter().filter(|x| x.is_none()).count();
@@ -322,7 +356,12 @@ impl Design {
     /// The study from every run's run-table cells (`sweep::row_cells`, in `header`'s
     /// order) and the figures (name, column): a run whose status is not `ok` has no
     /// figure.
-    pub fn study(&self, header: &[String], cells: &[Vec<String>], figures: &[(String, usize)]) -> output::Study {
+    pub fn study(
+        &self,
+        header: &[String],
+        cells: &[Vec<String>],
+        figures: &[(String, usize)],
+    ) -> output::Study {
         let status = header.iter().position(|h| h == "status").unwrap_or(0);
         let ok = |c: &Vec<String>| c.get(status).is_some_and(|s| s == "ok");
         output::Study {
@@ -338,7 +377,8 @@ impl Design {
                     let f: Vec<Option<f64>> = cells
                         .iter()
                         .map(|c| {
-                            ok(c).then(|| c.get(*col).and_then(|x| x.parse::<f64>().ok()))
+                            ok(c)
+                                .then(|| c.get(*col).and_then(|x| x.parse::<f64>().ok()))
                                 .flatten()
                                 .filter(|x| x.is_finite())
                         })

@@ -79,8 +79,14 @@ pub fn indices(
         .map(|i| {
             let n = effects.len() as f64;
             let mean = effects.iter().map(|e| e[i]).sum::<f64>() / n;
-            let sd = (effects.iter().map(|e| (e[i] - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
-            (mu_star(&all, i), bootstrap_ci(std::mem::take(&mut boot[i])), sd)
+            let sd = (effects.iter().map(|e| (e[i] - mean).powi(2)).sum::<f64>()
+                / (n - 1.0).max(1.0))
+            .sqrt();
+            (
+                mu_star(&all, i),
+                bootstrap_ci(std::mem::take(&mut boot[i])),
+                sd,
+            )
         })
         .collect()
 }
@@ -116,7 +122,10 @@ mod tests {
     fn an_interaction_shows_as_spread_and_an_inert_input_as_nothing() {
         // f = u0 u1: effects of u0 are u1 (spread), of u2 zero.
         let t = design(3, 50, 4, 2);
-        let f: Vec<Vec<f64>> = t.iter().map(|t| t.points.iter().map(|u| u[0] * u[1]).collect()).collect();
+        let f: Vec<Vec<f64>> = t
+            .iter()
+            .map(|t| t.points.iter().map(|u| u[0] * u[1]).collect())
+            .collect();
         let use_t: Vec<usize> = (0..t.len()).collect();
         let m = indices(&t, &f, &use_t, 99, 1);
         assert!(m[0].2 > 0.1 && m[1].2 > 0.1, "{m:?}");

@@ -62,12 +62,26 @@ impl Study {
             let Ok(f) = f else { continue };
             for (p, i) in self.paths.iter().zip(&f.inputs) {
                 let rows: Vec<(&str, f64, Option<[f64; 2]>)> = match *i {
-                    Index::Sobol { s1, s1_ci95, st, st_ci95 } => vec![("S1", s1, Some(s1_ci95)), ("ST", st, Some(st_ci95))],
-                    Index::Morris { mu_star, mu_star_ci95, sigma } => vec![("mu_star", mu_star, Some(mu_star_ci95)), ("sigma", sigma, None)],
+                    Index::Sobol {
+                        s1,
+                        s1_ci95,
+                        st,
+                        st_ci95,
+                    } => vec![("S1", s1, Some(s1_ci95)), ("ST", st, Some(st_ci95))],
+                    Index::Morris {
+                        mu_star,
+                        mu_star_ci95,
+                        sigma,
+                    } => vec![
+                        ("mu_star", mu_star, Some(mu_star_ci95)),
+                        ("sigma", sigma, None),
+                    ],
                     Index::Shapley { sh, sh_ci95 } => vec![("Sh", sh, Some(sh_ci95))],
                 };
                 for (k, v, ci) in rows {
-                    let (lo, hi) = ci.map_or((String::new(), String::new()), |c| (c[0].to_string(), c[1].to_string()));
+                    let (lo, hi) = ci.map_or((String::new(), String::new()), |c| {
+                        (c[0].to_string(), c[1].to_string())
+                    });
                     let _ = writeln!(o, "{name},{p},{k},{v},{lo},{hi}");
                 }
             }
@@ -98,19 +112,34 @@ impl Study {
                 let _ = writeln!(o, "  {r}");
             }
             let head = match self.method {
-                Method::Sobol => format!("  {:<w$} {:>8} {:>19} {:>8} {:>19}", "input", "S1", "95 %", "ST", "95 %"),
-                Method::Morris => format!("  {:<w$} {:>12} {:>27} {:>12}", "input", "mu*", "95 %", "sigma"),
+                Method::Sobol => format!(
+                    "  {:<w$} {:>8} {:>19} {:>8} {:>19}",
+                    "input", "S1", "95 %", "ST", "95 %"
+                ),
+                Method::Morris => format!(
+                    "  {:<w$} {:>12} {:>27} {:>12}",
+                    "input", "mu*", "95 %", "sigma"
+                ),
                 Method::Shapley => format!("  {:<w$} {:>8} {:>19}", "input", "Sh", "95 %"),
             };
             let _ = writeln!(o, "{head}");
             for i in ranked(f) {
                 let p = &self.paths[i];
                 let line = match f.inputs[i] {
-                    Index::Sobol { s1, s1_ci95: a, st, st_ci95: b } => format!(
+                    Index::Sobol {
+                        s1,
+                        s1_ci95: a,
+                        st,
+                        st_ci95: b,
+                    } => format!(
                         "  {p:<w$} {s1:>8.4} [{:>7.4}, {:>7.4}] {st:>8.4} [{:>7.4}, {:>7.4}]",
                         a[0], a[1], b[0], b[1]
                     ),
-                    Index::Morris { mu_star, mu_star_ci95: a, sigma } => format!(
+                    Index::Morris {
+                        mu_star,
+                        mu_star_ci95: a,
+                        sigma,
+                    } => format!(
                         "  {p:<w$} {mu_star:>12.5e} [{:>11.5e}, {:>11.5e}] {sigma:>12.5e}",
                         a[0], a[1]
                     ),
@@ -134,7 +163,10 @@ impl Study {
             .filter_map(|(n, f)| f.as_ref().ok().map(|f| (n, f)))
             .collect();
         if shown.is_empty() {
-            return Err(format!("--plot {}: no figure has indices to plot", path.display()));
+            return Err(format!(
+                "--plot {}: no figure has indices to plot",
+                path.display()
+            ));
         }
         let label = match self.method {
             Method::Sobol => "total index S_T (first order S_1: dark)",
@@ -173,7 +205,10 @@ impl Study {
                     .filter(|x| x.is_finite())
                     .fold(0.0f64, f64::min);
                 let mut ch = ChartBuilder::on(area)
-                    .caption(format!("{name}: {} ({label})", s.method), ("sans-serif", 16))
+                    .caption(
+                        format!("{name}: {} ({label})", s.method),
+                        ("sans-serif", 16),
+                    )
                     .margin(10)
                     .x_label_area_size(40)
                     .y_label_area_size(60)
@@ -196,7 +231,10 @@ impl Study {
                     )))?;
                     if let Index::Sobol { s1, .. } = f.inputs[i] {
                         ch.draw_series(std::iter::once(Rectangle::new(
-                            [(SegmentValue::Exact(slot), 0.0), (SegmentValue::Exact(slot + 1), s1.max(lo).min(v))],
+                            [
+                                (SegmentValue::Exact(slot), 0.0),
+                                (SegmentValue::Exact(slot + 1), s1.max(lo).min(v)),
+                            ],
                             BLUE.mix(0.8).filled(),
                         )))?;
                     }
@@ -214,11 +252,30 @@ impl Study {
         }
         crate::plotfont::register();
         let h = 320 * shown.len() as u32 + 60;
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
         let r = match ext.as_str() {
-            "svg" => draw(SVGBackend::new(path, (1000, h)).into_drawing_area(), self, &shown, label),
-            "png" => draw(BitMapBackend::new(path, (1000, h)).into_drawing_area(), self, &shown, label),
-            _ => return Err(format!("--plot {}: expected a .svg or .png file", path.display())),
+            "svg" => draw(
+                SVGBackend::new(path, (1000, h)).into_drawing_area(),
+                self,
+                &shown,
+                label,
+            ),
+            "png" => draw(
+                BitMapBackend::new(path, (1000, h)).into_drawing_area(),
+                self,
+                &shown,
+                label,
+            ),
+            _ => {
+                return Err(format!(
+                    "--plot {}: expected a .svg or .png file",
+                    path.display()
+                ))
+            }
         };
         r.map_err(|e| format!("--plot {}: {e}", path.display()))
     }

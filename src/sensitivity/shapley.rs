@@ -170,12 +170,17 @@ pub fn indices(
     seed: u64,
 ) -> (Vec<(f64, [f64; 2])>, f64, f64, usize) {
     let vi: Vec<usize> = (0..c.v.len()).collect();
-    let pi: Vec<usize> = (0..c.perms.len()).filter(|&p| c.perms[p].is_some()).collect();
+    let pi: Vec<usize> = (0..c.perms.len())
+        .filter(|&p| c.perms[p].is_some())
+        .collect();
     let sh = effects(c, plan, k, &vi, &pi);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5a4b_1e7);
     let mut boot: Vec<Vec<f64>> = vec![vec![]; k];
     for _ in 0..resamples {
-        let (a, b) = (super::resample(&vi, &mut rng), super::resample(&pi, &mut rng));
+        let (a, b) = (
+            super::resample(&vi, &mut rng),
+            super::resample(&pi, &mut rng),
+        );
         for (i, x) in effects(c, plan, k, &a, &b).into_iter().enumerate() {
             boot[i].push(x);
         }
@@ -219,7 +224,11 @@ mod tests {
         .unwrap();
         s.correlation[(1, 2)] = rho;
         s.correlation[(2, 1)] = rho;
-        let want = [1.0 / (3.0 + 2.0 * rho), (1.0 + rho) / (3.0 + 2.0 * rho), (1.0 + rho) / (3.0 + 2.0 * rho)];
+        let want = [
+            1.0 / (3.0 + 2.0 * rho),
+            (1.0 + rho) / (3.0 + 2.0 * rho),
+            (1.0 + rho) / (3.0 + 2.0 * rho),
+        ];
         // Coverage over 20 seeds: the 95 % intervals hold each effect in at least 16.
         let mut covered = [0usize; 3];
         for seed in 0..20 {

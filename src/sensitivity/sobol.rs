@@ -22,9 +22,13 @@ pub fn design(k: usize, n: usize, seed: u64) -> Vec<(Matrix, usize, Vec<f64>)> {
     // The sequence's own seed: the run's seed folded to 32 bits.
     let s = (seed ^ (seed >> 32)) as u32;
     // Points in [0, 1) at 2^-24 steps: moved to the middle of their cell, never 0.
-    let q = |i: usize, d: usize| f64::from(sobol_burley::sample(i as u32, d as u32, s)) + 0.5 / (1u64 << 24) as f64;
+    let q = |i: usize, d: usize| {
+        f64::from(sobol_burley::sample(i as u32, d as u32, s)) + 0.5 / (1u64 << 24) as f64
+    };
     let a: Vec<Vec<f64>> = (0..n).map(|i| (0..k).map(|d| q(i, d)).collect()).collect();
-    let b: Vec<Vec<f64>> = (0..n).map(|i| (0..k).map(|d| q(i, k + d)).collect()).collect();
+    let b: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..k).map(|d| q(i, k + d)).collect())
+        .collect();
     let mut out = vec![];
     for (i, r) in a.iter().enumerate() {
         out.push((Matrix::A, i, r.clone()));
@@ -64,12 +68,22 @@ pub struct Estimate {
 /// variance no longer carries the figure's mean.
 pub fn estimate(fa: &[f64], fb: &[f64], fab: &[Vec<f64>], rows: &[usize]) -> Estimate {
     let n = rows.len() as f64;
-    let all = || rows.iter().map(|&r| fa[r]).chain(rows.iter().map(|&r| fb[r]));
+    let all = || {
+        rows.iter()
+            .map(|&r| fa[r])
+            .chain(rows.iter().map(|&r| fb[r]))
+    };
     let mean = all().sum::<f64>() / (2.0 * n);
     let variance = all().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (2.0 * n);
     let s1 = fab
         .iter()
-        .map(|f| rows.iter().map(|&r| (fb[r] - mean) * (f[r] - fa[r])).sum::<f64>() / n / variance)
+        .map(|f| {
+            rows.iter()
+                .map(|&r| (fb[r] - mean) * (f[r] - fa[r]))
+                .sum::<f64>()
+                / n
+                / variance
+        })
         .collect();
     let st = fab
         .iter()
@@ -143,15 +157,37 @@ mod tests {
         let f: Vec<f64> = d.iter().map(|(_, _, u)| ishigami(u)).collect();
         let fa = f[0..n].to_vec();
         let fb = f[n..2 * n].to_vec();
-        let fab: Vec<Vec<f64>> = (0..3).map(|j| f[(2 + j) * n..(3 + j) * n].to_vec()).collect();
+        let fab: Vec<Vec<f64>> = (0..3)
+            .map(|j| f[(2 + j) * n..(3 + j) * n].to_vec())
+            .collect();
         let rows: Vec<usize> = (0..n).collect();
         let (e, c1, ct) = indices(&fa, &fb, &fab, &rows, 200, 1);
         for i in 0..3 {
-            assert!((e.s1[i] - s1[i]).abs() < 0.03, "S1[{i}] {} vs {}", e.s1[i], s1[i]);
-            assert!((e.st[i] - st[i]).abs() < 0.03, "ST[{i}] {} vs {}", e.st[i], st[i]);
+            assert!(
+                (e.s1[i] - s1[i]).abs() < 0.03,
+                "S1[{i}] {} vs {}",
+                e.s1[i],
+                s1[i]
+            );
+            assert!(
+                (e.st[i] - st[i]).abs() < 0.03,
+                "ST[{i}] {} vs {}",
+                e.st[i],
+                st[i]
+            );
             // The intervals hold the truth (wide enough) and are narrow (informative).
-            assert!(c1[i][0] - 0.01 <= s1[i] && s1[i] <= c1[i][1] + 0.01, "{:?} {}", c1[i], s1[i]);
-            assert!(ct[i][0] - 0.01 <= st[i] && st[i] <= ct[i][1] + 0.01, "{:?} {}", ct[i], st[i]);
+            assert!(
+                c1[i][0] - 0.01 <= s1[i] && s1[i] <= c1[i][1] + 0.01,
+                "{:?} {}",
+                c1[i],
+                s1[i]
+            );
+            assert!(
+                ct[i][0] - 0.01 <= st[i] && st[i] <= ct[i][1] + 0.01,
+                "{:?} {}",
+                ct[i],
+                st[i]
+            );
             assert!(c1[i][1] - c1[i][0] < 0.2);
         }
         assert!((e.variance - v).abs() / v < 0.05, "{} vs {v}", e.variance);
@@ -164,7 +200,11 @@ mod tests {
         // it errs wide, not narrow).
         let (a, b) = (7.0f64, 0.1f64);
         let pi4 = std::f64::consts::PI.powi(4);
-        let (v1, v2, v13) = (0.5 * (1.0 + b * pi4 / 5.0).powi(2), a * a / 8.0, b * b * pi4 * pi4 * 8.0 / 225.0);
+        let (v1, v2, v13) = (
+            0.5 * (1.0 + b * pi4 / 5.0).powi(2),
+            a * a / 8.0,
+            b * b * pi4 * pi4 * 8.0 / 225.0,
+        );
         let v = v1 + v2 + v13;
         let truth = [[v1 / v, v2 / v, 0.0], [(v1 + v13) / v, v2 / v, v13 / v]];
         let n = 512;
@@ -172,7 +212,9 @@ mod tests {
         for seed in 0..40u64 {
             let d = design(3, n, 1000 + seed);
             let f: Vec<f64> = d.iter().map(|(_, _, u)| ishigami(u)).collect();
-            let fab: Vec<Vec<f64>> = (0..3).map(|j| f[(2 + j) * n..(3 + j) * n].to_vec()).collect();
+            let fab: Vec<Vec<f64>> = (0..3)
+                .map(|j| f[(2 + j) * n..(3 + j) * n].to_vec())
+                .collect();
             let rows: Vec<usize> = (0..n).collect();
             let (_, c1, ct) = indices(&f[0..n], &f[n..2 * n], &fab, &rows, 199, seed);
             for i in 0..3 {
@@ -182,7 +224,11 @@ mod tests {
         }
         for (k, name) in ["S1", "ST"].iter().enumerate() {
             for i in 0..3 {
-                assert!(covered[k][i] >= 34, "{name}[{i}] covered in {} of 40", covered[k][i]);
+                assert!(
+                    covered[k][i] >= 34,
+                    "{name}[{i}] covered in {} of 40",
+                    covered[k][i]
+                );
             }
         }
     }
@@ -194,13 +240,28 @@ mod tests {
         let want: Vec<f64> = a.iter().map(|x| x * x / 21.0).collect();
         let n = 1024;
         let d = design(3, n, 5);
-        let f: Vec<f64> = d.iter().map(|(_, _, u)| (0..3).map(|i| a[i] * u[i]).sum()).collect();
-        let fab: Vec<Vec<f64>> = (0..3).map(|j| f[(2 + j) * n..(3 + j) * n].to_vec()).collect();
+        let f: Vec<f64> = d
+            .iter()
+            .map(|(_, _, u)| (0..3).map(|i| a[i] * u[i]).sum())
+            .collect();
+        let fab: Vec<Vec<f64>> = (0..3)
+            .map(|j| f[(2 + j) * n..(3 + j) * n].to_vec())
+            .collect();
         let rows: Vec<usize> = (0..n).collect();
         let (e, c1, ct) = indices(&f[0..n], &f[n..2 * n], &fab, &rows, 199, 5);
         for i in 0..3 {
-            assert!(c1[i][0] <= want[i] && want[i] <= c1[i][1], "S1[{i}] {:?} vs {}", c1[i], want[i]);
-            assert!(ct[i][0] <= want[i] && want[i] <= ct[i][1], "ST[{i}] {:?} vs {}", ct[i], want[i]);
+            assert!(
+                c1[i][0] <= want[i] && want[i] <= c1[i][1],
+                "S1[{i}] {:?} vs {}",
+                c1[i],
+                want[i]
+            );
+            assert!(
+                ct[i][0] <= want[i] && want[i] <= ct[i][1],
+                "ST[{i}] {:?} vs {}",
+                ct[i],
+                want[i]
+            );
             assert!((e.st[i] - want[i]).abs() < 0.01);
         }
     }

@@ -87,12 +87,19 @@ impl Space {
 
     /// The inputs at probabilities `u`.
     pub fn at_u(&self, u: &[f64]) -> Vec<f64> {
-        u.iter().enumerate().map(|(k, &p)| self.value(k, p)).collect()
+        u.iter()
+            .enumerate()
+            .map(|(k, &p)| self.value(k, p))
+            .collect()
     }
 
     /// The inputs at normal scores `z`.
     pub fn at_z(&self, z: &[f64]) -> Vec<f64> {
-        self.at_u(&z.iter().map(|&x| crate::dist::big_phi(x)).collect::<Vec<_>>())
+        self.at_u(
+            &z.iter()
+                .map(|&x| crate::dist::big_phi(x))
+                .collect::<Vec<_>>(),
+        )
     }
 
     /// A draw of the normal scores, `N(0, correlation)`.
@@ -108,7 +115,8 @@ impl Space {
         let k = self.len();
         let rest: Vec<usize> = (0..k).filter(|i| !set.contains(i)).collect();
         let c = &self.correlation;
-        let sub = |r: &[usize], s: &[usize]| DMatrix::from_fn(r.len(), s.len(), |i, j| c[(r[i], s[j])]);
+        let sub =
+            |r: &[usize], s: &[usize]| DMatrix::from_fn(r.len(), s.len(), |i, j| c[(r[i], s[j])]);
         let (cjj, cjr, crr) = (sub(set, set), sub(set, &rest), sub(&rest, &rest));
         let a = if rest.is_empty() {
             DMatrix::zeros(set.len(), 0)

@@ -157,7 +157,10 @@ pub struct Cases {
 #[derive(Debug, Clone, PartialEq)]
 enum CaseKind {
     Factorial(Vec<Axis>),
-    MonteCarlo { seed: u64, draws: Draws },
+    MonteCarlo {
+        seed: u64,
+        draws: Draws,
+    },
     /// Each case's values (SI) given (a sensitivity design), with its description and
     /// seed.
     Listed {
@@ -202,7 +205,12 @@ impl Cases {
 
     /// Cases whose values (SI, one per column) are given: `describe` is the design's
     /// canonical text (its identity), `seed` the one it was drawn with.
-    pub fn listed(columns: Vec<String>, values: Vec<Vec<f64>>, describe: String, seed: u64) -> Cases {
+    pub fn listed(
+        columns: Vec<String>,
+        values: Vec<Vec<f64>>,
+        describe: String,
+        seed: u64,
+    ) -> Cases {
         Cases {
             columns,
             count: values.len(),

@@ -95,10 +95,20 @@ pub const DEFINITION: &str = "percentiles of the ok cases by linear interpolatio
 /// The text table of `figures`.
 pub fn text(cases: usize, failed: usize, figures: &[(String, FigureStats)]) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "statistics of {} ok of {cases} cases ({failed} failed):", cases - failed);
+    let _ = writeln!(
+        o,
+        "statistics of {} ok of {cases} cases ({failed} failed):",
+        cases - failed
+    );
     let _ = writeln!(o, "  ({DEFINITION})");
     for (name, s) in figures {
-        let _ = writeln!(o, "  {name}: mean {}, sd {} (n {})", g(s.mean), g(s.sd), s.n);
+        let _ = writeln!(
+            o,
+            "  {name}: mean {}, sd {} (n {})",
+            g(s.mean),
+            g(s.sd),
+            s.n
+        );
         for p in &s.percentiles {
             let end = |x: Option<f64>, r: Option<usize>| match (x, r) {
                 (Some(x), Some(r)) => format!("{} (rank {r})", g(x)),

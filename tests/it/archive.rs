@@ -359,14 +359,27 @@ fn a_run_tagged_for_its_test_is_known_by_its_tags_in_inspect_runs_and_where() {
             .output()
             .unwrap()
     };
-    let o = sim("t1.mcap", &["--tag", "test_id=DT-17", "--tag", "serial=SN 3"]);
+    let o = sim(
+        "t1.mcap",
+        &["--tag", "test_id=DT-17", "--tag", "serial=SN 3"],
+    );
     assert!(o.status.success(), "{}", common::text(&o));
-    let o = sim("t2.mcap", &["--tag", "test_id=DT-18", "--set", "bag.response_time=5 ms"]);
+    let o = sim(
+        "t2.mcap",
+        &["--tag", "test_id=DT-18", "--set", "bag.response_time=5 ms"],
+    );
     assert!(o.status.success(), "{}", common::text(&o));
     // inspect shows them.
-    let o = bin().arg("inspect").arg(dir.join("t1.mcap")).output().unwrap();
+    let o = bin()
+        .arg("inspect")
+        .arg(dir.join("t1.mcap"))
+        .output()
+        .unwrap();
     let t = common::text(&o);
-    assert!(t.contains("tag.test_id") && t.contains("DT-17") && t.contains("SN 3"), "{t}");
+    assert!(
+        t.contains("tag.test_id") && t.contains("DT-17") && t.contains("SN 3"),
+        "{t}"
+    );
     // A column and a --where key.
     let (code, v, err) = runs(&["--where", "tag.test_id == DT-17"], &dir);
     assert_eq!(code, 0, "{err}");
@@ -382,12 +395,24 @@ fn a_run_tagged_for_its_test_is_known_by_its_tags_in_inspect_runs_and_where() {
     for bad in ["no-equals", "=x", "a b=c"] {
         let o = sim("bad.mcap", &["--tag", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", common::text(&o));
-        assert!(common::text(&o).contains(&format!("--tag {bad}")), "{}", common::text(&o));
+        assert!(
+            common::text(&o).contains(&format!("--tag {bad}")),
+            "{}",
+            common::text(&o)
+        );
     }
     // diff compares the figures the summary holds, margins and C_x among them.
-    let o = bin().arg("diff").arg(dir.join("t1.mcap")).arg(dir.join("t2.mcap")).output().unwrap();
+    let o = bin()
+        .arg("diff")
+        .arg(dir.join("t1.mcap"))
+        .arg(dir.join("t2.mcap"))
+        .output()
+        .unwrap();
     let t = common::text(&o);
-    assert!(t.contains("snatch_peak_load_n") && t.contains("_margin_of_safety") && t.contains("_cx"), "{t}");
+    assert!(
+        t.contains("snatch_peak_load_n") && t.contains("_margin_of_safety") && t.contains("_cx"),
+        "{t}"
+    );
 }
 
 #[test]
@@ -396,18 +421,40 @@ fn inspect_groups_the_integrators_switches_and_reads_a_comparison_file() {
     std::fs::create_dir_all(&dir).unwrap();
     let rec = dir.join("hedy.mcap");
     let o = bin()
-        .args(["simulate", "examples/rocketry/hedy-drogue.toml", "--force", "-o"])
+        .args([
+            "simulate",
+            "examples/rocketry/hedy-drogue.toml",
+            "--force",
+            "-o",
+        ])
         .arg(&rec)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", common::text(&o));
     let t = common::text(&bin().arg("inspect").arg(&rec).output().unwrap());
-    let all = common::text(&bin().arg("inspect").arg(&rec).arg("--all-events").output().unwrap());
-    let listed = |s: &str| s.lines().filter(|l| l.contains("integrator_switch:")).count();
+    let all = common::text(
+        &bin()
+            .arg("inspect")
+            .arg(&rec)
+            .arg("--all-events")
+            .output()
+            .unwrap(),
+    );
+    let listed = |s: &str| {
+        s.lines()
+            .filter(|l| l.contains("integrator_switch:"))
+            .count()
+    };
     assert!(listed(&all) > 0, "{all}");
     assert_eq!(listed(&t), 0, "{t}");
-    let line = t.lines().find(|l| l.contains("integrator:")).expect("the switches' line");
-    assert!(line.contains(&format!("{} switch(es)", listed(&all))), "{line}");
+    let line = t
+        .lines()
+        .find(|l| l.contains("integrator:"))
+        .expect("the switches' line");
+    assert!(
+        line.contains(&format!("{} switch(es)", listed(&all))),
+        "{line}"
+    );
     // The time in each method adds up to the run's span.
     let secs: f64 = line
         .split("method: ")
@@ -434,7 +481,13 @@ fn inspect_groups_the_integrators_switches_and_reads_a_comparison_file() {
         .unwrap();
     assert!(o.status.success(), "{}", common::text(&o));
     let t = common::text(&bin().arg("inspect").arg(&out).output().unwrap());
-    assert!(t.contains("a comparison written by `replay compare --out`"), "{t}");
-    assert!(t.contains("01_rocketpy_hedy") && t.contains("ISO/TS 18571 R"), "{t}");
+    assert!(
+        t.contains("a comparison written by `replay compare --out`"),
+        "{t}"
+    );
+    assert!(
+        t.contains("01_rocketpy_hedy") && t.contains("ISO/TS 18571 R"),
+        "{t}"
+    );
     assert!(!t.contains("no run metadata"), "{t}");
 }

@@ -208,10 +208,17 @@ fn a_short_campaign_writes_every_output_and_reuses_its_fits() {
     let sa = &j["sensitivity"];
     assert_eq!(sa["method"], "sobol", "{sa}");
     assert_eq!(sa["evaluations"], 16 * 4);
-    for stage in ["snatch_peak_load_n", "stage1_peak_load_n", "full_open_peak_load_n"] {
+    for stage in [
+        "snatch_peak_load_n",
+        "stage1_peak_load_n",
+        "full_open_peak_load_n",
+    ] {
         for p in ["reefing.stage[0].line_length", "forebody.mass"] {
             let i = &sa["figures"][stage]["inputs"][p];
-            assert!(i["S1"].is_number() && i["ST"].as_f64().unwrap() >= 0.0, "{stage} {p}: {sa}");
+            assert!(
+                i["S1"].is_number() && i["ST"].as_f64().unwrap() >= 0.0,
+                "{stage} {p}: {sa}"
+            );
         }
     }
     assert!(out.contains("what drives each stage's load"), "{out}");

@@ -304,13 +304,31 @@ fn a_forebody_far_from_its_stated_descent_is_said_with_the_drag_area_that_descen
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("{w}"));
     let set = format!("forebody.drag_area={implied} m^2");
-    let o = crate::common::bin().args(["check", file, "--set", &set]).output().unwrap();
-    assert!(!crate::common::text(&o).contains("descends steadily"), "{}", crate::common::text(&o));
+    let o = crate::common::bin()
+        .args(["check", file, "--set", &set])
+        .output()
+        .unwrap();
+    assert!(
+        !crate::common::text(&o).contains("descends steadily"),
+        "{}",
+        crate::common::text(&o)
+    );
     // (The pack's ejection loads the forebody through the strip from the first step:
     // with a barely moving pack the balance is the drag's and the weight's.)
-    let (_, rec) = run(file, &[&set, "simulation.end_time=0.05 s", "deployment.bag_ejection_velocity=0.01 m/s"]);
+    let (_, rec) = run(
+        file,
+        &[
+            &set,
+            "simulation.end_time=0.05 s",
+            "deployment.bag_ejection_velocity=0.01 m/s",
+        ],
+    );
     let first = &rec.steps[0];
-    assert!(first.forces.line_tension_n < 1e-3 * 15.4 * 9.8, "a load at first motion: {} N", first.forces.line_tension_n);
+    assert!(
+        first.forces.line_tension_n < 1e-3 * 15.4 * 9.8,
+        "a load at first motion: {} N",
+        first.forces.line_tension_n
+    );
     let sin = 85f64.to_radians().sin();
     assert!(
         (first.derived.deceleration_g / sin - 1.0).abs() < 0.01,

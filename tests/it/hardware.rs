@@ -449,7 +449,10 @@ fn an_aramid_line_by_its_rated_strength_is_linear_to_break_at_its_yarns_strain()
     // every strain.
     let rated = 9000.0 * 4.448_221_615_260_5;
     let build = |with: &str| {
-        chutesim::config::build(&chutesim::config::Source::from_text("l.toml", lines_by(with)).unwrap()).unwrap()
+        chutesim::config::build(
+            &chutesim::config::Source::from_text("l.toml", lines_by(with)).unwrap(),
+        )
+        .unwrap()
     };
     let aramid = build("rated_strength = \"9000 lbf\"\nmaterial = \"aramid\"");
     let nylon = build("rated_strength = \"9000 lbf\"");
@@ -461,7 +464,11 @@ fn an_aramid_line_by_its_rated_strength_is_linear_to_break_at_its_yarns_strain()
     }
     // Kevlar by name is pointed to aramid.
     let e = chutesim::config::build(
-        &chutesim::config::Source::from_text("k.toml", lines_by("rated_strength = \"9000 lbf\"\nmaterial = \"Kevlar\"")).unwrap(),
+        &chutesim::config::Source::from_text(
+            "k.toml",
+            lines_by("rated_strength = \"9000 lbf\"\nmaterial = \"Kevlar\""),
+        )
+        .unwrap(),
     )
     .unwrap_err()
     .to_string();

@@ -584,7 +584,8 @@ fn check_prints_the_sizes_the_model_uses_and_the_hardware() {
 }
 
 #[test]
-fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_each_said_by_check() {
+fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_each_said_by_check()
+{
     let text = shipped(C23);
     let no_gores: String = text
         .lines()
@@ -592,9 +593,17 @@ fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_e
         .collect::<Vec<_>>()
         .join("\n");
     let bare = without_table(&no_gores, "simulation");
-    let build = |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
+    let build =
+        |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
     let (mut shipped_p, mut defaulted) = (build(&text), build(&no_gores));
-    assert!(defaulted.defaults.iter().any(|d| d.starts_with("canopy.gores: 32")), "{:?}", defaulted.defaults);
+    assert!(
+        defaulted
+            .defaults
+            .iter()
+            .any(|d| d.starts_with("canopy.gores: 32")),
+        "{:?}",
+        defaulted.defaults
+    );
     assert!(shipped_p.defaults.is_empty(), "{:?}", shipped_p.defaults);
     // The 23-ft's 32 gores are its 32 lines: the same run.
     shipped_p.defaults.clear();
@@ -603,13 +612,20 @@ fn gores_default_to_the_lines_count_and_no_simulation_table_runs_to_the_ground_e
     // Without [simulation] the run ends on the ground, and check says both defaults.
     let (out, _) = run_text("bare.toml", &bare, &[]);
     assert!(out.error.is_none(), "{:?}", out.error);
-    assert!(out.summary.touchdown.is_some(), "{}", out.summary.end_reason);
+    assert!(
+        out.summary.touchdown.is_some(),
+        "{}",
+        out.summary.end_reason
+    );
     let p = common::tmp("inputs", "bare.toml");
     std::fs::write(&p, &bare).unwrap();
     let o = common::bin().arg("check").arg(&p).output().unwrap();
     let t = common::text(&o);
     assert!(o.status.success(), "{t}");
-    assert!(t.contains("default: canopy.gores") && t.contains("default: [simulation]"), "{t}");
+    assert!(
+        t.contains("default: canopy.gores") && t.contains("default: [simulation]"),
+        "{t}"
+    );
 }
 
 #[test]
@@ -618,9 +634,16 @@ fn radials_without_their_table_are_the_lines_member_and_check_says_so() {
     // without [canopy.radials] the same parameters, and the default said.
     let text = shipped(C23);
     let bare = without_table(&text, "canopy.radials");
-    let build = |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
+    let build =
+        |t: &str| config::build(&Source::from_text("t.toml", t.to_string()).unwrap()).unwrap();
     let (mut a, mut b) = (build(&text), build(&bare));
-    assert!(b.defaults.iter().any(|d| d.starts_with("canopy.radials: the lines' member")), "{:?}", b.defaults);
+    assert!(
+        b.defaults
+            .iter()
+            .any(|d| d.starts_with("canopy.radials: the lines' member")),
+        "{:?}",
+        b.defaults
+    );
     a.defaults.clear();
     b.defaults.clear();
     assert_eq!(a.radials.curve, b.radials.curve);
@@ -636,9 +659,22 @@ fn without_an_initial_length_the_run_starts_with_nothing_out_the_limit_it_conver
         .collect::<Vec<_>>()
         .join("\n");
     let p = config::build(&Source::from_text("t.toml", text.clone()).unwrap()).unwrap();
-    assert!(p.defaults.iter().any(|d| d.starts_with("deployment.initial_length: 0.01 m")), "{:?}", p.defaults);
+    assert!(
+        p.defaults
+            .iter()
+            .any(|d| d.starts_with("deployment.initial_length: 0.01 m")),
+        "{:?}",
+        p.defaults
+    );
     // The default's snatch within 0.1 % of a ten times shorter column's (converged).
-    let snatch = |sets: &[&str]| run_text("t.toml", &text, sets).0.summary.snatch.unwrap().peak_load_n;
+    let snatch = |sets: &[&str]| {
+        run_text("t.toml", &text, sets)
+            .0
+            .summary
+            .snatch
+            .unwrap()
+            .peak_load_n
+    };
     let (d, fine) = (snatch(&[]), snatch(&["deployment.initial_length=1 mm"]));
     assert!((d / fine - 1.0).abs() < 1e-3, "{d} against {fine}");
 }
@@ -653,6 +689,12 @@ fn checks_shape_warning_names_the_canopys_own_kind() {
         .unwrap();
     let t = common::text(&o);
     assert!(o.status.success(), "{t}");
-    let w = t.lines().find(|l| l.contains("the full-open equilibrium gives")).expect("a shape warning");
-    assert!(w.contains("flat circular canopies") && !w.contains("conical ribbon"), "{w}");
+    let w = t
+        .lines()
+        .find(|l| l.contains("the full-open equilibrium gives"))
+        .expect("a shape warning");
+    assert!(
+        w.contains("flat circular canopies") && !w.contains("conical ribbon"),
+        "{w}"
+    );
 }

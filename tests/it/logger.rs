@@ -533,4 +533,3 @@ fn the_fits_plot_shows_the_fitted_offset() {
         .unwrap();
     assert!((shown - fitted).abs() < 6e-5, "plot {shown}, fit {fitted}");
 }
-

@@ -15,12 +15,19 @@ fn noticed(logs: &[PathBuf]) -> (usize, usize, Vec<f64>, usize, f64) {
     let (mut flagged, mut explained, mut cutoffs, mut evals, mut secs) = (0, 0, vec![], 0, 0.0f64);
     for log in logs {
         let r = fit_with(log, &[]);
-        let c = r.cases[0].logger_check.as_ref().expect("the check runs with no --anti-alias");
+        let c = r.cases[0]
+            .logger_check
+            .as_ref()
+            .expect("the check runs with no --anti-alias");
         flagged += usize::from(c.filtered);
         explained += usize::from(r.explains_log);
         if c.filtered {
             cutoffs.push(c.cutoff_hz);
-            assert!(!r.explains_log && r.explains_reason.contains(&c.flag()), "{}", r.explains_reason);
+            assert!(
+                !r.explains_log && r.explains_reason.contains(&c.flag()),
+                "{}",
+                r.explains_reason
+            );
         }
         evals = evals.max(c.evaluations);
         secs = secs.max(c.wall_time_s);
@@ -52,7 +59,10 @@ fn coverage_an_unnamed_first_order_logger_is_noticed_and_a_plain_one_is_not() {
         .collect();
     let (flagged, explained, cutoffs, evals, secs) = noticed(&rc);
     eprintln!("RC 60 Hz: flagged {flagged} of 8, explained {explained}, cutoffs {cutoffs:?}, at most {evals} evaluations, {secs:.2} s");
-    assert!(flagged >= 7, "the check noticed the filter in {flagged} of 8");
+    assert!(
+        flagged >= 7,
+        "the check noticed the filter in {flagged} of 8"
+    );
     assert!(explained <= 1, "{explained} of 8 said to be explained");
     // The cutoff found is the RC's order of magnitude (a 2-pole fitted to a 1-pole).
     for c in &cutoffs {
@@ -63,7 +73,13 @@ fn coverage_an_unnamed_first_order_logger_is_noticed_and_a_plain_one_is_not() {
     // The same truth through no filter: the test at 5 % flags few (binomial(8, 0.05):
     // three or more with probability 0.6 %).
     let plain: Vec<PathBuf> = (141..149)
-        .map(|seed| logged(&format!("plain-{seed}.csv"), &spec(3000 + seed, 0.0), &LoggerSpec::default()))
+        .map(|seed| {
+            logged(
+                &format!("plain-{seed}.csv"),
+                &spec(3000 + seed, 0.0),
+                &LoggerSpec::default(),
+            )
+        })
         .collect();
     let (flagged, ..) = noticed(&plain);
     assert!(flagged <= 2, "{flagged} of 8 unfiltered logs flagged");
@@ -88,12 +104,24 @@ fn an_unnamed_logger_changes_the_verdict_and_the_exit_code() {
     let out: serde_json::Value = serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap();
     let c = &out["cases"][0]["logger_check"];
     assert_eq!(c["filtered"], true, "{c}");
-    assert!(text(&o).contains("--anti-alias butterworth:2:"), "{}", text(&o));
+    assert!(
+        text(&o).contains("--anti-alias butterworth:2:"),
+        "{}",
+        text(&o)
+    );
     assert!(text(&o).contains("logger check"), "{}", text(&o));
     let o = bin()
         .args(["fit", CONFIG])
         .arg(&p)
-        .args(["--free", FREES[0], "--free", FREES[1], "--anti-alias", "butterworth:2:60Hz", "--json"])
+        .args([
+            "--free",
+            FREES[0],
+            "--free",
+            FREES[1],
+            "--anti-alias",
+            "butterworth:2:60Hz",
+            "--json",
+        ])
         .arg(&j)
         .output()
         .unwrap();

@@ -24,7 +24,12 @@ fn hedy_recording() -> &'static Path {
     R.get_or_init(|| {
         let p = dir().join("hedy.mcap");
         let o = bin()
-            .args(["simulate", "examples/rocketry/hedy-drogue.toml", "--force", "-o"])
+            .args([
+                "simulate",
+                "examples/rocketry/hedy-drogue.toml",
+                "--force",
+                "-o",
+            ])
             .arg(&p)
             .output()
             .unwrap();
@@ -107,7 +112,11 @@ fn a_log_whose_steady_level_is_one_g_in_another_unit_is_refused_naming_that_unit
     for s in [HEDY, "m/s2", "--accept-unit", "not g"] {
         assert!(text(&o).contains(s), "{s}: {}", text(&o));
     }
-    let o = compare(rec, &flightlog(HEDY), &["--accel-unit", "g", "--accept-unit"]);
+    let o = compare(
+        rec,
+        &flightlog(HEDY),
+        &["--accel-unit", "g", "--accept-unit"],
+    );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(text(&o).contains("accepted as given"), "{}", text(&o));
     // Jackpot is in g (1 at rest): the same readings in each unit, each claimed in the
@@ -122,7 +131,12 @@ fn a_log_whose_steady_level_is_one_g_in_another_unit_is_refused_naming_that_unit
                 assert_eq!(o.status.code(), Some(0), "{unit}: {}", text(&o));
                 assert!(text(&o).contains("unit checked"), "{unit}: {}", text(&o));
             } else {
-                assert_eq!(o.status.code(), Some(2), "{unit} as {claimed}: {}", text(&o));
+                assert_eq!(
+                    o.status.code(),
+                    Some(2),
+                    "{unit} as {claimed}: {}",
+                    text(&o)
+                );
                 assert!(
                     text(&o).contains(&format!("likely in {unit}, not {claimed}")),
                     "{unit} as {claimed}: {}",
@@ -132,13 +146,22 @@ fn a_log_whose_steady_level_is_one_g_in_another_unit_is_refused_naming_that_unit
         }
         // No unit given (none in the columns' names): the steady level names it.
         let j = compare_json(rec, &log, &[]);
-        assert_eq!(j["log"]["accel_unit"], unit, "{unit}: {}", j["log"]["notes"]);
+        assert_eq!(
+            j["log"]["accel_unit"], unit,
+            "{unit}: {}",
+            j["log"]["notes"]
+        );
     }
     // The same check before a fit starts.
     let o = bin()
         .args(["fit", "examples/rocketry/hedy-drogue.toml"])
         .arg(flightlog(HEDY))
-        .args(["--accel-unit", "g", "--free", "deployment.bag_ejection_velocity=2 m/s..20 m/s"])
+        .args([
+            "--accel-unit",
+            "g",
+            "--free",
+            "deployment.bag_ejection_velocity=2 m/s..20 m/s",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
@@ -149,15 +172,29 @@ fn a_log_whose_steady_level_is_one_g_in_another_unit_is_refused_naming_that_unit
 /// `[a, b]`: (value, time).
 fn largest_sample(rows: &[(f64, [f64; 3])], to_g: f64, offset: f64, a: f64, b: f64) -> (f64, f64) {
     rows.iter()
-        .map(|(t, x)| (to_g * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt(), t + offset))
+        .map(|(t, x)| {
+            (
+                to_g * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt(),
+                t + offset,
+            )
+        })
         .filter(|&(_, t)| t >= a && t <= b)
-        .fold((f64::NEG_INFINITY, f64::NAN), |m, s| if s.0 > m.0 { s } else { m })
+        .fold(
+            (f64::NEG_INFINITY, f64::NAN),
+            |m, s| if s.0 > m.0 { s } else { m },
+        )
 }
 
 #[test]
 fn the_measured_peak_of_each_phase_is_the_logs_own_largest_sample() {
     let cases: [(&Path, &str, Vec<(f64, [f64; 3])>, f64, &[&str]); 2] = [
-        (hedy_recording(), HEDY, hedy_axes(), 1.0 / G0, &["--accel-unit", "m/s2"]),
+        (
+            hedy_recording(),
+            HEDY,
+            hedy_axes(),
+            1.0 / G0,
+            &["--accel-unit", "m/s2"],
+        ),
         (replay::recording(), JACKPOT, jackpot_axes(), 1.0, &[]),
     ];
     for (rec, name, rows, to_g, flags) in cases {
@@ -173,12 +210,21 @@ fn the_measured_peak_of_each_phase_is_the_logs_own_largest_sample() {
             let f = |k: &str| p[k].as_f64().unwrap();
             let (a, b) = (f("t0_s").max(g0), f("t1_s").min(g1));
             let (v, t) = largest_sample(&rows, to_g, off, a, b);
-            assert!((f("measured") - v).abs() <= 1e-9 * v.abs(), "{name} {p}: {v} at {t}");
-            assert!((f("measured_t_s") - t).abs() < 1e-9, "{name} {p}: {v} at {t}");
+            assert!(
+                (f("measured") - v).abs() <= 1e-9 * v.abs(),
+                "{name} {p}: {v} at {t}"
+            );
+            assert!(
+                (f("measured_t_s") - t).abs() < 1e-9,
+                "{name} {p}: {v} at {t}"
+            );
             // The grid's peak falls between samples: never above the samples'.
             assert!(f("measured_grid") <= v + 1e-9, "{name} {p}");
             // The differences are the run's own peak against the log's sample.
-            assert!((f("difference") - (f("run_peak") - v)).abs() < 1e-9, "{name} {p}");
+            assert!(
+                (f("difference") - (f("run_peak") - v)).abs() < 1e-9,
+                "{name} {p}"
+            );
             assert!((f("time_difference_s") - (f("run_peak_t_s") - t)).abs() < 1e-9);
         }
     }
@@ -191,7 +237,10 @@ fn the_measured_peak_of_each_phase_is_the_logs_own_largest_sample() {
         .map(|p| p["measured"].as_f64().unwrap())
         .fold(0.0, f64::max);
     let (v, _) = largest_sample(&jackpot_axes(), 1.0, 0.0, 3408.0, 3409.2);
-    assert!((largest - v).abs() < 1e-9 && (v - 21.0).abs() < 1.0, "{largest} g, logged {v}");
+    assert!(
+        (largest - v).abs() < 1e-9 && (v - 21.0).abs() < 1.0,
+        "{largest} g, logged {v}"
+    );
 }
 
 #[test]
@@ -225,12 +274,22 @@ fn the_offset_does_not_move_with_the_log_window_or_the_logs_unit() {
         for w in windows {
             let mut f = flags.to_vec();
             f.extend(["--log-window", w]);
-            seen.push((format!("--log-window {w}"), compare_json(rec, &flightlog(name), &f)));
+            seen.push((
+                format!("--log-window {w}"),
+                compare_json(rec, &flightlog(name), &f),
+            ));
         }
         // The same readings in the other units (scaled values, said as such).
         for (unit, k) in [("g", 1.0), ("m/s2", G0), ("ft/s2", G0 / FT)] {
-            let log = scaled_copy(&rows, k * to_g, &format!("{name}-{}.csv", unit.replace('/', "")));
-            seen.push((format!("in {unit}"), compare_json(rec, &log, &["--accel-unit", unit])));
+            let log = scaled_copy(
+                &rows,
+                k * to_g,
+                &format!("{name}-{}.csv", unit.replace('/', "")),
+            );
+            seen.push((
+                format!("in {unit}"),
+                compare_json(rec, &log, &["--accel-unit", unit]),
+            ));
         }
         for (what, j) in seen {
             let o = j["alignment"]["offset_s"].as_f64().unwrap();
@@ -266,7 +325,11 @@ fn variant_names() -> std::collections::BTreeSet<String> {
             let Some(open) = rest.find('{') else { break };
             // `enum Name {` (a declaration, not a word in a comment).
             let head = rest[..open].trim();
-            if head.is_empty() || !head.chars().all(|c| c.is_alphanumeric() || "_<>', ".contains(c)) {
+            if head.is_empty()
+                || !head
+                    .chars()
+                    .all(|c| c.is_alphanumeric() || "_<>', ".contains(c))
+            {
                 continue;
             }
             let mut depth = 0usize;
@@ -290,7 +353,10 @@ fn variant_names() -> std::collections::BTreeSet<String> {
             for line in body.lines() {
                 let l = line.trim();
                 if d == 0 && !l.starts_with("//") && !l.starts_with('#') {
-                    let id: String = l.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                    let id: String = l
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
                     if id.chars().next().is_some_and(|c| c.is_ascii_uppercase())
                         && id.chars().any(|c| c.is_ascii_lowercase() || id.len() <= 3)
                     {
@@ -330,8 +396,14 @@ fn strings(v: &serde_json::Value, out: &mut Vec<String>) {
 fn no_json_output_holds_a_rust_variant_name() {
     let names = variant_names();
     // The parser finds the variants (a check on the check).
-    for n in ["MS2", "FtS2", "Rodas4", "Pilot", "AsLogged", "Given", "Observed"] {
-        assert!(names.contains(n), "{n} not found among {} names", names.len());
+    for n in [
+        "MS2", "FtS2", "Rodas4", "Pilot", "AsLogged", "Given", "Observed",
+    ] {
+        assert!(
+            names.contains(n),
+            "{n} not found among {} names",
+            names.len()
+        );
     }
     let d = dir();
     let rec = hedy_recording();
@@ -339,7 +411,11 @@ fn no_json_output_holds_a_rust_variant_name() {
     // replay compare --json.
     docs.push((
         "replay compare --json".into(),
-        compare_json(rec, &flightlog(HEDY), &["--accel-unit", "m/s2", "--anti-alias", "bessel:2:40Hz"]),
+        compare_json(
+            rec,
+            &flightlog(HEDY),
+            &["--accel-unit", "m/s2", "--anti-alias", "bessel:2:40Hz"],
+        ),
     ));
     // chutesim fit --json.
     let fit_json = d.join("fit.json");
@@ -359,18 +435,33 @@ fn no_json_output_holds_a_rust_variant_name() {
         .output()
         .unwrap();
     assert!(fit_json.exists(), "{}", text(&o));
-    docs.push(("fit --json".into(), serde_json::from_slice(&std::fs::read(&fit_json).unwrap()).unwrap()));
+    docs.push((
+        "fit --json".into(),
+        serde_json::from_slice(&std::fs::read(&fit_json).unwrap()).unwrap(),
+    ));
     // simulate --json, runs --json, diff --json.
     let o = bin()
-        .args(["simulate", "configs/23ft-ribbon.toml", "--force", "--json", "-o"])
+        .args([
+            "simulate",
+            "configs/23ft-ribbon.toml",
+            "--force",
+            "--json",
+            "-o",
+        ])
         .arg(d.join("s.mcap"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    docs.push(("simulate --json".into(), serde_json::from_slice(&o.stdout).unwrap()));
+    docs.push((
+        "simulate --json".into(),
+        serde_json::from_slice(&o.stdout).unwrap(),
+    ));
     let o = bin().args(["runs", "--json"]).arg(&d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    docs.push(("runs --json".into(), serde_json::from_slice(&o.stdout).unwrap()));
+    docs.push((
+        "runs --json".into(),
+        serde_json::from_slice(&o.stdout).unwrap(),
+    ));
     let o = bin()
         .args(["diff", "--json"])
         .arg(d.join("s.mcap"))
@@ -378,7 +469,10 @@ fn no_json_output_holds_a_rust_variant_name() {
         .output()
         .unwrap();
     assert!(!o.stdout.is_empty(), "{}", text(&o));
-    docs.push(("diff --json".into(), serde_json::from_slice(&o.stdout).unwrap()));
+    docs.push((
+        "diff --json".into(),
+        serde_json::from_slice(&o.stdout).unwrap(),
+    ));
     for (what, j) in docs {
         let mut s = vec![];
         strings(&j, &mut s);

@@ -74,8 +74,9 @@ fn unit_at_rest(o: &CompareOptions, fl: &mut FlightLog) -> Result<(), CompareErr
         r.windows, r.first_t_s
     );
     if log::rest::fits(raw, u) {
-        fl.notes
-            .push(format!("unit checked: {seen} is 1 g at rest or in steady descent"));
+        fl.notes.push(format!(
+            "unit checked: {seen} is 1 g at rest or in steady descent"
+        ));
         return Ok(());
     }
     let Some(v) = log::rest::unit_that_fits(raw) else {
