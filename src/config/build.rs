@@ -17,9 +17,6 @@ pub const DEFAULT_HYSTERESIS_RATE: f64 = 1.0;
 /// Default Baumgarte rate of the unilateral shape constraints, 1/s (MODEL.md section 4:
 /// a few hundred).
 pub const DEFAULT_CONSTRAINT_OMEGA_RAD_S: f64 = 300.0;
-/// Longest run when the input gives no `[simulation]` (it ends on the ground before,
-/// from any altitude a parachute is deployed at: 1 h of descent at 5 m/s is 18 km).
-pub const DEFAULT_END_TIME_S: f64 = 3600.0;
 /// The deployed length at first motion when the input gives none: nothing out yet (a
 /// free pack at the forebody, a bag just leaving it). The model needs a positive length;
 /// the runs converge as it shrinks (the 23-ft's snatch: 211.16 kN at 1 cm, 211.31 kN at
@@ -493,27 +490,7 @@ impl Check<'_> {
                 return Err(self.err(p, format!("must be positive (got {v})")));
             }
         }
-        let deployment_method = match ig.deployment_method.as_deref().unwrap_or("rodas4") {
-            "rodas4" => Method::Rodas4,
-            "dopri5" => Method::Dopri5,
-            other => {
-                return Err(self.err(
-                    "integrator.deployment_method",
-                    format!("unknown method '{other}' (expected rodas4 or dopri5)"),
-                ))
-            }
-        };
-        let inflation_method = match ig.inflation_method.as_deref().unwrap_or("auto") {
-            "auto" => Method::Auto,
-            "dopri5" => Method::Dopri5,
-            "sdirk4" => Method::Sdirk4,
-            other => {
-                return Err(self.err(
-                    "integrator.inflation_method",
-                    format!("unknown method '{other}' (expected auto, dopri5 or sdirk4)"),
-                ))
-            }
-        };
+        let (deployment_method, inflation_method) = self.methods(ig)?;
         let descent_max_step_s = ig.descent_max_step.map_or(1.0, |x| x.si());
         if !(descent_max_step_s > 0.0) {
             return Err(self.err(
@@ -534,36 +511,8 @@ impl Check<'_> {
             ));
         }
 
-        let sim = match &f.simulation {
-            Some(s) => s.clone(),
-            None => {
-                defaults.push(format!(
-                    "[simulation]: none given; the run goes on to the ground (ground_altitude), for at most {DEFAULT_END_TIME_S} s"
-                ));
-                crate::config::file::Simulation {
-                    end_time: crate::config::quantity::Quantity::<0, 0, 1, 0>(DEFAULT_END_TIME_S),
-                    after_full_open: None,
-                    steady_descent: None,
-                    steady_hold: None,
-                }
-            }
-        };
-        let end_time_s = self.positive("simulation.end_time", sim.end_time.si())?;
-        let after_full_open_s = sim.after_full_open.map(|x| x.si());
-        if after_full_open_s.is_some_and(|a| a < 0.0) {
-            return Err(self.err("simulation.after_full_open", "must not be negative"));
-        }
-        let steady_descent_g = sim.steady_descent.map(|x| x.si());
-        if steady_descent_g.is_some_and(|s| s <= 0.0) {
-            return Err(self.err(
-                "simulation.steady_descent",
-                "must be positive (an acceleration in g)",
-            ));
-        }
-        let steady_hold_s = sim.steady_hold.map_or(0.5, |x| x.si());
-        if steady_hold_s < 0.0 {
-            return Err(self.err("simulation.steady_hold", "must not be negative"));
-        }
+        let (end_time_s, after_full_open_s, steady_descent_g, steady_hold_s) =
+            self.simulation(f.simulation.as_ref(), &mut defaults)?;
         self.anchors(&f.calibration.anchor)?;
 
         let mut p = Params {

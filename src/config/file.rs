@@ -111,7 +111,7 @@ tables! {
         pub constraint: Constraint,
         #[serde(default)]
         pub integrator: Integrator,
-        /// Absent: the run goes on to the ground (at most `build::DEFAULT_END_TIME_S`).
+        /// Absent: the run goes on to the ground (at most `simulation::DEFAULT_END_TIME_S`).
         pub simulation: Option<Simulation>,
         #[serde(default)]
         pub calibration: Calibration,

@@ -15,6 +15,7 @@ mod member;
 mod parts;
 pub mod path;
 pub mod quantity;
+mod simulation;
 mod size;
 pub use size::resolved_length;
 mod source;

@@ -85,22 +85,8 @@ fn compare(rec: &Path, log: &Path, extra: &[&str]) -> std::process::Output {
     replay(&args)
 }
 
-/// `replay compare --json` into a file of its own (tests run at once).
 fn compare_json(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Value {
-    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let j = dir().join(format!("compare-{n}.json"));
-    let mut args = vec![
-        "compare",
-        rec.to_str().unwrap(),
-        log.to_str().unwrap(),
-        "--json",
-        j.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let o = replay(&args);
-    assert!(o.status.success(), "{}", text(&o));
-    serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap()
+    replay::compare_json_with(rec, log, extra)
 }
 
 #[test]

@@ -40,8 +40,11 @@ pub(crate) fn compare_json(log: &Path, extra: &[&str]) -> serde_json::Value {
 }
 
 pub(crate) fn compare_json_with(rec: &Path, log: &Path, extra: &[&str]) -> serde_json::Value {
+    // A file of its own per call: tests comparing the same log run at once.
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let j = dir().join(format!(
-        "{}.json",
+        "{}-{n}.json",
         log.file_stem().unwrap().to_string_lossy()
     ));
     let mut args = vec![
