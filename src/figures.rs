@@ -95,6 +95,15 @@ pub const STAGE_PEAK: [&str; 3] = ["peak_load_n", "peak_t_s", "deceleration_g"];
 /// constant, the steady drag area (`design::StageDesign`).
 pub const STAGE_DESIGN: [&str; 4] = ["cx", "fill_time_s", "fill_constant", "drag_area_m2"];
 
+/// The peak-load columns of the run table for `stages` stage columns (the last full
+/// open): the snatch's, then each stage's - the figures a study of the loads takes by
+/// default (`sweep`'s statistics, `sensitivity`, the campaign's sensitivity).
+pub fn peak_load_columns(stages: usize) -> Vec<String> {
+    let mut c = vec![SNATCH[0].name.to_string()];
+    c.extend((1..=stages).map(|k| format!("{}_{}", stage_name(k, stages), STAGE_PEAK[0])));
+    c
+}
+
 /// The name of stage `k` (1-based) of `stages`: the last is full open.
 pub fn stage_name(k: usize, stages: usize) -> String {
     if k == stages {

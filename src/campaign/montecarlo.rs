@@ -119,15 +119,9 @@ pub fn sensitivity(
     let stages = p.stages.len() + 1;
     let cases = design.cases();
     let header = sweep::header(&cases, stages);
-    let mut names = vec!["snatch".to_string()];
-    names.extend((1..stages).map(|k| format!("stage{k}")));
-    names.push("full_open".into());
-    let figures: Vec<(String, usize)> = names
-        .iter()
-        .filter_map(|n| {
-            let name = format!("{n}_peak_load_n");
-            header.iter().position(|h| *h == name).map(|i| (name, i))
-        })
+    let figures: Vec<(String, usize)> = crate::figures::peak_load_columns(stages)
+        .into_iter()
+        .filter_map(|name| header.iter().position(|h| *h == name).map(|i| (name, i)))
         .collect();
     let total = design.runs.len();
     let mut cells = vec![vec![]; total];

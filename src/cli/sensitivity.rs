@@ -88,11 +88,7 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<u8, Failure> {
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
     let figures: Vec<String> = if args.figures.is_empty() {
-        let mut f = vec!["snatch_peak_load_n".to_string()];
-        f.extend(
-            (1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))),
-        );
-        f
+        crate::figures::peak_load_columns(stages)
     } else {
         args.figures.clone()
     };

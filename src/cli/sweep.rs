@@ -170,10 +170,7 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
             .collect::<Result<_, _>>()?
     };
     let shown: Vec<usize> = if stats_figure.is_empty() {
-        let mut names = vec!["snatch_peak_load_n".to_string()];
-        names.extend(
-            (1..=stages).map(|k| format!("{}_peak_load_n", crate::figures::stage_name(k, stages))),
-        );
+        let names = crate::figures::peak_load_columns(stages);
         names
             .iter()
             .filter_map(|n| header.iter().position(|h| h == n))
