@@ -33,7 +33,12 @@ fn sweep_rec(
     record: Option<&sweep::CaseRecording>,
 ) -> (usize, usize) {
     let id = sweep::SweepId::new(src, cases);
-    let mut sink = Sink::create(out, &sweep::header(cases, stages), &id).unwrap();
+    let shown = sweep::Columns::new(
+        &sweep::header(cases, stages),
+        cases.columns.len(),
+        chutesim::units::System::Si,
+    );
+    let mut sink = Sink::create(out, &shown, &id).unwrap();
     let r = sweep::run_cases(
         src,
         cases,

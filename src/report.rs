@@ -1,11 +1,43 @@
 //! Human-readable run summaries (the JSON form is `Summary`'s serde serialisation).
 
 use crate::sim::Summary;
-use crate::units::{n_to_lbf, pa_to_psf};
+use crate::units::{rounded, Dim, Shown, System};
 use std::fmt::Write;
 
-/// The event table and peak loads as text.
-pub fn text(s: &Summary) -> String {
+/// The units of one report: each dimension's unit in the reader's system, and a value
+/// in it rounded for the table.
+struct In {
+    force: Shown,
+    pressure: Shown,
+    speed: Shown,
+    area: Shown,
+    mass: Shown,
+    length: Shown,
+    density: Shown,
+}
+
+impl In {
+    fn new(sys: System) -> In {
+        In {
+            force: sys.unit(Dim::FORCE),
+            pressure: sys.unit(Dim::PRESSURE),
+            speed: sys.unit(Dim::VELOCITY),
+            area: sys.unit(Dim::AREA),
+            mass: sys.unit(Dim::MASS),
+            length: sys.unit(Dim::LENGTH),
+            density: sys.unit(Dim::DENSITY),
+        }
+    }
+}
+
+/// `si` in `u`, to four significant digits (`units::rounded`).
+fn r4(u: &Shown, si: f64) -> String {
+    rounded(u.of(si), 4)
+}
+
+/// The event table and peak loads as text, in the reader's units (`sys`).
+pub fn text(s: &Summary, sys: System) -> String {
+    let u = In::new(sys);
     let mut o = String::new();
     let _ = writeln!(o, "{}", s.name);
     let _ = writeln!(o, "status: {} ({})", s.status, s.end_reason);
@@ -17,7 +49,11 @@ pub fn text(s: &Summary) -> String {
         let vals: Vec<String> = e
             .values
             .iter()
-            .map(|(k, v)| format!("{k}={}", fmt_num(*v)))
+            .map(|(k, v)| {
+                // A value's name carries its unit: in the reader's system.
+                let (k, unit) = sys.column(k);
+                format!("{k}={}", fmt_num(unit.map_or(*v, |u| u.of(*v))))
+            })
             .collect();
         let mut d = e.detail.clone();
         if !d.is_empty() && !vals.is_empty() {
@@ -29,37 +65,38 @@ pub fn text(s: &Summary) -> String {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "{:<20} {:>11} {:>13} {:>13} {:>9}",
-        "peak", "t (s)", "load (N)", "load (lbf)", "decel (g)"
+        "{:<20} {:>11} {:>13} {:>9}",
+        "peak",
+        "t (s)",
+        format!("load ({})", u.force.symbol),
+        "decel (g)"
     );
-    for (label, p) in [("riser stretch", &s.riser_stretch), ("snatch", &s.snatch)] {
-        if let Some(p) = p {
-            let _ = writeln!(
-                o,
-                "{:<20} {:>11.6} {:>13.1} {:>13.1} {:>9.2}",
-                label, p.t_s, p.peak_load_n, p.peak_load_lbf, p.deceleration_g
-            );
-        }
-    }
-    for st in &s.stages {
+    let peaks = [("riser stretch", &s.riser_stretch), ("snatch", &s.snatch)]
+        .into_iter()
+        .filter_map(|(l, p)| p.map(|p| (l, p.t_s, p.peak_load_n, p.deceleration_g)))
+        .chain(
+            s.stages
+                .iter()
+                .map(|st| (st.label.as_str(), st.t_s, st.peak_load_n, st.deceleration_g)),
+        );
+    for (label, t, load, g) in peaks {
         let _ = writeln!(
             o,
-            "{:<20} {:>11.6} {:>13.1} {:>13.1} {:>9.2}",
-            st.label,
-            st.t_s,
-            st.peak_load_n,
-            n_to_lbf(st.peak_load_n),
-            st.deceleration_g
+            "{:<20} {:>11.6} {:>13} {:>9}",
+            label,
+            t,
+            r4(&u.force, load),
+            rounded(g, 4)
         );
     }
     let _ = writeln!(o);
-    design(&mut o, s);
+    design(&mut o, s, &u);
     if let Some(q) = s.q_line_stretch_pa {
         let _ = writeln!(
             o,
-            "dynamic pressure at line stretch: {:.0} Pa ({:.0} psf)",
-            q,
-            pa_to_psf(q)
+            "dynamic pressure at line stretch: {} {}",
+            r4(&u.pressure, q),
+            u.pressure.symbol
         );
     }
     if let Some(c) = s.cut_delay_s {
@@ -80,15 +117,23 @@ pub fn text(s: &Summary) -> String {
     }
     let _ = writeln!(
         o,
-        "constraint violation (max): over-inflation {:.4} deg, skirt floor {:.2e} m, crown limit {:.2e} m",
+        "constraint violation (max): over-inflation {:.4} deg, skirt floor {:.2e} {l}, crown limit {:.2e} {l}",
         s.max_overinflation_violation_deg.max(0.0),
-        s.max_skirt_floor_violation_m.max(0.0),
-        s.max_crown_violation_m.max(0.0)
+        u.length.of(s.max_skirt_floor_violation_m.max(0.0)),
+        u.length.of(s.max_crown_violation_m.max(0.0)),
+        l = u.length.symbol
     );
     let _ = writeln!(
         o,
-        "end: t = {:.4} s, v = {:.2} m/s, h = {:.1} m; {} steps, {} rhs evaluations, {} rejected",
-        s.end_t_s, s.final_velocity_m_s, s.final_altitude_m, s.steps, s.rhs_evals, s.rejected_steps
+        "end: t = {:.4} s, v = {} {}, h = {} {}; {} steps, {} rhs evaluations, {} rejected",
+        s.end_t_s,
+        r4(&u.speed, s.final_velocity_m_s),
+        u.speed.symbol,
+        r4(&u.length, s.final_altitude_m),
+        u.length.symbol,
+        s.steps,
+        s.rhs_evals,
+        s.rejected_steps
     );
     if let Some(e) = &s.error {
         let _ = writeln!(o, "error: {e}");
@@ -98,12 +143,19 @@ pub fn text(s: &Summary) -> String {
 
 /// The member table: per member the peak tension and margin of safety (a negative
 /// margin flagged), and which margins are unfactored.
-fn members(o: &mut String, s: &Summary) {
+fn members(o: &mut String, s: &Summary, u: &In) {
     let opt = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |v| format!("{v:.prec$}"));
+    let f = &u.force;
     let _ = writeln!(
         o,
-        "{:<18} {:>5} {:>13} {:>11} {:>10} {:>12} {:>5} {:>8}",
-        "member", "count", "peak (N)", "peak (lbf)", "t (s)", "rated (N)", "DF", "MS"
+        "{:<18} {:>5} {:>13} {:>10} {:>12} {:>5} {:>8}",
+        "member",
+        "count",
+        format!("peak ({})", f.symbol),
+        "t (s)",
+        format!("rated ({})", f.symbol),
+        "DF",
+        "MS"
     );
     for m in &s.members {
         let flag = match m.margin_of_safety {
@@ -112,13 +164,12 @@ fn members(o: &mut String, s: &Summary) {
         };
         let _ = writeln!(
             o,
-            "{:<18} {:>5} {:>13.1} {:>11.1} {:>10} {:>12.0} {:>5.2} {:>8}{flag}",
+            "{:<18} {:>5} {:>13} {:>10} {:>12} {:>5.2} {:>8}{flag}",
             m.member,
             m.count,
-            m.peak_tension_n,
-            m.peak_tension_lbf,
+            r4(f, m.peak_tension_n),
             opt(m.peak_t_s, 5),
-            m.rated_strength_n,
+            r4(f, m.rated_strength_n),
             m.design_factor,
             opt(m.margin_of_safety, 3),
         );
@@ -142,18 +193,18 @@ fn members(o: &mut String, s: &Summary) {
 
 /// The design figures: per stage C_x, fill time and constant, drag area; per member the
 /// peak tension and margin of safety (a negative margin flagged); the descent rate.
-fn design(o: &mut String, s: &Summary) {
+fn design(o: &mut String, s: &Summary, u: &In) {
     let opt = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |v| format!("{v:.prec$}"));
     let _ = writeln!(
         o,
-        "{:<16} {:<24} {:>10} {:>9} {:>9} {:>7} {:>12} {:>7} {:>12}",
+        "{:<16} {:<24} {:>10} {:>10} {:>9} {:>7} {:>12} {:>7} {:>12}",
         "stage",
         "inflation starts",
-        "q_s (Pa)",
-        "V_s (m/s)",
+        format!("q_s ({})", u.pressure.symbol),
+        format!("V_s ({})", u.speed.symbol),
         "t_f (s)",
         "n",
-        "CdS (m^2)",
+        format!("CdS ({})", u.area.symbol),
         "C_x",
         "disreef (s)"
     );
@@ -172,54 +223,54 @@ fn design(o: &mut String, s: &Summary) {
         let (start, q, v) = match &d.start {
             Some(x) => (
                 format!("{} at {:.4} s", x.event.name(), x.t_s),
-                format!("{:.0}", x.dynamic_pressure_pa),
-                format!("{:.1}", x.velocity_m_s),
+                r4(&u.pressure, x.dynamic_pressure_pa),
+                r4(&u.speed, x.velocity_m_s),
             ),
             None => ("-".into(), "-".into(), "-".into()),
         };
         let _ = writeln!(
             o,
-            "{:<16} {:<24} {:>10} {:>9} {:>9} {:>7} {:>12} {:>7} {:>12}",
+            "{:<16} {:<24} {:>10} {:>10} {:>9} {:>7} {:>12} {:>7} {:>12}",
             st.label,
             start,
             q,
             v,
             opt(d.fill_time_s, 4),
             opt(d.fill_constant, 2),
-            opt(d.steady_drag_area_m2, 2),
+            d.steady_drag_area_m2.map_or("-".into(), |a| r4(&u.area, a)),
             opt(d.opening_load_factor, 3),
             disreef(st.stage)
         );
     }
     let _ = writeln!(o);
-    members(o, s);
+    members(o, s, u);
+    let q = |x: &Shown, si: f64| format!("{} {}", r4(x, si), x.symbol);
     if let Some(d) = &s.steady_descent {
         let _ = writeln!(
             o,
-            "steady descent rate at the end conditions: {:.2} m/s ({:.1} ft/s; mass {:.1} kg, air density {:.4} kg/m^3, drag area {:.2} m^2)",
-            d.rate_m_s,
-            d.rate_m_s / 0.3048,
-            d.mass_kg,
-            d.air_density_kg_m3,
-            d.drag_area_m2
+            "steady descent rate at the end conditions: {} (mass {}, air density {}, drag area {})",
+            q(&u.speed, d.rate_m_s),
+            q(&u.mass, d.mass_kg),
+            q(&u.density, d.air_density_kg_m3),
+            q(&u.area, d.drag_area_m2)
         );
         if let (Some(v), Some(rho)) = (d.ground_rate_m_s, d.ground_air_density_kg_m3) {
             let _ = writeln!(
                 o,
-                "steady descent rate at the ground: {v:.2} m/s ({:.1} ft/s; air density {rho:.4} kg/m^3)",
-                v / 0.3048
+                "steady descent rate at the ground: {} (air density {})",
+                q(&u.speed, v),
+                q(&u.density, rho)
             );
         }
     }
     if let Some(td) = &s.touchdown {
         let _ = writeln!(
             o,
-            "touchdown at {:.3} s: {:.2} m/s ({:.1} ft/s; vertical {:.2} m/s) with a drag area of {:.2} m^2",
+            "touchdown at {:.3} s: {} (vertical {}) with a drag area of {}",
             td.t_s,
-            td.velocity_m_s,
-            td.velocity_m_s / 0.3048,
-            td.vertical_velocity_m_s,
-            td.drag_area_m2
+            q(&u.speed, td.velocity_m_s),
+            q(&u.speed, td.vertical_velocity_m_s),
+            q(&u.area, td.drag_area_m2)
         );
     }
     let _ = writeln!(

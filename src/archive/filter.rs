@@ -258,6 +258,7 @@ pub fn column_unit(name: &str) -> Option<&'static str> {
 
 /// `e` with the column names `runs` used before it took the sweep's (`figures::renamed`)
 /// written as the new ones, where the old is not a column and the new is; a note for each.
+/// A column named in US units is its SI column, a bare number in the US unit.
 pub fn renamed_columns(e: &mut Expr, known: &[String], notes: &mut Vec<String>) {
     match e {
         Expr::And(a, b) | Expr::Or(a, b) => {
@@ -265,8 +266,18 @@ pub fn renamed_columns(e: &mut Expr, known: &[String], notes: &mut Vec<String>) 
             renamed_columns(b, known, notes);
         }
         Expr::Not(a) => renamed_columns(a, known, notes),
-        Expr::Cmp { column, .. } => {
+        Expr::Cmp { column, unit, .. } => {
             if known.contains(column) {
+                return;
+            }
+            // A column named in US units (`snatch_peak_load_lbf`, `--units us`): the SI
+            // column, a bare number read in the US unit.
+            let si = crate::units::System::si_column(column);
+            if si != *column && known.contains(&si) {
+                if unit.is_none() {
+                    *unit = crate::units::System::Us.column(&si).1.map(|u| u.symbol);
+                }
+                *column = si;
                 return;
             }
             if let Some(new) = crate::figures::renamed(column).filter(|n| known.contains(n)) {

@@ -156,8 +156,10 @@ pub fn fly(
     let p = crate::config::build(&src)?;
     let stages = p.stages.len() + 1;
     let header = sweep::header(&cases, stages);
+    // In SI: the campaign reads its table back by the SI names.
+    let shown = sweep::Columns::new(&header, cases.columns.len(), crate::units::System::Si);
     let mut sink =
-        Sink::create(out, &header, &SweepId::new(&src, &cases)).map_err(|e| io(out, e))?;
+        Sink::create(out, &shown, &SweepId::new(&src, &cases)).map_err(|e| io(out, e))?;
     let (total, mut done) = (range.len(), 0usize);
     progress("cases flown", 0, total);
     sweep::run_cases(&src, &cases, range, stages, &mut sink, None, |_| {

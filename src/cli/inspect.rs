@@ -13,10 +13,13 @@ pub struct InspectArgs {
     /// their count and the time in each method).
     #[arg(long)]
     all_events: bool,
+    #[command(flatten)]
+    units: super::Units,
 }
 
 pub fn inspect(args: InspectArgs) -> Result<u8, Failure> {
-    let text = reading::inspect(&args.file, args.all_events).map_err(Failure::of)?;
+    let text =
+        reading::inspect(&args.file, args.all_events, args.units.units).map_err(Failure::of)?;
     out!("{text}");
     Ok(0)
 }

@@ -116,6 +116,17 @@ pub struct Input {
     pub set: Sets,
 }
 
+/// The units figures are shown in (text tables, CSV columns, plots).
+#[derive(Args, Clone, Copy, Default)]
+pub struct Units {
+    /// Units of the figures shown: si (N, Pa, m, m/s, m^2, kg) or us (lbf, psf, ft,
+    /// ft/s, ft^2, lb, slug/ft^3); times in s, decelerations in g and ratios bare in
+    /// both. Text tables are rounded to 4 significant digits; CSV and JSON keep full
+    /// precision (the unit in each column's name).
+    #[arg(long = "units", value_enum, default_value_t = crate::units::System::Si)]
+    pub units: crate::units::System,
+}
+
 /// How a recording's chunks are compressed (`simulate`, `sweep --record`).
 #[derive(Args, Clone, Copy)]
 pub struct CompressionArgs {

@@ -3,6 +3,7 @@
 
 use super::Failure;
 use crate::archive::{self, filter, RunRow};
+use crate::units::rounded;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -24,6 +25,25 @@ pub struct RunsArgs {
     /// Print CSV.
     #[arg(long)]
     csv: bool,
+    #[command(flatten)]
+    units: super::Units,
+}
+
+/// A run's columns in `sys` (`--units`): a figure with a unit suffix renamed and scaled.
+fn in_units(
+    c: &[(String, filter::Value)],
+    sys: crate::units::System,
+) -> Vec<(String, filter::Value)> {
+    c.iter()
+        .map(|(k, v)| {
+            let (name, unit) = sys.column(k);
+            let v = match (v, unit) {
+                (filter::Value::Num(x), Some(u)) => filter::Value::Num(u.of(*x)),
+                _ => v.clone(),
+            };
+            (name, v)
+        })
+        .collect()
 }
 
 pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
@@ -57,29 +77,7 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
             (r, c)
         })
         .collect();
-    // The columns: the union over the rows, in the order they first appear.
-    let mut names: Vec<String> = RunRow::default()
-        .columns()
-        .into_iter()
-        .map(|c| c.0)
-        .collect();
-    for (_, c) in &rows {
-        for (k, _) in c {
-            if !names.contains(k) {
-                names.push(k.clone());
-            }
-        }
-    }
-    // A stage column any run may have is known even where no listed run has it.
-    for k in 1..=4 {
-        for s in [format!("stage{k}"), "full_open".to_string()] {
-            for c in [format!("{s}_peak_load_n"), format!("{s}_deceleration_g")] {
-                if !names.contains(&c) {
-                    names.push(c);
-                }
-            }
-        }
-    }
+    let names = column_names(&rows);
     if let Some(mut e) = expr {
         let mut notes = vec![];
         filter::renamed_columns(&mut e, &names, &mut notes);
@@ -91,60 +89,25 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
         rows.retain(|r| filter::eval(&e, &r.1));
     }
     if let Some(s) = &a.sort {
-        let keys: Vec<(String, bool)> = s
-            .split(',')
-            .map(|k| k.trim())
-            .filter(|k| !k.is_empty())
-            .map(|k| match k.strip_prefix('-') {
-                Some(k) => (k.to_string(), true),
-                None => (k.to_string(), false),
-            })
-            .collect();
-        for (k, _) in &keys {
-            if !names.contains(k) {
-                return Err(Failure::input(format!(
-                    "--sort {k}: no such column ({})",
-                    names.join(", ")
-                )));
-            }
-        }
-        rows.sort_by(|(_, cx), (_, cy)| {
-            for (k, desc) in &keys {
-                let get = |c: &[(String, filter::Value)]| {
-                    c.iter()
-                        .find(|(n, _)| n == k)
-                        .map(|(_, v)| v.clone())
-                        .unwrap_or(filter::Value::Missing)
-                };
-                let o = match (get(cx), get(cy)) {
-                    (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
-                    (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
-                    (filter::Value::Missing, filter::Value::Missing) => std::cmp::Ordering::Equal,
-                    (filter::Value::Missing, _) => std::cmp::Ordering::Greater,
-                    (_, filter::Value::Missing) => std::cmp::Ordering::Less,
-                    _ => std::cmp::Ordering::Equal,
-                };
-                let o = if *desc { o.reverse() } else { o };
-                if o != std::cmp::Ordering::Equal {
-                    return o;
-                }
-            }
-            std::cmp::Ordering::Equal
-        });
+        sort_rows(&mut rows, s, &names)?;
     }
     let cell = |v: &filter::Value| match v {
         filter::Value::Num(x) => format!("{x}"),
         filter::Value::Text(t) => t.clone(),
         filter::Value::Missing => String::new(),
     };
-    let used: Vec<&String> = names
+    let sys = a.units.units;
+    let used: Vec<String> = names
         .iter()
         .filter(|n| rows.iter().any(|(_, c)| c.iter().any(|(k, _)| k == *n)))
+        .map(|n| sys.column(n).0)
         .collect();
+    let shown: Vec<Vec<(String, filter::Value)>> =
+        rows.iter().map(|(_, c)| in_units(c, sys)).collect();
     if a.json {
-        let v: Vec<serde_json::Value> = rows
+        let v: Vec<serde_json::Value> = shown
             .iter()
-            .map(|(_, c)| {
+            .map(|c| {
                 serde_json::Value::Object(
                     c.iter()
                         .map(|(k, v)| {
@@ -163,86 +126,174 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
     } else if a.csv {
         let mut w = csv::Writer::from_writer(crate::out::Stdout);
         let _ = w.write_record(used.iter().map(|s| s.as_str()));
-        for (_, c) in &rows {
+        for c in &shown {
             let _ = w.write_record(used.iter().map(|n| {
                 c.iter()
-                    .find(|(k, _)| k == *n)
+                    .find(|(k, _)| k == n)
                     .map_or(String::new(), |(_, v)| cell(v))
             }));
         }
         let _ = w.flush();
     } else {
-        crate::outln!(
-            "{:<40} {:<20} {:<9} {:<26} {:>8} {:>10} {:>7} {:>10} {:>10} {:>7} {:>8}  {}",
-            "file",
-            "utc",
-            "status",
-            "input",
-            "end (s)",
-            "snatch (N)",
-            "(g)",
-            "stage1 (N)",
-            "full open (N)",
-            "(g)",
-            "min MoS",
-            "tags; overrides"
-        );
-        for (r, c) in &rows {
-            let num = |n: &str| {
-                c.iter().find(|(k, _)| k == n).and_then(|(_, v)| match v {
-                    filter::Value::Num(x) => Some(*x),
-                    _ => None,
-                })
-            };
-            let short = |s: String, n: usize| {
-                if s.chars().count() > n {
-                    let tail: String = s
-                        .chars()
-                        .rev()
-                        .take(n - 3)
-                        .collect::<Vec<_>>()
-                        .into_iter()
-                        .rev()
-                        .collect();
-                    format!("...{tail}")
-                } else {
-                    s
-                }
-            };
-            let f = |v: Option<f64>, d: usize| v.map_or(String::new(), |v| format!("{v:.d$}"));
-            let margin = r.min_margin_of_safety.map_or(String::new(), |m| {
-                format!("{m:+.2} {}", r.min_margin_member)
-            });
-            let tags: Vec<String> = r.tags.iter().map(|(k, v)| format!("{k}={v}")).collect();
-            let said = [tags.join(" "), r.overrides.clone()]
-                .into_iter()
-                .filter(|x| !x.is_empty())
-                .collect::<Vec<_>>()
-                .join("; ");
-            crate::outln!(
-                "{:<40} {:<20} {:<9} {:<26} {:>8} {:>10} {:>7} {:>10} {:>10} {:>7} {:>8}  {}",
-                short(r.file.clone(), 40),
-                short(r.utc.clone(), 20),
-                r.status,
-                short(
-                    format!(
-                        "{} {}",
-                        r.input,
-                        r.input_sha256.chars().take(8).collect::<String>()
-                    ),
-                    26
-                ),
-                f(r.end_time_s, 3),
-                f(r.snatch_load_n, 0),
-                f(r.snatch_deceleration_g, 2),
-                f(num("stage1_peak_load_n"), 0),
-                f(num("full_open_peak_load_n"), 0),
-                f(num("full_open_deceleration_g"), 2),
-                margin,
-                said
-            );
-        }
+        print_text(&rows, sys);
         eprintln!("{} run(s)", rows.len());
     }
     Ok(0)
+}
+
+type Row = (RunRow, Vec<(String, filter::Value)>);
+
+/// The columns: the union over the rows, in the order they first appear; a stage column
+/// any run may have is known even where no listed run has it.
+fn column_names(rows: &[Row]) -> Vec<String> {
+    let mut names: Vec<String> = RunRow::default()
+        .columns()
+        .into_iter()
+        .map(|c| c.0)
+        .collect();
+    for (_, c) in rows {
+        for (k, _) in c {
+            if !names.contains(k) {
+                names.push(k.clone());
+            }
+        }
+    }
+    for k in 1..=4 {
+        for s in [format!("stage{k}"), "full_open".to_string()] {
+            for c in [format!("{s}_peak_load_n"), format!("{s}_deceleration_g")] {
+                if !names.contains(&c) {
+                    names.push(c);
+                }
+            }
+        }
+    }
+    names
+}
+
+/// Sorts the rows by `--sort`'s keys (a leading '-' descending; a column named in either
+/// system), a row without a key's value last.
+fn sort_rows(rows: &mut [Row], s: &str, names: &[String]) -> Result<(), Failure> {
+    let keys: Vec<(String, bool)> = s
+        .split(',')
+        .map(|k| k.trim())
+        .filter(|k| !k.is_empty())
+        .map(|k| match k.strip_prefix('-') {
+            Some(k) => (k.to_string(), true),
+            None => (k.to_string(), false),
+        })
+        // A column named in either system.
+        .map(|(k, d)| match crate::units::System::si_column(&k) {
+            si if names.contains(&si) => (si, d),
+            _ => (k, d),
+        })
+        .collect();
+    for (k, _) in &keys {
+        if !names.contains(k) {
+            return Err(Failure::input(format!(
+                "--sort {k}: no such column ({})",
+                names.join(", ")
+            )));
+        }
+    }
+    rows.sort_by(|(_, cx), (_, cy)| {
+        for (k, desc) in &keys {
+            let get = |c: &[(String, filter::Value)]| {
+                c.iter()
+                    .find(|(n, _)| n == k)
+                    .map(|(_, v)| v.clone())
+                    .unwrap_or(filter::Value::Missing)
+            };
+            let o = match (get(cx), get(cy)) {
+                (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
+                (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
+                (filter::Value::Missing, filter::Value::Missing) => std::cmp::Ordering::Equal,
+                (filter::Value::Missing, _) => std::cmp::Ordering::Greater,
+                (_, filter::Value::Missing) => std::cmp::Ordering::Less,
+                _ => std::cmp::Ordering::Equal,
+            };
+            let o = if *desc { o.reverse() } else { o };
+            if o != std::cmp::Ordering::Equal {
+                return o;
+            }
+        }
+        std::cmp::Ordering::Equal
+    });
+    Ok(())
+}
+
+/// The text table: a line per run, its loads in `sys`'s force unit to 4 digits.
+fn print_text(rows: &[Row], sys: crate::units::System) {
+    let force = sys.unit(crate::units::Dim::FORCE);
+    let n = |s: &str| format!("{s} ({})", force.symbol);
+    crate::outln!(
+        "{:<40} {:<20} {:<9} {:<26} {:>8} {:>12} {:>7} {:>12} {:>15} {:>7} {:>8}  {}",
+        "file",
+        "utc",
+        "status",
+        "input",
+        "end (s)",
+        n("snatch"),
+        "(g)",
+        n("stage1"),
+        n("full open"),
+        "(g)",
+        "min MoS",
+        "tags; overrides"
+    );
+    for (r, c) in rows {
+        let num = |n: &str| {
+            c.iter().find(|(k, _)| k == n).and_then(|(_, v)| match v {
+                filter::Value::Num(x) => Some(*x),
+                _ => None,
+            })
+        };
+        let short = |s: String, n: usize| {
+            if s.chars().count() > n {
+                let tail: String = s
+                    .chars()
+                    .rev()
+                    .take(n - 3)
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .rev()
+                    .collect();
+                format!("...{tail}")
+            } else {
+                s
+            }
+        };
+        let f = |v: Option<f64>, d: usize| v.map_or(String::new(), |v| format!("{v:.d$}"));
+        let load = |v: Option<f64>| v.map_or(String::new(), |v| rounded(force.of(v), 4));
+        let margin = r.min_margin_of_safety.map_or(String::new(), |m| {
+            format!("{m:+.2} {}", r.min_margin_member)
+        });
+        let tags: Vec<String> = r.tags.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let said = [tags.join(" "), r.overrides.clone()]
+            .into_iter()
+            .filter(|x| !x.is_empty())
+            .collect::<Vec<_>>()
+            .join("; ");
+        crate::outln!(
+            "{:<40} {:<20} {:<9} {:<26} {:>8} {:>12} {:>7} {:>12} {:>15} {:>7} {:>8}  {}",
+            short(r.file.clone(), 40),
+            short(r.utc.clone(), 20),
+            r.status,
+            short(
+                format!(
+                    "{} {}",
+                    r.input,
+                    r.input_sha256.chars().take(8).collect::<String>()
+                ),
+                26
+            ),
+            f(r.end_time_s, 3),
+            load(r.snatch_load_n),
+            f(r.snatch_deceleration_g, 2),
+            load(num("stage1_peak_load_n")),
+            load(num("full_open_peak_load_n")),
+            f(num("full_open_deceleration_g"), 2),
+            margin,
+            said
+        );
+    }
 }

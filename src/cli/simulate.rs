@@ -26,9 +26,11 @@ pub struct SimulateArgs {
     from: Option<PathBuf>,
     #[command(flatten)]
     set: Sets,
-    /// Print the summary as one JSON object.
+    /// Print the summary as one JSON object (SI, as recorded).
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    units: super::Units,
     /// A label kept in the recording's metadata (`tag.KEY`), shown by `inspect` and a
     /// column and `--where` key of `runs`: a test id, an article serial, a note
     /// (repeatable).
@@ -107,6 +109,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         from,
         set: Sets { sets },
         json,
+        units,
         tags,
         no_record,
         output,
@@ -259,7 +262,7 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
                 .map_err(fail(Kind::Failed))?
         );
     } else {
-        crate::out!("{}", report::text(&out.summary));
+        crate::out!("{}", report::text(&out.summary, units.units));
     }
     if let Some(m) = &mcap {
         match m.stats() {

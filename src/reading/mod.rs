@@ -8,7 +8,6 @@ mod scan;
 pub use scan::{parse as parse_record, Framed, Records, MAX_CHUNK_BYTES};
 
 use crate::recording::{EVENTS_TOPIC, RUN_METADATA, SUMMARY_METADATA};
-use crate::units::n_to_lbf;
 use prost::Message;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -163,18 +162,34 @@ fn comparison(o: &mut String, meta: &std::collections::BTreeMap<String, String>)
     }
 }
 
-pub fn inspect(path: &Path, all_events: bool) -> Result<String, ReadError> {
-    Ok(describe_with(path, &Recording::read(path)?, all_events))
+pub fn inspect(
+    path: &Path,
+    all_events: bool,
+    sys: crate::units::System,
+) -> Result<String, ReadError> {
+    Ok(describe_with(
+        path,
+        &Recording::read(path)?,
+        all_events,
+        sys,
+    ))
 }
 
 /// The report of `chutesim inspect` on a recording read from `path` (the integrator's
 /// switches as one line).
 pub fn describe(path: &Path, r: &Recording) -> String {
-    describe_with(path, r, false)
+    describe_with(path, r, false, crate::units::System::Si)
 }
 
-/// `describe`, every event listed when `all_events`.
-pub fn describe_with(path: &Path, r: &Recording, all_events: bool) -> String {
+/// `describe`, every event listed when `all_events`, the loads in `sys`'s unit.
+pub fn describe_with(
+    path: &Path,
+    r: &Recording,
+    all_events: bool,
+    sys: crate::units::System,
+) -> String {
+    let force = sys.unit(crate::units::Dim::FORCE);
+    let load = |n: f64| format!("{} {}", crate::units::rounded(force.of(n), 4), force.symbol);
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -323,9 +338,8 @@ pub fn describe_with(path: &Path, r: &Recording, all_events: bool) -> String {
             .unwrap_or(pk);
         let _ = writeln!(
             o,
-            "\npeaks\n  parachute load {:.1} N ({:.1} lbf) at {:.6} s\n  forebody deceleration {:.2} g at {:.6} s",
-            pk.parachute_load_n,
-            n_to_lbf(pk.parachute_load_n),
+            "\npeaks\n  parachute load {} at {:.6} s\n  forebody deceleration {:.2} g at {:.6} s",
+            load(pk.parachute_load_n),
             pk.t_s,
             acc.deceleration_g,
             acc.t_s
@@ -342,17 +356,17 @@ pub fn describe_with(path: &Path, r: &Recording, all_events: bool) -> String {
                     if let Some(sn) = s["snatch"].as_object() {
                         let _ = writeln!(
                             o,
-                            "  snatch          {:>12.1} N at {:.6} s",
-                            sn["peak_load_n"].as_f64().unwrap_or(f64::NAN),
+                            "  snatch          {:>14} at {:.6} s",
+                            load(sn["peak_load_n"].as_f64().unwrap_or(f64::NAN)),
                             sn["t_s"].as_f64().unwrap_or(f64::NAN)
                         );
                     }
                     for x in st {
                         let _ = writeln!(
                             o,
-                            "  {:<15} {:>12.1} N at {:.6} s",
+                            "  {:<15} {:>14} at {:.6} s",
                             x["label"].as_str().unwrap_or(""),
-                            x["peak_load_n"].as_f64().unwrap_or(f64::NAN),
+                            load(x["peak_load_n"].as_f64().unwrap_or(f64::NAN)),
                             x["t_s"].as_f64().unwrap_or(f64::NAN)
                         );
                     }

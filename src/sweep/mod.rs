@@ -4,13 +4,15 @@
 //! shards for job-array schedulers.
 //!
 //! `cases` (what each case sets), `table` (running cases into rows), `merge` (joining
-//! shards), `shard` (which slice a job runs), `plot`.
+//! shards), `shard` (which slice a job runs), `shown` (the table in the reader's units),
+//! `plot`.
 
 mod merge;
 mod plot;
 pub mod random;
 mod random_spec;
 mod shard;
+mod shown;
 pub mod stats;
 mod table;
 
@@ -18,6 +20,7 @@ pub use merge::merge;
 pub use plot::{plot, plot_styled};
 pub use random::{draws, randoms, Draws, Random, RandomKind, Unit};
 pub use shard::{parse_shard, SHARD_ENV};
+pub use shown::Columns;
 pub use table::{header, row_cells, run_case, run_cases, CaseRecording, Row, Sink, SweepId};
 
 use crate::units::parse_quantity;

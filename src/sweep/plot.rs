@@ -85,7 +85,14 @@ pub fn plot_styled(
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))?;
-        ch.configure_mesh().x_desc(xl).y_desc(yl).draw()?;
+        // Ticks at four significant digits ("550000", not "550000.0"; "0.0123").
+        let tick = |v: &f64| crate::units::rounded(*v, 4);
+        ch.configure_mesh()
+            .x_desc(xl)
+            .y_desc(yl)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .draw()?;
         let mut series: Vec<String> = vec![];
         for p in &pts {
             if !series.contains(&p.1) {

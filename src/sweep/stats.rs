@@ -127,9 +127,9 @@ pub fn text(cases: usize, failed: usize, figures: &[(String, FigureStats)]) -> S
     o
 }
 
-/// Six significant digits.
+/// Four significant digits (`units::rounded`; the JSON keeps full precision).
 fn g(x: f64) -> String {
-    crate::recording::significant(x, 6)
+    crate::units::rounded(x, 4)
 }
 
 #[cfg(test)]

@@ -291,6 +291,7 @@ impl SweepId {
 pub struct Sink {
     out: SinkKind,
     id: [String; 5],
+    shown: super::shown::Columns,
 }
 
 enum SinkKind {
@@ -303,10 +304,14 @@ enum SinkKind {
 }
 
 impl Sink {
-    /// Opens `path` (.csv or .json) and writes the header: `header`, then the identity
-    /// columns of `id`.
-    pub fn create(path: &Path, header: &[String], id: &SweepId) -> Result<Sink, SweepError> {
-        let mut header = header.to_vec();
+    /// Opens `path` (.csv or .json) and writes the header: the columns as `shown`, then
+    /// the identity columns of `id`. Each row is written as `shown`.
+    pub fn create(
+        path: &Path,
+        shown: &super::shown::Columns,
+        id: &SweepId,
+    ) -> Result<Sink, SweepError> {
+        let mut header = shown.names().to_vec();
         header.extend(SweepId::COLUMNS.map(String::from));
         let f = std::fs::File::create(path)
             .map_err(|e| SweepError::Output(format!("{}: cannot create: {e}", path.display())))?;
@@ -338,11 +343,12 @@ impl Sink {
         Ok(Sink {
             out,
             id: id.0.clone(),
+            shown: shown.clone(),
         })
     }
 
     fn write(&mut self, row: &[String]) -> Result<(), SweepError> {
-        let mut row = row.to_vec();
+        let mut row = self.shown.cells(row);
         row.extend(self.id.iter().cloned());
         match &mut self.out {
             SinkKind::Csv(w) => w

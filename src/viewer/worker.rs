@@ -116,7 +116,7 @@ impl Worker {
                             "summary",
                             &rerun::TextDocument::from_markdown(format!(
                                 "```\n{}\n```",
-                                crate::report::text(&s)
+                                crate::report::text(&s, crate::units::System::Si)
                             )),
                         )?;
                         break;

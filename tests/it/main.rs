@@ -23,6 +23,7 @@ mod pack;
 mod paper_figures;
 mod physics;
 mod physics_stages;
+mod reader_units;
 mod real_logs;
 mod recording;
 mod recording_interop;

@@ -18,17 +18,7 @@ fn sweep(name: &str, args: &[&str]) -> Vec<BTreeMap<String, String>> {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
-    let mut r = csv::Reader::from_path(&csv).unwrap();
-    let h = r.headers().unwrap().clone();
-    r.records()
-        .map(|rec| {
-            let rec = rec.unwrap();
-            h.iter()
-                .zip(rec.iter())
-                .map(|(k, v)| (k.to_string(), v.to_string()))
-                .collect()
-        })
-        .collect()
+    common::csv_maps(&csv)
 }
 
 fn num(row: &BTreeMap<String, String>, k: &str) -> f64 {
@@ -54,12 +44,18 @@ fn fig9_the_0050_s_curve_lies_above_the_distributed_one_at_every_dynamic_pressur
         ],
     );
     assert_eq!(rows.len(), 18);
-    let mut by_q: BTreeMap<String, [Option<(f64, f64, f64)>; 2]> = BTreeMap::new();
+    // By the dynamic pressure's value (the table writes it in SI: "6703.2 Pa").
+    let mut by_q: BTreeMap<i64, [Option<(f64, f64, f64)>; 2]> = BTreeMap::new();
     for r in &rows {
         assert_eq!(r["status"], "ok", "{r:?}");
         let k = usize::from(r["bag.response_time"] == "0.050 s");
-        by_q.entry(r["deployment.dynamic_pressure"].clone())
-            .or_default()[k] = Some((
+        let q = &r["deployment.dynamic_pressure"];
+        let pa: f64 = q
+            .strip_suffix(" Pa")
+            .unwrap_or_else(|| panic!("{q}"))
+            .parse()
+            .unwrap();
+        by_q.entry((pa * 1e3).round() as i64).or_default()[k] = Some((
             num(r, "q_line_stretch_pa"),
             num(r, "snatch_deceleration_g"),
             num(r, "cut_delay_s"),

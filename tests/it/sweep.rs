@@ -49,11 +49,29 @@ fn a_factorial_sweep_is_reproducible_and_complete() {
     assert_eq!(&h[2], "bag.response_time");
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!(rows.len(), 15);
-    // The last axis varies fastest; the range is evenly spaced in the start's unit.
-    assert_eq!((&rows[0][1], &rows[0][2]), ("500 psf", "0 s"));
-    assert_eq!((&rows[1][1], &rows[1][2]), ("500 psf", "11 ms"));
-    assert_eq!(&rows[3][1], "1000 psf");
-    assert_eq!(&rows[14][1], "2500 psf");
+    // The last axis varies fastest; the range is evenly spaced in the start's unit; the
+    // inputs written in the table's system (SI by default: Pa; times as typed).
+    let psf = |cell: &str| {
+        let pa: f64 = cell
+            .strip_suffix(" Pa")
+            .unwrap_or_else(|| panic!("{cell}"))
+            .parse()
+            .unwrap();
+        pa / 47.880_258_980_335_8
+    };
+    let close = |cell: &str, want: f64| (psf(cell) - want).abs() < 1e-9 * want;
+    assert!(
+        close(&rows[0][1], 500.0) && &rows[0][2] == "0 s",
+        "{:?}",
+        rows[0]
+    );
+    assert!(
+        close(&rows[1][1], 500.0) && &rows[1][2] == "11 ms",
+        "{:?}",
+        rows[1]
+    );
+    assert!(close(&rows[3][1], 1000.0), "{:?}", rows[3]);
+    assert!(close(&rows[14][1], 2500.0), "{:?}", rows[14]);
     // Peak snatch rises with bag response time at each dynamic pressure.
     let g = |r: &csv::StringRecord| r[7].parse::<f64>().unwrap();
     for q in 0..5 {

@@ -55,6 +55,21 @@ unsafe fn remove_scratch() {
     }
 }
 
+/// A CSV file's rows, each a map of its header's names to its cells.
+pub fn csv_maps(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            h.iter()
+                .zip(rec.iter())
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
 /// A file in this test process's scratch folder (`tag` keeps test files apart).
 pub fn tmp(tag: &str, name: &str) -> PathBuf {
     let d = root().join(tag);

@@ -1,10 +1,13 @@
 //! Quantities with units, as written in input files: `"23.75 ft"`, `"9000 lbf"`,
-//! `"2500 psf"`, `"41 slug"`, `"0.35 slug/ft^3"`. A bare number is SI.
+//! `"2500 psf"`, `"41 slug"`, `"0.35 slug/ft^3"`; and the system figures are shown in (`System`).
 //!
 //! Hand-written on purpose: the unit crates on crates.io (`uom`, `dimensioned`) type
 //! quantities at compile time but do not parse unit *strings* with the aerospace units
 //! this field writes (psf, slug, lbf, kt), and none reports "expected force, got mass"
 //! in the words an input file needs. The table below is the whole unit system.
+
+mod system;
+pub use system::{rounded, Shown, System};
 
 use std::fmt;
 

@@ -1,4 +1,7 @@
-//! `chutesim sweep`: factorial or Monte Carlo cases in parallel, one row each.
+//! `chutesim sweep`: factorial or Monte Carlo cases in parallel, one row each
+//! (`figures`: the statistics and the plot).
+
+mod figures;
 
 use super::{CompressionArgs, Failure, Input, Parallel};
 use crate::config::{self, ConfigErrorKind};
@@ -45,9 +48,14 @@ pub struct SweepArgs {
     /// varied input.
     #[arg(long, value_name = "COLUMN")]
     plot_x: Option<String>,
-    /// The unit --plot-x's SI column is shown in (e.g. psf).
+    /// The unit --plot-x's column is shown in (e.g. psf; default that of --units).
     #[arg(long, value_name = "UNIT", requires = "plot_x")]
     plot_x_unit: Option<String>,
+    /// The unit the --plot-y columns are shown in (e.g. kN; default that of --units).
+    #[arg(long, value_name = "UNIT", requires = "plot")]
+    plot_y_unit: Option<String>,
+    #[command(flatten)]
+    units: super::Units,
     /// With --monte-carlo: the statistics (mean, sd, percentiles with their intervals)
     /// of every figure of the run table, as JSON.
     #[arg(long, value_name = "FILE.json", requires = "monte_carlo")]
@@ -75,6 +83,8 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         plot_y,
         plot_x,
         plot_x_unit,
+        plot_y_unit,
+        units,
         stats,
         stats_figure,
         parallel,
@@ -138,72 +148,49 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
     }
     let stages = p.stages.len() + 1;
     let header = sw::header(&cases, stages);
-    let column = |flag: &str, name: &str| {
-        header.iter().position(|h| h == name).ok_or_else(|| {
-            Failure::input(format!(
-                "{flag} {name}: not a result column ({})",
-                header.join(", ")
-            ))
-        })
-    };
-    // The Monte Carlo's statistics: every numeric figure of the table (or those named).
-    let first_figure = header
-        .iter()
-        .position(|h| h == "reason")
-        .map_or(header.len(), |i| i + 1);
-    let stat_cols: Vec<usize> = if stats_figure.is_empty() {
-        (first_figure..header.len()).collect()
-    } else {
-        stats_figure
-            .iter()
-            .map(|f| column("--stats-figure", f))
-            .collect::<Result<_, _>>()?
-    };
-    let shown: Vec<usize> = if stats_figure.is_empty() {
-        let names = crate::figures::peak_load_columns(stages);
-        names
-            .iter()
-            .filter_map(|n| header.iter().position(|h| h == n))
-            .collect()
-    } else {
-        stat_cols.clone()
-    };
-    if let Some(s) = &stats {
-        if s.extension().and_then(|e| e.to_str()) != Some("json") {
-            return Err(Failure::input(format!(
-                "--stats {}: expected a .json file",
-                s.display()
-            )));
-        }
-    }
+    // The table as written and shown: in the reader's units (a column may be named in
+    // either system).
+    let shown = sw::Columns::new(&header, cases.columns.len(), units.units);
     let monte = cases.seed().is_some();
-    let mut values: Vec<Vec<f64>> = vec![vec![]; header.len()];
-    let status_col = header.iter().position(|h| h == "status").unwrap_or(0);
-    let y_cols = plot_y
-        .iter()
-        .map(|y| column("--plot-y", y))
-        .collect::<Result<Vec<_>, _>>()?;
-    let x_col = plot_x
-        .as_deref()
-        .map(|x| column("--plot-x", x))
-        .transpose()?;
-    // SI per shown unit of a result column on the x axis.
-    let x_factor = match &plot_x_unit {
-        None => 1.0,
-        Some(u) => match crate::units::parse_quantity(&format!("1 {u}")) {
-            Ok(q) if q.si > 0.0 => q.si,
-            _ => return Err(Failure::input(format!("--plot-x-unit {u}: not a unit"))),
-        },
+    let mut stats = match monte {
+        true => Some(figures::Stats::new(
+            &header,
+            &shown,
+            &stats_figure,
+            stages,
+            stats,
+        )?),
+        false => None,
     };
+    let mut plot = match plot {
+        Some(path) => Some(figures::Plot::new(
+            figures::PlotArgs {
+                path,
+                y: &plot_y,
+                x: plot_x.as_deref(),
+                x_unit: plot_x_unit.as_deref(),
+                y_unit: plot_y_unit.as_deref(),
+            },
+            &header,
+            &shown,
+            &cases,
+        )?),
+        None => {
+            // The plotted columns are checked without a plot too (a typo says so).
+            for y in &plot_y {
+                figures::column(&header, &shown, "--plot-y", y)?;
+            }
+            None
+        }
+    };
+    let status_col = header.iter().position(|h| h == "status").unwrap_or(0);
     let id = sw::SweepId::new(&src, &cases);
-    let mut sink = Sink::create(&output, &header, &id).map_err(Failure::of)?;
+    let mut sink = Sink::create(&output, &shown, &id).map_err(Failure::of)?;
     let bar = indicatif::ProgressBar::new(range.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases, {per_sec}, eta {eta}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let mut points: Vec<(f64, String, f64)> = vec![];
-    let num = num_prefix;
     let t0 = std::time::Instant::now();
     let (n, failed) = sw::run_cases(
         &src,
@@ -214,55 +201,19 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         record.as_ref(),
         |r| {
             bar.inc(1);
-            let cells = sw::row_cells(r, stages);
-            let cell = |i: usize| {
-                // A number, or an input's value with its unit (SI).
-                cells
-                    .get(i)
-                    .and_then(|c| {
-                        c.parse::<f64>()
-                            .ok()
-                            .or_else(|| crate::units::parse_quantity(c).ok().map(|q| q.si))
-                    })
-                    .unwrap_or(f64::NAN)
+            let si = sw::row_cells(r, stages);
+            let row = figures::RowCells {
+                shown: shown.cells(&si),
+                si: &si,
             };
-            if monte
-                && cells
-                    .get(status_col)
-                    .is_some_and(|s| crate::summary::Status::cell_is_ok(s))
-            {
-                for &c in &stat_cols {
-                    values[c].push(cell(c));
-                }
+            let ok = si
+                .get(status_col)
+                .is_some_and(|s| crate::summary::Status::cell_is_ok(s));
+            if let (Some(s), true) = (stats.as_mut(), ok) {
+                s.add(&row, &shown);
             }
-            if plot.is_some() {
-                if monte {
-                    // A Monte Carlo's plot: each figure against --plot-x (a scatter), or
-                    // its values alone (an ECDF, below).
-                    for (k, &yc) in y_cols.iter().enumerate() {
-                        let x = x_col.map_or(f64::NAN, |i| cell(i) / x_factor);
-                        points.push((x, plot_y[k].clone(), cell(yc)));
-                    }
-                    return;
-                }
-                // The plotted columns as written to the table.
-                let x = match x_col {
-                    Some(i) => cell(i) / x_factor,
-                    None => r.inputs.first().map_or(f64::NAN, |v| num(v)),
-                };
-                let second = r.inputs.get(1).cloned().unwrap_or_default();
-                for (k, &yc) in y_cols.iter().enumerate() {
-                    let series = match (y_cols.len(), second.is_empty()) {
-                        (1, _) => second.clone(),
-                        (_, true) => plot_y[k].clone(),
-                        (_, false) => format!(
-                            "{}, {} = {second}",
-                            plot_y[k],
-                            cases.columns.get(1).map_or("", |c| c.as_str())
-                        ),
-                    };
-                    points.push((x, series, cell(yc)));
-                }
+            if let Some(p) = plot.as_mut() {
+                p.add(&row, ok);
             }
         },
     )
@@ -275,98 +226,11 @@ pub fn sweep(args: SweepArgs) -> Result<u8, Failure> {
         n as f64 / dt,
         output.display()
     );
-    if monte {
-        let figs: Vec<(String, sw::stats::FigureStats)> = stat_cols
-            .iter()
-            .filter_map(|&c| sw::stats::figure(&values[c]).map(|s| (header[c].clone(), s)))
-            .collect();
-        let show: Vec<(String, sw::stats::FigureStats)> = figs
-            .iter()
-            .filter(|(n, _)| shown.iter().any(|&c| header[c] == *n))
-            .cloned()
-            .collect();
-        crate::outln!("{}", sw::stats::text(n, failed, &show));
-        if let Some(sp) = &stats {
-            let j = sw::stats::json(n, failed, &figs);
-            std::fs::write(
-                sp,
-                serde_json::to_string_pretty(&j).unwrap_or_default() + "\n",
-            )
-            .map_err(|e| Failure::failed(format!("{}: cannot write: {e}", sp.display())))?;
-        }
-        if let Some(pl) = plot {
-            let yl = plot_y
-                .iter()
-                .map(|y| with_unit(y))
-                .collect::<Vec<_>>()
-                .join(", ");
-            if let Some(x) = &plot_x {
-                let xl = match &plot_x_unit {
-                    Some(u) => format!("{x} ({u})"),
-                    None => with_unit(x),
-                };
-                sw::plot_styled(&points, &xl, "", &yl, &pl, false)
-                    .map_err(|e| Failure::new(Kind::Failed, e))?;
-            } else {
-                // The ECDF of each figure: each ok case's value against the fraction of
-                // ok cases at or below it.
-                let mut ecdf = vec![];
-                for name in &plot_y {
-                    let mut v: Vec<f64> = points
-                        .iter()
-                        .filter(|p| &p.1 == name && p.2.is_finite())
-                        .map(|p| p.2)
-                        .collect();
-                    v.sort_by(f64::total_cmp);
-                    let m = v.len() as f64;
-                    ecdf.extend(
-                        v.iter()
-                            .enumerate()
-                            .map(|(i, &x)| (x, name.clone(), (i + 1) as f64 / m)),
-                    );
-                }
-                sw::plot_styled(
-                    &ecdf,
-                    &yl,
-                    "",
-                    "fraction of the ok cases at or below",
-                    &pl,
-                    true,
-                )
-                .map_err(|e| Failure::new(Kind::Failed, e))?;
-            }
-        }
-        return Ok(0);
+    if let Some(s) = &stats {
+        s.finish(&shown, n, failed)?;
     }
-    if let Some(pl) = plot {
-        // The x axis in the unit its values are written in.
-        let first = cases
-            .case(0)
-            .first()
-            .map(|a| a.1.clone())
-            .unwrap_or_default();
-        let unit = first
-            .trim_start_matches(|c: char| {
-                c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')
-            })
-            .trim()
-            .to_string();
-        let xl = match (&plot_x, cases.columns.first()) {
-            (Some(x), _) => match &plot_x_unit {
-                Some(u) => format!("{x} ({u})"),
-                None => x.clone(),
-            },
-            (None, Some(c)) if !unit.is_empty() => format!("{c} ({unit})"),
-            (None, Some(c)) => c.clone(),
-            (None, None) => String::new(),
-        };
-        let sl = if plot_y.len() == 1 {
-            cases.columns.get(1).cloned().unwrap_or_default()
-        } else {
-            String::new()
-        };
-        sw::plot(&points, &xl, &sl, &plot_y.join(", "), &pl)
-            .map_err(|e| Failure::new(Kind::Failed, e))?;
+    if let Some(p) = &plot {
+        p.draw(&cases, units.units)?;
     }
     Ok(0)
 }
@@ -401,7 +265,6 @@ pub(super) fn monte_carlo_draws(
     Ok(d)
 }
 
-/// A run-table column's name with its unit (from the name's SI suffix).
 /// Each value of each axis must be accepted by the input on its own: a typo in a path,
 /// or a value the field refuses (no unit, the wrong dimension), is refused before any
 /// case runs, naming the value. What only a combination of values makes inconsistent is
@@ -425,26 +288,6 @@ fn check_axes(src: &config::Source, axes: &[crate::sweep::Axis]) -> Result<(), F
         }
     }
     Ok(())
-}
-
-fn with_unit(c: &str) -> String {
-    let unit = [
-        ("_m_s", "m/s"),
-        ("_m2", "m^2"),
-        ("_pa", "Pa"),
-        ("_n", "N"),
-        ("_g", "g"),
-        ("_s", "s"),
-        ("_m", "m"),
-        ("_kg", "kg"),
-    ]
-    .iter()
-    .find(|(s, _)| c.ends_with(s))
-    .map(|(_, u)| *u);
-    match unit {
-        Some(u) => format!("{c} ({u})"),
-        None => c.to_string(),
-    }
 }
 
 /// The number a value starts with ("0.011 s" -> 0.011), NaN when it does not.
