@@ -361,3 +361,76 @@ fn a_forebody_far_from_its_stated_descent_is_said_with_the_drag_area_that_descen
         "drag {drag} N against the weight of forebody and pack along the path {weight} N"
     );
 }
+
+#[test]
+fn in_a_vacuum_the_columns_work_is_what_it_stores_and_dissipates_and_the_kinetic_energys_change() {
+    // The arrest of the bag and its held canopy on the riser and lines in series, no air,
+    // no gravity: from line stretch to the canopy's release nothing strips and nothing
+    // else does work, so the kinetic energy of forebody and bag, the energy stored in the
+    // members (their loading curves' integrals) and what their hysteresis dissipated
+    // (the loading curve's force less the member's, times its stretch, summed step by
+    // step) add to a constant. The riser unloads hysteretically (energy_return 0.6),
+    // the lines elastically.
+    let (lr, kr) = (3.0, 30_000.0 * LBF / 0.10);
+    let (o, rec) = arrest(&format!(
+        "length = \"{lr} m\"\nmass = \"0.5 kg\"\nenergy_return = 0.6\nload_strain = [[0, \"0 lbf\"], [\"10 %\", \"30000 lbf\"]]"
+    ));
+    let t_full = o.summary.line_stretch_t_s.expect("line stretch");
+    let lines_m = 23.75 * 0.3048;
+    let kl = 32.0 * 2000.0 * LBF / 0.10; // the 32 lines' loading curve, N per unit strain
+    let steps: Vec<_> = rec
+        .steps
+        .iter()
+        .filter(|x| x.state.t_s > t_full && x.state.phase == 1)
+        .collect();
+    assert!(steps.len() > 100, "{} steps", steps.len());
+    let kinetic = |x: &chutesim::model::Outputs| {
+        0.5 * x.coef.forebody_mass_kg * x.state.forebody_velocity_m_s.powi(2)
+            + 0.5 * x.coef.bag_mass_kg * x.state.bag_velocity_m_s.powi(2)
+    };
+    let stored = |x: &chutesim::model::Outputs| {
+        let (er, el) = (x.geom.riser_strain.max(0.0), x.geom.line_strain.max(0.0));
+        0.5 * kr * er * er * lr + 0.5 * kl * el * el * lines_m
+    };
+    let e0 = kinetic(steps[0]) + stored(steps[0]);
+    let mut dissipated = 0.0;
+    let mut worst = (0.0f64, 0.0);
+    for w in steps.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        // (P_L - P) L d(eps), trapezoidal, for the riser and the lines.
+        let loss = |pa: f64, pb: f64, ea: f64, eb: f64, k: f64, l: f64| {
+            let (qa, qb) = (k * ea.max(0.0) - pa, k * eb.max(0.0) - pb);
+            -0.5 * (qa + qb) * (eb - ea) * l
+        };
+        dissipated += loss(
+            a.forces.riser_tension_n,
+            b.forces.riser_tension_n,
+            a.geom.riser_strain,
+            b.geom.riser_strain,
+            kr,
+            lr,
+        );
+        dissipated += loss(
+            a.forces.line_tension_n,
+            b.forces.line_tension_n,
+            a.geom.line_strain,
+            b.geom.line_strain,
+            kl,
+            lines_m,
+        );
+        let e = kinetic(b) + stored(b) + dissipated;
+        if (e - e0).abs() > worst.0.abs() {
+            worst = (e - e0, b.state.t_s);
+        }
+    }
+    assert!(
+        dissipated > 1e-4 * e0,
+        "the riser's hysteresis dissipates: {dissipated} J"
+    );
+    assert!(
+        worst.0.abs() <= 1e-6 * e0,
+        "energy off by {} J at {} s (of {e0} J)",
+        worst.0,
+        worst.1
+    );
+}
