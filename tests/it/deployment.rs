@@ -395,6 +395,7 @@ fn in_a_vacuum_the_columns_work_is_what_it_stores_and_dissipates_and_the_kinetic
     let e0 = kinetic(steps[0]) + stored(steps[0]);
     let mut dissipated = 0.0;
     let mut worst = (0.0f64, 0.0);
+    let most = steps.iter().map(|x| stored(x)).fold(0.0, f64::max);
     for w in steps.windows(2) {
         let (a, b) = (w[0], w[1]);
         // (P_L - P) L d(eps), trapezoidal, for the riser and the lines.
@@ -427,9 +428,121 @@ fn in_a_vacuum_the_columns_work_is_what_it_stores_and_dissipates_and_the_kinetic
         dissipated > 1e-4 * e0,
         "the riser's hysteresis dissipates: {dissipated} J"
     );
+    // Within 1e-6 of the run's energy, and within 1e-3 of the most the column stored.
     assert!(
-        worst.0.abs() <= 1e-6 * e0,
-        "energy off by {} J at {} s (of {e0} J)",
+        worst.0.abs() <= 1e-6 * e0 && worst.0.abs() <= 1e-3 * most,
+        "energy off by {} J at {} s (of {e0} J; {most} J stored at most)",
+        worst.0,
+        worst.1
+    );
+}
+
+#[test]
+fn in_a_vacuum_phase_twos_members_mass_transfer_and_constraints_account_for_the_kinetic_energy() {
+    // Phase II with no air and no gravity: the kinetic energy of forebody, skirt and
+    // canopy changes only by the work the members take (lines, radials, reefing line,
+    // riser: the integral of each tension over its member's stretched length), the
+    // transfer of canopy mass between the skirt and canopy points (the skirt's equation
+    // takes dm_s/dt (v_c - v_s): its kinetic energy changes by -dm_s/dt |v_c - v_s|^2 / 2)
+    // and the constraints' forces (their power, and their impulses' jumps).
+    let text = format!(
+        "{}\n\n[riser]\nlength = \"3 m\"\nmass = \"0.5 kg\"\nenergy_return = 0.6\nload_strain = [[0, \"0 lbf\"], [\"10 %\", \"30000 lbf\"]]\n",
+        shipped(C23)
+    );
+    let (o, rec) = run_text(
+        "ledger2.toml",
+        &text,
+        &[
+            "atmosphere.density=0",
+            "environment.gravity=0",
+            "deployment.velocity=100 m/s",
+            "deployment.bag_ejection_velocity=40 m/s",
+            "simulation.end_time=0.8 s",
+        ],
+    );
+    let steps: Vec<_> = rec.steps.iter().filter(|x| x.state.phase == 2).collect();
+    assert!(
+        steps.len() > 100,
+        "{} phase-2 steps; {:?}",
+        steps.len(),
+        o.summary.end_reason
+    );
+    let kinetic = |x: &chutesim::model::Outputs| {
+        let s = &x.state;
+        let c = &x.coef;
+        0.5 * c.forebody_mass_kg * s.forebody_velocity_m_s.powi(2)
+            + 0.5
+                * c.skirt_mass_kg
+                * (s.skirt_velocity_m_s.powi(2) + s.skirt_radial_velocity_m_s.powi(2))
+            + 0.5
+                * c.canopy_mass_kg
+                * (s.canopy_velocity_m_s.powi(2) + s.canopy_radial_velocity_m_s.powi(2))
+    };
+    let e0 = kinetic(steps[0]);
+    let (mut members, mut transfer, mut constraint) = (0.0, 0.0, 0.0);
+    let mut worst = (0.0f64, 0.0);
+    let two_pi = 2.0 * std::f64::consts::PI;
+    for w in steps.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let dt = b.state.t_s - a.state.t_s;
+        if dt == 0.0 {
+            // A constraint's impulse: the jump of the kinetic energy at one time.
+            constraint += kinetic(a) - kinetic(b);
+            continue;
+        }
+        let trap = |fa: f64, fb: f64, xa: f64, xb: f64| 0.5 * (fa + fb) * (xb - xa);
+        members += trap(
+            a.forces.line_tension_n,
+            b.forces.line_tension_n,
+            a.geom.line_length_m,
+            b.geom.line_length_m,
+        );
+        members += trap(
+            a.forces.radial_tension_n,
+            b.forces.radial_tension_n,
+            a.geom.canopy_length_m,
+            b.geom.canopy_length_m,
+        );
+        members += trap(
+            a.forces.reef_hoop_tension_n,
+            b.forces.reef_hoop_tension_n,
+            two_pi * a.state.skirt_radius_m,
+            two_pi * b.state.skirt_radius_m,
+        );
+        members += trap(
+            a.forces.riser_tension_n,
+            b.forces.riser_tension_n,
+            a.geom.riser_length_m,
+            b.geom.riser_length_m,
+        );
+        let loss = |x: &chutesim::model::Outputs| {
+            let s = &x.state;
+            let dv = s.canopy_velocity_m_s - s.skirt_velocity_m_s;
+            let du = s.canopy_radial_velocity_m_s - s.skirt_radial_velocity_m_s;
+            // dm_s/dt = -dm_c/dt.
+            -0.5 * x.coef.canopy_mass_flux_kg_s * (dv * dv + du * du)
+        };
+        transfer += 0.5 * (loss(a) + loss(b)) * dt;
+        let power = |x: &chutesim::model::Outputs| {
+            x.forces.skirt_radial_constraint_n * x.state.skirt_radial_velocity_m_s
+                + x.forces.canopy_radial_constraint_n * x.state.canopy_radial_velocity_m_s
+        };
+        constraint -= 0.5 * (power(a) + power(b)) * dt;
+        let e = kinetic(b) + members + transfer + constraint;
+        if (e - e0).abs() > worst.0.abs() {
+            worst = (e - e0, b.state.t_s);
+        }
+    }
+    // Within 1e-6 of the run's energy, and within 0.2 % of what was exchanged (the
+    // members' 34 J, the transfer's 1 J: a term left out is seen).
+    let exchanged = members.abs() + transfer.abs() + constraint.abs();
+    assert!(
+        exchanged > 10.0 && transfer.abs() > 0.5,
+        "{members} J, {transfer} J"
+    );
+    assert!(
+        worst.0.abs() <= 1e-6 * e0 && worst.0.abs() <= 2e-3 * exchanged,
+        "energy off by {} J at {} s (of {e0} J; {exchanged} J exchanged: members {members} J, transfer {transfer} J, constraints {constraint} J)",
         worst.0,
         worst.1
     );
