@@ -9,9 +9,8 @@
 //! parametric bootstrap (twice the estimate less the replicates' mean, in log scale).
 //! The intervals are the bootstrap's basic intervals in the same scales.
 
+use super::mle::line_fit;
 pub use super::mle::{anderson_darling, fit, Limit, Location, Model, Sample};
-use super::mle::{coord, line_fit};
-use crate::config::file::TrendSpace;
 use crate::dist::{inv_phi, Family};
 use rand::SeedableRng;
 use rand_distr::Distribution;
@@ -170,23 +169,7 @@ pub fn disperse(s: &Sample, location: Location, families: &[Family], seed: u64) 
         let s = &s.subset(&keep);
         let n = s.x.len();
         // CPAS's fallback: uniform over what was seen.
-        let log_loc = matches!(
-            location,
-            Location::Trend {
-                space: TrendSpace::Log
-            }
-        );
-        let u: Vec<f64> = s.c.iter().map(|&c| coord(location, c)).collect();
-        let c0 = match location {
-            Location::Constant => 0.0,
-            _ => u.iter().sum::<f64>() / n as f64,
-        };
-        let uc: Vec<f64> = u.iter().map(|a| a - c0).collect();
-        let y: Vec<f64> = if log_loc {
-            s.x.iter().map(|x| x.ln()).collect()
-        } else {
-            s.x.clone()
-        };
+        let super::mle::LineData { c0, uc, y } = super::mle::LineData::of(location, s);
         let line = match location {
             Location::Constant => {
                 let lo = s.x.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -365,6 +348,7 @@ pub fn correlation(a: &[f64], b: &[f64]) -> (f64, [f64; 2]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::file::TrendSpace;
     use crate::dist::Dist;
 
     fn sample(d: &dyn Fn(f64) -> Dist, n: usize, seed: u64, err: f64) -> (Sample, Vec<f64>) {

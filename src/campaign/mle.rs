@@ -240,6 +240,42 @@ pub(super) fn line_fit(u: &[f64], y: &[f64]) -> (f64, f64) {
     (my - b * mu, b)
 }
 
+/// Whether the location is a line in log space (of the values and the conditions).
+pub(super) fn is_log_line(location: Location) -> bool {
+    matches!(
+        location,
+        Location::Trend {
+            space: TrendSpace::Log
+        }
+    )
+}
+
+/// A sample laid out for a line through it: the conditions' coordinates (`coord`) about
+/// their mean `c0` (0 for a constant location), and the values in the line's space
+/// (their logs for a line in log space).
+pub(super) struct LineData {
+    pub c0: f64,
+    pub uc: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+impl LineData {
+    pub fn of(location: Location, s: &Sample) -> LineData {
+        let u: Vec<f64> = s.c.iter().map(|&c| coord(location, c)).collect();
+        let c0 = match location {
+            Location::Constant => 0.0,
+            _ => u.iter().sum::<f64>() / s.x.len() as f64,
+        };
+        let uc = u.iter().map(|a| a - c0).collect();
+        let y = if is_log_line(location) {
+            s.x.iter().map(|x| x.ln()).collect()
+        } else {
+            s.x.clone()
+        };
+        LineData { c0, uc, y }
+    }
+}
+
 /// The condition's coordinate on the line (its log for space log).
 pub(super) fn coord(location: Location, c: f64) -> f64 {
     match location {
@@ -268,27 +304,12 @@ pub fn fit(family: Family, location: Location, s: &Sample) -> Option<Model> {
     if family.log_space() && obs.iter().any(|&i| s.s_log[i].is_nan()) {
         return None;
     }
-    let log_loc = matches!(
-        location,
-        Location::Trend {
-            space: TrendSpace::Log
-        }
-    );
+    let log_loc = is_log_line(location);
     if log_loc && (s.c.iter().any(|&c| !(c > 0.0)) || s.x.iter().any(|&x| !(x > 0.0))) {
         return None;
     }
-    let u: Vec<f64> = s.c.iter().map(|&c| coord(location, c)).collect();
-    let c0 = match location {
-        Location::Constant => 0.0,
-        _ => u.iter().sum::<f64>() / n as f64,
-    };
-    let uc: Vec<f64> = u.iter().map(|a| a - c0).collect();
     // The start: least squares of the value (its log when the line is in log space).
-    let y: Vec<f64> = if log_loc {
-        s.x.iter().map(|x| x.ln()).collect()
-    } else {
-        s.x.clone()
-    };
+    let LineData { c0, uc, y } = LineData::of(location, s);
     let (a, b) = match location {
         Location::Constant => (y.iter().sum::<f64>() / n as f64, 0.0),
         _ => line_fit(&uc, &y),
