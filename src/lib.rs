@@ -1,22 +1,30 @@
 //! chutesim: deployment and inflation of large reefed ribbon parachutes with the
 //! momentum-equation model of McVey & Wolf (1974).
 //!
-//! The layers, each using only those above it in this list:
-//! - `units`, `table`, `atmosphere`: quantities with units, tables, the atmosphere;
-//! - `params`: the validated, typed parameters of a run (SI); `config` reads input
-//!   files into them (serde layout, then one validation pass);
+//! The layers, each using only those above it in this list (modules on one line do not
+//! form a circle):
+//! - `units`, `table`, `atmosphere`, `crown`, `dist`, `order_stats`, `minimise`,
+//!   `error`, `out`: quantities with units and the reader's units, tables, the
+//!   atmosphere, the inflated crown's geometry, distributions, order statistics, the
+//!   minimiser, the kinds of failure, standard output;
+//! - `params`: the validated, typed parameters of a run (SI), with `full_open` (the
+//!   steady full-open shape they imply);
+//! - `config`: reads input files into them (serde layout, then one validation pass);
 //! - `model`: the equations of motion of each phase as pure functions; their outputs
 //!   are the plain `records` structs generated from `schemas/`;
-//! - `ode`: Dormand-Prince 5(4) with dense output and root finding;
-//! - `sim`: the run loop (one driver, a declaration per phase), with `events`,
-//!   `summary` and `design` (the design figures);
-//! - `record` (the recorder trait) and the recorders: `recording` (MCAP), `viewer`
-//!   (Rerun), with `scene` and `fields`;
-//! - the commands' library side: `reading`, `report`, `check`, `calibrate`, `sweep`,
-//!   `compare`, `fit`, `campaign` (with `dist`, the distributions it fits and the Monte
-//!   Carlo draws);
+//! - `ode`: the integrators (Dormand-Prince 5(4), RODAS4, SDIRK4 and the automatic
+//!   switch between them) with dense output and root finding;
+//! - `events`, `design`, `summary`, `figures`: what a run reports;
+//! - `record`: the recorder trait;
+//! - `sim`: the run loop (one driver, a declaration per phase); `report`: a summary as
+//!   text;
+//! - the recorders: `recording` (MCAP), `viewer` (Rerun), with `scene` and `fields`;
+//! - the commands' library side: `reading`, `check`, `calibrate`, `sweep`, `compare`,
+//!   `fit`, `campaign`, `sensitivity`, `archive`;
 //! - `cli`: both binaries' commands, argument groups and exit codes (`error::Kind` to a
 //!   code); `src/main.rs` and `src/bin/replay.rs` only call it.
+//!
+//! `tests/it/layers.rs` holds the crate to this list.
 
 /// `Display` for `clap::ValueEnum` types: the value's name as its flag takes it (what a
 /// person reads in a text output is what they would type).

@@ -1,5 +1,5 @@
 //! A canopy given by its drag area (`canopy.drag_area`) instead of its size: the nominal
-//! diameter whose steady full-open drag area (`check::steady_drag_area_m2`: `C_D` at the
+//! diameter whose steady full-open drag area (`params::full_open::steady_drag_area_m2`: `C_D` at the
 //! canopy's porosity on the projected area of the steady full-open shape, members
 //! unstrained) is the given one. Everything given relative to the canopy (line length
 //! ratio, radii in per cent of `R_0`, a relative vent) follows the size found; masses
@@ -9,7 +9,7 @@ use super::build::Check;
 use super::file::InputFile;
 use super::quantity::Quantity;
 use super::ConfigError;
-use crate::check::steady_drag_area_m2;
+use crate::params::full_open::steady_drag_area_m2;
 use crate::params::Params;
 
 /// Relative tolerance of the drag area found.

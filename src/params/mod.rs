@@ -1,6 +1,7 @@
 //! Validated, typed parameters of a run, all SI. Only `config` builds them, so the model
 //! never re-checks its input.
 
+pub mod full_open;
 mod mass;
 mod member;
 

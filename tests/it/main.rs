@@ -16,6 +16,7 @@ mod hardware;
 mod hostile;
 mod hostile_fit;
 mod inputs;
+mod layers;
 mod layouts;
 mod logger;
 mod logger_unnamed;
