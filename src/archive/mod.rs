@@ -11,6 +11,7 @@
 pub mod diff;
 pub mod filter;
 pub mod reference;
+pub mod sort;
 
 use crate::recording::{RUN_METADATA, SUMMARY_METADATA};
 use crate::summary::Summary;

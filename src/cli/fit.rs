@@ -5,7 +5,7 @@ use crate::compare::args::LogArgs;
 use crate::compare::report;
 use crate::config::Source;
 use crate::error::Kind;
-use crate::fit::{free, FitResult, Objective, PhaseChoice, Problem, Settings};
+use crate::fit::{FitResult, Objective, PhaseChoice, Problem, Settings};
 use crate::record::Recorder;
 use crate::recording::{McapRecorder, RecordOptions, RunInfo};
 use crate::scene::SceneSpec;
@@ -163,92 +163,13 @@ pub fn fit(args: FitArgs, m: &ArgMatches) -> Result<u8, Failure> {
     for w in &r.warnings {
         eprintln!("warning: {w}");
     }
-    let logs: Vec<String> = prob
-        .cases
-        .iter()
-        .map(|c| c.log.display().to_string())
-        .collect();
     if let Some(p) = &args.json {
         let t = serde_json::to_string_pretty(&r).map_err(|e| fail(Kind::Failed)(e.into()))?;
         std::fs::write(p, t)
             .map_err(|e| fail(Kind::Failed)(anyhow!("--json {}: {e}", p.display())))?;
     }
     if let Some(p) = &args.out_config {
-        let mut entries: Vec<(String, toml_edit::Item, String)> = global
-            .iter()
-            .filter_map(|s| s.split_once('='))
-            .filter(|(k, _)| !prob.frees.iter().any(|f| f.path == k.trim()))
-            .map(|(k, v)| {
-                (
-                    k.trim().to_string(),
-                    free::set_item(v.trim()),
-                    "set by --set for the fit".to_string(),
-                )
-            })
-            .collect();
-        let fitted = prob
-            .source_at(0, &r.best_theta)
-            .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
-        for (j, f) in prob.frees.iter().enumerate() {
-            if f.logger_of.is_some() {
-                // The logger's cutoff is not an input of the run.
-                continue;
-            }
-            let par = &r.parameters[j];
-            let ci = par.interval_text(&|v| f.show(v));
-            let (path, item) = free::fitted_entry(f, par.value_si, &fitted)
-                .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
-            let what = if path == f.path {
-                String::new()
-            } else {
-                format!("{} = {}, ", f.path, f.show(par.value_si))
-            };
-            entries.push((
-                path,
-                item,
-                format!(
-                    "fitted by chutesim fit to {} ({what}95 % interval {ci}; {})",
-                    logs.join(", "),
-                    if par.informed {
-                        "informed"
-                    } else {
-                        "NOT informed"
-                    }
-                ),
-            ));
-        }
-        let mut header = String::new();
-        let _ = writeln!(
-            header,
-            "# Fitted by chutesim fit ({} over {}; objective {:.6} -> {:.6}; {}; {}).",
-            r.objective.kind,
-            r.objective.phase,
-            r.objective.start,
-            r.objective.end,
-            if r.converged {
-                "converged"
-            } else {
-                "NOT converged"
-            },
-            if r.explains_log {
-                "explains the log"
-            } else {
-                "does NOT explain the log"
-            }
-        );
-        for c in &prob.cases {
-            let _ = writeln!(
-                header,
-                "# Log {}{}",
-                c.log.display(),
-                if c.sets.is_empty() {
-                    String::new()
-                } else {
-                    format!(" with --set {}", c.sets.join(" --set "))
-                }
-            );
-        }
-        let text = free::write_config(&src.text, entries, &header)
+        let text = crate::fit::fitted_config(&prob, &r, &global, &src.text)
             .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config: {e}")))?;
         std::fs::write(p, text)
             .map_err(|e| fail(Kind::Failed)(anyhow!("--out-config {}: {e}", p.display())))?;

@@ -89,7 +89,8 @@ pub fn runs(a: RunsArgs) -> Result<u8, Failure> {
         rows.retain(|r| filter::eval(&e, &r.1));
     }
     if let Some(s) = &a.sort {
-        sort_rows(&mut rows, s, &names)?;
+        let keys = archive::sort::keys(s, &names).map_err(|e| Failure::input(e.to_string()))?;
+        archive::sort::sort(&mut rows, &keys);
     }
     let cell = |v: &filter::Value| match v {
         filter::Value::Num(x) => format!("{x}"),
@@ -168,57 +169,6 @@ fn column_names(rows: &[Row]) -> Vec<String> {
         }
     }
     names
-}
-
-/// Sorts the rows by `--sort`'s keys (a leading '-' descending; a column named in either
-/// system), a row without a key's value last.
-fn sort_rows(rows: &mut [Row], s: &str, names: &[String]) -> Result<(), Failure> {
-    let keys: Vec<(String, bool)> = s
-        .split(',')
-        .map(|k| k.trim())
-        .filter(|k| !k.is_empty())
-        .map(|k| match k.strip_prefix('-') {
-            Some(k) => (k.to_string(), true),
-            None => (k.to_string(), false),
-        })
-        // A column named in either system.
-        .map(|(k, d)| match crate::units::System::si_column(&k) {
-            si if names.contains(&si) => (si, d),
-            _ => (k, d),
-        })
-        .collect();
-    for (k, _) in &keys {
-        if !names.contains(k) {
-            return Err(Failure::input(format!(
-                "--sort {k}: no such column ({})",
-                names.join(", ")
-            )));
-        }
-    }
-    rows.sort_by(|(_, cx), (_, cy)| {
-        for (k, desc) in &keys {
-            let get = |c: &[(String, filter::Value)]| {
-                c.iter()
-                    .find(|(n, _)| n == k)
-                    .map(|(_, v)| v.clone())
-                    .unwrap_or(filter::Value::Missing)
-            };
-            let o = match (get(cx), get(cy)) {
-                (filter::Value::Num(a), filter::Value::Num(b)) => a.total_cmp(&b),
-                (filter::Value::Text(a), filter::Value::Text(b)) => a.cmp(&b),
-                (filter::Value::Missing, filter::Value::Missing) => std::cmp::Ordering::Equal,
-                (filter::Value::Missing, _) => std::cmp::Ordering::Greater,
-                (_, filter::Value::Missing) => std::cmp::Ordering::Less,
-                _ => std::cmp::Ordering::Equal,
-            };
-            let o = if *desc { o.reverse() } else { o };
-            if o != std::cmp::Ordering::Equal {
-                return o;
-            }
-        }
-        std::cmp::Ordering::Equal
-    });
-    Ok(())
 }
 
 /// The text table: a line per run, its loads in `sys`'s force unit to 4 digits.

@@ -35,6 +35,7 @@ use crate::compare::{Polarity, SimSignal};
 use crate::config::Source;
 pub use free::Free;
 use likelihood::Curve;
+pub use output::fitted_config;
 use rayon::prelude::*;
 pub use result::{CaseOut, FitResult, ObjectiveOut, ParamOut};
 pub use search::{Settings, BAD_POINT};

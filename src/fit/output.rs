@@ -5,7 +5,7 @@ use super::curvature::Curvature;
 use super::profile::{self, Profile};
 use super::result::{CaseOut, ParamOut};
 use super::verdict::{self, CaseVerdict};
-use super::{setup, CaseRun, Lik, LikPoint, Objective, Problem};
+use super::{free, setup, CaseRun, FitResult, Lik, LikPoint, Objective, Problem};
 
 impl Problem {
     /// Each case's verdict at the best point (`at`, offsets `offsets`).
@@ -179,4 +179,95 @@ impl Problem {
                 .join("; ")
         }
     }
+}
+
+/// The input file with the fitted values written in (`fit --out-config`): the run's
+/// text (`src_text`) with the fit's `--set`s (`global`, those not fitted) and each
+/// fitted value set in place, each commented with where it came from (the logs, its
+/// 95 % interval, whether the log informed it), under a header saying the fit's
+/// objective, convergence and verdict and the logs.
+pub fn fitted_config(
+    prob: &Problem,
+    r: &FitResult,
+    global: &[String],
+    src_text: &str,
+) -> Result<String, String> {
+    use std::fmt::Write as _;
+    let logs: Vec<String> = prob
+        .cases
+        .iter()
+        .map(|c| c.log.display().to_string())
+        .collect();
+    let mut entries: Vec<(String, toml_edit::Item, String)> = global
+        .iter()
+        .filter_map(|s| s.split_once('='))
+        .filter(|(k, _)| !prob.frees.iter().any(|f| f.path == k.trim()))
+        .map(|(k, v)| {
+            (
+                k.trim().to_string(),
+                free::set_item(v.trim()),
+                "set by --set for the fit".to_string(),
+            )
+        })
+        .collect();
+    let fitted = prob.source_at(0, &r.best_theta)?;
+    for (j, f) in prob.frees.iter().enumerate() {
+        if f.logger_of.is_some() {
+            // The logger's cutoff is not an input of the run.
+            continue;
+        }
+        let par = &r.parameters[j];
+        let ci = par.interval_text(&|v| f.show(v));
+        let (path, item) = free::fitted_entry(f, par.value_si, &fitted)?;
+        let what = if path == f.path {
+            String::new()
+        } else {
+            format!("{} = {}, ", f.path, f.show(par.value_si))
+        };
+        entries.push((
+            path,
+            item,
+            format!(
+                "fitted by chutesim fit to {} ({what}95 % interval {ci}; {})",
+                logs.join(", "),
+                if par.informed {
+                    "informed"
+                } else {
+                    "NOT informed"
+                }
+            ),
+        ));
+    }
+    let mut header = String::new();
+    let _ = writeln!(
+        header,
+        "# Fitted by chutesim fit ({} over {}; objective {:.6} -> {:.6}; {}; {}).",
+        r.objective.kind,
+        r.objective.phase,
+        r.objective.start,
+        r.objective.end,
+        if r.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        if r.explains_log {
+            "explains the log"
+        } else {
+            "does NOT explain the log"
+        }
+    );
+    for c in &prob.cases {
+        let _ = writeln!(
+            header,
+            "# Log {}{}",
+            c.log.display(),
+            if c.sets.is_empty() {
+                String::new()
+            } else {
+                format!(" with --set {}", c.sets.join(" --set "))
+            }
+        );
+    }
+    free::write_config(src_text, entries, &header)
 }
