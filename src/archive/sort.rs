@@ -43,15 +43,17 @@ pub fn sort<T>(rows: &mut [(T, Vec<(String, Value)>)], keys: &[(String, bool)]) 
                     .map(|(_, v)| v.clone())
                     .unwrap_or(Value::Missing)
             };
+            // A missing value goes last whichever the direction.
             let o = match (get(cx), get(cy)) {
+                (Value::Num(a), Value::Num(b)) if *desc => b.total_cmp(&a),
                 (Value::Num(a), Value::Num(b)) => a.total_cmp(&b),
+                (Value::Text(a), Value::Text(b)) if *desc => b.cmp(&a),
                 (Value::Text(a), Value::Text(b)) => a.cmp(&b),
                 (Value::Missing, Value::Missing) => Ordering::Equal,
                 (Value::Missing, _) => Ordering::Greater,
                 (_, Value::Missing) => Ordering::Less,
                 _ => Ordering::Equal,
             };
-            let o = if *desc { o.reverse() } else { o };
             if o != Ordering::Equal {
                 return o;
             }

@@ -188,41 +188,20 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         let _ = ctrlc::set_handler(move || c.store(true, Ordering::Relaxed));
     }
 
-    let now = std::time::SystemTime::now();
-    let stamp = humantime::format_rfc3339_seconds(now).to_string();
-    let info = RunInfo {
-        command_line: std::env::args().collect::<Vec<_>>().join(" "),
-        input_file: input_name.clone(),
-        input_text: src.text.clone(),
-        resolved_toml: src.resolved_toml(),
-        overrides: src.overrides.clone(),
-        params_json: serde_json::to_string_pretty(&p).unwrap_or_default(),
-        wall_start_utc: stamp.clone(),
-        extra: tags,
-        ..Default::default()
-    };
-    let mut mcap = if no_record {
-        None
-    } else {
-        let path = output.unwrap_or_else(|| {
-            let compact: String = stamp.chars().filter(|c| *c != ':' && *c != '-').collect();
-            PathBuf::from("recordings").join(format!(
-                "{}-{}.mcap",
-                config::stem(Path::new(&input_name)),
-                compact
-            ))
-        });
-        let opts = RecordOptions {
+    let (info, mut mcap) = open_recording(
+        &src,
+        &p,
+        &input_name,
+        tags,
+        (!no_record).then_some(output),
+        RecordOptions {
             compression,
             level: compression_level,
             scene_rate_hz: scene_rate,
             ..Default::default()
-        };
-        Some(
-            McapRecorder::create(&path, force, opts, &info, SceneSpec::new(&p))
-                .map_err(|e| Failure::new(Kind::Failed, e))?,
-        )
-    };
+        },
+        force,
+    )?;
     #[cfg(feature = "rerun")]
     let mut viewer = if wants_rerun {
         let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
@@ -341,4 +320,49 @@ fn parse_tags(tags: &[String]) -> Result<std::collections::BTreeMap<String, Stri
         }
     }
     Ok(out)
+}
+
+/// The run's metadata (its command line, input, overrides, start time and `tags`), and
+/// its MCAP recorder unless `output` is None (`--no-record`): at the path given, or
+/// `recordings/<input-stem>-<UTC time>.mcap`.
+fn open_recording(
+    src: &Source,
+    p: &crate::params::Params,
+    input_name: &str,
+    tags: std::collections::BTreeMap<String, String>,
+    output: Option<Option<PathBuf>>,
+    opts: RecordOptions,
+    force: bool,
+) -> Result<(RunInfo, Option<McapRecorder>), Failure> {
+    let now = std::time::SystemTime::now();
+    let stamp = humantime::format_rfc3339_seconds(now).to_string();
+    let info = RunInfo {
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+        input_file: input_name.to_string(),
+        input_text: src.text.clone(),
+        resolved_toml: src.resolved_toml(),
+        overrides: src.overrides.clone(),
+        params_json: serde_json::to_string_pretty(p).unwrap_or_default(),
+        wall_start_utc: stamp.clone(),
+        extra: tags,
+        ..Default::default()
+    };
+    let mcap = match output {
+        None => None,
+        Some(output) => {
+            let path = output.unwrap_or_else(|| {
+                let compact: String = stamp.chars().filter(|c| *c != ':' && *c != '-').collect();
+                PathBuf::from("recordings").join(format!(
+                    "{}-{}.mcap",
+                    config::stem(Path::new(input_name)),
+                    compact
+                ))
+            });
+            Some(
+                McapRecorder::create(&path, force, opts, &info, SceneSpec::new(p))
+                    .map_err(|e| Failure::new(Kind::Failed, e))?,
+            )
+        }
+    };
+    Ok((info, mcap))
 }

@@ -181,6 +181,44 @@ pub fn describe(path: &Path, r: &Recording) -> String {
     describe_with(path, r, false, crate::units::System::Si)
 }
 
+/// The integrator's switches in one line: how many, and the time in each method (the
+/// automatic method starts on Dormand-Prince; each switch names the method it goes to),
+/// over the recording's span `t_min..t_max` (ns).
+fn switch_line(switches: &[&crate::foxglove::Log], t_min: u64, t_max: u64) -> String {
+    let secs = |e: &crate::foxglove::Log| {
+        e.timestamp
+            .map_or(0.0, |t| t.seconds as f64 + t.nanos as f64 * 1e-9)
+    };
+    let end = t_max as f64 * 1e-9;
+    let mut time: Vec<(String, f64)> = vec![];
+    let mut add = |m: &str, dt: f64| match time.iter_mut().find(|x| x.0 == m) {
+        Some(x) => x.1 += dt,
+        None => time.push((m.to_string(), dt)),
+    };
+    let (mut method, mut from) = ("dopri5".to_string(), t_min as f64 * 1e-9);
+    for e in switches {
+        let to = e
+            .message
+            .split(" to ")
+            .nth(1)
+            .and_then(|x| x.split(':').next())
+            .unwrap_or("?")
+            .trim()
+            .to_string();
+        add(&method, secs(e) - from);
+        (method, from) = (to, secs(e));
+    }
+    add(&method, end - from);
+    format!(
+        "  integrator: {} switch(es); time in each method: {} (--all-events lists them)",
+        switches.len(),
+        time.iter()
+            .map(|(m, t)| format!("{m} {t:.6} s"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
 /// `describe`, every event listed when `all_events`, the loads in `sys`'s unit.
 pub fn describe_with(
     path: &Path,
@@ -294,38 +332,7 @@ pub fn describe_with(
         let _ = writeln!(o, "  {:>11.6}  {}", secs(e), e.message);
     }
     if !all_events && !switches.is_empty() {
-        // The integrator's switches in one line: how many, and the time in each method
-        // (the automatic method starts on Dormand-Prince; each switch names the method
-        // it goes to).
-        let end = t_max as f64 * 1e-9;
-        let mut time: Vec<(String, f64)> = vec![];
-        let mut add = |m: &str, dt: f64| match time.iter_mut().find(|x| x.0 == m) {
-            Some(x) => x.1 += dt,
-            None => time.push((m.to_string(), dt)),
-        };
-        let (mut method, mut from) = ("dopri5".to_string(), t_min as f64 * 1e-9);
-        for e in &switches {
-            let to = e
-                .message
-                .split(" to ")
-                .nth(1)
-                .and_then(|x| x.split(':').next())
-                .unwrap_or("?")
-                .trim()
-                .to_string();
-            add(&method, secs(e) - from);
-            (method, from) = (to, secs(e));
-        }
-        add(&method, end - from);
-        let _ = writeln!(
-            o,
-            "  integrator: {} switch(es); time in each method: {} (--all-events lists them)",
-            switches.len(),
-            time.iter()
-                .map(|(m, t)| format!("{m} {t:.6} s"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        let _ = writeln!(o, "{}", switch_line(&switches, t_min, t_max));
     }
     let derived: Vec<crate::pb::Derived> = r.decode("/derived");
     if let Some(pk) = derived
