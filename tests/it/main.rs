@@ -35,6 +35,7 @@ mod scheduler;
 mod sensitivity;
 mod stiff;
 mod sweep;
+mod sweep_stats;
 mod units;
 mod viewer;
 mod viewer_interop;
