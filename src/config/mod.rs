@@ -19,6 +19,7 @@ mod simulation;
 mod size;
 pub use size::resolved_length;
 mod source;
+mod tables;
 
 pub use build::build;
 pub use file::InputFile;
