@@ -134,7 +134,115 @@ fn compute(
         None => (y[SF] - y[SB], vf - vb),
     };
 
-    // Column strain and line tension (eqs 6-7).
+    // Column strain and line tension (eqs 6-7), the strip rate (eq 8).
+    let Column {
+        rho_l,
+        m_dep,
+        eps,
+        a,
+        over,
+        joint,
+        tension,
+        l_dot,
+        net_pull,
+        strip_flux,
+    } = column(p, mode, l, sep, dv);
+
+    // Equations of motion (eqs 4-5).
+    let m1 = p.forebody_mass_kg + m_dep;
+    let m2 = p.bag_mass_kg() - m_dep;
+    // The pack's own drag (a free pack's streaming canopy) on what is still packed; the
+    // share stripped moves with the deployed column, at the forebody's speed.
+    let share = p.pack_drag_share(m2);
+    let drag_f =
+        0.5 * rho * vf * vf.abs() * (p.forebody_drag_area_m2 + (1.0 - share) * p.pack_drag_area_m2);
+    let drag_p = 0.5 * rho * vb * vb.abs() * (p.pilot_drag_area_m2 + share * p.pack_drag_area_m2);
+    let grav_f = m1 * g * sin_g;
+    let grav_b = m2 * g * sin_g;
+    let af = (grav_f - drag_f - tension) / m1;
+    let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
+    // A bag keeps its mass: its sum as it always was (the same run to the last bit).
+    let free_sum = if p.free_pack {
+        grav_b - drag_p + net_pull
+    } else {
+        grav_b - drag_p + tension - strip_flux
+    };
+    // Held: the bag's acceleration is the forebody's less the separation's, and the
+    // static line supplies whatever the bag's own terms do not.
+    let (ab, static_line_n) = match &held {
+        Some(h) => {
+            let ab = af - h.acceleration_m_s2(af, vf, gamma_dot, sin_g, cos_g);
+            (ab, m2 * ab - free_sum)
+        }
+        // g sin(gamma) + (the rest) / m2: finite as a free pack empties (m2 -> 0).
+        None if p.free_pack => {
+            let rest = net_pull - drag_p;
+            let ab = g * sin_g + if rest == 0.0 { 0.0 } else { rest / m2 };
+            (ab, 0.0)
+        }
+        None => (free_sum / m2, 0.0),
+    };
+
+    let mut dy = Y::zeros();
+    dy[SF] = vf;
+    dy[VF] = af;
+    dy[SB] = vb;
+    dy[VB] = ab;
+    dy[L] = l_dot;
+    dy[GAM] = gamma_dot;
+    dy[H] = -vf * sin_g;
+    dy[R] = vf * cos_g;
+
+    if let Some((o, guards)) = out {
+        let e = Evaluation {
+            t,
+            y,
+            mode,
+            air: &air,
+            gravity: (g, sin_g, cos_g),
+            column: Column {
+                rho_l,
+                m_dep,
+                eps,
+                a,
+                over,
+                joint,
+                tension,
+                l_dot,
+                net_pull,
+                strip_flux,
+            },
+            sep,
+            dv,
+            masses: (m1, m2),
+            drags: (drag_f, drag_p),
+            gravities: (grav_f, grav_b),
+            accelerations: (af, ab, gamma_dot),
+            static_line_n,
+        };
+        record(p, &e, o, guards);
+    }
+    Ok(dy)
+}
+
+/// The deployed column at one state: its linear density and deployed mass, strain,
+/// the line force before any strip (`a`) and what the strip takes off it, the tension,
+/// the strip rate and the bag's net pull, the strip's momentum flux.
+struct Column {
+    rho_l: f64,
+    m_dep: f64,
+    eps: f64,
+    a: f64,
+    over: u8,
+    joint: Option<series::Joint>,
+    tension: f64,
+    l_dot: f64,
+    net_pull: f64,
+    strip_flux: f64,
+}
+
+#[inline(always)]
+fn column(p: &Params, mode: &Mode, l: f64, sep: f64, dv: f64) -> Column {
     let (rho_l, m_dep) = p.deploy_mass.on_segment(mode.mass_segment, l);
     // Strip rate (eq 8). The division uses max(v_f - v_b, floor): as the bag catches up
     // with the forebody the rate would otherwise blow up while T - F_bag is still
@@ -202,55 +310,69 @@ fn compute(
         (a.max(0.0), 0.0, a.max(0.0))
     };
     let strip_flux = rho_l * l_dot * dv;
+    Column {
+        rho_l,
+        m_dep,
+        eps,
+        a,
+        over,
+        joint,
+        tension,
+        l_dot,
+        net_pull,
+        strip_flux,
+    }
+}
 
-    // Equations of motion (eqs 4-5).
-    let m1 = p.forebody_mass_kg + m_dep;
-    let m2 = p.bag_mass_kg() - m_dep;
-    // The pack's own drag (a free pack's streaming canopy) on what is still packed; the
-    // share stripped moves with the deployed column, at the forebody's speed.
-    let share = p.pack_drag_share(m2);
-    let drag_f =
-        0.5 * rho * vf * vf.abs() * (p.forebody_drag_area_m2 + (1.0 - share) * p.pack_drag_area_m2);
-    let drag_p = 0.5 * rho * vb * vb.abs() * (p.pilot_drag_area_m2 + share * p.pack_drag_area_m2);
-    let grav_f = m1 * g * sin_g;
-    let grav_b = m2 * g * sin_g;
-    let af = (grav_f - drag_f - tension) / m1;
-    let gamma_dot = if g == 0.0 { 0.0 } else { g * cos_g / vf };
-    // A bag keeps its mass: its sum as it always was (the same run to the last bit).
-    let free_sum = if p.free_pack {
-        grav_b - drag_p + net_pull
-    } else {
-        grav_b - drag_p + tension - strip_flux
-    };
-    // Held: the bag's acceleration is the forebody's less the separation's, and the
-    // static line supplies whatever the bag's own terms do not.
-    let (ab, static_line_n) = match &held {
-        Some(h) => {
-            let ab = af - h.acceleration_m_s2(af, vf, gamma_dot, sin_g, cos_g);
-            (ab, m2 * ab - free_sum)
-        }
-        // g sin(gamma) + (the rest) / m2: finite as a free pack empties (m2 -> 0).
-        None if p.free_pack => {
-            let rest = net_pull - drag_p;
-            let ab = g * sin_g + if rest == 0.0 { 0.0 } else { rest / m2 };
-            (ab, 0.0)
-        }
-        None => (free_sum / m2, 0.0),
-    };
+/// One evaluation's values, as `compute` made them, for its outputs.
+struct Evaluation<'a> {
+    t: f64,
+    y: &'a Y,
+    mode: &'a Mode,
+    air: &'a crate::atmosphere::Air,
+    gravity: (f64, f64, f64),
+    column: Column,
+    sep: f64,
+    dv: f64,
+    masses: (f64, f64),
+    drags: (f64, f64),
+    gravities: (f64, f64),
+    accelerations: (f64, f64, f64),
+    static_line_n: f64,
+}
 
-    let mut dy = Y::zeros();
-    dy[SF] = vf;
-    dy[VF] = af;
-    dy[SB] = vb;
-    dy[VB] = ab;
-    dy[L] = l_dot;
-    dy[GAM] = gamma_dot;
-    dy[H] = -vf * sin_g;
-    dy[R] = vf * cos_g;
-
-    let Some((o, guards)) = out else {
-        return Ok(dy);
-    };
+/// Fills the outputs and the guards (only an evaluation with outputs calls it;
+/// inlined: it shares `compute`'s hot path).
+#[inline(always)]
+fn record(p: &Params, e: &Evaluation, o: &mut Outputs, guards: &mut Guards) {
+    let Evaluation {
+        t,
+        y,
+        mode,
+        air,
+        gravity: (g, sin_g, cos_g),
+        sep,
+        dv,
+        masses: (m1, m2),
+        drags: (drag_f, drag_p),
+        gravities: (grav_f, grav_b),
+        accelerations: (af, ab, gamma_dot),
+        static_line_n,
+        ..
+    } = *e;
+    let Column {
+        rho_l,
+        eps,
+        a,
+        over,
+        ref joint,
+        tension,
+        l_dot,
+        strip_flux,
+        ..
+    } = e.column;
+    let rho = air.density_kg_m3;
+    let (vf, vb, l) = (y[VF], y[VB], y[L]);
     o.stamp(t);
     let s = &mut o.state;
     s.phase = 1;
@@ -318,7 +440,6 @@ fn compute(
         height_above_ground: y[H] - p.ground_altitude_m,
         separation: sep,
     };
-    Ok(dy)
 }
 
 /// The static line's anchor: the aircraft flies on at the first-motion velocity V_0
