@@ -172,77 +172,14 @@ impl Campaign {
         };
         let mut frees = vec![];
         for (j, fr) in f.free.iter().enumerate() {
-            let at = |k: &str| format!("free[{j}].{k}");
-            if !is_field(&fr.path) {
+            let free = free_param(j, fr, &base, &err, &is_field)?;
+            if frees.iter().any(|x: &FreeParam| x.path == fr.path) {
                 return Err(err(
-                    &at("path"),
-                    format!("'{}' is not a field of the input file", fr.path),
+                    &format!("free[{j}].path"),
+                    format!("'{}' is free twice", fr.path),
                 ));
             }
-            let spec = format!("{}={}", fr.path, fr.bounds);
-            crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.to_string()))?;
-            let d = &fr.dispersion;
-            let location = match d.model {
-                ModelKind::Constant => {
-                    if d.condition.is_some() || d.space.is_some() {
-                        return Err(err(
-                            &at("dispersion"),
-                            "a constant model takes no condition or space (model = \"trend\" does)"
-                                .into(),
-                        ));
-                    }
-                    Location::Constant
-                }
-                ModelKind::Trend => {
-                    let c = d.condition.as_ref().ok_or_else(|| {
-                        err(&at("dispersion"), "a trend needs its condition, e.g. condition = \"deployment.dynamic_pressure\"".into())
-                    })?;
-                    if !is_field(c) {
-                        return Err(err(
-                            &at("dispersion.condition"),
-                            format!("'{c}' is not a field of the input file"),
-                        ));
-                    }
-                    if c == &fr.path {
-                        return Err(err(
-                            &at("dispersion.condition"),
-                            "a parameter cannot trend in itself".into(),
-                        ));
-                    }
-                    Location::Trend {
-                        space: d.space.unwrap_or_default(),
-                    }
-                }
-            };
-            let families = match &d.families {
-                None => Family::ALL.to_vec(),
-                Some(names) => {
-                    let mut v = vec![];
-                    for n in names {
-                        v.push(
-                            n.parse::<Family>()
-                                .map_err(|e| err(&at("dispersion.families"), e))?,
-                        );
-                    }
-                    if v.is_empty() {
-                        return Err(err(
-                            &at("dispersion.families"),
-                            "give at least one family".into(),
-                        ));
-                    }
-                    v
-                }
-            };
-            if frees.iter().any(|x: &FreeParam| x.path == fr.path) {
-                return Err(err(&at("path"), format!("'{}' is free twice", fr.path)));
-            }
-            frees.push(FreeParam {
-                path: fr.path.clone(),
-                spec,
-                location,
-                condition: d.condition.clone(),
-                families,
-            });
+            frees.push(free);
         }
         if f.test.len() < MIN_USABLE {
             return Err(err(
@@ -255,64 +192,13 @@ impl Campaign {
         }
         let mut tests = vec![];
         for (k, t) in f.test.iter().enumerate() {
-            let at = |x: &str| format!("test[{k}].{x}");
             if tests.iter().any(|x: &Test| x.name == t.name) {
-                return Err(err(&at("name"), format!("'{}' names two tests", t.name)));
+                return Err(err(
+                    &format!("test[{k}].name"),
+                    format!("'{}' names two tests", t.name),
+                ));
             }
-            let log = dir.join(&t.log);
-            if !log.is_file() {
-                return Err(err(&at("log"), format!("{}: no such file", log.display())));
-            }
-            let mut s = base.clone();
-            for (i, a) in t.set.iter().enumerate() {
-                s.set(a)
-                    .map_err(|e| err(&format!("test[{k}].set[{i}]"), e.to_string()))?;
-            }
-            config::build(&s).map_err(|e| err(&at("set"), e.to_string()))?;
-            for fr in &frees {
-                if let Some(c) = &fr.condition {
-                    let sets_it = t
-                        .set
-                        .iter()
-                        .any(|a| a.split_once('=').is_some_and(|(p, _)| p.trim() == c));
-                    if !sets_it {
-                        return Err(err(
-                            &if t.set.is_empty() {
-                                format!("test[{k}]")
-                            } else {
-                                at("set")
-                            },
-                            format!(
-                                "test '{}' does not set {c}, the condition {}'s trend follows",
-                                t.name, fr.path
-                            ),
-                        ));
-                    }
-                }
-            }
-            let mut table = f.log.clone();
-            if let Some(o) = &t.log_options {
-                table.extend(o.clone());
-            }
-            let options: LogArgs = toml::Value::Table(table).try_into().map_err(|e| {
-                err(
-                    &if t.log_options.is_some() {
-                        at("log_options")
-                    } else {
-                        "log".into()
-                    },
-                    format!(
-                        "{e} (the log options are replay's flags: accel_col for --accel-col ...)"
-                    ),
-                )
-            })?;
-            tests.push(Test {
-                name: t.name.clone(),
-                log,
-                log_text: t.log.clone(),
-                set: t.set.clone(),
-                options,
-            });
+            tests.push(test_entry(k, t, &f.log, (&dir, &base), &frees, &err)?);
         }
         if f.monte_carlo.cases == 0 {
             return Err(err("monte_carlo.cases", "must be at least 1".into()));
@@ -382,4 +268,153 @@ impl Campaign {
         s.table.remove("sweep");
         Ok(s)
     }
+}
+
+type Err<'a> = dyn Fn(&str, String) -> CampaignError + 'a;
+
+/// `[[free]]` entry `j`: its path a field of the input, its bounds, its dispersion's
+/// model (a trend's condition a field, not itself) and families.
+fn free_param(
+    j: usize,
+    fr: &FreeSpec,
+    base: &Source,
+    err: &Err,
+    is_field: &dyn Fn(&str) -> bool,
+) -> Result<FreeParam, CampaignError> {
+    let at = |k: &str| format!("free[{j}].{k}");
+    if !is_field(&fr.path) {
+        return Err(err(
+            &at("path"),
+            format!("'{}' is not a field of the input file", fr.path),
+        ));
+    }
+    let spec = format!("{}={}", fr.path, fr.bounds);
+    crate::fit::free::parse(&spec, &base).map_err(|e| err(&at("bounds"), e.to_string()))?;
+    let d = &fr.dispersion;
+    let location = match d.model {
+        ModelKind::Constant => {
+            if d.condition.is_some() || d.space.is_some() {
+                return Err(err(
+                    &at("dispersion"),
+                    "a constant model takes no condition or space (model = \"trend\" does)".into(),
+                ));
+            }
+            Location::Constant
+        }
+        ModelKind::Trend => {
+            let c = d.condition.as_ref().ok_or_else(|| {
+                err(
+                    &at("dispersion"),
+                    "a trend needs its condition, e.g. condition = \"deployment.dynamic_pressure\""
+                        .into(),
+                )
+            })?;
+            if !is_field(c) {
+                return Err(err(
+                    &at("dispersion.condition"),
+                    format!("'{c}' is not a field of the input file"),
+                ));
+            }
+            if c == &fr.path {
+                return Err(err(
+                    &at("dispersion.condition"),
+                    "a parameter cannot trend in itself".into(),
+                ));
+            }
+            Location::Trend {
+                space: d.space.unwrap_or_default(),
+            }
+        }
+    };
+    let families = match &d.families {
+        None => Family::ALL.to_vec(),
+        Some(names) => {
+            let mut v = vec![];
+            for n in names {
+                v.push(
+                    n.parse::<Family>()
+                        .map_err(|e| err(&at("dispersion.families"), e))?,
+                );
+            }
+            if v.is_empty() {
+                return Err(err(
+                    &at("dispersion.families"),
+                    "give at least one family".into(),
+                ));
+            }
+            v
+        }
+    };
+    Ok(FreeParam {
+        path: fr.path.clone(),
+        spec,
+        location,
+        condition: d.condition.clone(),
+        families,
+    })
+}
+
+/// `[[test]]` entry `k`: its log a file, its `set`s the input takes, each trend's
+/// condition set, its log options (the campaign's `[log]` with its own over them).
+fn test_entry(
+    k: usize,
+    t: &TestSpec,
+    log_table: &toml::Table,
+    (dir, base): (&Path, &Source),
+    frees: &[FreeParam],
+    err: &Err,
+) -> Result<Test, CampaignError> {
+    let at = |x: &str| format!("test[{k}].{x}");
+    let log = dir.join(&t.log);
+    if !log.is_file() {
+        return Err(err(&at("log"), format!("{}: no such file", log.display())));
+    }
+    let mut s = base.clone();
+    for (i, a) in t.set.iter().enumerate() {
+        s.set(a)
+            .map_err(|e| err(&format!("test[{k}].set[{i}]"), e.to_string()))?;
+    }
+    config::build(&s).map_err(|e| err(&at("set"), e.to_string()))?;
+    for fr in frees {
+        if let Some(c) = &fr.condition {
+            let sets_it = t
+                .set
+                .iter()
+                .any(|a| a.split_once('=').is_some_and(|(p, _)| p.trim() == c));
+            if !sets_it {
+                return Err(err(
+                    &if t.set.is_empty() {
+                        format!("test[{k}]")
+                    } else {
+                        at("set")
+                    },
+                    format!(
+                        "test '{}' does not set {c}, the condition {}'s trend follows",
+                        t.name, fr.path
+                    ),
+                ));
+            }
+        }
+    }
+    let mut table = log_table.clone();
+    if let Some(o) = &t.log_options {
+        table.extend(o.clone());
+    }
+    let options: LogArgs = toml::Value::Table(table).try_into().map_err(|e| {
+        err(
+            &if t.log_options.is_some() {
+                at("log_options")
+            } else {
+                "log".into()
+            },
+            format!("{e} (the log options are replay's flags: accel_col for --accel-col ...)"),
+        )
+    })?;
+    Ok(Test {
+        name: t.name.clone(),
+        log,
+        log_text: t.log.clone(),
+        set: t.set.clone(),
+        options,
+    })
 }
