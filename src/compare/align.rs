@@ -240,92 +240,12 @@ pub fn align(
     })
     .collect();
     if let (AlignMethod::Auto, None) = (method, seed_override) {
-        // The load onsets, first sustained rise against first sustained rise (a log
-        // whose largest excursion is not the run's largest: a reefed opening, a landing
-        // after it). One threshold for both, from the run's own largest excursion (the
-        // log's may be a landing or a pyrotechnic event several times the opening). The
-        // log's first rise over all of it, and its first rise within the run's span
-        // before each of its largest excursions: what the log holds farther away (a
-        // launch before a window that cuts it) then adds a candidate, never removes the
-        // one a window shows.
-        let se = excursion(&wt, &wv);
-        let big = se
-            .iter()
-            .cloned()
-            .filter(|x| x.is_finite())
-            .fold(0.0, f64::max);
-        let thr = 0.25 * big;
-        let span = win.1 - win.0;
-        let le = excursion(lt, lv);
-        if let Some(sp) = first_rise_of(&wt, &wv, &se, thr, (win.0, win.1)) {
-            let son = onset(&wt, &wv, sp);
-            let mut rises = vec![first_rise_of(
-                lt,
-                lv,
-                &le,
-                thr,
-                (f64::NEG_INFINITY, f64::INFINITY),
-            )];
-            let peaks: Vec<usize> = candidates.iter().map(|c| c.0).collect();
-            rises.extend(
-                peaks
-                    .into_iter()
-                    .map(|p| first_rise_of(lt, lv, &le, thr, (lt[p] - span, lt[p]))),
-            );
-            for lp in rises.into_iter().flatten() {
-                let lon = onset(lt, lv, lp);
-                if candidates
-                    .iter()
-                    .all(|c| (c.1 - lon).abs() > 0.05 || (c.2 - son).abs() > 0.05)
-                {
-                    candidates.push((lp, lon, son, "the load onset (the first sustained rise)"));
-                }
-            }
-        }
+        add_load_onsets(&mut candidates, (&wt, &wv), (lt, lv), win);
     }
     let (mut log_p, mut log_on, _, mut label) = candidates[0];
     let mut seed = seed_override.unwrap_or(sim_on - log_on);
     let (lo, hi) = (lt[0], lt[lt.len() - 1]);
-    // Correlation of the simulated curve with the log shifted by every offset in
-    // [center - half, center + half]: the simulated template is the part of the window
-    // that the log covers at every such offset.
-    let refine = |center: f64, half: f64| -> (f64, f64) {
-        let a = win.0.max(lo + center + half);
-        let b = win.1.min(hi + center - half);
-        if (b - a).partial_cmp(&(10.0 * dt)) != Some(std::cmp::Ordering::Greater) {
-            return (center, f64::NAN);
-        }
-        let n = ((b - a) / dt).floor() as usize + 1;
-        let s = resample(&sim.t, &sim.v, a, dt, n);
-        let k = (half / dt).ceil() as usize;
-        let t0 = a - center - k as f64 * dt;
-        let series: Vec<f64> = resample(lt, lv, t0, dt, n + 2 * k)
-            .into_iter()
-            .map(|x| if x.is_finite() { x } else { 0.0 })
-            .collect();
-        let r = sliding_pearson(&s, &series);
-        // Position j lines log samples from t0 + j dt up with the template start:
-        // offset = a - (t0 + j dt).
-        let mut best = (k.min(r.len().saturating_sub(1)), f64::NEG_INFINITY);
-        for (j, &c) in r.iter().enumerate() {
-            if c > best.1 {
-                best = (j, c);
-            }
-        }
-        let j = best.0;
-        let frac = if j > 0 && j + 1 < r.len() {
-            let (x, y, z) = (r[j - 1], r[j], r[j + 1]);
-            let d = x - 2.0 * y + z;
-            if d < 0.0 {
-                (0.5 * (x - z) / d).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            }
-        } else {
-            0.0
-        };
-        (a - (t0 + (j as f64 + frac) * dt), best.1)
-    };
+    let refine = |center: f64, half: f64| correlate(sim, (lt, lv), dt, win, center, half);
     let offset = match method {
         AlignMethod::None | AlignMethod::Offset => 0.0,
         AlignMethod::Event => seed,
@@ -415,6 +335,109 @@ pub fn align(
         excursions_s,
         widths_s,
     }
+}
+
+/// The load onsets as more candidates, first sustained rise against first sustained
+/// rise (a log whose largest excursion is not the run's largest: a reefed opening, a
+/// landing after it), each (log peak, log onset, run onset, label).
+fn add_load_onsets<'a>(
+    candidates: &mut Vec<(usize, f64, f64, &'a str)>,
+    (wt, wv): (&[f64], &[f64]),
+    (lt, lv): (&[f64], &[f64]),
+    win: (f64, f64),
+) {
+    // The load onsets, first sustained rise against first sustained rise (a log
+    // whose largest excursion is not the run's largest: a reefed opening, a landing
+    // after it). One threshold for both, from the run's own largest excursion (the
+    // log's may be a landing or a pyrotechnic event several times the opening). The
+    // log's first rise over all of it, and its first rise within the run's span
+    // before each of its largest excursions: what the log holds farther away (a
+    // launch before a window that cuts it) then adds a candidate, never removes the
+    // one a window shows.
+    let se = excursion(&wt, &wv);
+    let big = se
+        .iter()
+        .cloned()
+        .filter(|x| x.is_finite())
+        .fold(0.0, f64::max);
+    let thr = 0.25 * big;
+    let span = win.1 - win.0;
+    let le = excursion(lt, lv);
+    if let Some(sp) = first_rise_of(&wt, &wv, &se, thr, (win.0, win.1)) {
+        let son = onset(&wt, &wv, sp);
+        let mut rises = vec![first_rise_of(
+            lt,
+            lv,
+            &le,
+            thr,
+            (f64::NEG_INFINITY, f64::INFINITY),
+        )];
+        let peaks: Vec<usize> = candidates.iter().map(|c| c.0).collect();
+        rises.extend(
+            peaks
+                .into_iter()
+                .map(|p| first_rise_of(lt, lv, &le, thr, (lt[p] - span, lt[p]))),
+        );
+        for lp in rises.into_iter().flatten() {
+            let lon = onset(lt, lv, lp);
+            if candidates
+                .iter()
+                .all(|c| (c.1 - lon).abs() > 0.05 || (c.2 - son).abs() > 0.05)
+            {
+                candidates.push((lp, lon, son, "the load onset (the first sustained rise)"));
+            }
+        }
+    }
+}
+
+/// Correlation of the simulated curve with the log shifted by every offset in
+/// [center - half, center + half]: the simulated template is the part of the window
+/// that the log covers at every such offset. The best offset (refined between grid
+/// points by a parabola) and its correlation (NaN when the log is too short there).
+fn correlate(
+    sim: &SimSignal,
+    (lt, lv): (&[f64], &[f64]),
+    dt: f64,
+    win: (f64, f64),
+    center: f64,
+    half: f64,
+) -> (f64, f64) {
+    let (lo, hi) = (lt[0], lt[lt.len() - 1]);
+    let a = win.0.max(lo + center + half);
+    let b = win.1.min(hi + center - half);
+    if (b - a).partial_cmp(&(10.0 * dt)) != Some(std::cmp::Ordering::Greater) {
+        return (center, f64::NAN);
+    }
+    let n = ((b - a) / dt).floor() as usize + 1;
+    let s = resample(&sim.t, &sim.v, a, dt, n);
+    let k = (half / dt).ceil() as usize;
+    let t0 = a - center - k as f64 * dt;
+    let series: Vec<f64> = resample(lt, lv, t0, dt, n + 2 * k)
+        .into_iter()
+        .map(|x| if x.is_finite() { x } else { 0.0 })
+        .collect();
+    let r = sliding_pearson(&s, &series);
+    // Position j lines log samples from t0 + j dt up with the template start:
+    // offset = a - (t0 + j dt).
+    let mut best = (k.min(r.len().saturating_sub(1)), f64::NEG_INFINITY);
+    for (j, &c) in r.iter().enumerate() {
+        if c > best.1 {
+            best = (j, c);
+        }
+    }
+    let j = best.0;
+    let frac = if j > 0 && j + 1 < r.len() {
+        let (x, y, z) = (r[j - 1], r[j], r[j + 1]);
+        let d = x - 2.0 * y + z;
+        if d < 0.0 {
+            (0.5 * (x - z) / d).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        }
+    } else {
+        0.0
+    };
+    (a - (t0 + (j as f64 + frac) * dt), best.1)
 }
 
 /// How long the excursion `e` stands at or above half its value at `i`, around `i`.
