@@ -65,250 +65,17 @@ pub fn parse(
 ) -> Result<Draws, ConfigError> {
     let mut out = vec![];
     for (i, r) in specs.iter().enumerate() {
-        let at = |k: &str| format!("{prefix}.random[{i}].{k}");
+        let e = Entry {
+            i,
+            prefix,
+            r,
+            errs,
+            input,
+        };
         if out.iter().any(|x: &Random| x.path == r.path) {
-            return Err(errs.error(&at("path"), format!("'{}' is drawn twice", r.path)));
+            return Err(errs.error(&e.at("path"), format!("'{}' is drawn twice", r.path)));
         }
-        // A value with a unit is checked against the field it draws for, by setting it
-        // there and reading the input: the field's own type checks the dimension.
-        let check = |field: &str, k: &str, value: toml::Value| -> Result<(), ConfigError> {
-            let mut trial = input.clone();
-            trial.set(&format!("{field}={value}"))?;
-            if let Err(e) = config::build(&trial) {
-                if e.path == field {
-                    if e.kind == ConfigErrorKind::UnknownField {
-                        let key = if field == r.path { at("path") } else { at(k) };
-                        return Err(
-                            errs.error(&key, format!("'{field}' is not a field of the input file"))
-                        );
-                    }
-                    if e.kind == ConfigErrorKind::BadValue {
-                        return Err(errs.error(
-                            &at(k),
-                            format!("{} (the field {field} takes it)", e.message),
-                        ));
-                    }
-                }
-            }
-            Ok(())
-        };
-        let q_of =
-            |field: &str, k: &str, v: &Option<Untyped>| -> Result<Option<f64>, ConfigError> {
-                let text = match v {
-                    None => return Ok(None),
-                    // A bare number: the field's own type says whether it takes one (a
-                    // plain number, or 0; no unit is assumed for any other).
-                    Some(Untyped::Number(x)) => {
-                        check(field, k, toml::Value::Float(*x))?;
-                        return Ok(Some(*x));
-                    }
-                    Some(Untyped::Text(t)) => t,
-                };
-                let si = parse_quantity(text)
-                    .map_err(|e| errs.error(&at(k), e.to_string()))?
-                    .si;
-                check(field, k, toml::Value::String(text.to_string()))?;
-                Ok(Some(si))
-            };
-        let q = |k: &str, v: &Option<Untyped>| q_of(&r.path, k, v);
-        let (min, max) = (q("min", &r.min)?, q("max", &r.max)?);
-        let trend = match &r.trend {
-            None => None,
-            Some(t) => {
-                if matches!(r.distribution, DistributionKind::Normal) && r.mean.is_some()
-                    || r.median.is_some()
-                    || r.mode.is_some()
-                {
-                    return Err(errs.error(
-                        &at("trend"),
-                        "a trend gives the location: leave out mean, median and mode",
-                    ));
-                }
-                if t.condition == r.path {
-                    return Err(errs.error(
-                        &at("trend.condition"),
-                        "a trend cannot follow its own input",
-                    ));
-                }
-                let mut through = [[0.0; 2]; 2];
-                for (j, pt) in t.through.iter().enumerate() {
-                    let c =
-                        q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?.expect("given");
-                    let m = q("trend.through", &Some(pt[1].clone()))?.expect("given");
-                    through[j] = [c, m];
-                }
-                if through[0][0] == through[1][0] {
-                    return Err(errs.error(
-                        &at("trend.through"),
-                        "the two points need different conditions",
-                    ));
-                }
-                if t.space == TrendSpace::Log && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
-                {
-                    return Err(errs.error(
-                        &at("trend.through"),
-                        "a trend in log space needs positive conditions and values",
-                    ));
-                }
-                Some(Trend {
-                    condition: t.condition.clone(),
-                    space: t.space,
-                    through,
-                })
-            }
-        };
-        let missing = |k: &str, what: &str| errs.error(&at(k), format!("missing ({what})"));
-        let positive = |k: &str, v: f64| -> Result<f64, ConfigError> {
-            if v > 0.0 && v.is_finite() {
-                Ok(v)
-            } else {
-                Err(errs.error(&at(k), "must be positive"))
-            }
-        };
-        let loc0 = trend.as_ref().map(|t| t.through[0][1]);
-        // Which keys each kind takes.
-        let takes: &[&str] = match (r.distribution, trend.is_some()) {
-            (DistributionKind::Normal, false) => &["mean", "sd"],
-            (DistributionKind::Normal, true) => &["sd"],
-            (DistributionKind::Lognormal, false) => &["median", "log_sd"],
-            (DistributionKind::Lognormal, true) => &["log_sd"],
-            (DistributionKind::Uniform, false) => &[],
-            (DistributionKind::Uniform, true) => &["half_width"],
-            (DistributionKind::Triangular, false) => &["mode"],
-            (DistributionKind::Triangular, true) => &["below", "above"],
-        };
-        let given = [
-            ("mean", r.mean.is_some()),
-            ("sd", r.sd.is_some()),
-            ("mode", r.mode.is_some()),
-            ("median", r.median.is_some()),
-            ("log_sd", r.log_sd.is_some()),
-            ("half_width", r.half_width.is_some()),
-            ("below", r.below.is_some()),
-            ("above", r.above.is_some()),
-        ];
-        let name = format!("{:?}", r.distribution).to_lowercase();
-        for (k, g) in given {
-            if g && !takes.contains(&k) {
-                return Err(errs.error(
-                    &at(k),
-                    format!(
-                        "not a parameter of a {name} distribution{} (it takes {})",
-                        if trend.is_some() {
-                            " about a trend"
-                        } else {
-                            ""
-                        },
-                        if takes.is_empty() {
-                            "min and max".to_string()
-                        } else {
-                            takes.join(", ")
-                        }
-                    ),
-                ));
-            }
-        }
-        let kind = match (r.distribution, loc0) {
-            (DistributionKind::Normal, None) => {
-                let mean = q("mean", &r.mean)?
-                    .ok_or_else(|| missing("mean", "a normal needs mean and sd"))?;
-                let sd =
-                    q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs mean and sd"))?;
-                RandomKind::Normal {
-                    mean,
-                    sd: positive("sd", sd)?,
-                }
-            }
-            (DistributionKind::Normal, Some(l)) => {
-                let sd = q("sd", &r.sd)?.ok_or_else(|| missing("sd", "a normal needs sd"))?;
-                RandomKind::Located {
-                    dist: Dist::new(Family::Normal, l, positive("sd", sd)?, 0.0),
-                    trend: trend.clone(),
-                }
-            }
-            (DistributionKind::Lognormal, l) => {
-                let median = match l {
-                    Some(l) => l,
-                    None => q("median", &r.median)?
-                        .ok_or_else(|| missing("median", "a lognormal needs median and log_sd"))?,
-                };
-                let s = r.log_sd.ok_or_else(|| {
-                    missing(
-                        "log_sd",
-                        "a lognormal needs log_sd, the sd of the value's natural log",
-                    )
-                })?;
-                if trend.is_none() {
-                    positive("median", median)?;
-                }
-                RandomKind::Located {
-                    dist: Dist::new(Family::Lognormal, median, positive("log_sd", s)?, 0.0),
-                    trend: trend.clone(),
-                }
-            }
-            (DistributionKind::Uniform, None) => RandomKind::Uniform,
-            (DistributionKind::Uniform, Some(l)) => {
-                let h = q("half_width", &r.half_width)?.ok_or_else(|| {
-                    missing("half_width", "a uniform about a trend needs half_width")
-                })?;
-                RandomKind::Located {
-                    dist: Dist::new(Family::Uniform, l, positive("half_width", h)?, 0.0),
-                    trend: trend.clone(),
-                }
-            }
-            (DistributionKind::Triangular, None) => RandomKind::Triangular {
-                mode: q("mode", &r.mode)?
-                    .ok_or_else(|| missing("mode", "a triangular needs min, mode and max"))?,
-            },
-            (DistributionKind::Triangular, Some(l)) => {
-                let lo = q("below", &r.below)?.ok_or_else(|| {
-                    missing("below", "a triangular about a trend needs below and above")
-                })?;
-                let hi = q("above", &r.above)?.ok_or_else(|| {
-                    missing("above", "a triangular about a trend needs below and above")
-                })?;
-                RandomKind::Located {
-                    dist: Dist::new(
-                        Family::Triangular,
-                        l,
-                        positive("below", lo)?,
-                        positive("above", hi)?,
-                    ),
-                    trend: trend.clone(),
-                }
-            }
-        };
-        // min and max define uniform and triangular without a trend; otherwise they are
-        // optional truncation bounds.
-        let bounded = matches!(kind, RandomKind::Uniform | RandomKind::Triangular { .. });
-        let (min, max) = match (min, max) {
-            (Some(a), Some(b)) if a < b => (a, b),
-            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
-            (Some(a), None) if !bounded => (a, f64::INFINITY),
-            (None, Some(b)) if !bounded => (f64::NEG_INFINITY, b),
-            _ => {
-                return Err(errs.error(
-                    &format!("{prefix}.random[{i}]"),
-                    if bounded {
-                        "needs min < max"
-                    } else {
-                        "needs min < max where both are given"
-                    },
-                ))
-            }
-        };
-        if let RandomKind::Triangular { mode } = kind {
-            if !(min..=max).contains(&mode) {
-                return Err(errs.error(&at("mode"), "must lie between min and max"));
-            }
-        }
-        out.push(Random {
-            path: r.path.clone(),
-            kind,
-            min,
-            max,
-            unit: unit_of(r),
-        });
+        out.push(e.random()?);
     }
     // A trend's condition is fixed, or drawn independently and without a trend itself.
     for (i, r) in out.iter().enumerate() {
@@ -402,6 +169,310 @@ pub fn parse(
         copulas: groups,
         conditions: BTreeMap::new(),
     })
+}
+
+/// One `[[PREFIX.random]]` entry being read: its index and spec, where errors are
+/// reported, and the input its values are checked against.
+struct Entry<'a> {
+    i: usize,
+    prefix: &'a str,
+    r: &'a RandomSpec,
+    errs: &'a Source,
+    input: &'a Source,
+}
+
+impl Entry<'_> {
+    /// The key `k` of this entry, as an error names it.
+    fn at(&self, k: &str) -> String {
+        format!("{}.random[{}].{k}", self.prefix, self.i)
+    }
+
+    /// A value with a unit is checked against the field it draws for, by setting it
+    /// there and reading the input: the field's own type checks the dimension.
+    fn check(&self, field: &str, k: &str, value: toml::Value) -> Result<(), ConfigError> {
+        let (r, errs, input) = (self.r, self.errs, self.input);
+        let mut trial = input.clone();
+        trial.set(&format!("{field}={value}"))?;
+        if let Err(e) = config::build(&trial) {
+            if e.path == field {
+                if e.kind == ConfigErrorKind::UnknownField {
+                    let key = if field == r.path {
+                        self.at("path")
+                    } else {
+                        self.at(k)
+                    };
+                    return Err(
+                        errs.error(&key, format!("'{field}' is not a field of the input file"))
+                    );
+                }
+                if e.kind == ConfigErrorKind::BadValue {
+                    return Err(errs.error(
+                        &self.at(k),
+                        format!("{} (the field {field} takes it)", e.message),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The value of key `k` (for `field`) in SI, checked by the field's own type.
+    fn q_of(&self, field: &str, k: &str, v: &Option<Untyped>) -> Result<Option<f64>, ConfigError> {
+        let errs = self.errs;
+        let text = match v {
+            None => return Ok(None),
+            // A bare number: the field's own type says whether it takes one (a
+            // plain number, or 0; no unit is assumed for any other).
+            Some(Untyped::Number(x)) => {
+                self.check(field, k, toml::Value::Float(*x))?;
+                return Ok(Some(*x));
+            }
+            Some(Untyped::Text(t)) => t,
+        };
+        let si = parse_quantity(text)
+            .map_err(|e| errs.error(&self.at(k), e.to_string()))?
+            .si;
+        self.check(field, k, toml::Value::String(text.to_string()))?;
+        Ok(Some(si))
+    }
+
+    /// The value of key `k` for this entry's own field.
+    fn q(&self, k: &str, v: &Option<Untyped>) -> Result<Option<f64>, ConfigError> {
+        self.q_of(&self.r.path, k, v)
+    }
+
+    fn missing(&self, k: &str, what: &str) -> ConfigError {
+        self.errs.error(&self.at(k), format!("missing ({what})"))
+    }
+
+    fn positive(&self, k: &str, v: f64) -> Result<f64, ConfigError> {
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.errs.error(&self.at(k), "must be positive"))
+        }
+    }
+
+    /// The entry's trend, if it has one: its condition another input, its two points
+    /// at different conditions (positive in log space).
+    fn trend(&self) -> Result<Option<Trend>, ConfigError> {
+        let (r, errs) = (self.r, self.errs);
+        Ok(match &r.trend {
+            None => None,
+            Some(t) => {
+                if matches!(r.distribution, DistributionKind::Normal) && r.mean.is_some()
+                    || r.median.is_some()
+                    || r.mode.is_some()
+                {
+                    return Err(errs.error(
+                        &self.at("trend"),
+                        "a trend gives the location: leave out mean, median and mode",
+                    ));
+                }
+                if t.condition == r.path {
+                    return Err(errs.error(
+                        &self.at("trend.condition"),
+                        "a trend cannot follow its own input",
+                    ));
+                }
+                let mut through = [[0.0; 2]; 2];
+                for (j, pt) in t.through.iter().enumerate() {
+                    let c = self
+                        .q_of(&t.condition, "trend.through", &Some(pt[0].clone()))?
+                        .expect("given");
+                    let m = self
+                        .q("trend.through", &Some(pt[1].clone()))?
+                        .expect("given");
+                    through[j] = [c, m];
+                }
+                if through[0][0] == through[1][0] {
+                    return Err(errs.error(
+                        &self.at("trend.through"),
+                        "the two points need different conditions",
+                    ));
+                }
+                if t.space == TrendSpace::Log && through.iter().any(|p| !(p[0] > 0.0 && p[1] > 0.0))
+                {
+                    return Err(errs.error(
+                        &self.at("trend.through"),
+                        "a trend in log space needs positive conditions and values",
+                    ));
+                }
+                Some(Trend {
+                    condition: t.condition.clone(),
+                    space: t.space,
+                    through,
+                })
+            }
+        })
+    }
+
+    /// Each key given must be one the distribution (about a trend or not) takes.
+    fn check_keys(&self, trend: bool) -> Result<(), ConfigError> {
+        let (r, errs) = (self.r, self.errs);
+        // Which keys each kind takes.
+        let takes: &[&str] = match (r.distribution, trend) {
+            (DistributionKind::Normal, false) => &["mean", "sd"],
+            (DistributionKind::Normal, true) => &["sd"],
+            (DistributionKind::Lognormal, false) => &["median", "log_sd"],
+            (DistributionKind::Lognormal, true) => &["log_sd"],
+            (DistributionKind::Uniform, false) => &[],
+            (DistributionKind::Uniform, true) => &["half_width"],
+            (DistributionKind::Triangular, false) => &["mode"],
+            (DistributionKind::Triangular, true) => &["below", "above"],
+        };
+        let given = [
+            ("mean", r.mean.is_some()),
+            ("sd", r.sd.is_some()),
+            ("mode", r.mode.is_some()),
+            ("median", r.median.is_some()),
+            ("log_sd", r.log_sd.is_some()),
+            ("half_width", r.half_width.is_some()),
+            ("below", r.below.is_some()),
+            ("above", r.above.is_some()),
+        ];
+        let name = format!("{:?}", r.distribution).to_lowercase();
+        for (k, g) in given {
+            if g && !takes.contains(&k) {
+                return Err(errs.error(
+                    &self.at(k),
+                    format!(
+                        "not a parameter of a {name} distribution{} (it takes {})",
+                        if trend { " about a trend" } else { "" },
+                        if takes.is_empty() {
+                            "min and max".to_string()
+                        } else {
+                            takes.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The distribution: its family and parameters, about the trend's location `loc0`
+    /// when it has one.
+    fn kind(&self, trend: &Option<Trend>, loc0: Option<f64>) -> Result<RandomKind, ConfigError> {
+        let r = self.r;
+        Ok(match (r.distribution, loc0) {
+            (DistributionKind::Normal, None) => {
+                let mean = self
+                    .q("mean", &r.mean)?
+                    .ok_or_else(|| self.missing("mean", "a normal needs mean and sd"))?;
+                let sd = self
+                    .q("sd", &r.sd)?
+                    .ok_or_else(|| self.missing("sd", "a normal needs mean and sd"))?;
+                RandomKind::Normal {
+                    mean,
+                    sd: self.positive("sd", sd)?,
+                }
+            }
+            (DistributionKind::Normal, Some(l)) => {
+                let sd = self
+                    .q("sd", &r.sd)?
+                    .ok_or_else(|| self.missing("sd", "a normal needs sd"))?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Normal, l, self.positive("sd", sd)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Lognormal, l) => {
+                let median = match l {
+                    Some(l) => l,
+                    None => self.q("median", &r.median)?.ok_or_else(|| {
+                        self.missing("median", "a lognormal needs median and log_sd")
+                    })?,
+                };
+                let s = r.log_sd.ok_or_else(|| {
+                    self.missing(
+                        "log_sd",
+                        "a lognormal needs log_sd, the sd of the value's natural log",
+                    )
+                })?;
+                if trend.is_none() {
+                    self.positive("median", median)?;
+                }
+                RandomKind::Located {
+                    dist: Dist::new(Family::Lognormal, median, self.positive("log_sd", s)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Uniform, None) => RandomKind::Uniform,
+            (DistributionKind::Uniform, Some(l)) => {
+                let h = self.q("half_width", &r.half_width)?.ok_or_else(|| {
+                    self.missing("half_width", "a uniform about a trend needs half_width")
+                })?;
+                RandomKind::Located {
+                    dist: Dist::new(Family::Uniform, l, self.positive("half_width", h)?, 0.0),
+                    trend: trend.clone(),
+                }
+            }
+            (DistributionKind::Triangular, None) => RandomKind::Triangular {
+                mode: self
+                    .q("mode", &r.mode)?
+                    .ok_or_else(|| self.missing("mode", "a triangular needs min, mode and max"))?,
+            },
+            (DistributionKind::Triangular, Some(l)) => {
+                let lo = self.q("below", &r.below)?.ok_or_else(|| {
+                    self.missing("below", "a triangular about a trend needs below and above")
+                })?;
+                let hi = self.q("above", &r.above)?.ok_or_else(|| {
+                    self.missing("above", "a triangular about a trend needs below and above")
+                })?;
+                RandomKind::Located {
+                    dist: Dist::new(
+                        Family::Triangular,
+                        l,
+                        self.positive("below", lo)?,
+                        self.positive("above", hi)?,
+                    ),
+                    trend: trend.clone(),
+                }
+            }
+        })
+    }
+
+    /// The entry read: values, trend, keys, distribution and its bounds.
+    fn random(&self) -> Result<Random, ConfigError> {
+        let (r, errs, prefix, i) = (self.r, self.errs, self.prefix, self.i);
+        let (min, max) = (self.q("min", &r.min)?, self.q("max", &r.max)?);
+        let trend = self.trend()?;
+        let loc0 = trend.as_ref().map(|t| t.through[0][1]);
+        self.check_keys(trend.is_some())?;
+        let kind = self.kind(&trend, loc0)?;
+        // min and max define uniform and triangular without a trend; otherwise they are
+        // optional truncation bounds.
+        let bounded = matches!(kind, RandomKind::Uniform | RandomKind::Triangular { .. });
+        let (min, max) = match (min, max) {
+            (Some(a), Some(b)) if a < b => (a, b),
+            (None, None) if !bounded => (f64::NEG_INFINITY, f64::INFINITY),
+            (Some(a), None) if !bounded => (a, f64::INFINITY),
+            (None, Some(b)) if !bounded => (f64::NEG_INFINITY, b),
+            _ => {
+                return Err(errs.error(
+                    &format!("{prefix}.random[{i}]"),
+                    if bounded {
+                        "needs min < max"
+                    } else {
+                        "needs min < max where both are given"
+                    },
+                ))
+            }
+        };
+        if let RandomKind::Triangular { mode } = kind {
+            if !(min..=max).contains(&mode) {
+                return Err(errs.error(&self.at("mode"), "must lie between min and max"));
+            }
+        }
+        Ok(Random {
+            path: r.path.clone(),
+            kind,
+            min,
+            max,
+            unit: unit_of(r),
+        })
+    }
 }
 
 /// The unit a dispersion's draws are written in: that of its first value given with a
