@@ -202,6 +202,8 @@ pub fn simulate(args: SimulateArgs) -> Result<u8, Failure> {
         },
         force,
     )?;
+    #[cfg(not(feature = "rerun"))]
+    let _ = &info;
     #[cfg(feature = "rerun")]
     let mut viewer = if wants_rerun {
         let warn: crate::viewer::Warn = Arc::new(|m: &str| eprintln!("warning: {m}"));
