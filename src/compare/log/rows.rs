@@ -29,98 +29,17 @@ pub(super) fn stream(
     (tcol, acols): (usize, &[usize]),
 ) -> Result<Rows, LogError> {
     let err = errs(file);
-    let mut pairs: Vec<(f64, f64)> = vec![];
-    let mut skipped = 0usize;
-    // Rows with an empty, NaN or infinite cell; the largest magnitude and its line.
-    let mut missing_rows = 0usize;
-    let mut infinite_rows = 0usize;
-    let mut largest = (0.0f64, 0usize);
-    let mut bad: Vec<usize> = vec![];
-    let mut rows = 0usize;
-    let mut take_fields =
-        |lineno: usize, fields: &mut dyn Iterator<Item = &str>, pairs: &mut Vec<(f64, f64)>| {
-            rows += 1;
-            // Only the needed cells are looked at, without collecting the row.
-            let mut cells: [Option<&str>; 4] = [None; 4];
-            let last = acols
-                .iter()
-                .take(3)
-                .copied()
-                .chain([tcol])
-                .max()
-                .unwrap_or(0);
-            for (i, c) in fields.enumerate() {
-                if i == tcol {
-                    cells[3] = Some(c);
-                }
-                for (k, &a) in acols.iter().enumerate().take(3) {
-                    if i == a {
-                        cells[k] = Some(c);
-                    }
-                }
-                if i >= last {
-                    break;
-                }
-            }
-            let parse = |i: usize| -> Result<Option<f64>, ()> {
-                let slot = if i == tcol {
-                    3
-                } else {
-                    acols.iter().position(|&a| a == i).unwrap_or(3)
-                };
-                match cells[slot].map(|s| s.trim()) {
-                    None => Err(()),
-                    Some("") => Ok(None),
-                    Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
-                    Some(x) => match x.parse::<f64>() {
-                        Ok(v) if v.is_finite() => Ok(Some(v)),
-                        // inf, 1e999: not a reading; counted and said like NaN.
-                        Ok(_) => Ok(Some(f64::INFINITY)),
-                        Err(_) => Err(()),
-                    },
-                }
-            };
-            let t = parse(tcol);
-            let mut vals = [0.0f64; 3];
-            let mut ok = t.is_ok();
-            let mut missing = matches!(t, Ok(None));
-            for (k, &c) in acols.iter().enumerate().take(3) {
-                match parse(c) {
-                    Ok(Some(v)) => vals[k] = v,
-                    Ok(None) => missing = true,
-                    Err(()) => ok = false,
-                }
-            }
-            if !ok {
-                skipped += 1;
-                bad.push(lineno);
-                return;
-            }
-            if missing {
-                skipped += 1;
-                missing_rows += 1;
-                return;
-            }
-            let n = acols.len().min(3);
-            // The magnitude by hypot: no overflow on the way for any finite cells.
-            let v = if n == 1 {
-                vals[0]
-            } else {
-                vals[..n].iter().fold(0.0f64, |a, &x| a.hypot(x))
-            };
-            let t = t.unwrap().unwrap();
-            if t.is_finite() && v.is_finite() {
-                if v.abs() > largest.0 {
-                    largest = (v.abs(), lineno);
-                }
-                pairs.push((t, v));
-            } else {
-                skipped += 1;
-                infinite_rows += 1;
-            }
-        };
+    let mut out = Rows {
+        pairs: vec![],
+        skipped: 0,
+        missing_rows: 0,
+        infinite_rows: 0,
+        largest: (0.0, 0),
+        bad: vec![],
+        rows: 0,
+        unreadable: vec![],
+    };
     // The rest streams through one reader (a line-by-line split is ten times slower).
-    let mut unreadable: Vec<usize> = vec![];
     let skip_to = head.get(first_data).map_or(usize::MAX, |(n, _)| *n);
     let f = std::fs::File::open(path).map_err(|e| err(None, format!("cannot open: {e}")))?;
     match delim {
@@ -145,9 +64,11 @@ pub(super) fn stream(
                         {
                             continue;
                         }
-                        take_fields(line, &mut rec.iter(), &mut pairs);
+                        out.take(line, &mut rec.iter(), (tcol, acols));
                     }
-                    Err(e) => unreadable.push(e.position().map_or(0, |p| p.line() as usize)),
+                    Err(e) => out
+                        .unreadable
+                        .push(e.position().map_or(0, |p| p.line() as usize)),
                 }
             }
         }
@@ -157,18 +78,101 @@ pub(super) fn stream(
                 if i + 1 < skip_to || l.trim().is_empty() || is_comment(&l) {
                     continue;
                 }
-                take_fields(i + 1, &mut l.split_whitespace(), &mut pairs);
+                out.take(i + 1, &mut l.split_whitespace(), (tcol, acols));
             }
         }
     }
-    Ok(Rows {
-        pairs,
-        skipped,
-        missing_rows,
-        infinite_rows,
-        largest,
-        bad,
-        rows,
-        unreadable,
-    })
+    Ok(out)
+}
+
+impl Rows {
+    /// One row's cells: the time and the acceleration (the columns' magnitude) kept, or
+    /// the row counted as skipped with why (malformed, an empty or NaN cell, an
+    /// infinite one). Only the needed cells are looked at, without collecting the row.
+    fn take(
+        &mut self,
+        lineno: usize,
+        fields: &mut dyn Iterator<Item = &str>,
+        (tcol, acols): (usize, &[usize]),
+    ) {
+        self.rows += 1;
+        // Only the needed cells are looked at, without collecting the row.
+        let mut cells: [Option<&str>; 4] = [None; 4];
+        let last = acols
+            .iter()
+            .take(3)
+            .copied()
+            .chain([tcol])
+            .max()
+            .unwrap_or(0);
+        for (i, c) in fields.enumerate() {
+            if i == tcol {
+                cells[3] = Some(c);
+            }
+            for (k, &a) in acols.iter().enumerate().take(3) {
+                if i == a {
+                    cells[k] = Some(c);
+                }
+            }
+            if i >= last {
+                break;
+            }
+        }
+        let parse = |i: usize| -> Result<Option<f64>, ()> {
+            let slot = if i == tcol {
+                3
+            } else {
+                acols.iter().position(|&a| a == i).unwrap_or(3)
+            };
+            match cells[slot].map(|s| s.trim()) {
+                None => Err(()),
+                Some("") => Ok(None),
+                Some(x) if x.eq_ignore_ascii_case("nan") => Ok(None),
+                Some(x) => match x.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(Some(v)),
+                    // inf, 1e999: not a reading; counted and said like NaN.
+                    Ok(_) => Ok(Some(f64::INFINITY)),
+                    Err(_) => Err(()),
+                },
+            }
+        };
+        let t = parse(tcol);
+        let mut vals = [0.0f64; 3];
+        let mut ok = t.is_ok();
+        let mut missing = matches!(t, Ok(None));
+        for (k, &c) in acols.iter().enumerate().take(3) {
+            match parse(c) {
+                Ok(Some(v)) => vals[k] = v,
+                Ok(None) => missing = true,
+                Err(()) => ok = false,
+            }
+        }
+        if !ok {
+            self.skipped += 1;
+            self.bad.push(lineno);
+            return;
+        }
+        if missing {
+            self.skipped += 1;
+            self.missing_rows += 1;
+            return;
+        }
+        let n = acols.len().min(3);
+        // The magnitude by hypot: no overflow on the way for any finite cells.
+        let v = if n == 1 {
+            vals[0]
+        } else {
+            vals[..n].iter().fold(0.0f64, |a, &x| a.hypot(x))
+        };
+        let t = t.unwrap().unwrap();
+        if t.is_finite() && v.is_finite() {
+            if v.abs() > self.largest.0 {
+                self.largest = (v.abs(), lineno);
+            }
+            self.pairs.push((t, v));
+        } else {
+            self.skipped += 1;
+            self.infinite_rows += 1;
+        }
+    }
 }
