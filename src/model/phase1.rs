@@ -135,18 +135,15 @@ fn compute(
     };
 
     // Column strain and line tension (eqs 6-7), the strip rate (eq 8).
+    let col = column(p, mode, l, sep, dv);
     let Column {
-        rho_l,
         m_dep,
-        eps,
-        a,
-        over,
-        joint,
         tension,
         l_dot,
         net_pull,
         strip_flux,
-    } = column(p, mode, l, sep, dv);
+        ..
+    } = col;
 
     // Equations of motion (eqs 4-5).
     let m1 = p.forebody_mass_kg + m_dep;
@@ -200,18 +197,7 @@ fn compute(
             mode,
             air: &air,
             gravity: (g, sin_g, cos_g),
-            column: Column {
-                rho_l,
-                m_dep,
-                eps,
-                a,
-                over,
-                joint,
-                tension,
-                l_dot,
-                net_pull,
-                strip_flux,
-            },
+            column: col,
             sep,
             dv,
             masses: (m1, m2),
@@ -228,6 +214,7 @@ fn compute(
 /// The deployed column at one state: its linear density and deployed mass, strain,
 /// the line force before any strip (`a`) and what the strip takes off it, the tension,
 /// the strip rate and the bag's net pull, the strip's momentum flux.
+#[derive(Clone, Copy)]
 struct Column {
     rho_l: f64,
     m_dep: f64,
