@@ -308,11 +308,6 @@ pub fn n_to_lbf(n: f64) -> f64 {
     n / LBF
 }
 
-/// Pascals to pounds per square foot, for reports.
-pub fn pa_to_psf(pa: f64) -> f64 {
-    pa / (LBF / (FT * FT))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
